@@ -1,0 +1,51 @@
+"""Exceptions raised by wbc: everything derives from :class:`WbcError`."""
+
+
+class WbcError(Exception):
+    """Base class of every error raised by wbc."""
+
+
+class UnknownRobot(WbcError):
+    """A robot name that has no description in ``robots/``."""
+
+
+class RobotDataMissing(WbcError):
+    """A robot description points to files that are not installed."""
+
+
+class InvalidRobotDescription(WbcError):
+    """A robot description file is malformed or incomplete."""
+
+
+class InvalidFootstepPlan(WbcError):
+    """A footstep plan is malformed: times, overlap, crossing or reach."""
+
+
+class InvalidGains(WbcError):
+    """Controller gains outside the paper's sufficient condition (19)."""
+
+
+class InvalidState(WbcError):
+    """A state or input with a wrong shape or non-finite values."""
+
+
+class InvalidConfig(WbcError):
+    """A configuration value of the wrong type, shape or range."""
+
+
+class QpInfeasible(WbcError):
+    """The task-space QP has no solution; holds the problem and result.
+
+    Attributes:
+        status: Solver status code.
+        details: Free-form description of the failing problem.
+    """
+
+    def __init__(self, message: str, status: int = -1, details: str = ""):
+        super().__init__(message)
+        self.status = status
+        self.details = details
+
+
+class RobotFell(WbcError):
+    """The simulated robot fell: base too low or too tilted."""

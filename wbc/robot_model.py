@@ -1,0 +1,397 @@
+"""Robot descriptions (``robots/<name>.toml``) and their Pinocchio models.
+
+A description names the URDF and SRDF inside an installed package
+(example-robot-data), the reference posture, the sole frames and the sole
+contact rectangle. :func:`load_robot` turns it into a :class:`RobotModel`
+with a free-flyer root.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import (
+    InvalidRobotDescription,
+    RobotDataMissing,
+    UnknownRobot,
+)
+
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib  # type: ignore[no-redef]
+
+SIDES = ("left", "right")
+
+
+def robots_dirs() -> list[Path]:
+    """Folders searched for ``<name>.toml`` descriptions, in order.
+
+    ``$WBC_ROBOTS_PATH`` (``os.pathsep``-separated) first, then the
+    repository's ``robots/`` folder.
+    """
+    dirs = [Path(p) for p in os.environ.get("WBC_ROBOTS_PATH", "").split(
+        os.pathsep) if p]
+    dirs.append(Path(__file__).resolve().parent.parent / "robots")
+    return dirs
+
+
+def known_robots() -> list[str]:
+    """Names of every robot description found, sorted."""
+    names = set()
+    for d in robots_dirs():
+        if d.is_dir():
+            names.update(p.stem for p in d.glob("*.toml"))
+    return sorted(names)
+
+
+@dataclass(frozen=True)
+class SoleDescription:
+    """One foot's sole.
+
+    Attributes:
+        frame: Name of the sole frame (origin on the contact surface, z
+            along the contact normal, x toward the toes).
+        collision_geometry: Name of the foot collision geometry.
+    """
+
+    frame: str
+    collision_geometry: str = ""
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    """Parsed content of ``robots/<name>.toml``.
+
+    Attributes:
+        name: Robot name (file stem).
+        path: Path of the TOML file.
+        package: Pip distribution shipping the URDF and SRDF.
+        share: Folder inside the distribution that ``package://`` refers to.
+        urdf: URDF path relative to ``share``.
+        srdf: SRDF path relative to ``share``.
+        reference_posture: SRDF reference configuration name.
+        base_frame: Floating-base frame name.
+        torso_frame: Torso frame name (orientation task).
+        soles: Sole description per side, keys ``left`` and ``right``.
+        sole_x: Sole rectangle's x range in the sole frame, in [m].
+        sole_y: Sole rectangle's y range in the sole frame, in [m].
+        walking: Walking limits (``max_step_length``, ``step_height``...).
+        controller: Optional controller overrides (weights, gains).
+        raw: The whole parsed TOML table.
+    """
+
+    name: str
+    path: Path
+    package: str
+    share: str
+    urdf: str
+    srdf: str
+    reference_posture: str
+    base_frame: str
+    torso_frame: str
+    soles: dict[str, SoleDescription]
+    sole_x: tuple[float, float]
+    sole_y: tuple[float, float]
+    walking: dict[str, float] = field(default_factory=dict)
+    controller: dict[str, Any] = field(default_factory=dict)
+    raw: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def sole_corners_in_sole(self) -> np.ndarray:
+        """Four sole-rectangle corners in the sole frame, in [m].
+
+        Shape (4, 3), order (x-, y-), (x+, y-), (x+, y+), (x-, y+).
+        """
+        (x0, x1), (y0, y1) = self.sole_x, self.sole_y
+        return np.array(
+            [[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
+
+    @property
+    def sole_center_in_sole(self) -> np.ndarray:
+        """Centre of the sole rectangle in the sole frame, in [m]. (3,)."""
+        return np.array([sum(self.sole_x) / 2, sum(self.sole_y) / 2, 0.0])
+
+
+def _get(table: dict, key: str, kind: type, where: str) -> Any:
+    if key not in table:
+        raise InvalidRobotDescription(
+            f"{where}: missing key '{key}' (expected a {kind.__name__})")
+    value = table[key]
+    if not isinstance(value, kind):
+        raise InvalidRobotDescription(
+            f"{where}: key '{key}' should be a {kind.__name__}, got "
+            f"{type(value).__name__}")
+    return value
+
+
+def _range(table: dict, key: str, where: str) -> tuple[float, float]:
+    value = _get(table, key, list, where)
+    if len(value) != 2 or not value[0] < value[1]:
+        raise InvalidRobotDescription(
+            f"{where}: '{key}' should be [min, max] with min < max, got "
+            f"{value}")
+    return float(value[0]), float(value[1])
+
+
+def parse_description(path: Path) -> RobotDescription:
+    """Parse one robot description file.
+
+    Args:
+        path: Path of a ``<name>.toml`` file.
+
+    Returns:
+        The parsed description.
+
+    Raises:
+        InvalidRobotDescription: Missing keys or malformed values.
+    """
+    where = str(path)
+    try:
+        raw = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidRobotDescription(f"{where}: not valid TOML: {exc}")
+    src = _get(raw, "source", dict, where)
+    frames = _get(raw, "frames", dict, where)
+    soles_t = _get(raw, "soles", dict, where)
+    soles = {}
+    for side in SIDES:
+        t = _get(soles_t, side, dict, f"{where} [soles]")
+        soles[side] = SoleDescription(
+            frame=_get(t, "frame", str, f"{where} [soles.{side}]"),
+            collision_geometry=t.get("collision_geometry", ""))
+    rect = _get(raw, "sole_rectangle", dict, where)
+    return RobotDescription(
+        name=path.stem,
+        path=path,
+        package=_get(src, "package", str, f"{where} [source]"),
+        share=_get(src, "share", str, f"{where} [source]"),
+        urdf=_get(src, "urdf", str, f"{where} [source]"),
+        srdf=_get(src, "srdf", str, f"{where} [source]"),
+        reference_posture=_get(
+            src, "reference_posture", str, f"{where} [source]"),
+        base_frame=_get(frames, "base", str, f"{where} [frames]"),
+        torso_frame=_get(frames, "torso", str, f"{where} [frames]"),
+        soles=soles,
+        sole_x=_range(rect, "x", f"{where} [sole_rectangle]"),
+        sole_y=_range(rect, "y", f"{where} [sole_rectangle]"),
+        walking={k: float(v) for k, v in raw.get("walking", {}).items()},
+        controller=dict(raw.get("controller", {})),
+        raw=raw,
+    )
+
+
+def find_description(name: str) -> RobotDescription:
+    """Find and parse the description of a robot by name.
+
+    Raises:
+        UnknownRobot: No ``<name>.toml`` in :func:`robots_dirs`.
+    """
+    for d in robots_dirs():
+        path = d / f"{name}.toml"
+        if path.is_file():
+            return parse_description(path)
+    raise UnknownRobot(
+        f"Unknown robot '{name}': expected one of {known_robots()} "
+        f"(descriptions searched in {[str(d) for d in robots_dirs()]})")
+
+
+def package_share_dir(desc: RobotDescription) -> Path:
+    """Folder that ``package://`` URIs of the robot's URDF refer to.
+
+    Raises:
+        RobotDataMissing: The distribution is not installed.
+    """
+    try:
+        dist = importlib.metadata.distribution(desc.package)
+    except importlib.metadata.PackageNotFoundError:
+        raise RobotDataMissing(
+            f"Robot '{desc.name}' needs the Python package "
+            f"'{desc.package}': install it with `pip install "
+            f"{desc.package}`") from None
+    return Path(str(dist.locate_file(desc.share)))
+
+
+@dataclass
+class RobotModel:
+    """A robot's Pinocchio models and the description they came from.
+
+    Attributes:
+        description: The parsed ``robots/<name>.toml``.
+        model: Pinocchio model with a free-flyer root.
+        collision_model: Collision geometries.
+        visual_model: Visual geometries (meshes).
+        q_ref: Reference posture (e.g. half-sitting), shape (nq,).
+        sole_frame_ids: Frame id per side.
+    """
+
+    description: RobotDescription
+    model: pin.Model
+    collision_model: pin.GeometryModel
+    visual_model: pin.GeometryModel
+    q_ref: np.ndarray
+    sole_frame_ids: dict[str, int]
+
+    @property
+    def name(self) -> str:
+        """Robot name."""
+        return self.description.name
+
+    @property
+    def mass(self) -> float:
+        """Total mass, in [kg]."""
+        return float(sum(i.mass for i in self.model.inertias))
+
+    @property
+    def nq(self) -> int:
+        """Configuration size."""
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        """Velocity size (6 for the free flyer plus the joints)."""
+        return self.model.nv
+
+    @property
+    def tau_max(self) -> np.ndarray:
+        """Joint torque limits from the URDF, in [N.m]. Shape (nv - 6,)."""
+        return np.asarray(self.model.effortLimit[6:], dtype=float).copy()
+
+    def frame_id(self, name: str) -> int:
+        """Id of a frame by name.
+
+        Raises:
+            InvalidRobotDescription: Unknown frame (the message lists the
+                body frames).
+        """
+        if not self.model.existFrame(name):
+            names = [f.name for f in self.model.frames
+                     if f.type == pin.FrameType.BODY]
+            raise InvalidRobotDescription(
+                f"Robot '{self.name}' has no frame '{name}'; body frames "
+                f"are {names}")
+        return self.model.getFrameId(name)
+
+    def reference_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Reference posture standing on flat ground at rest.
+
+        The base height is shifted so that the lower sole touches z = 0.
+
+        Returns:
+            ``(q, v)`` of shapes (nq,) and (nv,).
+        """
+        q = self.q_ref.copy()
+        data = self.model.createData()
+        pin.framesForwardKinematics(self.model, data, q)
+        zmin = min(data.oMf[i].translation[2]
+                   for i in self.sole_frame_ids.values())
+        q[2] -= zmin
+        return q, np.zeros(self.model.nv)
+
+
+def load_robot(name: str,
+               locked_joints: Sequence[str] = ()) -> RobotModel:
+    """Load a robot by name with a free-flyer root.
+
+    Args:
+        name: Description name, e.g. ``"talos_reduced"``.
+        locked_joints: Joints to lock at the reference posture (e.g. the
+            arms), removed from the model.
+
+    Returns:
+        The robot's models.
+
+    Raises:
+        UnknownRobot: No description of that name.
+        RobotDataMissing: The package or one of its files is missing.
+        InvalidRobotDescription: Description inconsistent with the URDF.
+    """
+    desc = find_description(name)
+    share = package_share_dir(desc)
+    urdf, srdf = share / desc.urdf, share / desc.srdf
+    for path in (urdf, srdf):
+        if not path.is_file():
+            raise RobotDataMissing(
+                f"Robot '{name}': file {path} not found in package "
+                f"'{desc.package}' (expected {desc.package} to ship it; "
+                f"check its version)")
+    model, collision, visual = pin.buildModelsFromUrdf(
+        str(urdf), str(share), pin.JointModelFreeFlyer())
+    pin.loadReferenceConfigurations(model, str(srdf), False)
+    try:
+        q_ref = np.array(model.referenceConfigurations[desc.reference_posture])
+    except (KeyError, IndexError):
+        raise InvalidRobotDescription(
+            f"Robot '{name}': SRDF {srdf} has no reference configuration "
+            f"'{desc.reference_posture}'") from None
+    if locked_joints:
+        ids = []
+        for jn in locked_joints:
+            if not model.existJointName(jn):
+                raise InvalidRobotDescription(
+                    f"Robot '{name}': cannot lock unknown joint '{jn}'; "
+                    f"joints are {list(model.names)[2:]}")
+            ids.append(model.getJointId(jn))
+        models = pin.buildReducedModel(
+            model, [collision, visual], ids, q_ref)
+        model, (collision, visual) = models[0], models[1]
+        ref = pin.neutral(model)
+        # carry over the reference posture of the remaining joints
+        full = pin.buildModelsFromUrdf(
+            str(urdf), str(share), pin.JointModelFreeFlyer())[0]
+        for j in range(1, model.njoints):
+            jf = full.getJointId(model.names[j])
+            ref[model.idx_qs[j]:model.idx_qs[j] + model.nqs[j]] = q_ref[
+                full.idx_qs[jf]:full.idx_qs[jf] + full.nqs[jf]]
+        q_ref = ref
+    robot = RobotModel(
+        description=desc, model=model, collision_model=collision,
+        visual_model=visual, q_ref=q_ref, sole_frame_ids={})
+    for side in SIDES:
+        robot.sole_frame_ids[side] = robot.frame_id(desc.soles[side].frame)
+    robot.frame_id(desc.base_frame)
+    robot.frame_id(desc.torso_frame)
+    return robot
+
+
+def measure_sole_rectangle(robot: RobotModel, side: str = "left",
+                           band: float = 0.01) -> np.ndarray:
+    """Measure the sole rectangle from the foot's collision mesh.
+
+    Takes the mesh vertices within ``band`` of the lowest one, expressed
+    in the sole frame, and returns their bounding box.
+
+    Args:
+        robot: Loaded robot.
+        side: ``"left"`` or ``"right"``.
+        band: Height of the bottom slab kept, in [m].
+
+    Returns:
+        ``[x_min, x_max, y_min, y_max]`` in the sole frame, in [m].
+    """
+    sole = robot.description.soles[side]
+    gid = robot.collision_model.getGeometryId(sole.collision_geometry)
+    if gid >= len(robot.collision_model.geometryObjects):
+        raise InvalidRobotDescription(
+            f"Robot '{robot.name}': no collision geometry "
+            f"'{sole.collision_geometry}'")
+    geom = robot.collision_model.geometryObjects[gid]
+    verts = np.asarray(geom.geometry.vertices()) * np.asarray(geom.meshScale)
+    frame = robot.model.frames[robot.sole_frame_ids[side]]
+    if frame.parentJoint != geom.parentJoint:
+        raise InvalidRobotDescription(
+            f"Robot '{robot.name}': sole frame and collision geometry of "
+            f"the {side} foot hang from different joints")
+    in_joint = verts @ geom.placement.rotation.T + geom.placement.translation
+    in_sole = (in_joint - frame.placement.translation) @ \
+        frame.placement.rotation
+    bottom = in_sole[in_sole[:, 2] < in_sole[:, 2].min() + band]
+    return np.array([bottom[:, 0].min(), bottom[:, 0].max(),
+                     bottom[:, 1].min(), bottom[:, 1].max()])

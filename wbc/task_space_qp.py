@@ -1,0 +1,439 @@
+"""Task-space inverse dynamics as one ProxQP problem kept alive.
+
+Decision variables :math:`x = [\\dot v, f_1, \\dots, f_P]`: generalized
+accelerations (nv) and a world-frame force (3) at each sole corner (P
+corners, both feet). Joint torques are not variables: they are recovered
+from the equation of motion,
+
+.. math:: \\tau = (M \\dot v + h - J_c^T f)_{6:},
+
+so that torque limits become linear inequalities on x. This keeps the
+problem at nv + 3P variables (62 on ``talos_reduced``) with 6 equalities.
+
+Constraints
+    * floating-base rows of the equation of motion (6 equalities);
+    * stance soles: zero 6D acceleration with drift correction
+      :math:`J \\dot v + \\dot J v = -K_d \\nu - K_p e` (12 rows, l = u on a
+      stance foot, unbounded on the swing foot, so the problem keeps its
+      size across contact switches);
+    * linearised friction pyramids :math:`|f_x|, |f_y| \\le \\mu' f_z`, with
+      :math:`\\mu' = \\mu/\\sqrt 2` inscribed in the cone, per corner;
+      unilaterality :math:`f_z \\ge 0` as box bounds, so the CoP of each
+      sole stays inside it; swing-foot forces boxed to zero;
+    * joint torque limits from the URDF;
+    * joint position and velocity limits as acceleration box bounds.
+
+Tasks (weighted least squares on accelerations)
+    CoM (x, y from the indirect ZMP controller, z height), swing sole
+    pose, torso and base orientation, posture, centroidal angular momentum
+    damping, and the load share between the feet in double support.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Mapping
+
+import numpy as np
+import pinocchio as pin
+import proxsuite
+
+from .exceptions import InvalidConfig, InvalidState, QpInfeasible
+from .robot_model import SIDES, RobotModel
+
+BIG = 1e20
+
+
+@dataclass(frozen=True)
+class QpConfig:
+    """Weights and gains of the task-space QP.
+
+    Gains are PD gains on task errors (``kp`` in [1/s^2], ``kd`` in
+    [1/s]); weights are dimensionless relative weights.
+    """
+
+    w_com: float = 1000.0
+    w_swing: float = 1000.0
+    w_torso: float = 50.0
+    w_base: float = 50.0
+    w_posture: float = 1.0
+    w_angular_momentum: float = 1.0
+    w_force: float = 1e-4
+    w_load: float = 1e-2
+    kp_com: float = 100.0
+    kd_com: float = 20.0
+    kp_swing: float = 900.0
+    kd_swing: float = 60.0
+    kp_torso: float = 100.0
+    kd_torso: float = 20.0
+    kp_posture: float = 25.0
+    kd_posture: float = 10.0
+    kd_angular_momentum: float = 10.0
+    kp_contact: float = 0.0
+    kd_contact: float = 20.0
+    mu: float = 0.6
+    position_limit_horizon: float = 0.1
+    velocity_limit_horizon: float = 0.02
+    eps_abs: float = 1e-6
+    max_iter: int = 1000
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any]) -> "QpConfig":
+        """Build from a mapping (e.g. a robot description's table).
+
+        Raises:
+            InvalidConfig: Unknown key or non-numeric value.
+        """
+        known = {f.name: f.type for f in fields(cls)}
+        out = {}
+        for key, value in values.items():
+            if key not in known:
+                raise InvalidConfig(
+                    f"Unknown QP setting '{key}': expected one of "
+                    f"{sorted(known)}")
+            if not isinstance(value, (int, float)) or isinstance(
+                    value, bool):
+                raise InvalidConfig(
+                    f"QP setting '{key}' should be a number, got {value!r}")
+            out[key] = value
+        return replace(cls(), **out)
+
+
+@dataclass
+class QpTargets:
+    """Per-tick targets of the QP (world frame unless said otherwise).
+
+    Attributes:
+        com_acceleration: Desired CoM acceleration, in [m/s^2]. (3,).
+        stance: Whether each foot is in contact, keys ``left``/``right``.
+        stance_anchor: Sole pose each stance foot is held at (``pin.SE3``).
+        swing_side: Side of the swing foot, or None.
+        swing_transform: Swing sole target pose (``pin.SE3``).
+        swing_velocity: Swing sole target velocity (6,), world-aligned.
+        swing_acceleration: Swing sole feed-forward acceleration (6,).
+        torso_rotation: Desired torso and base orientation, (3, 3).
+        left_load_share: Desired fraction of the vertical force on the
+            left foot in double support, in [0, 1]; None disables the
+            task.
+    """
+
+    com_acceleration: np.ndarray
+    stance: dict[str, bool]
+    stance_anchor: dict[str, pin.SE3]
+    swing_side: str | None = None
+    swing_transform: pin.SE3 | None = None
+    swing_velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    swing_acceleration: np.ndarray = field(
+        default_factory=lambda: np.zeros(6))
+    torso_rotation: np.ndarray = field(default_factory=lambda: np.eye(3))
+    left_load_share: float | None = None
+
+
+@dataclass
+class QpSolution:
+    """Result of one solve.
+
+    Attributes:
+        tau: Joint torques, in [N.m]. Shape (nv - 6,).
+        dv: Generalized accelerations. Shape (nv,).
+        forces: World-frame corner forces, in [N]. Shape (P, 3).
+        status: ProxQP status code (0: solved).
+        iterations: Solver iterations.
+        solve_time: Wall time of ``solve()``, in [s].
+    """
+
+    tau: np.ndarray
+    dv: np.ndarray
+    forces: np.ndarray
+    status: int
+    iterations: int
+    solve_time: float
+
+
+def _skew_rows(r: np.ndarray) -> np.ndarray:
+    """Skew matrices of the rows of r. Shape (N, 3, 3)."""
+    s = np.zeros((len(r), 3, 3))
+    s[:, 0, 1], s[:, 0, 2] = -r[:, 2], r[:, 1]
+    s[:, 1, 0], s[:, 1, 2] = r[:, 2], -r[:, 0]
+    s[:, 2, 0], s[:, 2, 1] = -r[:, 1], r[:, 0]
+    return s
+
+
+class TaskSpaceQp:
+    """Task-space inverse dynamics on one dense ProxQP problem.
+
+    The controller's own Pinocchio model and data are created once; each
+    call of :meth:`solve` runs one ``computeAllTerms`` pass, fills the
+    preallocated matrices in place, ``update()``-s the QP and solves it
+    warm-started from the previous solution.
+
+    Args:
+        robot: Robot whose model to control (the model is copied).
+        config: Weights and gains.
+        dt: Control period, in [s] (used for the limit horizons only).
+        armature: Joint armature (reflected rotor inertia) in [kg m^2],
+            shape (nv - 6,) or scalar, added to the controller's model.
+    """
+
+    def __init__(self, robot: RobotModel, config: QpConfig | None = None,
+                 dt: float = 1e-3, armature: Any = 0.0):
+        self.robot = robot
+        self.config = config or QpConfig()
+        self.model = pin.Model(robot.model)
+        nv = self.model.nv
+        arm = np.broadcast_to(np.asarray(armature, dtype=float), (nv - 6,))
+        self.model.armature[6:] = self.model.armature[6:] + arm
+        self.data = self.model.createData()
+        self.dt = dt
+        self.nv = nv
+        self.nj = nv - 6
+        desc = robot.description
+        self.corners_in_sole = desc.sole_corners_in_sole
+        self.npf = len(self.corners_in_sole)
+        self.P = 2 * self.npf
+        self.n = nv + 3 * self.P
+        self.n_eq = 6
+        self.n_contact_rows = 12
+        self.n_in = self.n_contact_rows + self.nj + 4 * self.P
+        self.sole_fids = [robot.sole_frame_ids[s] for s in SIDES]
+        self.torso_fid = robot.frame_id(desc.torso_frame)
+        self.base_fid = robot.frame_id(desc.base_frame)
+        self.q_ref = robot.q_ref.copy()
+        self.tau_max = np.asarray(self.model.effortLimit[6:], float).copy()
+        self.q_lo = self.model.lowerPositionLimit.copy()
+        self.q_hi = self.model.upperPositionLimit.copy()
+        self.v_max = np.asarray(self.model.velocityLimit[6:], float).copy()
+        self.com_height: float | None = None
+        self.mass = float(sum(i.mass for i in self.model.inertias))
+        # preallocated problem
+        self.H = np.zeros((self.n, self.n))
+        self.g = np.zeros(self.n)
+        self.A = np.zeros((self.n_eq, self.n))
+        self.b = np.zeros(self.n_eq)
+        self.C = np.zeros((self.n_in, self.n))
+        self.lo = np.zeros(self.n_in)
+        self.up = np.zeros(self.n_in)
+        self.l_box = np.full(self.n, -BIG)
+        self.u_box = np.full(self.n, BIG)
+        self._friction_block = self._make_friction_block()
+        self.qp = proxsuite.proxqp.dense.QP(
+            self.n, self.n_eq, self.n_in, True,
+            proxsuite.proxqp.dense.HessianType.Dense)
+        self.qp.settings.eps_abs = self.config.eps_abs
+        self.qp.settings.eps_rel = 0.0
+        self.qp.settings.max_iter = self.config.max_iter
+        self.qp.settings.verbose = False
+        self._initialized = False
+        self.last: QpSolution | None = None
+
+    # ------------------------------------------------------------------
+    def _make_friction_block(self) -> np.ndarray:
+        """Rows of the linearised pyramid of one corner. Shape (4, 3)."""
+        mu = self.config.mu / np.sqrt(2.0)
+        return np.array([[1.0, 0.0, -mu], [-1.0, 0.0, -mu],
+                         [0.0, 1.0, -mu], [0.0, -1.0, -mu]])
+
+    def _fill_constant(self) -> None:
+        nv, P = self.nv, self.P
+        r0 = self.n_contact_rows + self.nj
+        for i in range(P):
+            self.C[r0 + 4 * i:r0 + 4 * i + 4,
+                   nv + 3 * i:nv + 3 * i + 3] = self._friction_block
+        self.lo[r0:] = -BIG
+        self.up[r0:] = 0.0
+
+    # ------------------------------------------------------------------
+    def solve(self, q: np.ndarray, v: np.ndarray,
+              targets: QpTargets) -> QpSolution:
+        """Assemble and solve the QP for the state (q, v).
+
+        Args:
+            q: Configuration. Shape (nq,).
+            v: Velocity. Shape (nv,).
+            targets: Task targets of this tick.
+
+        Returns:
+            The solution, with torques recovered from the dynamics.
+
+        Raises:
+            InvalidState: Non-finite q or v.
+            QpInfeasible: ProxQP did not solve the problem.
+        """
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise InvalidState("Expected finite q and v, got NaN or inf")
+        cfg = self.config
+        model, data = self.model, self.data
+        nv, nj, P, npf = self.nv, self.nj, self.P, self.npf
+        pin.computeAllTerms(model, data, q, v)
+        pin.updateFramePlacements(model, data)
+        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
+        H, g, C = self.H, self.g, self.C
+        H.fill(0.0)
+        g.fill(0.0)
+        if not self._initialized:
+            self._fill_constant()
+        Ha = H[:nv, :nv]
+        ga = g[:nv]
+
+        def add_task(J, drift, a_ref, w):
+            r = a_ref - drift
+            Ha[:] += w * (J.T @ J)
+            ga[:] -= w * (J.T @ r)
+
+        # --- CoM -------------------------------------------------------
+        Jcom = data.Jcom
+        add_task(Jcom, data.acom[0], targets.com_acceleration, cfg.w_com)
+
+        # --- soles: contact rows, swing task, corner Jacobians -----------
+        Jc = np.empty((P, 3, nv))
+        r0 = 0
+        for k, (side, fid) in enumerate(zip(SIDES, self.sole_fids)):
+            J6 = pin.getFrameJacobian(model, data, fid,
+                                      pin.LOCAL_WORLD_ALIGNED)
+            nu = pin.getFrameVelocity(model, data, fid,
+                                      pin.LOCAL_WORLD_ALIGNED).vector
+            acc = pin.getFrameClassicalAcceleration(
+                model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+            oMf = data.oMf[fid]
+            R = oMf.rotation
+            r = self.corners_in_sole @ R.T  # (npf, 3) world offsets
+            Jc[k * npf:(k + 1) * npf] = J6[None, :3, :] - np.einsum(
+                "nij,jk->nik", _skew_rows(r), J6[3:, :])
+            rows = slice(r0 + 6 * k, r0 + 6 * k + 6)
+            if targets.stance[side]:
+                anchor = targets.stance_anchor[side]
+                err = np.zeros(6)
+                if cfg.kp_contact > 0.0:
+                    err[:3] = oMf.translation - anchor.translation
+                    err[3:] = R @ pin.log3(anchor.rotation.T @ R)
+                a_des = -cfg.kd_contact * nu - cfg.kp_contact * err - acc
+                C[rows, :nv] = J6
+                self.lo[rows] = a_des
+                self.up[rows] = a_des
+            else:
+                C[rows, :nv] = 0.0
+                self.lo[rows] = -BIG
+                self.up[rows] = BIG
+                if side == targets.swing_side:
+                    tgt = targets.swing_transform
+                    err = np.empty(6)
+                    err[:3] = oMf.translation - tgt.translation
+                    err[3:] = R @ pin.log3(tgt.rotation.T @ R)
+                    a_ref = (targets.swing_acceleration
+                             - cfg.kp_swing * err
+                             - cfg.kd_swing * (nu - targets.swing_velocity))
+                    add_task(J6, acc, a_ref, cfg.w_swing)
+
+        # --- torso and base orientation ----------------------------------
+        Rd = targets.torso_rotation
+        for fid, w in ((self.torso_fid, cfg.w_torso),
+                       (self.base_fid, cfg.w_base)):
+            J6 = pin.getFrameJacobian(model, data, fid,
+                                      pin.LOCAL_WORLD_ALIGNED)
+            R = data.oMf[fid].rotation
+            om = pin.getFrameVelocity(model, data, fid,
+                                      pin.LOCAL_WORLD_ALIGNED).angular
+            dom = pin.getFrameClassicalAcceleration(
+                model, data, fid, pin.LOCAL_WORLD_ALIGNED).angular
+            err = Rd @ pin.log3(Rd.T @ R)
+            a_ref = -cfg.kp_torso * err - cfg.kd_torso * om
+            add_task(J6[3:], dom, a_ref, w)
+
+        # --- posture (joints) ---------------------------------------------
+        dq = pin.difference(model, q, self.q_ref)[6:]
+        a_post = cfg.kp_posture * dq - cfg.kd_posture * v[6:]
+        idx = np.arange(6, nv)
+        Ha[idx, idx] += cfg.w_posture
+        ga[6:] -= cfg.w_posture * a_post
+
+        # --- centroidal angular momentum damping ---------------------------
+        pin.computeCentroidalMomentumTimeVariation(model, data)
+        L = data.hg.angular
+        dL_drift = data.dhg.angular
+        add_task(data.Ag[3:], dL_drift, -cfg.kd_angular_momentum * L,
+                 cfg.w_angular_momentum)
+
+        # --- forces: regularisation and load share -------------------------
+        fidx = np.arange(nv, self.n)
+        H[fidx, fidx] += cfg.w_force
+        if targets.left_load_share is not None and all(
+                targets.stance.values()):
+            c = np.zeros(3 * P)
+            c[2::3] = -targets.left_load_share
+            c[2:3 * npf:3] += 1.0
+            H[nv:, nv:] += cfg.w_load * np.outer(c, c)
+
+        # --- dynamics: floating base rows and torque rows -------------------
+        M, h = data.M, data.nle
+        JcT = Jc.reshape(3 * P, nv).T  # (nv, 3P)
+        self.A[:, :nv] = M[:6]
+        self.A[:, nv:] = -JcT[:6]
+        self.b[:] = -h[:6]
+        tr = slice(self.n_contact_rows, self.n_contact_rows + nj)
+        C[tr, :nv] = M[6:]
+        C[tr, nv:] = -JcT[6:]
+        self.lo[tr] = -self.tau_max - h[6:]
+        self.up[tr] = self.tau_max - h[6:]
+
+        # --- boxes: joint limits as accelerations, forces ----------------
+        Tp, Tv = cfg.position_limit_horizon, cfg.velocity_limit_horizon
+        qj, vj = q[7:], v[6:]
+        a_hi = np.minimum(2 * (self.q_hi[7:] - qj - vj * Tp) / Tp**2,
+                          (self.v_max - vj) / Tv)
+        a_lo = np.maximum(2 * (self.q_lo[7:] - qj - vj * Tp) / Tp**2,
+                          (-self.v_max - vj) / Tv)
+        bad = a_lo > a_hi
+        if np.any(bad):
+            mid = 0.5 * (a_lo + a_hi)
+            a_lo = np.where(bad, mid, a_lo)
+            a_hi = np.where(bad, mid, a_hi)
+        self.l_box[6:nv] = a_lo
+        self.u_box[6:nv] = a_hi
+        for k, side in enumerate(SIDES):
+            sl = slice(nv + 3 * k * npf, nv + 3 * (k + 1) * npf)
+            if targets.stance[side]:
+                lb = np.tile([-BIG, -BIG, 0.0], npf)
+                ub = np.full(3 * npf, BIG)
+            else:
+                lb = ub = np.zeros(3 * npf)
+            self.l_box[sl] = lb
+            self.u_box[sl] = ub
+
+        # --- solve ------------------------------------------------------
+        t0 = time.perf_counter()
+        if not self._initialized:
+            self.qp.init(H, g, self.A, self.b, C, self.lo, self.up,
+                         self.l_box, self.u_box)
+            self.qp.solve()
+            # warm start only once a previous result exists (setting it
+            # before the first solve crashes proxsuite 0.8)
+            self.qp.settings.initial_guess = (
+                proxsuite.proxqp.InitialGuess
+                .WARM_START_WITH_PREVIOUS_RESULT)
+            self._initialized = True
+        else:
+            self.qp.update(H, g, self.A, self.b, C, self.lo, self.up,
+                           self.l_box, self.u_box, False)
+            self.qp.solve()
+        solve_time = time.perf_counter() - t0
+        res = self.qp.results
+        status = int(res.info.status.value) if hasattr(
+            res.info.status, "value") else int(res.info.status)
+        x = res.x
+        if status != 0 or not np.all(np.isfinite(x)):
+            raise QpInfeasible(
+                f"ProxQP failed with status {res.info.status} after "
+                f"{res.info.iter} iterations (primal residual "
+                f"{res.info.pri_res:.2e}, dual {res.info.dua_res:.2e})",
+                status=status,
+                details=f"stance={targets.stance} swing="
+                f"{targets.swing_side}")
+        dv = x[:nv].copy()
+        f = x[nv:].reshape(P, 3).copy()
+        tau = M[6:] @ dv + h[6:] - JcT[6:] @ x[nv:]
+        sol = QpSolution(tau=tau, dv=dv, forces=f, status=status,
+                         iterations=int(res.info.iter),
+                         solve_time=solve_time)
+        self.last = sol
+        return sol

@@ -6,13 +6,76 @@ import argparse
 import sys
 from typing import Sequence
 
-from .exceptions import WbcError
+from .exceptions import InvalidConfig, WbcError
 
 
 def _paper(args: argparse.Namespace) -> int:
     from .paper import reproduce_paper
 
     reproduce_paper(args.out)
+    return 0
+
+
+def _walk(args: argparse.Namespace) -> int:
+    import math
+
+    from .robot_model import tomllib
+    from .walking import WalkConfig, run_walk
+
+    overrides = {}
+    if args.config:
+        try:
+            with open(args.config, "rb") as fh:
+                overrides = tomllib.load(fh).get("controller", {})
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise InvalidConfig(
+                f"Cannot read controller config {args.config}: {exc}")
+    defaults = {"straight": 10, "turn": 10, "paper": 10, "in-place": 0}
+    config = WalkConfig(
+        robot=args.robot, gait=args.gait,
+        steps=args.steps if args.steps is not None else defaults[args.gait],
+        step_length=args.step_length,
+        turn_angle=math.radians(args.turn_angle), duration=args.duration,
+        dt=args.dt, control_dt=args.control_dt or args.dt, mu=args.mu,
+        controller=overrides)
+    viewer = None
+    on_tick = None
+    if args.viewer:
+        from .visualization import LiveViewer
+        viewer = LiveViewer.for_walk(config, speed=args.speed)
+        on_tick = viewer.on_tick
+        print(f"meshcat viewer: {viewer.url}", flush=True)
+    try:
+        result = run_walk(config, out_dir=args.out, progress=True,
+                          plots=not args.no_plots,
+                          replay=not args.no_replay, on_tick=on_tick)
+    finally:
+        if viewer is not None:
+            viewer.close()
+    s = result.summary
+    if result.fell:
+        print(f"FELL: {result.fall_reason}")
+    else:
+        print("walk finished without a fall")
+    print(f"  COM RMS error x/y: {s['com_rms_error_x'] * 1e3:.1f} / "
+          f"{s['com_rms_error_y'] * 1e3:.1f} mm; final COM error "
+          f"{s['com_final_error'] * 1e3:.1f} mm")
+    print(f"  ZMP RMS distance to reference: "
+          f"{s['zmp_rms_distance'] * 1e3:.1f} mm; min margin "
+          f"{s['zmp_margin_min'] * 1e3:.1f} mm")
+    print(f"  QP failures: {s['qp_failures']}; tick median "
+          f"{s['tick_time_median'] * 1e3:.2f} ms; real-time factor "
+          f"{s['real_time_factor']:.2f}")
+    print(f"results in {result.run_dir}/ (run.npz, run.json"
+          f"{', plots' if not args.no_plots else ''}"
+          f"{', replay.html' if not args.no_replay else ''})")
+    return 1 if result.fell else 0
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from .visualization import replay_live
+
+    replay_live(args.run_dir, speed=args.speed)
     return 0
 
 
@@ -30,6 +93,52 @@ def build_parser() -> argparse.ArgumentParser:
         "paper.npz (the paper's simplified model) to --out.")
     p.add_argument("--out", default="out/paper", help="output folder")
     p.set_defaults(func=_paper)
+
+    w = sub.add_parser(
+        "walk", help="simulate a walk of the robot (default: 10 steps "
+        "straight ahead)",
+        description="Closed-loop walk: footsteps -> ZMP reference -> COG "
+        "reference -> indirect ZMP controller -> task-space QP -> torques "
+        "-> Pinocchio contact plant. Writes run.npz, run.json, plots and "
+        "replay.html to --out.")
+    w.add_argument("--out", default="out/walk", help="output folder "
+                   "(default: out/walk)")
+    w.add_argument("--robot", default="talos_reduced",
+                   help="robot description name (default: talos_reduced)")
+    w.add_argument("--gait", default="straight",
+                   choices=["straight", "turn", "in-place", "paper"],
+                   help="which walk (default: straight)")
+    w.add_argument("--steps", type=int, default=None,
+                   help="number of steps (default 10)")
+    w.add_argument("--step-length", type=float, default=0.2,
+                   help="step length in m (straight, paper; default 0.2)")
+    w.add_argument("--turn-angle", type=float, default=90.0,
+                   help="total turn in degrees (turn; default 90)")
+    w.add_argument("--duration", type=float, default=20.0,
+                   help="stepping time in s (in-place; default 20)")
+    w.add_argument("--mu", type=float, default=0.8,
+                   help="ground friction coefficient (default 0.8)")
+    w.add_argument("--dt", type=float, default=1e-3,
+                   help="plant time step in s (default 0.001)")
+    w.add_argument("--control-dt", type=float, default=None,
+                   help="control period in s, a multiple of --dt")
+    w.add_argument("--config", default=None,
+                   help="TOML file with a [controller] table of overrides")
+    w.add_argument("--viewer", action="store_true",
+                   help="stream the simulation to a meshcat browser view")
+    w.add_argument("--speed", type=float, default=1.0,
+                   help="live-view speed factor (default 1.0 = real time)")
+    w.add_argument("--no-plots", action="store_true",
+                   help="skip the PNG plots")
+    w.add_argument("--no-replay", action="store_true",
+                   help="skip replay.html")
+    w.set_defaults(func=_walk)
+
+    r = sub.add_parser("replay", help="show a recorded run in the live "
+                       "meshcat viewer")
+    r.add_argument("run_dir", help="folder written by wbc walk")
+    r.add_argument("--speed", type=float, default=1.0)
+    r.set_defaults(func=_replay)
     return parser
 
 
@@ -42,6 +151,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except WbcError as exc:
         print(f"wbc: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("wbc: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,7 +1,7 @@
-"""Swing-foot trajectories between two footholds.
+r"""Swing-foot trajectories between two footholds.
 
 Horizontal position and yaw follow a minimum-jerk (quintic) profile; the
-height follows :math:`h(s) = 64\\,h_{max} s^3 (1 - s)^3`, whose velocity
+height follows :math:`h(s) = 64\,h_{max} s^3 (1 - s)^3`, whose velocity
 and acceleration vanish at lift-off and touchdown.
 """
 

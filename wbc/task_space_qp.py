@@ -1,11 +1,11 @@
-"""Task-space inverse dynamics as one ProxQP problem kept alive.
+r"""Task-space inverse dynamics as one ProxQP problem kept alive.
 
-Decision variables :math:`x = [\\dot v, f_1, \\dots, f_P]`: generalized
+Decision variables :math:`x = [\dot v, f_1, \dots, f_P]`: generalized
 accelerations (nv) and a world-frame force (3) at each sole corner (P
 corners, both feet). Joint torques are not variables: they are recovered
 from the equation of motion,
 
-.. math:: \\tau = (M \\dot v + h - J_c^T f)_{6:},
+.. math:: \tau = (M \dot v + h - J_c^T f)_{6:},
 
 so that torque limits become linear inequalities on x. This keeps the
 problem at nv + 3P variables (62 on ``talos_reduced``) with 6 equalities.
@@ -13,12 +13,12 @@ problem at nv + 3P variables (62 on ``talos_reduced``) with 6 equalities.
 Constraints
     * floating-base rows of the equation of motion (6 equalities);
     * stance soles: zero 6D acceleration with drift correction
-      :math:`J \\dot v + \\dot J v = -K_d \\nu - K_p e` (12 rows, l = u on a
+      :math:`J \dot v + \dot J v = -K_d \nu - K_p e` (12 rows, l = u on a
       stance foot, unbounded on the swing foot, so the problem keeps its
       size across contact switches);
-    * linearised friction pyramids :math:`|f_x|, |f_y| \\le \\mu' f_z`, with
-      :math:`\\mu' = \\mu/\\sqrt 2` inscribed in the cone, per corner;
-      unilaterality :math:`f_z \\ge 0` as box bounds, so the CoP of each
+    * linearised friction pyramids :math:`|f_x|, |f_y| \le \mu' f_z`, with
+      :math:`\mu' = \mu/\sqrt 2` inscribed in the cone, per corner;
+      unilaterality :math:`f_z \ge 0` as box bounds, so the CoP of each
       sole stays inside it; swing-foot forces boxed to zero;
     * joint torque limits from the URDF;
     * joint position and velocity limits as acceleration box bounds.
@@ -53,12 +53,12 @@ class QpConfig:
     [1/s]); weights are dimensionless relative weights.
     """
 
-    w_com: float = 1000.0
-    w_swing: float = 1000.0
+    w_com: float = 1e4
+    w_swing: float = 1e4
     w_torso: float = 50.0
     w_base: float = 50.0
-    w_posture: float = 1.0
-    w_angular_momentum: float = 1.0
+    w_posture: float = 0.1
+    w_angular_momentum: float = 0.1
     w_force: float = 1e-4
     w_load: float = 1e-2
     kp_com: float = 100.0
@@ -160,6 +160,24 @@ def _skew_rows(r: np.ndarray) -> np.ndarray:
     return s
 
 
+def point_jacobians(J6: np.ndarray, rotation: np.ndarray,
+                    points_in_frame: np.ndarray) -> np.ndarray:
+    r"""Jacobians of points rigidly attached to a frame.
+
+    Args:
+        J6: Frame Jacobian in ``pin.LOCAL_WORLD_ALIGNED``. Shape (6, nv).
+        rotation: Frame orientation in the world. Shape (3, 3).
+        points_in_frame: Points in the frame, in [m]. Shape (N, 3).
+
+    Returns:
+        World-frame linear velocity Jacobians of the points,
+        :math:`J_v - [r]_\times J_\omega`. Shape (N, 3, nv).
+    """
+    r = points_in_frame @ rotation.T
+    return J6[None, :3, :] - np.einsum("nij,jk->nik", _skew_rows(r),
+                                       J6[3:, :])
+
+
 class TaskSpaceQp:
     """Task-space inverse dynamics on one dense ProxQP problem.
 
@@ -244,30 +262,46 @@ class TaskSpaceQp:
         self.up[r0:] = 0.0
 
     # ------------------------------------------------------------------
-    def solve(self, q: np.ndarray, v: np.ndarray,
-              targets: QpTargets) -> QpSolution:
-        """Assemble and solve the QP for the state (q, v).
+    def update_state(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Run the tick's single Pinocchio pass on the measured state.
+
+        ``computeAllTerms`` (mass matrix, nonlinear effects, Jacobians,
+        CoM and its Jacobian, centroidal map, bias accelerations), frame
+        placements and the CoM bias acceleration. Afterwards
+        ``data.com[0]`` and ``data.vcom[0]`` hold the measured CoM.
 
         Args:
             q: Configuration. Shape (nq,).
             v: Velocity. Shape (nv,).
+
+        Raises:
+            InvalidState: Non-finite q or v.
+        """
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise InvalidState("Expected finite q and v, got NaN or inf")
+        pin.computeAllTerms(self.model, self.data, q, v)
+        pin.updateFramePlacements(self.model, self.data)
+        pin.centerOfMass(self.model, self.data,
+                         pin.KinematicLevel.ACCELERATION, False)
+        self._q = q
+        self._v = v
+
+    def solve(self, targets: QpTargets) -> QpSolution:
+        """Assemble and solve the QP at the state of :meth:`update_state`.
+
+        Args:
             targets: Task targets of this tick.
 
         Returns:
             The solution, with torques recovered from the dynamics.
 
         Raises:
-            InvalidState: Non-finite q or v.
             QpInfeasible: ProxQP did not solve the problem.
         """
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise InvalidState("Expected finite q and v, got NaN or inf")
+        q, v = self._q, self._v
         cfg = self.config
         model, data = self.model, self.data
         nv, nj, P, npf = self.nv, self.nj, self.P, self.npf
-        pin.computeAllTerms(model, data, q, v)
-        pin.updateFramePlacements(model, data)
-        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION, False)
         H, g, C = self.H, self.g, self.C
         H.fill(0.0)
         g.fill(0.0)
@@ -297,9 +331,8 @@ class TaskSpaceQp:
                 model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
             oMf = data.oMf[fid]
             R = oMf.rotation
-            r = self.corners_in_sole @ R.T  # (npf, 3) world offsets
-            Jc[k * npf:(k + 1) * npf] = J6[None, :3, :] - np.einsum(
-                "nij,jk->nik", _skew_rows(r), J6[3:, :])
+            Jc[k * npf:(k + 1) * npf] = point_jacobians(
+                J6, R, self.corners_in_sole)
             rows = slice(r0 + 6 * k, r0 + 6 * k + 6)
             if targets.stance[side]:
                 anchor = targets.stance_anchor[side]
@@ -430,8 +463,12 @@ class TaskSpaceQp:
                 details=f"stance={targets.stance} swing="
                 f"{targets.swing_side}")
         dv = x[:nv].copy()
-        f = x[nv:].reshape(P, 3).copy()
-        tau = M[6:] @ dv + h[6:] - JcT[6:] @ x[nv:]
+        # forces boxed to zero (swing foot) are zero, not the solver's
+        # 1e-10 residue
+        fx = np.where(self.u_box[nv:] == self.l_box[nv:],
+                      self.l_box[nv:], x[nv:])
+        f = fx.reshape(P, 3)
+        tau = M[6:] @ dv + h[6:] - JcT[6:] @ fx
         sol = QpSolution(tau=tau, dv=dv, forces=f, status=status,
                          iterations=int(res.info.iter),
                          solve_time=solve_time)

@@ -1,0 +1,166 @@
+"""Task-space QP: Jacobians against finite differences, solutions
+against the physics they must satisfy."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wbc.exceptions import InvalidConfig, InvalidState
+from wbc.robot_model import SIDES
+from wbc.task_space_qp import QpConfig, QpTargets, TaskSpaceQp, point_jacobians
+
+
+@pytest.fixture()
+def qp(talos):
+    return TaskSpaceQp(talos)
+
+
+def _state(talos, rng, scale=0.3):
+    q, v = talos.reference_state()
+    q = pin.integrate(talos.model, q, rng.normal(size=talos.nv) * 0.05)
+    return q, rng.normal(size=talos.nv) * scale
+
+
+def _anchors(qp, q):
+    pin.framesForwardKinematics(qp.model, qp.data, q)
+    return {s: qp.data.oMf[qp.robot.sole_frame_ids[s]].copy()
+            for s in SIDES}
+
+
+def test_corner_jacobians_and_drift_against_finite_differences(talos):
+    rng = np.random.default_rng(42)
+    model = talos.model
+    data = model.createData()
+    q, v = _state(talos, rng)
+    a = rng.normal(size=talos.nv)
+    corners = talos.description.sole_corners_in_sole
+    fid = talos.sole_frame_ids["left"]
+
+    def corner_velocities(q, v):
+        d = model.createData()
+        pin.forwardKinematics(model, d, q, v)
+        pin.updateFramePlacements(model, d)
+        M = d.oMf[fid]
+        nu = pin.getFrameVelocity(model, d, fid, pin.LOCAL_WORLD_ALIGNED)
+        r = corners @ M.rotation.T
+        return nu.linear + np.cross(nu.angular, r)
+
+    pin.computeAllTerms(model, data, q, v)
+    pin.updateFramePlacements(model, data)
+    J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    J = point_jacobians(J6, data.oMf[fid].rotation, corners)
+    # velocity: J v equals the corners' velocities
+    np.testing.assert_allclose(np.einsum("nij,j->ni", J, v),
+                               corner_velocities(q, v), atol=1e-10)
+    # acceleration: d/dt (J v) = J a + drift, by finite differences
+    eps = 1e-6
+    fd = (corner_velocities(pin.integrate(model, q, v * eps), v + a * eps)
+          - corner_velocities(q, v)) / eps
+    acc = pin.getFrameClassicalAcceleration(model, data, fid,
+                                            pin.LOCAL_WORLD_ALIGNED)
+    r = corners @ data.oMf[fid].rotation.T
+    om = acc.angular * 0 + pin.getFrameVelocity(
+        model, data, fid, pin.LOCAL_WORLD_ALIGNED).angular
+    drift = acc.linear + np.cross(acc.angular, r) + np.cross(
+        om, np.cross(om, r))
+    np.testing.assert_allclose(np.einsum("nij,j->ni", J, a) + drift, fd,
+                               atol=1e-4)
+
+
+def test_com_jacobian_and_drift_against_finite_differences(talos, qp):
+    rng = np.random.default_rng(1)
+    q, v = _state(talos, rng)
+    a = rng.normal(size=talos.nv)
+    qp.update_state(q, v)
+    Jcom, drift = qp.data.Jcom.copy(), qp.data.acom[0].copy()
+
+    def vcom(q, v):
+        d = talos.model.createData()
+        pin.centerOfMass(talos.model, d, q, v)
+        return d.vcom[0].copy()
+
+    eps = 1e-6
+    fd = (vcom(pin.integrate(talos.model, q, v * eps), v + a * eps)
+          - vcom(q, v)) / eps
+    np.testing.assert_allclose(Jcom @ a + drift, fd, atol=1e-4)
+
+
+def test_standing_solution_satisfies_dynamics_and_contacts(talos, qp):
+    q, v = talos.reference_state()
+    qp.update_state(q, v)
+    t = QpTargets(com_acceleration=np.zeros(3),
+                  stance={"left": True, "right": True},
+                  stance_anchor=_anchors(qp, q), left_load_share=0.5)
+    qp.update_state(q, v)
+    sol = qp.solve(t)
+    assert sol.status == 0
+    m = qp.model
+    d = m.createData()
+    M = pin.crba(m, d, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    h = pin.nonLinearEffects(m, d, q, v)
+    # equation of motion with the contact forces, all rows
+    Jc = []
+    pin.computeJointJacobians(m, d, q)
+    pin.updateFramePlacements(m, d)
+    for s in SIDES:
+        fid = talos.sole_frame_ids[s]
+        J6 = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
+        Jc.append(point_jacobians(J6, d.oMf[fid].rotation,
+                                  talos.description.sole_corners_in_sole))
+    Jc = np.concatenate(Jc).reshape(-1, talos.nv)
+    tau_full = np.r_[np.zeros(6), sol.tau]
+    np.testing.assert_allclose(
+        M @ sol.dv + h, tau_full + Jc.T @ sol.forces.ravel(), atol=1e-4)
+    # weight carried, forces in cones, torques within limits
+    assert sol.forces[:, 2].sum() == pytest.approx(talos.mass * 9.81,
+                                                   rel=1e-3)
+    mu = qp.config.mu / np.sqrt(2)
+    assert np.all(sol.forces[:, 2] >= -1e-6)
+    assert np.all(np.abs(sol.forces[:, :2]) <= mu * sol.forces[:, 2:3]
+                  + 1e-6)
+    assert np.all(np.abs(sol.tau) <= qp.tau_max + 1e-6)
+    # load share task: half the weight on each foot
+    left = sol.forces[:4, 2].sum() / sol.forces[:, 2].sum()
+    assert left == pytest.approx(0.5, abs=0.02)
+
+
+def test_com_acceleration_task_is_achieved(talos, qp):
+    q, v = talos.reference_state()
+    target = np.array([0.3, -0.2, 0.1])
+    t = QpTargets(com_acceleration=target,
+                  stance={"left": True, "right": True},
+                  stance_anchor=_anchors(qp, q))
+    qp.update_state(q, v)
+    sol = qp.solve(t)
+    achieved = qp.data.Jcom @ sol.dv + qp.data.acom[0]
+    np.testing.assert_allclose(achieved, target, atol=5e-3)
+    # Newton: total contact force = m (a_com - g)
+    np.testing.assert_allclose(
+        sol.forces.sum(axis=0),
+        qp.mass * (target + np.array([0, 0, 9.81])), rtol=1e-2, atol=1.0)
+
+
+def test_swing_foot_carries_no_force(talos, qp):
+    q, v = talos.reference_state()
+    anchors = _anchors(qp, q)
+    t = QpTargets(com_acceleration=np.zeros(3),
+                  stance={"left": True, "right": False},
+                  stance_anchor=anchors, swing_side="right",
+                  swing_transform=anchors["right"])
+    qp.update_state(q, v)
+    sol = qp.solve(t)
+    assert np.all(sol.forces[4:] == 0.0)
+    assert sol.forces[:4, 2].sum() == pytest.approx(talos.mass * 9.81,
+                                                    rel=2e-2)
+
+
+def test_bad_inputs(talos, qp):
+    q, v = talos.reference_state()
+    q[0] = np.nan
+    with pytest.raises(InvalidState, match="finite"):
+        qp.update_state(q, v)
+    with pytest.raises(InvalidConfig, match="Unknown QP setting 'w_cmo'"):
+        QpConfig.from_mapping({"w_cmo": 1.0})
+    with pytest.raises(InvalidConfig, match="should be a number"):
+        QpConfig.from_mapping({"w_com": "heavy"})

@@ -1,1 +1,0 @@
-"""Constraints of the task-space QP."""

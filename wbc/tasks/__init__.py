@@ -1,1 +1,0 @@
-"""Tasks of the task-space QP."""

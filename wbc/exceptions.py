@@ -49,3 +49,7 @@ class QpInfeasible(WbcError):
 
 class RobotFell(WbcError):
     """The simulated robot fell: base too low or too tilted."""
+
+
+class SimulationDiverged(WbcError):
+    """The simulated state became non-finite (the plant blew up)."""

@@ -1,0 +1,465 @@
+r"""Simulated robot: Pinocchio 4 forward dynamics with frictional contacts.
+
+:class:`ContactPlant` steps a floating-base robot on flat ground
+``z = ground_height``. Each sole touches the ground through point contacts
+at the corners of its rectangle (optionally also the edge midpoints). The
+contacts are unilateral and frictional (Coulomb cone of coefficient ``mu``)
+and are solved as a nonlinear complementarity problem by Pinocchio's
+``ADMMConstraintSolver`` (``solve_ncp``: De Saxce correction, so sliding
+contacts obey maximal dissipation). One step of length ``dt`` is:
+
+1. free velocity :math:`v_f = v + dt\, M^{-1} (S^T \tau - b(q, v))`;
+2. points whose gap, predicted one step ahead, is below a margin enter the
+   solver; the others carry exactly 0 N;
+3. the solver finds impulses :math:`\lambda` in the friction cones with
+   contact velocities :math:`G \lambda + J v_f + \phi / dt` complementary
+   to them (:math:`G = J M^{-1} J^T` dense, :math:`\phi` the normal gap,
+   scaled by ``penetration_gain`` when negative), so a point may close its
+   gap but not cross the ground;
+4. :math:`v^+ = v_f + M^{-1} J^T \lambda`, :math:`q^+ = q \oplus v^+ dt`
+   (semi-implicit Euler).
+
+Only the soles collide: other bodies go through the ground. Joint position
+and velocity limits are not enforced (a robot that collapses folds through
+its joint stops); torques are saturated at the URDF's ``effortLimit``.
+
+The plant keeps its own Pinocchio model (with the armature added) and data,
+created once; the constraint models, datas, solver and result of each set
+of active points are built on first use and reused.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from .exceptions import InvalidConfig, InvalidState, SimulationDiverged
+from .robot_model import SIDES, RobotModel
+
+#: Total normal force below which :meth:`ContactPlant.measured_zmp` is NaN,
+#: in [N].
+MIN_ZMP_NORMAL_FORCE = 1.0
+
+
+class PlantOutput(NamedTuple):
+    """State and contact measurements after one plant step.
+
+    Attributes:
+        t: Time at the end of the step, in [s].
+        q: Configuration, shape (nq,).
+        v: Velocity (free flyer in the base frame), shape (nv,).
+        contact_points: World positions of the sole contact points where
+            ``contact_forces`` acted (start of the step), in [m]. Shape
+            (P, 3), left foot points first.
+        contact_forces: World-frame forces exerted by the ground on the
+            soles at those points during the step, in [N]. Shape (P, 3).
+        zmp: Measured ZMP (centre of pressure) on the ground, in [m].
+            Shape (2,), NaN when the total normal force is below
+            :data:`MIN_ZMP_NORMAL_FORCE`.
+        in_contact: True where a point carries a positive normal force.
+            Shape (P,).
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    contact_points: np.ndarray
+    contact_forces: np.ndarray
+    zmp: np.ndarray
+    in_contact: np.ndarray
+
+
+class _ActiveSet:
+    """Solver objects for one subset of the contact points, kept alive."""
+
+    def __init__(self, plant: ContactPlant, index: np.ndarray):
+        self.index = index
+        self.rows = (3 * index[:, None] + np.arange(3)).ravel()
+        self.models = pin.StdVec_ConstraintModel()
+        self.datas = pin.StdVec_ConstraintData()
+        for i in index:
+            self.models.append(plant._constraint_models[i])
+        for cm in self.models:
+            self.datas.append(cm.createData())
+        self.solver = pin.ADMMConstraintSolver()
+        self.result = pin.ADMMSolverResult()
+
+
+def _sole_points(corners: np.ndarray, points_per_foot: int) -> np.ndarray:
+    """Contact points of one sole in the sole frame, shape (n, 3)."""
+    if points_per_foot == 4:
+        return corners.copy()
+    mids = 0.5 * (corners + np.roll(corners, -1, axis=0))
+    return np.vstack([corners, mids])
+
+
+class ContactPlant:
+    """Floating-base robot with frictional unilateral sole contacts.
+
+    Args:
+        robot: Loaded robot; its model is copied, never modified.
+        dt: Integration timestep, in [s].
+        mu: Coulomb friction coefficient of the ground (dimensionless).
+        points_per_foot: 4 (sole rectangle corners) or 8 (corners and edge
+            midpoints).
+        ground_height: Height of the flat ground, in [m].
+        armature: Reflected rotor inertia added to each joint's armature, in
+            [kg m^2]: a float or shape (nv - 6,). ``None`` reads
+            ``[actuators] armature`` of the robot description, 0 if absent.
+            The controller's model must use the same value.
+        gravity: Gravity vector in the world frame, in [m/s^2]. Tilting it
+            models a uniform ground slope.
+        contact_margin: A point enters the contact solver when its gap,
+            predicted one step ahead at its current velocity, is below this
+            margin, in [m].
+        penetration_gain: Fraction of a penetration corrected per step
+            (Baumgarte position term, in [0, 1]); positive gaps are always
+            used in full.
+        max_admm_iterations: Iteration budget of the ADMM solver.
+        admm_tolerance: Absolute and relative feasibility and
+            complementarity tolerance of the ADMM solver (impulses in
+            [N.s], velocities in [m/s]).
+
+    Raises:
+        InvalidConfig: Out-of-range option.
+    """
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        *,
+        dt: float = 1e-3,
+        mu: float = 0.8,
+        points_per_foot: int = 4,
+        ground_height: float = 0.0,
+        armature: float | npt.ArrayLike | None = None,
+        gravity: npt.ArrayLike = (0.0, 0.0, -9.81),
+        contact_margin: float = 2e-3,
+        penetration_gain: float = 0.2,
+        max_admm_iterations: int = 100,
+        admm_tolerance: float = 1e-8,
+    ):
+        if not dt > 0:
+            raise InvalidConfig(f"Expected dt > 0 in [s], got {dt}")
+        if not mu >= 0:
+            raise InvalidConfig(f"Expected mu >= 0, got {mu}")
+        if points_per_foot not in (4, 8):
+            raise InvalidConfig(
+                f"Expected points_per_foot 4 or 8, got {points_per_foot}")
+        if not 0 <= penetration_gain <= 1:
+            raise InvalidConfig(
+                f"Expected penetration_gain in [0, 1], got "
+                f"{penetration_gain}")
+        if not contact_margin >= 0:
+            raise InvalidConfig(
+                f"Expected contact_margin >= 0 in [m], got {contact_margin}")
+        if not max_admm_iterations >= 1:
+            raise InvalidConfig(
+                f"Expected max_admm_iterations >= 1, got "
+                f"{max_admm_iterations}")
+        self.robot = robot
+        self.dt = float(dt)
+        self.mu = float(mu)
+        self.ground_height = float(ground_height)
+        self.contact_margin = float(contact_margin)
+        self.penetration_gain = float(penetration_gain)
+
+        model = pin.Model(robot.model)
+        nj = model.nv - 6
+        if armature is None:
+            armature = robot.description.raw.get("actuators", {}).get(
+                "armature", 0.0)
+        arm = np.asarray(armature, dtype=float)
+        if arm.ndim == 0:
+            arm = np.full(nj, float(arm))
+        if arm.shape != (nj,) or not np.all(np.isfinite(arm)) or np.any(
+                arm < 0):
+            raise InvalidConfig(
+                f"Expected armature a float or shape ({nj},) of finite "
+                f"values >= 0 in [kg m^2], got {np.shape(armature)} "
+                f"{armature!r}")
+        model.armature = np.concatenate(
+            [model.armature[:6], model.armature[6:] + arm])
+        grav = np.asarray(gravity, dtype=float)
+        if grav.shape != (3,) or not np.all(np.isfinite(grav)):
+            raise InvalidConfig(
+                f"Expected gravity of shape (3,) finite in [m/s^2], got "
+                f"{grav.shape}")
+        model.gravity = pin.Motion(grav, np.zeros(3))
+        self._model = model
+        self._data = model.createData()
+        self.armature = arm
+        self._tau_max = np.asarray(model.effortLimit[6:], dtype=float).copy()
+        self._upper = np.triu(np.ones((model.nv, model.nv), dtype=bool))
+
+        # Contact points: left foot then right foot, in their joint frames.
+        corners = robot.description.sole_corners_in_sole
+        in_sole = _sole_points(corners, points_per_foot)
+        self.points_per_foot = points_per_foot
+        self._joint_ids: list[int] = []
+        self._points_in_joint: list[np.ndarray] = []
+        self._point_maps: list[np.ndarray] = []
+        self._constraint_models = []
+        ground = pin.SE3(np.eye(3), np.array([0.0, 0.0, ground_height]))
+        for side in SIDES:
+            frame = model.frames[robot.sole_frame_ids[side]]
+            self._joint_ids.append(frame.parentJoint)
+            pts = in_sole @ frame.placement.rotation.T + \
+                frame.placement.translation
+            self._points_in_joint.append(pts)
+            maps = np.zeros((points_per_foot, 3, 6))
+            for i, p in enumerate(pts):
+                maps[i, :, :3] = np.eye(3)
+                maps[i, :, 3:] = -pin.skew(p)
+            self._point_maps.append(maps.reshape(-1, 6))
+            for p in pts:
+                cm = pin.PointContactConstraintModel(
+                    model, 0, ground, frame.parentJoint,
+                    pin.SE3(np.eye(3), p))
+                cm.setFriction(self.mu)
+                self._constraint_models.append(pin.ConstraintModel(cm))
+        self.n_points = 2 * points_per_foot
+
+        s = pin.ADMMSolverSettings()
+        s.max_iterations = int(max_admm_iterations)
+        s.absolute_feasibility_tol = admm_tolerance
+        s.relative_feasibility_tol = admm_tolerance
+        s.absolute_complementarity_tol = admm_tolerance
+        s.relative_complementarity_tol = admm_tolerance
+        s.admm_update_rule = pin.ADMMUpdateRule.SPECTRAL
+        s.solve_ncp = True
+        self._settings = s
+        self._active_sets: dict[bytes, _ActiveSet] = {}
+
+        self.admm_iterations = 0
+        self.admm_converged = True
+        self.unconverged_steps = 0
+        q, v = robot.reference_state()
+        self.reset(q, v)
+
+    # ------------------------------------------------------------------
+    @property
+    def model(self) -> pin.Model:
+        """The plant's own Pinocchio model (armature and gravity set)."""
+        return self._model
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration, shape (nq,) (a copy)."""
+        return self._q.copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """Velocity, free flyer in the base frame, shape (nv,) (a copy)."""
+        return self._v.copy()
+
+    @property
+    def t(self) -> float:
+        """Simulated time since the last reset, in [s]."""
+        return self._step_count * self.dt
+
+    @property
+    def tau_max(self) -> np.ndarray:
+        """Joint torque limits, in [N.m]. Shape (nv - 6,)."""
+        return self._tau_max.copy()
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """Saturated joint torques of the last step, in [N.m]. (nv - 6,)."""
+        return self._tau_applied.copy()
+
+    @property
+    def contact_points(self) -> np.ndarray:
+        """World positions where the last contact forces acted, in [m].
+
+        Shape (P, 3) with ``P = 2 * points_per_foot``, left foot first;
+        after :meth:`reset`, the points at the reset configuration.
+        """
+        return self._points_applied.copy()
+
+    @property
+    def contact_forces(self) -> np.ndarray:
+        """World-frame ground forces of the last step, in [N]. (P, 3).
+
+        Exactly zero at points that were not in the contact solver.
+        """
+        return self._forces.copy()
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        """Points with a positive normal force in the last step. (P,)."""
+        return self._forces[:, 2] > 0.0
+
+    def measured_zmp(self) -> np.ndarray:
+        r"""Centre of pressure of the last step's contact forces, in [m].
+
+        :math:`\sum_i f_{z,i} p_{xy,i} / \sum_i f_{z,i}` over the contact
+        points. Only the normal forces enter (the points lie on the flat
+        ground).
+
+        Returns:
+            Shape (2,); NaN when the total normal force is below
+            :data:`MIN_ZMP_NORMAL_FORCE` (1 N).
+        """
+        fz = self._forces[:, 2]
+        total = fz.sum()
+        if not total >= MIN_ZMP_NORMAL_FORCE:
+            return np.full(2, np.nan)
+        return fz @ self._points_applied[:, :2] / total
+
+    # ------------------------------------------------------------------
+    def _check(self, name: str, x: npt.ArrayLike, n: int) -> np.ndarray:
+        try:
+            arr = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidState(
+                f"Expected {name} of shape ({n},) with finite values, got "
+                f"{type(x).__name__}") from None
+        if arr.shape != (n,):
+            raise InvalidState(
+                f"Expected {name} of shape ({n},), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise InvalidState(
+                f"Expected {name} of shape ({n},) with finite values, got "
+                f"non-finite entries at {np.flatnonzero(~np.isfinite(arr))}")
+        return arr
+
+    def _update_kinematics(self, q: np.ndarray) -> None:
+        """Contact points and their Jacobian at ``q``.
+
+        Sets ``_points`` (P, 3), world positions in [m], and ``_jac``
+        (3 P, nv), the Jacobian of their world velocities.
+        """
+        model, data = self._model, self._data
+        pin.computeJointJacobians(model, data, q)
+        n = self.points_per_foot
+        for k, jid in enumerate(self._joint_ids):
+            oMi = data.oMi[jid]
+            rot = oMi.rotation
+            self._points[k * n:(k + 1) * n] = \
+                self._points_in_joint[k] @ rot.T + oMi.translation
+            # point velocity in the joint frame: v + w x p = [I, -[p]x] V,
+            # then rotated to the world frame
+            jac_local = pin.getJointJacobian(model, data, jid, pin.LOCAL)
+            self._jac3[k * n:(k + 1) * n] = np.matmul(
+                rot, (self._point_maps[k] @ jac_local).reshape(
+                    n, 3, model.nv))
+
+    def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
+        """Set the state, zero the time and forget the contact forces.
+
+        Args:
+            q: Configuration, shape (nq,); the base quaternion is
+                normalised.
+            v: Velocity, shape (nv,).
+
+        Raises:
+            InvalidState: Wrong shape or non-finite values.
+        """
+        q = self._check("q", q, self._model.nq).copy()
+        v = self._check("v", v, self._model.nv).copy()
+        quat_norm = np.linalg.norm(q[3:7])
+        if not quat_norm > 1e-9:
+            raise InvalidState(
+                f"Expected a unit base quaternion q[3:7], got {q[3:7]}")
+        q[3:7] /= quat_norm
+        self._q, self._v = q, v
+        self._step_count = 0
+        self._tau_applied = np.zeros(self._model.nv - 6)
+        self._forces = np.zeros((self.n_points, 3))
+        self._impulses = np.zeros((self.n_points, 3))
+        self._points = np.zeros((self.n_points, 3))
+        self._jac = np.zeros((3 * self.n_points, self._model.nv))
+        self._jac3 = self._jac.reshape(self.n_points, 3, self._model.nv)
+        self._update_kinematics(q)
+        self._points_applied = self._points.copy()
+
+    def _active_set(self, mask: np.ndarray) -> _ActiveSet:
+        key = mask.tobytes()
+        entry = self._active_sets.get(key)
+        if entry is None:
+            entry = _ActiveSet(self, np.flatnonzero(mask))
+            self._active_sets[key] = entry
+        return entry
+
+    def step(self, tau: npt.ArrayLike) -> PlantOutput:
+        """Advance the simulation by one timestep ``dt``.
+
+        Args:
+            tau: Joint torques, in [N.m]. Shape (nv - 6,); saturated at the
+                URDF effort limits.
+
+        Returns:
+            State and contact measurements after the step.
+
+        Raises:
+            InvalidState: Wrong shape or non-finite torques.
+            SimulationDiverged: The new state would be non-finite; the
+                plant keeps the state of the start of the step.
+        """
+        model, data, dt = self._model, self._data, self.dt
+        tau = self._check("tau", tau, model.nv - 6)
+        tau = np.minimum(np.maximum(tau, -self._tau_max), self._tau_max)
+        q, v = self._q, self._v
+        # The kinematics of q were computed by reset() or the last step.
+        points, jac = self._points, self._jac
+        minv = pin.computeMinverse(model, data, q)
+        minv = np.where(self._upper, minv, minv.T)  # upper part is filled
+        bias = pin.nonLinearEffects(model, data, q, v)
+        force = -bias
+        force[6:] += tau
+        v_free = v + dt * (minv @ force)
+
+        gap = points[:, 2] - self.ground_height
+        vz = jac[2::3] @ v
+        mask = gap + dt * np.minimum(vz, 0.0) < self.contact_margin
+        forces = np.zeros((self.n_points, 3))
+        impulses = np.zeros((self.n_points, 3))
+        v_next = v_free
+        if mask.any():
+            act = self._active_set(mask)
+            jac_a = jac[act.rows]
+            minv_jt = minv @ jac_a.T
+            delassus = pin.DelassusOperatorDense(jac_a @ minv_jt)
+            drift = jac_a @ v_free
+            g = gap[act.index]
+            drift[2::3] += np.where(
+                g > 0.0, g, self.penetration_gain * g) / dt
+            act.result.setConstraintImpulseGuess(
+                self._impulses[act.index].ravel())
+            converged = act.solver.solve(
+                delassus, drift, act.models, act.datas, self._settings,
+                act.result)
+            lam = np.array(act.result.retrieveConstraintImpulses())
+            self.admm_iterations = act.result.iterations
+            self.admm_converged = bool(converged)
+            if not converged:
+                self.unconverged_steps += 1
+            impulses[act.index] = lam.reshape(-1, 3)
+            forces[act.index] = impulses[act.index] / dt
+            v_next = v_free + minv_jt @ lam
+        else:
+            self.admm_iterations = 0
+            self.admm_converged = True
+        q_next = pin.integrate(model, q, v_next * dt)
+        if not (np.all(np.isfinite(q_next)) and np.all(np.isfinite(v_next))):
+            raise SimulationDiverged(
+                f"Plant state became non-finite at t = {self.t + dt:.4f} s "
+                f"(max |v| before the step {np.max(np.abs(v)):.3g}); the "
+                f"state is kept at t = {self.t:.4f} s")
+        self._points_applied = points.copy()
+        self._v = v_next
+        self._q = q_next
+        self._update_kinematics(self._q)
+        self._impulses = impulses
+        self._forces = forces
+        self._tau_applied = tau
+        self._step_count += 1
+        return PlantOutput(
+            t=self.t, q=self._q.copy(), v=self._v.copy(),
+            contact_points=self._points_applied.copy(),
+            contact_forces=forces.copy(),
+            zmp=self.measured_zmp(), in_contact=forces[:, 2] > 0.0)

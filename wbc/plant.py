@@ -123,6 +123,15 @@ class ContactPlant:
             complementarity tolerance of the ADMM solver (impulses in
             [N.s], velocities in [m/s]).
 
+    Attributes:
+        admm_iterations: ADMM iterations of the last step (0 without
+            contact).
+        admm_converged: Whether the last step's ADMM solve met its
+            tolerances (otherwise its last iterate, inside the cones, is
+            used).
+        unconverged_steps: Steps since the last reset whose ADMM solve did
+            not converge.
+
     Raises:
         InvalidConfig: Out-of-range option.
     """
@@ -230,13 +239,13 @@ class ContactPlant:
         s.absolute_complementarity_tol = admm_tolerance
         s.relative_complementarity_tol = admm_tolerance
         s.admm_update_rule = pin.ADMMUpdateRule.SPECTRAL
+        # Lanczos estimate of G's spectrum for the initial rho: a few
+        # vectors suffice (the default, the full problem size, costs about
+        # 100 us on 8 points per foot for the same iterations)
+        s.lanczos_size = 8
         s.solve_ncp = True
         self._settings = s
         self._active_sets: dict[bytes, _ActiveSet] = {}
-
-        self.admm_iterations = 0
-        self.admm_converged = True
-        self.unconverged_steps = 0
         q, v = robot.reference_state()
         self.reset(q, v)
 
@@ -349,7 +358,7 @@ class ContactPlant:
                     n, 3, model.nv))
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
-        """Set the state, zero the time and forget the contact forces.
+        """Set the state, zero the time, forget contact forces and stats.
 
         Args:
             q: Configuration, shape (nq,); the base quaternion is
@@ -368,6 +377,9 @@ class ContactPlant:
         q[3:7] /= quat_norm
         self._q, self._v = q, v
         self._step_count = 0
+        self.admm_iterations = 0
+        self.admm_converged = True
+        self.unconverged_steps = 0
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
         self._impulses = np.zeros((self.n_points, 3))

@@ -66,7 +66,7 @@ class ControllerConfig:
     early_touchdown_phase: float = 0.8
     max_touchdown_delay: float = 0.15
     descent_speed: float = 0.1
-    armature: float = 0.1
+    armature: float = 0.0
     max_qp_failures: int = 20
     qp: QpConfig = field(default_factory=QpConfig)
 
@@ -82,13 +82,16 @@ class ControllerConfig:
         Raises:
             InvalidConfig: Unknown key.
         """
-        cfg = cls()
-        for table in (robot.description.controller, overrides or {}):
-            cfg = cfg.updated(table)
-        if "step_height" not in (robot.description.controller or {}) and \
-                "step_height" in robot.description.walking:
-            cfg = replace(cfg,
-                          step_height=robot.description.walking["step_height"])
+        cfg = cls().updated(robot.description.controller)
+        desc = robot.description
+        if "step_height" not in desc.controller and \
+                "step_height" in desc.walking:
+            cfg = replace(cfg, step_height=desc.walking["step_height"])
+        if "armature" not in desc.controller and "armature" in desc.raw.get(
+                "actuators", {}):
+            cfg = replace(cfg, armature=float(
+                desc.raw["actuators"]["armature"]))
+        return cfg.updated(overrides or {})
         return cfg
 
     def updated(self, table: Mapping[str, Any]) -> "ControllerConfig":

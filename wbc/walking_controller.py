@@ -92,7 +92,6 @@ class ControllerConfig:
             cfg = replace(cfg, armature=float(
                 desc.raw["actuators"]["armature"]))
         return cfg.updated(overrides or {})
-        return cfg
 
     def updated(self, table: Mapping[str, Any]) -> "ControllerConfig":
         """Copy with the values of ``table`` (``qp`` merged key by key)."""

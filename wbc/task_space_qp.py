@@ -262,6 +262,20 @@ class TaskSpaceQp:
         self.up[r0:] = 0.0
 
     # ------------------------------------------------------------------
+    def problem(self) -> dict[str, np.ndarray]:
+        """Copy of the last assembled QP (for recording and comparison).
+
+        Returns:
+            ``H, g, A, b, C, l, u, l_box, u_box`` of
+            :math:`\min \tfrac12 x^T H x + g^T x` s.t. :math:`A x = b`,
+            :math:`l \le C x \le u`, :math:`l_{box} \le x \le u_{box}`
+            (``BIG`` = 1e20 stands for infinity).
+        """
+        return {"H": self.H.copy(), "g": self.g.copy(), "A": self.A.copy(),
+                "b": self.b.copy(), "C": self.C.copy(), "l": self.lo.copy(),
+                "u": self.up.copy(), "l_box": self.l_box.copy(),
+                "u_box": self.u_box.copy()}
+
     def update_state(self, q: np.ndarray, v: np.ndarray) -> None:
         """Run the tick's single Pinocchio pass on the measured state.
 

@@ -1,0 +1,577 @@
+"""Footstep plans: footholds, alternating steps and their contact timeline.
+
+A :class:`FootstepPlan` starts with both feet on the ground at rest
+(initial double support), then for each :class:`Footstep` a single-support
+phase (the named foot swings to its target) followed by a double-support
+phase; the last step's double support lasts ``final_double_support``.
+
+Footholds are poses of the SOLE FRAMES on flat ground. The sole contact
+rectangle ``sole_x`` x ``sole_y`` is given in the sole frame; its centre is
+in general not the sole-frame origin.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from .exceptions import InvalidFootstepPlan
+
+SIDES = ("left", "right")
+OTHER_SIDE = {"left": "right", "right": "left"}
+
+
+@dataclass(frozen=True)
+class Foothold:
+    """Pose of a sole frame on flat ground.
+
+    Attributes:
+        x: Sole-frame origin abscissa in the world frame, in [m].
+        y: Sole-frame origin ordinate in the world frame, in [m].
+        yaw: Sole-frame heading about the world z axis, in [rad].
+    """
+
+    x: float
+    y: float
+    yaw: float = 0.0
+
+    @property
+    def xy(self) -> np.ndarray:
+        """Sole-frame origin in the world frame, in [m]. Shape (2,)."""
+        return np.array([self.x, self.y])
+
+    def rotation2(self) -> np.ndarray:
+        """Planar rotation from the sole frame to the world. Shape (2, 2)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([[c, -s], [s, c]])
+
+    def point_to_world(self, p_xy_in_sole: npt.ArrayLike) -> np.ndarray:
+        """Express points given in the sole frame in the world frame.
+
+        Args:
+            p_xy_in_sole: Point(s) in the sole frame, in [m]. Shape (2,)
+                or (N, 2).
+
+        Returns:
+            The same point(s) in the world frame, in [m], same shape.
+        """
+        p = np.asarray(p_xy_in_sole, dtype=float)
+        return p @ self.rotation2().T + self.xy
+
+    def point_to_sole(self, p_xy_in_world: npt.ArrayLike) -> np.ndarray:
+        """Express points given in the world frame in the sole frame.
+
+        Args:
+            p_xy_in_world: Point(s) in the world frame, in [m]. Shape (2,)
+                or (N, 2).
+
+        Returns:
+            The same point(s) in the sole frame, in [m], same shape.
+        """
+        p = np.asarray(p_xy_in_world, dtype=float)
+        return (p - self.xy) @ self.rotation2()
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-able dictionary ``{"x", "y", "yaw"}``."""
+        return {"x": float(self.x), "y": float(self.y),
+                "yaw": float(self.yaw)}
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "Foothold":
+        """Inverse of :meth:`to_dict`.
+
+        Raises:
+            InvalidFootstepPlan: Missing key.
+        """
+        try:
+            return Foothold(float(d["x"]), float(d["y"]),
+                            float(d.get("yaw", 0.0)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise InvalidFootstepPlan(
+                f"Expected a foothold {{'x', 'y', 'yaw'}} of numbers, got "
+                f"{d!r} ({exc})") from None
+
+
+@dataclass(frozen=True)
+class Footstep:
+    """One step: which foot moves and where it lands.
+
+    Attributes:
+        side: The foot that moves, ``"left"`` or ``"right"``.
+        target: Where its sole frame lands.
+    """
+
+    side: str
+    target: Foothold
+
+
+@dataclass(frozen=True)
+class ContactPhase:
+    """One contact phase of a plan.
+
+    Attributes:
+        t_start: Phase start time, in [s].
+        t_end: Phase end time, in [s].
+        kind: ``"double"`` or ``"single"`` support.
+        support: Sides in contact, e.g. ``("left", "right")``.
+        swing_side: The swinging foot, ``None`` in double support.
+        swing_from: Swing-foot lift-off foothold (single support only).
+        swing_to: Swing-foot landing foothold (single support only).
+        footholds: Side -> foothold of the feet on the ground (in single
+            support only the stance foot).
+        step_index: Index of the step this phase belongs to (its swing or
+            the double support after it), ``None`` in the initial double
+            support.
+    """
+
+    t_start: float
+    t_end: float
+    kind: str
+    support: tuple[str, ...]
+    swing_side: str | None
+    swing_from: Foothold | None
+    swing_to: Foothold | None
+    footholds: dict[str, Foothold]
+    step_index: int | None = None
+
+    @property
+    def duration(self) -> float:
+        """Phase duration, in [s]."""
+        return self.t_end - self.t_start
+
+
+class LandedFoothold(NamedTuple):
+    """A foothold with the time its foot lands on it (for footprints).
+
+    Attributes:
+        side: ``"left"`` or ``"right"``.
+        foothold: Sole-frame pose.
+        t_land: Landing time, in [s] (0 for the initial footholds).
+        step_index: Index of the step, ``None`` for initial footholds.
+    """
+
+    side: str
+    foothold: Foothold
+    t_land: float
+    step_index: int | None
+
+
+def rectangle_corners(foothold: Foothold, sole_x: tuple[float, float],
+                      sole_y: tuple[float, float]) -> np.ndarray:
+    """Sole-rectangle corners in the world frame, counter-clockwise.
+
+    Args:
+        foothold: Sole-frame pose.
+        sole_x: Rectangle's x range in the sole frame, in [m].
+        sole_y: Rectangle's y range in the sole frame, in [m].
+
+    Returns:
+        Corners in [m], shape (4, 2).
+    """
+    (x0, x1), (y0, y1) = sole_x, sole_y
+    return foothold.point_to_world(
+        np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
+
+
+def convex_hull(points: npt.ArrayLike) -> np.ndarray:
+    """Convex hull of planar points (Andrew's monotone chain).
+
+    Args:
+        points: Points, shape (N, 2).
+
+    Returns:
+        Hull vertices, counter-clockwise, without repetition. Shape (M, 2).
+    """
+    pts = sorted(map(tuple, np.asarray(points, dtype=float)))
+    if len(pts) <= 2:
+        return np.array(pts)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    return np.array(lower[:-1] + upper[:-1])
+
+
+def rectangles_penetration(a: np.ndarray, b: np.ndarray) -> float:
+    """Separating-axis test of two convex quadrilaterals.
+
+    Args:
+        a: Corners of the first rectangle, counter-clockwise, shape (4, 2).
+        b: Corners of the second rectangle, counter-clockwise, shape (4, 2).
+
+    Returns:
+        The smallest overlap of the projections over the edge normals of
+        both, in [m]: positive when the rectangles intersect (penetration
+        depth), zero or negative when a separating axis exists.
+    """
+    depth = math.inf
+    for poly in (a, b):
+        edges = np.roll(poly, -1, axis=0) - poly
+        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+        pa, pb = a @ normals.T, b @ normals.T
+        overlap = np.minimum(pa.max(0), pb.max(0)) - np.maximum(
+            pa.min(0), pb.min(0))
+        depth = min(depth, float(overlap.min()))
+    return depth
+
+
+def point_in_polygon(p: npt.ArrayLike, polygon: np.ndarray,
+                     tol: float = 0.0) -> bool:
+    """Whether a point is inside a convex counter-clockwise polygon.
+
+    Args:
+        p: Point, shape (2,).
+        polygon: Vertices, counter-clockwise, shape (M, 2).
+        tol: Accepted distance outside the edges, in [m].
+
+    Returns:
+        True if the point is inside (or within ``tol`` of) the polygon.
+    """
+    p = np.asarray(p, dtype=float)
+    e = np.roll(polygon, -1, axis=0) - polygon
+    r = p - polygon
+    cross = e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0]
+    return bool(np.all(cross >= -tol * np.linalg.norm(e, axis=1)))
+
+
+def _check_duration(name: str, value: float) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise InvalidFootstepPlan(
+            f"Expected {name} > 0 s, got {value!r}") from None
+    if not (math.isfinite(v) and v > 0.0):
+        raise InvalidFootstepPlan(
+            f"Expected {name} > 0 s and finite (phase times must "
+            f"increase), got {v}")
+    return v
+
+
+def _check_range(name: str, value: Sequence[float]) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise InvalidFootstepPlan(
+            f"Expected {name} = (min, max) in [m], got {value!r}") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+        raise InvalidFootstepPlan(
+            f"Expected {name} = (min, max) with finite min < max, got "
+            f"({lo}, {hi})")
+    return lo, hi
+
+
+def _check_foothold(where: str, f: Any) -> Foothold:
+    if not isinstance(f, Foothold):
+        raise InvalidFootstepPlan(
+            f"{where}: expected a Foothold, got {type(f).__name__}")
+    if not all(math.isfinite(v) for v in (f.x, f.y, f.yaw)):
+        raise InvalidFootstepPlan(
+            f"{where}: expected finite x, y, yaw, got {f}")
+    return f
+
+
+class FootstepPlan:
+    """Timed sequence of alternating footsteps on flat ground.
+
+    Args:
+        left: Initial left sole-frame pose.
+        right: Initial right sole-frame pose.
+        steps: Footsteps in order; sides must alternate.
+        single_support: Duration of each swing, in [s].
+        double_support: Duration of the double support after each step
+            but the last, in [s].
+        initial_double_support: Duration of the initial double support,
+            at rest, in [s].
+        final_double_support: Duration of the double support after the
+            last step, in [s].
+        sole_x: Sole rectangle's x range in the sole frame, in [m].
+        sole_y: Sole rectangle's y range in the sole frame, in [m].
+        max_step_length: Reach: largest distance between the stance and
+            target sole-rectangle centres of a step, in [m]. The swing
+            displacement (lift-off to landing) may reach twice this.
+        min_foot_separation: Smallest lateral distance between the sole
+            centres, each measured in the other sole's frame, in [m].
+
+    Raises:
+        InvalidFootstepPlan: Non-positive or NaN durations, unknown side,
+            two consecutive steps by the same foot, soles overlapping or
+            crossing (left sole not on the left of the right sole), feet
+            closer than ``min_foot_separation``, step beyond reach.
+    """
+
+    def __init__(
+        self,
+        left: Foothold,
+        right: Foothold,
+        steps: Sequence[Footstep],
+        *,
+        single_support: float,
+        double_support: float,
+        initial_double_support: float,
+        final_double_support: float,
+        sole_x: tuple[float, float],
+        sole_y: tuple[float, float],
+        max_step_length: float = 0.4,
+        min_foot_separation: float = 0.0,
+    ):
+        self.single_support = _check_duration(
+            "single_support", single_support)
+        self.double_support = _check_duration(
+            "double_support", double_support)
+        self.initial_double_support = _check_duration(
+            "initial_double_support", initial_double_support)
+        self.final_double_support = _check_duration(
+            "final_double_support", final_double_support)
+        self.sole_x = _check_range("sole_x", sole_x)
+        self.sole_y = _check_range("sole_y", sole_y)
+        self.max_step_length = float(max_step_length)
+        if not (math.isfinite(self.max_step_length)
+                and self.max_step_length > 0):
+            raise InvalidFootstepPlan(
+                f"Expected max_step_length > 0 m, got {max_step_length}")
+        self.min_foot_separation = float(min_foot_separation)
+        if not (math.isfinite(self.min_foot_separation)
+                and self.min_foot_separation >= 0):
+            raise InvalidFootstepPlan(
+                f"Expected min_foot_separation >= 0 m, got "
+                f"{min_foot_separation}")
+        self.left = _check_foothold("initial left foothold", left)
+        self.right = _check_foothold("initial right foothold", right)
+        self.steps = tuple(steps)
+        self._validate_steps()
+        self.phases: list[ContactPhase] = self._build_phases()
+        self._starts = [ph.t_start for ph in self.phases]
+        self._polygons: dict[int, np.ndarray] = {}
+
+    # ------------------------------------------------------------------
+    # validation
+    def _validate_steps(self) -> None:
+        feet = {"left": self.left, "right": self.right}
+        self._check_pair(feet, "initial footholds")
+        previous = None
+        for i, step in enumerate(self.steps):
+            if not isinstance(step, Footstep):
+                raise InvalidFootstepPlan(
+                    f"Step {i}: expected a Footstep, got "
+                    f"{type(step).__name__}")
+            if step.side not in SIDES:
+                raise InvalidFootstepPlan(
+                    f"Step {i}: expected side in {SIDES}, got "
+                    f"{step.side!r}")
+            if step.side == previous:
+                raise InvalidFootstepPlan(
+                    f"Steps {i - 1} and {i} both move the {step.side} "
+                    f"foot: expected alternating sides")
+            previous = step.side
+            target = _check_foothold(f"Step {i} target", step.target)
+            stance = feet[OTHER_SIDE[step.side]]
+            reach = float(np.linalg.norm(
+                self.sole_center(target) - self.sole_center(stance)))
+            if reach > self.max_step_length:
+                raise InvalidFootstepPlan(
+                    f"Step {i} ({step.side}): stance-to-target distance "
+                    f"{reach:.3f} m beyond reach: expected <= "
+                    f"{self.max_step_length} m")
+            swing = float(np.linalg.norm(
+                self.sole_center(target)
+                - self.sole_center(feet[step.side])))
+            if swing > 2.0 * self.max_step_length:
+                raise InvalidFootstepPlan(
+                    f"Step {i} ({step.side}): swing displacement "
+                    f"{swing:.3f} m too long: expected <= "
+                    f"{2.0 * self.max_step_length} m (2 max_step_length)")
+            feet = dict(feet)
+            feet[step.side] = target
+            self._check_pair(feet, f"Step {i} ({step.side})")
+
+    def _check_pair(self, feet: dict[str, Foothold], where: str) -> None:
+        left, right = feet["left"], feet["right"]
+        a = rectangle_corners(left, self.sole_x, self.sole_y)
+        b = rectangle_corners(right, self.sole_x, self.sole_y)
+        depth = rectangles_penetration(a, b)
+        if depth > 0.0:
+            raise InvalidFootstepPlan(
+                f"{where}: the soles overlap by {depth:.4f} m: expected "
+                f"disjoint sole rectangles (left {left}, right {right})")
+        y_left_in_right = float(
+            right.point_to_sole(self.sole_center(left))[1]
+            - sum(self.sole_y) / 2)
+        y_right_in_left = float(
+            left.point_to_sole(self.sole_center(right))[1]
+            - sum(self.sole_y) / 2)
+        if y_left_in_right <= 0.0 or y_right_in_left >= 0.0:
+            raise InvalidFootstepPlan(
+                f"{where}: the feet cross: expected the left sole on the "
+                f"left of the right sole, got the left sole centre at "
+                f"y = {y_left_in_right:.3f} m in the right sole frame and "
+                f"the right sole centre at y = {y_right_in_left:.3f} m in "
+                f"the left sole frame")
+        separation = min(y_left_in_right, -y_right_in_left)
+        if separation < self.min_foot_separation:
+            raise InvalidFootstepPlan(
+                f"{where}: feet too close: expected a lateral distance "
+                f"between sole centres >= {self.min_foot_separation} m, "
+                f"got {separation:.4f} m")
+
+    # ------------------------------------------------------------------
+    # timeline
+    def _build_phases(self) -> list[ContactPhase]:
+        both = ("left", "right")
+        feet = {"left": self.left, "right": self.right}
+        t = 0.0
+        phases = [ContactPhase(
+            0.0, self.initial_double_support, "double", both, None, None,
+            None, dict(feet), None)]
+        t = self.initial_double_support
+        n = len(self.steps)
+        for i, step in enumerate(self.steps):
+            stance = OTHER_SIDE[step.side]
+            phases.append(ContactPhase(
+                t, t + self.single_support, "single", (stance,), step.side,
+                feet[step.side], step.target, {stance: feet[stance]}, i))
+            t += self.single_support
+            feet = dict(feet)
+            feet[step.side] = step.target
+            ds = (self.final_double_support if i == n - 1
+                  else self.double_support)
+            phases.append(ContactPhase(
+                t, t + ds, "double", both, None, None, None, dict(feet), i))
+            t += ds
+        if n == 0:
+            phases.append(ContactPhase(
+                t, t + self.final_double_support, "double", both, None,
+                None, None, dict(feet), None))
+        return phases
+
+    @property
+    def duration(self) -> float:
+        """Total duration of the plan, in [s]."""
+        return self.phases[-1].t_end
+
+    @property
+    def final_footholds(self) -> dict[str, Foothold]:
+        """Side -> foothold at the end of the plan."""
+        return dict(self.phases[-1].footholds)
+
+    def phase_index_at(self, t: float) -> int:
+        """Index of the phase containing ``t`` (clamped to the plan).
+
+        Phases are closed on the left: at a boundary the later phase is
+        returned.
+        """
+        i = bisect.bisect_right(self._starts, t) - 1
+        return min(max(i, 0), len(self.phases) - 1)
+
+    def phase_at(self, t: float) -> ContactPhase:
+        """Phase containing time ``t``, in [s] (clamped to the plan)."""
+        return self.phases[self.phase_index_at(t)]
+
+    def footholds_sequence(self) -> list[LandedFoothold]:
+        """Every foothold in landing order (initial ones at t = 0)."""
+        out = [LandedFoothold("left", self.left, 0.0, None),
+               LandedFoothold("right", self.right, 0.0, None)]
+        for ph in self.phases:
+            if ph.kind == "single":
+                assert ph.swing_side is not None and ph.swing_to is not None
+                out.append(LandedFoothold(
+                    ph.swing_side, ph.swing_to, ph.t_end, ph.step_index))
+        return out
+
+    def sole_center(self, foothold: Foothold) -> np.ndarray:
+        """Centre of a foothold's sole rectangle in the world [m]. (2,)."""
+        return foothold.point_to_world(
+            np.array([sum(self.sole_x) / 2, sum(self.sole_y) / 2]))
+
+    def sole_corners(self, foothold: Foothold) -> np.ndarray:
+        """Sole-rectangle corners in the world, ccw, in [m]. Shape (4, 2)."""
+        return rectangle_corners(foothold, self.sole_x, self.sole_y)
+
+    def support_polygon_at(self, t: float) -> np.ndarray:
+        """Convex hull of the soles in contact at time ``t``.
+
+        Args:
+            t: Time, in [s] (clamped to the plan).
+
+        Returns:
+            Vertices, counter-clockwise, in [m]. Shape (M, 2).
+        """
+        i = self.phase_index_at(t)
+        poly = self._polygons.get(i)
+        if poly is None:
+            ph = self.phases[i]
+            pts = np.concatenate(
+                [self.sole_corners(f) for f in ph.footholds.values()])
+            poly = convex_hull(pts)
+            self._polygons[i] = poly
+        return poly
+
+    # ------------------------------------------------------------------
+    # serialisation
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able dictionary; :meth:`from_dict` rebuilds the plan."""
+        return {
+            "left": self.left.to_dict(),
+            "right": self.right.to_dict(),
+            "steps": [{"side": s.side, "target": s.target.to_dict()}
+                      for s in self.steps],
+            "single_support": self.single_support,
+            "double_support": self.double_support,
+            "initial_double_support": self.initial_double_support,
+            "final_double_support": self.final_double_support,
+            "sole_x": list(self.sole_x),
+            "sole_y": list(self.sole_y),
+            "max_step_length": self.max_step_length,
+            "min_foot_separation": self.min_foot_separation,
+        }
+
+    @staticmethod
+    def from_dict(d: dict[str, Any]) -> "FootstepPlan":
+        """Rebuild (and validate) a plan from :meth:`to_dict` output.
+
+        Raises:
+            InvalidFootstepPlan: Missing keys or an invalid plan.
+        """
+        keys = ("left", "right", "steps", "single_support",
+                "double_support", "initial_double_support",
+                "final_double_support", "sole_x", "sole_y")
+        missing = [k for k in keys if k not in d]
+        if missing:
+            raise InvalidFootstepPlan(
+                f"Expected keys {list(keys)}, missing {missing}")
+        try:
+            steps = [Footstep(str(s["side"]), Foothold.from_dict(s["target"]))
+                     for s in d["steps"]]
+        except (KeyError, TypeError) as exc:
+            raise InvalidFootstepPlan(
+                f"Expected steps as [{{'side', 'target'}}], got "
+                f"{d['steps']!r} ({exc})") from None
+        return FootstepPlan(
+            Foothold.from_dict(d["left"]), Foothold.from_dict(d["right"]),
+            steps,
+            single_support=d["single_support"],
+            double_support=d["double_support"],
+            initial_double_support=d["initial_double_support"],
+            final_double_support=d["final_double_support"],
+            sole_x=tuple(d["sole_x"]), sole_y=tuple(d["sole_y"]),
+            max_step_length=d.get("max_step_length", 0.4),
+            min_foot_separation=d.get("min_foot_separation", 0.0))
+
+    def __repr__(self) -> str:
+        return (f"FootstepPlan({len(self.steps)} steps, "
+                f"{len(self.phases)} phases, {self.duration:.2f} s)")

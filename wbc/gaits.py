@@ -1,0 +1,278 @@
+"""Footstep-plan builders for a robot: straight, turning, in place, paper.
+
+Every builder starts from the robot's reference posture footholds
+(:func:`initial_footholds`, forward kinematics of
+``robot.reference_state()``), uses the robot's sole rectangle and walking
+limits, and returns a validated :class:`~wbc.footstep_plan.FootstepPlan`
+that ends with both feet side by side, at rest.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import InvalidConfig
+from .footstep_plan import Foothold, Footstep, FootstepPlan
+from .robot_model import RobotModel
+from .zmp_reference import PeriodicZmpReference
+
+
+def initial_footholds(robot: RobotModel) -> dict[str, Foothold]:
+    """Sole-frame footholds of the robot's reference posture.
+
+    Args:
+        robot: Loaded robot.
+
+    Returns:
+        Side -> foothold (x, y of the sole-frame origin, yaw of its x
+        axis projected on the ground).
+    """
+    q, _ = robot.reference_state()
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    out = {}
+    for side, fid in robot.sole_frame_ids.items():
+        M = data.oMf[fid]
+        R = M.rotation
+        out[side] = Foothold(float(M.translation[0]),
+                             float(M.translation[1]),
+                             float(math.atan2(R[1, 0], R[0, 0])))
+    return out
+
+
+def _plan(robot: RobotModel, feet: dict[str, Foothold], steps: list,
+          single_support: float, double_support: float,
+          initial_double_support: float,
+          final_double_support: float) -> FootstepPlan:
+    desc = robot.description
+    return FootstepPlan(
+        feet["left"], feet["right"], steps,
+        single_support=single_support, double_support=double_support,
+        initial_double_support=initial_double_support,
+        final_double_support=final_double_support,
+        sole_x=desc.sole_x, sole_y=desc.sole_y,
+        max_step_length=desc.walking.get("max_step_length", 0.4),
+        min_foot_separation=desc.walking.get("min_foot_separation", 0.0))
+
+
+def _check_count(n_steps: int, minimum: int = 1) -> int:
+    if int(n_steps) != n_steps or n_steps < minimum:
+        raise InvalidConfig(
+            f"Expected an integer n_steps >= {minimum}, got {n_steps}")
+    return int(n_steps)
+
+
+def straight_plan(robot: RobotModel, n_steps: int = 10,
+                  step_length: float = 0.25, single_support: float = 0.8,
+                  double_support: float = 0.3,
+                  initial_double_support: float = 1.0,
+                  final_double_support: float = 1.0,
+                  first_side: str = "right") -> FootstepPlan:
+    """Walk straight ahead along the initial heading.
+
+    Each step lands ``step_length`` ahead of the stance foot; the last one
+    brings the trailing foot beside the leading one. The pace is
+    ``step_length / (single_support + double_support)``.
+
+    Args:
+        robot: Loaded robot.
+        n_steps: Number of steps (>= 2: the last one closes the gait).
+        step_length: Forward distance between consecutive footholds, in
+            [m].
+        single_support: Swing duration, in [s].
+        double_support: Double-support duration between steps, in [s].
+        initial_double_support: Standing time before the first step, in
+            [s].
+        final_double_support: Standing time after the last step, in [s].
+        first_side: Foot that moves first.
+
+    Returns:
+        The validated plan.
+    """
+    n = _check_count(n_steps, 2)
+    feet = initial_footholds(robot)
+    yaw = 0.5 * (feet["left"].yaw + feet["right"].yaw)
+    fwd = np.array([math.cos(yaw), math.sin(yaw)])
+    origin = {s: feet[s].xy for s in feet}
+    steps = []
+    side = first_side
+    for k in range(1, n + 1):
+        advance = min(k, n - 1) * step_length
+        xy = origin[side] + advance * fwd
+        steps.append(Footstep(side, Foothold(float(xy[0]), float(xy[1]),
+                                             feet[side].yaw)))
+        side = "left" if side == "right" else "right"
+    return _plan(robot, feet, steps, single_support, double_support,
+                 initial_double_support, final_double_support)
+
+
+def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
+              n_steps: int = 10, radius: float = 0.0,
+              single_support: float = 0.8, double_support: float = 0.3,
+              initial_double_support: float = 1.0,
+              final_double_support: float = 1.0) -> FootstepPlan:
+    """Turn by ``total_yaw`` in place or along an arc.
+
+    The midpoint of the feet follows a circle of ``radius`` (0: turn in
+    place about it). The foot on the turning side (the inner foot, left
+    for ``total_yaw > 0``) moves first; each step sets the moving foot to
+    the next heading, ``total_yaw / (n_steps - 1)`` further, keeping its
+    lateral offset from the midpoint, and the last step brings the other
+    foot to the final heading beside it.
+
+    Args:
+        robot: Loaded robot.
+        total_yaw: Heading change, in [rad] (positive: to the left).
+        n_steps: Number of steps (>= 2).
+        radius: Radius of the arc followed by the feet midpoint, in [m].
+        single_support: Swing duration, in [s].
+        double_support: Double-support duration between steps, in [s].
+        initial_double_support: Standing time before the first step, in
+            [s].
+        final_double_support: Standing time after the last step, in [s].
+
+    Returns:
+        The validated plan (raises InvalidFootstepPlan if the turn per
+        step makes the feet overlap).
+    """
+    n = _check_count(n_steps, 2)
+    if not (math.isfinite(total_yaw) and math.isfinite(radius)
+            and radius >= 0):
+        raise InvalidConfig(
+            f"Expected finite total_yaw and radius >= 0, got {total_yaw}, "
+            f"{radius}")
+    feet = initial_footholds(robot)
+    yaw0 = 0.5 * (feet["left"].yaw + feet["right"].yaw)
+    mid = 0.5 * (feet["left"].xy + feet["right"].xy)
+    turn = 1.0 if total_yaw >= 0 else -1.0
+    # centre of rotation, on the turning side of the midpoint
+    lateral0 = np.array([-math.sin(yaw0), math.cos(yaw0)])
+    centre = mid + turn * radius * lateral0
+
+    def rot(a: float) -> np.ndarray:
+        return np.array([[math.cos(a), -math.sin(a)],
+                         [math.sin(a), math.cos(a)]])
+
+    dyaw = total_yaw / (n - 1)
+    steps = []
+    side = "left" if turn > 0 else "right"
+    for k in range(1, n + 1):
+        a = min(k, n - 1) * dyaw
+        xy = centre + rot(a) @ (feet[side].xy - centre)
+        steps.append(Footstep(side, Foothold(float(xy[0]), float(xy[1]),
+                                             feet[side].yaw + a)))
+        side = "left" if side == "right" else "right"
+    return _plan(robot, feet, steps, single_support, double_support,
+                 initial_double_support, final_double_support)
+
+
+def in_place_plan(robot: RobotModel, duration: float = 20.0,
+                  single_support: float = 0.8, double_support: float = 0.3,
+                  initial_double_support: float = 1.0,
+                  final_double_support: float = 1.0,
+                  first_side: str = "right") -> FootstepPlan:
+    """Step in place for about ``duration`` seconds.
+
+    The number of steps is even (both feet step as often) and chosen so
+    that the plan lasts at least ``duration``.
+
+    Args:
+        robot: Loaded robot.
+        duration: Target plan duration, in [s].
+        single_support: Swing duration, in [s].
+        double_support: Double-support duration between steps, in [s].
+        initial_double_support: Standing time before the first step, in
+            [s].
+        final_double_support: Standing time after the last step, in [s].
+        first_side: Foot that moves first.
+
+    Returns:
+        The validated plan.
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidConfig(f"Expected duration > 0 s, got {duration}")
+    feet = initial_footholds(robot)
+    period = single_support + double_support
+    free = duration - initial_double_support - final_double_support \
+        + double_support
+    n = max(2, int(math.ceil(free / period)))
+    n += n % 2
+    steps = []
+    side = first_side
+    for _ in range(n):
+        steps.append(Footstep(side, feet[side]))
+        side = "left" if side == "right" else "right"
+    return _plan(robot, feet, steps, single_support, double_support,
+                 initial_double_support, final_double_support)
+
+
+def paper_gait_parameters(robot: RobotModel, step_length: float = 0.3,
+                          period: float = 1.0) -> tuple[float, float, float]:
+    """The paper's (A, B, T0) scaled to the robot (ERRATA 10).
+
+    Args:
+        robot: Loaded robot.
+        step_length: B, in [m].
+        period: T0, step period, in [s].
+
+    Returns:
+        ``(A, B, T0)``: A is half the lateral distance between the sole
+        centres of the reference posture, in [m].
+    """
+    feet = initial_footholds(robot)
+    desc = robot.description
+    centre = np.array([sum(desc.sole_x) / 2, sum(desc.sole_y) / 2])
+    cl = feet["left"].point_to_world(centre)
+    cr = feet["right"].point_to_world(centre)
+    A = 0.5 * float(feet["right"].point_to_sole(cl)[1]
+                    - feet["right"].point_to_sole(cr)[1])
+    return A, float(step_length), float(period)
+
+
+def paper_gait_reference(robot: RobotModel, step_length: float = 0.3,
+                         period: float = 1.0) -> PeriodicZmpReference:
+    """The paper's periodic ZMP (10)-(11) with the robot's A, B, T0."""
+    return PeriodicZmpReference(
+        *paper_gait_parameters(robot, step_length, period))
+
+
+def paper_gait_plan(robot: RobotModel, n_steps: int = 10,
+                    step_length: float = 0.3, period: float = 1.0,
+                    double_support: float = 0.2,
+                    initial_double_support: float = 1.0,
+                    final_double_support: float = 1.0) -> FootstepPlan:
+    """The paper's periodic gait (10)-(11) as a footstep plan.
+
+    The paper's ZMP stands on the left sole (y = +A) during [0, T0), then
+    jumps every T0 by B forward and to the other sole: the right foot
+    moves first, every step lands B ahead of the stance foot, and the
+    swing plus the double support last T0 (the paper's jumps become
+    ``double_support``-long moves). A is the robot's real half foot
+    separation (ERRATA 10), see :func:`paper_gait_parameters`.
+
+    Args:
+        robot: Loaded robot.
+        n_steps: Number of steps (>= 2).
+        step_length: B, in [m].
+        period: T0 = single + double support, in [s].
+        double_support: Part of T0 in double support, in [s].
+        initial_double_support: Standing time before the first step, in
+            [s].
+        final_double_support: Standing time after the last step, in [s].
+
+    Returns:
+        The validated plan.
+    """
+    if not (0 < double_support < period):
+        raise InvalidConfig(
+            f"Expected 0 < double_support < period, got {double_support} "
+            f"and {period}")
+    return straight_plan(
+        robot, n_steps=n_steps, step_length=step_length,
+        single_support=period - double_support,
+        double_support=double_support,
+        initial_double_support=initial_double_support,
+        final_double_support=final_double_support, first_side="right")

@@ -1,0 +1,63 @@
+r"""Linear inverted pendulum (LIPM): CoM height, omega and the ZMP.
+
+With the CoM on the plane :math:`z = c_z`, the ZMP on flat ground is
+:math:`p = c - \ddot{c} / \omega_n^2` with :math:`\omega_n^2 = g / c_z`
+(the paper's eqs. (6)-(7)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import numpy.typing as npt
+
+from .exceptions import InvalidConfig
+
+GRAVITY = 9.81
+
+
+def omega2(com_height: float, g: float = GRAVITY) -> float:
+    r"""Squared natural frequency of the LIPM.
+
+    Args:
+        com_height: CoM height above the ground, in [m].
+        g: Gravity acceleration, in [m/s^2].
+
+    Returns:
+        :math:`\omega_n^2 = g / c_z`, in [1/s^2].
+
+    Raises:
+        InvalidConfig: Non-positive or non-finite height or gravity.
+    """
+    for name, value in (("com_height", com_height), ("g", g)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise InvalidConfig(
+                f"Expected {name} > 0 and finite, got {value}")
+    return g / com_height
+
+
+def zmp_from_com(c: npt.ArrayLike, ddc: npt.ArrayLike,
+                 omega2: float) -> np.ndarray:
+    r"""ZMP of a LIPM from its horizontal CoM position and acceleration.
+
+    Args:
+        c: Horizontal CoM position, in [m]. Shape (2,) or (N, 2).
+        ddc: Horizontal CoM acceleration, in [m/s^2]. Same shape as ``c``.
+        omega2: :math:`\omega_n^2`, in [1/s^2].
+
+    Returns:
+        ZMP :math:`p = c - \ddot{c} / \omega_n^2`, in [m], same shape.
+
+    Raises:
+        InvalidConfig: Shapes differ or ``omega2`` is not positive.
+    """
+    c = np.asarray(c, dtype=float)
+    ddc = np.asarray(ddc, dtype=float)
+    if c.shape != ddc.shape or c.shape[-1:] != (2,) or c.ndim > 2:
+        raise InvalidConfig(
+            f"Expected c and ddc of the same shape (2,) or (N, 2), got "
+            f"{c.shape} and {ddc.shape}")
+    if not omega2 > 0.0:
+        raise InvalidConfig(f"Expected omega2 > 0, got {omega2}")
+    return c - ddc / omega2

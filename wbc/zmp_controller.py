@@ -1,0 +1,292 @@
+r"""The paper's indirect ZMP controller (section IV, eqs. (16)-(19)).
+
+Per horizontal axis, the control input (a ZMP) is
+
+.. math::
+
+    u = p^{ref} - \frac{1}{\omega_n^2}\left[2\zeta\gamma\dot{e}_c
+    + (\gamma^2 + \omega_n^2) e_c\right],\qquad e_c = c^{ref} - c
+
+(18), with :math:`c` the REAL CoM, and it drives the desired CoM generator
+:math:`\ddot{c}^d = \omega_n^2 (c^d - u)` (16), whose state and
+acceleration are what a whole-body controller then tracks. For an ideal
+robot (:math:`c = c^d`) the CoM error obeys :math:`\ddot{e}_c + 2\zeta
+\gamma \dot{e}_c + \gamma^2 e_c = \omega_n^2 (\delta + \eta)` (Remark 1
+with the sign of ERRATA 6).
+
+Gain condition (19), sufficient for the paper's ISS proof (not necessary,
+ERRATA 8): :math:`1/\sqrt{4 - \alpha^2} < \zeta \le 1`, :math:`0 <
+\alpha < \sqrt{3}` and :math:`\gamma > \omega_n /
+\sqrt{(4 - \alpha^2)\zeta^2 - 1}`. With a first-order servo lag
+:math:`\tau \dot{c} + c = c^d` the closed loop is stable iff
+:math:`\tau < 2\zeta\gamma / (\gamma^2 + \omega_n^2)` (Routh on
+:math:`\tau s^3 + s^2 + (2\zeta\gamma - \omega_n^2\tau) s + \gamma^2`).
+
+Saturation. With ``clamp_to_support`` the commanded ZMP ``u`` is
+projected into the support polygon. The ISS argument of the paper assumes
+``u`` unconstrained: it holds only on intervals where ``u`` is not
+clamped. While clamped, the generator is driven by a bounded input but is
+itself open-loop unstable (pole :math:`+\omega_n`), so the saturated loop
+is a bounded-input system whose state may leave any region of attraction:
+large errors (e.g. the paper's 0.9 m start, ERRATA 9) are then not
+guaranteed to be recovered; recovery needs the error to re-enter the
+region where ``u`` is unsaturated before the divergent component grows.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from .exceptions import InvalidGains, InvalidState
+
+
+class ZmpControlOutput(NamedTuple):
+    r"""One tick of the indirect ZMP controller.
+
+    Attributes:
+        c_des: Desired CoM position at the current tick, in [m]. (2,).
+        dc_des: Desired CoM velocity at the current tick, in [m/s]. (2,).
+        ddc_des: Desired CoM acceleration :math:`\omega_n^2 (c^d - u)`,
+            in [m/s^2]. Shape (2,).
+        u: Commanded ZMP (after clamping, if any), in [m]. Shape (2,).
+        u_raw: ZMP of the law (18) before clamping, in [m]. Shape (2,).
+    """
+
+    c_des: np.ndarray
+    dc_des: np.ndarray
+    ddc_des: np.ndarray
+    u: np.ndarray
+    u_raw: np.ndarray
+
+
+def zeta_range(alpha: float = 1.0) -> tuple[float, float]:
+    """Interval of zeta allowed by (19): ``(1/sqrt(4 - alpha^2), 1]``.
+
+    Raises:
+        InvalidGains: ``alpha`` outside (0, sqrt(3)).
+    """
+    if not (0.0 < alpha < math.sqrt(3.0)):
+        raise InvalidGains(
+            f"Expected 0 < alpha < sqrt(3) = {math.sqrt(3.0):.4f} for (19), "
+            f"got alpha = {alpha}")
+    return 1.0 / math.sqrt(4.0 - alpha ** 2), 1.0
+
+
+def gamma_min(omega2: float, zeta: float = 0.707,
+              alpha: float = 1.0) -> float:
+    r"""Lower bound on gamma of the gain condition (19).
+
+    Args:
+        omega2: :math:`\omega_n^2`, in [1/s^2].
+        zeta: Damping ratio.
+        alpha: The proof's free weight, in (0, sqrt(3)).
+
+    Returns:
+        :math:`\omega_n / \sqrt{(4 - \alpha^2)\zeta^2 - 1}`, in [1/s].
+
+    Raises:
+        InvalidGains: ``zeta`` or ``alpha`` outside (19)'s ranges, or a
+            non-positive ``omega2``.
+    """
+    if not (math.isfinite(omega2) and omega2 > 0):
+        raise InvalidGains(f"Expected omega2 > 0 (1/s^2), got {omega2}")
+    lo, hi = zeta_range(alpha)
+    if not (lo < zeta <= hi):
+        raise InvalidGains(
+            f"Expected {lo:.4f} < zeta <= {hi} for alpha = {alpha} (19), "
+            f"got zeta = {zeta}")
+    return math.sqrt(omega2) / math.sqrt((4.0 - alpha ** 2) * zeta ** 2
+                                         - 1.0)
+
+
+def max_servo_lag(omega2: float, gamma: float, zeta: float) -> float:
+    r"""Largest first-order servo lag keeping the loop stable, in [s].
+
+    :math:`\tau < 2\zeta\gamma / (\gamma^2 + \omega_n^2)` (ERRATA 8).
+    """
+    return 2.0 * zeta * gamma / (gamma ** 2 + omega2)
+
+
+def project_to_polygon(p: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Closest point of a convex counter-clockwise polygon.
+
+    Args:
+        p: Point, in [m]. Shape (2,).
+        polygon: Vertices, counter-clockwise, in [m]. Shape (M, 2).
+
+    Returns:
+        ``p`` itself (a copy) if inside, else its projection on the
+        boundary. Shape (2,).
+    """
+    px, py = float(p[0]), float(p[1])
+    m = len(polygon)
+    inside = True
+    best = math.inf
+    bx, by = px, py
+    for i in range(m):
+        ax, ay = polygon[i]
+        ex, ey = polygon[(i + 1) % m][0] - ax, polygon[(i + 1) % m][1] - ay
+        rx, ry = px - ax, py - ay
+        if ex * ry - ey * rx < 0.0:
+            inside = False
+        ee = ex * ex + ey * ey
+        s = 0.0 if ee == 0.0 else min(1.0, max(0.0, (rx * ex + ry * ey) / ee))
+        qx, qy = ax + s * ex, ay + s * ey
+        d = (px - qx) ** 2 + (py - qy) ** 2
+        if d < best:
+            best, bx, by = d, qx, qy
+    if inside:
+        return np.array([px, py])
+    return np.array([bx, by])
+
+
+def _vec2(name: str, value: npt.ArrayLike) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.shape != (2,):
+        raise InvalidState(
+            f"Expected {name} of shape (2,), got {a.shape}")
+    if not (math.isfinite(a[0]) and math.isfinite(a[1])):
+        raise InvalidState(f"Expected finite {name}, got {a}")
+    return a
+
+
+class IndirectZmpController:
+    r"""Indirect ZMP controller with its desired-CoM generator (16)-(18).
+
+    Args:
+        omega2: :math:`\omega_n^2 = g / c_z`, in [1/s^2].
+        gamma: Bandwidth of the CoM error dynamics, in [1/s].
+        zeta: Damping ratio of the CoM error dynamics.
+        alpha: The proof's weight in (19) (only used by the check).
+        dt: Control period, in [s].
+        check_gain_condition: Raise if the gains are outside (19). Set
+            False to opt out explicitly: (19) is only sufficient.
+        clamp_to_support: Project ``u`` into the support polygon given to
+            :meth:`step` (see the module docstring on saturation).
+
+    Raises:
+        InvalidGains: Gains outside (19) (message with gamma_min and the
+            zeta range), or non-positive gamma, zeta, omega2 or dt.
+    """
+
+    def __init__(self, omega2: float, gamma: float = 10.0,
+                 zeta: float = 0.707, alpha: float = 1.0,
+                 dt: float = 1e-3, *, check_gain_condition: bool = True,
+                 clamp_to_support: bool = False):
+        for name, v in (("omega2", omega2), ("gamma", gamma),
+                        ("zeta", zeta), ("dt", dt)):
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidGains(f"Expected {name} > 0, got {v}")
+        self.omega2 = float(omega2)
+        self.omega = math.sqrt(self.omega2)
+        self.gamma, self.zeta, self.alpha = float(gamma), float(zeta), alpha
+        self.dt = float(dt)
+        self.clamp_to_support = bool(clamp_to_support)
+        if check_gain_condition:
+            gmin = gamma_min(self.omega2, self.zeta, self.alpha)
+            if not self.gamma > gmin:
+                lo, hi = zeta_range(self.alpha)
+                raise InvalidGains(
+                    f"Gains outside (19): expected gamma > gamma_min = "
+                    f"{gmin:.4f} 1/s and {lo:.4f} < zeta <= {hi} "
+                    f"(alpha = {self.alpha}), got gamma = {self.gamma}, "
+                    f"zeta = {self.zeta}; pass check_gain_condition=False "
+                    f"to opt out ((19) is only sufficient)")
+        self._kp = (self.gamma ** 2 + self.omega2) / self.omega2
+        self._kd = 2.0 * self.zeta * self.gamma / self.omega2
+        self._ch = math.cosh(self.omega * self.dt)
+        self._sh = math.sinh(self.omega * self.dt)
+        self._c = np.zeros(2)
+        self._dc = np.zeros(2)
+
+    @property
+    def gamma_min(self) -> float:
+        """gamma_min of (19) for this omega2, zeta, alpha, in [1/s]."""
+        return gamma_min(self.omega2, self.zeta, self.alpha)
+
+    @property
+    def max_servo_lag(self) -> float:
+        """Largest stable first-order servo lag, in [s] (ERRATA 8)."""
+        return max_servo_lag(self.omega2, self.gamma, self.zeta)
+
+    @property
+    def c_des(self) -> np.ndarray:
+        """Desired CoM position of the generator, in [m]. Copy, (2,)."""
+        return self._c.copy()
+
+    @property
+    def dc_des(self) -> np.ndarray:
+        """Desired CoM velocity of the generator, in [m/s]. Copy, (2,)."""
+        return self._dc.copy()
+
+    def reset(self, c_des: npt.ArrayLike, dc_des: npt.ArrayLike) -> None:
+        """Set the desired-CoM generator state.
+
+        Args:
+            c_des: Desired CoM position, in [m]. Shape (2,).
+            dc_des: Desired CoM velocity, in [m/s]. Shape (2,).
+
+        Raises:
+            InvalidState: Wrong shape or non-finite values.
+        """
+        self._c = _vec2("c_des", c_des).copy()
+        self._dc = _vec2("dc_des", dc_des).copy()
+
+    def control_input(self, c: np.ndarray, dc: np.ndarray,
+                      p_ref: np.ndarray, c_ref: np.ndarray,
+                      dc_ref: np.ndarray) -> np.ndarray:
+        """ZMP input (18) from the real CoM, unclamped, in [m]. (2,)."""
+        return p_ref - self._kd * (dc_ref - dc) - self._kp * (c_ref - c)
+
+    def step(self, c: npt.ArrayLike, dc: npt.ArrayLike,
+             p_ref: npt.ArrayLike, c_ref: npt.ArrayLike,
+             dc_ref: npt.ArrayLike,
+             support_polygon: np.ndarray | None = None) -> ZmpControlOutput:
+        r"""One control tick.
+
+        Computes :math:`e_c = c^{ref} - c` from the REAL CoM, ``u`` from
+        (18) (projected into ``support_polygon`` if ``clamp_to_support``),
+        returns the generator's current state and acceleration
+        :math:`\omega_n^2 (c^d - u)`, then advances the generator by
+        ``dt`` exactly for ``u`` constant over the tick.
+
+        Args:
+            c: Real CoM position, in [m]. Shape (2,).
+            dc: Real CoM velocity, in [m/s]. Shape (2,).
+            p_ref: Reference ZMP, in [m]. Shape (2,).
+            c_ref: Reference CoM position, in [m]. Shape (2,).
+            dc_ref: Reference CoM velocity, in [m/s]. Shape (2,).
+            support_polygon: Counter-clockwise vertices, in [m], shape
+                (M, 2); used only with ``clamp_to_support``.
+
+        Returns:
+            The current desired state, acceleration and inputs.
+
+        Raises:
+            InvalidState: An argument of the wrong shape or non-finite.
+        """
+        c = _vec2("c", c)
+        dc = _vec2("dc", dc)
+        p_ref = _vec2("p_ref", p_ref)
+        c_ref = _vec2("c_ref", c_ref)
+        dc_ref = _vec2("dc_ref", dc_ref)
+        u_raw = self.control_input(c, dc, p_ref, c_ref, dc_ref)
+        u = u_raw
+        if self.clamp_to_support and support_polygon is not None:
+            poly = np.asarray(support_polygon, dtype=float)
+            if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
+                raise InvalidState(
+                    f"Expected support_polygon of shape (M, 2) with M >= 3, "
+                    f"got {poly.shape}")
+            u = project_to_polygon(u_raw, poly)
+        c_des, dc_des = self._c, self._dc
+        ddc_des = self.omega2 * (c_des - u)
+        x = c_des - u
+        self._c = u + x * self._ch + dc_des * (self._sh / self.omega)
+        self._dc = x * (self.omega * self._sh) + dc_des * self._ch
+        return ZmpControlOutput(c_des, dc_des, ddc_des,
+                                u if u is not u_raw else u_raw.copy(), u_raw)

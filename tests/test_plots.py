@@ -1,0 +1,66 @@
+"""Recorded runs and their PNG plots."""
+
+import numpy as np
+import pytest
+from browser_util import fabricate_run
+
+from wbc.exceptions import InvalidConfig
+from wbc.plots import load_run, sole_rectangle_in_world, write_walk_plots
+from wbc.robot_model import load_robot
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    robot = load_robot("talos_reduced")
+    return fabricate_run(tmp_path_factory.mktemp("run"), robot,
+                         duration=1.0)
+
+
+def test_load_run(run_dir):
+    run = load_run(run_dir)
+    assert run.robot_name == "talos_reduced"
+    assert run["q"].shape == (len(run.t), 39)
+    assert run.duration == pytest.approx(1.0)
+    assert run.footprints[0]["side"] == "left"
+
+
+def test_load_run_errors(tmp_path, run_dir):
+    with pytest.raises(InvalidConfig, match="run.npz is missing"):
+        load_run(tmp_path)
+    arrays = dict(np.load(run_dir / "run.npz"))
+    arrays["zmp"] = arrays["zmp"][:, :1]
+    np.savez(tmp_path / "run.npz", **arrays)
+    (tmp_path / "run.json").write_text((run_dir / "run.json").read_text())
+    with pytest.raises(InvalidConfig,
+                       match=r"expected 'zmp' of shape \(N, 2\)"):
+        load_run(tmp_path)
+
+
+def test_sole_rectangle_in_world():
+    corners = sole_rectangle_in_world(
+        {"x": 1.0, "y": 2.0, "yaw": np.pi / 2}, (-0.1, 0.2), (-0.05, 0.05))
+    np.testing.assert_allclose(
+        corners, [[1.05, 1.9], [1.05, 2.2], [0.95, 2.2], [0.95, 1.9]],
+        atol=1e-12)
+
+
+def test_write_walk_plots(run_dir):
+    paths = write_walk_plots(run_dir)
+    assert [p.name for p in paths] == [
+        "zmp_com.png", "top_view.png", "torques.png", "qp_time.png"]
+    for p in paths:
+        data = p.read_bytes()
+        assert data.startswith(PNG_SIGNATURE), p
+        assert len(data) > 10_000, p
+
+
+def test_plots_without_optional_arrays(tmp_path, run_dir):
+    arrays = dict(np.load(run_dir / "run.npz"))
+    for k in ("tau", "tau_max", "qp_time", "qp_status"):
+        del arrays[k]
+    np.savez(tmp_path / "run.npz", **arrays)
+    (tmp_path / "run.json").write_text((run_dir / "run.json").read_text())
+    names = [p.name for p in write_walk_plots(tmp_path)]
+    assert names == ["zmp_com.png", "top_view.png"]

@@ -1,0 +1,305 @@
+"""Recorded runs (``run.npz`` + ``run.json``) and their PNG plots.
+
+A run folder holds, per control tick, the arrays written by the walking
+loop (``t``, ``q``, ``com``, ``com_ref``, ``zmp``, ``zmp_ref``,
+``contact_forces``, ``tau``, ``qp_time``...) and a JSON file with the robot
+name, time step and footprints. :func:`load_run` reads both;
+:func:`write_walk_plots` draws the ZMP and CoM curves (as the paper's
+Figs. 7-8), a top view, joint torques against their limits and the QP time.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from .exceptions import InvalidConfig
+
+#: Arrays every run must hold, with their trailing shapes (``None`` for a
+#: size that depends on the robot).
+REQUIRED_ARRAYS: dict[str, tuple] = {
+    "t": (),
+    "q": (None,),
+    "com": (3,),
+    "com_ref": (3,),
+    "zmp_ref": (2,),
+    "zmp": (2,),
+}
+
+LEFT_COLOR = "#3070d0"
+RIGHT_COLOR = "#d04030"
+
+
+@dataclass(frozen=True)
+class RecordedRun:
+    """A walk recorded to ``run.npz`` and ``run.json``.
+
+    Attributes:
+        path: Run folder.
+        arrays: Time series by name, time on axis 0 (``t`` of shape (N,),
+            ``q`` of shape (N, nq), ``com`` of shape (N, 3)...).
+        meta: Content of ``run.json`` (``robot``, ``dt``, ``footprints``,
+            ``joint_names``...).
+    """
+
+    path: Path
+    arrays: dict[str, np.ndarray]
+    meta: dict[str, Any]
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """Time series ``name``, e.g. ``run["com"]`` of shape (N, 3)."""
+        return self.arrays[name]
+
+    def get(self, name: str) -> np.ndarray | None:
+        """Time series ``name``, or None when the run does not hold it."""
+        return self.arrays.get(name)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Tick times, in [s]. Shape (N,)."""
+        return self.arrays["t"]
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last tick, in [s]."""
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+    @property
+    def robot_name(self) -> str:
+        """Name of the robot description, e.g. ``"talos_reduced"``."""
+        return str(self.meta.get("robot", "talos_reduced"))
+
+    @property
+    def footprints(self) -> list[dict[str, Any]]:
+        """Planned footprints: dicts with ``side``, ``x``, ``y``, ``yaw``."""
+        return list(self.meta.get("footprints", []))
+
+
+def load_run(run_dir: str | Path) -> RecordedRun:
+    """Read a run folder written by the walking loop.
+
+    Args:
+        run_dir: Folder holding ``run.npz`` and ``run.json``.
+
+    Returns:
+        The recorded run.
+
+    Raises:
+        InvalidConfig: A file is missing, or an array is missing or has
+            the wrong shape.
+    """
+    run_dir = Path(run_dir)
+    npz, js = run_dir / "run.npz", run_dir / "run.json"
+    for path in (npz, js):
+        if not path.is_file():
+            raise InvalidConfig(
+                f"Run folder {run_dir} should hold run.npz and run.json; "
+                f"{path.name} is missing")
+    with np.load(npz) as f:
+        arrays = {k: np.asarray(f[k]) for k in f.files}
+    meta = json.loads(js.read_text())
+    n = None
+    for name, tail in REQUIRED_ARRAYS.items():
+        if name not in arrays:
+            raise InvalidConfig(
+                f"{npz}: missing array '{name}' (has {sorted(arrays)})")
+        a = arrays[name]
+        n = len(a) if n is None else n
+        ok = a.ndim == 1 + len(tail) and len(a) == n and all(
+            s is None or s == d for s, d in zip(tail, a.shape[1:]))
+        if not ok:
+            want = ", ".join(["N"] + ["n" if s is None else str(s)
+                                      for s in tail])
+            raise InvalidConfig(
+                f"{npz}: expected '{name}' of shape ({want}) with N = {n}, "
+                f"got {a.shape}")
+    return RecordedRun(path=run_dir, arrays=arrays, meta=meta)
+
+
+def sole_rectangle_in_world(footprint: Mapping[str, Any],
+                            sole_x: tuple[float, float],
+                            sole_y: tuple[float, float]) -> np.ndarray:
+    """Corners of a footprint's sole rectangle on the ground.
+
+    Args:
+        footprint: Sole frame pose with keys ``x``, ``y`` in [m] and
+            ``yaw`` in [rad].
+        sole_x: Sole rectangle's x range in the sole frame, in [m].
+        sole_y: Sole rectangle's y range in the sole frame, in [m].
+
+    Returns:
+        Corners (x-, y-), (x+, y-), (x+, y+), (x-, y+) in the world frame,
+        in [m]. Shape (4, 2).
+    """
+    (x0, x1), (y0, y1) = sole_x, sole_y
+    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
+    c, s = np.cos(footprint["yaw"]), np.sin(footprint["yaw"])
+    rot = np.array([[c, -s], [s, c]])
+    return corners @ rot.T + np.array([footprint["x"], footprint["y"]])
+
+
+def _sole_ranges(run: RecordedRun) -> tuple[tuple[float, float],
+                                            tuple[float, float]]:
+    sole = run.meta.get("sole")
+    if sole:
+        return tuple(sole["x"]), tuple(sole["y"])
+    from .robot_model import find_description
+
+    desc = find_description(run.robot_name)
+    return desc.sole_x, desc.sole_y
+
+
+def _plot_zmp_com(run: RecordedRun, path: Path) -> Path:
+    from matplotlib.figure import Figure
+
+    t = run.t
+    fig = Figure(figsize=(8, 6))
+    axes = fig.subplots(2, 1, sharex=True)
+    for i, (ax, axis) in enumerate(zip(axes, "xy")):
+        ax.plot(t, run["zmp_ref"][:, i], "k--", lw=1.2, label="ZMP reference")
+        ax.plot(t, run["zmp"][:, i], color="tab:orange", lw=0.8,
+                label="ZMP measured")
+        ax.plot(t, run["com_ref"][:, i], color="tab:green", lw=1.5,
+                label="CoM reference")
+        ax.plot(t, run["com"][:, i], color="tab:blue", lw=1.2, ls="-.",
+                label="CoM")
+        ax.set_ylabel(f"{axis} [m]")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(loc="best", fontsize=8, ncol=2)
+    axes[-1].set_xlabel("time [s]")
+    axes[0].set_title("ZMP and CoM (cf. the paper's Figs. 7 and 8)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _plot_top_view(run: RecordedRun, path: Path) -> Path:
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Polygon
+
+    sole_x, sole_y = _sole_ranges(run)
+    fig = Figure(figsize=(8, 5))
+    ax = fig.subplots()
+    for i, fp in enumerate(run.footprints):
+        color = LEFT_COLOR if fp.get("side") == "left" else RIGHT_COLOR
+        corners = sole_rectangle_in_world(fp, sole_x, sole_y)
+        ax.add_patch(Polygon(corners, closed=True, fill=True, alpha=0.15,
+                             fc=color, ec=color, lw=1.2))
+        ax.annotate(str(i), corners.mean(axis=0), ha="center",
+                    va="center", fontsize=7, color=color)
+    ax.plot(*run["zmp_ref"].T, "k--", lw=1.0, label="ZMP reference")
+    ax.plot(*run["zmp"].T, color="tab:orange", lw=0.7, label="ZMP measured")
+    ax.plot(*run["com_ref"][:, :2].T, color="tab:green", lw=1.5,
+            label="CoM reference")
+    ax.plot(*run["com"][:, :2].T, color="tab:blue", lw=1.0, ls="-.",
+            label="CoM")
+    ax.plot([], [], color=LEFT_COLOR, lw=4, alpha=0.4, label="left sole")
+    ax.plot([], [], color=RIGHT_COLOR, lw=4, alpha=0.4, label="right sole")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title("Top view: footprints, ZMP and CoM paths")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _plot_torques(run: RecordedRun, path: Path) -> Path | None:
+    from matplotlib.figure import Figure
+
+    tau, tau_max = run.get("tau"), run.get("tau_max")
+    if tau is None or tau_max is None or tau.size == 0:
+        return None
+    limit = np.where(np.asarray(tau_max) > 0, tau_max, np.inf)
+    ratio = np.abs(tau) / limit
+    names = list(run.meta.get("joint_names", []))
+    if len(names) != tau.shape[1]:
+        names = [f"joint {j}" for j in range(tau.shape[1])]
+    fig = Figure(figsize=(11, 0.22 * len(names) + 2))
+    ax0, ax1 = fig.subplots(
+        1, 2, gridspec_kw={"width_ratios": [3, 1]}, sharey=True)
+    t = run.t
+    im = ax0.imshow(ratio.T, aspect="auto", origin="lower", vmin=0.0,
+                    vmax=1.0, cmap="magma",
+                    extent=(t[0], t[-1], -0.5, len(names) - 0.5),
+                    interpolation="nearest")
+    ax0.set_yticks(range(len(names)))
+    ax0.set_yticklabels(names, fontsize=7)
+    ax0.set_xlabel("time [s]")
+    ax0.set_title("|tau| / tau_max over time")
+    fig.colorbar(im, ax=ax0, fraction=0.03, pad=0.01)
+    peak = np.nanmax(ratio, axis=0)
+    colors = ["tab:red" if p > 1.0 else "tab:blue" for p in peak]
+    ax1.barh(range(len(names)), peak, color=colors)
+    ax1.axvline(1.0, color="k", lw=1, ls="--")
+    ax1.set_xlim(0.0, max(1.05, float(np.nanmax(peak)) * 1.05))
+    ax1.set_xlabel("max |tau| / tau_max")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
+    from matplotlib.figure import Figure
+
+    qp_time = run.get("qp_time")
+    if qp_time is None or qp_time.size == 0:
+        return None
+    ms = 1e3 * np.asarray(qp_time, dtype=float)
+    t = run.t
+    fig = Figure(figsize=(8, 3.5))
+    ax = fig.subplots()
+    ax.plot(t, ms, lw=0.5, color="tab:blue", label="QP time per tick")
+    finite = ms[np.isfinite(ms)]
+    if finite.size:
+        med, p99 = np.median(finite), np.percentile(finite, 99)
+        ax.axhline(med, color="k", lw=1, ls="--",
+                   label=f"median {med:.3f} ms")
+        ax.axhline(p99, color="tab:red", lw=1, ls=":",
+                   label=f"99th percentile {p99:.3f} ms")
+    status = run.get("qp_status")
+    if status is not None:
+        bad = np.asarray(status) != 0
+        if bad.any():
+            ax.plot(t[bad], ms[bad], "rx", ms=4,
+                    label=f"status != 0 ({int(bad.sum())} ticks)")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("QP time [ms]")
+    ax.set_ylim(bottom=0.0)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return path
+
+
+def write_walk_plots(run_dir: str | Path) -> list[Path]:
+    """Draw a recorded run's plots as PNG files in its folder.
+
+    Writes ``zmp_com.png`` (x(t) and y(t) of the reference and measured
+    ZMP and of the reference and real CoM), ``top_view.png`` (footprints
+    with the ZMP and CoM paths), ``torques.png`` (|tau| / tau_max per joint)
+    and ``qp_time.png`` (QP solve time per tick). The last two are skipped
+    when the run lacks ``tau``/``tau_max`` or ``qp_time``.
+
+    Args:
+        run_dir: Folder holding ``run.npz`` and ``run.json``.
+
+    Returns:
+        Paths of the PNG files written.
+    """
+    run = load_run(run_dir)
+    out = run.path
+    written = [
+        _plot_zmp_com(run, out / "zmp_com.png"),
+        _plot_top_view(run, out / "top_view.png"),
+        _plot_torques(run, out / "torques.png"),
+        _plot_qp_time(run, out / "qp_time.png"),
+    ]
+    return [p for p in written if p is not None]

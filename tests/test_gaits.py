@@ -1,0 +1,100 @@
+import math
+
+import numpy as np
+import pytest
+
+from wbc.com_reference import BoundedComPlanner
+from wbc.footstep_plan import FootstepPlan, point_in_polygon
+from wbc.gaits import (
+    in_place_plan,
+    initial_footholds,
+    paper_gait_parameters,
+    paper_gait_plan,
+    straight_plan,
+    turn_plan,
+)
+from wbc.lipm import omega2
+from wbc.robot_model import load_robot
+from wbc.zmp_reference import PlanZmpReference
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_robot("talos_reduced")
+
+
+@pytest.fixture(scope="module")
+def plans(robot):
+    return {
+        "straight": straight_plan(robot),
+        "turn": turn_plan(robot),
+        "turn_right_arc": turn_plan(robot, -math.pi / 2, radius=0.6),
+        "in_place": in_place_plan(robot),
+        "paper": paper_gait_plan(robot, 8),
+    }
+
+
+def test_initial_footholds(robot):
+    feet = initial_footholds(robot)
+    assert feet["left"].y == pytest.approx(0.085, abs=1e-3)
+    assert feet["right"].y == pytest.approx(-0.085, abs=1e-3)
+    assert feet["left"].yaw == pytest.approx(0.0, abs=1e-6)
+
+
+def test_every_plan_validates_and_roundtrips(plans):
+    for plan in plans.values():
+        again = FootstepPlan.from_dict(plan.to_dict())
+        assert again.duration == pytest.approx(plan.duration)
+
+
+def test_straight_pace_and_stop(plans):
+    plan = plans["straight"]
+    assert plan.single_support + plan.double_support > 0
+    pace = 0.25 / (plan.single_support + plan.double_support)
+    assert pace >= 0.2
+    f = plan.final_footholds
+    assert f["left"].x == pytest.approx(f["right"].x)
+    # distance covered by the feet over the walking time
+    x0 = plan.left.x
+    walk = plan.duration - plan.initial_double_support \
+        - plan.final_double_support
+    assert (f["left"].x - x0) / walk >= 0.2 * 0.8
+
+
+@pytest.mark.parametrize("name,yaw", [("turn", math.pi / 2),
+                                      ("turn_right_arc", -math.pi / 2)])
+def test_turn_ends_at_requested_yaw(plans, name, yaw):
+    plan = plans[name]
+    f = plan.final_footholds
+    for side in ("left", "right"):
+        assert f[side].yaw == pytest.approx(yaw)
+    # side by side in the final heading frame, as initially
+    rel = f["right"].point_to_sole(f["left"].xy)
+    assert rel[0] == pytest.approx(0.0, abs=1e-9)
+    assert rel[1] == pytest.approx(plan.left.y - plan.right.y)
+
+
+def test_in_place_duration(plans):
+    plan = plans["in_place"]
+    assert plan.duration >= 20.0
+    assert len(plan.steps) % 2 == 0
+
+
+def test_paper_gait_uses_talos_feet(robot, plans):
+    A, B, T0 = paper_gait_parameters(robot)
+    assert A == pytest.approx(0.085, abs=1e-3)  # not the paper's 0.3 m
+    plan = plans["paper"]
+    assert plan.single_support + plan.double_support == pytest.approx(T0)
+    assert plan.steps[1].target.x - plan.steps[0].target.x == \
+        pytest.approx(B)
+
+
+def test_planned_com_zmp_stays_in_support(robot, plans):
+    w2 = omega2(0.88)
+    for plan in plans.values():
+        planner = BoundedComPlanner(PlanZmpReference(plan), w2)
+        t = np.linspace(0, plan.duration, 1500)
+        c, _, ddc = planner.evaluate(t)
+        p = c - ddc / w2
+        for ti, pi in zip(t, p):
+            assert point_in_polygon(pi, plan.support_polygon_at(ti), 1e-9)

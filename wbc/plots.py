@@ -189,8 +189,10 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
         corners = sole_rectangle_in_world(fp, sole_x, sole_y)
         ax.add_patch(Polygon(corners, closed=True, fill=True, alpha=0.15,
                              fc=color, ec=color, lw=1.2))
-        ax.annotate(str(i), corners.mean(axis=0), ha="center",
-                    va="center", fontsize=7, color=color)
+        toe = corners[1:3].mean(axis=0)  # label at the toe edge
+        ax.annotate(f"{fp.get('side', '?')[0].upper()}{i}", toe,
+                    ha="right", va="center", fontsize=8, color=color,
+                    fontweight="bold", zorder=5)
     ax.plot(*run["zmp_ref"].T, "k--", lw=1.0, label="ZMP reference")
     ax.plot(*run["zmp"].T, color="tab:orange", lw=0.7, label="ZMP measured")
     ax.plot(*run["com_ref"][:, :2].T, color="tab:green", lw=1.5,
@@ -235,7 +237,8 @@ def _plot_torques(run: RecordedRun, path: Path) -> Path | None:
     ax0.set_title("|tau| / tau_max over time")
     fig.colorbar(im, ax=ax0, fraction=0.03, pad=0.01)
     peak = np.nanmax(ratio, axis=0)
-    colors = ["tab:red" if p > 1.0 else "tab:blue" for p in peak]
+    colors = ["tab:red" if p > 1.0 + 1e-6 else
+              "tab:orange" if p >= 0.99 else "tab:blue" for p in peak]
     ax1.barh(range(len(names)), peak, color=colors)
     ax1.axvline(1.0, color="k", lw=1, ls="--")
     ax1.set_xlim(0.0, max(1.05, float(np.nanmax(peak)) * 1.05))

@@ -173,7 +173,7 @@ class WalkScene:
 
     def __init__(self, viewer: meshcat.Visualizer, robot: RobotModel,
                  footprints: Any = (), *, force_scale: float = 0.0008,
-                 camera_offset: Sequence[float] = (1.6, -1.5, 1.0),
+                 camera_offset: Sequence[float] = (1.0, -1.9, 0.9),
                  camera_height: float = 0.5,
                  camera_time_constant: float = 0.5,
                  trace_period: float = 0.25):

@@ -110,8 +110,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="which walk (default: straight)")
     w.add_argument("--steps", type=int, default=None,
                    help="number of steps (default 10)")
-    w.add_argument("--step-length", type=float, default=0.2,
-                   help="step length in m (straight, paper; default 0.2)")
+    w.add_argument("--step-length", type=float, default=0.25,
+                   help="distance between consecutive footholds in m "
+                   "(straight, paper; default 0.25)")
     w.add_argument("--turn-angle", type=float, default=90.0,
                    help="total turn in degrees (turn; default 90)")
     w.add_argument("--duration", type=float, default=20.0,

@@ -243,6 +243,7 @@ class TaskSpaceQp:
         self.qp.settings.max_iter = self.config.max_iter
         self.qp.settings.verbose = False
         self._initialized = False
+        self.cold_restarts = 0  # solves retried without warm start
         self.last: QpSolution | None = None
 
     # ------------------------------------------------------------------
@@ -263,7 +264,7 @@ class TaskSpaceQp:
 
     # ------------------------------------------------------------------
     def problem(self) -> dict[str, np.ndarray]:
-        """Copy of the last assembled QP (for recording and comparison).
+        r"""Copy of the last assembled QP (for recording and comparison).
 
         Returns:
             ``H, g, A, b, C, l, u, l_box, u_box`` of
@@ -463,10 +464,24 @@ class TaskSpaceQp:
             self.qp.update(H, g, self.A, self.b, C, self.lo, self.up,
                            self.l_box, self.u_box, False)
             self.qp.solve()
-        solve_time = time.perf_counter() - t0
         res = self.qp.results
-        status = int(res.info.status.value) if hasattr(
-            res.info.status, "value") else int(res.info.status)
+        status = int(res.info.status.value)
+        if status != 0:
+            # A warm start from a far-away previous solution (contact
+            # switch) can make ProxQP report a false infeasibility: retry
+            # once from scratch, preconditioner recomputed, and count it.
+            self.cold_restarts += 1
+            self.qp.settings.initial_guess = (
+                proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
+            self.qp.init(H, g, self.A, self.b, C, self.lo, self.up,
+                         self.l_box, self.u_box)
+            self.qp.solve()
+            self.qp.settings.initial_guess = (
+                proxsuite.proxqp.InitialGuess
+                .WARM_START_WITH_PREVIOUS_RESULT)
+            res = self.qp.results
+            status = int(res.info.status.value)
+        solve_time = time.perf_counter() - t0
         x = res.x
         if status != 0 or not np.all(np.isfinite(x)):
             raise QpInfeasible(

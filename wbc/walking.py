@@ -56,7 +56,7 @@ class WalkConfig:
     robot: str = "talos_reduced"
     gait: str = "straight"
     steps: int = 10
-    step_length: float = 0.2
+    step_length: float = 0.25
     turn_angle: float = math.pi / 2
     duration: float = 20.0
     plan: FootstepPlan | None = None
@@ -83,6 +83,7 @@ class WalkResult:
     fall_reason: str
     summary: dict[str, Any]
     log: dict[str, np.ndarray]
+    plan: FootstepPlan | None = None
     run_dir: Path | None = None
 
 
@@ -306,15 +307,25 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
             span = np.linalg.norm(seg[0, 0, :2] - seg[0, 2, :2])
             dzc = seg[..., 2].max(axis=1) - seg[..., 2].min(axis=1)
             tilt = max(tilt, float(np.degrees(np.arctan2(dzc.max(), span))))
-    # ZMP stability margin to the measured support polygon
+    # ZMP stability margin: signed distance from the measured ZMP to the
+    # edge of the support polygon (hull of the soles that carry load)
+    corners = robot.description.sole_corners_in_sole
     margins = []
+    loaded_feet = np.stack([fn[:, k * npf:(k + 1) * npf].sum(axis=1)
+                            for k in range(2)], axis=1) > 1.0
+    q = log["q"]
+    data = robot.model.createData()
     for i in np.flatnonzero(ok):
-        contact = fn[i] > 1e-6
-        if contact.sum() < 3:
+        if not loaded_feet[i].any():
             continue
-        hull = _convex_hull(pts[i, contact, :2])
-        if len(hull) >= 3:
-            margins.append(support_margin(zmp[i], [hull]))
+        pin.framesForwardKinematics(robot.model, data, q[i])
+        pts_i = []
+        for k, side in enumerate(SIDES):
+            if loaded_feet[i, k]:
+                M = data.oMf[robot.sole_frame_ids[side]]
+                pts_i.append((corners @ M.rotation.T + M.translation)[:, :2])
+        hull = _convex_hull(np.vstack(pts_i))
+        margins.append(support_margin(zmp[i], [hull]))
     margins_a = np.array(margins) if margins else np.array([np.nan])
     qp_time = log["qp_time"]
     status = log["qp_status"]
@@ -337,6 +348,7 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "friction_cone_max_excess": cone_excess,
         "tau_over_limit_max": float(tau_ratio.max()),
         "qp_failures": int(np.count_nonzero(status != 0)),
+        "qp_cold_restarts": int(controller.qp.cold_restarts),
         "qp_time_median": float(np.median(qp_time)),
         "qp_time_p99": float(np.percentile(qp_time, 99)),
         "qp_iterations_median": float(np.median(log["qp_iterations"])),
@@ -351,7 +363,8 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
 def run_walk(config: WalkConfig | None = None,
              out_dir: str | Path | None = None, *, progress: bool = False,
              plots: bool = True, replay: bool = True,
-             on_tick: Callable | None = None) -> WalkResult:
+             on_tick: Callable | None = None,
+             initial_velocity: np.ndarray | None = None) -> WalkResult:
     """Build robot, plan, controller and plant, walk, and record.
 
     Args:
@@ -362,6 +375,8 @@ def run_walk(config: WalkConfig | None = None,
         plots: Write the PNG plots (needs ``out_dir``).
         replay: Write ``replay.html`` (needs ``out_dir``).
         on_tick: Per-tick callback, see :func:`simulate`.
+        initial_velocity: Start velocity (nv,) instead of rest, e.g. a
+            push of the base, in [m/s] and [rad/s].
 
     Returns:
         The walk's outcome and log.
@@ -375,6 +390,8 @@ def run_walk(config: WalkConfig | None = None,
     plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
                          armature=ctrl_cfg.armature)
     q0, v0 = robot.reference_state()
+    if initial_velocity is not None:
+        v0 = np.asarray(initial_velocity, dtype=float)
     plant.reset(q0, v0)
     wall0 = time.perf_counter()
     try:
@@ -392,7 +409,7 @@ def run_walk(config: WalkConfig | None = None,
         if wall > 0 else float("nan")
     log["tau_max"] = robot.tau_max
     result = WalkResult(fell=bool(reason), fall_reason=reason,
-                        summary=summary, log=log)
+                        summary=summary, log=log, plan=plan)
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)

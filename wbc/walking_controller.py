@@ -177,6 +177,8 @@ class WalkingController:
         self.qp_failures_total = 0
         self.touchdown_delays: list[float] = []
         self.early_touchdowns = 0
+        # (t, status, problem) of failed solves, for diagnosis
+        self.failed_problems: list[tuple[float, int, dict]] = []
         self._ready = False
 
     # ------------------------------------------------------------------
@@ -352,6 +354,7 @@ class WalkingController:
             iters, qp_time = sol.iterations, sol.solve_time
             self.qp_failures = 0
         except QpInfeasible as exc:
+            self.failed_problems.append((t, exc.status, self.qp.problem()))
             self.qp_failures += 1
             self.qp_failures_total += 1
             if self.qp_failures > cfg.max_qp_failures:

@@ -440,8 +440,9 @@ def run_walk(config: WalkConfig | None = None,
 
 
 def plan_footprints(plan: FootstepPlan) -> list[dict[str, Any]]:
-    """Every foothold of a plan as JSON-able dicts (side, x, y, yaw,
-    t_land).
+    """Every foothold of a plan as JSON-able dicts.
+
+    Keys: side, x, y, yaw (sole frame pose, in [m] and [rad]), t_land.
     """
     out = []
     for item in plan.footholds_sequence():

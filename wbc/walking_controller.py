@@ -168,7 +168,6 @@ class WalkingController:
         self.dt = float(dt)
         self.qp = TaskSpaceQp(robot, self.config.qp, dt=dt,
                               armature=self.config.armature)
-        self.zmp_reference = PlanZmpReference(plan)
         self.com_height: float = float("nan")
         self.omega2: float = float("nan")
         self.npf = self.qp.npf
@@ -196,6 +195,9 @@ class WalkingController:
         dcom = data.vcom[0].copy()
         pin.updateFramePlacements(model, data)
         self.com_height = float(com[2])
+        # at rest the ZMP is under the CoM: the reference starts there
+        self.zmp_reference = PlanZmpReference(
+            self.plan, initial_zmp=com[:2].copy())
         self.omega2 = lipm_omega2(self.com_height, GRAVITY)
         self.com_reference = BoundedComPlanner(
             self.zmp_reference, self.omega2, self.plan.duration, dt=self.dt)
@@ -284,11 +286,11 @@ class WalkingController:
         M = st.transform
         vel, acc = st.velocity, st.acceleration
         late = t - (swing.t_start + swing.duration)
-        if late > 0.0:  # keep pressing down until contact is felt
+        if late > 0.0:
+            # keep lowering the target until contact is felt; the target
+            # moves continuously from the touchdown pose (no velocity step)
             M = pin.SE3(M.rotation, M.translation.copy())
             M.translation[2] -= self.config.descent_speed * late
-            vel = np.zeros(6)
-            vel[2] = -self.config.descent_speed
         targets.swing_side = self.swing_side
         targets.swing_transform = M
         targets.swing_velocity = vel

@@ -94,6 +94,9 @@ class PlanZmpReference:
         plan: The footstep plan.
         interpolation: ``"smooth"`` (C1 smoothstep, default) or
             ``"linear"`` move between soles in double support.
+        initial_zmp: Where the ZMP starts, in [m], shape (2,): for a robot
+            at rest, the ground projection of its real CoM. Default: the
+            midpoint of the two sole centres.
 
     Raises:
         InvalidConfig: Unknown interpolation.
@@ -101,7 +104,8 @@ class PlanZmpReference:
 
     INTERPOLATIONS = ("smooth", "linear")
 
-    def __init__(self, plan: FootstepPlan, interpolation: str = "smooth"):
+    def __init__(self, plan: FootstepPlan, interpolation: str = "smooth",
+                 initial_zmp: npt.ArrayLike | None = None):
         if interpolation not in self.INTERPOLATIONS:
             raise InvalidConfig(
                 f"Expected interpolation in {self.INTERPOLATIONS}, got "
@@ -119,6 +123,13 @@ class PlanZmpReference:
         first = phases[0].footholds
         mid0 = 0.5 * (plan.sole_center(first["left"])
                       + plan.sole_center(first["right"]))
+        if initial_zmp is not None:
+            p0 = np.asarray(initial_zmp, dtype=float)
+            if p0.shape != (2,) or not np.all(np.isfinite(p0)):
+                raise InvalidConfig(
+                    f"Expected a finite initial_zmp of shape (2,) in [m], "
+                    f"got {p0!r}")
+            mid0 = p0
         last = phases[-1].footholds
         mid1 = 0.5 * (plan.sole_center(last["left"])
                       + plan.sole_center(last["right"]))

@@ -235,6 +235,18 @@ class TaskSpaceQp:
         self.l_box = np.full(self.n, -BIG)
         self.u_box = np.full(self.n, BIG)
         self._friction_block = self._make_friction_block()
+        # stacked weighted task rows (CoM 3, swing 6, torso 3, base 3,
+        # angular momentum 3)
+        self.Jt = np.zeros((18, nv))
+        self.rt = np.zeros(18)
+        self._rows = 0
+        self.Jc = np.empty((self.P, 3, nv))
+        self.Jc_T = np.zeros((nv, 3 * self.P))
+        self._jidx = np.arange(6, nv)
+        self._H_force = self.config.w_force * np.eye(3 * self.P)
+        self._load_row = np.zeros(3 * self.P)
+        self._f_lo_stance = np.tile([-BIG, -BIG, 0.0], self.npf)
+        self.assemble_time = 0.0
         self.qp = proxsuite.proxqp.dense.QP(
             self.n, self.n_eq, self.n_in, True,
             proxsuite.proxqp.dense.HessianType.Dense)
@@ -313,30 +325,47 @@ class TaskSpaceQp:
         Raises:
             QpInfeasible: ProxQP did not solve the problem.
         """
+        t0 = time.perf_counter()
+        self.assemble(targets)
+        t1 = time.perf_counter()
+        sol = self._solve_assembled(targets)
+        self.assemble_time = t1 - t0
+        return sol
+
+    def _task(self, J: np.ndarray, drift: np.ndarray, a_ref: np.ndarray,
+              w: float) -> None:
+        """Stack rows sqrt(w) J and sqrt(w) (a_ref - drift) of a task."""
+        k, m = self._rows, J.shape[0]
+        sw = np.sqrt(w)
+        self.Jt[k:k + m] = J
+        self.Jt[k:k + m] *= sw
+        self.rt[k:k + m] = a_ref
+        self.rt[k:k + m] -= drift
+        self.rt[k:k + m] *= sw
+        self._rows = k + m
+
+    def assemble(self, targets: QpTargets) -> None:
+        """Fill the preallocated QP matrices for this tick's targets.
+
+        Task rows are stacked into one weighted matrix :math:`W^{1/2} J`
+        so that the Hessian block is a single product
+        :math:`J^T W J`; the posture task is diagonal and added directly.
+        """
         q, v = self._q, self._v
         cfg = self.config
         model, data = self.model, self.data
         nv, nj, P, npf = self.nv, self.nj, self.P, self.npf
         H, g, C = self.H, self.g, self.C
-        H.fill(0.0)
-        g.fill(0.0)
         if not self._initialized:
             self._fill_constant()
-        Ha = H[:nv, :nv]
-        ga = g[:nv]
-
-        def add_task(J, drift, a_ref, w):
-            r = a_ref - drift
-            Ha[:] += w * (J.T @ J)
-            ga[:] -= w * (J.T @ r)
+        self._rows = 0
 
         # --- CoM -------------------------------------------------------
-        Jcom = data.Jcom
-        add_task(Jcom, data.acom[0], targets.com_acceleration, cfg.w_com)
+        self._task(data.Jcom, data.acom[0], targets.com_acceleration,
+                   cfg.w_com)
 
         # --- soles: contact rows, swing task, corner Jacobians -----------
-        Jc = np.empty((P, 3, nv))
-        r0 = 0
+        Jc = self.Jc
         for k, (side, fid) in enumerate(zip(SIDES, self.sole_fids)):
             J6 = pin.getFrameJacobian(model, data, fid,
                                       pin.LOCAL_WORLD_ALIGNED)
@@ -348,14 +377,15 @@ class TaskSpaceQp:
             R = oMf.rotation
             Jc[k * npf:(k + 1) * npf] = point_jacobians(
                 J6, R, self.corners_in_sole)
-            rows = slice(r0 + 6 * k, r0 + 6 * k + 6)
+            rows = slice(6 * k, 6 * k + 6)
             if targets.stance[side]:
-                anchor = targets.stance_anchor[side]
-                err = np.zeros(6)
+                a_des = -cfg.kd_contact * nu - acc
                 if cfg.kp_contact > 0.0:
-                    err[:3] = oMf.translation - anchor.translation
-                    err[3:] = R @ pin.log3(anchor.rotation.T @ R)
-                a_des = -cfg.kd_contact * nu - cfg.kp_contact * err - acc
+                    anchor = targets.stance_anchor[side]
+                    a_des[:3] -= cfg.kp_contact * (
+                        oMf.translation - anchor.translation)
+                    a_des[3:] -= cfg.kp_contact * (
+                        R @ pin.log3(anchor.rotation.T @ R))
                 C[rows, :nv] = J6
                 self.lo[rows] = a_des
                 self.up[rows] = a_des
@@ -371,7 +401,7 @@ class TaskSpaceQp:
                     a_ref = (targets.swing_acceleration
                              - cfg.kp_swing * err
                              - cfg.kd_swing * (nu - targets.swing_velocity))
-                    add_task(J6, acc, a_ref, cfg.w_swing)
+                    self._task(J6, acc, a_ref, cfg.w_swing)
 
         # --- torso and base orientation ----------------------------------
         Rd = targets.torso_rotation
@@ -385,36 +415,38 @@ class TaskSpaceQp:
             dom = pin.getFrameClassicalAcceleration(
                 model, data, fid, pin.LOCAL_WORLD_ALIGNED).angular
             err = Rd @ pin.log3(Rd.T @ R)
-            a_ref = -cfg.kp_torso * err - cfg.kd_torso * om
-            add_task(J6[3:], dom, a_ref, w)
-
-        # --- posture (joints) ---------------------------------------------
-        dq = pin.difference(model, q, self.q_ref)[6:]
-        a_post = cfg.kp_posture * dq - cfg.kd_posture * v[6:]
-        idx = np.arange(6, nv)
-        Ha[idx, idx] += cfg.w_posture
-        ga[6:] -= cfg.w_posture * a_post
+            self._task(J6[3:], dom, -cfg.kp_torso * err - cfg.kd_torso * om,
+                       w)
 
         # --- centroidal angular momentum damping ---------------------------
         pin.computeCentroidalMomentumTimeVariation(model, data)
-        L = data.hg.angular
-        dL_drift = data.dhg.angular
-        add_task(data.Ag[3:], dL_drift, -cfg.kd_angular_momentum * L,
-                 cfg.w_angular_momentum)
+        self._task(data.Ag[3:], data.dhg.angular,
+                   -cfg.kd_angular_momentum * data.hg.angular,
+                   cfg.w_angular_momentum)
+
+        # --- Hessian and gradient of the acceleration tasks ----------------
+        Jt, rt = self.Jt[:self._rows], self.rt[:self._rows]
+        H[:nv, :nv] = Jt.T @ Jt
+        g[:nv] = -(Jt.T @ rt)
+        # posture (joints): diagonal
+        dq = pin.difference(model, q, self.q_ref)[6:]
+        a_post = cfg.kp_posture * dq - cfg.kd_posture * v[6:]
+        H[self._jidx, self._jidx] += cfg.w_posture
+        g[6:nv] -= cfg.w_posture * a_post
 
         # --- forces: regularisation and load share -------------------------
-        fidx = np.arange(nv, self.n)
-        H[fidx, fidx] += cfg.w_force
+        Hf = H[nv:, nv:]
+        Hf[:] = self._H_force
         if targets.left_load_share is not None and all(
                 targets.stance.values()):
-            c = np.zeros(3 * P)
+            c = self._load_row
             c[2::3] = -targets.left_load_share
             c[2:3 * npf:3] += 1.0
-            H[nv:, nv:] += cfg.w_load * np.outer(c, c)
+            Hf += cfg.w_load * np.outer(c, c)
 
         # --- dynamics: floating base rows and torque rows -------------------
         M, h = data.M, data.nle
-        JcT = Jc.reshape(3 * P, nv).T  # (nv, 3P)
+        JcT = self.Jc_T = Jc.reshape(3 * P, nv).T  # (nv, 3P) view
         self.A[:, :nv] = M[:6]
         self.A[:, nv:] = -JcT[:6]
         self.b[:] = -h[:6]
@@ -441,14 +473,18 @@ class TaskSpaceQp:
         for k, side in enumerate(SIDES):
             sl = slice(nv + 3 * k * npf, nv + 3 * (k + 1) * npf)
             if targets.stance[side]:
-                lb = np.tile([-BIG, -BIG, 0.0], npf)
-                ub = np.full(3 * npf, BIG)
+                self.l_box[sl] = self._f_lo_stance
+                self.u_box[sl] = BIG
             else:
-                lb = ub = np.zeros(3 * npf)
-            self.l_box[sl] = lb
-            self.u_box[sl] = ub
+                self.l_box[sl] = 0.0
+                self.u_box[sl] = 0.0
 
-        # --- solve ------------------------------------------------------
+    def _solve_assembled(self, targets: QpTargets) -> QpSolution:
+        """Solve the assembled problem (warm-started) and recover tau."""
+        H, g, C = self.H, self.g, self.C
+        nv, P = self.nv, self.P
+        data = self.data
+        M, h, JcT = data.M, data.nle, self.Jc_T
         t0 = time.perf_counter()
         if not self._initialized:
             self.qp.init(H, g, self.A, self.b, C, self.lo, self.up,

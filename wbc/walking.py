@@ -132,8 +132,10 @@ class FallDetector:
         if q[2] < self.ratio * self.h0:
             return (f"base height {q[2]:.3f} m below "
                     f"{self.ratio:.0%} of its start {self.h0:.3f} m")
-        R = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-        tilt = math.acos(min(1.0, max(-1.0, R[2, 2])))
+        # R[2, 2] of the base orientation, from its unit quaternion
+        x, y = q[3], q[4]
+        r22 = 1.0 - 2.0 * (x * x + y * y)
+        tilt = math.acos(min(1.0, max(-1.0, r22)))
         if tilt > self.max_tilt:
             return (f"base tilt {math.degrees(tilt):.1f} deg over "
                     f"{math.degrees(self.max_tilt):.0f} deg")

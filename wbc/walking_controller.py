@@ -214,6 +214,7 @@ class WalkingController:
         self.swing_phase_index = -1
         self.landing_deadline = 0.0
         self.last_tau = pin.rnea(model, data, q, v, np.zeros(model.nv))[6:]
+        self._contact_changed()
         self._ready = True
 
     def _check_state(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -251,6 +252,7 @@ class WalkingController:
             self.swing = SwingFootTrajectory(
                 start, end, phase.t_end - t, cfg.step_height, t)
             self.landing_deadline = phase.t_end + cfg.max_touchdown_delay
+            self._contact_changed()
         if self.swing_side is None:
             return
         side = self.swing_side
@@ -269,6 +271,7 @@ class WalkingController:
                 self.robot.sole_frame_ids[side]].copy()
             self.swing_side = None
             self.swing = None
+            self._contact_changed()
         elif t > self.landing_deadline:
             # no contact found: stop waiting, the fall detector decides
             self.touchdown_delays.append(t - (swing.t_start + swing.duration))
@@ -277,6 +280,12 @@ class WalkingController:
                 self.robot.sole_frame_ids[side]].copy()
             self.swing_side = None
             self.swing = None
+            self._contact_changed()
+
+    def _contact_changed(self) -> None:
+        """Drop what depends on the contact state (polygon, heading)."""
+        self._polygon = None
+        self._torso_rotation = None
 
     def _swing_targets(self, t: float, targets: QpTargets) -> np.ndarray:
         if self.swing_side is None:
@@ -334,8 +343,9 @@ class WalkingController:
         dcom = data.vcom[0]
         self._update_contacts(t, contact_forces)
         ref = self.com_reference.sample(t)
-        polygon = self._support_polygon() if cfg.clamp_zmp_to_support \
-            else None
+        if cfg.clamp_zmp_to_support and self._polygon is None:
+            self._polygon = self._support_polygon()
+        polygon = self._polygon
         out = self.zmp_controller.step(com[:2], dcom[:2], ref.p_ref, ref.c,
                                        ref.dc, polygon)
         kp, kd = cfg.qp.kp_com, cfg.qp.kd_com
@@ -346,7 +356,7 @@ class WalkingController:
         targets = QpTargets(
             com_acceleration=acc, stance=dict(self.stance),
             stance_anchor=self.anchor,
-            torso_rotation=_rot_z(self._heading(t)))
+            torso_rotation=self._torso_target())
         swing_target = self._swing_targets(t, targets)
         if self.swing_side is None:
             targets.left_load_share = self._load_share(ref.p_ref)
@@ -377,7 +387,13 @@ class WalkingController:
             qp_status=int(status), qp_iterations=int(iters),
             qp_time=float(qp_time))
 
-    def _heading(self, t: float) -> float:
+    def _torso_target(self) -> np.ndarray:
+        """Torso and base orientation target (cached per contact state)."""
+        if self._torso_rotation is None:
+            self._torso_rotation = _rot_z(self._heading())
+        return self._torso_rotation
+
+    def _heading(self) -> float:
         """Torso heading: mean yaw of the current and target footholds."""
         yaws = [_yaw(self.anchor[s].rotation) for s in SIDES
                 if self.stance[s]]

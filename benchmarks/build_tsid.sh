@@ -1,0 +1,159 @@
+#!/usr/bin/env bash
+# Build TSID 1.10.0 (stack-of-tasks/tsid) from its PyPI sdist against the
+# Pinocchio of the current Python environment, for benchmarks/tsid_talos.py.
+#
+#   bash benchmarks/build_tsid.sh            # about 10 min on 2 cores
+#
+# Why: the PyPI wheel `tsid==1.10.0` aborts inside tsid.RobotWrapper with
+# pin 4 (binary mismatch) and has no ProxQP. Never `pip install tsid`.
+#
+# Everything goes to a cache folder outside the repository:
+#   ${WBC_TSID_PREFIX:-$HOME/.cache/wbc/tsid}/
+#     src/      the sdist, unpacked        build/    CMake build tree
+#     deps/     build-only pip packages (eigen, urdfdom-headers, cereal,
+#               simde headers) and eiquadprog, installed with
+#               `pip install --no-deps --target`, so the Python environment
+#               and wbc's dependencies are left untouched
+#     install/  TSID itself (lib/, include/, lib/python3.X/site-packages/)
+#     build.log, env.sh
+#
+# Environment: WBC_TSID_PREFIX (cache folder), PYTHON (interpreter, default
+# `python`), WBC_TSID_JOBS (default 2), WBC_TSID_PROXQP (ON/OFF, default ON:
+# falls back to OFF if the ProxQP build fails), WBC_PYPI_SIMPLE (PEP 503
+# index, default https://pypi.org/simple).
+set -euo pipefail
+
+VERSION=1.10.0
+SHA256=199e60fbacbd08c4d82ddbec3346d3c7ceaa201161d0f170373f9cba1dc06ec1
+PREFIX="${WBC_TSID_PREFIX:-$HOME/.cache/wbc/tsid}"
+PYTHON="${PYTHON:-python}"
+JOBS="${WBC_TSID_JOBS:-2}"
+PROXQP="${WBC_TSID_PROXQP:-ON}"
+INDEX="${WBC_PYPI_SIMPLE:-https://pypi.org/simple}"
+BUILD_DEPS=(cmeel-eigen cmeel-urdfdom-headers cmeel-cereal cmeel-simde
+            eiquadprog)
+
+here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+repo="$(cd "$here/.." && pwd)"
+mkdir -p "$PREFIX"
+PREFIX="$(cd "$PREFIX" && pwd)"
+case "$PREFIX/" in
+    "$repo"/*) echo "error: WBC_TSID_PREFIX=$PREFIX is inside the" \
+                    "repository $repo; choose a folder outside it" >&2
+               exit 2 ;;
+esac
+
+t_start=$(date +%s)
+say() { echo "[build_tsid $(( $(date +%s) - t_start ))s] $*"; }
+
+PYEXE="$("$PYTHON" -c 'import sys; print(sys.executable)')"
+PYVER="$("$PYEXE" -c 'import sys; print("%d.%d" % sys.version_info[:2])')"
+CMEEL="$("$PYEXE" -c 'import cmeel, pathlib; print(pathlib.Path(
+    cmeel.__file__).parent.parent / "cmeel.prefix")')"
+PIN="$("$PYEXE" -c 'import pinocchio; print(pinocchio.__version__)')"
+[ -d "$CMEEL/lib/cmake/pinocchio" ] || {
+    echo "error: no Pinocchio CMake config under $CMEEL (pip install pin)" >&2
+    exit 1; }
+say "python $PYEXE ($PYVER), pin $PIN, cmeel prefix $CMEEL"
+say "cache $PREFIX"
+
+# 1. The sdist. `pip download libtsid` prepares the sdist's metadata, which
+# runs the whole CMake configure in an isolated env (and fails there without
+# Eigen), so fetch the file from the same PEP 503 index pip reads and check
+# its sha256.
+SRC="$PREFIX/src/libtsid-$VERSION"
+if [ ! -f "$SRC/CMakeLists.txt" ]; then
+    mkdir -p "$PREFIX/src"
+    say "downloading libtsid-$VERSION.tar.gz from $INDEX"
+    "$PYEXE" - "$INDEX" "$VERSION" "$SHA256" "$PREFIX/src" <<'EOF'
+import hashlib, pathlib, re, sys, urllib.parse, urllib.request
+index, version, sha, dest = sys.argv[1:]
+name = f"libtsid-{version}.tar.gz"
+page = urllib.request.urlopen(f"{index}/libtsid/", timeout=60).read()
+links = re.findall(rf'href="([^"]*/{re.escape(name)})[^"]*"', page.decode())
+if not links:
+    sys.exit(f"error: {name} not listed at {index}/libtsid/")
+url = urllib.parse.urljoin(f"{index}/libtsid/", links[0])
+blob = urllib.request.urlopen(url, timeout=300).read()
+got = hashlib.sha256(blob).hexdigest()
+if got != sha:
+    sys.exit(f"error: sha256 of {name}: expected {sha}, got {got}")
+(pathlib.Path(dest) / name).write_bytes(blob)
+EOF
+    tar -xzf "$PREFIX/src/libtsid-$VERSION.tar.gz" -C "$PREFIX/src"
+fi
+
+# 2. Build-only headers (and the eiquadprog library TSID links to), outside
+# the Python environment.
+DEPS="$PREFIX/deps"
+if [ ! -d "$DEPS/cmeel.prefix/lib/cmake/eiquadprog" ] ||
+   [ ! -d "$DEPS/cmeel.prefix/share/eigen3" ]; then
+    say "pip install --no-deps --target $DEPS ${BUILD_DEPS[*]}"
+    "$PYEXE" -m pip install --quiet --no-deps --upgrade --target "$DEPS" \
+        "${BUILD_DEPS[@]}"
+fi
+DEPP="$DEPS/cmeel.prefix"
+
+# 3. Configure, build, install.
+INSTALL="$PREFIX/install"
+BUILD="$PREFIX/build"
+configure() {
+    local proxqp="$1"
+    rm -rf "$BUILD"
+    say "cmake configure (BUILD_WITH_PROXQP=$proxqp)"
+    nice -n 15 cmake -S "$SRC" -B "$BUILD" -G Ninja \
+        -DCMAKE_BUILD_TYPE=Release \
+        -DCMAKE_INSTALL_PREFIX="$INSTALL" \
+        -DCMAKE_PREFIX_PATH="$DEPP;$CMEEL" \
+        -DCMAKE_INSTALL_RPATH="$INSTALL/lib;$DEPP/lib;$CMEEL/lib" \
+        -DCMAKE_INSTALL_RPATH_USE_LINK_PATH=ON \
+        -DPYTHON_EXECUTABLE="$PYEXE" \
+        -DPython3_EXECUTABLE="$PYEXE" \
+        -DBUILD_PYTHON_INTERFACE=ON \
+        -DBUILD_WITH_PROXQP="$proxqp" \
+        -DBUILD_TESTING=OFF \
+        -DINSTALL_DOCUMENTATION=OFF \
+        -DCMAKE_VERBOSE_MAKEFILE=OFF
+}
+build() {
+    say "building with $JOBS jobs (nice 15)"
+    nice -n 15 cmake --build "$BUILD" -j "$JOBS" &&
+        nice -n 15 cmake --install "$BUILD"
+}
+if ! { configure "$PROXQP" && build; }; then
+    if [ "$PROXQP" = ON ]; then
+        say "build with ProxQP failed: retrying with BUILD_WITH_PROXQP=OFF"
+        PROXQP=OFF
+        configure OFF && build
+    else
+        exit 1
+    fi
+fi
+
+SITE="$INSTALL/lib/python$PYVER/site-packages"
+[ -d "$SITE/tsid" ] || SITE="$(dirname "$(find "$INSTALL" -name \
+    '__init__.py' -path '*/tsid/*' | head -1)")/.."
+SITE="$(cd "$SITE" && pwd)"
+LDPATH="$INSTALL/lib:$DEPP/lib:$CMEEL/lib"
+cat > "$PREFIX/env.sh" <<EOF
+# TSID $VERSION built by benchmarks/build_tsid.sh (BUILD_WITH_PROXQP=$PROXQP)
+export PYTHONPATH="$SITE\${PYTHONPATH:+:\$PYTHONPATH}"
+export LD_LIBRARY_PATH="$LDPATH\${LD_LIBRARY_PATH:+:\$LD_LIBRARY_PATH}"
+EOF
+echo "$PROXQP" > "$PREFIX/proxqp"
+
+say "checking: import tsid with pin $PIN"
+PYTHONPATH="$SITE" LD_LIBRARY_PATH="$LDPATH" "$PYEXE" -c '
+import pinocchio, tsid
+print("tsid", tsid.__file__, "proxqp:", hasattr(tsid, "SolverProxQP"))'
+
+say "done: TSID $VERSION in $INSTALL (BUILD_WITH_PROXQP=$PROXQP)"
+cat <<EOF
+
+Use it:
+  benchmarks/tsid_env.py finds this cache by itself (WBC_TSID_PREFIX);
+  from a shell:  source $PREFIX/env.sh
+  i.e.  PYTHONPATH=$SITE
+        LD_LIBRARY_PATH=$LDPATH  (only if the RPATH does not resolve)
+  then: python benchmarks/tsid_talos.py
+EOF

@@ -232,3 +232,21 @@ def process_gone(pid):
     except OSError:
         return True
     return stat.rsplit(")", 1)[1].split()[0] == "Z"
+
+
+def child_pids(pid=None):
+    """Pids of the live (non-zombie) children of process ``pid``."""
+    import os
+
+    pid = os.getpid() if pid is None else pid
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(stat[1]) == pid and stat[0] != "Z":
+            out.append(int(entry.name))
+    return out

@@ -10,7 +10,12 @@ import urllib.request
 import meshcat
 import numpy as np
 import pytest
-from browser_util import fabricate_run, listening_sockets, process_gone
+from browser_util import (
+    child_pids,
+    fabricate_run,
+    listening_sockets,
+    process_gone,
+)
 
 from wbc.exceptions import InvalidConfig
 from wbc.robot_model import load_robot
@@ -19,6 +24,7 @@ from wbc.visualization import (
     LiveViewer,
     WalkScene,
     _RecordingWindow,
+    replay_live,
     write_replay_html,
 )
 
@@ -206,3 +212,23 @@ def test_server_dies_with_a_killed_parent():
     while not process_gone(server_pid) and time.monotonic() < deadline:
         time.sleep(0.05)
     assert process_gone(server_pid)
+
+
+def test_on_tick_draws_from_a_log(robot, run_dir):
+    from wbc.plots import load_run
+
+    run = load_run(run_dir)
+    with LiveViewer(robot, run.footprints, speed=None) as viewer:
+        drawn = sum(viewer.on_tick(i, run.arrays) for i in range(len(run.t)))
+        assert drawn == 31  # 1 s at 30 fps, both ends
+        assert viewer.scene._n_forces == run["contact_points"].shape[1]
+
+
+def test_replay_live_plays_and_leaves_no_server(run_dir):
+    before = set(child_pids())
+    t0 = time.perf_counter()
+    replay_live(run_dir, speed=4.0, wait_for_browser=False, hold=False)
+    wall = time.perf_counter() - t0
+    assert wall > 0.25  # 1 s of run at 4x real time
+    time.sleep(0.1)
+    assert set(child_pids()) <= before

@@ -41,6 +41,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 import umsgpack
+import zmq
 from meshcat.animation import Animation, AnimationFrameVisualizer
 from meshcat.servers.tree import SceneTree, find_node, walk
 from pinocchio.visualize import MeshcatVisualizer
@@ -700,6 +701,67 @@ main()
 """
 
 
+class _PipelinedWindow:
+    """A meshcat window that sends commands without waiting for each reply.
+
+    meshcat's own window waits for the server's answer after every
+    command (a round trip per robot link). This one talks to the server's
+    REP socket through a DEALER socket: :meth:`send` only queues, and
+    :meth:`flush` collects the answers, once per frame.
+    """
+
+    def __init__(self, zmq_url: str, web_url: str,
+                 max_pending: int = 500, timeout: float = 10.0):
+        self.zmq_url = zmq_url
+        self.web_url = web_url
+        self.server_proc = None
+        self.max_pending = max_pending
+        self.timeout = timeout
+        self._pending = 0
+        self.zmq_socket = zmq.Context.instance().socket(zmq.DEALER)
+        self.zmq_socket.setsockopt(zmq.LINGER, 0)
+        self.zmq_socket.connect(zmq_url)
+
+    def send(self, command: Any) -> None:
+        data = command.lower()
+        self.zmq_socket.send_multipart([
+            b"", data["type"].encode("utf-8"), data["path"].encode("utf-8"),
+            umsgpack.packb(data, force_float_precision="single")])
+        self._pending += 1
+        if self._pending >= self.max_pending:
+            self.flush()
+
+    def _receive(self, timeout: float | None) -> bytes:
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while not self.zmq_socket.poll(200):
+            if deadline is not None and time.monotonic() > deadline:
+                raise ViewerError(
+                    f"meshcat server at {self.zmq_url} gave no answer "
+                    f"within {timeout} s")
+        return self.zmq_socket.recv_multipart()[-1]
+
+    def flush(self) -> None:
+        """Wait for the answers to every command sent."""
+        while self._pending:
+            self._receive(self.timeout)
+            self._pending -= 1
+
+    def wait(self) -> str:
+        """Block until a browser is connected (Ctrl-C interrupts)."""
+        self.flush()
+        self.zmq_socket.send_multipart([b"", b"wait"])
+        return self._receive(None).decode("utf-8")
+
+    def open(self) -> _PipelinedWindow:
+        import webbrowser
+
+        webbrowser.open(self.web_url, new=2)
+        return self
+
+    def close(self) -> None:
+        self.zmq_socket.close(linger=0)
+
+
 def _die_with_parent() -> None:  # pragma: no cover (runs in the child)
     try:
         libc = ctypes.CDLL(None, use_errno=True)
@@ -817,14 +879,15 @@ class LiveViewer:
         self.process, self.zmq_url, self.url = start_meshcat_server()
         self._finalizer = weakref.finalize(self, _stop_process, self.process)
         try:
-            window = meshcat.visualizer.ViewerWindow(
-                zmq_url=self.zmq_url, start_server=False, server_args=[])
-            self.visualizer = meshcat.Visualizer(window=window)
+            self._window = _PipelinedWindow(self.zmq_url, self.url)
+            self.visualizer = meshcat.Visualizer(window=self._window)
             self.scene = WalkScene(self.visualizer, robot, footprints)
+            self._window.flush()
         except BaseException:
             self.close()
             raise
         self._t_drawn: float | None = None
+        self._t_next: float | None = None
         self._clock: tuple[float, float] | None = None
         if open_browser:
             self.visualizer.open()
@@ -869,9 +932,11 @@ class LiveViewer:
                               if k in arrays})
 
     def _due(self, t: float) -> bool:
-        period = (self.speed or 1.0) / self.fps
-        return self._t_drawn is None or not (
-            0.0 <= t - self._t_drawn < period - 1e-9)
+        # frames on a grid of sim time (a step back in time restarts it)
+        if self._t_drawn is None or self._t_next is None or \
+                t < self._t_drawn:
+            return True
+        return t >= self._t_next - 1e-9
 
     @property
     def closed(self) -> bool:
@@ -927,12 +992,19 @@ class LiveViewer:
                 time.sleep(ahead)
             elif ahead < -0.5:  # far behind: restart the clock here
                 self._clock = (now, t)
+        period = (self.speed or 1.0) / self.fps
+        if self._t_next is None or t < self._t_drawn or \
+                t >= self._t_next + period:
+            self._t_next = t
+        while self._t_next <= t + 1e-9:
+            self._t_next += period
         self._t_drawn = t
         frame = {"t": t, "q": q, "com": com, "com_ref": com_ref, "zmp": zmp,
                  "zmp_ref": zmp_ref, "contact_points": contact_points,
                  "contact_forces": contact_forces,
                  "swing_target": swing_target}
         self.scene.update({k: v for k, v in frame.items() if v is not None})
+        self._window.flush()
         return True
 
     def close(self) -> None:
@@ -940,12 +1012,9 @@ class LiveViewer:
         if self._closed:
             return
         self._closed = True
-        window = getattr(getattr(self, "visualizer", None), "window", None)
+        window = getattr(self, "_window", None)
         if window is not None:
-            try:
-                window.zmq_socket.close(linger=0)
-            except Exception:  # pragma: no cover
-                pass
+            window.close()
         self._finalizer()
         self._restore_sigterm()
 
@@ -967,6 +1036,31 @@ class LiveViewer:
 
     def __exit__(self, *exc: Any) -> None:
         self.close()
+
+
+def watch_walk(config: Any, out_dir: str | Path | None = None, *,
+               speed: float | None = 1.0, open_browser: bool = False,
+               **kwargs: Any) -> Any:
+    """Run a walk while showing it in a live meshcat viewer.
+
+    Args:
+        config: The walk's :class:`wbc.walking.WalkConfig`.
+        out_dir: Folder for the run's files (see ``run_walk``).
+        speed: Playback rate relative to real time (None: no hold; the
+            walk is usually slower than real time anyway).
+        open_browser: Open the page in the default web browser.
+        **kwargs: More keyword arguments of ``run_walk``.
+
+    Returns:
+        The ``WalkResult`` of ``run_walk``.
+    """
+    from .walking import run_walk
+
+    with LiveViewer.for_walk(config, speed=speed,
+                             open_browser=open_browser) as viewer:
+        print(f"wbc: meshcat viewer at {viewer.url}", flush=True)
+        return run_walk(config, out_dir=out_dir, on_tick=viewer.on_tick,
+                        **kwargs)
 
 
 def replay_live(run_dir: str | Path, speed: float = 1.0, *,

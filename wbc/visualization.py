@@ -718,7 +718,7 @@ class _PipelinedWindow:
         self.max_pending = max_pending
         self.timeout = timeout
         self._pending = 0
-        self.zmq_socket = zmq.Context.instance().socket(zmq.DEALER)
+        self.zmq_socket: Any = zmq.Context.instance().socket(zmq.DEALER)
         self.zmq_socket.setsockopt(zmq.LINGER, 0)
         self.zmq_socket.connect(zmq_url)
 
@@ -993,8 +993,8 @@ class LiveViewer:
             elif ahead < -0.5:  # far behind: restart the clock here
                 self._clock = (now, t)
         period = (self.speed or 1.0) / self.fps
-        if self._t_next is None or t < self._t_drawn or \
-                t >= self._t_next + period:
+        if self._t_next is None or self._t_drawn is None or \
+                t < self._t_drawn or t >= self._t_next + period:
             self._t_next = t
         while self._t_next <= t + 1e-9:
             self._t_next += period

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -31,7 +32,12 @@ def chromium_path() -> str | None:
 
 
 def browser_skip_reason() -> str | None:
-    """Why browser tests cannot run here, or None when they can."""
+    """Why browser tests cannot run here, or None when they can.
+
+    In CI (``CI`` set) they never skip: a missing browser fails them.
+    """
+    if os.environ.get("CI"):
+        return None
     if chromium_path() is None:
         return "no system chromium (/usr/bin/chromium or chromium in PATH)"
     try:

@@ -1,11 +1,9 @@
 """The replay page and the live viewer in a real (headless) chromium.
 
 Uses the system chromium through Python playwright (never a downloaded
-browser). The replay test walks for real when ``wbc.walking`` is
-available, else it shows a fabricated run.
+browser). The replay test shows a real short walk.
 """
 
-import importlib
 import time
 
 import numpy as np
@@ -16,7 +14,6 @@ from browser_util import (
     browser_skip_reason,
     changed_fraction,
     chromium_path,
-    fabricate_run,
     process_gone,
     set_visible_js,
     wait_scene_ready,
@@ -38,29 +35,16 @@ def robot():
     return load_robot("talos_reduced")
 
 
-def _real_walk_available():
-    try:
-        walking = importlib.import_module("wbc.walking")
-    except Exception:
-        return False
-    return hasattr(walking, "run_walk") and hasattr(walking, "WalkConfig")
-
-
 @pytest.fixture(scope="module")
 def replay_dir(robot, tmp_path_factory):
-    """A short walk's folder with replay.html; real when possible."""
-    out = tmp_path_factory.mktemp("walk")
-    if _real_walk_available():
-        from wbc.walking import WalkConfig, run_walk
+    """A real short walk's folder with its replay.html."""
+    from wbc.walking import WalkConfig, run_walk
 
-        run_walk(WalkConfig(gait="straight", steps=2, step_length=0.2),
-                 out_dir=out, plots=False, replay=False)
-        kind = "real"
-    else:
-        fabricate_run(out, robot, duration=2.0)
-        kind = "fabricated"
+    out = tmp_path_factory.mktemp("walk")
+    result = run_walk(WalkConfig(gait="straight", steps=2, step_length=0.2),
+                      out_dir=out, plots=False, replay=False)
+    assert not result.fell, result.fall_reason
     write_replay_html(out, robot=robot)
-    print(f"replay test on a {kind} walk")
     return out
 
 

@@ -79,6 +79,13 @@ def _replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _report(args: argparse.Namespace) -> int:
+    from .report import walking_report
+
+    results = walking_report(args.out, args.doc, args.walks)
+    return 1 if any(r.fell for r in results.values()) else 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of the ``wbc`` command."""
     parser = argparse.ArgumentParser(
@@ -134,6 +141,16 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--no-replay", action="store_true",
                    help="skip replay.html")
     w.set_defaults(func=_walk)
+
+    rep = sub.add_parser(
+        "report", help="run the walks (a)-(d) of Talos and write "
+        "docs/walking.md")
+    rep.add_argument("--out", default="out/report", help="runs folder")
+    rep.add_argument("--doc", default="docs/walking.md",
+                     help="markdown file to write")
+    rep.add_argument("--walks", default="abcd",
+                     help="which walks, letters among abcd")
+    rep.set_defaults(func=_report)
 
     r = sub.add_parser("replay", help="show a recorded run in the live "
                        "meshcat viewer")

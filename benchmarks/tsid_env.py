@@ -19,6 +19,7 @@ from __future__ import annotations
 import glob
 import os
 import sys
+import warnings
 from pathlib import Path
 from types import ModuleType
 
@@ -91,7 +92,11 @@ def import_tsid(reexec: bool = False) -> ModuleType:
     if str(site) not in sys.path:
         sys.path.insert(0, str(site))
     try:
-        import tsid
+        with warnings.catch_warnings():
+            # the bindings register a converter eigenpy already has
+            warnings.filterwarnings("ignore", message="to-Python converter",
+                                    category=RuntimeWarning)
+            import tsid
     except ImportError as exc:
         ld = library_path(prefix)
         if reexec and os.environ.get("WBC_TSID_REEXEC") != "1":

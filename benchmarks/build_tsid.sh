@@ -3,6 +3,7 @@
 # Pinocchio of the current Python environment, for benchmarks/tsid_talos.py.
 #
 #   bash benchmarks/build_tsid.sh            # about 10 min on 2 cores
+#   bash benchmarks/build_tsid.sh --force    # rebuild an existing build
 #
 # Why: the PyPI wheel `tsid==1.10.0` aborts inside tsid.RobotWrapper with
 # pin 4 (binary mismatch) and has no ProxQP. Never `pip install tsid`.
@@ -94,9 +95,15 @@ if [ ! -d "$DEPS/cmeel.prefix/lib/cmake/eiquadprog" ] ||
 fi
 DEPP="$DEPS/cmeel.prefix"
 
-# 3. Configure, build, install.
+# 3. Configure, build, install (unless already installed).
 INSTALL="$PREFIX/install"
 BUILD="$PREFIX/build"
+if [ "${1:-}" != "--force" ] && [ -f "$PREFIX/env.sh" ] &&
+   [ -d "$INSTALL/lib/python$PYVER/site-packages/tsid" ]; then
+    say "already built in $INSTALL (bash $0 --force rebuilds)"
+    cat "$PREFIX/env.sh"
+    exit 0
+fi
 configure() {
     local proxqp="$1"
     rm -rf "$BUILD"

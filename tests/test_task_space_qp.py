@@ -7,7 +7,13 @@ import pytest
 
 from wbc.exceptions import InvalidConfig, InvalidState
 from wbc.robot_model import SIDES
-from wbc.task_space_qp import QpConfig, QpTargets, TaskSpaceQp, point_jacobians
+from wbc.task_space_qp import (
+    QpConfig,
+    QpTargets,
+    TaskSpaceQp,
+    corner_wrench_map,
+    point_jacobians,
+)
 
 
 @pytest.fixture()
@@ -164,3 +170,21 @@ def test_bad_inputs(talos, qp):
         QpConfig.from_mapping({"w_cmo": 1.0})
     with pytest.raises(InvalidConfig, match="should be a number"):
         QpConfig.from_mapping({"w_com": "heavy"})
+
+
+def test_corner_wrench_map_equals_point_jacobians(talos):
+    """J6^T G f (one product per foot) equals sum_i J_i^T f_i."""
+    rng = np.random.default_rng(3)
+    q, v = _state(talos, rng)
+    model, data = talos.model, talos.model.createData()
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    fid = talos.sole_frame_ids["right"]
+    J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+    R = data.oMf[fid].rotation
+    corners = talos.description.sole_corners_in_sole
+    f = rng.normal(size=(4, 3))
+    Jp = point_jacobians(J6, R, corners)
+    expected = np.einsum("nij,ni->j", Jp, f)
+    G = corner_wrench_map(R, corners)
+    np.testing.assert_allclose(J6.T @ G @ f.ravel(), expected, atol=1e-12)

@@ -13,13 +13,15 @@ problem at nv + 3P variables (62 on ``talos_reduced``) with 6 equalities.
 Constraints
     * floating-base rows of the equation of motion (6 equalities);
     * stance soles: zero 6D acceleration with drift correction
-      :math:`J \dot v + \dot J v = -K_d \nu - K_p e` (12 rows, l = u on a
-      stance foot, unbounded on the swing foot, so the problem keeps its
-      size across contact switches);
+      :math:`J \dot v + \dot J v = -K_d \nu - K_p e` (6 equalities per
+      foot; a foot in the air keeps its 6 rows, zeroed, so the problem
+      keeps its size across contact switches);
     * linearised friction pyramids :math:`|f_x|, |f_y| \le \mu' f_z`, with
       :math:`\mu' = \mu/\sqrt 2` inscribed in the cone, per corner;
       unilaterality :math:`f_z \ge 0` as box bounds, so the CoP of each
-      sole stays inside it; swing-foot forces boxed to zero;
+      sole stays inside it; a swing foot's forces are decoupled from the
+      dynamics (zero columns, free bounds) so that only their
+      regularisation acts on them and they come out zero;
     * joint torque limits from the URDF;
     * joint position and velocity limits as acceleration box bounds.
 
@@ -31,6 +33,7 @@ Tasks (weighted least squares on accelerations)
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Mapping
@@ -151,31 +154,65 @@ class QpSolution:
     solve_time: float
 
 
-def _skew_rows(r: np.ndarray) -> np.ndarray:
-    """Skew matrices of the rows of r. Shape (N, 3, 3)."""
-    s = np.zeros((len(r), 3, 3))
-    s[:, 0, 1], s[:, 0, 2] = -r[:, 2], r[:, 1]
-    s[:, 1, 0], s[:, 1, 2] = r[:, 2], -r[:, 0]
-    s[:, 2, 0], s[:, 2, 1] = -r[:, 1], r[:, 0]
-    return s
-
-
 def point_jacobians(J6: np.ndarray, rotation: np.ndarray,
-                    points_in_frame: np.ndarray) -> np.ndarray:
+                    points_in_frame: np.ndarray,
+                    out: np.ndarray | None = None) -> np.ndarray:
     r"""Jacobians of points rigidly attached to a frame.
 
     Args:
         J6: Frame Jacobian in ``pin.LOCAL_WORLD_ALIGNED``. Shape (6, nv).
         rotation: Frame orientation in the world. Shape (3, 3).
         points_in_frame: Points in the frame, in [m]. Shape (N, 3).
+        out: Optional output array of shape (N, 3, nv).
 
     Returns:
         World-frame linear velocity Jacobians of the points,
-        :math:`J_v - [r]_\times J_\omega`. Shape (N, 3, nv).
+        :math:`J_v - [r]_\times J_\omega` with r the world-aligned offset
+        of each point. Shape (N, 3, nv).
     """
     r = points_in_frame @ rotation.T
-    return J6[None, :3, :] - np.einsum("nij,jk->nik", _skew_rows(r),
-                                       J6[3:, :])
+    n = len(r)
+    if out is None:
+        out = np.empty((n, 3, J6.shape[1]))
+    w0, w1, w2 = J6[3], J6[4], J6[5]
+    rx, ry, rz = r[:, 0:1], r[:, 1:2], r[:, 2:3]
+    # [r]x Jw, row by row
+    out[:, 0] = J6[0] - (ry * w2 - rz * w1)
+    out[:, 1] = J6[1] - (rz * w0 - rx * w2)
+    out[:, 2] = J6[2] - (rx * w1 - ry * w0)
+    return out
+
+
+def corner_wrench_map(rotation: np.ndarray, points_in_frame: np.ndarray,
+                      out: np.ndarray | None = None) -> np.ndarray:
+    r"""Map from corner forces to the wrench at the frame origin.
+
+    With ``r_i`` the world-aligned offset of point i, the wrench (force,
+    moment about the frame origin, world-aligned) of forces ``f_i`` is
+    :math:`G f` with :math:`G = [I \dots I; [r_1]_\times \dots]`, so that
+    the generalized force of the corner forces is :math:`J_6^T G f`
+    (``J6`` in ``pin.LOCAL_WORLD_ALIGNED``): one product instead of N
+    point Jacobians.
+
+    Args:
+        rotation: Frame orientation in the world. Shape (3, 3).
+        points_in_frame: Points in the frame, in [m]. Shape (N, 3).
+        out: Optional output array of shape (6, 3N).
+
+    Returns:
+        G. Shape (6, 3N).
+    """
+    r = points_in_frame @ rotation.T
+    n = len(r)
+    G = np.zeros((6, 3 * n)) if out is None else out
+    if out is None:
+        for i in range(n):
+            G[:3, 3 * i:3 * i + 3] = np.eye(3)
+    # [r]x blocks, columns x, y, z of each point
+    G[3, 1::3], G[3, 2::3] = -r[:, 2], r[:, 1]
+    G[4, 0::3], G[4, 2::3] = r[:, 2], -r[:, 0]
+    G[5, 0::3], G[5, 1::3] = -r[:, 1], r[:, 0]
+    return G
 
 
 class TaskSpaceQp:
@@ -211,9 +248,10 @@ class TaskSpaceQp:
         self.npf = len(self.corners_in_sole)
         self.P = 2 * self.npf
         self.n = nv + 3 * self.P
-        self.n_eq = 6
-        self.n_contact_rows = 12
-        self.n_in = self.n_contact_rows + self.nj + 4 * self.P
+        # equalities: 6 floating-base rows, then 6 contact rows per foot
+        # (zero rows with b = 0 for a foot in the air)
+        self.n_eq = 6 + 12
+        self.n_in = self.nj + 4 * self.P
         self.sole_fids = [robot.sole_frame_ids[s] for s in SIDES]
         self.torso_fid = robot.frame_id(desc.torso_frame)
         self.base_fid = robot.frame_id(desc.base_frame)
@@ -240,9 +278,11 @@ class TaskSpaceQp:
         self.Jt = np.zeros((18, nv))
         self.rt = np.zeros(18)
         self._rows = 0
-        self.Jc = np.empty((self.P, 3, nv))
+        # J_c^T of the corner forces, built per foot as J6^T G
         self.Jc_T = np.zeros((nv, 3 * self.P))
-        self._jidx = np.arange(6, nv)
+        self._G = [corner_wrench_map(np.eye(3), self.corners_in_sole)
+                   for _ in SIDES]
+        self._H_diag = self.H.reshape(-1)[::self.n + 1]  # view
         self._H_force = self.config.w_force * np.eye(3 * self.P)
         self._load_row = np.zeros(3 * self.P)
         self._f_lo_stance = np.tile([-BIG, -BIG, 0.0], self.npf)
@@ -267,7 +307,7 @@ class TaskSpaceQp:
 
     def _fill_constant(self) -> None:
         nv, P = self.nv, self.P
-        r0 = self.n_contact_rows + self.nj
+        r0 = self.nj
         for i in range(P):
             self.C[r0 + 4 * i:r0 + 4 * i + 4,
                    nv + 3 * i:nv + 3 * i + 3] = self._friction_block
@@ -336,12 +376,11 @@ class TaskSpaceQp:
               w: float) -> None:
         """Stack rows sqrt(w) J and sqrt(w) (a_ref - drift) of a task."""
         k, m = self._rows, J.shape[0]
-        sw = np.sqrt(w)
-        self.Jt[k:k + m] = J
-        self.Jt[k:k + m] *= sw
-        self.rt[k:k + m] = a_ref
-        self.rt[k:k + m] -= drift
-        self.rt[k:k + m] *= sw
+        sw = math.sqrt(w)
+        np.multiply(J, sw, out=self.Jt[k:k + m])
+        r = self.rt[k:k + m]
+        np.subtract(a_ref, drift, out=r)
+        r *= sw
         self._rows = k + m
 
     def assemble(self, targets: QpTargets) -> None:
@@ -354,7 +393,7 @@ class TaskSpaceQp:
         q, v = self._q, self._v
         cfg = self.config
         model, data = self.model, self.data
-        nv, nj, P, npf = self.nv, self.nj, self.P, self.npf
+        nv, nj, npf = self.nv, self.nj, self.npf
         H, g, C = self.H, self.g, self.C
         if not self._initialized:
             self._fill_constant()
@@ -365,7 +404,7 @@ class TaskSpaceQp:
                    cfg.w_com)
 
         # --- soles: contact rows, swing task, corner Jacobians -----------
-        Jc = self.Jc
+        JcT = self.Jc_T
         for k, (side, fid) in enumerate(zip(SIDES, self.sole_fids)):
             J6 = pin.getFrameJacobian(model, data, fid,
                                       pin.LOCAL_WORLD_ALIGNED)
@@ -375,9 +414,9 @@ class TaskSpaceQp:
                 model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
             oMf = data.oMf[fid]
             R = oMf.rotation
-            Jc[k * npf:(k + 1) * npf] = point_jacobians(
-                J6, R, self.corners_in_sole)
-            rows = slice(6 * k, 6 * k + 6)
+            G = corner_wrench_map(R, self.corners_in_sole, out=self._G[k])
+            np.matmul(J6.T, G, out=JcT[:, 3 * k * npf:3 * (k + 1) * npf])
+            rows = slice(6 + 6 * k, 12 + 6 * k)
             if targets.stance[side]:
                 a_des = -cfg.kd_contact * nu - acc
                 if cfg.kp_contact > 0.0:
@@ -386,13 +425,11 @@ class TaskSpaceQp:
                         oMf.translation - anchor.translation)
                     a_des[3:] -= cfg.kp_contact * (
                         R @ pin.log3(anchor.rotation.T @ R))
-                C[rows, :nv] = J6
-                self.lo[rows] = a_des
-                self.up[rows] = a_des
+                self.A[rows, :nv] = J6
+                self.b[rows] = a_des
             else:
-                C[rows, :nv] = 0.0
-                self.lo[rows] = -BIG
-                self.up[rows] = BIG
+                self.A[rows, :nv] = 0.0
+                self.b[rows] = 0.0
                 if side == targets.swing_side:
                     tgt = targets.swing_transform
                     err = np.empty(6)
@@ -431,7 +468,7 @@ class TaskSpaceQp:
         # posture (joints): diagonal
         dq = pin.difference(model, q, self.q_ref)[6:]
         a_post = cfg.kp_posture * dq - cfg.kd_posture * v[6:]
-        H[self._jidx, self._jidx] += cfg.w_posture
+        self._H_diag[6:nv] += cfg.w_posture
         g[6:nv] -= cfg.w_posture * a_post
 
         # --- forces: regularisation and load share -------------------------
@@ -442,19 +479,39 @@ class TaskSpaceQp:
             c = self._load_row
             c[2::3] = -targets.left_load_share
             c[2:3 * npf:3] += 1.0
-            Hf += cfg.w_load * np.outer(c, c)
+            c *= math.sqrt(cfg.w_load)
+            Hf += np.multiply.outer(c, c)
 
         # --- dynamics: floating base rows and torque rows -------------------
+        # A swing foot's corner forces are decoupled: zero columns in the
+        # dynamics, free box and inactive friction rows, so that only their
+        # regularisation acts on them (their optimum is exactly 0, and no
+        # constraint is active on them: keeps single support cheap).
         M, h = data.M, data.nle
-        JcT = self.Jc_T = Jc.reshape(3 * P, nv).T  # (nv, 3P) view
-        self.A[:, :nv] = M[:6]
-        self.A[:, nv:] = -JcT[:6]
-        self.b[:] = -h[:6]
-        tr = slice(self.n_contact_rows, self.n_contact_rows + nj)
+        self.A[:6, :nv] = M[:6]
+        self.A[:6, nv:] = -JcT[:6]
+        self.b[:6] = -h[:6]
+        tr = slice(0, nj)
         C[tr, :nv] = M[6:]
         C[tr, nv:] = -JcT[6:]
         self.lo[tr] = -self.tau_max - h[6:]
         self.up[tr] = self.tau_max - h[6:]
+        r0 = nj
+        for k, side in enumerate(SIDES):
+            cols = slice(nv + 3 * k * npf, nv + 3 * (k + 1) * npf)
+            frows = slice(r0 + 4 * k * npf, r0 + 4 * (k + 1) * npf)
+            if targets.stance[side]:
+                self.l_box[cols] = self._f_lo_stance
+                self.u_box[cols] = BIG
+                self.lo[frows] = -BIG
+                self.up[frows] = 0.0
+            else:
+                self.A[:6, cols] = 0.0
+                C[tr, cols] = 0.0
+                self.l_box[cols] = -BIG
+                self.u_box[cols] = BIG
+                self.lo[frows] = -BIG
+                self.up[frows] = BIG
 
         # --- boxes: joint limits as accelerations, forces ----------------
         Tp, Tv = cfg.position_limit_horizon, cfg.velocity_limit_horizon
@@ -463,21 +520,11 @@ class TaskSpaceQp:
                           (self.v_max - vj) / Tv)
         a_lo = np.maximum(2 * (self.q_lo[7:] - qj - vj * Tp) / Tp**2,
                           (-self.v_max - vj) / Tv)
-        bad = a_lo > a_hi
-        if np.any(bad):
-            mid = 0.5 * (a_lo + a_hi)
-            a_lo = np.where(bad, mid, a_lo)
-            a_hi = np.where(bad, mid, a_hi)
+        # a joint beyond a limit (a_lo > a_hi) gets the decelerating bound
+        np.minimum(a_lo, a_hi, out=a_lo)
         self.l_box[6:nv] = a_lo
         self.u_box[6:nv] = a_hi
-        for k, side in enumerate(SIDES):
-            sl = slice(nv + 3 * k * npf, nv + 3 * (k + 1) * npf)
-            if targets.stance[side]:
-                self.l_box[sl] = self._f_lo_stance
-                self.u_box[sl] = BIG
-            else:
-                self.l_box[sl] = 0.0
-                self.u_box[sl] = 0.0
+        self._stance = dict(targets.stance)
 
     def _solve_assembled(self, targets: QpTargets) -> QpSolution:
         """Solve the assembled problem (warm-started) and recover tau."""
@@ -519,7 +566,7 @@ class TaskSpaceQp:
             status = int(res.info.status.value)
         solve_time = time.perf_counter() - t0
         x = res.x
-        if status != 0 or not np.all(np.isfinite(x)):
+        if status != 0 or not np.isfinite(x).all():
             raise QpInfeasible(
                 f"ProxQP failed with status {res.info.status} after "
                 f"{res.info.iter} iterations (primal residual "
@@ -528,10 +575,12 @@ class TaskSpaceQp:
                 details=f"stance={targets.stance} swing="
                 f"{targets.swing_side}")
         dv = x[:nv].copy()
-        # forces boxed to zero (swing foot) are zero, not the solver's
-        # 1e-10 residue
-        fx = np.where(self.u_box[nv:] == self.l_box[nv:],
-                      self.l_box[nv:], x[nv:])
+        # a swing foot carries no force (its decoupled variables sit at the
+        # solver's 1e-10 residue around 0: set them to 0)
+        fx = x[nv:].copy()
+        for k, side in enumerate(SIDES):
+            if not self._stance[side]:
+                fx[3 * k * self.npf:3 * (k + 1) * self.npf] = 0.0
         f = fx.reshape(P, 3)
         tau = M[6:] @ dv + h[6:] - JcT[6:] @ fx
         sol = QpSolution(tau=tau, dv=dv, forces=f, status=status,

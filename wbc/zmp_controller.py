@@ -122,26 +122,17 @@ def project_to_polygon(p: np.ndarray, polygon: np.ndarray) -> np.ndarray:
         ``p`` itself (a copy) if inside, else its projection on the
         boundary. Shape (2,).
     """
-    px, py = float(p[0]), float(p[1])
-    m = len(polygon)
-    inside = True
-    best = math.inf
-    bx, by = px, py
-    for i in range(m):
-        ax, ay = polygon[i]
-        ex, ey = polygon[(i + 1) % m][0] - ax, polygon[(i + 1) % m][1] - ay
-        rx, ry = px - ax, py - ay
-        if ex * ry - ey * rx < 0.0:
-            inside = False
-        ee = ex * ex + ey * ey
-        s = 0.0 if ee == 0.0 else min(1.0, max(0.0, (rx * ex + ry * ey) / ee))
-        qx, qy = ax + s * ex, ay + s * ey
-        d = (px - qx) ** 2 + (py - qy) ** 2
-        if d < best:
-            best, bx, by = d, qx, qy
-    if inside:
-        return np.array([px, py])
-    return np.array([bx, by])
+    a = np.asarray(polygon, dtype=float)
+    e = np.roll(a, -1, axis=0) - a
+    r = p - a
+    if (e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0] >= 0.0).all():
+        return np.array(p, dtype=float)  # inside (or on the boundary)
+    ee = np.einsum("ij,ij->i", e, e)
+    s = np.clip(np.einsum("ij,ij->i", r, e) / np.where(ee > 0, ee, 1.0),
+                0.0, 1.0)
+    q = a + s[:, None] * e
+    d = q - p
+    return q[np.argmin(np.einsum("ij,ij->i", d, d))]
 
 
 def _vec2(name: str, value: npt.ArrayLike) -> np.ndarray:
@@ -202,6 +193,11 @@ class IndirectZmpController:
         self._sh = math.sinh(self.omega * self.dt)
         self._c = np.zeros(2)
         self._dc = np.zeros(2)
+        # cached support polygon and its half-planes n_i . p >= d_i
+        self._polygon: object = None
+        self._halfplanes = np.zeros((0, 2))
+        self._offsets = np.zeros(0)
+        self._poly_array = np.zeros((0, 2))
 
     @property
     def gamma_min(self) -> float:
@@ -277,12 +273,21 @@ class IndirectZmpController:
         u_raw = self.control_input(c, dc, p_ref, c_ref, dc_ref)
         u = u_raw
         if self.clamp_to_support and support_polygon is not None:
-            poly = np.asarray(support_polygon, dtype=float)
-            if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
-                raise InvalidState(
-                    f"Expected support_polygon of shape (M, 2) with M >= 3, "
-                    f"got {poly.shape}")
-            u = project_to_polygon(u_raw, poly)
+            if support_polygon is not self._polygon:
+                # a new polygon: check it once and keep its half-planes
+                # n_i . p >= d_i (inside test in two numpy operations)
+                poly = np.asarray(support_polygon, dtype=float)
+                if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
+                    raise InvalidState(
+                        f"Expected support_polygon of shape (M, 2) with "
+                        f"M >= 3, got {poly.shape}")
+                e = np.roll(poly, -1, axis=0) - poly
+                self._halfplanes = np.stack([-e[:, 1], e[:, 0]], axis=1)
+                self._offsets = e[:, 0] * poly[:, 1] - e[:, 1] * poly[:, 0]
+                self._polygon = support_polygon
+                self._poly_array = poly
+            if not (self._halfplanes @ u_raw >= self._offsets).all():
+                u = project_to_polygon(u_raw, self._poly_array)
         c_des, dc_des = self._c, self._dc
         ddc_des = self.omega2 * (c_des - u)
         x = c_des - u

@@ -1,4 +1,4 @@
-"""The ``wbc`` command: ``wbc walk``, ``wbc paper``, ``wbc replay``."""
+"""The ``wbc`` command: ``wbc walk``, ``paper``, ``replay``, ``bench``."""
 
 from __future__ import annotations
 
@@ -86,6 +86,24 @@ def _report(args: argparse.Namespace) -> int:
     return 1 if any(r.fell for r in results.values()) else 0
 
 
+def _bench(args: argparse.Namespace) -> int:
+    import importlib.util
+    from pathlib import Path
+
+    if importlib.util.find_spec("benchmarks") is None:
+        # an editable install does not put the repository root on sys.path
+        root = Path(__file__).resolve().parent.parent
+        if not (root / "benchmarks" / "bench.py").is_file():
+            raise WbcError(
+                "wbc bench needs the benchmarks/ folder of a source "
+                f"checkout (not found in {root}): clone the repository and "
+                "`pip install -e .`")
+        sys.path.insert(0, str(root))
+    from benchmarks.bench import run_from_args
+
+    return run_from_args(args)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of the ``wbc`` command."""
     parser = argparse.ArgumentParser(
@@ -151,6 +169,34 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--walks", default="abcd",
                      help="which walks, letters among abcd")
     rep.set_defaults(func=_report)
+
+    b = sub.add_parser(
+        "bench", help="benchmark the control tick, the plant, TSID, "
+        "scaling and QP solvers during real walks",
+        description="Walk (a) of Talos at 1 kHz, probed: tick breakdown "
+        "(model update, assembly, QP solve, total) in double and single "
+        "support, plant step, real-time factor; TSID on the same states "
+        "(when built by `bash benchmarks/build_tsid.sh`); scaling with "
+        "DoF, contact points and control rate; QP solvers on recorded "
+        "QPs. Writes bench.json, tables.md, scaling.png, profile.txt to "
+        "--out (see benchmarks/bench.py).")
+    b.add_argument("--out", default="out/bench", help="output folder "
+                   "(default: out/bench)")
+    b.add_argument("--steps", type=int, default=10,
+                   help="steps of walk (a) (default 10)")
+    b.add_argument("--scaling-steps", type=int, default=2,
+                   help="steps of each scaling walk (default 2)")
+    b.add_argument("--solver-repeats", type=int, default=20,
+                   help="cold solves per recorded QP and solver")
+    b.add_argument("--no-tsid", action="store_true",
+                   help="skip the TSID comparison")
+    b.add_argument("--no-scaling", action="store_true",
+                   help="skip the scaling walks and scaling.png")
+    b.add_argument("--no-solvers", action="store_true",
+                   help="skip the QP solver comparison")
+    b.add_argument("--no-profile", action="store_true",
+                   help="skip the cProfile of a short walk")
+    b.set_defaults(func=_bench)
 
     r = sub.add_parser("replay", help="show a recorded run in the live "
                        "meshcat viewer")

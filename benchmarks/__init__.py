@@ -1,0 +1,8 @@
+"""Benchmarks of wbc (issue 5): never a dependency of the package.
+
+``python -m benchmarks --out DIR`` (or ``wbc bench --out DIR``) runs
+:func:`benchmarks.bench.run_bench`: the controller tick during a real walk
+of Talos, broken down by stage and by support phase, the plant step, the
+real-time factor, TSID side by side (when built by
+``bash benchmarks/build_tsid.sh``), scaling and a QP solver comparison.
+"""

@@ -1,0 +1,996 @@
+r"""The wbc benchmark (issue 5): control tick, plant, TSID, scaling, solvers.
+
+    wbc bench --out out/bench           # or: python -m benchmarks --out ...
+
+Everything is measured during real closed-loop walks of Talos (controller
+and contact plant, :func:`wbc.walking.simulate`), never in a synthetic
+loop:
+
+1. Walk (a), ``WalkConfig(gait="straight", steps=10, step_length=0.25)``
+   at 1 kHz, run twice on the same (deterministic) walk:
+
+   * **unwrapped**: plain :func:`~wbc.walking.simulate`; gives the tick
+     total as ``simulate`` itself times it (log ``tick_time``) and the
+     real-time factor (simulated time / wall time of ``simulate``);
+   * **probed**: the bound methods of the live objects are replaced by
+     ``time.perf_counter`` wrappers (a profiler-free probe):
+     ``controller.step`` (total), ``controller.qp.update_state`` (model
+     update: the tick's one Pinocchio pass), ``controller.qp.assemble``
+     (QP matrices), ``controller.qp._solve_assembled`` (ProxQP solve and
+     torque recovery) and ``plant.step``. "Assembly" is the total minus
+     model update minus solve, i.e. ``qp.assemble`` plus the controller's
+     own per-tick work (contacts, CoM reference sample, indirect ZMP
+     controller, swing targets), both also reported apart. The probe's
+     own cost is visible as the difference of the probed and unwrapped
+     totals.
+
+   Ticks are split by the stance flags the QP used (both feet: double
+   support; one: single support). The first tick (``qp.init``) and the
+   three ticks whose QP is copied for the solver comparison are left out.
+2. TSID (``benchmarks/tsid_talos.py``, built by
+   ``bash benchmarks/build_tsid.sh``) ticked on the recorded states
+   ``(q, v, stance)`` of the probed walk with the same task targets,
+   interleaved tick by tick with a replay of our controller on the same
+   recorded inputs (same machine load for both): the ratios wbc/TSID
+   compare the two in that replay (:func:`tsid_side_by_side`).
+3. Scaling: short walks (``--scaling-steps``) against the DoF count (arms
+   locked, ``talos_reduced``, ``talos_full``), the contact points (4 and 8
+   per foot, in the plant and in the controller) and the control period
+   (1, 2, 5 ms with 1 ms plant substeps); ``scaling.png``.
+4. QPs of the walk (a double-support, a single-support and a touchdown
+   tick) solved by every qpsolvers backend (``benchmarks/solvers.py``).
+5. A cProfile of a short walk (``profile.txt``).
+
+Writes ``DIR/bench.json`` (flat keys; times in [s]), ``DIR/tables.md``,
+``DIR/scaling.png``, ``DIR/profile.txt`` and prints a table. Timings move
++-25 % between runs on shared machines: compare only within one run; no
+test ever asserts a timing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import importlib.metadata
+import io
+import json
+import math
+import os
+import platform
+import pstats
+import subprocess
+import sys
+import time
+from dataclasses import fields, replace
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.plant import ContactPlant, _sole_points
+from wbc.robot_model import SIDES, RobotDescription, RobotModel, load_robot
+from wbc.walking import WalkConfig, build_plan, simulate
+from wbc.walking_controller import ControllerConfig, WalkingController
+
+perf = time.perf_counter
+PHASES = ("double", "single")
+#: Parts of the tick, as keys ``tick_<part>_<phase>_<median|p99>``.
+PARTS = ("model_update", "assembly", "assembly_qp", "assembly_controller",
+         "qp_solve", "total", "total_unwrapped")
+
+
+def walk_a(steps: int = 10) -> WalkConfig:
+    """Walk (a) of docs/walking.md (``steps`` steps of 0.25 m, 1 kHz)."""
+    return WalkConfig(gait="straight", steps=steps, step_length=0.25)
+
+
+# ----------------------------------------------------------------------
+# robots and walks
+def arm_joints(robot: RobotModel) -> list[str]:
+    """Names of the arm and gripper joints (to lock)."""
+    return [n for n in robot.model.names
+            if n.startswith(("arm_", "gripper_"))]
+
+
+class _EightPointDescription(RobotDescription):
+    """A description whose sole has the plant's 8 points (corners, mids)."""
+
+    @property
+    def sole_corners_in_sole(self) -> np.ndarray:
+        """Corners then edge midpoints, as ContactPlant(points_per_foot=8).
+
+        Shape (8, 3).
+        """
+        corners = RobotDescription.sole_corners_in_sole.fget(  # type: ignore
+            self)
+        return _sole_points(corners, 8)
+
+
+def eight_point_robot(robot: RobotModel) -> RobotModel:
+    """Same robot, its QP with 8 contact points per sole (the plant's)."""
+    desc = robot.description
+    eight = _EightPointDescription(
+        **{f.name: getattr(desc, f.name) for f in fields(desc)})
+    return replace(robot, description=eight)
+
+
+def build_walk(robot: RobotModel, config: WalkConfig,
+               points_per_foot: int = 4, controller_points: int = 4
+               ) -> tuple[WalkingController, ContactPlant, float]:
+    """Controller and plant of a walk, built as :func:`run_walk` does.
+
+    Args:
+        robot: The robot (may have locked joints).
+        config: The walk (``config.robot`` is ignored).
+        points_per_foot: Contact points per sole in the plant (4 or 8).
+        controller_points: Contact points per sole in the QP (4 or 8).
+
+    Returns:
+        ``(controller, plant, duration)``, the plant reset at rest in the
+        reference posture; duration in [s].
+    """
+    plan = build_plan(robot, config)
+    ctrl_robot = robot if controller_points == 4 else \
+        eight_point_robot(robot)
+    ctrl_cfg = ControllerConfig.for_robot(robot, config.controller)
+    controller = WalkingController(ctrl_robot, plan, ctrl_cfg,
+                                   dt=config.control_dt)
+    plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
+                         points_per_foot=points_per_foot,
+                         armature=ctrl_cfg.armature)
+    q0, v0 = robot.reference_state()
+    plant.reset(q0, v0)
+    return controller, plant, plan.duration + config.settle_time
+
+
+# ----------------------------------------------------------------------
+# the probe
+class TickProbe:
+    """``perf_counter`` wrappers on the bound methods of live objects.
+
+    Instance attributes shadow the methods, so the controller's own calls
+    (``self.qp.update_state``, ``self.assemble`` inside ``qp.solve``...)
+    go through the wrappers; :meth:`remove` restores the methods.
+
+    Args:
+        controller: The live controller.
+        plant: The live plant.
+        capture_targets: Keep each tick's ``QpTargets`` (for TSID).
+        capture_problems: Copy the QP of a touchdown tick, of the 30th
+            tick after it (double support) and of the 100th tick of the
+            first single support (``qp.problem()``); those ticks are
+            marked in :attr:`excluded`.
+    """
+
+    def __init__(self, controller: WalkingController, plant: ContactPlant,
+                 capture_targets: bool = False,
+                 capture_problems: bool = False):
+        self.controller, self.plant = controller, plant
+        self.total: list[float] = []
+        self.update: list[float] = []
+        self.assemble: list[float] = []
+        self.solve: list[float] = []
+        self.stance: list[tuple[bool, bool]] = []
+        self.plant_step: list[float] = []
+        self.reset_time = 0.0
+        self.targets: list[Any] = []
+        self.anchors: list[dict] = []
+        self.problems: dict[str, dict] = {}
+        self.excluded: set[int] = set()
+        self._u = self._a = self._s = 0.0
+        self._prev_stance: dict[str, bool] | None = None
+        self._single_ticks = 0
+        self._touchdown_tick = -1
+        qp = controller.qp
+        up, asm, sol = qp.update_state, qp.assemble, qp._solve_assembled
+        step, pstep, reset = controller.step, plant.step, controller.reset
+
+        def update_state(q, v):
+            t0 = perf()
+            try:
+                return up(q, v)
+            finally:
+                self._u += perf() - t0
+
+        def assemble(targets):
+            t0 = perf()
+            try:
+                return asm(targets)
+            finally:
+                self._a += perf() - t0
+                if capture_targets:
+                    self.targets.append(targets)
+                    self.anchors.append(dict(targets.stance_anchor))
+
+        def solve_assembled(targets):
+            t0 = perf()
+            try:
+                return sol(targets)
+            finally:
+                self._s += perf() - t0
+                if capture_problems:
+                    self._capture(targets.stance)
+
+        def ctrl_step(t, q, v, forces):
+            self._u = self._a = self._s = 0.0
+            t0 = perf()
+            out = step(t, q, v, forces)
+            dt = perf() - t0
+            self.total.append(dt)
+            self.update.append(self._u)
+            self.assemble.append(self._a)
+            self.solve.append(self._s)
+            self.stance.append((out.stance["left"], out.stance["right"]))
+            return out
+
+        def plant_step(tau):
+            t0 = perf()
+            out = pstep(tau)
+            self.plant_step.append(perf() - t0)
+            return out
+
+        def ctrl_reset(q, v):
+            t0 = perf()
+            reset(q, v)
+            self.reset_time += perf() - t0
+
+        # instance attributes shadowing the class's methods (the probe)
+        for obj, name, fn in ((qp, "update_state", update_state),
+                              (qp, "assemble", assemble),
+                              (qp, "_solve_assembled", solve_assembled),
+                              (controller, "step", ctrl_step),
+                              (controller, "reset", ctrl_reset),
+                              (plant, "step", plant_step)):
+            setattr(obj, name, fn)
+
+    def _capture(self, stance: dict[str, bool]) -> None:
+        k = len(self.total)  # index of the tick being run
+        prev = self._prev_stance
+        self._prev_stance = dict(stance)
+        both = all(stance.values())
+        self._single_ticks = 0 if both else self._single_ticks + 1
+        name = None
+        if ("touchdown" not in self.problems and prev is not None
+                and any(stance[s] and not prev[s] for s in SIDES)):
+            name, self._touchdown_tick = "touchdown", k
+        elif ("single" not in self.problems and not both
+              and self._single_ticks == 100):
+            name = "single"
+        elif ("double" not in self.problems and both
+              and self._touchdown_tick >= 0
+              and k == self._touchdown_tick + 30):
+            name = "double"
+        if name is not None:
+            prob: dict[str, Any] = dict(self.controller.qp.problem())
+            prob["name"] = name
+            self.problems[name] = prob
+            self.excluded.add(k)
+
+    def remove(self) -> None:
+        """Restore the original methods."""
+        for obj, names in ((self.controller.qp,
+                            ("update_state", "assemble",
+                             "_solve_assembled")),
+                           (self.controller, ("step", "reset")),
+                           (self.plant, ("step",))):
+            for n in names:
+                obj.__dict__.pop(n, None)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Per-tick times in [s] and stance flags, shape (N,), (N, 2)."""
+        total, u = np.array(self.total), np.array(self.update)
+        a, s = np.array(self.assemble), np.array(self.solve)
+        return {"total": total, "model_update": u, "assembly_qp": a,
+                "qp_solve": s, "assembly": total - u - s,
+                "assembly_controller": total - u - a - s,
+                "stance": np.array(self.stance, dtype=bool).reshape(-1, 2)}
+
+
+def phase_masks(stance: np.ndarray, excluded: set[int] | None = None
+                ) -> dict[str, np.ndarray]:
+    """Double/single support masks over ticks, tick 0 and ``excluded`` off.
+
+    Args:
+        stance: Stance flags (left, right) per tick. Shape (N, 2).
+        excluded: Tick indices to leave out.
+    """
+    keep = np.ones(len(stance), dtype=bool)
+    keep[:1] = False
+    for k in excluded or ():
+        if k < len(keep):
+            keep[k] = False
+    n_down = stance.sum(axis=1)
+    return {"double": keep & (n_down == 2), "single": keep & (n_down == 1)}
+
+
+def _stats(x: np.ndarray) -> tuple[float, float]:
+    if len(x) == 0:
+        return float("nan"), float("nan")
+    return float(np.median(x)), float(np.percentile(x, 99))
+
+
+def _put(res: dict, key: str, x: np.ndarray) -> None:
+    res[f"{key}_median"], res[f"{key}_p99"] = _stats(np.asarray(x))
+
+
+def probed_walk(robot: RobotModel, config: WalkConfig,
+                points_per_foot: int = 4, controller_points: int = 4,
+                duration: float | None = None,
+                capture_targets: bool = False,
+                capture_problems: bool = False) -> dict[str, Any]:
+    """One walk with the probe; per-phase breakdown and plant step.
+
+    Returns:
+        ``stats`` (flat: ``tick_<part>_<phase>_<median|p99>``, counts,
+        plant step, real-time factor, fell), ``probe``, ``log``,
+        ``controller``, ``plant``.
+    """
+    ctrl, plant, dur = build_walk(robot, config, points_per_foot,
+                                  controller_points)
+    dur = dur if duration is None else duration
+    probe = TickProbe(ctrl, plant, capture_targets, capture_problems)
+    w0 = perf()
+    log, reason = simulate(ctrl, plant, dur, control_dt=config.control_dt)
+    wall = perf() - w0
+    probe.remove()
+    arr = probe.arrays()
+    masks = phase_masks(arr["stance"], probe.excluded)
+    st: dict[str, Any] = {}
+    for ph in PHASES:
+        st[f"tick_count_{ph}"] = int(masks[ph].sum())
+        for part in PARTS[:-1]:
+            _put(st, f"tick_{part}_{ph}", arr[part][masks[ph]])
+    _put(st, "plant_step", np.array(probe.plant_step))
+    sim = len(log["t"]) * config.control_dt
+    st.update(sim_time=sim, wall_time=wall,
+              real_time_factor=sim / wall if wall > 0 else float("nan"),
+              reset_time=probe.reset_time,
+              tick_sum=float(arr["total"].sum()),
+              plant_sum=float(np.sum(probe.plant_step)),
+              fell=bool(reason), fall_reason=reason,
+              qp_failures=int(np.count_nonzero(log["qp_status"] != 0)),
+              nv=int(robot.nv),
+              qp_variables=int(getattr(ctrl.qp, "n", -1)),
+              qp_equalities=int(getattr(ctrl.qp, "n_eq", -1)),
+              qp_inequalities=int(getattr(ctrl.qp, "n_in", -1)),
+              controller_points_per_foot=int(controller_points))
+    return {"stats": st, "probe": probe, "log": log, "controller": ctrl,
+            "plant": plant}
+
+
+def unwrapped_walk(robot: RobotModel, config: WalkConfig,
+                   duration: float | None = None) -> dict[str, Any]:
+    """The same walk, nothing wrapped: ``simulate``'s own tick times."""
+    ctrl, plant, dur = build_walk(robot, config)
+    dur = dur if duration is None else duration
+    w0 = perf()
+    log, reason = simulate(ctrl, plant, dur, control_dt=config.control_dt)
+    wall = perf() - w0
+    masks = phase_masks(log["stance"])
+    st: dict[str, Any] = {}
+    for ph in PHASES:
+        _put(st, f"tick_total_unwrapped_{ph}", log["tick_time"][masks[ph]])
+    sim = len(log["t"]) * config.control_dt
+    st.update(sim_time=sim, wall_time=wall,
+              real_time_factor=sim / wall if wall > 0 else float("nan"),
+              tick_sum=float(log["tick_time"].sum()), fell=bool(reason))
+    return {"stats": st, "log": log}
+
+
+# ----------------------------------------------------------------------
+# TSID side by side
+def tsid_side_by_side(robot: RobotModel, config: WalkConfig,
+                      log: dict[str, np.ndarray], probe: TickProbe,
+                      solvers: tuple[str, ...] = ("eiquadprog", "proxqp"),
+                      say: Callable[[str], None] = print
+                      ) -> dict[str, Any]:
+    """Tick wbc and TSID, interleaved, on the walk's recorded states.
+
+    A fresh :class:`WalkingController` replays the walk: fed the recorded
+    ``(t, q, v, contact forces)`` it goes through the same internal states
+    as in the walk (checked: ``replay_tau_max_diff``), unwrapped, timed
+    around ``step``. At each tick TSID (one :class:`TsidTalos` per solver)
+    then ticks the same ``(q, v)`` and contact mode with the targets our
+    QP had in the probed walk: CoM acceleration, with the CoM reference
+    set to the measured CoM so that TSID's CoM task asks the same
+    acceleration; swing sole pose, velocity and acceleration; torso
+    orientation; stance anchors. Interleaving puts both under the same
+    machine load, so the ratios are fair on a shared machine. The measured
+    CoM is computed before, outside any timing.
+
+    Returns:
+        Flat ``tick_total_replay_<phase>_<median|p99>``,
+        ``tsid_<solver>_<phase>_<median|p99>`` (``TsidTick.t_total``),
+        ``tsid_<solver>_problem_`` / ``_solve_`` parts, failures, sizes,
+        median max |tau_TSID - tau_wbc| in [N.m], ratios; only
+        ``tsid_skipped`` when TSID is unavailable.
+    """
+    try:
+        from benchmarks.tsid_env import TsidUnavailable, import_tsid
+        from benchmarks.tsid_talos import (
+            TsidTalos,
+            TsidTargets,
+            TsidTickFailed,
+            stance_to_mode,
+        )
+    except ImportError as exc:
+        msg = (f"TSID comparison skipped: benchmarks/tsid_talos.py is not "
+               f"importable ({exc})")
+        say(msg)
+        return {"tsid_skipped": msg}
+    try:
+        tsid = import_tsid()
+    except TsidUnavailable as exc:
+        msg = f"TSID comparison skipped: {exc}"
+        say(msg)
+        return {"tsid_skipped": msg}
+    model = robot.model
+    data = model.createData()
+    q_all, v_all, st_all = log["q"], log["v"], log["stance"]
+    f_all, t_all = log["contact_forces"], log["t"]
+    n = min(len(q_all), len(probe.targets))
+    coms = np.empty((n, 3))
+    vcoms = np.empty((n, 3))
+    for k in range(n):
+        coms[k] = pin.centerOfMass(model, data, q_all[k], v_all[k])
+        vcoms[k] = data.vcom[0]
+    tsid_targets = []
+    for k in range(n):
+        tg = probe.targets[k]
+        swing = tg.swing_side is not None
+        tsid_targets.append(TsidTargets(
+            com_position=coms[k], com_velocity=vcoms[k],
+            com_acceleration=tg.com_acceleration,
+            swing_transform=tg.swing_transform if swing else None,
+            swing_velocity=tg.swing_velocity if swing else None,
+            swing_acceleration=tg.swing_acceleration if swing else None,
+            torso_rotation=tg.torso_rotation,
+            stance_anchor=probe.anchors[k]))
+    modes = [stance_to_mode(bool(a), bool(b)) for a, b in st_all[:n]]
+    peers = {}
+    for solver in solvers:
+        try:
+            peers[solver] = TsidTalos(robot, solver=solver)
+        except Exception as exc:  # e.g. a build without ProxQP
+            say(f"TSID {solver} skipped: {exc}")
+    replay = build_walk(robot, config)[0]
+    replay.reset(q_all[0], v_all[0])
+    wbc_t = np.full(n, np.nan)
+    wbc_dtau = np.zeros(n)
+    cols = ("t_total", "t_problem", "t_solve", "dtau")
+    tm = {s: {c: np.full(n, np.nan) for c in cols} for s in peers}
+    sizes: dict[str, dict[str, tuple[int, int, int]]] = {
+        s: {} for s in peers}
+    failures = {s: 0 for s in peers}
+    for k in range(n):
+        q, v = q_all[k], v_all[k]
+        t0 = perf()
+        out = replay.step(float(t_all[k]), q, v, f_all[k])
+        wbc_t[k] = perf() - t0
+        wbc_dtau[k] = float(np.max(np.abs(out.tau - log["tau"][k])))
+        for s, tt in peers.items():
+            try:
+                o = tt.tick(q, v, k * config.control_dt, modes[k],
+                            tsid_targets[k])
+            except TsidTickFailed:
+                failures[s] += 1
+                continue
+            r = tm[s]
+            r["t_total"][k], r["t_problem"][k], r["t_solve"][k] = (
+                o.t_total, o.t_problem, o.t_solve)
+            r["dtau"][k] = float(np.max(np.abs(o.tau - log["tau"][k])))
+            sizes[s]["double" if modes[k] == "double" else "single"] = (
+                o.n_var, o.n_eq, o.n_in)
+    masks = phase_masks(st_all[:n], probe.excluded)
+    res: dict[str, Any] = {
+        "version_tsid": str(getattr(tsid, "__version__", "1.10.0")),
+        "replay_tau_max_diff": float(wbc_dtau.max())}
+    for ph in PHASES:
+        _put(res, f"tick_total_replay_{ph}", wbc_t[masks[ph]])
+    for s in peers:
+        key, r = f"tsid_{s}", tm[s]
+        res[f"{key}_failures"] = failures[s]
+        for ph in PHASES:
+            m = masks[ph] & np.isfinite(r["t_total"])
+            _put(res, f"{key}_{ph}", r["t_total"][m])
+            # TSID's double-support tick is, in some processes, 8-16 ms
+            # throughout (same solution): count such ticks
+            slow = int(np.count_nonzero(r["t_total"][m] > 3e-3))
+            res[f"{key}_{ph}_ticks_over_3ms"] = slow
+            res[f"{key}_{ph}_anomalous"] = bool(slow > 0.05 * m.sum())
+            if res[f"{key}_{ph}_anomalous"]:
+                say(f"WARNING: TSID {s} took over 3 ms on {slow} of "
+                    f"{int(m.sum())} {ph}-support ticks (a slow mode of "
+                    f"TSID seen in some processes, same solution): its "
+                    f"{ph} median and the ratio are not representative; "
+                    f"rerun")
+            _put(res, f"{key}_problem_{ph}", r["t_problem"][m])
+            _put(res, f"{key}_solve_{ph}", r["t_solve"][m])
+            res[f"{key}_tau_diff_{ph}_median"] = float(
+                np.median(r["dtau"][m])) if m.any() else float("nan")
+            if ph in sizes[s]:
+                (res[f"{key}_{ph}_n_var"], res[f"{key}_{ph}_n_eq"],
+                 res[f"{key}_{ph}_n_in"]) = sizes[s][ph]
+            suffix = "" if s == "eiquadprog" else f"_{s}"
+            if res[f"{key}_{ph}_median"] > 0:
+                res[f"ratio_wbc_tsid{suffix}_{ph}"] = (
+                    res[f"tick_total_replay_{ph}_median"]
+                    / res[f"{key}_{ph}_median"])
+    return res
+
+
+# ----------------------------------------------------------------------
+# scaling
+SCALING = (
+    # name, label, robot, plant points, QP points, control_dt
+    ("dof_arms_locked", "arms locked", "locked", 4, 4, 1e-3),
+    ("dof_reduced", "talos_reduced", "talos_reduced", 4, 4, 1e-3),
+    ("dof_full", "talos_full", "talos_full", 4, 4, 1e-3),
+    ("points_8", "8 points/foot", "talos_reduced", 8, 8, 1e-3),
+    ("rate_2ms", "2 ms", "talos_reduced", 4, 4, 2e-3),
+    ("rate_5ms", "5 ms", "talos_reduced", 4, 4, 5e-3),
+)
+
+
+def run_scaling(steps: int, say: Callable[[str], None] = print
+                ) -> dict[str, dict[str, Any]]:
+    """Short probed walks of every :data:`SCALING` configuration."""
+    out: dict[str, dict[str, Any]] = {}
+    reduced = load_robot("talos_reduced")
+    robots: dict[str, RobotModel] = {"talos_reduced": reduced}
+    for name, label, rname, ppf, cpts, cdt in SCALING:
+        if rname not in robots:
+            try:
+                robots[rname] = load_robot(
+                    "talos_reduced", locked_joints=arm_joints(reduced)) \
+                    if rname == "locked" else load_robot(rname)
+            except Exception as exc:
+                say(f"scaling {name} skipped: {exc}")
+                continue
+        cfg = replace(walk_a(steps), control_dt=cdt)
+        r = probed_walk(robots[rname], cfg, ppf, cpts)["stats"]
+        r.update(label=label, plant_points_per_foot=ppf, control_dt=cdt)
+        out[name] = r
+        say(f"  scaling {label:14} nv {r['nv']:2d} vars "
+            f"{r['qp_variables']:3d} tick double/single "
+            f"{1e3 * r['tick_total_double_median']:.3f}/"
+            f"{1e3 * r['tick_total_single_median']:.3f} ms, plant "
+            f"{1e3 * r['plant_step_median']:.3f} ms, RTF "
+            f"{r['real_time_factor']:.2f}, "
+            f"{'FELL ' + r['fall_reason'] if r['fell'] else 'walked'}")
+    return out
+
+
+def plot_scaling(scaling: dict[str, dict[str, Any]], path: Path) -> None:
+    """Three panels: DoF, contact points, control rate."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2))
+    ms = 1e3
+    # DoF
+    ax = axes[0]
+    rows = [scaling[k] for k in ("dof_arms_locked", "dof_reduced",
+                                 "dof_full") if k in scaling]
+    nv = [r["nv"] for r in rows]
+    for ph, mk in (("double", "o"), ("single", "s")):
+        ax.plot(nv, [ms * r[f"tick_total_{ph}_median"] for r in rows],
+                marker=mk, label=f"tick total, {ph}")
+        for part, ls in (("assembly", ":"), ("qp_solve", "--"),
+                         ("model_update", "-.")):
+            ax.plot(nv, [ms * r[f"tick_{part}_{ph}_median"] for r in rows],
+                    marker=mk, ls=ls, lw=1, alpha=0.6,
+                    label=f"{part.replace('_', ' ')}, {ph}")
+    for r in rows:
+        ax.annotate(r["label"], (r["nv"], ms * r["tick_total_double_median"]),
+                    textcoords="offset points", xytext=(0, 6), fontsize=8,
+                    ha="center")
+    ax.set_xlabel("nv (degrees of freedom)")
+    ax.set_ylabel("median time [ms]")
+    ax.set_title("tick vs degrees of freedom")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=6, ncol=2, loc="lower right")
+    ax.grid(alpha=0.3)
+    # contact points
+    ax = axes[1]
+    rows = [scaling[k] for k in ("dof_reduced", "points_8") if k in scaling]
+    x = np.arange(len(rows))
+    w = 0.27
+    for i, (key, lab) in enumerate((("tick_total_double_median",
+                                     "tick, double"),
+                                    ("tick_total_single_median",
+                                     "tick, single"),
+                                    ("plant_step_median", "plant step"))):
+        ax.bar(x + (i - 1) * w, [ms * r[key] for r in rows], w, label=lab)
+    ax.set_xticks(x, [f"{r['plant_points_per_foot']} points/foot\n"
+                      f"({r['qp_variables']} QP vars)" for r in rows])
+    ax.set_ylabel("median time [ms]")
+    ax.set_title("vs contact points (plant and QP)")
+    ax.legend(fontsize=7)
+    ax.grid(alpha=0.3, axis="y")
+    # control rate
+    ax = axes[2]
+    rows = [scaling[k] for k in ("dof_reduced", "rate_2ms", "rate_5ms")
+            if k in scaling]
+    per = [ms * r["control_dt"] for r in rows]
+    for ph, mk in (("double", "o-"), ("single", "s-")):
+        ax.plot(per, [ms * r[f"tick_total_{ph}_median"] for r in rows], mk,
+                label=f"tick total, {ph}")
+    for r, p in zip(rows, per):
+        ax.annotate(f"RTF {r['real_time_factor']:.1f}"
+                    + (" FELL" if r["fell"] else ""),
+                    (p, ms * r["tick_total_single_median"]),
+                    textcoords="offset points", xytext=(0, 8), fontsize=8,
+                    ha="center", color="red" if r["fell"] else "black")
+    ax.set_xlabel("control period [ms] (plant at 1 ms)")
+    ax.set_ylabel("median tick [ms]")
+    ax.set_title("vs control rate")
+    ax.set_ylim(bottom=0)
+    ax.legend(fontsize=7, loc="lower right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def scaling_from_bench(res: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """The scaling results of a ``bench.json`` dict, per configuration."""
+    out: dict[str, dict[str, Any]] = {}
+    for name, *_ in SCALING:
+        p = f"scaling_{name}_"
+        if f"{p}label" in res:
+            out[name] = {k[len(p):]: v for k, v in res.items()
+                         if k.startswith(p)}
+    return out
+
+
+# ----------------------------------------------------------------------
+# solver comparison
+def solver_comparison(problems: dict[str, dict], repeats: int = 20,
+                      say: Callable[[str], None] = print
+                      ) -> tuple[dict[str, Any], str]:
+    """Recorded QPs through ``benchmarks/solvers.py``'s compare_solvers.
+
+    Returns:
+        Flat ``solver_<problem>_<solver>_<field>`` entries and the text
+        table (empty when solvers.py is missing).
+    """
+    try:
+        from benchmarks.solvers import compare_solvers, format_table
+    except ImportError as exc:
+        msg = f"solver comparison skipped: benchmarks/solvers.py ({exc})"
+        say(msg)
+        return {"solvers_skipped": msg}, ""
+    probs = [problems[k] for k in ("double", "single", "touchdown")
+             if k in problems]
+    if not probs:
+        return {"solvers_skipped": "no QP recorded"}, ""
+    rows = compare_solvers(probs, repeats=repeats)
+    res: dict[str, Any] = {}
+    for r in rows:
+        key = f"solver_{r['problem']}_{r['solver']}"
+        for f in ("time_median", "time_min", "dx_max", "dobj_rel",
+                  "violation"):
+            res[f"{key}_{f}"] = float(r[f])
+        res[f"{key}_found"] = bool(r["found"])
+        res[f"solver_{r['problem']}_n_in"] = int(r["n_in"])
+        res[f"solver_{r['problem']}_n_eq"] = int(r["n_eq"])
+        if "error" in r:
+            res[f"{key}_error"] = str(r["error"])
+    return res, format_table(rows)
+
+
+# ----------------------------------------------------------------------
+# profile
+def profile_walk(robot: RobotModel, steps: int, path: Path,
+                 top: int = 30) -> dict[str, Any]:
+    """cProfile of a short unwrapped walk; top functions to ``path``."""
+    cfg = walk_a(steps)
+    ctrl, plant, dur = build_walk(robot, cfg)
+    prof = cProfile.Profile()
+    prof.enable()
+    log, _ = simulate(ctrl, plant, dur, control_dt=cfg.control_dt)
+    prof.disable()
+    ticks = len(log["t"])
+    buf = io.StringIO()
+    ps = pstats.Stats(prof, stream=buf)
+    ps.sort_stats("tottime").print_stats(top)
+    ps.sort_stats("cumulative").print_stats(top)
+    path.write_text(f"cProfile of a {steps}-step walk, {ticks} ticks "
+                    f"(cProfile slows Python calls: read shares, not "
+                    f"absolute times)\n\n" + buf.getvalue())
+    st = ps.stats  # type: ignore[attr-defined]
+    total = sum(v[2] for v in st.values())
+    entries = sorted(st.items(), key=lambda kv: -kv[1][2])[:12]
+    out: dict[str, Any] = {"profile_ticks": ticks,
+                           "profile_total_time": total}
+    for i, ((fname, line, func), v) in enumerate(entries):
+        out[f"profile_top{i:02d}"] = (
+            f"{func} ({Path(fname).name}:{line}): {100 * v[2] / total:.1f}"
+            f" % tottime, {1e6 * v[2] / ticks:.1f} us/tick, "
+            f"{v[1] / ticks:.1f} calls/tick")
+    return out
+
+
+# ----------------------------------------------------------------------
+def machine_info() -> dict[str, Any]:
+    """CPU, cores, load, Python and package versions."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        txt = subprocess.run(["lscpu"], capture_output=True, text=True,
+                             timeout=10).stdout
+        for line in txt.splitlines():
+            if line.startswith("Model name:"):
+                cpu = line.split(":", 1)[1].strip()
+    except (OSError, subprocess.SubprocessError):
+        pass
+    info: dict[str, Any] = {
+        "machine": f"{platform.system()} {platform.machine()}",
+        "cpu_model": cpu, "cpu_cores": os.cpu_count() or 0,
+        "load_average_1min": float(os.getloadavg()[0]),
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS", ""),
+        "python": platform.python_version()}
+    root = Path(__file__).resolve().parent.parent
+    try:
+        git = ["git", "-C", str(root)]
+        info["git_commit"] = subprocess.run(
+            git + ["rev-parse", "--short", "HEAD"], capture_output=True,
+            text=True, timeout=10).stdout.strip() or "unknown"
+        dirty = subprocess.run(
+            git + ["status", "--porcelain", "--", "wbc"],
+            capture_output=True, text=True, timeout=10).stdout.strip()
+        info["git_wbc_modified"] = bool(dirty)
+    except (OSError, subprocess.SubprocessError):
+        info["git_commit"] = "unknown"
+    for dist in ("pin", "proxsuite", "numpy", "scipy", "qpsolvers", "daqp",
+                 "quadprog", "osqp", "clarabel", "example-robot-data"):
+        try:
+            info[f"version_{dist.replace('-', '_')}"] = \
+                importlib.metadata.version(dist)
+        except importlib.metadata.PackageNotFoundError:
+            info[f"version_{dist.replace('-', '_')}"] = "absent"
+    return info
+
+
+def _ms(x: float | None) -> str:
+    return "n/a" if x is None or not math.isfinite(x) else f"{1e3 * x:.3f}"
+
+
+def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
+    """Markdown tables of a bench.json dict (times in ms)."""
+    lines = ["| tick part [ms] | double median | double p99 | single median"
+             " | single p99 |", "|---|---|---|---|---|"]
+    labels = {
+        "model_update": "model update (`qp.update_state`, Pinocchio)",
+        "assembly": "assembly (total - update - solve)",
+        "assembly_qp": "  of which `qp.assemble`",
+        "assembly_controller": "  of which controller (contacts, COM, "
+                               "ZMP ctrl, swing)",
+        "qp_solve": "QP solve (`qp._solve_assembled`)",
+        "total": "total (`WalkingController.step`), probed",
+        "total_unwrapped": "total, unwrapped (no probe)",
+        "total_replay": "total, replay interleaved with TSID"}
+    for part in PARTS + ("total_replay",):
+        k = f"tick_{part}"
+        if f"{k}_double_median" not in res:
+            continue
+        lines.append(
+            f"| {labels[part]} | {_ms(res.get(f'{k}_double_median'))} | "
+            f"{_ms(res.get(f'{k}_double_p99'))} | "
+            f"{_ms(res.get(f'{k}_single_median'))} | "
+            f"{_ms(res.get(f'{k}_single_p99'))} |")
+    for s in ("eiquadprog", "proxqp"):
+        k = f"tsid_{s}"
+        if f"{k}_double_median" in res:
+            lines.append(
+                f"| TSID {s} (`TsidTalos.tick`) | "
+                f"{_ms(res[f'{k}_double_median'])} | "
+                f"{_ms(res[f'{k}_double_p99'])} | "
+                f"{_ms(res[f'{k}_single_median'])} | "
+                f"{_ms(res[f'{k}_single_p99'])} |")
+    for s in ("", "_proxqp"):
+        if f"ratio_wbc_tsid{s}_double" in res:
+            lines.append(
+                f"| ratio wbc / TSID{s.replace('_', ' ')} (median, "
+                f"interleaved) | "
+                f"{res[f'ratio_wbc_tsid{s}_double']:.2f} | | "
+                f"{res[f'ratio_wbc_tsid{s}_single']:.2f} | |")
+    lines.append(f"| ticks | {res.get('tick_count_double')} | | "
+                 f"{res.get('tick_count_single')} | |")
+    lines += ["", "| walk (a) and plant | value |", "|---|---|",
+              f"| plant step median / p99 [ms] | "
+              f"{_ms(res.get('plant_step_median'))} / "
+              f"{_ms(res.get('plant_step_p99'))} |",
+              f"| simulated time [s] | {res.get('walk_a_sim_time', 0):.2f} |",
+              f"| wall time of simulate, unwrapped [s] | "
+              f"{res.get('walk_a_wall_time', float('nan')):.2f} |",
+              f"| real-time factor, unwrapped | "
+              f"{res.get('walk_a_real_time_factor', float('nan')):.2f} |",
+              f"| real-time factor, probed | "
+              f"{res.get('walk_a_real_time_factor_probed', float('nan')):.2f}"
+              " |",
+              f"| real-time factor without recorder and loop overhead | "
+              f"{res.get('walk_a_real_time_factor_no_recorder', float('nan')):.2f} |",  # noqa: E501
+              f"| loop overhead per tick (recorder, measured ZMP, fall "
+              f"check) [ms] | "
+              f"{_ms(res.get('walk_a_loop_overhead_per_tick'))} |",
+              f"| controller reset (COM reference for the plan) [s] | "
+              f"{res.get('walk_a_reset_time', float('nan')):.3f} |",
+              f"| fell | {res.get('walk_a_fell')} |"]
+    sc = [k[len("scaling_"):-len("_label")] for k in res
+          if k.startswith("scaling_") and k.endswith("_label")]
+    if sc:
+        lines += ["", "| scaling (short walk) | nv | QP vars | QP ineq | "
+                  "tick double [ms] | tick single [ms] | update | solve |"
+                  " plant step [ms] | RTF | walked |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for name in sc:
+            p = f"scaling_{name}_"
+            lines.append(
+                f"| {res[p + 'label']} ({1e3 * res[p + 'control_dt']:.0f} ms"
+                f", {res[p + 'plant_points_per_foot']} pts/foot) | "
+                f"{res[p + 'nv']} | {res[p + 'qp_variables']} | "
+                f"{res[p + 'qp_inequalities']} | "
+                f"{_ms(res[p + 'tick_total_double_median'])} | "
+                f"{_ms(res[p + 'tick_total_single_median'])} | "
+                f"{_ms(res[p + 'tick_model_update_single_median'])} | "
+                f"{_ms(res[p + 'tick_qp_solve_single_median'])} | "
+                f"{_ms(res[p + 'plant_step_median'])} | "
+                f"{res[p + 'real_time_factor']:.2f} | "
+                f"{'no: ' + res[p + 'fall_reason'] if res[p + 'fell'] else 'yes'}"  # noqa: E501
+                f" |")
+    if solver_table:
+        lines += ["", "Solvers on QPs recorded from walk (a) (cold solves; "
+                  "in the loop ProxQP is warm-started: "
+                  f"{_ms(res.get('tick_qp_solve_double_median'))} / "
+                  f"{_ms(res.get('tick_qp_solve_single_median'))} ms "
+                  "double / single):", "", "```", solver_table, "```"]
+    return "\n".join(lines)
+
+
+def run_bench(out_dir: str | Path, steps: int = 10,
+              duration: float | None = None, tsid: bool = True,
+              scaling: bool = True, solvers: bool = True,
+              profile: bool = True, scaling_steps: int = 2,
+              solver_repeats: int = 20,
+              say: Callable[[str], None] = print) -> dict[str, Any]:
+    """Run the benchmark and write ``bench.json`` and friends.
+
+    Args:
+        out_dir: Output folder (created).
+        steps: Steps of walk (a) (10 for the real benchmark).
+        duration: Cut walk (a) to this simulated time, in [s] (tests).
+        tsid: Compare with TSID when it is built.
+        scaling: Run the scaling walks and plot ``scaling.png``.
+        solvers: Compare QP solvers on QPs recorded from walk (a).
+        profile: cProfile a short walk into ``profile.txt``.
+        scaling_steps: Steps of each scaling walk.
+        solver_repeats: Cold solves per problem and solver.
+        say: Progress printer.
+
+    Returns:
+        The flat dict written to ``bench.json`` (times in [s]).
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    res: dict[str, Any] = machine_info()
+    robot = load_robot("talos_reduced")
+    cfg = walk_a(steps)
+    res.update(walk_a_steps=steps, walk_a_control_dt=cfg.control_dt,
+               walk_a_plant_dt=cfg.dt)
+    say(f"walk (a), {steps} steps, unwrapped ...")
+    un = unwrapped_walk(robot, cfg, duration)
+    say("walk (a), probed ...")
+    pr = probed_walk(robot, cfg, duration=duration, capture_targets=tsid,
+                     capture_problems=solvers)
+    s_un, s_pr = un["stats"], pr["stats"]
+    for k, v in s_pr.items():
+        if k.startswith(("tick_", "plant_step")):
+            res[k] = v
+    for k, v in s_un.items():
+        if k.startswith("tick_"):
+            res[k] = v
+    for ph in PHASES:
+        res[f"probe_overhead_{ph}_median"] = (
+            res[f"tick_total_{ph}_median"]
+            - res[f"tick_total_unwrapped_{ph}_median"])
+    n_ticks = len(un["log"]["t"])
+    loop = s_un["wall_time"] - s_pr["reset_time"] - s_un["tick_sum"] - \
+        s_pr["plant_sum"]
+    res.update(
+        walk_a_sim_time=s_un["sim_time"], walk_a_ticks=n_ticks,
+        walk_a_wall_time=s_un["wall_time"],
+        walk_a_real_time_factor=s_un["real_time_factor"],
+        walk_a_wall_time_probed=s_pr["wall_time"],
+        walk_a_real_time_factor_probed=s_pr["real_time_factor"],
+        walk_a_reset_time=s_pr["reset_time"],
+        walk_a_tick_time_sum=s_un["tick_sum"],
+        walk_a_plant_time_sum=s_pr["plant_sum"],
+        walk_a_loop_overhead=loop,
+        walk_a_loop_overhead_per_tick=loop / max(n_ticks, 1),
+        walk_a_real_time_factor_no_recorder=s_un["sim_time"] / (
+            s_un["tick_sum"] + s_pr["plant_sum"]),
+        walk_a_fell=s_un["fell"] or s_pr["fell"],
+        walk_a_qp_failures=s_pr["qp_failures"],
+        qp_variables=s_pr["qp_variables"],
+        qp_equalities=s_pr["qp_equalities"],
+        qp_inequalities=s_pr["qp_inequalities"], nv=s_pr["nv"])
+    if tsid:
+        say("TSID on the recorded states ...")
+        res.update(tsid_side_by_side(robot, cfg, pr["log"], pr["probe"],
+                                     say=say))
+    else:
+        res["tsid_skipped"] = "not asked (--no-tsid)"
+    solver_table = ""
+    if solvers:
+        say("solvers on the recorded QPs ...")
+        sres, solver_table = solver_comparison(
+            pr["probe"].problems, repeats=solver_repeats, say=say)
+        res.update(sres)
+    if scaling:
+        say(f"scaling, {scaling_steps}-step walks ...")
+        sc = run_scaling(scaling_steps, say=say)
+        for name, r in sc.items():
+            for k, v in r.items():
+                if k.startswith(("tick_", "plant_step", "nv", "qp_",
+                                 "controller_points", "real_time", "fell",
+                                 "fall_reason", "label", "control_dt",
+                                 "plant_points", "sim_time", "wall_time")):
+                    res[f"scaling_{name}_{k}"] = v
+        plot_scaling(sc, out / "scaling.png")
+    if profile:
+        say("cProfile of a 2-step walk ...")
+        res.update(profile_walk(robot, 2, out / "profile.txt"))
+    (out / "bench.json").write_text(json.dumps(res, indent=1,
+                                               sort_keys=True))
+    tables = format_tables(res, solver_table)
+    (out / "tables.md").write_text(tables + "\n")
+    say("")
+    say(tables)
+    say(f"\nresults in {out}/ (bench.json, tables.md"
+        f"{', scaling.png' if scaling else ''}"
+        f"{', profile.txt' if profile else ''})")
+    return res
+
+
+def build_parser(parser: argparse.ArgumentParser | None = None
+                 ) -> argparse.ArgumentParser:
+    """Options of ``wbc bench`` / ``python -m benchmarks``."""
+    p = parser or argparse.ArgumentParser(
+        prog="python -m benchmarks",
+        description=__doc__.split("\n")[0])
+    p.add_argument("--out", default="out/bench", help="output folder")
+    p.add_argument("--steps", type=int, default=10,
+                   help="steps of walk (a) (default 10)")
+    p.add_argument("--scaling-steps", type=int, default=2,
+                   help="steps of each scaling walk (default 2)")
+    p.add_argument("--solver-repeats", type=int, default=20)
+    p.add_argument("--no-tsid", action="store_true",
+                   help="skip the TSID comparison")
+    p.add_argument("--no-scaling", action="store_true")
+    p.add_argument("--no-solvers", action="store_true")
+    p.add_argument("--no-profile", action="store_true")
+    return p
+
+
+def run_from_args(args: argparse.Namespace) -> int:
+    """Run :func:`run_bench` from parsed options; 1 if walk (a) fell."""
+    res = run_bench(args.out, steps=args.steps, tsid=not args.no_tsid,
+                    scaling=not args.no_scaling,
+                    solvers=not args.no_solvers,
+                    profile=not args.no_profile,
+                    scaling_steps=args.scaling_steps,
+                    solver_repeats=args.solver_repeats)
+    return 1 if res["walk_a_fell"] else 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``python -m benchmarks``."""
+    return run_from_args(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,75 @@
+"""The benchmark harness runs on a tiny walk and writes bench.json.
+
+No timing is asserted (timings are never asserted in tests): only that the
+keys are there and the times are finite and positive.
+"""
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks.bench import PHASES, run_bench  # noqa: E402
+
+PARTS = ("model_update", "assembly", "assembly_qp", "qp_solve", "total",
+         "total_unwrapped")
+
+
+@pytest.fixture(scope="module")
+def bench(tmp_path_factory):
+    out = tmp_path_factory.mktemp("bench")
+    # 2 steps, cut at 1.3 s: 1000 ticks of double support and 300 of
+    # single support (the first swing starts at 1.0 s)
+    res = run_bench(out, steps=2, duration=1.3, tsid=False, scaling=False,
+                    solvers=False, profile=False, say=lambda s: None)
+    return out, res
+
+
+def test_bench_json_has_finite_positive_times(bench):
+    out, res = bench
+    data = json.loads((out / "bench.json").read_text())
+    assert data.keys() == res.keys()
+    keys = [f"tick_{p}_{ph}_{s}" for p in PARTS for ph in PHASES
+            for s in ("median", "p99")]
+    keys += ["plant_step_median", "plant_step_p99",
+             "walk_a_real_time_factor", "walk_a_real_time_factor_probed",
+             "walk_a_real_time_factor_no_recorder", "walk_a_sim_time",
+             "walk_a_wall_time", "walk_a_reset_time"]
+    missing = [k for k in keys if k not in data]
+    assert not missing
+    bad = {k: data[k] for k in keys
+           if not (isinstance(data[k], float) and math.isfinite(data[k])
+                   and data[k] > 0)}
+    assert not bad
+    assert data["tick_count_double"] > 0 and data["tick_count_single"] > 0
+    assert data["walk_a_fell"] is False
+    assert data["walk_a_sim_time"] == pytest.approx(1.301, abs=2e-3)
+    for k in ("cpu_model", "python", "version_pin", "version_proxsuite"):
+        assert isinstance(data[k], str) and data[k]
+
+
+def test_tsid_not_asked_is_said(bench):
+    _, res = bench
+    assert "tsid_skipped" in res and "ratio_wbc_tsid_double" not in res
+
+
+def test_tables_written(bench):
+    out, _ = bench
+    text = (out / "tables.md").read_text()
+    assert "QP solve" in text and "real-time factor" in text
+
+
+def test_missing_tsid_is_skipped_with_the_build_command(monkeypatch,
+                                                        tmp_path):
+    from benchmarks.bench import tsid_side_by_side, walk_a
+
+    monkeypatch.setenv("WBC_TSID_PREFIX", str(tmp_path))
+    said = []
+    res = tsid_side_by_side(None, walk_a(2), {}, None, say=said.append)
+    assert list(res) == ["tsid_skipped"]
+    assert "bash benchmarks/build_tsid.sh" in res["tsid_skipped"]
+    assert said == [res["tsid_skipped"]]

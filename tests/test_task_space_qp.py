@@ -105,30 +105,29 @@ def test_standing_solution_satisfies_dynamics_and_contacts(talos, qp):
     M = pin.crba(m, d, q)
     M = np.triu(M) + np.triu(M, 1).T
     h = pin.nonLinearEffects(m, d, q, v)
-    # equation of motion with the contact forces, all rows
-    Jc = []
+    # equation of motion with the contact wrenches, all rows
     pin.computeJointJacobians(m, d, q)
     pin.updateFramePlacements(m, d)
-    for s in SIDES:
-        fid = talos.sole_frame_ids[s]
-        J6 = pin.getFrameJacobian(m, d, fid, pin.LOCAL_WORLD_ALIGNED)
-        Jc.append(point_jacobians(J6, d.oMf[fid].rotation,
-                                  talos.description.sole_corners_in_sole))
-    Jc = np.concatenate(Jc).reshape(-1, talos.nv)
+    JT = np.hstack([pin.getFrameJacobian(m, d, talos.sole_frame_ids[s],
+                                         pin.LOCAL_WORLD_ALIGNED).T
+                    for s in SIDES])
     tau_full = np.r_[np.zeros(6), sol.tau]
     np.testing.assert_allclose(
-        M @ sol.dv + h, tau_full + Jc.T @ sol.forces.ravel(), atol=1e-4)
-    # weight carried, forces in cones, torques within limits
-    assert sol.forces[:, 2].sum() == pytest.approx(talos.mass * 9.81,
-                                                   rel=1e-3)
-    mu = qp.config.mu / np.sqrt(2)
-    assert np.all(sol.forces[:, 2] >= -1e-6)
-    assert np.all(np.abs(sol.forces[:, :2]) <= mu * sol.forces[:, 2:3]
-                  + 1e-6)
+        M @ sol.dv + h, tau_full + JT @ sol.wrenches.ravel(), atol=1e-4)
+    # weight carried, wrenches in their cones, torques within limits
+    w = sol.wrenches
+    assert w[:, 2].sum() == pytest.approx(talos.mass * 9.81, rel=1e-3)
     assert np.all(np.abs(sol.tau) <= qp.tau_max + 1e-6)
+    for k, side in enumerate(SIDES):
+        R = d.oMf[talos.sole_frame_ids[side]].rotation
+        local = np.r_[R.T @ w[k, :3], R.T @ w[k, 3:]]
+        assert np.all(qp._cwc @ local <= 1e-6)
+        # the CoP lies inside the sole rectangle
+        cop = (-local[4] / local[2], local[3] / local[2])
+        sx, sy = talos.description.sole_x, talos.description.sole_y
+        assert sx[0] <= cop[0] <= sx[1] and sy[0] <= cop[1] <= sy[1]
     # load share task: half the weight on each foot
-    left = sol.forces[:4, 2].sum() / sol.forces[:, 2].sum()
-    assert left == pytest.approx(0.5, abs=0.02)
+    assert w[0, 2] / w[:, 2].sum() == pytest.approx(0.5, abs=0.02)
 
 
 def test_com_acceleration_task_is_achieved(talos, qp):
@@ -143,7 +142,7 @@ def test_com_acceleration_task_is_achieved(talos, qp):
     np.testing.assert_allclose(achieved, target, atol=5e-3)
     # Newton: total contact force = m (a_com - g)
     np.testing.assert_allclose(
-        sol.forces.sum(axis=0),
+        sol.wrenches[:, :3].sum(axis=0),
         qp.mass * (target + np.array([0, 0, 9.81])), rtol=1e-2, atol=1.0)
 
 
@@ -156,9 +155,8 @@ def test_swing_foot_carries_no_force(talos, qp):
                   swing_transform=anchors["right"])
     qp.update_state(q, v)
     sol = qp.solve(t)
-    assert np.all(sol.forces[4:] == 0.0)
-    assert sol.forces[:4, 2].sum() == pytest.approx(talos.mass * 9.81,
-                                                    rel=2e-2)
+    assert np.all(sol.wrenches[1] == 0.0)
+    assert sol.wrenches[0, 2] == pytest.approx(talos.mass * 9.81, rel=2e-2)
 
 
 def test_bad_inputs(talos, qp):
@@ -188,3 +186,38 @@ def test_corner_wrench_map_equals_point_jacobians(talos):
     expected = np.einsum("nij,ni->j", Jp, f)
     G = corner_wrench_map(R, corners)
     np.testing.assert_allclose(J6.T @ G @ f.ravel(), expected, atol=1e-12)
+
+
+def test_no_state_leaks_between_ticks(talos):
+    """Assembling after other ticks gives the same problem as a fresh QP,
+    and the Hessian stays symmetric positive semi-definite."""
+    rng = np.random.default_rng(5)
+    q, v = _state(talos, rng, scale=0.1)
+    used = TaskSpaceQp(talos)
+    anchors = _anchors(used, q)
+    for share in (0.1, 0.9, 0.3):  # load-share ticks with other targets
+        t = QpTargets(com_acceleration=rng.normal(size=3),
+                      stance={"left": True, "right": True},
+                      stance_anchor=anchors, left_load_share=share)
+        used.update_state(q, v)
+        used.solve(t)
+    single = QpTargets(com_acceleration=np.zeros(3),
+                       stance={"left": True, "right": False},
+                       stance_anchor=anchors, swing_side="right",
+                       swing_transform=anchors["right"])
+    used.update_state(q, v)
+    used.solve(single)
+    final = QpTargets(com_acceleration=np.array([0.1, 0.0, 0.0]),
+                      stance={"left": True, "right": True},
+                      stance_anchor=anchors, left_load_share=0.5)
+    fresh = TaskSpaceQp(talos)
+    for qp in (used, fresh):
+        qp.update_state(q, v)
+        qp.assemble(final)
+    a, b = used.problem(), fresh.problem()
+    for key in a:  # equal up to floating-point summation order
+        np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-15,
+                                   err_msg=key)
+    H = a["H"]
+    np.testing.assert_allclose(H, H.T, rtol=1e-12, atol=1e-15)
+    assert np.linalg.eigvalsh(H).min() > -1e-9

@@ -1,34 +1,36 @@
 r"""Task-space inverse dynamics as one ProxQP problem kept alive.
 
-Decision variables :math:`x = [\dot v, f_1, \dots, f_P]`: generalized
-accelerations (nv) and a world-frame force (3) at each sole corner (P
-corners, both feet). Joint torques are not variables: they are recovered
-from the equation of motion,
+Decision variables :math:`x = [\dot v, w_l, w_r]`: generalized
+accelerations (nv) and one contact wrench per foot (6 each: force and
+moment about the sole frame's origin, world-aligned). Joint torques are
+not variables: they are recovered from the equation of motion,
 
-.. math:: \tau = (M \dot v + h - J_c^T f)_{6:},
+.. math:: \tau = (M \dot v + h - J_l^T w_l - J_r^T w_r)_{6:},
 
-so that torque limits become linear inequalities on x. This keeps the
-problem at nv + 3P variables (62 on ``talos_reduced``) with 6 equalities.
+so that torque limits become linear inequalities on x. On
+``talos_reduced`` the problem has nv + 12 = 50 variables.
 
 Constraints
     * floating-base rows of the equation of motion (6 equalities);
     * stance soles: zero 6D acceleration with drift correction
       :math:`J \dot v + \dot J v = -K_d \nu - K_p e` (6 equalities per
-      foot; a foot in the air keeps its 6 rows, zeroed, so the problem
-      keeps its size across contact switches);
-    * linearised friction pyramids :math:`|f_x|, |f_y| \le \mu' f_z`, with
-      :math:`\mu' = \mu/\sqrt 2` inscribed in the cone, per corner;
-      unilaterality :math:`f_z \ge 0` as box bounds, so the CoP of each
-      sole stays inside it; a swing foot's forces are decoupled from the
-      dynamics (zero columns, free bounds) so that only their
-      regularisation acts on them and they come out zero;
+      foot; for a foot in the air the same 6 rows pin its wrench to zero,
+      so the problem keeps its size across contact switches);
+    * the contact wrench cone of each stance sole (16 rows,
+      :mod:`wbc.contact_wrench`): exactly the wrenches that four corner
+      forces inside friction pyramids :math:`|f_x|, |f_y| \le \mu' f_z`
+      (:math:`\mu' = \mu/\sqrt 2`, inscribed in the cone) can exert:
+      unilateral, frictional, CoP inside the sole (a swing foot's cone
+      rows are freed and its wrench is out of the dynamics);
     * joint torque limits from the URDF;
     * joint position and velocity limits as acceleration box bounds.
 
 Tasks (weighted least squares on accelerations)
     CoM (x, y from the indirect ZMP controller, z height), swing sole
     pose, torso and base orientation, posture, centroidal angular momentum
-    damping, and the load share between the feet in double support.
+    damping, and the load share between the feet in double support. The
+    wrenches are regularised with the metric of the least sum of squared
+    corner forces (:func:`~wbc.contact_wrench.min_norm_force_metric`).
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ import numpy as np
 import pinocchio as pin
 import proxsuite
 
+from .contact_wrench import min_norm_force_metric, wrench_cone
 from .exceptions import InvalidConfig, InvalidState, QpInfeasible
 from .robot_model import SIDES, RobotModel
 
@@ -79,7 +82,7 @@ class QpConfig:
     position_limit_horizon: float = 0.1
     velocity_limit_horizon: float = 0.02
     eps_abs: float = 1e-6
-    max_iter: int = 1000
+    max_iter: int = 200
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> "QpConfig":
@@ -140,7 +143,9 @@ class QpSolution:
     Attributes:
         tau: Joint torques, in [N.m]. Shape (nv - 6,).
         dv: Generalized accelerations. Shape (nv,).
-        forces: World-frame corner forces, in [N]. Shape (P, 3).
+        wrenches: Contact wrench per foot (left, right): force in [N] and
+            moment about the sole frame origin in [N.m], world-aligned.
+            Shape (2, 6).
         status: ProxQP status code (0: solved).
         iterations: Solver iterations.
         solve_time: Wall time of ``solve()``, in [s].
@@ -148,7 +153,7 @@ class QpSolution:
 
     tau: np.ndarray
     dv: np.ndarray
-    forces: np.ndarray
+    wrenches: np.ndarray
     status: int
     iterations: int
     solve_time: float
@@ -245,13 +250,11 @@ class TaskSpaceQp:
         self.nj = nv - 6
         desc = robot.description
         self.corners_in_sole = desc.sole_corners_in_sole
-        self.npf = len(self.corners_in_sole)
-        self.P = 2 * self.npf
-        self.n = nv + 3 * self.P
+        self.n = nv + 12
         # equalities: 6 floating-base rows, then 6 contact rows per foot
         # (zero rows with b = 0 for a foot in the air)
         self.n_eq = 6 + 12
-        self.n_in = self.nj + 4 * self.P
+        self.n_in = self.nj + 2 * 16
         self.sole_fids = [robot.sole_frame_ids[s] for s in SIDES]
         self.torso_fid = robot.frame_id(desc.torso_frame)
         self.base_fid = robot.frame_id(desc.base_frame)
@@ -272,20 +275,21 @@ class TaskSpaceQp:
         self.up = np.zeros(self.n_in)
         self.l_box = np.full(self.n, -BIG)
         self.u_box = np.full(self.n, BIG)
-        self._friction_block = self._make_friction_block()
+        # contact wrench cone (sole frame, about its origin) and the
+        # corner-force metric regularising the wrenches
+        mu = self.config.mu / np.sqrt(2.0)
+        self._cwc = wrench_cone(desc.sole_x, desc.sole_y, mu)
+        self._force_metric = min_norm_force_metric(self.corners_in_sole)
         # stacked weighted task rows (CoM 3, swing 6, torso 3, base 3,
         # angular momentum 3)
         self.Jt = np.zeros((18, nv))
         self.rt = np.zeros(18)
         self._rows = 0
-        # J_c^T of the corner forces, built per foot as J6^T G
-        self.Jc_T = np.zeros((nv, 3 * self.P))
-        self._G = [corner_wrench_map(np.eye(3), self.corners_in_sole)
-                   for _ in SIDES]
+        # J^T of the two sole frames, (nv, 12)
+        self.Jc_T = np.zeros((nv, 12))
         self._H_diag = self.H.reshape(-1)[::self.n + 1]  # view
-        self._H_force = self.config.w_force * np.eye(3 * self.P)
-        self._load_row = np.zeros(3 * self.P)
-        self._f_lo_stance = np.tile([-BIG, -BIG, 0.0], self.npf)
+        self._load_row = np.zeros(12)
+        self._B = np.zeros((6, 6))  # blockdiag(R, R) of a sole
         self.assemble_time = 0.0
         self.qp = proxsuite.proxqp.dense.QP(
             self.n, self.n_eq, self.n_in, True,
@@ -299,21 +303,6 @@ class TaskSpaceQp:
         self.last: QpSolution | None = None
 
     # ------------------------------------------------------------------
-    def _make_friction_block(self) -> np.ndarray:
-        """Rows of the linearised pyramid of one corner. Shape (4, 3)."""
-        mu = self.config.mu / np.sqrt(2.0)
-        return np.array([[1.0, 0.0, -mu], [-1.0, 0.0, -mu],
-                         [0.0, 1.0, -mu], [0.0, -1.0, -mu]])
-
-    def _fill_constant(self) -> None:
-        nv, P = self.nv, self.P
-        r0 = self.nj
-        for i in range(P):
-            self.C[r0 + 4 * i:r0 + 4 * i + 4,
-                   nv + 3 * i:nv + 3 * i + 3] = self._friction_block
-        self.lo[r0:] = -BIG
-        self.up[r0:] = 0.0
-
     # ------------------------------------------------------------------
     def problem(self) -> dict[str, np.ndarray]:
         r"""Copy of the last assembled QP (for recording and comparison).
@@ -393,10 +382,8 @@ class TaskSpaceQp:
         q, v = self._q, self._v
         cfg = self.config
         model, data = self.model, self.data
-        nv, nj, npf = self.nv, self.nj, self.npf
+        nv, nj = self.nv, self.nj
         H, g, C = self.H, self.g, self.C
-        if not self._initialized:
-            self._fill_constant()
         self._rows = 0
 
         # --- CoM -------------------------------------------------------
@@ -414,8 +401,7 @@ class TaskSpaceQp:
                 model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
             oMf = data.oMf[fid]
             R = oMf.rotation
-            G = corner_wrench_map(R, self.corners_in_sole, out=self._G[k])
-            np.matmul(J6.T, G, out=JcT[:, 3 * k * npf:3 * (k + 1) * npf])
+            JcT[:, 6 * k:6 * k + 6] = J6.T
             rows = slice(6 + 6 * k, 12 + 6 * k)
             if targets.stance[side]:
                 a_des = -cfg.kd_contact * nu - acc
@@ -428,7 +414,10 @@ class TaskSpaceQp:
                 self.A[rows, :nv] = J6
                 self.b[rows] = a_des
             else:
+                # a foot in the air: its 6 rows pin its wrench to zero
+                # (full-rank rows, no zero equality the solver must absorb)
                 self.A[rows, :nv] = 0.0
+                self.A[rows, nv + 6 * k:nv + 6 * k + 6] = np.eye(6)
                 self.b[rows] = 0.0
                 if side == targets.swing_side:
                     tgt = targets.swing_transform
@@ -471,23 +460,32 @@ class TaskSpaceQp:
         self._H_diag[6:nv] += cfg.w_posture
         g[6:nv] -= cfg.w_posture * a_post
 
-        # --- forces: regularisation and load share -------------------------
+        # --- wrenches: corner-force metric and load share ------------------
         Hf = H[nv:, nv:]
-        Hf[:] = self._H_force
+        Hf[6:, :6] = 0.0  # the load share's cross terms of the last tick
+        Hf[:6, 6:] = 0.0
+        B = self._B
+        wreg = cfg.w_force
+        for k, fid in enumerate(self.sole_fids):
+            R = data.oMf[fid].rotation
+            B[:3, :3] = R
+            B[3:, 3:] = R
+            Hf[6 * k:6 * k + 6, 6 * k:6 * k + 6] = wreg * (
+                B @ self._force_metric @ B.T)
         if targets.left_load_share is not None and all(
                 targets.stance.values()):
             c = self._load_row
-            c[2::3] = -targets.left_load_share
-            c[2:3 * npf:3] += 1.0
+            c[2] = 1.0 - targets.left_load_share
+            c[8] = -targets.left_load_share
             c *= math.sqrt(cfg.w_load)
             Hf += np.multiply.outer(c, c)
 
         # --- dynamics: floating base rows and torque rows -------------------
-        # A swing foot's corner forces are decoupled: zero columns in the
-        # dynamics, free box and inactive friction rows, so that only their
-        # regularisation acts on them (their optimum is exactly 0, and no
-        # constraint is active on them: keeps single support cheap).
+        # A swing foot's wrench is decoupled: zero columns in the dynamics
+        # and free cone rows, so only its regularisation acts on it (its
+        # optimum is exactly 0 and no constraint is active on it).
         M, h = data.M, data.nle
+        JcT = self.Jc_T
         self.A[:6, :nv] = M[:6]
         self.A[:6, nv:] = -JcT[:6]
         self.b[:6] = -h[:6]
@@ -496,24 +494,26 @@ class TaskSpaceQp:
         C[tr, nv:] = -JcT[6:]
         self.lo[tr] = -self.tau_max - h[6:]
         self.up[tr] = self.tau_max - h[6:]
-        r0 = nj
-        for k, side in enumerate(SIDES):
-            cols = slice(nv + 3 * k * npf, nv + 3 * (k + 1) * npf)
-            frows = slice(r0 + 4 * k * npf, r0 + 4 * (k + 1) * npf)
+        U = self._cwc
+        for k, (side, fid) in enumerate(zip(SIDES, self.sole_fids)):
+            cols = slice(nv + 6 * k, nv + 6 * k + 6)
+            rows = slice(nj + 16 * k, nj + 16 * k + 16)
             if targets.stance[side]:
-                self.l_box[cols] = self._f_lo_stance
-                self.u_box[cols] = BIG
-                self.lo[frows] = -BIG
-                self.up[frows] = 0.0
+                self.A[6 + 6 * k:12 + 6 * k, cols] = 0.0
+                R = data.oMf[fid].rotation
+                # world-aligned wrench -> sole frame: blockdiag(R^T, R^T)
+                C[rows, nv + 6 * k:nv + 6 * k + 3] = U[:, :3] @ R.T
+                C[rows, nv + 6 * k + 3:nv + 6 * k + 6] = U[:, 3:] @ R.T
+                self.lo[rows] = -BIG
+                self.up[rows] = 0.0
             else:
                 self.A[:6, cols] = 0.0
                 C[tr, cols] = 0.0
-                self.l_box[cols] = -BIG
-                self.u_box[cols] = BIG
-                self.lo[frows] = -BIG
-                self.up[frows] = BIG
+                C[rows, cols] = 0.0
+                self.lo[rows] = -BIG
+                self.up[rows] = BIG
 
-        # --- boxes: joint limits as accelerations, forces ----------------
+        # --- boxes: joint limits as accelerations ----------------------
         Tp, Tv = cfg.position_limit_horizon, cfg.velocity_limit_horizon
         qj, vj = q[7:], v[6:]
         a_hi = np.minimum(2 * (self.q_hi[7:] - qj - vj * Tp) / Tp**2,
@@ -529,7 +529,7 @@ class TaskSpaceQp:
     def _solve_assembled(self, targets: QpTargets) -> QpSolution:
         """Solve the assembled problem (warm-started) and recover tau."""
         H, g, C = self.H, self.g, self.C
-        nv, P = self.nv, self.P
+        nv = self.nv
         data = self.data
         M, h, JcT = data.M, data.nle, self.Jc_T
         t0 = time.perf_counter()
@@ -575,15 +575,15 @@ class TaskSpaceQp:
                 details=f"stance={targets.stance} swing="
                 f"{targets.swing_side}")
         dv = x[:nv].copy()
-        # a swing foot carries no force (its decoupled variables sit at the
-        # solver's 1e-10 residue around 0: set them to 0)
-        fx = x[nv:].copy()
+        # a swing foot carries no wrench (its decoupled variables sit at
+        # the solver's 1e-10 residue around 0: set them to 0)
+        w = x[nv:].copy()
         for k, side in enumerate(SIDES):
             if not self._stance[side]:
-                fx[3 * k * self.npf:3 * (k + 1) * self.npf] = 0.0
-        f = fx.reshape(P, 3)
-        tau = M[6:] @ dv + h[6:] - JcT[6:] @ fx
-        sol = QpSolution(tau=tau, dv=dv, forces=f, status=status,
+                w[6 * k:6 * k + 6] = 0.0
+        tau = M[6:] @ dv + h[6:] - JcT[6:] @ w
+        sol = QpSolution(tau=tau, dv=dv, wrenches=w.reshape(2, 6),
+                         status=status,
                          iterations=int(res.info.iter),
                          solve_time=solve_time)
         self.last = sol

@@ -170,7 +170,6 @@ class WalkingController:
                               armature=self.config.armature)
         self.com_height: float = float("nan")
         self.omega2: float = float("nan")
-        self.npf = self.qp.npf
         self.weight = self.qp.mass * GRAVITY
         self.qp_failures = 0
         self.qp_failures_total = 0
@@ -230,7 +229,8 @@ class WalkingController:
     # ------------------------------------------------------------------
     def _foot_force(self, forces: np.ndarray, side: str) -> float:
         k = SIDES.index(side)
-        return float(forces[k * self.npf:(k + 1) * self.npf, 2].sum())
+        n = forces.shape[0] // 2  # measured points per foot, left first
+        return float(forces[k * n:(k + 1) * n, 2].sum())
 
     def _update_contacts(self, t: float, forces: np.ndarray) -> None:
         """Contact phases from the plan, touchdown from measured forces."""

@@ -49,6 +49,7 @@ from .exceptions import InvalidConfig, InvalidState, QpInfeasible
 from .robot_model import SIDES, RobotModel
 
 BIG = 1e20
+_EYE6 = np.eye(6)
 
 
 @dataclass(frozen=True)
@@ -333,7 +334,7 @@ class TaskSpaceQp:
         Raises:
             InvalidState: Non-finite q or v.
         """
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
             raise InvalidState("Expected finite q and v, got NaN or inf")
         pin.computeAllTerms(self.model, self.data, q, v)
         pin.updateFramePlacements(self.model, self.data)
@@ -417,7 +418,7 @@ class TaskSpaceQp:
                 # a foot in the air: its 6 rows pin its wrench to zero
                 # (full-rank rows, no zero equality the solver must absorb)
                 self.A[rows, :nv] = 0.0
-                self.A[rows, nv + 6 * k:nv + 6 * k + 6] = np.eye(6)
+                self.A[rows, nv + 6 * k:nv + 6 * k + 6] = _EYE6
                 self.b[rows] = 0.0
                 if side == targets.swing_side:
                     tgt = targets.swing_transform
@@ -531,7 +532,7 @@ class TaskSpaceQp:
         H, g, C = self.H, self.g, self.C
         nv = self.nv
         data = self.data
-        M, h, JcT = data.M, data.nle, self.Jc_T
+        h = data.nle
         t0 = time.perf_counter()
         if not self._initialized:
             self.qp.init(H, g, self.A, self.b, C, self.lo, self.up,
@@ -566,7 +567,7 @@ class TaskSpaceQp:
             status = int(res.info.status.value)
         solve_time = time.perf_counter() - t0
         x = res.x
-        if status != 0 or not np.isfinite(x).all():
+        if status != 0 or not math.isfinite(x.sum()):
             raise QpInfeasible(
                 f"ProxQP failed with status {res.info.status} after "
                 f"{res.info.iter} iterations (primal residual "
@@ -581,7 +582,10 @@ class TaskSpaceQp:
         for k, side in enumerate(SIDES):
             if not self._stance[side]:
                 w[6 * k:6 * k + 6] = 0.0
-        tau = M[6:] @ dv + h[6:] - JcT[6:] @ w
+        # tau = (M dv + h - J^T w)[6:]: the torque rows of C times x (a
+        # swing foot's columns there are zero, so its residue drops out)
+        tau = C[:self.nj] @ x
+        tau += h[6:]
         sol = QpSolution(tau=tau, dv=dv, wrenches=w.reshape(2, 6),
                          status=status,
                          iterations=int(res.info.iter),

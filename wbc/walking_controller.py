@@ -13,6 +13,7 @@ contact forces (for touchdown); it keeps its own Pinocchio model inside
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any, Mapping
 
@@ -30,6 +31,8 @@ from .zmp_controller import IndirectZmpController
 from .zmp_reference import PlanZmpReference
 
 GRAVITY = 9.81
+_NAN3 = np.full(3, np.nan)
+_NAN3.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -222,9 +225,10 @@ class WalkingController:
             raise InvalidState(
                 f"Expected q of shape ({model.nq},) and v of shape "
                 f"({model.nv},), got {q.shape} and {v.shape}")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        # a sum is NaN or inf when any entry is (one cheap reduction)
+        if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
             raise InvalidState("Expected a finite state, got NaN or inf in "
-                               f"{'q' if not np.all(np.isfinite(q)) else 'v'}")
+                               f"{'v' if math.isfinite(q.sum()) else 'q'}")
 
     # ------------------------------------------------------------------
     def _foot_force(self, forces: np.ndarray, side: str) -> float:
@@ -289,7 +293,7 @@ class WalkingController:
 
     def _swing_targets(self, t: float, targets: QpTargets) -> np.ndarray:
         if self.swing_side is None:
-            return np.full(3, np.nan)
+            return _NAN3
         swing = self.swing
         st = swing.at(t)
         M = st.transform
@@ -307,11 +311,12 @@ class WalkingController:
         return swing.end[:3].copy()
 
     def _load_share(self, p_ref: np.ndarray) -> float:
-        cl = self.anchor["left"].translation[:2]
-        cr = self.anchor["right"].translation[:2]
-        d = cl - cr
-        s = float(np.dot(p_ref - cr, d) / max(np.dot(d, d), 1e-9))
-        return min(max(s, 0.0), 1.0)
+        cl = self.anchor["left"].translation
+        cr = self.anchor["right"].translation
+        dx, dy = cl[0] - cr[0], cl[1] - cr[1]
+        s = ((p_ref[0] - cr[0]) * dx + (p_ref[1] - cr[1]) * dy) / max(
+            dx * dx + dy * dy, 1e-9)
+        return min(max(float(s), 0.0), 1.0)
 
     # ------------------------------------------------------------------
     def step(self, t: float, q: np.ndarray, v: np.ndarray,
@@ -372,7 +377,7 @@ class WalkingController:
             if self.qp_failures > cfg.max_qp_failures:
                 raise
             tau, status, iters, qp_time = self.last_tau, exc.status, -1, 0.0
-        if not np.all(np.isfinite(tau)):
+        if not math.isfinite(tau.sum()):
             tau = self.last_tau
             status = status or -2
         self.last_tau = tau

@@ -136,7 +136,8 @@ def project_to_polygon(p: np.ndarray, polygon: np.ndarray) -> np.ndarray:
 
 
 def _vec2(name: str, value: npt.ArrayLike) -> np.ndarray:
-    a = np.asarray(value, dtype=float)
+    a = value if type(value) is np.ndarray and value.dtype == float \
+        else np.asarray(value, dtype=float)
     if a.shape != (2,):
         raise InvalidState(
             f"Expected {name} of shape (2,), got {a.shape}")

@@ -196,11 +196,11 @@ def compare_solvers(problems: list[dict[str, np.ndarray]],
 
             pb = qpp_sparse if s in SPARSE_SOLVERS else qpp
 
-            def run(s=s, opts=opts, pb=pb):
+            def run_qpsolvers(s=s, opts=opts, pb=pb):
                 sol = qpsolvers.solve_problem(pb, solver=s, **opts)
                 return sol.x if sol.found else None
 
-            runners.append((s, run))
+            runners.append((s, run_qpsolvers))
         if native_proxsuite:
             runners.append(("proxsuite_native", _proxsuite_native(prob)))
         x_ref = None
@@ -303,7 +303,7 @@ def sample_problems(robot: Any = None) -> list[dict[str, np.ndarray]]:
                       left_load_share=0.5 if all(stance) else None)
         qp.update_state(q, v)
         qp.solve(t)
-        prob = qp.problem()
+        prob: dict[str, Any] = qp.problem()  # plus a str "name"
         prob["name"] = name
         out.append(prob)
     return out

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TypedDict
 
 import numpy as np
 
@@ -21,8 +22,27 @@ from .lipm import omega2 as lipm_omega2
 from .paper_model import ControllerParams, settling_time, simulate_paper_loop
 from .zmp_controller import gamma_min, max_servo_lag
 
+
+class PaperParams(TypedDict):
+    """Value types of :data:`PAPER` (a plain dict at run time)."""
+
+    com_height: float
+    g: float
+    T0: float
+    A: float
+    B: float
+    n: int
+    alpha: float
+    zeta: float
+    gamma: float
+    gammas: tuple[float, ...]
+    c0: float
+    t_end: float
+    dt: float
+
+
 #: The paper's parameters (ERRATA 1: c_z = 0.9806 m).
-PAPER = {
+PAPER: PaperParams = {
     "com_height": 0.9806,
     "g": 9.806,
     "T0": 1.0,
@@ -149,7 +169,9 @@ def reproduce_paper(out_dir: str | Path) -> dict:
     _plot_loop(files["fig7"], t, c_ref, p_ref, logs, 0)
     _plot_loop(files["fig8"], t, c_ref, p_ref, logs, 1)
     files["npz"] = out / "paper.npz"
-    np.savez_compressed(files["npz"], **arrays)
+    # numpy's stub has allow_pickle: bool next to **kwds: ArrayLike, so
+    # mypy checks a **dict of arrays against allow_pickle too
+    np.savez_compressed(files["npz"], **arrays)  # type: ignore[arg-type]
 
     period = (t >= 1.0) & (t < 3.0)  # one period of both axes
     delta_stats = {}

@@ -413,8 +413,9 @@ class ContactPlant:
                 plant keeps the state of the start of the step.
         """
         model, data, dt = self._model, self._data, self.dt
-        tau = self._check("tau", tau, model.nv - 6)
-        tau = np.minimum(np.maximum(tau, -self._tau_max), self._tau_max)
+        tau_arr = self._check("tau", tau, model.nv - 6)
+        tau_arr = np.minimum(np.maximum(tau_arr, -self._tau_max),
+                             self._tau_max)
         q, v = self._q, self._v
         # The kinematics of q were computed by reset() or the last step.
         points, jac = self._points, self._jac
@@ -422,7 +423,7 @@ class ContactPlant:
         minv = np.where(self._upper, minv, minv.T)  # upper part is filled
         bias = pin.nonLinearEffects(model, data, q, v)
         force = -bias
-        force[6:] += tau
+        force[6:] += tau_arr
         v_free = v + dt * (minv @ force)
 
         gap = points[:, 2] - self.ground_height
@@ -468,7 +469,7 @@ class ContactPlant:
         self._update_kinematics(self._q)
         self._impulses = impulses
         self._forces = forces
-        self._tau_applied = tau
+        self._tau_applied = tau_arr
         self._step_count += 1
         return PlantOutput(
             t=self.t, q=self._q.copy(), v=self._v.copy(),

@@ -45,7 +45,7 @@ def robots_dirs() -> list[Path]:
 
 def known_robots() -> list[str]:
     """Names of every robot description found, sorted."""
-    names = set()
+    names: set[str] = set()
     for d in robots_dirs():
         if d.is_dir():
             names.update(p.stem for p in d.glob("*.toml"))

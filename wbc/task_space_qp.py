@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Mapping
+from typing import Any, Mapping, cast
 
 import numpy as np
 import pinocchio as pin
@@ -93,7 +93,7 @@ class QpConfig:
             InvalidConfig: Unknown key or non-numeric value.
         """
         known = {f.name: f.type for f in fields(cls)}
-        out = {}
+        out: dict[str, Any] = {}
         for key, value in values.items():
             if key not in known:
                 raise InvalidConfig(
@@ -421,7 +421,8 @@ class TaskSpaceQp:
                 self.A[rows, nv + 6 * k:nv + 6 * k + 6] = _EYE6
                 self.b[rows] = 0.0
                 if side == targets.swing_side:
-                    tgt = targets.swing_transform
+                    # set together with swing_side (not checked here)
+                    tgt = cast(pin.SE3, targets.swing_transform)
                     err = np.empty(6)
                     err[:3] = oMf.translation - tgt.translation
                     err[3:] = R @ pin.log3(tgt.rotation.T @ R)

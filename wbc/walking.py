@@ -415,7 +415,9 @@ def run_walk(config: WalkConfig | None = None,
     if out_dir is not None:
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(out / "run.npz", **log)
+        # numpy's stub has allow_pickle: bool next to **kwds: ArrayLike, so
+        # mypy checks a **dict of arrays against allow_pickle too
+        np.savez_compressed(out / "run.npz", **log)  # type: ignore[arg-type]
         gains = {k: v for k, v in asdict(ctrl_cfg).items() if k != "qp"}
         meta = {
             "robot": robot.name, "dt": config.control_dt,

@@ -15,14 +15,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Any, Mapping
+from typing import Any, Mapping, cast
 
 import numpy as np
 import pinocchio as pin
 
 from .com_reference import BoundedComPlanner
 from .exceptions import InvalidConfig, InvalidState, QpInfeasible
-from .footstep_plan import FootstepPlan
+from .footstep_plan import Foothold, FootstepPlan
 from .lipm import omega2 as lipm_omega2
 from .robot_model import SIDES, RobotModel
 from .swing_foot import SwingFootTrajectory
@@ -245,13 +245,14 @@ class WalkingController:
         # lift-off at the start of a new single-support phase
         if (phase.kind == "single" and phase_index != self.swing_phase_index
                 and self.swing_side is None):
-            side = phase.swing_side
+            # a single-support phase always has both (FootstepPlan)
+            side = cast(str, phase.swing_side)
             self.stance[side] = False
             self.swing_side = side
             self.swing_phase_index = phase_index
             oMf = data.oMf[self.robot.sole_frame_ids[side]]
             start = [*oMf.translation, _yaw(oMf.rotation)]
-            to = phase.swing_to
+            to = cast(Foothold, phase.swing_to)
             end = [to.x, to.y, 0.0, to.yaw]
             self.swing = SwingFootTrajectory(
                 start, end, phase.t_end - t, cfg.step_height, t)
@@ -260,7 +261,7 @@ class WalkingController:
         if self.swing_side is None:
             return
         side = self.swing_side
-        swing = self.swing
+        swing = cast(SwingFootTrajectory, self.swing)  # set with swing_side
         progress = (t - swing.t_start) / swing.duration
         loaded = self._foot_force(forces, side) > cfg.touchdown_force * \
             self.weight
@@ -288,13 +289,13 @@ class WalkingController:
 
     def _contact_changed(self) -> None:
         """Drop what depends on the contact state (polygon, heading)."""
-        self._polygon = None
-        self._torso_rotation = None
+        self._polygon: np.ndarray | None = None
+        self._torso_rotation: np.ndarray | None = None
 
     def _swing_targets(self, t: float, targets: QpTargets) -> np.ndarray:
         if self.swing_side is None:
             return _NAN3
-        swing = self.swing
+        swing = cast(SwingFootTrajectory, self.swing)  # set with swing_side
         st = swing.at(t)
         M = st.transform
         vel, acc = st.velocity, st.acceleration

@@ -168,6 +168,18 @@ def test_bad_inputs(talos, qp):
         QpConfig.from_mapping({"w_cmo": 1.0})
     with pytest.raises(InvalidConfig, match="should be a number"):
         QpConfig.from_mapping({"w_com": "heavy"})
+    with pytest.raises(InvalidConfig, match="positive integer, got 2.5"):
+        QpConfig.from_mapping({"max_iter": 2.5})
+    with pytest.raises(InvalidConfig, match="finite and >= 0, got -1.0"):
+        QpConfig.from_mapping({"w_com": -1.0})
+    assert QpConfig.from_mapping({"max_iter": 300.0}).max_iter == 300
+    q, v = talos.reference_state()
+    qp.update_state(q, v)
+    anchors = _anchors(qp, q)
+    with pytest.raises(InvalidConfig, match="needs a swing_transform"):
+        qp.solve(QpTargets(com_acceleration=np.zeros(3),
+                           stance={"left": True, "right": False},
+                           stance_anchor=anchors, swing_side="right"))
 
 
 def test_corner_wrench_map_equals_point_jacobians(talos):

@@ -27,7 +27,7 @@ ROWS = [
     ("simulated time [s]", "duration_simulated", "{:.2f}"),
     ("COM RMS error x [mm]", "com_rms_error_x", "{:.2f}", 1e3),
     ("COM RMS error y [mm]", "com_rms_error_y", "{:.2f}", 1e3),
-    ("final COM error to plan [mm]", "com_final_error", "{:.2f}", 1e3),
+    ("final COM error to plan [mm]", "com_final_error", "{:.3f}", 1e3),
     ("measured ZMP RMS distance to reference [mm]", "zmp_rms_distance",
      "{:.1f}", 1e3),
     ("ZMP stability margin, min [mm]", "zmp_margin_min", "{:.1f}", 1e3),

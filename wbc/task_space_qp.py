@@ -103,6 +103,16 @@ class QpConfig:
                     value, bool):
                 raise InvalidConfig(
                     f"QP setting '{key}' should be a number, got {value!r}")
+            if known[key] in (int, "int"):
+                if int(value) != value or value < 1:
+                    raise InvalidConfig(
+                        f"QP setting '{key}' should be a positive integer, "
+                        f"got {value!r}")
+                value = int(value)
+            elif not math.isfinite(value) or value < 0:
+                raise InvalidConfig(
+                    f"QP setting '{key}' should be finite and >= 0, got "
+                    f"{value!r}")
             out[key] = value
         return replace(cls(), **out)
 

@@ -38,7 +38,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, Mapping, cast
+from typing import Any, Mapping
 
 import numpy as np
 import pinocchio as pin
@@ -431,8 +431,11 @@ class TaskSpaceQp:
                 self.A[rows, nv + 6 * k:nv + 6 * k + 6] = _EYE6
                 self.b[rows] = 0.0
                 if side == targets.swing_side:
-                    # set together with swing_side (not checked here)
-                    tgt = cast(pin.SE3, targets.swing_transform)
+                    if targets.swing_transform is None:
+                        raise InvalidConfig(
+                            f"QpTargets: swing_side '{side}' needs a "
+                            f"swing_transform (pin.SE3), got None")
+                    tgt = targets.swing_transform
                     err = np.empty(6)
                     err[:3] = oMf.translation - tgt.translation
                     err[3:] = R @ pin.log3(tgt.rotation.T @ R)

@@ -378,6 +378,76 @@ def unwrapped_walk(robot: RobotModel, config: WalkConfig,
     return {"stats": st, "log": log}
 
 
+def backends_in_the_loop(robot: RobotModel, config: WalkConfig,
+                         duration: float | None = None,
+                         say: Callable[[str], None] = print
+                         ) -> dict[str, Any]:
+    """Walk (a) with each QP backend in the loop, back to back.
+
+    Same walk, same tolerances; proxqp, daqp, proxqp, daqp so that a drift
+    of the machine's speed shows. Keys ``loop_<backend>_<k>_...``: tick and
+    QP-solve medians per phase, real-time factor, fell.
+    """
+    try:
+        import daqp  # noqa: F401
+    except ImportError:
+        say("daqp is not installed: no backend comparison in the loop "
+            "(pip install daqp)")
+        return {"loop_backends_skipped": "daqp not installed"}
+    out: dict[str, Any] = {}
+    for k, backend in enumerate(("proxqp", "daqp", "proxqp", "daqp")):
+        say(f"walk (a) with {backend} in the loop ({k // 2 + 1}/2) ...")
+        cfg = replace(config, controller={**config.controller,
+                                          "qp_backend": backend})
+        un = unwrapped_walk(robot, cfg, duration)
+        log, st = un["log"], un["stats"]
+        masks = phase_masks(log["stance"])
+        tag = f"loop_{backend}_{k // 2 + 1}"
+        for ph in PHASES:
+            out[f"{tag}_tick_{ph}_median"] = float(
+                np.median(log["tick_time"][masks[ph]]))
+            out[f"{tag}_qp_solve_{ph}_median"] = float(
+                np.median(log["qp_time"][masks[ph]]))
+        out[f"{tag}_real_time_factor"] = st["real_time_factor"]
+        out[f"{tag}_fell"] = st["fell"]
+        out[f"{tag}_qp_failures"] = int(np.count_nonzero(
+            log["qp_status"] != 0))
+        out[f"{tag}_com_rms_xy"] = float(np.sqrt(np.mean(
+            (log["com"][:, :2] - log["com_ref"][:, :2]) ** 2)))
+    for ph in PHASES:
+        p = np.mean([out[f"loop_proxqp_{i}_tick_{ph}_median"]
+                     for i in (1, 2)])
+        d = np.mean([out[f"loop_daqp_{i}_tick_{ph}_median"]
+                     for i in (1, 2)])
+        out[f"loop_ratio_daqp_proxqp_tick_{ph}"] = float(d / p)
+    return out
+
+
+def _backend_table(res: dict[str, Any]) -> str:
+    if "loop_proxqp_1_fell" not in res:
+        return ""
+    rows = ["| QP backend in the loop (walk (a), run) | tick double "
+            "[ms] | tick single [ms] | QP solve double / single [ms] | "
+            "RTF | QP failures | COM RMS [mm] | fell |",
+            "|---|---|---|---|---|---|---|---|"]
+    for i in (1, 2):
+        for b in ("proxqp", "daqp"):
+            t = f"loop_{b}_{i}"
+            rows.append(
+                f"| {b} ({i}) | {res[t + '_tick_double_median'] * 1e3:.3f} "
+                f"| {res[t + '_tick_single_median'] * 1e3:.3f} | "
+                f"{res[t + '_qp_solve_double_median'] * 1e3:.3f} / "
+                f"{res[t + '_qp_solve_single_median'] * 1e3:.3f} | "
+                f"{res[t + '_real_time_factor']:.2f} | "
+                f"{res[t + '_qp_failures']} | "
+                f"{res[t + '_com_rms_xy'] * 1e3:.3f} | {res[t + '_fell']} |")
+    rows.append(
+        f"\nratio daqp / proxqp of the tick median: double "
+        f"{res['loop_ratio_daqp_proxqp_tick_double']:.2f}, single "
+        f"{res['loop_ratio_daqp_proxqp_tick_single']:.2f}")
+    return "\n".join(rows)
+
+
 # ----------------------------------------------------------------------
 # TSID side by side
 def tsid_side_by_side(robot: RobotModel, config: WalkConfig,
@@ -848,6 +918,9 @@ def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
                   f"{_ms(res.get('tick_qp_solve_double_median'))} / "
                   f"{_ms(res.get('tick_qp_solve_single_median'))} ms "
                   "double / single):", "", "```", solver_table, "```"]
+    backend_table = _backend_table(res)
+    if backend_table:
+        lines += ["", backend_table]
     return "\n".join(lines)
 
 
@@ -930,6 +1003,8 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         sres, solver_table = solver_comparison(
             pr["probe"].problems, repeats=solver_repeats, say=say)
         res.update(sres)
+    if solvers:
+        res.update(backends_in_the_loop(robot, cfg, duration, say=say))
     if scaling:
         say(f"scaling, {scaling_steps}-step walks ...")
         sc = run_scaling(scaling_steps, say=say)

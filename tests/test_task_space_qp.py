@@ -233,3 +233,23 @@ def test_no_state_leaks_between_ticks(talos):
     H = a["H"]
     np.testing.assert_allclose(H, H.T, rtol=1e-12, atol=1e-15)
     assert np.linalg.eigvalsh(H).min() > -1e-9
+
+
+def test_daqp_backend_solves_the_same_problem(talos):
+    """The optional DAQP backend (for comparison) finds ProxQP's solution."""
+    pytest.importorskip("daqp")
+    q, v = talos.reference_state()
+    sols = []
+    for backend in ("proxqp", "daqp"):
+        qp = TaskSpaceQp(talos, backend=backend)
+        qp.update_state(q, v)
+        t = QpTargets(com_acceleration=np.array([0.2, -0.1, 0.0]),
+                      stance={"left": True, "right": True},
+                      stance_anchor=_anchors(qp, q), left_load_share=0.4)
+        qp.update_state(q, v)
+        sols.append(qp.solve(t))
+    np.testing.assert_allclose(sols[0].tau, sols[1].tau, atol=1e-3)
+    np.testing.assert_allclose(sols[0].wrenches, sols[1].wrenches,
+                               atol=1e-2)
+    with pytest.raises(InvalidConfig, match="Unknown QP backend 'gurobi'"):
+        TaskSpaceQp(talos, backend="gurobi")

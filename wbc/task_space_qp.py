@@ -247,8 +247,23 @@ class TaskSpaceQp:
             shape (nv - 6,) or scalar, added to the controller's model.
     """
 
+    BACKENDS = ("proxqp", "daqp")
+
     def __init__(self, robot: RobotModel, config: QpConfig | None = None,
-                 dt: float = 1e-3, armature: Any = 0.0):
+                 dt: float = 1e-3, armature: Any = 0.0,
+                 backend: str = "proxqp"):
+        if backend not in self.BACKENDS:
+            raise InvalidConfig(
+                f"Unknown QP backend '{backend}': expected one of "
+                f"{list(self.BACKENDS)}")
+        if backend == "daqp":
+            try:
+                import daqp  # noqa: F401
+            except ImportError:
+                raise InvalidConfig(
+                    "QP backend 'daqp' needs the daqp package: pip install "
+                    "daqp (or pip install -e '.[bench]')") from None
+        self.backend = backend
         self.robot = robot
         self.config = config or QpConfig()
         self.model = pin.Model(robot.model)
@@ -544,10 +559,9 @@ class TaskSpaceQp:
     def _solve_assembled(self, targets: QpTargets) -> QpSolution:
         """Solve the assembled problem (warm-started) and recover tau."""
         H, g, C = self.H, self.g, self.C
-        nv = self.nv
-        data = self.data
-        h = data.nle
         t0 = time.perf_counter()
+        if self.backend == "daqp":
+            return self._solve_daqp(targets, t0)
         if not self._initialized:
             self.qp.init(H, g, self.A, self.b, C, self.lo, self.up,
                          self.l_box, self.u_box)
@@ -589,6 +603,12 @@ class TaskSpaceQp:
                 status=status,
                 details=f"stance={targets.stance} swing="
                 f"{targets.swing_side}")
+        return self._solution(x, status, int(res.info.iter), solve_time)
+
+    def _solution(self, x: np.ndarray, status: int, iterations: int,
+                  solve_time: float) -> QpSolution:
+        """Torques and wrenches of a solution x."""
+        nv = self.nv
         dv = x[:nv].copy()
         # a swing foot carries no wrench (its decoupled variables sit at
         # the solver's 1e-10 residue around 0: set them to 0)
@@ -598,11 +618,50 @@ class TaskSpaceQp:
                 w[6 * k:6 * k + 6] = 0.0
         # tau = (M dv + h - J^T w)[6:]: the torque rows of C times x (a
         # swing foot's columns there are zero, so its residue drops out)
-        tau = C[:self.nj] @ x
-        tau += h[6:]
+        tau = self.C[:self.nj] @ x
+        tau += self.data.nle[6:]
         sol = QpSolution(tau=tau, dv=dv, wrenches=w.reshape(2, 6),
-                         status=status,
-                         iterations=int(res.info.iter),
+                         status=status, iterations=iterations,
                          solve_time=solve_time)
         self.last = sol
         return sol
+
+    def _solve_daqp(self, targets: QpTargets, t0: float) -> QpSolution:
+        """Same problem with DAQP, warm-started from the last solution.
+
+        Constraint stack: simple bounds on x, then the equalities (sense 5)
+        and the two-sided rows of C; 1e20 stands for infinity.
+        """
+        import daqp
+
+        n, ne, ni = self.n, self.n_eq, self.n_in
+        if not self._initialized:
+            self._daqp_A = np.zeros((ne + ni, n))
+            self._daqp_up = np.zeros(n + ne + ni)
+            self._daqp_lo = np.zeros(n + ne + ni)
+            self._daqp_sense = np.zeros(n + ne + ni, dtype=np.int32)
+            self._daqp_x: np.ndarray | None = None
+            self._initialized = True
+        Ad, up, lo = self._daqp_A, self._daqp_up, self._daqp_lo
+        Ad[:ne] = self.A
+        Ad[ne:] = self.C
+        up[:n], lo[:n] = self.u_box, self.l_box
+        up[n:n + ne] = self.b
+        lo[n:n + ne] = self.b
+        up[n + ne:], lo[n + ne:] = self.up, self.lo
+        sense = self._daqp_sense
+        sense[:] = 0
+        sense[n:n + ne] = 5
+        kw = {} if self._daqp_x is None else {"primal_start": self._daqp_x}
+        x, _, exitflag, info = daqp.solve(self.H, self.g, Ad, up, lo, sense,
+                                          **kw)
+        solve_time = time.perf_counter() - t0
+        if exitflag != 1 or not math.isfinite(float(np.sum(x))):
+            self._daqp_x = None
+            raise QpInfeasible(
+                f"DAQP failed with exit flag {exitflag}", status=-exitflag
+                if exitflag != 1 else -1,
+                details=f"stance={targets.stance}")
+        self._daqp_x = x
+        return self._solution(x, 0, int(info.get("iterations", -1)),
+                              solve_time)

@@ -57,6 +57,8 @@ class ControllerConfig:
             (must match the plant's).
         max_qp_failures: Consecutive QP failures tolerated (the last
             torques are held) before giving up.
+        qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
+            :class:`~wbc.task_space_qp.TaskSpaceQp`.
         qp: Weights and gains of the task-space QP.
     """
 
@@ -71,6 +73,7 @@ class ControllerConfig:
     descent_speed: float = 0.1
     armature: float = 0.0
     max_qp_failures: int = 20
+    qp_backend: str = "proxqp"
     qp: QpConfig = field(default_factory=QpConfig)
 
     @classmethod
@@ -170,7 +173,8 @@ class WalkingController:
         self.config = config or ControllerConfig.for_robot(robot)
         self.dt = float(dt)
         self.qp = TaskSpaceQp(robot, self.config.qp, dt=dt,
-                              armature=self.config.armature)
+                              armature=self.config.armature,
+                              backend=self.config.qp_backend)
         self.com_height: float = float("nan")
         self.omega2: float = float("nan")
         self.weight = self.qp.mass * GRAVITY

@@ -11,8 +11,6 @@ from wbc.task_space_qp import (
     QpConfig,
     QpTargets,
     TaskSpaceQp,
-    corner_wrench_map,
-    point_jacobians,
 )
 
 
@@ -33,44 +31,34 @@ def _anchors(qp, q):
             for s in SIDES}
 
 
-def test_corner_jacobians_and_drift_against_finite_differences(talos):
+def test_sole_jacobian_and_drift_against_finite_differences(talos):
+    """The stance constraint J a + drift (LOCAL_WORLD_ALIGNED Jacobian and
+    classical acceleration of the sole) equals d/dt of the sole's
+    [linear, angular] velocity, by finite differences."""
     rng = np.random.default_rng(42)
     model = talos.model
     data = model.createData()
     q, v = _state(talos, rng)
     a = rng.normal(size=talos.nv)
-    corners = talos.description.sole_corners_in_sole
     fid = talos.sole_frame_ids["left"]
 
-    def corner_velocities(q, v):
+    def sole_velocity(q, v):
         d = model.createData()
         pin.forwardKinematics(model, d, q, v)
         pin.updateFramePlacements(model, d)
-        M = d.oMf[fid]
-        nu = pin.getFrameVelocity(model, d, fid, pin.LOCAL_WORLD_ALIGNED)
-        r = corners @ M.rotation.T
-        return nu.linear + np.cross(nu.angular, r)
+        return pin.getFrameVelocity(model, d, fid,
+                                    pin.LOCAL_WORLD_ALIGNED).vector
 
     pin.computeAllTerms(model, data, q, v)
     pin.updateFramePlacements(model, data)
     J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-    J = point_jacobians(J6, data.oMf[fid].rotation, corners)
-    # velocity: J v equals the corners' velocities
-    np.testing.assert_allclose(np.einsum("nij,j->ni", J, v),
-                               corner_velocities(q, v), atol=1e-10)
-    # acceleration: d/dt (J v) = J a + drift, by finite differences
+    np.testing.assert_allclose(J6 @ v, sole_velocity(q, v), atol=1e-10)
     eps = 1e-6
-    fd = (corner_velocities(pin.integrate(model, q, v * eps), v + a * eps)
-          - corner_velocities(q, v)) / eps
-    acc = pin.getFrameClassicalAcceleration(model, data, fid,
-                                            pin.LOCAL_WORLD_ALIGNED)
-    r = corners @ data.oMf[fid].rotation.T
-    om = acc.angular * 0 + pin.getFrameVelocity(
-        model, data, fid, pin.LOCAL_WORLD_ALIGNED).angular
-    drift = acc.linear + np.cross(acc.angular, r) + np.cross(
-        om, np.cross(om, r))
-    np.testing.assert_allclose(np.einsum("nij,j->ni", J, a) + drift, fd,
-                               atol=1e-4)
+    fd = (sole_velocity(pin.integrate(model, q, v * eps), v + a * eps)
+          - sole_velocity(q, v)) / eps
+    drift = pin.getFrameClassicalAcceleration(
+        model, data, fid, pin.LOCAL_WORLD_ALIGNED).vector
+    np.testing.assert_allclose(J6 @ a + drift, fd, atol=1e-4)
 
 
 def test_com_jacobian_and_drift_against_finite_differences(talos, qp):
@@ -180,24 +168,6 @@ def test_bad_inputs(talos, qp):
         qp.solve(QpTargets(com_acceleration=np.zeros(3),
                            stance={"left": True, "right": False},
                            stance_anchor=anchors, swing_side="right"))
-
-
-def test_corner_wrench_map_equals_point_jacobians(talos):
-    """J6^T G f (one product per foot) equals sum_i J_i^T f_i."""
-    rng = np.random.default_rng(3)
-    q, v = _state(talos, rng)
-    model, data = talos.model, talos.model.createData()
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    fid = talos.sole_frame_ids["right"]
-    J6 = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-    R = data.oMf[fid].rotation
-    corners = talos.description.sole_corners_in_sole
-    f = rng.normal(size=(4, 3))
-    Jp = point_jacobians(J6, R, corners)
-    expected = np.einsum("nij,ni->j", Jp, f)
-    G = corner_wrench_map(R, corners)
-    np.testing.assert_allclose(J6.T @ G @ f.ravel(), expected, atol=1e-12)
 
 
 def test_no_state_leaks_between_ticks(talos):

@@ -59,7 +59,7 @@ def _walk(args: argparse.Namespace) -> int:
         print("walk finished without a fall")
     print(f"  COM RMS error x/y: {s['com_rms_error_x'] * 1e3:.1f} / "
           f"{s['com_rms_error_y'] * 1e3:.1f} mm; final COM error "
-          f"{s['com_final_error'] * 1e3:.1f} mm")
+          f"{s['com_final_error'] * 1e3:.3f} mm")
     print(f"  ZMP RMS distance to reference: "
           f"{s['zmp_rms_distance'] * 1e3:.1f} mm; min margin "
           f"{s['zmp_margin_min'] * 1e3:.1f} mm")

@@ -170,67 +170,6 @@ class QpSolution:
     solve_time: float
 
 
-def point_jacobians(J6: np.ndarray, rotation: np.ndarray,
-                    points_in_frame: np.ndarray,
-                    out: np.ndarray | None = None) -> np.ndarray:
-    r"""Jacobians of points rigidly attached to a frame.
-
-    Args:
-        J6: Frame Jacobian in ``pin.LOCAL_WORLD_ALIGNED``. Shape (6, nv).
-        rotation: Frame orientation in the world. Shape (3, 3).
-        points_in_frame: Points in the frame, in [m]. Shape (N, 3).
-        out: Optional output array of shape (N, 3, nv).
-
-    Returns:
-        World-frame linear velocity Jacobians of the points,
-        :math:`J_v - [r]_\times J_\omega` with r the world-aligned offset
-        of each point. Shape (N, 3, nv).
-    """
-    r = points_in_frame @ rotation.T
-    n = len(r)
-    if out is None:
-        out = np.empty((n, 3, J6.shape[1]))
-    w0, w1, w2 = J6[3], J6[4], J6[5]
-    rx, ry, rz = r[:, 0:1], r[:, 1:2], r[:, 2:3]
-    # [r]x Jw, row by row
-    out[:, 0] = J6[0] - (ry * w2 - rz * w1)
-    out[:, 1] = J6[1] - (rz * w0 - rx * w2)
-    out[:, 2] = J6[2] - (rx * w1 - ry * w0)
-    return out
-
-
-def corner_wrench_map(rotation: np.ndarray, points_in_frame: np.ndarray,
-                      out: np.ndarray | None = None) -> np.ndarray:
-    r"""Map from corner forces to the wrench at the frame origin.
-
-    With ``r_i`` the world-aligned offset of point i, the wrench (force,
-    moment about the frame origin, world-aligned) of forces ``f_i`` is
-    :math:`G f` with :math:`G = [I \dots I; [r_1]_\times \dots]`, so that
-    the generalized force of the corner forces is :math:`J_6^T G f`
-    (``J6`` in ``pin.LOCAL_WORLD_ALIGNED``): one product instead of N
-    point Jacobians.
-
-    Args:
-        rotation: Frame orientation in the world. Shape (3, 3).
-        points_in_frame: Points in the frame, in [m]. Shape (N, 3).
-        out: Optional output array of shape (6, 3N).
-
-    Returns:
-        G. Shape (6, 3N).
-    """
-    r = points_in_frame @ rotation.T
-    n = len(r)
-    G = np.zeros((6, 3 * n)) if out is None else out
-    if out is None:
-        for i in range(n):
-            G[:3, 3 * i:3 * i + 3] = np.eye(3)
-    # [r]x blocks, columns x, y, z of each point
-    G[3, 1::3], G[3, 2::3] = -r[:, 2], r[:, 1]
-    G[4, 0::3], G[4, 2::3] = r[:, 2], -r[:, 0]
-    G[5, 0::3], G[5, 1::3] = -r[:, 1], r[:, 0]
-    return G
-
-
 class TaskSpaceQp:
     """Task-space inverse dynamics on one dense ProxQP problem.
 

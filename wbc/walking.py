@@ -19,7 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import InvalidConfig, QpInfeasible
-from .footstep_plan import FootstepPlan
+from .footstep_plan import FootstepPlan, convex_hull
 from .plant import ContactPlant
 from .robot_model import SIDES, RobotModel, load_robot
 from .walking_controller import (
@@ -274,8 +274,6 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         slip and tilt, friction cone excess, ZMP stability margin, torque
         ratio, QP statistics.
     """
-    from .walking_controller import _convex_hull
-
     t = log["t"]
     com, com_ref = log["com"], log["com_ref"]
     e = com[:, :2] - com_ref[:, :2]
@@ -326,7 +324,7 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
             if loaded_feet[i, k]:
                 M = data.oMf[robot.sole_frame_ids[side]]
                 pts_i.append((corners @ M.rotation.T + M.translation)[:, :2])
-        hull = _convex_hull(np.vstack(pts_i))
+        hull = convex_hull(np.vstack(pts_i))
         margins.append(support_margin(zmp[i], [hull]))
     margins_a = np.array(margins) if margins else np.array([np.nan])
     qp_time = log["qp_time"]

@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from .com_reference import BoundedComPlanner
 from .exceptions import InvalidConfig, InvalidState, QpInfeasible
-from .footstep_plan import Foothold, FootstepPlan
+from .footstep_plan import Foothold, FootstepPlan, convex_hull
 from .lipm import omega2 as lipm_omega2
 from .robot_model import SIDES, RobotModel
 from .swing_foot import SwingFootTrajectory
@@ -420,26 +420,4 @@ class WalkingController:
             if self.stance[s]:
                 M = self.anchor[s]
                 pts.append((corners @ M.rotation.T + M.translation)[:, :2])
-        return _convex_hull(np.vstack(pts))
-
-
-def _convex_hull(points: np.ndarray) -> np.ndarray:
-    """Convex hull of 2-D points, counter-clockwise (monotone chain)."""
-    pts = sorted(map(tuple, points))
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
+        return convex_hull(np.vstack(pts))

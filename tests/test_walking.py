@@ -158,3 +158,18 @@ def test_walk_c_twenty_seconds_in_place(talos):
 def test_walk_d_paper_gait(talos):
     result = run_walk(WalkConfig(gait="paper", steps=10))
     check_walk(result, talos)
+
+
+def test_gains_outside_19_need_an_explicit_opt_out(talos):
+    from wbc.exceptions import InvalidGains
+
+    plan = straight_plan(talos, n_steps=2)
+    q, v = talos.reference_state()
+    low = ControllerConfig.for_robot(talos, {"gamma": 3.0})
+    with pytest.raises(InvalidGains, match="expected gamma > gamma_min"):
+        WalkingController(talos, plan, low).reset(q, v)
+    opted = ControllerConfig.for_robot(
+        talos, {"gamma": 3.0, "check_gain_condition": False})
+    ctrl = WalkingController(talos, plan, opted)
+    ctrl.reset(q, v)
+    assert ctrl.zmp_controller.gamma == 3.0

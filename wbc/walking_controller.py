@@ -43,6 +43,8 @@ class ControllerConfig:
         gamma: Indirect ZMP controller gain gamma of (18), in [1/s].
         zeta: Damping ratio zeta of (18).
         alpha: Parameter alpha of the gain condition (19).
+        check_gain_condition: Reject gains outside (19) (only sufficient:
+            set False to opt out explicitly).
         clamp_zmp_to_support: Keep the commanded ZMP inside the support
             polygon (see :class:`~wbc.zmp_controller.IndirectZmpController`).
         step_height: Swing-foot clearance, in [m].
@@ -65,6 +67,7 @@ class ControllerConfig:
     gamma: float = 10.0
     zeta: float = 0.707
     alpha: float = 1.0
+    check_gain_condition: bool = True
     clamp_zmp_to_support: bool = True
     step_height: float = 0.05
     touchdown_force: float = 0.05
@@ -210,7 +213,8 @@ class WalkingController:
         cfg = self.config
         self.zmp_controller = IndirectZmpController(
             self.omega2, gamma=cfg.gamma, zeta=cfg.zeta, alpha=cfg.alpha,
-            dt=self.dt, clamp_to_support=cfg.clamp_zmp_to_support)
+            dt=self.dt, check_gain_condition=cfg.check_gain_condition,
+            clamp_to_support=cfg.clamp_zmp_to_support)
         self.zmp_controller.reset(com[:2].copy(), dcom[:2].copy())
         self.stance = {s: True for s in SIDES}
         self.anchor = {s: data.oMf[self.robot.sole_frame_ids[s]].copy()

@@ -30,6 +30,7 @@ of active points are built on first use and reused.
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -330,7 +331,7 @@ class ContactPlant:
         if arr.shape != (n,):
             raise InvalidState(
                 f"Expected {name} of shape ({n},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+        if not math.isfinite(arr.sum()):  # NaN/inf in any entry
             raise InvalidState(
                 f"Expected {name} of shape ({n},) with finite values, got "
                 f"non-finite entries at {np.flatnonzero(~np.isfinite(arr))}")
@@ -458,7 +459,7 @@ class ContactPlant:
             self.admm_iterations = 0
             self.admm_converged = True
         q_next = pin.integrate(model, q, v_next * dt)
-        if not (np.all(np.isfinite(q_next)) and np.all(np.isfinite(v_next))):
+        if not (math.isfinite(q_next.sum()) and math.isfinite(v_next.sum())):
             raise SimulationDiverged(
                 f"Plant state became non-finite at t = {self.t + dt:.4f} s "
                 f"(max |v| before the step {np.max(np.abs(v)):.3g}); the "

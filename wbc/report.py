@@ -22,6 +22,17 @@ WALKS = {
           WalkConfig(gait="paper", steps=10)),
 }
 
+WALK_D_NOTE = (
+    "Walk (d) is the paper's periodic footstep and ZMP pattern (10)-(11) "
+    "on Talos's real feet (A = half the sole-centre separation, 0.085 m, "
+    "ERRATA 10; B = 0.25 m; T0 = 1 s, of which 0.2 s double support where "
+    "the paper's ZMP jumps), started and stopped at rest. Its COG "
+    "reference comes from the bounded planner, the n -> infinity limit "
+    "of the Fourier series (12)-(13) (two-sided exponential kernel) with "
+    "start/stop windows, because the truncated series (12)-(13) starts "
+    "moving (c_x(0) = -B/2, c_y'(0) != 0) and never stops; the Fourier "
+    "planner itself is reproduced on the paper's model in docs/paper.md.")
+
 ROWS = [
     ("fell", "fell", "{}"),
     ("simulated time [s]", "duration_simulated", "{:.2f}"),
@@ -102,6 +113,8 @@ def walking_report(out_dir: str | Path = "out/report",
             "The controller reads only q, v and the measured contact "
             "forces. Regenerate with `wbc report` "
             "(writes this file and the runs in out/report/).",
+            "",
+            WALK_D_NOTE,
             "",
             "| | " + " | ".join(f"({k}) {WALKS[k][0]}" for k in walks)
             + " |",

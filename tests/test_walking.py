@@ -173,3 +173,60 @@ def test_gains_outside_19_need_an_explicit_opt_out(talos):
     ctrl = WalkingController(talos, plan, opted)
     ctrl.reset(q, v)
     assert ctrl.zmp_controller.gamma == 3.0
+
+
+def _run_to_swing(talos):
+    """A controller in the first swing of a 2-step plan, on the plant."""
+    plan = straight_plan(talos, n_steps=2)
+    ctrl = WalkingController(talos, plan)
+    plant = ContactPlant(talos, armature=ctrl.config.armature)
+    plant.reset(*talos.reference_state())
+    ph = plan.phases[1]
+    assert ph.kind == "single"
+    q, v, f = plant.q, plant.v, plant.contact_forces
+    t = 0.0
+    while t < ph.t_start + 0.5 * ph.duration:
+        out = ctrl.step(t, q, v, f)
+        res = plant.step(out.tau)
+        q, v, f = res.q, res.v, res.contact_forces
+        t += 1e-3
+    return ctrl, plan, ph, q, v, t
+
+
+def test_touchdown_is_confirmed_by_measured_force(talos):
+    ctrl, plan, ph, q, v, t = _run_to_swing(talos)
+    side = ph.swing_side
+    assert not ctrl.stance[side]
+    k = ["left", "right"].index(side)
+    loaded = np.zeros((8, 3))
+    loaded[4 * k:4 * k + 4, 2] = 0.1 * talos.mass * 9.81 / 4
+    # a load felt before 80 % of the swing is not a touchdown
+    ctrl.step(t, q, v, loaded)
+    assert not ctrl.stance[side]
+    # no load at the planned touchdown: the target keeps going down
+    seen = []
+    solve = ctrl.qp.solve
+
+    def spy(targets):
+        if targets.swing_transform is not None:
+            seen.append(targets.swing_transform.translation[2])
+        return solve(targets)
+
+    ctrl.qp.solve = spy
+    t_end = ph.t_end
+    out = ctrl.step(t_end + 0.02, q, v, np.zeros((8, 3)))
+    assert not ctrl.stance[side]
+    assert out.swing_target[2] == pytest.approx(0.0)  # the landing point
+    assert seen[-1] == pytest.approx(-ctrl.config.descent_speed * 0.02)
+    # the load arrives: stance, anchored where the sole is, delay recorded
+    ctrl.step(t_end + 0.03, q, v, loaded)
+    assert ctrl.stance[side]
+    assert ctrl.touchdown_delays[-1] == pytest.approx(0.03, abs=1e-9)
+
+
+def test_touchdown_that_never_comes_is_given_up(talos):
+    ctrl, plan, ph, q, v, t = _run_to_swing(talos)
+    side = ph.swing_side
+    late = ph.t_end + ctrl.config.max_touchdown_delay + 0.01
+    ctrl.step(late, q, v, np.zeros((8, 3)))
+    assert ctrl.stance[side]  # the fall detector decides from here

@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from wbc.exceptions import InvalidConfig, InvalidState, SimulationDiverged
-from wbc.plant import ContactPlant
+from wbc.plant import ContactPlant, StandingPd
 from wbc.robot_model import load_robot
 
 G = 9.81
@@ -17,31 +17,6 @@ def robot():
     return load_robot("talos_reduced")
 
 
-class StandingPd:
-    """Joint PD around a posture plus static torques.
-
-    The static torques balance gravity with sole wrenches (least-squares
-    split between the given soles), computed on the plant's own model so
-    that armature and gravity direction match.
-    """
-
-    def __init__(self, robot, model, q_ref, sides=("left", "right"),
-                 kp=1000.0, kd=40.0):
-        self.model, self.data = model, model.createData()
-        self.q_ref, self.kp, self.kd = q_ref.copy(), kp, kd
-        self.frames = [robot.sole_frame_ids[s] for s in sides]
-
-    def __call__(self, q, v):
-        m, d = self.model, self.data
-        grav = pin.computeGeneralizedGravity(m, d, q)
-        pin.computeJointJacobians(m, d, q)
-        pin.updateFramePlacements(m, d)
-        jac = np.vstack([pin.getFrameJacobian(
-            m, d, f, pin.LOCAL_WORLD_ALIGNED) for f in self.frames])
-        wrench = np.linalg.lstsq(jac[:, :6].T, grav[:6], rcond=None)[0]
-        static = (grav - jac.T @ wrench)[6:]
-        err = pin.difference(m, self.q_ref, q)[6:]
-        return static - self.kp * err - self.kd * v[6:]
 
 
 def com(model, data, q):

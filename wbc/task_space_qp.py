@@ -495,6 +495,23 @@ class TaskSpaceQp:
         self.u_box[6:nv] = a_hi
         self._stance = dict(targets.stance)
 
+    def _cold_solve(self, initial_guess: Any = None) -> None:
+        """``init`` (new preconditioner) and solve without warm start.
+
+        Args:
+            initial_guess: ProxQP initial guess of this solve; None keeps
+                ProxQP's default. Warm starting is switched on only
+                afterwards, once a previous result exists (setting it
+                before the first solve crashes proxsuite 0.8).
+        """
+        if initial_guess is not None:
+            self.qp.settings.initial_guess = initial_guess
+        self.qp.init(self.H, self.g, self.A, self.b, self.C, self.lo,
+                     self.up, self.l_box, self.u_box)
+        self.qp.solve()
+        self.qp.settings.initial_guess = (
+            proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
+
     def _solve_assembled(self, targets: QpTargets) -> QpSolution:
         """Solve the assembled problem (warm-started) and recover tau."""
         H, g, C = self.H, self.g, self.C
@@ -502,14 +519,7 @@ class TaskSpaceQp:
         if self.backend == "daqp":
             return self._solve_daqp(targets, t0)
         if not self._initialized:
-            self.qp.init(H, g, self.A, self.b, C, self.lo, self.up,
-                         self.l_box, self.u_box)
-            self.qp.solve()
-            # warm start only once a previous result exists (setting it
-            # before the first solve crashes proxsuite 0.8)
-            self.qp.settings.initial_guess = (
-                proxsuite.proxqp.InitialGuess
-                .WARM_START_WITH_PREVIOUS_RESULT)
+            self._cold_solve()
             self._initialized = True
         else:
             self.qp.update(H, g, self.A, self.b, C, self.lo, self.up,
@@ -522,14 +532,7 @@ class TaskSpaceQp:
             # switch) can make ProxQP report a false infeasibility: retry
             # once from scratch, preconditioner recomputed, and count it.
             self.cold_restarts += 1
-            self.qp.settings.initial_guess = (
-                proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
-            self.qp.init(H, g, self.A, self.b, C, self.lo, self.up,
-                         self.l_box, self.u_box)
-            self.qp.solve()
-            self.qp.settings.initial_guess = (
-                proxsuite.proxqp.InitialGuess
-                .WARM_START_WITH_PREVIOUS_RESULT)
+            self._cold_solve(proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
             res = self.qp.results
             status = int(res.info.status.value)
         solve_time = time.perf_counter() - t0

@@ -68,10 +68,12 @@ from typing import Any, Callable
 import numpy as np
 import pinocchio as pin
 
-from wbc.plant import ContactPlant, _sole_points
-from wbc.robot_model import SIDES, RobotDescription, RobotModel, load_robot
-from wbc.walking import WalkConfig, build_plan, simulate
-from wbc.walking_controller import ControllerConfig, WalkingController
+from wbc.app.config import WalkConfig
+from wbc.app.walk import build_plan
+from wbc.control.walking_controller import ControllerConfig, WalkingController
+from wbc.model.robot import SIDES, RobotDescription, RobotModel, load_robot
+from wbc.simulation.loop import simulate
+from wbc.simulation.plant import ContactPlant, _sole_points
 
 perf = time.perf_counter
 PHASES = ("double", "single")

@@ -16,8 +16,8 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from wbc.plant import ContactPlant, StandingPd
-from wbc.robot_model import load_robot
+from wbc.model.robot import load_robot
+from wbc.simulation.plant import ContactPlant, StandingPd
 
 
 def single_support_state(robot, model):

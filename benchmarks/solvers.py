@@ -268,9 +268,9 @@ def sample_problems(robot: Any = None) -> list[dict[str, np.ndarray]]:
     """
     import pinocchio as pin
 
-    from wbc.robot_model import SIDES, load_robot
-    from wbc.task_space_qp import QpTargets, TaskSpaceQp
-    from wbc.walking_controller import ControllerConfig
+    from wbc.control.task_space_qp import QpTargets, TaskSpaceQp
+    from wbc.control.walking_controller import ControllerConfig
+    from wbc.model.robot import SIDES, load_robot
 
     robot = robot or load_robot("talos_reduced")
     ctrl = ControllerConfig.for_robot(robot)

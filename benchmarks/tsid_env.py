@@ -125,7 +125,7 @@ def main() -> None:
         sys.exit(1)
     import pinocchio as pin
 
-    from wbc.robot_model import load_robot, package_share_dir
+    from wbc.model.robot import load_robot, package_share_dir
 
     robot = load_robot("talos_reduced")
     share = package_share_dir(robot.description)

@@ -48,10 +48,10 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from wbc.control.task_space_qp import QpConfig
+from wbc.control.walking_controller import ControllerConfig
 from wbc.exceptions import QpInfeasible, WbcError
-from wbc.robot_model import SIDES, RobotModel, package_share_dir
-from wbc.task_space_qp import QpConfig
-from wbc.walking_controller import ControllerConfig
+from wbc.model.robot import SIDES, RobotModel, package_share_dir
 
 try:
     from benchmarks.tsid_env import TsidUnavailable, import_tsid
@@ -503,7 +503,7 @@ def compare_with_wbc(robot: RobotModel, q: np.ndarray, v: np.ndarray,
         ``tau_max_abs_diff`` in [N.m], ``dv_max_abs_diff``,
         ``fz_sum_tsid`` and ``fz_sum_wbc`` in [N].
     """
-    from wbc.task_space_qp import QpTargets, TaskSpaceQp
+    from wbc.control.task_space_qp import QpTargets, TaskSpaceQp
 
     acc = np.zeros(3) if com_acceleration is None else np.asarray(
         com_acceleration, float)
@@ -531,7 +531,7 @@ def compare_with_wbc(robot: RobotModel, q: np.ndarray, v: np.ndarray,
 
 def main() -> None:
     """Tick TSID on Talos's reference posture, both modes, both solvers."""
-    from wbc.robot_model import load_robot
+    from wbc.model.robot import load_robot
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--ticks", type=int, default=2000)

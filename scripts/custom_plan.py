@@ -9,10 +9,11 @@ ground: x, y in metres, yaw in radians) and walk it.
 import argparse
 import math
 
-from wbc.footstep_plan import Foothold, Footstep, FootstepPlan
-from wbc.gaits import initial_footholds
-from wbc.robot_model import load_robot
-from wbc.walking import WalkConfig, run_walk
+from wbc.app.config import WalkConfig
+from wbc.app.walk import run_walk
+from wbc.model.robot import load_robot
+from wbc.planning.footstep_plan import Foothold, Footstep, FootstepPlan
+from wbc.planning.gaits import initial_footholds
 
 
 def veer_left_plan(robot) -> FootstepPlan:

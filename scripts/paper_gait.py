@@ -8,7 +8,8 @@ measured ZMP and of the reference and real CoM.
 
 import argparse
 
-from wbc.walking import WalkConfig, run_walk
+from wbc.app.config import WalkConfig
+from wbc.app.walk import run_walk
 
 
 def main() -> None:

@@ -6,7 +6,8 @@
 import argparse
 import math
 
-from wbc.walking import WalkConfig, run_walk
+from wbc.app.config import WalkConfig
+from wbc.app.walk import run_walk
 
 
 def main() -> None:

@@ -9,8 +9,9 @@ browser; it plays offline) to --out.
 
 import argparse
 
-from wbc.visualization import watch_walk
-from wbc.walking import WalkConfig, run_walk
+from wbc.app.config import WalkConfig
+from wbc.app.walk import run_walk
+from wbc.views.visualization import watch_walk
 
 
 def main() -> None:

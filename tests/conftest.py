@@ -2,7 +2,7 @@
 
 import pytest
 
-from wbc.robot_model import load_robot
+from wbc.model.robot import load_robot
 
 
 @pytest.fixture(scope="session")

@@ -19,9 +19,9 @@ from browser_util import (
     wait_scene_ready,
 )
 
-from wbc.plots import load_run
-from wbc.robot_model import load_robot
-from wbc.visualization import PATHS, LiveViewer, write_replay_html
+from wbc.model.robot import load_robot
+from wbc.simulation.run_file import load_run
+from wbc.views.visualization import PATHS, LiveViewer, write_replay_html
 
 pytestmark = [
     pytest.mark.browser,
@@ -38,7 +38,8 @@ def robot():
 @pytest.fixture(scope="module")
 def replay_dir(robot, tmp_path_factory):
     """A real short walk's folder with its replay.html."""
-    from wbc.walking import WalkConfig, run_walk
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import run_walk
 
     out = tmp_path_factory.mktemp("walk")
     result = run_walk(WalkConfig(gait="straight", steps=2, step_length=0.2),

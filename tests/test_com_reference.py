@@ -4,20 +4,20 @@ import time
 import numpy as np
 import pytest
 
-from wbc.com_reference import (
+from wbc.exceptions import InvalidConfig
+from wbc.geometry import point_in_polygon
+from wbc.planning.com_reference import (
     BoundedComPlanner,
     ExactComReference,
     FourierComReference,
 )
-from wbc.exceptions import InvalidConfig
-from wbc.footstep_plan import (
+from wbc.planning.footstep_plan import (
     OTHER_SIDE,
     Foothold,
     Footstep,
     FootstepPlan,
-    point_in_polygon,
 )
-from wbc.zmp_reference import PlanZmpReference
+from wbc.planning.zmp_reference import PlanZmpReference
 
 A, B, T0, W2 = 0.3, 0.3, 1.0, 10.0
 

@@ -4,7 +4,7 @@ import numpy as np
 import proxsuite
 import pytest
 
-from wbc.contact_wrench import (
+from wbc.control.contact_wrench import (
     corner_map,
     min_norm_force_metric,
     wrench_cone,

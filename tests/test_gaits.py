@@ -3,9 +3,11 @@ import math
 import numpy as np
 import pytest
 
-from wbc.com_reference import BoundedComPlanner
-from wbc.footstep_plan import FootstepPlan, point_in_polygon
-from wbc.gaits import (
+from wbc.geometry import point_in_polygon
+from wbc.model.robot import load_robot
+from wbc.planning.com_reference import BoundedComPlanner
+from wbc.planning.footstep_plan import FootstepPlan
+from wbc.planning.gaits import (
     in_place_plan,
     initial_footholds,
     paper_gait_parameters,
@@ -13,9 +15,8 @@ from wbc.gaits import (
     straight_plan,
     turn_plan,
 )
-from wbc.lipm import omega2
-from wbc.robot_model import load_robot
-from wbc.zmp_reference import PlanZmpReference
+from wbc.planning.lipm import omega2
+from wbc.planning.zmp_reference import PlanZmpReference
 
 
 @pytest.fixture(scope="module")

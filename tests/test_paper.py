@@ -4,7 +4,7 @@ import time
 import numpy as np
 import pytest
 
-from wbc.paper import PAPER, reproduce_paper
+from wbc.paper.figures import PAPER, reproduce_paper
 
 
 @pytest.fixture(scope="module")

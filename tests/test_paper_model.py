@@ -3,13 +3,13 @@ import math
 import numpy as np
 import pytest
 
-from wbc.com_reference import FourierComReference
-from wbc.paper_model import (
+from wbc.control.zmp_controller import max_servo_lag
+from wbc.paper.model import (
     ControllerParams,
     settling_time,
     simulate_paper_loop,
 )
-from wbc.zmp_controller import max_servo_lag
+from wbc.planning.com_reference import FourierComReference
 
 W2, GAMMA, ZETA = 10.0, 10.0, 0.707
 

@@ -5,8 +5,8 @@ import pinocchio as pin
 import pytest
 
 from wbc.exceptions import InvalidConfig, InvalidState, SimulationDiverged
-from wbc.plant import ContactPlant, StandingPd
-from wbc.robot_model import load_robot
+from wbc.model.robot import load_robot
+from wbc.simulation.plant import ContactPlant, StandingPd
 
 G = 9.81
 ARMATURE = 0.1  # kg m^2 on every joint, see the plant's docstring

@@ -5,8 +5,9 @@ import pytest
 from browser_util import fabricate_run
 
 from wbc.exceptions import InvalidConfig
-from wbc.plots import load_run, sole_rectangle_in_world, write_walk_plots
-from wbc.robot_model import load_robot
+from wbc.model.robot import load_robot
+from wbc.simulation.run_file import load_run
+from wbc.views.plots import sole_rectangle_in_world, write_walk_plots
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

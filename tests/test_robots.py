@@ -5,7 +5,7 @@ import pinocchio as pin
 import pytest
 
 from wbc.exceptions import InvalidRobotDescription, UnknownRobot
-from wbc.robot_model import (
+from wbc.model.robot import (
     SIDES,
     find_description,
     known_robots,

@@ -5,13 +5,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wbc.exceptions import InvalidConfig, InvalidState
-from wbc.robot_model import SIDES
-from wbc.task_space_qp import (
+from wbc.control.task_space_qp import (
     QpConfig,
     QpTargets,
     TaskSpaceQp,
 )
+from wbc.exceptions import InvalidConfig, InvalidState
+from wbc.model.robot import SIDES
 
 
 @pytest.fixture()

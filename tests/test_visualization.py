@@ -18,8 +18,8 @@ from browser_util import (
 )
 
 from wbc.exceptions import InvalidConfig
-from wbc.robot_model import load_robot
-from wbc.visualization import (
+from wbc.model.robot import load_robot
+from wbc.views.visualization import (
     PATHS,
     LiveViewer,
     WalkScene,
@@ -195,7 +195,7 @@ def test_live_viewer_stops_on_exception(robot):
 def test_server_dies_with_a_killed_parent():
     code = textwrap.dedent("""
         import sys, time
-        from wbc.visualization import start_meshcat_server
+        from wbc.views.visualization import start_meshcat_server
         proc, zmq_url, web_url = start_meshcat_server()
         print(proc.pid, flush=True)
         time.sleep(60)
@@ -215,7 +215,7 @@ def test_server_dies_with_a_killed_parent():
 
 
 def test_on_tick_draws_from_a_log(robot, run_dir):
-    from wbc.plots import load_run
+    from wbc.simulation.run_file import load_run
 
     run = load_run(run_dir)
     with LiveViewer(robot, run.footprints, speed=None) as viewer:

@@ -10,11 +10,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from wbc.app.config import WalkConfig
+from wbc.app.walk import run_walk
+from wbc.control.walking_controller import ControllerConfig, WalkingController
 from wbc.exceptions import InvalidConfig, InvalidState
-from wbc.gaits import straight_plan
-from wbc.plant import ContactPlant
-from wbc.walking import FallDetector, WalkConfig, run_walk, simulate
-from wbc.walking_controller import ControllerConfig, WalkingController
+from wbc.planning.gaits import straight_plan
+from wbc.simulation.loop import FallDetector, simulate
+from wbc.simulation.plant import ContactPlant
 
 MU = 0.8
 

@@ -3,14 +3,13 @@ import math
 import numpy as np
 import pytest
 
-from wbc.exceptions import InvalidGains, InvalidState
-from wbc.footstep_plan import point_in_polygon
-from wbc.zmp_controller import (
+from wbc.control.zmp_controller import (
     IndirectZmpController,
     gamma_min,
     max_servo_lag,
-    project_to_polygon,
 )
+from wbc.exceptions import InvalidGains, InvalidState
+from wbc.geometry import point_in_polygon, project_to_polygon
 
 W2 = 10.0
 

@@ -2,14 +2,14 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import InvalidConfig
-from wbc.footstep_plan import (
+from wbc.geometry import point_in_polygon
+from wbc.planning.footstep_plan import (
     OTHER_SIDE,
     Foothold,
     Footstep,
     FootstepPlan,
-    point_in_polygon,
 )
-from wbc.zmp_reference import PeriodicZmpReference, PlanZmpReference
+from wbc.planning.zmp_reference import PeriodicZmpReference, PlanZmpReference
 
 A, B, T0 = 0.3, 0.3, 1.0
 

@@ -7,11 +7,14 @@ import os as _os
 # thread whenever the machine is busy (4-6 ms spikes measured on 2 cores).
 _os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from .com_reference import (  # noqa: E402
-    BoundedComPlanner,
-    ExactComReference,
-    FourierComReference,
+from .app.config import WalkConfig  # noqa: E402
+from .app.walk import WalkResult, run_walk  # noqa: E402
+from .control.task_space_qp import QpConfig, QpTargets, TaskSpaceQp  # noqa: E402
+from .control.walking_controller import (  # noqa: E402
+    ControllerConfig,
+    WalkingController,
 )
+from .control.zmp_controller import IndirectZmpController, gamma_min  # noqa: E402
 from .exceptions import (  # noqa: E402
     InvalidConfig,
     InvalidFootstepPlan,
@@ -24,17 +27,16 @@ from .exceptions import (  # noqa: E402
     UnknownRobot,
     WbcError,
 )
-from .footstep_plan import Foothold, Footstep, FootstepPlan  # noqa: E402
-from .plant import ContactPlant  # noqa: E402
-from .robot_model import RobotModel, known_robots, load_robot  # noqa: E402
-from .task_space_qp import QpConfig, QpTargets, TaskSpaceQp  # noqa: E402
-from .walking import WalkConfig, WalkResult, run_walk, simulate  # noqa: E402
-from .walking_controller import (  # noqa: E402
-    ControllerConfig,
-    WalkingController,
+from .model.robot import RobotModel, known_robots, load_robot  # noqa: E402
+from .planning.com_reference import (  # noqa: E402
+    BoundedComPlanner,
+    ExactComReference,
+    FourierComReference,
 )
-from .zmp_controller import IndirectZmpController, gamma_min  # noqa: E402
-from .zmp_reference import PeriodicZmpReference, PlanZmpReference  # noqa
+from .planning.footstep_plan import Foothold, Footstep, FootstepPlan  # noqa: E402
+from .planning.zmp_reference import PeriodicZmpReference, PlanZmpReference  # noqa
+from .simulation.loop import simulate  # noqa: E402
+from .simulation.plant import ContactPlant  # noqa: E402
 
 __all__ = [
     "BoundedComPlanner",

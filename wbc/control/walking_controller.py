@@ -20,17 +20,23 @@ from typing import Any, Mapping, cast
 import numpy as np
 import pinocchio as pin
 
-from .com_reference import BoundedComPlanner
-from .exceptions import InvalidConfig, InvalidState, QpInfeasible
-from .footstep_plan import Foothold, FootstepPlan, convex_hull
-from .lipm import omega2 as lipm_omega2
-from .robot_model import SIDES, RobotModel
-from .swing_foot import SwingFootTrajectory
+from ..exceptions import InvalidConfig, InvalidState, QpInfeasible
+from ..geometry import (
+    GRAVITY,
+    mean_heading,
+    rotation_z,
+    support_polygon,
+    yaw_of,
+)
+from ..model.robot import SIDES, RobotModel
+from ..planning.com_reference import BoundedComPlanner
+from ..planning.footstep_plan import Foothold, FootstepPlan
+from ..planning.lipm import omega2 as lipm_omega2
+from ..planning.swing_foot import SwingFootTrajectory
+from ..planning.zmp_reference import PlanZmpReference
 from .task_space_qp import QpConfig, QpTargets, TaskSpaceQp
 from .zmp_controller import IndirectZmpController
-from .zmp_reference import PlanZmpReference
 
-GRAVITY = 9.81
 _NAN3 = np.full(3, np.nan)
 _NAN3.flags.writeable = False
 
@@ -148,15 +154,6 @@ class ControlOutput:
     qp_time: float
 
 
-def _yaw(R: np.ndarray) -> float:
-    return float(np.arctan2(R[1, 0], R[0, 0]))
-
-
-def _rot_z(yaw: float) -> np.ndarray:
-    c, s = np.cos(yaw), np.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 class WalkingController:
     """Footstep plan to joint torques, one tick at a time.
 
@@ -259,7 +256,7 @@ class WalkingController:
             self.swing_side = side
             self.swing_phase_index = phase_index
             oMf = data.oMf[self.robot.sole_frame_ids[side]]
-            start = [*oMf.translation, _yaw(oMf.rotation)]
+            start = [*oMf.translation, yaw_of(oMf.rotation)]
             to = cast(Foothold, phase.swing_to)
             end = [to.x, to.y, 0.0, to.yaw]
             self.swing = SwingFootTrajectory(
@@ -404,24 +401,19 @@ class WalkingController:
     def _torso_target(self) -> np.ndarray:
         """Torso and base orientation target (cached per contact state)."""
         if self._torso_rotation is None:
-            self._torso_rotation = _rot_z(self._heading())
+            self._torso_rotation = rotation_z(self._heading())
         return self._torso_rotation
 
     def _heading(self) -> float:
         """Torso heading: mean yaw of the current and target footholds."""
-        yaws = [_yaw(self.anchor[s].rotation) for s in SIDES
+        yaws = [yaw_of(self.anchor[s].rotation) for s in SIDES
                 if self.stance[s]]
         if self.swing is not None:
             yaws.append(float(self.swing.end[3]))
-        return float(np.arctan2(np.mean(np.sin(yaws)),
-                                np.mean(np.cos(yaws))))
+        return mean_heading(yaws)
 
     def _support_polygon(self) -> np.ndarray:
         """Convex hull of the soles in contact, ccw. Shape (M, 2)."""
-        pts = []
-        corners = self.robot.description.sole_corners_in_sole
-        for s in SIDES:
-            if self.stance[s]:
-                M = self.anchor[s]
-                pts.append((corners @ M.rotation.T + M.translation)[:, :2])
-        return convex_hull(np.vstack(pts))
+        return support_polygon(
+            [self.anchor[s] for s in SIDES if self.stance[s]],
+            self.robot.description.sole_corners_in_sole)

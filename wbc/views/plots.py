@@ -10,114 +10,16 @@ Figs. 7-8), a top view, joint torques against their limits and the QP time.
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 
-from .exceptions import InvalidConfig
-
-#: Arrays every run must hold, with their trailing shapes (``None`` for a
-#: size that depends on the robot).
-REQUIRED_ARRAYS: dict[str, tuple] = {
-    "t": (),
-    "q": (None,),
-    "com": (3,),
-    "com_ref": (3,),
-    "zmp_ref": (2,),
-    "zmp": (2,),
-}
+from ..geometry import rectangle_corners, transform_points_2d
+from ..simulation.run_file import RecordedRun, load_run
 
 LEFT_COLOR = "#3070d0"
 RIGHT_COLOR = "#d04030"
-
-
-@dataclass(frozen=True)
-class RecordedRun:
-    """A walk recorded to ``run.npz`` and ``run.json``.
-
-    Attributes:
-        path: Run folder.
-        arrays: Time series by name, time on axis 0 (``t`` of shape (N,),
-            ``q`` of shape (N, nq), ``com`` of shape (N, 3)...).
-        meta: Content of ``run.json`` (``robot``, ``dt``, ``footprints``,
-            ``joint_names``...).
-    """
-
-    path: Path
-    arrays: dict[str, np.ndarray]
-    meta: dict[str, Any]
-
-    def __getitem__(self, name: str) -> np.ndarray:
-        """Time series ``name``, e.g. ``run["com"]`` of shape (N, 3)."""
-        return self.arrays[name]
-
-    def get(self, name: str) -> np.ndarray | None:
-        """Time series ``name``, or None when the run does not hold it."""
-        return self.arrays.get(name)
-
-    @property
-    def t(self) -> np.ndarray:
-        """Tick times, in [s]. Shape (N,)."""
-        return self.arrays["t"]
-
-    @property
-    def duration(self) -> float:
-        """Time from the first to the last tick, in [s]."""
-        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
-
-    @property
-    def robot_name(self) -> str:
-        """Name of the robot description, e.g. ``"talos_reduced"``."""
-        return str(self.meta.get("robot", "talos_reduced"))
-
-    @property
-    def footprints(self) -> list[dict[str, Any]]:
-        """Planned footprints: dicts with ``side``, ``x``, ``y``, ``yaw``."""
-        return list(self.meta.get("footprints", []))
-
-
-def load_run(run_dir: str | Path) -> RecordedRun:
-    """Read a run folder written by the walking loop.
-
-    Args:
-        run_dir: Folder holding ``run.npz`` and ``run.json``.
-
-    Returns:
-        The recorded run.
-
-    Raises:
-        InvalidConfig: A file is missing, or an array is missing or has
-            the wrong shape.
-    """
-    run_dir = Path(run_dir)
-    npz, js = run_dir / "run.npz", run_dir / "run.json"
-    for path in (npz, js):
-        if not path.is_file():
-            raise InvalidConfig(
-                f"Run folder {run_dir} should hold run.npz and run.json; "
-                f"{path.name} is missing")
-    with np.load(npz) as f:
-        arrays = {k: np.asarray(f[k]) for k in f.files}
-    meta = json.loads(js.read_text())
-    n = None
-    for name, tail in REQUIRED_ARRAYS.items():
-        if name not in arrays:
-            raise InvalidConfig(
-                f"{npz}: missing array '{name}' (has {sorted(arrays)})")
-        a = arrays[name]
-        n = len(a) if n is None else n
-        ok = a.ndim == 1 + len(tail) and len(a) == n and all(
-            s is None or s == d for s, d in zip(tail, a.shape[1:]))
-        if not ok:
-            want = ", ".join(["N"] + ["n" if s is None else str(s)
-                                      for s in tail])
-            raise InvalidConfig(
-                f"{npz}: expected '{name}' of shape ({want}) with N = {n}, "
-                f"got {a.shape}")
-    return RecordedRun(path=run_dir, arrays=arrays, meta=meta)
 
 
 def sole_rectangle_in_world(footprint: Mapping[str, Any],
@@ -135,11 +37,9 @@ def sole_rectangle_in_world(footprint: Mapping[str, Any],
         Corners (x-, y-), (x+, y-), (x+, y+), (x-, y+) in the world frame,
         in [m]. Shape (4, 2).
     """
-    (x0, x1), (y0, y1) = sole_x, sole_y
-    corners = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])
-    c, s = np.cos(footprint["yaw"]), np.sin(footprint["yaw"])
-    rot = np.array([[c, -s], [s, c]])
-    return corners @ rot.T + np.array([footprint["x"], footprint["y"]])
+    return transform_points_2d(rectangle_corners(sole_x, sole_y),
+                               footprint["x"], footprint["y"],
+                               footprint["yaw"])
 
 
 def _sole_ranges(run: RecordedRun) -> tuple[tuple[float, float],
@@ -147,7 +47,7 @@ def _sole_ranges(run: RecordedRun) -> tuple[tuple[float, float],
     sole = run.meta.get("sole")
     if sole:
         return tuple(sole["x"]), tuple(sole["y"])
-    from .robot_model import find_description
+    from ..model.robot import find_description
 
     desc = find_description(run.robot_name)
     return desc.sole_x, desc.sole_y

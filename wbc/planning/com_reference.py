@@ -31,7 +31,7 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import InvalidConfig
+from ..exceptions import InvalidConfig
 from .zmp_reference import PeriodicZmpReference
 
 

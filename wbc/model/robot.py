@@ -17,7 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import (
+from ..exceptions import (
     InvalidRobotDescription,
     RobotDataMissing,
     UnknownRobot,
@@ -39,7 +39,7 @@ def robots_dirs() -> list[Path]:
     """
     dirs = [Path(p) for p in os.environ.get("WBC_ROBOTS_PATH", "").split(
         os.pathsep) if p]
-    dirs.append(Path(__file__).resolve().parent.parent / "robots")
+    dirs.append(Path(__file__).resolve().parents[2] / "robots")
     return dirs
 
 

@@ -23,12 +23,7 @@ of feasible contact forces with 12 variables instead of 24.
 from __future__ import annotations
 
 import numpy as np
-
-
-def skew(v: np.ndarray) -> np.ndarray:
-    """Skew matrix of a 3-vector: ``skew(a) @ b == cross(a, b)``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]],
-                     [-v[1], v[0], 0.0]])
+import pinocchio as pin
 
 
 def wrench_cone_at_center(half_x: float, half_y: float,
@@ -80,7 +75,7 @@ def wrench_cone(sole_x: tuple[float, float], sole_y: tuple[float, float],
                               0.5 * (sole_y[1] - sole_y[0]), mu)
     # tau_center = tau_origin - c x f
     shift = np.eye(6)
-    shift[3:, :3] = -skew(np.array([cx, cy, 0.0]))
+    shift[3:, :3] = -pin.skew(np.array([cx, cy, 0.0]))
     return U @ shift
 
 
@@ -97,7 +92,7 @@ def corner_map(points: np.ndarray) -> np.ndarray:
     G = np.zeros((6, 3 * n))
     for i, p in enumerate(points):
         G[:3, 3 * i:3 * i + 3] = np.eye(3)
-        G[3:, 3 * i:3 * i + 3] = skew(p)
+        G[3:, 3 * i:3 * i + 3] = pin.skew(p)
     return G
 
 

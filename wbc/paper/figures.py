@@ -17,10 +17,10 @@ from typing import TypedDict
 
 import numpy as np
 
-from .com_reference import FourierComReference
-from .lipm import omega2 as lipm_omega2
-from .paper_model import ControllerParams, settling_time, simulate_paper_loop
-from .zmp_controller import gamma_min, max_servo_lag
+from ..control.zmp_controller import gamma_min, max_servo_lag
+from ..planning.com_reference import FourierComReference
+from ..planning.lipm import omega2 as lipm_omega2
+from .model import ControllerParams, settling_time, simulate_paper_loop
 
 
 class PaperParams(TypedDict):

@@ -46,9 +46,10 @@ from meshcat.animation import Animation, AnimationFrameVisualizer
 from meshcat.servers.tree import SceneTree, find_node, walk
 from pinocchio.visualize import MeshcatVisualizer
 
-from .exceptions import InvalidConfig, WbcError
+from ..exceptions import InvalidConfig, WbcError
+from ..geometry import rotation_taking
+from ..model.robot import RobotModel, load_robot
 from .plots import RecordedRun, load_run
-from .robot_model import RobotModel, load_robot
 
 #: Meshcat node names of the scene elements, relative to ``/meshcat``.
 PATHS: dict[str, str] = {
@@ -83,6 +84,7 @@ COLORS: dict[str, int] = {
 #: Markers drawn on the ground, with their trace names.
 _GROUND_MARKERS = ("zmp_ref", "zmp", "com_ref", "com")
 
+_Y_AXIS = np.array([0.0, 1.0, 0.0])  # three.js cylinders
 _CAMERA_OBJECT = "/Cameras/default/rotated/<object>"
 
 
@@ -106,18 +108,6 @@ def _translation(p: npt.ArrayLike) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = p
     return T
-
-
-def _rotation_y_to(direction: np.ndarray) -> np.ndarray:
-    """Rotation taking the y axis (three.js cylinders) to ``direction``."""
-    y = np.array([0.0, 1.0, 0.0])
-    d = direction / np.linalg.norm(direction)
-    v = np.cross(y, d)
-    c = float(y @ d)
-    if c < -1.0 + 1e-9:
-        return np.diag([1.0, -1.0, -1.0])
-    vx = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + vx + vx @ vx / (1.0 + c)
 
 
 def _footprint_poses(footprints: Any) -> list[tuple[str, float, float,
@@ -407,7 +397,7 @@ class WalkScene:
             if not show:
                 continue
             T = np.eye(4)
-            T[:3, :3] = _rotation_y_to(f)
+            T[:3, :3] = rotation_taking(_Y_AXIS, f)
             T[:3, 3] = p + f / norm * length / 2
             self._place(target, path, T, scale=(1.0, length, 1.0))
 
@@ -907,7 +897,7 @@ class LiveViewer:
             fps: Frames drawn per second of scaled sim time, in [Hz].
             open_browser: Open the page in the default web browser.
         """
-        from .walking import build_plan, plan_footprints
+        from ..app.walk import build_plan, plan_footprints
 
         robot = load_robot(config.robot)
         plan = build_plan(robot, config)
@@ -1054,7 +1044,7 @@ def watch_walk(config: Any, out_dir: str | Path | None = None, *,
     Returns:
         The ``WalkResult`` of ``run_walk``.
     """
-    from .walking import run_walk
+    from ..app.walk import run_walk
 
     with LiveViewer.for_walk(config, speed=speed,
                              open_browser=open_browser) as viewer:

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..geometry import rotation_z
+
 
 def _min_jerk(s: float) -> tuple[float, float, float]:
     """Quintic 0 -> 1 profile and its first two derivatives in s."""
@@ -92,6 +94,4 @@ class SwingFootTrajectory:
             acc[:3] = ddp / T**2 * self.delta[:3]
             acc[2] += self.height * ddh / T**2
             acc[5] = ddp / T**2 * self.delta[3]
-        c, s_ = np.cos(yaw), np.sin(yaw)
-        rot = np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]])
-        return SoleTarget(pin.SE3(rot, pos), vel, acc)
+        return SoleTarget(pin.SE3(rotation_z(yaw), pos), vel, acc)

@@ -12,9 +12,8 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import InvalidConfig
-
-GRAVITY = 9.81
+from ..exceptions import InvalidConfig
+from ..geometry import GRAVITY
 
 
 def omega2(com_height: float, g: float = GRAVITY) -> float:

@@ -14,9 +14,10 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidConfig
+from ..exceptions import InvalidConfig
+from ..geometry import rotation_2d
+from ..model.robot import RobotModel
 from .footstep_plan import Foothold, Footstep, FootstepPlan
-from .robot_model import RobotModel
 from .zmp_reference import PeriodicZmpReference
 
 
@@ -152,16 +153,12 @@ def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
     lateral0 = np.array([-math.sin(yaw0), math.cos(yaw0)])
     centre = mid + turn * radius * lateral0
 
-    def rot(a: float) -> np.ndarray:
-        return np.array([[math.cos(a), -math.sin(a)],
-                         [math.sin(a), math.cos(a)]])
-
     dyaw = total_yaw / (n - 1)
     steps = []
     side = "left" if turn > 0 else "right"
     for k in range(1, n + 1):
         a = min(k, n - 1) * dyaw
-        xy = centre + rot(a) @ (feet[side].xy - centre)
+        xy = centre + rotation_2d(a) @ (feet[side].xy - centre)
         steps.append(Footstep(side, Foothold(float(xy[0]), float(xy[1]),
                                              feet[side].yaw + a)))
         side = "left" if side == "right" else "right"

@@ -23,7 +23,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import InvalidConfig
+from ..exceptions import InvalidConfig
 from .footstep_plan import OTHER_SIDE, FootstepPlan
 
 

@@ -6,11 +6,11 @@ import argparse
 import sys
 from typing import Sequence
 
-from .exceptions import InvalidConfig, WbcError
+from ..exceptions import InvalidConfig, WbcError
 
 
 def _paper(args: argparse.Namespace) -> int:
-    from .paper import reproduce_paper
+    from ..paper.figures import reproduce_paper
 
     reproduce_paper(args.out)
     return 0
@@ -19,8 +19,8 @@ def _paper(args: argparse.Namespace) -> int:
 def _walk(args: argparse.Namespace) -> int:
     import math
 
-    from .robot_model import tomllib
-    from .walking import WalkConfig, run_walk
+    from ..model.robot import tomllib
+    from .walk import WalkConfig, run_walk
 
     overrides = {}
     if args.config:
@@ -41,7 +41,7 @@ def _walk(args: argparse.Namespace) -> int:
     viewer = None
     on_tick = None
     if args.viewer:
-        from .visualization import LiveViewer
+        from ..views.visualization import LiveViewer
         viewer = LiveViewer.for_walk(config, speed=args.speed)
         on_tick = viewer.on_tick
         print(f"meshcat viewer: {viewer.url}", flush=True)
@@ -73,7 +73,7 @@ def _walk(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from .visualization import replay_live
+    from ..views.visualization import replay_live
 
     replay_live(args.run_dir, speed=args.speed)
     return 0
@@ -92,7 +92,7 @@ def _bench(args: argparse.Namespace) -> int:
 
     if importlib.util.find_spec("benchmarks") is None:
         # an editable install does not put the repository root on sys.path
-        root = Path(__file__).resolve().parent.parent
+        root = Path(__file__).resolve().parents[2]
         if not (root / "benchmarks" / "bench.py").is_file():
             raise WbcError(
                 "wbc bench needs the benchmarks/ folder of a source "

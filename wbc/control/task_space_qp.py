@@ -44,9 +44,9 @@ import numpy as np
 import pinocchio as pin
 import proxsuite
 
+from ..exceptions import InvalidConfig, InvalidState, QpInfeasible
+from ..model.robot import SIDES, RobotModel
 from .contact_wrench import min_norm_force_metric, wrench_cone
-from .exceptions import InvalidConfig, InvalidState, QpInfeasible
-from .robot_model import SIDES, RobotModel
 
 BIG = 1e20
 _EYE6 = np.eye(6)

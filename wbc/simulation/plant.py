@@ -37,8 +37,9 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from .exceptions import InvalidConfig, InvalidState, SimulationDiverged
-from .robot_model import SIDES, RobotModel
+from ..exceptions import InvalidConfig, InvalidState, SimulationDiverged
+from ..geometry import GRAVITY_VECTOR
+from ..model.robot import SIDES, RobotModel
 
 #: Total normal force below which :meth:`ContactPlant.measured_zmp` is NaN,
 #: in [N].
@@ -146,7 +147,7 @@ class ContactPlant:
         points_per_foot: int = 4,
         ground_height: float = 0.0,
         armature: float | npt.ArrayLike | None = None,
-        gravity: npt.ArrayLike = (0.0, 0.0, -9.81),
+        gravity: npt.ArrayLike = GRAVITY_VECTOR,
         contact_margin: float = 2e-3,
         penetration_gain: float = 0.2,
         max_admm_iterations: int = 100,

@@ -49,8 +49,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import InvalidConfig
-from .zmp_controller import IndirectZmpController
+from ..control.zmp_controller import IndirectZmpController
+from ..exceptions import InvalidConfig
 
 TRACKING_MODELS = ("ideal", "lag", "sine")
 

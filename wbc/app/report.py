@@ -9,7 +9,7 @@ from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
-from .walking import WalkConfig, WalkResult, run_walk
+from .walk import WalkConfig, WalkResult, run_walk
 
 WALKS = {
     "a": ("10 steps straight ahead, 0.25 m steps",

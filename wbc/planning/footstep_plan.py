@@ -20,7 +20,13 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import InvalidFootstepPlan
+from ..exceptions import InvalidFootstepPlan
+from ..geometry import (
+    convex_hull,
+    polygons_penetration,
+    rectangle_corners,
+    rotation_2d,
+)
 
 SIDES = ("left", "right")
 OTHER_SIDE = {"left": "right", "right": "left"}
@@ -47,8 +53,7 @@ class Foothold:
 
     def rotation2(self) -> np.ndarray:
         """Planar rotation from the sole frame to the world. Shape (2, 2)."""
-        c, s = math.cos(self.yaw), math.sin(self.yaw)
-        return np.array([[c, -s], [s, c]])
+        return rotation_2d(self.yaw)
 
     def point_to_world(self, p_xy_in_sole: npt.ArrayLike) -> np.ndarray:
         """Express points given in the sole frame in the world frame.
@@ -159,95 +164,6 @@ class LandedFoothold(NamedTuple):
     foothold: Foothold
     t_land: float
     step_index: int | None
-
-
-def rectangle_corners(foothold: Foothold, sole_x: tuple[float, float],
-                      sole_y: tuple[float, float]) -> np.ndarray:
-    """Sole-rectangle corners in the world frame, counter-clockwise.
-
-    Args:
-        foothold: Sole-frame pose.
-        sole_x: Rectangle's x range in the sole frame, in [m].
-        sole_y: Rectangle's y range in the sole frame, in [m].
-
-    Returns:
-        Corners in [m], shape (4, 2).
-    """
-    (x0, x1), (y0, y1) = sole_x, sole_y
-    return foothold.point_to_world(
-        np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]]))
-
-
-def convex_hull(points: npt.ArrayLike) -> np.ndarray:
-    """Convex hull of planar points (Andrew's monotone chain).
-
-    Args:
-        points: Points, shape (N, 2).
-
-    Returns:
-        Hull vertices, counter-clockwise, without repetition. Shape (M, 2).
-    """
-    pts = sorted(map(tuple, np.asarray(points, dtype=float)))
-    if len(pts) <= 2:
-        return np.array(pts)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    return np.array(lower[:-1] + upper[:-1])
-
-
-def rectangles_penetration(a: np.ndarray, b: np.ndarray) -> float:
-    """Separating-axis test of two convex quadrilaterals.
-
-    Args:
-        a: Corners of the first rectangle, counter-clockwise, shape (4, 2).
-        b: Corners of the second rectangle, counter-clockwise, shape (4, 2).
-
-    Returns:
-        The smallest overlap of the projections over the edge normals of
-        both, in [m]: positive when the rectangles intersect (penetration
-        depth), zero or negative when a separating axis exists.
-    """
-    depth = math.inf
-    for poly in (a, b):
-        edges = np.roll(poly, -1, axis=0) - poly
-        normals = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
-        normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-        pa, pb = a @ normals.T, b @ normals.T
-        overlap = np.minimum(pa.max(0), pb.max(0)) - np.maximum(
-            pa.min(0), pb.min(0))
-        depth = min(depth, float(overlap.min()))
-    return depth
-
-
-def point_in_polygon(p: npt.ArrayLike, polygon: np.ndarray,
-                     tol: float = 0.0) -> bool:
-    """Whether a point is inside a convex counter-clockwise polygon.
-
-    Args:
-        p: Point, shape (2,).
-        polygon: Vertices, counter-clockwise, shape (M, 2).
-        tol: Accepted distance outside the edges, in [m].
-
-    Returns:
-        True if the point is inside (or within ``tol`` of) the polygon.
-    """
-    p = np.asarray(p, dtype=float)
-    e = np.roll(polygon, -1, axis=0) - polygon
-    r = p - polygon
-    cross = e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0]
-    return bool(np.all(cross >= -tol * np.linalg.norm(e, axis=1)))
 
 
 def _check_duration(name: str, value: float) -> float:
@@ -402,9 +318,9 @@ class FootstepPlan:
 
     def _check_pair(self, feet: dict[str, Foothold], where: str) -> None:
         left, right = feet["left"], feet["right"]
-        a = rectangle_corners(left, self.sole_x, self.sole_y)
-        b = rectangle_corners(right, self.sole_x, self.sole_y)
-        depth = rectangles_penetration(a, b)
+        a = self.sole_corners(left)
+        b = self.sole_corners(right)
+        depth = polygons_penetration(a, b)
         if depth > 0.0:
             raise InvalidFootstepPlan(
                 f"{where}: the soles overlap by {depth:.4f} m: expected "
@@ -500,7 +416,8 @@ class FootstepPlan:
 
     def sole_corners(self, foothold: Foothold) -> np.ndarray:
         """Sole-rectangle corners in the world, ccw, in [m]. Shape (4, 2)."""
-        return rectangle_corners(foothold, self.sole_x, self.sole_y)
+        return foothold.point_to_world(
+            rectangle_corners(self.sole_x, self.sole_y))
 
     def support_polygon_at(self, t: float) -> np.ndarray:
         """Convex hull of the soles in contact at time ``t``.

@@ -41,7 +41,8 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from .exceptions import InvalidGains, InvalidState
+from ..exceptions import InvalidGains, InvalidState
+from ..geometry import project_to_polygon
 
 
 class ZmpControlOutput(NamedTuple):
@@ -109,30 +110,6 @@ def max_servo_lag(omega2: float, gamma: float, zeta: float) -> float:
     :math:`\tau < 2\zeta\gamma / (\gamma^2 + \omega_n^2)` (ERRATA 8).
     """
     return 2.0 * zeta * gamma / (gamma ** 2 + omega2)
-
-
-def project_to_polygon(p: np.ndarray, polygon: np.ndarray) -> np.ndarray:
-    """Closest point of a convex counter-clockwise polygon.
-
-    Args:
-        p: Point, in [m]. Shape (2,).
-        polygon: Vertices, counter-clockwise, in [m]. Shape (M, 2).
-
-    Returns:
-        ``p`` itself (a copy) if inside, else its projection on the
-        boundary. Shape (2,).
-    """
-    a = np.asarray(polygon, dtype=float)
-    e = np.roll(a, -1, axis=0) - a
-    r = p - a
-    if (e[:, 0] * r[:, 1] - e[:, 1] * r[:, 0] >= 0.0).all():
-        return np.array(p, dtype=float)  # inside (or on the boundary)
-    ee = np.einsum("ij,ij->i", e, e)
-    s = np.clip(np.einsum("ij,ij->i", r, e) / np.where(ee > 0, ee, 1.0),
-                0.0, 1.0)
-    q = a + s[:, None] * e
-    d = q - p
-    return q[np.argmin(np.einsum("ij,ij->i", d, d))]
 
 
 def _vec2(name: str, value: npt.ArrayLike) -> np.ndarray:

@@ -1,0 +1,1 @@
+"""Application layer: configuration, wiring a walk, outputs, the CLI."""

@@ -1,0 +1,1 @@
+"""Control: ZMP controller, tasks, task-space QP, walking controller."""

@@ -1,0 +1,1 @@
+"""Robot descriptions (``robots/<name>.toml``) and their Pinocchio models."""

@@ -1,0 +1,1 @@
+"""Planning: footstep plans, gaits, ZMP and CoM references, swing feet."""

@@ -1,0 +1,1 @@
+"""Simulation: the contact plant, the closed loop, run files, metrics."""

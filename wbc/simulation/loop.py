@@ -1,0 +1,114 @@
+"""The closed loop: a walking controller against the contact plant.
+
+:func:`simulate` runs a
+:class:`~wbc.control.walking_controller.WalkingController`
+against a :class:`~wbc.simulation.plant.ContactPlant`, one control tick at a
+time, records every tick with a :class:`~wbc.simulation.run_file.Recorder`
+and stops at a fall (:class:`FallDetector`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Callable
+
+import numpy as np
+
+from ..control.walking_controller import WalkingController
+from ..exceptions import InvalidConfig
+from .plant import ContactPlant
+from .run_file import Recorder
+
+
+class FallDetector:
+    """Base below a fraction of its start height, or tilt too large.
+
+    Args:
+        base_height0: Base height at the start, in [m].
+        min_height_ratio: Fall below this fraction of ``base_height0``.
+        max_tilt: Fall beyond this tilt of the base z axis, in [rad].
+    """
+
+    def __init__(self, base_height0: float, min_height_ratio: float = 0.6,
+                 max_tilt: float = math.radians(30.0)):
+        self.h0 = base_height0
+        self.ratio = min_height_ratio
+        self.max_tilt = max_tilt
+
+    def check(self, q: np.ndarray) -> str:
+        """Reason of a fall, or an empty string."""
+        if q[2] < self.ratio * self.h0:
+            return (f"base height {q[2]:.3f} m below "
+                    f"{self.ratio:.0%} of its start {self.h0:.3f} m")
+        # R[2, 2] of the base orientation, from its unit quaternion
+        x, y = q[3], q[4]
+        r22 = 1.0 - 2.0 * (x * x + y * y)
+        tilt = math.acos(min(1.0, max(-1.0, r22)))
+        if tilt > self.max_tilt:
+            return (f"base tilt {math.degrees(tilt):.1f} deg over "
+                    f"{math.degrees(self.max_tilt):.0f} deg")
+        return ""
+
+
+def simulate(controller: WalkingController, plant: ContactPlant,
+             duration: float, *, control_dt: float | None = None,
+             progress: bool = False,
+             on_tick: Callable[[int, dict[str, np.ndarray]], None]
+             | None = None) -> tuple[dict[str, np.ndarray], str]:
+    """Run the closed loop from the plant's current state.
+
+    Args:
+        controller: The walking controller (reset on the plant's state).
+        plant: The contact plant, already reset.
+        duration: Simulated time, in [s].
+        control_dt: Control period, a multiple of ``plant.dt``; default
+            ``plant.dt``.
+        progress: Show a progress bar.
+        on_tick: Called after each control tick with the tick index and
+            the recorder's arrays (e.g. a live viewer).
+
+    Returns:
+        ``(log, fall_reason)``: the per-tick log and an empty string, or
+        the reason of the fall that stopped the run.
+    """
+    dt = plant.dt
+    control_dt = control_dt or dt
+    sub = int(round(control_dt / dt))
+    if sub < 1 or abs(sub * dt - control_dt) > 1e-9:
+        raise InvalidConfig(
+            f"control_dt {control_dt} s must be a multiple of the plant's "
+            f"dt {dt} s")
+    n = int(round(duration / control_dt)) + 1
+    robot = controller.robot
+    rec = Recorder(n, robot.nq, robot.nv, plant.contact_points.shape[0])
+    q, v = plant.q, plant.v
+    controller.reset(q, v)
+    falls = FallDetector(float(q[2]))
+    forces = plant.contact_forces
+    bar = None
+    if progress:
+        from tqdm import tqdm
+        bar = tqdm(total=n, unit="tick", desc="walk", mininterval=0.5)
+    reason = ""
+    for i in range(n):
+        t = i * control_dt
+        t0 = time.perf_counter()
+        out = controller.step(t, q, v, forces)
+        tick = time.perf_counter() - t0
+        points = plant.contact_points
+        rec.add(t, q, v, out, points, forces, plant.measured_zmp(), tick)
+        if on_tick is not None:
+            on_tick(i, rec.arrays)
+        for _ in range(sub):
+            res = plant.step(out.tau)
+        q, v, forces = res.q, res.v, res.contact_forces
+        if bar is not None:
+            bar.update(1)
+        reason = falls.check(q)
+        if reason:
+            reason = f"fell at t = {t:.3f} s: {reason}"
+            break
+    if bar is not None:
+        bar.close()
+    return rec.trimmed(), reason

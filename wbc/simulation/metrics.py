@@ -1,0 +1,107 @@
+"""Summary figures of a recorded walk: tracking, contacts, QP, torques."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..control.walking_controller import WalkingController
+from ..geometry import GRAVITY, signed_margin, support_polygon
+from ..model.robot import SIDES, RobotModel
+from ..planning.footstep_plan import FootstepPlan
+from .plant import ContactPlant
+
+
+def summarize(log: dict[str, np.ndarray], robot: RobotModel,
+              plan: FootstepPlan, plant: ContactPlant,
+              controller: WalkingController, mu: float) -> dict[str, Any]:
+    """Summary figures of a walk (tracking, contacts, QP, torques).
+
+    Returns:
+        A JSON-able dict: COM and ZMP tracking RMS, final COM error, sole
+        slip and tilt, friction cone excess, ZMP stability margin, torque
+        ratio, QP statistics.
+    """
+    t = log["t"]
+    com, com_ref = log["com"], log["com_ref"]
+    e = com[:, :2] - com_ref[:, :2]
+    zmp, zmp_ref = log["zmp"], log["zmp_ref"]
+    ok = np.all(np.isfinite(zmp), axis=1)
+    dz = np.linalg.norm(zmp[ok] - zmp_ref[ok], axis=1)
+    forces = log["contact_forces"]
+    fn = forces[..., 2]
+    ft = np.linalg.norm(forces[..., :2], axis=-1)
+    cone_excess = float(np.max(ft - mu * fn, initial=-np.inf))
+    tau_ratio = np.abs(log["tau"]) / np.maximum(robot.tau_max, 1e-9)
+    # stance sole slip / tilt: while a foot stays in contact, how far
+    # its corners move in the plane and how much the sole tilts
+    npf = forces.shape[1] // 2
+    pts = log["contact_points"]
+    slip = 0.0
+    tilt = 0.0
+    for k in range(2):
+        loaded = fn[:, k * npf:(k + 1) * npf].sum(axis=1) > 0.05 * \
+            robot.mass * GRAVITY
+        # contiguous loaded segments
+        edges = np.flatnonzero(np.diff(np.r_[0, loaded.astype(int), 0]))
+        for a, b in zip(edges[::2], edges[1::2]):
+            seg = pts[a:b, k * npf:(k + 1) * npf]
+            if len(seg) < 2:
+                continue
+            centre = seg.mean(axis=1)
+            slip = max(slip, float(np.max(np.linalg.norm(
+                centre[:, :2] - centre[0, :2], axis=1))))
+            # tilt from the corners' height spread over the sole size
+            span = np.linalg.norm(seg[0, 0, :2] - seg[0, 2, :2])
+            dzc = seg[..., 2].max(axis=1) - seg[..., 2].min(axis=1)
+            tilt = max(tilt, float(np.degrees(np.arctan2(dzc.max(), span))))
+    # ZMP stability margin: signed distance from the measured ZMP to the
+    # edge of the support polygon (hull of the soles that carry load)
+    corners = robot.description.sole_corners_in_sole
+    margins = []
+    loaded_feet = np.stack([fn[:, k * npf:(k + 1) * npf].sum(axis=1)
+                            for k in range(2)], axis=1) > 1.0
+    q = log["q"]
+    data = robot.model.createData()
+    for i in np.flatnonzero(ok):
+        if not loaded_feet[i].any():
+            continue
+        pin.framesForwardKinematics(robot.model, data, q[i])
+        hull = support_polygon(
+            [data.oMf[robot.sole_frame_ids[side]]
+             for k, side in enumerate(SIDES) if loaded_feet[i, k]], corners)
+        margins.append(signed_margin(zmp[i], hull))
+    margins_a = np.array(margins) if margins else np.array([np.nan])
+    qp_time = log["qp_time"]
+    status = log["qp_status"]
+    final_com_ref = controller.com_reference.sample(plan.duration).c
+    return {
+        "duration_simulated": float(t[-1]) if len(t) else 0.0,
+        "com_rms_error_x": float(np.sqrt(np.mean(e[:, 0] ** 2))),
+        "com_rms_error_y": float(np.sqrt(np.mean(e[:, 1] ** 2))),
+        "com_final_error": float(np.linalg.norm(
+            com[-1, :2] - final_com_ref)),
+        "com_final_speed": float(np.linalg.norm(
+            np.diff(com[-2:, :2], axis=0)) / max(t[1] - t[0], 1e-9))
+        if len(t) > 1 else 0.0,
+        "zmp_rms_distance": float(np.sqrt(np.mean(dz ** 2)))
+        if len(dz) else float("nan"),
+        "zmp_margin_min": float(np.nanmin(margins_a)),
+        "zmp_margin_median": float(np.nanmedian(margins_a)),
+        "max_sole_slip": slip,
+        "max_sole_tilt_deg": tilt,
+        "friction_cone_max_excess": cone_excess,
+        "tau_over_limit_max": float(tau_ratio.max()),
+        "qp_failures": int(np.count_nonzero(status != 0)),
+        "qp_cold_restarts": int(controller.qp.cold_restarts),
+        "qp_time_median": float(np.median(qp_time)),
+        "qp_time_p99": float(np.percentile(qp_time, 99)),
+        "qp_iterations_median": float(np.median(log["qp_iterations"])),
+        "qp_iterations_p99": float(np.percentile(log["qp_iterations"], 99)),
+        "tick_time_median": float(np.median(log["tick_time"])),
+        "tick_time_p99": float(np.percentile(log["tick_time"], 99)),
+        "touchdown_delays": [float(x) for x in controller.touchdown_delays],
+        "early_touchdowns": controller.early_touchdowns,
+    }

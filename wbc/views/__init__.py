@@ -1,0 +1,1 @@
+"""Views of a run: meshcat scene, offline replay, live viewer, plots."""

@@ -1,5 +1,4 @@
 import math
-import time
 
 import numpy as np
 import pytest
@@ -102,7 +101,11 @@ def test_exact_solution_solves_the_lipm_but_diverges():
     assert math.log(abs(c10[1] / c8[1])) / 2.0 == pytest.approx(w, rel=1e-3)
 
 
-def test_fourier_sample_matches_evaluate_and_is_fast():
+def _forbidden(*args, **kwargs):
+    raise AssertionError("sample() must not re-evaluate the reference")
+
+
+def test_fourier_sample_matches_evaluate_from_its_table(monkeypatch):
     ref = FourierComReference(A, B, T0, W2, 12, dt=1e-3)
     rng = np.random.default_rng(42)
     ts = rng.uniform(0, 10, 300)
@@ -114,13 +117,10 @@ def test_fourier_sample_matches_evaluate_and_is_fast():
         np.testing.assert_allclose(s.dc, dc[i], atol=5e-5)
         np.testing.assert_allclose(s.ddc, ddc[i], atol=2e-3)
         np.testing.assert_array_equal(s.p_ref, ref.zmp([t])[0])
-    best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for k in range(2000):
-            ref.sample(k * 1e-3)
-        best = min(best, (time.perf_counter() - t0) / 2000)
-    assert best < 10e-6
+    # the per-tick sample reads the precomputed table: it never sums the
+    # series again (its speed is measured in wbc bench, not here)
+    monkeypatch.setattr(ref, "evaluate", _forbidden)
+    assert np.isfinite(ref.sample(3.3).c).all()
 
 
 # ---------------------------------------------------------------------------
@@ -208,14 +208,15 @@ def test_bounded_planner_zmp_stays_in_support_polygon(planner):
         assert point_in_polygon(pi, plan.support_polygon_at(ti), 1e-9)
 
 
-def test_bounded_planner_sample_is_fast(planner):
-    best = math.inf
-    for _ in range(5):
-        t0 = time.perf_counter()
-        for k in range(2000):
-            planner.sample(k * 1e-3)
-        best = min(best, (time.perf_counter() - t0) / 2000)
-    assert best < 10e-6
+def test_bounded_planner_sample_reads_its_table(planner, monkeypatch):
+    ts = np.linspace(0.0, planner.duration, 97)
+    c, dc, ddc = planner.evaluate(ts)
+    monkeypatch.setattr(planner, "evaluate", _forbidden)
+    monkeypatch.setattr(planner, "correction", _forbidden)
+    for i, t in enumerate(ts):
+        s = planner.sample(float(t))
+        np.testing.assert_allclose(s.c, c[i], atol=1e-5)
+        np.testing.assert_allclose(s.dc, dc[i], atol=1e-4)
 
 
 def test_bad_arguments():

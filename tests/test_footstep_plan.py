@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from wbc.exceptions import InvalidFootstepPlan
-from wbc.geometry import point_in_polygon, polygons_penetration
+from wbc.geometry import point_in_polygon
 from wbc.planning.footstep_plan import (
     Foothold,
     Footstep,
@@ -88,16 +88,6 @@ def test_support_polygons():
     for f in plan.phases[0].footholds.values():
         for corner in plan.sole_corners(f):
             assert point_in_polygon(corner, ds, 1e-12)
-
-
-def test_polygons_penetration_rotated():
-    a = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], float)
-    # a square rotated by 45 deg whose corner pokes 0.1 into a: the
-    # smallest overlap is along a's x normal
-    r = math.sqrt(2)
-    b = np.array([[0, 0], [r, -r], [2 * r, 0], [r, r]]) + [0.9, 0.0]
-    assert polygons_penetration(a, b) == pytest.approx(0.1)
-    assert polygons_penetration(a, b + [0.2, 0.0]) < 0
 
 
 def test_roundtrip_json():

@@ -48,11 +48,15 @@ def test_every_plan_validates_and_roundtrips(plans):
         assert again.duration == pytest.approx(plan.duration)
 
 
-def test_straight_pace_and_stop(plans):
+def test_straight_steps_and_stop(plans):
     plan = plans["straight"]
-    assert plan.single_support + plan.double_support > 0
-    pace = 0.25 / (plan.single_support + plan.double_support)
-    assert pace >= 0.2
+    # every step lands the same distance ahead of the other foot's last
+    # foothold, the last one beside it
+    xs = [plan.left.x, plan.right.x] + [s.target.x for s in plan.steps]
+    advance = np.diff(xs)[1:]
+    assert advance[0] > 0.0
+    np.testing.assert_allclose(advance[:-1], advance[0], atol=1e-12)
+    assert advance[-1] == pytest.approx(0.0, abs=1e-12)
     f = plan.final_footholds
     assert f["left"].x == pytest.approx(f["right"].x)
     # distance covered by the feet over the walking time
@@ -60,6 +64,15 @@ def test_straight_pace_and_stop(plans):
     walk = plan.duration - plan.initial_double_support \
         - plan.final_double_support
     assert (f["left"].x - x0) / walk >= 0.2 * 0.8
+
+
+@pytest.mark.parametrize("length", [0.1, 0.3])
+def test_straight_step_length(robot, length):
+    plan = straight_plan(robot, 6, step_length=length)
+    xs = [plan.left.x] + [s.target.x for s in plan.steps]
+    # each step but the closing one lands `length` ahead of the other
+    # foot's foothold
+    np.testing.assert_allclose(np.diff(xs)[:-1], length, atol=1e-12)
 
 
 @pytest.mark.parametrize("name,yaw", [("turn", math.pi / 2),

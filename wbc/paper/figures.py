@@ -67,10 +67,11 @@ def paper_reference(n: int = PAPER["n"]) -> FourierComReference:
 
 def _plot_reference(path: Path, t, p_ref, c_ref, p_fourier, axis: int,
                     n: int) -> None:
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     name = "xy"[axis]
-    fig, ax = plt.subplots(figsize=(7, 3.6))
+    fig = Figure(figsize=(7, 3.6))
+    ax = fig.subplots()
     ax.plot(t, p_ref[:, axis], "k--", lw=1, label=f"$p_{name}^{{ref}}$")
     ax.plot(t, p_fourier[:, axis], "C1", lw=1,
             label=f"ZMP of $c_{name}^{{ref}}$ (n = {n})")
@@ -82,14 +83,14 @@ def _plot_reference(path: Path, t, p_ref, c_ref, p_fourier, axis: int,
     ax.legend(loc="best", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def _plot_loop(path: Path, t, ref_c, ref_p, logs: dict, axis: int) -> None:
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     name = "xy"[axis]
-    fig, (a0, a1) = plt.subplots(2, 1, figsize=(7, 5.6), sharex=True)
+    fig = Figure(figsize=(7, 5.6))
+    a0, a1 = fig.subplots(2, 1, sharex=True)
     a0.plot(t, ref_c[:, axis], "k--", lw=1, label=f"$c_{name}^{{ref}}$")
     a1.plot(t, ref_p[:, axis], "k--", lw=1, label=f"$p_{name}^{{ref}}$")
     lo = min(ref_p[:, axis].min(), ref_c[:, axis].min()) - 0.3
@@ -112,7 +113,6 @@ def _plot_loop(path: Path, t, ref_c, ref_p, logs: dict, axis: int) -> None:
         a.legend(loc="best", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def reproduce_paper(out_dir: str | Path) -> dict:
@@ -131,9 +131,6 @@ def reproduce_paper(out_dir: str | Path) -> dict:
         (19), settling time of |e_c| below 1 mm per gamma, RMS and
         supremum of delta per n, the servo-lag stability limit.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     ref = paper_reference()

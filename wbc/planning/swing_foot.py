@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..geometry import rotation_z
+from ..geometry import rotation_z, wrap_angle
 
 
 def _min_jerk(s: float) -> tuple[float, float, float]:
@@ -68,7 +68,7 @@ class SwingFootTrajectory:
                  height: float, t_start: float):
         self.start = np.asarray(start_xyz_yaw, dtype=float)
         self.end = np.asarray(end_xyz_yaw, dtype=float)
-        dyaw = (self.end[3] - self.start[3] + np.pi) % (2 * np.pi) - np.pi
+        dyaw = wrap_angle(self.end[3] - self.start[3])
         self.delta = self.end - self.start
         self.delta[3] = dyaw
         self.duration = float(duration)

@@ -74,6 +74,28 @@ class PlantOutput(NamedTuple):
     in_contact: np.ndarray
 
 
+class ExternalWrench(NamedTuple):
+    """A world-aligned wrench on a frame of the robot over a time window.
+
+    Attributes:
+        frame_id: Pinocchio frame the wrench acts on (at its origin).
+        wrench: Force in [N] and moment in [N.m], world-aligned, at the
+            frame origin. Shape (6,).
+        t_start: Start of the window, in [s] of plant time.
+        duration: Length of the window, in [s].
+    """
+
+    frame_id: int
+    wrench: np.ndarray
+    t_start: float
+    duration: float
+
+    def active(self, t: float, dt: float) -> bool:
+        """Whether the step ``[t, t + dt)`` starts inside the window."""
+        eps = 1e-9 * dt
+        return self.t_start - eps <= t < self.t_start + self.duration - eps
+
+
 class _ActiveSet:
     """Solver objects for one subset of the contact points, kept alive."""
 
@@ -248,6 +270,8 @@ class ContactPlant:
         s.solve_ncp = True
         self._settings = s
         self._active_sets: dict[bytes, _ActiveSet] = {}
+        self._pushes: list[ExternalWrench] = []
+        self._wrench_applied = np.zeros(6)
         q, v = robot.reference_state()
         self.reset(q, v)
 
@@ -303,6 +327,94 @@ class ContactPlant:
     def in_contact(self) -> np.ndarray:
         """Points with a positive normal force in the last step. (P,)."""
         return self._forces[:, 2] > 0.0
+
+    @property
+    def external_wrench(self) -> np.ndarray:
+        """Sum of the external wrenches of the last step. Shape (6,).
+
+        Force in [N] and moment in [N.m] about the world origin,
+        world-aligned (zero when no push was active).
+        """
+        return self._wrench_applied.copy()
+
+    def add_external_wrench(self, frame: str | int, wrench: npt.ArrayLike,
+                            t_start: float, duration: float) -> None:
+        """Apply a world-aligned wrench to a frame over a time window.
+
+        The wrench enters the dynamics as a generalized force
+        :math:`J^T w` (``J`` the frame's ``LOCAL_WORLD_ALIGNED``
+        Jacobian) in every step whose start time lies in
+        ``[t_start, t_start + duration)``; a push of force ``F`` held
+        ``duration`` seconds gives the impulse ``F * duration``.
+
+        Args:
+            frame: Frame name or id (e.g. the base frame, a torso link).
+            wrench: Force [N] then moment [N.m], world-aligned, at the
+                frame origin. Shape (6,) (or (3,) for a pure force).
+            t_start: Start time, in [s] of plant time (see :attr:`t`).
+            duration: Window length, in [s], at least one step.
+
+        Raises:
+            InvalidConfig: Unknown frame, bad shape, non-finite values or
+                a window shorter than a step.
+        """
+        model = self._model
+        if isinstance(frame, str):
+            if not model.existFrame(frame):
+                names = [f.name for f in model.frames
+                         if f.type == pin.FrameType.BODY]
+                raise InvalidConfig(
+                    f"Unknown frame '{frame}' for an external wrench; body "
+                    f"frames are {names}")
+            fid = model.getFrameId(frame)
+        else:
+            fid = int(frame)
+            if not 0 <= fid < model.nframes:
+                raise InvalidConfig(
+                    f"Expected a frame id in [0, {model.nframes}), got {fid}")
+        w = np.asarray(wrench, dtype=float).ravel()
+        if w.shape == (3,):
+            w = np.r_[w, 0.0, 0.0, 0.0]
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise InvalidConfig(
+                f"Expected a finite wrench of shape (6,) or force of shape "
+                f"(3,), got {np.shape(wrench)}")
+        if not (math.isfinite(t_start) and math.isfinite(duration)
+                and duration >= self.dt - 1e-12):
+            raise InvalidConfig(
+                f"Expected finite t_start and duration >= dt = {self.dt} s, "
+                f"got t_start = {t_start}, duration = {duration}")
+        self._pushes.append(ExternalWrench(fid, w, float(t_start),
+                                           float(duration)))
+
+    def clear_external_wrenches(self) -> None:
+        """Remove every external wrench added."""
+        self._pushes.clear()
+
+    def _external_force(self, q: np.ndarray) -> np.ndarray | None:
+        """Generalized force of the wrenches active in this step, (nv,).
+
+        Also sets :attr:`external_wrench` (about the world origin).
+        """
+        t = self.t
+        active = [p for p in self._pushes if p.active(t, self.dt)]
+        self._wrench_applied = np.zeros(6)
+        if not active:
+            return None
+        model, data = self._model, self._data
+        # data.J and data.oMi hold the kinematics of q (last step/reset)
+        tau_ext = np.zeros(model.nv)
+        for p in active:
+            J = pin.getFrameJacobian(model, data, p.frame_id,
+                                     pin.LOCAL_WORLD_ALIGNED)
+            tau_ext += J.T @ p.wrench
+            frame = model.frames[p.frame_id]
+            origin = (data.oMi[frame.parentJoint]
+                      * frame.placement).translation
+            self._wrench_applied[:3] += p.wrench[:3]
+            self._wrench_applied[3:] += p.wrench[3:] + np.cross(
+                origin, p.wrench[:3])
+        return tau_ext
 
     def measured_zmp(self) -> np.ndarray:
         r"""Centre of pressure of the last step's contact forces, in [m].
@@ -362,6 +474,9 @@ class ContactPlant:
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Set the state, zero the time, forget contact forces and stats.
 
+        External wrenches added before are kept (their windows are in
+        plant time, which restarts at 0).
+
         Args:
             q: Configuration, shape (nq,); the base quaternion is
                 normalised.
@@ -379,6 +494,7 @@ class ContactPlant:
         q[3:7] /= quat_norm
         self._q, self._v = q, v
         self._step_count = 0
+        self._wrench_applied = np.zeros(6)
         self.admm_iterations = 0
         self.admm_converged = True
         self.unconverged_steps = 0
@@ -426,6 +542,10 @@ class ContactPlant:
         bias = pin.nonLinearEffects(model, data, q, v)
         force = -bias
         force[6:] += tau_arr
+        if self._pushes:
+            ext = self._external_force(q)
+            if ext is not None:
+                force += ext
         v_free = v + dt * (minv @ force)
 
         gap = points[:, 2] - self.ground_height

@@ -82,8 +82,28 @@ def test_malformed_description(tmp_path):
     with pytest.raises(InvalidRobotDescription, match="min < max"):
         parse_description(bad)
     bad.write_text(text.replace('[soles.left]', '[soles.lft]'))
-    with pytest.raises(InvalidRobotDescription, match="missing key 'left'"):
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"\[soles.lft\]: unknown table \(did you mean "
+                       r"\[soles.left\]\?\)"):
         parse_description(bad)
+    bad.write_text(text.replace(
+        '[soles.left]\nframe = "left_sole_link"\n'
+        'collision_geometry = "leg_left_6_link_0"\n', ''))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"bad.toml \[soles\]: missing table "
+                       r"\[soles.left\]"):
+        parse_description(bad)
+
+
+@pytest.mark.parametrize("name", known_robots())
+def test_nominal_com_height_matches_the_model(name):
+    """``[walking] com_height`` (for (19) at parse time) is the model's."""
+    robot = load_robot(name)
+    q, _ = robot.reference_state()
+    data = robot.model.createData()
+    com = pin.centerOfMass(robot.model, data, q)
+    assert robot.description.walking_limits.com_height == pytest.approx(
+        com[2], abs=2e-3)
 
 
 def test_missing_package_names_it(tmp_path, monkeypatch):

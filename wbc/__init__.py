@@ -1,19 +1,13 @@
 """wbc: whole-body walking control with an indirect ZMP controller."""
 
-import os as _os
-
-# A 1 kHz control loop wants its QP single-threaded: with OpenMP's default
-# of one thread per core, ProxQP's parallel regions wait for a descheduled
-# thread whenever the machine is busy (4-6 ms spikes measured on 2 cores).
-_os.environ.setdefault("OMP_NUM_THREADS", "1")
+# OMP_NUM_THREADS is defaulted to 1 by the ``wbc`` command (see
+# wbc.app.cli.main); importing wbc leaves the process environment alone.
 
 from .app.config import WalkConfig  # noqa: E402
 from .app.walk import WalkResult, run_walk  # noqa: E402
-from .control.task_space_qp import QpConfig, QpTargets, TaskSpaceQp  # noqa: E402
-from .control.walking_controller import (  # noqa: E402
-    ControllerConfig,
-    WalkingController,
-)
+from .control.settings import ControllerConfig, QpConfig  # noqa: E402
+from .control.task_space_qp import TaskSpaceQp  # noqa: E402
+from .control.walking_controller import WalkingController  # noqa: E402
 from .control.zmp_controller import IndirectZmpController, gamma_min  # noqa: E402
 from .exceptions import (  # noqa: E402
     InvalidConfig,
@@ -51,7 +45,6 @@ __all__ = [
     "PeriodicZmpReference",
     "PlanZmpReference",
     "QpConfig",
-    "QpTargets",
     "TaskSpaceQp",
     "WalkConfig",
     "WalkResult",

@@ -5,6 +5,23 @@ class WbcError(Exception):
     """Base class of every error raised by wbc."""
 
 
+class InvalidConfig(WbcError):
+    """A configuration value of the wrong type, shape or range.
+
+    Attributes:
+        file: File (or origin) of the value, or empty.
+        table: Dotted TOML table name, or empty.
+        key: Key in that table, or empty.
+    """
+
+    def __init__(self, message: str, *, file: str = "", table: str = "",
+                 key: str = ""):
+        super().__init__(message)
+        self.file = file
+        self.table = table
+        self.key = key
+
+
 class UnknownRobot(WbcError):
     """A robot name that has no description in ``robots/``."""
 
@@ -13,7 +30,7 @@ class RobotDataMissing(WbcError):
     """A robot description points to files that are not installed."""
 
 
-class InvalidRobotDescription(WbcError):
+class InvalidRobotDescription(InvalidConfig):
     """A robot description file is malformed or incomplete."""
 
 
@@ -21,7 +38,7 @@ class InvalidFootstepPlan(WbcError):
     """A footstep plan is malformed: times, overlap, crossing or reach."""
 
 
-class InvalidGains(WbcError):
+class InvalidGains(InvalidConfig):
     """Controller gains outside the paper's sufficient condition (19)."""
 
 
@@ -29,8 +46,6 @@ class InvalidState(WbcError):
     """A state or input with a wrong shape or non-finite values."""
 
 
-class InvalidConfig(WbcError):
-    """A configuration value of the wrong type, shape or range."""
 
 
 class QpInfeasible(WbcError):

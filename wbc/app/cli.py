@@ -3,10 +3,83 @@
 from __future__ import annotations
 
 import argparse
+import ctypes
+import math
+import os
 import sys
-from typing import Sequence
+from typing import Any, Callable, Sequence
 
 from ..exceptions import InvalidConfig, WbcError
+from .config import GAITS
+
+
+class _Parser(argparse.ArgumentParser):
+    """Argument parser whose errors are one ``wbc: error:`` line."""
+
+    def error(self, message: str) -> Any:  # type: ignore[override]
+        """Raise :class:`InvalidConfig` instead of printing the usage."""
+        raise InvalidConfig(f"{message} (see {self.prog} --help)")
+
+
+def _walk_type(name: str) -> Callable[[str], Any]:
+    """Argument type checking a value as :class:`WalkConfig` ``name``."""
+    from ..schema import field_from_text
+    from .config import WalkConfig
+
+    def convert(text: str) -> Any:
+        try:
+            return field_from_text(WalkConfig, name, text)
+        except InvalidConfig as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    convert.__name__ = name
+    return convert
+
+
+def _positive(text: str) -> float:
+    """Argument type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _finite(text: str) -> float:
+    """Argument type: a finite number."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(
+            f"expected a finite number, got {text!r}")
+    return value
+
+
+def _single_threaded_openmp() -> None:
+    """Default ``OMP_NUM_THREADS`` to 1 for this process.
+
+    A 1 kHz control loop wants its QP single-threaded: with OpenMP's
+    default of one thread per core, ProxQP's parallel regions wait for a
+    descheduled thread whenever the machine is busy (4-6 ms spikes
+    measured on 2 cores). ``import wbc`` has already loaded the OpenMP
+    runtime (with pinocchio), which read the variable then, so the
+    already loaded runtime is told too. A value set by the user wins.
+    """
+    if "OMP_NUM_THREADS" in os.environ:
+        return
+    os.environ["OMP_NUM_THREADS"] = "1"
+    if not hasattr(os, "RTLD_NOLOAD"):
+        return
+    try:  # only if already loaded: never load a runtime here
+        gomp = ctypes.CDLL("libgomp.so.1", mode=os.RTLD_NOLOAD)
+    except OSError:  # not loaded (or not GNU OpenMP): the variable does
+        return
+    gomp.omp_set_num_threads(1)
 
 
 def _paper(args: argparse.Namespace) -> int:
@@ -17,19 +90,12 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _walk(args: argparse.Namespace) -> int:
-    import math
+    from .config import WalkConfig, load_config_file
+    from .walk import run_walk
 
-    from ..model.robot import tomllib
-    from .walk import WalkConfig, run_walk
-
-    overrides = {}
-    if args.config:
-        try:
-            with open(args.config, "rb") as fh:
-                overrides = tomllib.load(fh).get("controller", {})
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise InvalidConfig(
-                f"Cannot read controller config {args.config}: {exc}")
+    # everything the user wrote is parsed and checked here, before the
+    # robot, QP and plant are built (WalkConfig checks itself)
+    overrides = load_config_file(args.config) if args.config else {}
     defaults = {"straight": 10, "turn": 10, "paper": 10, "in-place": 0}
     config = WalkConfig(
         robot=args.robot, gait=args.gait,
@@ -37,12 +103,12 @@ def _walk(args: argparse.Namespace) -> int:
         step_length=args.step_length,
         turn_angle=math.radians(args.turn_angle), duration=args.duration,
         dt=args.dt, control_dt=args.control_dt or args.dt, mu=args.mu,
-        controller=overrides)
+        controller=overrides, config_file=args.config or "")
     viewer = None
     on_tick = None
     if args.viewer:
-        from ..views.visualization import LiveViewer
-        viewer = LiveViewer.for_walk(config, speed=args.speed)
+        from .live import viewer_for_walk
+        viewer = viewer_for_walk(config, speed=args.speed)
         on_tick = viewer.on_tick
         print(f"meshcat viewer: {viewer.url}", flush=True)
     try:
@@ -73,9 +139,14 @@ def _walk(args: argparse.Namespace) -> int:
 
 
 def _replay(args: argparse.Namespace) -> int:
-    from ..views.visualization import replay_live
+    from ..views.live import replay_live
 
-    replay_live(args.run_dir, speed=args.speed)
+    def say(message: str) -> None:
+        print(message, flush=True)
+
+    replay_live(args.run_dir, speed=args.speed, hold=args.hold,
+                wait_for_browser=not args.no_wait,
+                open_browser=args.open, log=say)
     return 0
 
 
@@ -106,7 +177,7 @@ def _bench(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """Argument parser of the ``wbc`` command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="wbc",
         description="Whole-body walking controller: indirect ZMP control "
         "and a task-space inverse-dynamics QP, simulated in Pinocchio's "
@@ -131,28 +202,30 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--robot", default="talos_reduced",
                    help="robot description name (default: talos_reduced)")
     w.add_argument("--gait", default="straight",
-                   choices=["straight", "turn", "in-place", "paper"],
+                   choices=GAITS,
                    help="which walk (default: straight)")
-    w.add_argument("--steps", type=int, default=None,
+    w.add_argument("--steps", type=_walk_type("steps"), default=None,
                    help="number of steps (default 10)")
-    w.add_argument("--step-length", type=float, default=0.25,
+    w.add_argument("--step-length", type=_walk_type("step_length"),
+                   default=0.25,
                    help="distance between consecutive footholds in m "
                    "(straight, paper; default 0.25)")
-    w.add_argument("--turn-angle", type=float, default=90.0,
+    w.add_argument("--turn-angle", type=_finite, default=90.0,
                    help="total turn in degrees (turn; default 90)")
-    w.add_argument("--duration", type=float, default=20.0,
+    w.add_argument("--duration", type=_walk_type("duration"), default=20.0,
                    help="stepping time in s (in-place; default 20)")
-    w.add_argument("--mu", type=float, default=0.8,
+    w.add_argument("--mu", type=_walk_type("mu"), default=0.8,
                    help="ground friction coefficient (default 0.8)")
-    w.add_argument("--dt", type=float, default=1e-3,
+    w.add_argument("--dt", type=_walk_type("dt"), default=1e-3,
                    help="plant time step in s (default 0.001)")
-    w.add_argument("--control-dt", type=float, default=None,
+    w.add_argument("--control-dt", type=_walk_type("control_dt"),
+                   default=None,
                    help="control period in s, a multiple of --dt")
     w.add_argument("--config", default=None,
                    help="TOML file with a [controller] table of overrides")
     w.add_argument("--viewer", action="store_true",
                    help="stream the simulation to a meshcat browser view")
-    w.add_argument("--speed", type=float, default=1.0,
+    w.add_argument("--speed", type=_positive, default=1.0,
                    help="live-view speed factor (default 1.0 = real time)")
     w.add_argument("--no-plots", action="store_true",
                    help="skip the PNG plots")
@@ -182,7 +255,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--out (see benchmarks/bench.py).")
     b.add_argument("--out", default="out/bench", help="output folder "
                    "(default: out/bench)")
-    b.add_argument("--steps", type=int, default=10,
+    b.add_argument("--steps", type=_walk_type("steps"), default=10,
                    help="steps of walk (a) (default 10)")
     b.add_argument("--scaling-steps", type=int, default=2,
                    help="steps of each scaling walk (default 2)")
@@ -198,19 +271,37 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the cProfile of a short walk")
     b.set_defaults(func=_bench)
 
-    r = sub.add_parser("replay", help="show a recorded run in the live "
-                       "meshcat viewer")
+    r = sub.add_parser(
+        "replay", help="show a recorded run in the live meshcat viewer",
+        description="Serve a live meshcat page on 127.0.0.1 (URL printed), "
+        "wait for a browser to open it, play the run to its last frame, "
+        "then exit (with --hold: serve the page until Ctrl-C).")
     r.add_argument("run_dir", help="folder written by wbc walk")
-    r.add_argument("--speed", type=float, default=1.0)
+    r.add_argument("--speed", type=float, default=1.0,
+                   help="playback rate relative to real time (default 1; "
+                   "0: as fast as possible)")
+    r.add_argument("--hold", action="store_true",
+                   help="after the last frame, keep serving the page "
+                   "until Ctrl-C")
+    r.add_argument("--no-wait", action="store_true",
+                   help="play at once, without waiting for a browser")
+    r.add_argument("--open", action="store_true",
+                   help="open the page in the default web browser")
     r.set_defaults(func=_replay)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``wbc`` console script."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """Entry point of the ``wbc`` console script.
+
+    Returns:
+        0 on success, 1 if the robot fell, 2 on a wbc error (bad
+        arguments, configuration, robot description: one ``wbc: error:``
+        line on stderr, nothing simulated), 130 on Ctrl-C.
+    """
+    _single_threaded_openmp()
     try:
+        args = build_parser().parse_args(argv)
         return int(args.func(args))
     except WbcError as exc:
         print(f"wbc: error: {exc}", file=sys.stderr)

@@ -1,19 +1,69 @@
-"""Configuration of a walk: what to walk and how to simulate it."""
+"""Configuration of a walk: what to walk and how to simulate it.
+
+:class:`WalkConfig` checks itself when built (types, ranges, gait, control
+period, controller overrides, and the gain condition (19) on the robot's
+nominal CoM height), so the Python API and ``wbc walk`` fail the same way
+before any model is built. :func:`load_config_file` reads the ``--config``
+file of ``wbc walk``.
+"""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
+from ..control.settings import GAIN_KEYS, ControllerConfig
+from ..exceptions import InvalidConfig
+from ..model.robot import find_description
 from ..planning.footstep_plan import FootstepPlan
+from ..schema import check_fields, load_toml, parse, setting
 
 GAITS = ("straight", "turn", "in-place", "paper")
+MIN_STEPS = {"straight": 1, "turn": 2, "paper": 1, "in-place": 0}
+
+
+@dataclass(frozen=True)
+class ConfigFile:
+    """Schema of the ``wbc walk --config`` file.
+
+    Only a ``[controller]`` table (with ``[controller.qp]``), keys of
+    :class:`ControllerConfig`.
+    """
+
+    controller: dict[str, Any] = setting(default_factory=dict)
+
+
+def load_config_file(path: str | Path) -> dict[str, Any]:
+    """Read the ``[controller]`` overrides of a ``--config`` file.
+
+    Args:
+        path: The TOML file.
+
+    Returns:
+        The ``[controller]`` table, checked against
+        :class:`ControllerConfig` (keys, types, ranges).
+
+    Raises:
+        InvalidConfig: Missing file, invalid TOML, a table other than
+            ``[controller]``, an unknown key or a wrong value (the message
+            names the file, table and key).
+    """
+    source = str(path)
+    table = parse(ConfigFile, load_toml(path), source=source).controller
+    ControllerConfig().updated(table, source=source)
+    return table
 
 
 @dataclass
 class WalkConfig:
     """What to walk and how to simulate it.
+
+    Checked when built (and by :func:`dataclasses.replace`): a wrong
+    value raises :class:`~wbc.exceptions.InvalidConfig`, gains outside
+    (19) :class:`~wbc.exceptions.InvalidGains`, an unknown robot
+    :class:`~wbc.exceptions.UnknownRobot`.
 
     Attributes:
         robot: Robot description name.
@@ -29,19 +79,74 @@ class WalkConfig:
             (plant substeps).
         mu: Ground friction coefficient of the plant.
         settle_time: Time simulated at rest after the plan ends, in [s].
-        controller: Controller setting overrides (see
-            :class:`~wbc.walking_controller.ControllerConfig`).
+        controller: Controller setting overrides, a ``[controller]``
+            table (see :class:`~wbc.control.settings.ControllerConfig`).
+        config_file: File the overrides were read from, named in error
+            messages (empty: given from Python).
     """
 
     robot: str = "talos_reduced"
-    gait: str = "straight"
-    steps: int = 10
-    step_length: float = 0.25
+    gait: str = setting("straight", choices=GAITS)
+    steps: int = setting(10, ge=0)
+    step_length: float = setting(0.25, ge=0.0)
     turn_angle: float = math.pi / 2
-    duration: float = 20.0
+    duration: float = setting(20.0, gt=0.0)
     plan: FootstepPlan | None = None
-    dt: float = 1e-3
-    control_dt: float = 1e-3
-    mu: float = 0.8
-    settle_time: float = 1.0
-    controller: dict[str, Any] = field(default_factory=dict)
+    dt: float = setting(1e-3, gt=0.0)
+    control_dt: float = setting(1e-3, gt=0.0)
+    mu: float = setting(0.8, gt=0.0)
+    settle_time: float = setting(1.0, ge=0.0)
+    controller: dict[str, Any] = setting(default_factory=dict)
+    config_file: str = ""
+
+    def __post_init__(self) -> None:
+        """Check every field, the robot's tables and the gains (19).
+
+        Raises:
+            InvalidConfig: Wrong type or value (InvalidGains: gains outside
+                (19), InvalidRobotDescription: a bad robot file).
+            UnknownRobot: No description of that name.
+        """
+        check_fields(self)
+        minimum = MIN_STEPS[self.gait]
+        if self.plan is None and self.steps < minimum:
+            raise InvalidConfig(
+                f"WalkConfig steps: expected an integer >= {minimum} for "
+                f"the {self.gait} gait, got {self.steps!r} (int)",
+                key="steps")
+        sub = round(self.control_dt / self.dt)
+        if sub < 1 or abs(sub * self.dt - self.control_dt) > 1e-9:
+            raise InvalidConfig(
+                f"WalkConfig control_dt: expected a multiple of dt = "
+                f"{self.dt:g} s, got {self.control_dt:g} s",
+                key="control_dt")
+        self.controller_config()
+
+    @property
+    def _source(self) -> str:
+        return self.config_file or "WalkConfig.controller"
+
+    def controller_config(self) -> ControllerConfig:
+        """The controller settings of this walk, gains checked.
+
+        The robot description's settings updated by :attr:`controller`
+        (see :meth:`ControllerConfig.for_description`), then checked
+        against (19) with the robot's nominal CoM height
+        (``[walking] com_height``); no model is built.
+
+        Raises:
+            InvalidConfig: Unknown key or wrong value.
+            InvalidGains: Gains outside (19), unless
+                ``check_gain_condition = false``.
+        """
+        desc = find_description(self.robot)
+        cfg = ControllerConfig.for_description(desc, self.controller,
+                                               source=self._source)
+        if any(k in self.controller for k in GAIN_KEYS):
+            source = self._source
+        elif any(k in desc.controller for k in GAIN_KEYS):
+            source = str(desc.path)
+        else:
+            source = "defaults"
+        cfg.check_gains(desc.walking_limits.com_height, source=source)
+        return cfg

@@ -9,6 +9,7 @@ with a free-flyer root.
 from __future__ import annotations
 
 import importlib.metadata
+import importlib.resources
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,11 +23,7 @@ from ..exceptions import (
     RobotDataMissing,
     UnknownRobot,
 )
-
-try:  # Python >= 3.11
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib  # type: ignore[no-redef]
+from ..schema import load_toml, parse, setting
 
 SIDES = ("left", "right")
 
@@ -35,12 +32,22 @@ def robots_dirs() -> list[Path]:
     """Folders searched for ``<name>.toml`` descriptions, in order.
 
     ``$WBC_ROBOTS_PATH`` (``os.pathsep``-separated) first, then the
-    repository's ``robots/`` folder.
+    descriptions shipped with the package: the repository's ``robots/``
+    folder, installed as the ``wbc.robots`` package (mapped onto
+    ``robots/`` by an editable install, copied into a wheel).
     """
     dirs = [Path(p) for p in os.environ.get("WBC_ROBOTS_PATH", "").split(
         os.pathsep) if p]
-    dirs.append(Path(__file__).resolve().parents[2] / "robots")
+    dirs.append(shipped_robots_dir())
     return dirs
+
+
+def shipped_robots_dir() -> Path:
+    """Folder of the robot descriptions shipped with wbc."""
+    try:
+        return Path(str(importlib.resources.files("wbc.robots")))
+    except ModuleNotFoundError:  # a source tree not installed
+        return Path(__file__).resolve().parents[2] / "robots"
 
 
 def known_robots() -> list[str]:
@@ -53,8 +60,36 @@ def known_robots() -> list[str]:
 
 
 @dataclass(frozen=True)
+class SourceTable:
+    """``[source]``: where the URDF and SRDF are installed.
+
+    Attributes:
+        package: Pip distribution shipping the URDF and SRDF.
+        share: Folder inside the distribution that ``package://`` refers
+            to.
+        urdf: URDF path relative to ``share``.
+        srdf: SRDF path relative to ``share``.
+        reference_posture: SRDF reference configuration name.
+    """
+
+    package: str
+    share: str
+    urdf: str
+    srdf: str
+    reference_posture: str
+
+
+@dataclass(frozen=True)
+class FramesTable:
+    """``[frames]``: floating-base and torso frame names."""
+
+    base: str
+    torso: str
+
+
+@dataclass(frozen=True)
 class SoleDescription:
-    """One foot's sole.
+    """One foot's sole (``[soles.left]``, ``[soles.right]``).
 
     Attributes:
         frame: Name of the sole frame (origin on the contact surface, z
@@ -64,6 +99,83 @@ class SoleDescription:
 
     frame: str
     collision_geometry: str = ""
+
+
+@dataclass(frozen=True)
+class SolesTable:
+    """``[soles]``: the sole of each foot."""
+
+    left: SoleDescription
+    right: SoleDescription
+
+
+_MIN_MAX = (lambda r: r[0] < r[1], "[min, max] with min < max")
+
+
+@dataclass(frozen=True)
+class SoleRectangle:
+    """``[sole_rectangle]``: contact rectangle in the sole frame.
+
+    Attributes:
+        x: x range ``[min, max]``, in [m].
+        y: y range ``[min, max]``, in [m].
+    """
+
+    x: tuple[float, float] = setting(check=_MIN_MAX)
+    y: tuple[float, float] = setting(check=_MIN_MAX)
+
+
+@dataclass(frozen=True)
+class WalkingLimits:
+    """``[walking]``: walking limits of the robot.
+
+    Attributes:
+        max_step_length: Reach limit of a footstep plan, in [m].
+        min_foot_separation: Lateral distance between sole centres, in
+            [m].
+        step_height: Swing-foot clearance, in [m] (None: the
+            controller's default).
+        com_height: Nominal CoM height of the reference posture, in [m],
+            used to check the gain condition (19) before any model is
+            built (None: checked by the controller only).
+    """
+
+    max_step_length: float = setting(0.4, gt=0.0)
+    min_foot_separation: float = setting(0.0, ge=0.0)
+    step_height: float | None = setting(None, gt=0.0)
+    com_height: float | None = setting(None, gt=0.0)
+
+
+@dataclass(frozen=True)
+class ActuatorsTable:
+    """``[actuators]``.
+
+    Attributes:
+        armature: Reflected rotor inertia added to every joint, in
+            [kg m^2].
+    """
+
+    armature: float = setting(0.0, ge=0.0)
+
+
+@dataclass(frozen=True)
+class DescriptionFile:
+    """Schema of a whole ``robots/<name>.toml`` file.
+
+    ``[controller]`` is kept as a table here and parsed by
+    :meth:`wbc.control.settings.ControllerConfig.for_description` (the
+    model layer does not know the controller).
+    """
+
+    source: SourceTable
+    frames: FramesTable
+    soles: SolesTable
+    sole_rectangle: SoleRectangle
+    name: str = ""
+    description: str = ""
+    walking: WalkingLimits = setting(default_factory=WalkingLimits)
+    actuators: ActuatorsTable = setting(default_factory=ActuatorsTable)
+    controller: dict[str, Any] = setting(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -83,9 +195,13 @@ class RobotDescription:
         soles: Sole description per side, keys ``left`` and ``right``.
         sole_x: Sole rectangle's x range in the sole frame, in [m].
         sole_y: Sole rectangle's y range in the sole frame, in [m].
-        walking: Walking limits (``max_step_length``, ``step_height``...).
-        controller: Optional controller overrides (weights, gains).
+        walking: The ``[walking]`` values set (typed floats), by key.
+        controller: The ``[controller]`` table, parsed by
+            :meth:`~wbc.control.settings.ControllerConfig.for_description`.
         raw: The whole parsed TOML table.
+        walking_limits: ``[walking]``, typed, with defaults.
+        actuators: ``[actuators]``, typed, with defaults.
+        title: The ``description`` string of the file.
     """
 
     name: str
@@ -103,6 +219,9 @@ class RobotDescription:
     walking: dict[str, float] = field(default_factory=dict)
     controller: dict[str, Any] = field(default_factory=dict)
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
+    walking_limits: WalkingLimits = field(default_factory=WalkingLimits)
+    actuators: ActuatorsTable = field(default_factory=ActuatorsTable)
+    title: str = ""
 
     @property
     def sole_corners_in_sole(self) -> np.ndarray:
@@ -120,29 +239,12 @@ class RobotDescription:
         return np.array([sum(self.sole_x) / 2, sum(self.sole_y) / 2, 0.0])
 
 
-def _get(table: dict, key: str, kind: type, where: str) -> Any:
-    if key not in table:
-        raise InvalidRobotDescription(
-            f"{where}: missing key '{key}' (expected a {kind.__name__})")
-    value = table[key]
-    if not isinstance(value, kind):
-        raise InvalidRobotDescription(
-            f"{where}: key '{key}' should be a {kind.__name__}, got "
-            f"{type(value).__name__}")
-    return value
-
-
-def _range(table: dict, key: str, where: str) -> tuple[float, float]:
-    value = _get(table, key, list, where)
-    if len(value) != 2 or not value[0] < value[1]:
-        raise InvalidRobotDescription(
-            f"{where}: '{key}' should be [min, max] with min < max, got "
-            f"{value}")
-    return float(value[0]), float(value[1])
-
-
 def parse_description(path: Path) -> RobotDescription:
     """Parse one robot description file.
+
+    Every table and key is checked by :func:`wbc.schema.parse` against
+    :class:`DescriptionFile`: unknown tables and keys, missing keys, wrong
+    types and values out of range are rejected.
 
     Args:
         path: Path of a ``<name>.toml`` file.
@@ -151,40 +253,33 @@ def parse_description(path: Path) -> RobotDescription:
         The parsed description.
 
     Raises:
-        InvalidRobotDescription: Missing keys or malformed values.
+        InvalidRobotDescription: Unreadable file, invalid TOML, unknown,
+            missing or malformed keys (the message names the file).
     """
-    where = str(path)
-    try:
-        raw = tomllib.loads(path.read_text())
-    except tomllib.TOMLDecodeError as exc:
-        raise InvalidRobotDescription(f"{where}: not valid TOML: {exc}")
-    src = _get(raw, "source", dict, where)
-    frames = _get(raw, "frames", dict, where)
-    soles_t = _get(raw, "soles", dict, where)
-    soles = {}
-    for side in SIDES:
-        t = _get(soles_t, side, dict, f"{where} [soles]")
-        soles[side] = SoleDescription(
-            frame=_get(t, "frame", str, f"{where} [soles.{side}]"),
-            collision_geometry=t.get("collision_geometry", ""))
-    rect = _get(raw, "sole_rectangle", dict, where)
+    path = Path(path)
+    raw = load_toml(path, error=InvalidRobotDescription)
+    f = parse(DescriptionFile, raw, source=str(path),
+              error=InvalidRobotDescription)
+    given = raw.get("walking", {})
     return RobotDescription(
         name=path.stem,
         path=path,
-        package=_get(src, "package", str, f"{where} [source]"),
-        share=_get(src, "share", str, f"{where} [source]"),
-        urdf=_get(src, "urdf", str, f"{where} [source]"),
-        srdf=_get(src, "srdf", str, f"{where} [source]"),
-        reference_posture=_get(
-            src, "reference_posture", str, f"{where} [source]"),
-        base_frame=_get(frames, "base", str, f"{where} [frames]"),
-        torso_frame=_get(frames, "torso", str, f"{where} [frames]"),
-        soles=soles,
-        sole_x=_range(rect, "x", f"{where} [sole_rectangle]"),
-        sole_y=_range(rect, "y", f"{where} [sole_rectangle]"),
-        walking={k: float(v) for k, v in raw.get("walking", {}).items()},
-        controller=dict(raw.get("controller", {})),
+        package=f.source.package,
+        share=f.source.share,
+        urdf=f.source.urdf,
+        srdf=f.source.srdf,
+        reference_posture=f.source.reference_posture,
+        base_frame=f.frames.base,
+        torso_frame=f.frames.torso,
+        soles={"left": f.soles.left, "right": f.soles.right},
+        sole_x=f.sole_rectangle.x,
+        sole_y=f.sole_rectangle.y,
+        walking={k: float(getattr(f.walking, k)) for k in given},
+        controller=dict(f.controller),
         raw=raw,
+        walking_limits=f.walking,
+        actuators=f.actuators,
+        title=f.description,
     )
 
 

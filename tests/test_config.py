@@ -1,0 +1,304 @@
+"""Typed configuration: wbc.schema, robot descriptions, controller, walk."""
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass
+
+import pytest
+
+from wbc.app.config import WalkConfig, load_config_file
+from wbc.control.settings import ControllerConfig, QpConfig
+from wbc.exceptions import (
+    InvalidConfig,
+    InvalidGains,
+    InvalidRobotDescription,
+)
+from wbc.model.robot import (
+    find_description,
+    known_robots,
+    parse_description,
+    robots_dirs,
+)
+from wbc.schema import check_fields, field_from_text, parse, setting
+
+
+@dataclass(frozen=True)
+class Inner:
+    """A nested table."""
+
+    n: int = setting(3, ge=1)
+    w: float = setting(1.0, ge=0.0)
+
+
+@dataclass(frozen=True)
+class Outer:
+    """A table with one field of each kind."""
+
+    gain: float = setting(10.0, gt=0.0)
+    on: bool = True
+    mode: str = setting("fast", choices=("fast", "slow"))
+    span: tuple[float, float] = setting(
+        (0.0, 1.0), check=(lambda r: r[0] < r[1], "[min, max] with min < max"))
+    names: list[str] = setting(default_factory=list)
+    inner: Inner = setting(default_factory=Inner)
+
+    def __post_init__(self):
+        check_fields(self, table="outer")
+
+
+@dataclass(frozen=True)
+class Required:
+    """A table with a required key."""
+
+    frame: str
+    size: float = 1.0
+
+
+def _raises(table, message, cls=Outer):
+    with pytest.raises(InvalidConfig, match="^" + re.escape(message) + "$"):
+        parse(cls, table, source="my.toml", table="outer")
+
+
+# --- the mechanism ---------------------------------------------------------
+def test_defaults_and_typed_values():
+    assert parse(Outer, {}) == Outer()
+    out = parse(Outer, {"gain": 3, "span": [-1, 2], "inner": {"w": 2}})
+    assert out.gain == 3.0 and type(out.gain) is float
+    assert out.span == (-1.0, 2.0) and type(out.span) is tuple
+    assert out.inner == Inner(n=3, w=2.0)
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"gain": "x"}, "my.toml [outer] gain: expected a finite number > 0, "
+     "got 'x' (str)"),
+    ({"gain": True}, "my.toml [outer] gain: expected a finite number > 0, "
+     "got True (bool)"),
+    ({"gain": -1.0}, "my.toml [outer] gain: expected a finite number > 0, "
+     "got -1.0 (float)"),
+    ({"gain": math.inf}, "my.toml [outer] gain: expected a finite number > "
+     "0, got inf (float)"),
+    ({"on": 1}, "my.toml [outer] on: expected true or false, got 1 (int)"),
+    ({"mode": "warp"}, "my.toml [outer] mode: expected one of 'fast', "
+     "'slow', got 'warp' (str)"),
+    ({"span": [1.0]}, "my.toml [outer] span: expected a list of 2 finite "
+     "numbers, got [1.0] (list)"),
+    ({"span": [2, 1]}, "my.toml [outer] span: expected [min, max] with min "
+     "< max, got [2, 1] (list)"),
+    ({"names": "a"}, "my.toml [outer] names: expected a list of strings, "
+     "got 'a' (str)"),
+    ({"inner": 3}, "my.toml [outer] inner: expected a table "
+     "[outer.inner], got 3 (int)"),
+])
+def test_type_and_range_rules(table, message):
+    _raises(table, message)
+
+
+@pytest.mark.parametrize("value", [2.0, True, "2"])
+def test_int_rejects_floats_bools_and_strings(value):
+    _raises({"inner": {"n": value}},
+            f"my.toml [outer.inner] n: expected an integer >= 1, got "
+            f"{value!r} ({type(value).__name__})")
+
+
+def test_unknown_key_lists_the_allowed_ones():
+    _raises({"gian": 1.0},
+            "my.toml [outer] gian: unknown key (did you mean 'gain'?); "
+            "allowed: gain, mode, names, on, span, [outer.inner]")
+    _raises({"inner": {"x": 1}},
+            "my.toml [outer.inner] x: unknown key; allowed: n, w")
+
+
+def test_unknown_table_lists_the_allowed_ones():
+    _raises({"iner": {"n": 2}},
+            "my.toml [outer.iner]: unknown table (did you mean "
+            "[outer.inner]?); allowed: gain, mode, names, on, span, "
+            "[outer.inner]")
+
+
+def test_missing_key():
+    _raises({}, "my.toml [outer]: missing key 'frame' (expected a string)",
+            cls=Required)
+
+
+def test_base_is_updated_key_by_key():
+    base = Outer(gain=2.0, inner=Inner(n=5, w=3.0))
+    out = parse(Outer, {"inner": {"w": 4}}, base=base)
+    assert out == Outer(gain=2.0, inner=Inner(n=5, w=4.0))
+
+
+def test_python_construction_is_checked_too():
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "Outer [outer] gain: expected a finite number > 0, got 'x' "
+            "(str)")):
+        Outer(gain="x")
+    assert Outer(span=[0, 2]).span == (0.0, 2.0)
+
+
+def test_field_from_text():
+    assert field_from_text(Inner, "n", "4") == 4
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "expected an integer >= 1, got '4.5'")):
+        field_from_text(Inner, "n", "4.5")
+
+
+# --- robot descriptions ----------------------------------------------------
+@pytest.mark.parametrize("path", sorted(
+    p for d in robots_dirs() if d.is_dir() for p in d.glob("*.toml")))
+def test_every_robot_description_parses(path):
+    desc = parse_description(path)
+    assert desc.name == path.stem
+    assert desc.walking_limits.com_height is not None
+    ControllerConfig.for_description(desc).check_gains(
+        desc.walking_limits.com_height)
+
+
+def _bad_copy(tmp_path, old, new):
+    text = find_description("talos_reduced").path.read_text()
+    assert old in text
+    path = tmp_path / "bad.toml"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("[actuators]", "[actuator]",
+     "[actuator]: unknown table (did you mean [actuators]?); allowed: "
+     "description, name, [actuators], [controller], [frames], "
+     "[sole_rectangle], [soles], [source], [walking]"),
+    ("max_step_length", "max_step_lenght",
+     "[walking] max_step_lenght: unknown key (did you mean "
+     "'max_step_length'?); allowed: com_height, max_step_length, "
+     "min_foot_separation, step_height"),
+    ("step_height = 0.05", 'step_height = "x"',
+     "[walking] step_height: expected a finite number > 0, got 'x' (str)"),
+    ('torso = "torso_2_link"', "torso = 2",
+     "[frames] torso: expected a string, got 2 (int)"),
+    ("armature = 0.1", "armature = -0.1",
+     "[actuators] armature: expected a finite number >= 0, got -0.1 "
+     "(float)"),
+])
+def test_bad_robot_description_names_the_file(tmp_path, old, new, message):
+    path = _bad_copy(tmp_path, old, new)
+    with pytest.raises(InvalidRobotDescription,
+                       match="^" + re.escape(f"{path} {message}") + "$"):
+        parse_description(path)
+
+
+def test_bad_robot_controller_table_names_the_file(tmp_path):
+    path = _bad_copy(tmp_path, "[actuators]",
+                     "[controller]\nzeta = \"x\"\n\n[actuators]")
+    desc = parse_description(path)
+    with pytest.raises(InvalidRobotDescription, match=re.escape(
+            f"{path} [controller] zeta: expected a finite number > 0, got "
+            f"'x' (str)")):
+        ControllerConfig.for_description(desc)
+
+
+def test_invalid_toml_names_the_file(tmp_path):
+    path = _bad_copy(tmp_path, "[frames]", "[frames")
+    with pytest.raises(InvalidRobotDescription,
+                       match=re.escape(f"{path}: not valid TOML")):
+        parse_description(path)
+
+
+# --- controller settings ---------------------------------------------------
+def test_controller_config_from_robot_tables():
+    desc = find_description("talos_reduced")
+    cfg = ControllerConfig.for_description(desc, {"qp": {"mu": 0.5}})
+    assert cfg.armature == 0.1          # [actuators]
+    assert cfg.step_height == 0.05      # [walking]
+    assert cfg.qp == dataclasses.replace(QpConfig(), mu=0.5)
+
+
+@pytest.mark.parametrize("table, message", [
+    ({"gamma": "x"}, "[controller] gamma: expected a finite number > 0, "
+     "got 'x' (str)"),
+    ({"gamma": True}, "[controller] gamma: expected a finite number > 0, "
+     "got True (bool)"),
+    ({"max_qp_failures": "twenty"}, "[controller] max_qp_failures: "
+     "expected an integer >= 0, got 'twenty' (str)"),
+    ({"step_height": "x"}, "[controller] step_height: expected a finite "
+     "number > 0, got 'x' (str)"),
+    ({"qp_backend": "osqp"}, "[controller] qp_backend: expected one of "
+     "'proxqp', 'daqp', got 'osqp' (str)"),
+    ({"qp": {"max_iter": 2.5}}, "[controller.qp] max_iter: expected an "
+     "integer >= 1, got 2.5 (float)"),
+])
+def test_controller_table_errors(table, message):
+    desc = find_description("talos_reduced")
+    with pytest.raises(InvalidConfig,
+                       match="^" + re.escape(f"my.toml {message}") + "$"):
+        ControllerConfig.for_description(desc, table, source="my.toml")
+
+
+def test_controller_config_checks_python_values():
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "ControllerConfig [controller] max_qp_failures: expected an "
+            "integer >= 0, got 2.0 (float)")):
+        ControllerConfig(max_qp_failures=2.0)
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "QpConfig [controller.qp] w_com: expected a finite number >= "
+            "0, got -1.0 (float)")):
+        QpConfig(w_com=-1.0)
+
+
+def test_gain_condition_at_parse_time():
+    cfg = ControllerConfig(gamma=3.0)
+    gmin = cfg.gamma_min(0.877)
+    with pytest.raises(InvalidGains, match=re.escape(
+            f"my.toml [controller] gamma: gains outside (19): expected "
+            f"gamma > gamma_min = {gmin:.4f} 1/s (omega2 = g / com_height "
+            f"= 11.186 1/s^2, com_height = 0.877 m), got gamma = 3.0, zeta "
+            f"= 0.707, alpha = 1.0; set check_gain_condition = false in "
+            f"[controller] to opt out ((19) is only sufficient)")):
+        cfg.check_gains(0.877, source="my.toml")
+    with pytest.raises(InvalidGains, match=r"zeta: gains outside \(19\)"):
+        ControllerConfig(zeta=1.5).check_gains(None)
+    ControllerConfig(gamma=3.0, check_gain_condition=False).check_gains(0.877)
+
+
+# --- the walk configuration ------------------------------------------------
+def test_walk_config_checks_itself():
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "WalkConfig gait: expected one of 'straight', 'turn', "
+            "'in-place', 'paper', got 'fly' (str)")):
+        WalkConfig(gait="fly")
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "WalkConfig steps: expected an integer >= 0, got 2.0 (float)")):
+        WalkConfig(steps=2.0)
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "WalkConfig control_dt: expected a multiple of dt = 0.001 s, "
+            "got 0.0015 s")):
+        WalkConfig(control_dt=0.0015)
+    with pytest.raises(InvalidConfig, match=re.escape(
+            "WalkConfig.controller [controller] gamm: unknown key (did you "
+            "mean 'gamma'?)")):
+        WalkConfig(controller={"gamm": 3.0})
+    with pytest.raises(InvalidGains, match=re.escape(
+            "WalkConfig.controller [controller] gamma: gains outside (19)")):
+        WalkConfig(controller={"gamma": 3.0})
+    ok = WalkConfig(controller={"gamma": 3.0, "check_gain_condition": False},
+                    control_dt=0.002)
+    assert ok.controller_config().gamma == 3.0
+    with pytest.raises(InvalidConfig, match="mu: expected a finite number"):
+        dataclasses.replace(ok, mu=0.0)
+
+
+def test_walk_config_known_robots():
+    for name in known_robots():
+        assert WalkConfig(robot=name).controller_config().gamma == 10.0
+
+
+def test_config_file(tmp_path):
+    path = tmp_path / "my.toml"
+    path.write_text("[controller]\ngamma = 12\n[controller.qp]\nmu = 0.5\n")
+    assert load_config_file(path) == {"gamma": 12, "qp": {"mu": 0.5}}
+    path.write_text("[controler]\ngamma = 12\n")
+    with pytest.raises(InvalidConfig, match="^" + re.escape(
+            f"{path} [controler]: unknown table (did you mean "
+            f"[controller]?); allowed: [controller]") + "$"):
+        load_config_file(path)
+    with pytest.raises(InvalidConfig, match=re.escape(
+            f"{tmp_path / 'none.toml'}: no such file")):
+        load_config_file(tmp_path / "none.toml")

@@ -1,0 +1,231 @@
+"""Settings of the controller: QP weights and gains, walking controller.
+
+Frozen dataclasses declared with :func:`wbc.schema.setting`: the
+``[controller]`` and ``[controller.qp]`` tables of a robot description or
+of ``wbc walk --config`` are parsed into them by :func:`wbc.schema.parse`
+(types and ranges checked, unknown keys rejected), and so are values
+given from Python (checked in ``__post_init__``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Mapping
+
+from ..exceptions import InvalidGains, InvalidRobotDescription
+from ..geometry import GRAVITY
+from ..model.robot import RobotDescription, RobotModel
+from ..schema import check_fields, parse, setting
+from .zmp_controller import gamma_min as _gamma_min
+from .zmp_controller import zeta_range
+
+QP_BACKENDS = ("proxqp", "daqp")
+GAIN_KEYS = ("gamma", "zeta", "alpha", "check_gain_condition")
+
+
+
+@dataclass(frozen=True)
+class QpConfig:
+    """Weights and gains of the task-space QP (``[controller.qp]``).
+
+    Gains are PD gains on task errors (``kp`` in [1/s^2], ``kd`` in
+    [1/s]); weights are dimensionless relative weights; all finite and
+    >= 0. ``mu`` is the friction coefficient used by the controller,
+    horizons are in [s], ``eps_abs`` is ProxQP's absolute tolerance and
+    ``max_iter`` its iteration limit.
+    """
+
+    w_com: float = setting(1e4, ge=0.0)
+    w_swing: float = setting(1e4, ge=0.0)
+    w_torso: float = setting(50.0, ge=0.0)
+    w_base: float = setting(50.0, ge=0.0)
+    w_posture: float = setting(0.1, ge=0.0)
+    w_angular_momentum: float = setting(0.1, ge=0.0)
+    w_force: float = setting(1e-4, ge=0.0)
+    w_load: float = setting(1e-2, ge=0.0)
+    kp_com: float = setting(100.0, ge=0.0)
+    kd_com: float = setting(20.0, ge=0.0)
+    kp_swing: float = setting(900.0, ge=0.0)
+    kd_swing: float = setting(60.0, ge=0.0)
+    kp_torso: float = setting(100.0, ge=0.0)
+    kd_torso: float = setting(20.0, ge=0.0)
+    kp_posture: float = setting(25.0, ge=0.0)
+    kd_posture: float = setting(10.0, ge=0.0)
+    kd_angular_momentum: float = setting(10.0, ge=0.0)
+    kp_contact: float = setting(0.0, ge=0.0)
+    kd_contact: float = setting(20.0, ge=0.0)
+    mu: float = setting(0.6, gt=0.0)
+    position_limit_horizon: float = setting(0.1, ge=0.0)
+    velocity_limit_horizon: float = setting(0.02, ge=0.0)
+    eps_abs: float = setting(1e-6, gt=0.0)
+    max_iter: int = setting(200, ge=1)
+
+    def __post_init__(self) -> None:
+        """Check types and ranges (see :func:`wbc.schema.check_fields`)."""
+        check_fields(self, table="controller.qp")
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], *,
+                     source: str = "") -> "QpConfig":
+        """Parse a ``[controller.qp]`` table over the defaults.
+
+        Args:
+            values: The table.
+            source: File named in error messages.
+
+        Raises:
+            InvalidConfig: Unknown key, wrong type or value out of range.
+        """
+        return parse(cls, values, source=source, table="controller.qp")
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Settings of the walking controller (``[controller]``).
+
+    Attributes:
+        gamma: Indirect ZMP controller gain gamma of (18), in [1/s].
+        zeta: Damping ratio zeta of (18).
+        alpha: Parameter alpha of the gain condition (19).
+        check_gain_condition: Reject gains outside (19) (only sufficient:
+            set False to opt out explicitly).
+        clamp_zmp_to_support: Keep the commanded ZMP inside the support
+            polygon (see :class:`~wbc.zmp_controller.IndirectZmpController`).
+        step_height: Swing-foot clearance, in [m].
+        touchdown_force: Normal force on the swing foot that confirms a
+            touchdown, as a fraction of the robot's weight.
+        early_touchdown_phase: Fraction of the swing after which an
+            early contact is accepted.
+        max_touchdown_delay: Longest wait for a late touchdown, in [s].
+        descent_speed: Speed at which a late swing foot keeps going down,
+            in [m/s].
+        armature: Joint armature of the controller's model, in [kg m^2]
+            (must match the plant's).
+        max_qp_failures: Consecutive QP failures tolerated (the last
+            torques are held) before giving up.
+        qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
+            :class:`~wbc.task_space_qp.TaskSpaceQp`.
+        qp: Weights and gains of the task-space QP.
+    """
+
+    gamma: float = setting(10.0, gt=0.0)
+    zeta: float = setting(0.707, gt=0.0)
+    alpha: float = setting(1.0, gt=0.0)
+    check_gain_condition: bool = True
+    clamp_zmp_to_support: bool = True
+    step_height: float = setting(0.05, gt=0.0)
+    touchdown_force: float = setting(0.05, gt=0.0, le=1.0)
+    early_touchdown_phase: float = setting(0.8, ge=0.0, le=1.0)
+    max_touchdown_delay: float = setting(0.15, ge=0.0)
+    descent_speed: float = setting(0.1, ge=0.0)
+    armature: float = setting(0.0, ge=0.0)
+    max_qp_failures: int = setting(20, ge=0)
+    qp_backend: str = setting("proxqp", choices=QP_BACKENDS)
+    qp: QpConfig = setting(default_factory=QpConfig)
+
+    def __post_init__(self) -> None:
+        """Check types and ranges (see :func:`wbc.schema.check_fields`)."""
+        check_fields(self, table="controller")
+
+    @classmethod
+    def for_description(cls, desc: RobotDescription,
+                        overrides: Mapping[str, Any] | None = None, *,
+                        source: str = "") -> "ControllerConfig":
+        """Defaults, updated by the robot's tables, then by overrides.
+
+        Needs only the parsed description (no model is built). The
+        robot's ``[walking] step_height`` and ``[actuators] armature`` are
+        used unless its ``[controller]`` table sets them; the
+        ``[controller]`` table and ``overrides`` use the same keys, with a
+        ``qp`` sub-table for QP weights.
+
+        Args:
+            desc: The robot description.
+            overrides: A ``[controller]`` table of overrides.
+            source: Where ``overrides`` come from, for error messages.
+
+        Raises:
+            InvalidConfig: Unknown key, wrong type or value out of range
+                (InvalidRobotDescription for the robot's own table).
+        """
+        cfg = cls()
+        if desc.walking_limits.step_height is not None:
+            cfg = replace(cfg, step_height=desc.walking_limits.step_height)
+        cfg = replace(cfg, armature=desc.actuators.armature)
+        cfg = parse(cls, desc.controller, source=str(desc.path),
+                    table="controller", base=cfg,
+                    error=InvalidRobotDescription)
+        return cfg.updated(overrides or {}, source=source)
+
+    @classmethod
+    def for_robot(cls, robot: RobotModel,
+                  overrides: Mapping[str, Any] | None = None, *,
+                  source: str = "") -> "ControllerConfig":
+        """:meth:`for_description` of ``robot.description``."""
+        return cls.for_description(robot.description, overrides,
+                                   source=source)
+
+    def updated(self, table: Mapping[str, Any], *,
+                source: str = "") -> "ControllerConfig":
+        """Copy with the values of a ``[controller]`` table.
+
+        The ``qp`` sub-table is merged key by key.
+
+        Raises:
+            InvalidConfig: Unknown key, wrong type or value out of range.
+        """
+        return parse(type(self), table, source=source, table="controller",
+                     base=self)
+
+    def gamma_min(self, com_height: float) -> float:
+        """gamma_min of (19) for a CoM height in [m], in [1/s]."""
+        return _gamma_min(GRAVITY / com_height, self.zeta, self.alpha)
+
+    def check_gains(self, com_height: float | None, *,
+                    source: str = "") -> None:
+        """Check the gains against the paper's condition (19).
+
+        Nothing is checked when ``check_gain_condition`` is False (the
+        explicit opt-out: (19) is only sufficient). Without a CoM height
+        only the ranges of zeta and alpha are checked.
+
+        Args:
+            com_height: Nominal CoM height of the robot, in [m], or None.
+            source: Where the gains come from, for error messages.
+
+        Raises:
+            InvalidGains: Gains outside (19); the message gives the gains,
+                gamma_min and how to opt out.
+        """
+        if not self.check_gain_condition:
+            return
+        where = f"{source} [controller]" if source else "[controller]"
+        opt_out = ("set check_gain_condition = false in [controller] to "
+                   "opt out ((19) is only sufficient)")
+        gains = (f"gamma = {self.gamma}, zeta = {self.zeta}, "
+                 f"alpha = {self.alpha}")
+        if not 0.0 < self.alpha < math.sqrt(3.0):
+            raise InvalidGains(
+                f"{where} alpha: gains outside (19): expected 0 < alpha < "
+                f"sqrt(3) = {math.sqrt(3.0):.4f}, got {gains}; {opt_out}",
+                file=source, table="controller", key="alpha")
+        lo, hi = zeta_range(self.alpha)
+        if not lo < self.zeta <= hi:
+            raise InvalidGains(
+                f"{where} zeta: gains outside (19): expected {lo:.4f} < "
+                f"zeta <= {hi:g} for alpha = {self.alpha}, got {gains}; "
+                f"{opt_out}", file=source, table="controller", key="zeta")
+        if com_height is None:
+            return
+        gmin = self.gamma_min(com_height)
+        if not self.gamma > gmin:
+            raise InvalidGains(
+                f"{where} gamma: gains outside (19): expected gamma > "
+                f"gamma_min = {gmin:.4f} 1/s (omega2 = g / com_height = "
+                f"{GRAVITY / com_height:.3f} 1/s^2, com_height = "
+                f"{com_height} m), got {gains}; {opt_out}",
+                file=source, table="controller", key="gamma")
+
+
+__all__ = ["ControllerConfig", "GAIN_KEYS", "QP_BACKENDS", "QpConfig"]

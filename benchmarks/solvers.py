@@ -268,8 +268,8 @@ def sample_problems(robot: Any = None) -> list[dict[str, np.ndarray]]:
     """
     import pinocchio as pin
 
-    from wbc.control.task_space_qp import QpTargets, TaskSpaceQp
-    from wbc.control.walking_controller import ControllerConfig
+    from wbc.control.settings import ControllerConfig
+    from wbc.control.task_space_qp import TaskSpaceQp
     from wbc.model.robot import SIDES, load_robot
 
     robot = robot or load_robot("talos_reduced")
@@ -296,13 +296,22 @@ def sample_problems(robot: Any = None) -> list[dict[str, np.ndarray]]:
         swing = None if all(stance) else "right"
         up = anc["right"].copy()
         up.translation[2] += 0.03
-        t = QpTargets(com_acceleration=acc,
-                      stance=dict(zip(SIDES, stance)), stance_anchor=anc,
-                      swing_side=swing,
-                      swing_transform=up if swing else None,
-                      left_load_share=0.5 if all(stance) else None)
         qp.update_state(q, v)
-        qp.solve(t)
+        for side, down in zip(SIDES, stance):
+            if down:
+                qp.add_contact(side, anc[side])
+            else:
+                qp.remove_contact(side)
+        if swing:
+            qp.sole_tasks[swing].set_target(up)
+        # the CoM task at zero error asks exactly acc
+        qp.com_task.set_target(qp.data.com[0].copy(),
+                               qp.data.vcom[0].copy(), acc)
+        if all(stance):
+            qp.load_share_task.set_target(0.5)
+        else:
+            qp.load_share_task.clear_target()
+        qp.solve()
         prob: dict[str, Any] = qp.problem()  # plus a str "name"
         prob["name"] = name
         out.append(prob)

@@ -48,8 +48,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from wbc.control.task_space_qp import QpConfig
-from wbc.control.walking_controller import ControllerConfig
+from wbc.control.settings import ControllerConfig, QpConfig
 from wbc.exceptions import QpInfeasible, WbcError
 from wbc.model.robot import SIDES, RobotModel, package_share_dir
 
@@ -503,7 +502,7 @@ def compare_with_wbc(robot: RobotModel, q: np.ndarray, v: np.ndarray,
         ``tau_max_abs_diff`` in [N.m], ``dv_max_abs_diff``,
         ``fz_sum_tsid`` and ``fz_sum_wbc`` in [N].
     """
-    from wbc.control.task_space_qp import QpTargets, TaskSpaceQp
+    from wbc.control.task_space_qp import TaskSpaceQp
 
     acc = np.zeros(3) if com_acceleration is None else np.asarray(
         com_acceleration, float)
@@ -516,10 +515,15 @@ def compare_with_wbc(robot: RobotModel, q: np.ndarray, v: np.ndarray,
         "right" if mode == "single_left" else "left")
     ours.update_state(q, v)
     com, vcom = ours.data.com[0].copy(), ours.data.vcom[0].copy()
-    sol = ours.solve(QpTargets(
-        com_acceleration=acc, stance=stance, stance_anchor=anchors,
-        swing_side=swing,
-        swing_transform=anchors[swing] if swing else None))
+    for side in SIDES:
+        if stance[side]:
+            ours.add_contact(side, anchors[side])
+        else:
+            ours.remove_contact(side)
+    if swing:
+        ours.sole_tasks[swing].set_target(anchors[swing])
+    ours.com_task.set_target(com, vcom, acc)  # asks exactly acc
+    sol = ours.solve()
     out = tt.tick(q, v, 0.0, mode, TsidTargets(
         com_position=com, com_velocity=vcom, com_acceleration=acc,
         stance_anchor=anchors))

@@ -5,11 +5,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from wbc.control.task_space_qp import (
-    QpConfig,
-    QpTargets,
-    TaskSpaceQp,
-)
+from wbc.control.settings import QpConfig
+from wbc.control.task_space_qp import TaskSpaceQp
 from wbc.exceptions import InvalidConfig, InvalidState
 from wbc.model.robot import SIDES
 
@@ -29,6 +26,26 @@ def _anchors(qp, q):
     pin.framesForwardKinematics(qp.model, qp.data, q)
     return {s: qp.data.oMf[qp.robot.sole_frame_ids[s]].copy()
             for s in SIDES}
+
+
+def _set_targets(qp, com_acceleration, stance, anchors, swing_side=None,
+                 swing_transform=None, left_load_share=None):
+    """The targets of the old ``QpTargets`` on the task and contact
+    objects (state already updated): the CoM task asks exactly
+    ``com_acceleration`` (PD at zero error)."""
+    for side in SIDES:
+        if stance[side]:
+            qp.add_contact(side, anchors[side])
+        else:
+            qp.remove_contact(side)
+    if swing_side is not None and swing_transform is not None:
+        qp.sole_tasks[swing_side].set_target(swing_transform)
+    qp.com_task.set_target(qp.data.com[0].copy(), qp.data.vcom[0].copy(),
+                           com_acceleration)
+    if left_load_share is None:
+        qp.load_share_task.clear_target()
+    else:
+        qp.load_share_task.set_target(left_load_share)
 
 
 def test_sole_jacobian_and_drift_against_finite_differences(talos):
@@ -82,11 +99,12 @@ def test_com_jacobian_and_drift_against_finite_differences(talos, qp):
 def test_standing_solution_satisfies_dynamics_and_contacts(talos, qp):
     q, v = talos.reference_state()
     qp.update_state(q, v)
-    t = QpTargets(com_acceleration=np.zeros(3),
-                  stance={"left": True, "right": True},
-                  stance_anchor=_anchors(qp, q), left_load_share=0.5)
+    anchors = _anchors(qp, q)
     qp.update_state(q, v)
-    sol = qp.solve(t)
+    _set_targets(qp, com_acceleration=np.zeros(3),
+                 stance={"left": True, "right": True},
+                 anchors=anchors, left_load_share=0.5)
+    sol = qp.solve()
     assert sol.status == 0
     m = qp.model
     d = m.createData()
@@ -109,7 +127,7 @@ def test_standing_solution_satisfies_dynamics_and_contacts(talos, qp):
     for k, side in enumerate(SIDES):
         R = d.oMf[talos.sole_frame_ids[side]].rotation
         local = np.r_[R.T @ w[k, :3], R.T @ w[k, 3:]]
-        assert np.all(qp._cwc @ local <= 1e-6)
+        assert np.all(qp.contacts[side].wrench_cone @ local <= 1e-6)
         # the CoP lies inside the sole rectangle
         cop = (-local[4] / local[2], local[3] / local[2])
         sx, sy = talos.description.sole_x, talos.description.sole_y
@@ -121,11 +139,11 @@ def test_standing_solution_satisfies_dynamics_and_contacts(talos, qp):
 def test_com_acceleration_task_is_achieved(talos, qp):
     q, v = talos.reference_state()
     target = np.array([0.3, -0.2, 0.1])
-    t = QpTargets(com_acceleration=target,
-                  stance={"left": True, "right": True},
-                  stance_anchor=_anchors(qp, q))
+    anchors = _anchors(qp, q)
     qp.update_state(q, v)
-    sol = qp.solve(t)
+    _set_targets(qp, com_acceleration=target,
+                 stance={"left": True, "right": True}, anchors=anchors)
+    sol = qp.solve()
     achieved = qp.data.Jcom @ sol.dv + qp.data.acom[0]
     np.testing.assert_allclose(achieved, target, atol=5e-3)
     # Newton: total contact force = m (a_com - g)
@@ -137,12 +155,12 @@ def test_com_acceleration_task_is_achieved(talos, qp):
 def test_swing_foot_carries_no_force(talos, qp):
     q, v = talos.reference_state()
     anchors = _anchors(qp, q)
-    t = QpTargets(com_acceleration=np.zeros(3),
-                  stance={"left": True, "right": False},
-                  stance_anchor=anchors, swing_side="right",
-                  swing_transform=anchors["right"])
     qp.update_state(q, v)
-    sol = qp.solve(t)
+    _set_targets(qp, com_acceleration=np.zeros(3),
+                 stance={"left": True, "right": False},
+                 anchors=anchors, swing_side="right",
+                 swing_transform=anchors["right"])
+    sol = qp.solve()
     assert np.all(sol.wrenches[1] == 0.0)
     assert sol.wrenches[0, 2] == pytest.approx(talos.mass * 9.81, rel=2e-2)
 
@@ -152,22 +170,29 @@ def test_bad_inputs(talos, qp):
     q[0] = np.nan
     with pytest.raises(InvalidState, match="finite"):
         qp.update_state(q, v)
-    with pytest.raises(InvalidConfig, match="Unknown QP setting 'w_cmo'"):
+    with pytest.raises(InvalidConfig, match=r"\[controller.qp\] w_cmo: "
+                       r"unknown key \(did you mean 'w_com'\?\)"):
         QpConfig.from_mapping({"w_cmo": 1.0})
-    with pytest.raises(InvalidConfig, match="should be a number"):
+    with pytest.raises(InvalidConfig, match="w_com: expected a finite number "
+                       ">= 0, got 'heavy' \\(str\\)"):
         QpConfig.from_mapping({"w_com": "heavy"})
-    with pytest.raises(InvalidConfig, match="positive integer, got 2.5"):
-        QpConfig.from_mapping({"max_iter": 2.5})
-    with pytest.raises(InvalidConfig, match="finite and >= 0, got -1.0"):
+    for bad in (2.5, 300.0, True):  # integers must be integers
+        with pytest.raises(InvalidConfig, match="max_iter: expected an "
+                           "integer >= 1"):
+            QpConfig.from_mapping({"max_iter": bad})
+    with pytest.raises(InvalidConfig, match="w_com: expected a finite number "
+                       ">= 0, got -1.0"):
         QpConfig.from_mapping({"w_com": -1.0})
-    assert QpConfig.from_mapping({"max_iter": 300.0}).max_iter == 300
+    assert QpConfig.from_mapping({"max_iter": 300}).max_iter == 300
     q, v = talos.reference_state()
     qp.update_state(q, v)
     anchors = _anchors(qp, q)
+    qp.update_state(q, v)
+    _set_targets(qp, com_acceleration=np.zeros(3),
+                 stance={"left": True, "right": False},
+                 anchors=anchors, swing_side="right")
     with pytest.raises(InvalidConfig, match="needs a swing_transform"):
-        qp.solve(QpTargets(com_acceleration=np.zeros(3),
-                           stance={"left": True, "right": False},
-                           stance_anchor=anchors, swing_side="right"))
+        qp.solve()
 
 
 def test_no_state_leaks_between_ticks(talos):
@@ -178,24 +203,23 @@ def test_no_state_leaks_between_ticks(talos):
     used = TaskSpaceQp(talos)
     anchors = _anchors(used, q)
     for share in (0.1, 0.9, 0.3):  # load-share ticks with other targets
-        t = QpTargets(com_acceleration=rng.normal(size=3),
-                      stance={"left": True, "right": True},
-                      stance_anchor=anchors, left_load_share=share)
         used.update_state(q, v)
-        used.solve(t)
-    single = QpTargets(com_acceleration=np.zeros(3),
-                       stance={"left": True, "right": False},
-                       stance_anchor=anchors, swing_side="right",
-                       swing_transform=anchors["right"])
+        _set_targets(used, com_acceleration=rng.normal(size=3),
+                     stance={"left": True, "right": True},
+                     anchors=anchors, left_load_share=share)
+        used.solve()
     used.update_state(q, v)
-    used.solve(single)
-    final = QpTargets(com_acceleration=np.array([0.1, 0.0, 0.0]),
-                      stance={"left": True, "right": True},
-                      stance_anchor=anchors, left_load_share=0.5)
+    _set_targets(used, com_acceleration=np.zeros(3),
+                 stance={"left": True, "right": False}, anchors=anchors,
+                 swing_side="right", swing_transform=anchors["right"])
+    used.solve()
     fresh = TaskSpaceQp(talos)
     for qp in (used, fresh):
         qp.update_state(q, v)
-        qp.assemble(final)
+        _set_targets(qp, com_acceleration=np.array([0.1, 0.0, 0.0]),
+                     stance={"left": True, "right": True},
+                     anchors=anchors, left_load_share=0.5)
+        qp.assemble()
     a, b = used.problem(), fresh.problem()
     for key in a:  # equal up to floating-point summation order
         np.testing.assert_allclose(a[key], b[key], rtol=1e-12, atol=1e-15,
@@ -213,13 +237,60 @@ def test_daqp_backend_solves_the_same_problem(talos):
     for backend in ("proxqp", "daqp"):
         qp = TaskSpaceQp(talos, backend=backend)
         qp.update_state(q, v)
-        t = QpTargets(com_acceleration=np.array([0.2, -0.1, 0.0]),
-                      stance={"left": True, "right": True},
-                      stance_anchor=_anchors(qp, q), left_load_share=0.4)
+        anchors = _anchors(qp, q)
         qp.update_state(q, v)
-        sols.append(qp.solve(t))
+        _set_targets(qp, com_acceleration=np.array([0.2, -0.1, 0.0]),
+                     stance={"left": True, "right": True},
+                     anchors=anchors, left_load_share=0.4)
+        sols.append(qp.solve())
     np.testing.assert_allclose(sols[0].tau, sols[1].tau, atol=1e-3)
     np.testing.assert_allclose(sols[0].wrenches, sols[1].wrenches,
                                atol=1e-2)
     with pytest.raises(InvalidConfig, match="Unknown QP backend 'gurobi'"):
         TaskSpaceQp(talos, backend="gurobi")
+
+
+def test_contacts_are_added_and_removed(talos):
+    """A removed contact pins its wrench with full-rank rows, frees its
+    cone and switches its sole task on; adding it back restores the
+    problem of a QP that never lifted it."""
+    q, v = talos.reference_state()
+    qp, fresh = TaskSpaceQp(talos), TaskSpaceQp(talos)
+    anchors = _anchors(qp, q)
+    for p in (qp, fresh):
+        p.update_state(q, v)
+        _set_targets(p, np.zeros(3), {"left": True, "right": True},
+                     anchors)
+    qp.remove_contact("right")
+    assert qp.stance == {"left": True, "right": False}
+    assert qp.sole_tasks["right"].active
+    qp.sole_tasks["right"].set_target(anchors["right"])
+    qp.assemble()
+    prob, nv = qp.problem(), qp.nv
+    rows, cols = slice(12, 18), slice(nv + 6, nv + 12)
+    np.testing.assert_array_equal(prob["A"][rows, :nv], 0.0)
+    np.testing.assert_array_equal(prob["A"][rows, cols], np.eye(6))
+    np.testing.assert_array_equal(prob["A"][:6, cols], 0.0)
+    assert np.all(prob["u"][qp.nj + 16:] == 1e20)
+    qp.add_contact("right", anchors["right"])
+    assert not qp.sole_tasks["right"].active
+    assert qp.sole_tasks["right"].transform is None  # target cleared
+    for p in (qp, fresh):
+        p.assemble()
+    a, b = qp.problem(), fresh.problem()
+    for key in a:
+        np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    with pytest.raises(InvalidConfig,
+                       match=r"Unknown contact 'middle': expected one of "
+                             r"\['left', 'right'\]"):
+        qp.add_contact("middle", anchors["left"])
+    with pytest.raises(InvalidConfig, match="as a pin.SE3, got ndarray"):
+        qp.add_contact("left", np.eye(4))
+
+
+def test_missing_daqp_is_a_clear_config_error(talos, monkeypatch):
+    import sys
+
+    monkeypatch.setitem(sys.modules, "daqp", None)  # import fails
+    with pytest.raises(InvalidConfig, match="needs the daqp package"):
+        TaskSpaceQp(talos, backend="daqp")

@@ -8,14 +8,15 @@ Per control tick::
 
 The controller reads only the measured state (q, v) and the measured
 contact forces (for touchdown); it keeps its own Pinocchio model inside
-:class:`~wbc.task_space_qp.TaskSpaceQp`.
+:class:`~wbc.control.task_space_qp.TaskSpaceQp`, whose task targets it sets
+and whose contacts it adds (touchdown) and removes (lift-off).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
-from typing import Any, Mapping, cast
+from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -34,92 +35,12 @@ from ..planning.footstep_plan import Foothold, FootstepPlan
 from ..planning.lipm import omega2 as lipm_omega2
 from ..planning.swing_foot import SwingFootTrajectory
 from ..planning.zmp_reference import PlanZmpReference
-from .task_space_qp import QpConfig, QpTargets, TaskSpaceQp
+from .settings import ControllerConfig
+from .task_space_qp import TaskSpaceQp
 from .zmp_controller import IndirectZmpController
 
 _NAN3 = np.full(3, np.nan)
 _NAN3.flags.writeable = False
-
-
-@dataclass(frozen=True)
-class ControllerConfig:
-    """Settings of the walking controller.
-
-    Attributes:
-        gamma: Indirect ZMP controller gain gamma of (18), in [1/s].
-        zeta: Damping ratio zeta of (18).
-        alpha: Parameter alpha of the gain condition (19).
-        check_gain_condition: Reject gains outside (19) (only sufficient:
-            set False to opt out explicitly).
-        clamp_zmp_to_support: Keep the commanded ZMP inside the support
-            polygon (see :class:`~wbc.zmp_controller.IndirectZmpController`).
-        step_height: Swing-foot clearance, in [m].
-        touchdown_force: Normal force on the swing foot that confirms a
-            touchdown, as a fraction of the robot's weight.
-        early_touchdown_phase: Fraction of the swing after which an
-            early contact is accepted.
-        max_touchdown_delay: Longest wait for a late touchdown, in [s].
-        descent_speed: Speed at which a late swing foot keeps going down,
-            in [m/s].
-        armature: Joint armature of the controller's model, in [kg m^2]
-            (must match the plant's).
-        max_qp_failures: Consecutive QP failures tolerated (the last
-            torques are held) before giving up.
-        qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
-            :class:`~wbc.task_space_qp.TaskSpaceQp`.
-        qp: Weights and gains of the task-space QP.
-    """
-
-    gamma: float = 10.0
-    zeta: float = 0.707
-    alpha: float = 1.0
-    check_gain_condition: bool = True
-    clamp_zmp_to_support: bool = True
-    step_height: float = 0.05
-    touchdown_force: float = 0.05
-    early_touchdown_phase: float = 0.8
-    max_touchdown_delay: float = 0.15
-    descent_speed: float = 0.1
-    armature: float = 0.0
-    max_qp_failures: int = 20
-    qp_backend: str = "proxqp"
-    qp: QpConfig = field(default_factory=QpConfig)
-
-    @classmethod
-    def for_robot(cls, robot: RobotModel,
-                  overrides: Mapping[str, Any] | None = None
-                  ) -> "ControllerConfig":
-        """Defaults, updated by the robot's table, then by overrides.
-
-        The robot description's ``[controller]`` table and ``overrides``
-        use the same keys, with a ``qp`` sub-table for QP weights.
-
-        Raises:
-            InvalidConfig: Unknown key.
-        """
-        cfg = cls().updated(robot.description.controller)
-        desc = robot.description
-        if "step_height" not in desc.controller and \
-                "step_height" in desc.walking:
-            cfg = replace(cfg, step_height=desc.walking["step_height"])
-        if "armature" not in desc.controller and "armature" in desc.raw.get(
-                "actuators", {}):
-            cfg = replace(cfg, armature=float(
-                desc.raw["actuators"]["armature"]))
-        return cfg.updated(overrides or {})
-
-    def updated(self, table: Mapping[str, Any]) -> "ControllerConfig":
-        """Copy with the values of ``table`` (``qp`` merged key by key)."""
-        table = dict(table)
-        qp_table = table.pop("qp", {})
-        known = {f for f in self.__dataclass_fields__ if f != "qp"}
-        for key in table:
-            if key not in known:
-                raise InvalidConfig(
-                    f"Unknown controller setting '{key}': expected one of "
-                    f"{sorted(known | {'qp'})}")
-        qp = QpConfig.from_mapping({**self.qp.__dict__, **qp_table})
-        return replace(self, qp=qp, **table)
 
 
 @dataclass
@@ -216,6 +137,10 @@ class WalkingController:
         self.stance = {s: True for s in SIDES}
         self.anchor = {s: data.oMf[self.robot.sole_frame_ids[s]].copy()
                        for s in SIDES}
+        for s in SIDES:
+            self.qp.add_contact(s, self.anchor[s])
+        self.qp.load_share_task.clear_target()
+        self._com_target = np.zeros((3, 3))  # position, velocity, accel.
         self.swing: SwingFootTrajectory | None = None
         self.swing_side: str | None = None
         self.swing_phase_index = -1
@@ -253,6 +178,7 @@ class WalkingController:
             # a single-support phase always has both (FootstepPlan)
             side = cast(str, phase.swing_side)
             self.stance[side] = False
+            self.qp.remove_contact(side)
             self.swing_side = side
             self.swing_phase_index = phase_index
             oMf = data.oMf[self.robot.sole_frame_ids[side]]
@@ -276,28 +202,29 @@ class WalkingController:
             else:
                 self.touchdown_delays.append(
                     t - (swing.t_start + swing.duration))
-            self.stance[side] = True
-            self.anchor[side] = data.oMf[
-                self.robot.sole_frame_ids[side]].copy()
-            self.swing_side = None
-            self.swing = None
-            self._contact_changed()
+            self._touchdown(side)
         elif t > self.landing_deadline:
             # no contact found: stop waiting, the fall detector decides
             self.touchdown_delays.append(t - (swing.t_start + swing.duration))
-            self.stance[side] = True
-            self.anchor[side] = data.oMf[
-                self.robot.sole_frame_ids[side]].copy()
-            self.swing_side = None
-            self.swing = None
-            self._contact_changed()
+            self._touchdown(side)
+
+    def _touchdown(self, side: str) -> None:
+        """Contact where the sole is now."""
+        self.stance[side] = True
+        self.anchor[side] = self.qp.data.oMf[
+            self.robot.sole_frame_ids[side]].copy()
+        self.qp.add_contact(side, self.anchor[side])
+        self.swing_side = None
+        self.swing = None
+        self._contact_changed()
 
     def _contact_changed(self) -> None:
         """Drop what depends on the contact state (polygon, heading)."""
         self._polygon: np.ndarray | None = None
         self._torso_rotation: np.ndarray | None = None
 
-    def _swing_targets(self, t: float, targets: QpTargets) -> np.ndarray:
+    def _swing_targets(self, t: float) -> np.ndarray:
+        """Set the swing sole task's target; the landing point (3,)."""
         if self.swing_side is None:
             return _NAN3
         swing = cast(SwingFootTrajectory, self.swing)  # set with swing_side
@@ -310,10 +237,7 @@ class WalkingController:
             # moves continuously from the touchdown pose (no velocity step)
             M = pin.SE3(M.rotation, M.translation.copy())
             M.translation[2] -= self.config.descent_speed * late
-        targets.swing_side = self.swing_side
-        targets.swing_transform = M
-        targets.swing_velocity = vel
-        targets.swing_acceleration = acc
+        self.qp.sole_tasks[self.swing_side].set_target(M, vel, acc)
         return swing.end[:3].copy()
 
     def _load_share(self, p_ref: np.ndarray) -> float:
@@ -359,20 +283,18 @@ class WalkingController:
         polygon = self._polygon
         out = self.zmp_controller.step(com[:2], dcom[:2], ref.p_ref, ref.c,
                                        ref.dc, polygon)
-        kp, kd = cfg.qp.kp_com, cfg.qp.kd_com
-        acc = np.empty(3)
-        acc[:2] = out.ddc_des + kp * (out.c_des - com[:2]) + kd * (
-            out.dc_des - dcom[:2])
-        acc[2] = kp * (self.com_height - com[2]) - kd * dcom[2]
-        targets = QpTargets(
-            com_acceleration=acc, stance=dict(self.stance),
-            stance_anchor=self.anchor,
-            torso_rotation=self._torso_target())
-        swing_target = self._swing_targets(t, targets)
+        # CoM task: the desired CoM generator in x, y, the height in z
+        tgt = self._com_target
+        tgt[0, :2], tgt[0, 2] = out.c_des, self.com_height
+        tgt[1, :2] = out.dc_des
+        tgt[2, :2] = out.ddc_des
+        self.qp.com_task.set_target(tgt[0], tgt[1], tgt[2])
+        self._torso_target()
+        swing_target = self._swing_targets(t)
         if self.swing_side is None:
-            targets.left_load_share = self._load_share(ref.p_ref)
+            self.qp.load_share_task.set_target(self._load_share(ref.p_ref))
         try:
-            sol = self.qp.solve(targets)
+            sol = self.qp.solve()
             tau, status = sol.tau, sol.status
             iters, qp_time = sol.iterations, sol.solve_time
             self.qp_failures = 0
@@ -399,9 +321,11 @@ class WalkingController:
             qp_time=float(qp_time))
 
     def _torso_target(self) -> np.ndarray:
-        """Torso and base orientation target (cached per contact state)."""
+        """Torso and base orientation target (set per contact state)."""
         if self._torso_rotation is None:
             self._torso_rotation = rotation_z(self._heading())
+            self.qp.torso_task.set_target(self._torso_rotation)
+            self.qp.base_task.set_target(self._torso_rotation)
         return self._torso_rotation
 
     def _heading(self) -> float:

@@ -1,0 +1,270 @@
+"""Every task of the QP: Jacobian and drift against finite differences,
+zero error at the target, targets copied, objective consistent.
+
+The cases below build each task type from a :class:`TaskSpaceQp` (so
+with its gains from ``QpConfig``); a new task class must be added to
+``CASES`` (checked by ``test_every_task_class_is_covered``).
+"""
+
+import inspect
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wbc.control import tasks as tasks_module
+from wbc.control.task_space_qp import TaskSpaceQp
+from wbc.control.tasks import (
+    AngularMomentumTask,
+    ComTask,
+    LoadShareTask,
+    OrientationTask,
+    PostureTask,
+    SoleTask,
+    Task,
+    TickState,
+    WrenchRegularizationTask,
+)
+from wbc.exceptions import InvalidConfig
+from wbc.model.robot import SIDES
+
+EPS = 1e-6
+
+
+@pytest.fixture(scope="module")
+def qp(talos):
+    return TaskSpaceQp(talos)
+
+
+def _state(talos, seed=42, scale=0.3):
+    rng = np.random.default_rng(seed)
+    q, _ = talos.reference_state()
+    q = pin.integrate(talos.model, q, rng.normal(size=talos.nv) * 0.05)
+    return q, rng.normal(size=talos.nv) * scale
+
+
+def _at(model, q, v, wrenches=None):
+    st = TickState(model)
+    st.update(q, v)
+    if wrenches is not None:
+        st.wrenches = wrenches
+    return st
+
+
+# Each case: (task from the qp, set its target to the state's own value
+# -- zero error --, a mutable target to check copying or None)
+def _com(qp, st):
+    t = qp.com_task
+    t.set_target(st.data.com[0].copy(), st.data.vcom[0].copy())
+    return t
+
+
+def _sole(qp, st):
+    t = qp.sole_tasks["left"]
+    t.set_target(st.data.oMf[t.frame_id].copy())
+    return t
+
+
+def _torso(qp, st):
+    t = qp.torso_task
+    t.set_target(st.data.oMf[t.frame_id].rotation.copy())
+    return t
+
+
+def _base(qp, st):
+    t = qp.base_task
+    t.set_target(st.data.oMf[t.frame_id].rotation.copy())
+    return t
+
+
+def _momentum(qp, st):
+    t = qp.angular_momentum_task
+    t.set_target(st.data.hg.angular.copy())
+    return t
+
+
+def _posture(qp, st):
+    t = qp.posture_task
+    t.set_target(st.q.copy())
+    return t
+
+
+def _load_share(qp, st):
+    for s in SIDES:
+        qp.add_contact(s, pin.SE3.Identity())
+    t = qp.load_share_task
+    t.set_target(0.3)
+    st.wrenches = np.zeros((2, 6))
+    st.wrenches[:, 2] = (0.3 * 800.0, 0.7 * 800.0)  # 30 % on the left
+    return t
+
+
+def _wrench(qp, st):
+    st.wrenches = np.zeros((2, 6))  # the regularisation's target
+    return qp.wrench_task
+
+
+CASES = {"com": _com, "sole": _sole, "torso": _torso, "base": _base,
+         "angular_momentum": _momentum, "posture": _posture,
+         "load_share": _load_share, "wrench_regularization": _wrench}
+# error of what: configuration (J = de/dq), velocity (J = de/dv) or the
+# wrenches (J = de/dw)
+ERROR_OF = {ComTask: "q", SoleTask: "q", OrientationTask: "q",
+            PostureTask: "q", AngularMomentumTask: "v",
+            LoadShareTask: "wrenches", WrenchRegularizationTask: "wrenches"}
+
+
+def test_every_task_class_is_covered(talos, qp):
+    classes = {c for _, c in inspect.getmembers(tasks_module, inspect.isclass)
+               if issubclass(c, Task) and c is not Task}
+    assert classes == set(ERROR_OF)
+    q, v = _state(talos)
+    st = _at(qp.model, q, v)
+    assert {type(make(qp, st)) for make in CASES.values()} == classes
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_jacobian_against_finite_differences(talos, qp, name):
+    """J times a direction equals the derivative of the error along it
+    (central differences; at the target, where the orientation errors'
+    derivative is exactly the angular velocity)."""
+    rng = np.random.default_rng(7)
+    model = qp.model
+    q, v = _state(talos)
+    st = _at(model, q, v)
+    task = CASES[name](qp, st)
+    J = task.compute_jacobian(st)
+    kind = ERROR_OF[type(task)]
+    if kind == "q":
+        d = rng.normal(size=model.nv)
+        e_plus = task.compute_error(_at(model, pin.integrate(
+            model, q, d * EPS), v))
+        e_minus = task.compute_error(_at(model, pin.integrate(
+            model, q, -d * EPS), v))
+    elif kind == "v":
+        d = rng.normal(size=model.nv)
+        e_plus = task.compute_error(_at(model, q, v + d * EPS))
+        e_minus = task.compute_error(_at(model, q, v - d * EPS))
+    else:
+        d = rng.normal(size=12) * 100.0
+        w = st.wrenches.reshape(12)
+        e_plus = task.compute_error(_at(model, q, v, (w + d * EPS
+                                                      ).reshape(2, 6)))
+        e_minus = task.compute_error(_at(model, q, v, (w - d * EPS
+                                                       ).reshape(2, 6)))
+    assert J.shape == (task.dim, 12 if kind == "wrenches" else model.nv)
+    fd = (e_plus - e_minus) / (2 * EPS)
+    np.testing.assert_allclose(J @ d, fd, atol=1e-5 * max(1.0, np.abs(
+        fd).max()))
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_drift_against_finite_differences(talos, qp, name):
+    """J a + drift equals d/dt (J v) along (q + v dt, v + a dt)."""
+    rng = np.random.default_rng(11)
+    model = qp.model
+    q, v = _state(talos)
+    st = _at(model, q, v)
+    task = CASES[name](qp, st)
+    drift = task.compute_drift(st)
+    assert drift.shape == (task.dim,)
+    if task.space == "wrench":
+        np.testing.assert_array_equal(drift, 0.0)  # no motion term
+        return
+    a = rng.normal(size=model.nv)
+
+    def jv(q, v):
+        s = _at(model, q, v)
+        return task.compute_jacobian(s) @ v
+
+    fd = (jv(pin.integrate(model, q, v * EPS), v + a * EPS)
+          - jv(pin.integrate(model, q, -v * EPS), v - a * EPS)) / (2 * EPS)
+    np.testing.assert_allclose(task.compute_jacobian(st) @ a + drift, fd,
+                               atol=1e-5 * max(1.0, np.abs(fd).max()))
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_zero_error_at_the_target(talos, qp, name):
+    q, v = _state(talos)
+    st = _at(qp.model, q, v)
+    task = CASES[name](qp, st)
+    np.testing.assert_allclose(task.compute_error(st), 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_targets_are_copied(talos, qp, name):
+    """Mutating what was passed to set_target leaves the task unchanged."""
+    q, v = _state(talos)
+    st = _at(qp.model, q, v)
+    task = CASES[name](qp, st)
+    if isinstance(task, ComTask):
+        args = [st.data.com[0].copy(), np.ones(3), np.ones(3)]
+    elif isinstance(task, SoleTask):
+        args = [st.data.oMf[task.frame_id].copy(), np.ones(6), np.ones(6)]
+    elif isinstance(task, OrientationTask):
+        args = [st.data.oMf[task.frame_id].rotation.copy()]
+    elif isinstance(task, AngularMomentumTask):
+        args = [st.data.hg.angular.copy()]
+    elif isinstance(task, PostureTask):
+        args = [st.q.copy()]
+    else:
+        return  # a float share, or no target at all
+    task.set_target(*args)
+    before, ref = task.compute_error(st).copy(), \
+        task.compute_reference(st).copy()
+    for a in args:  # the caller reuses its buffers
+        if isinstance(a, pin.SE3):
+            a.translation[:] += 1.0
+            a.rotation[:] = np.eye(3)[::-1]
+        else:
+            a[...] += 1.0
+    np.testing.assert_array_equal(task.compute_error(st), before)
+    np.testing.assert_array_equal(task.compute_reference(st), ref)
+
+
+@pytest.mark.parametrize("name", CASES)
+def test_objective_matches_what_the_qp_adds(talos, qp, name):
+    """The pink-style objective (w J^T J, -w J^T (a* - drift)) is what
+    the task writes into the QP (stacked rows or added blocks)."""
+    q, v = _state(talos)
+    st = _at(qp.model, q, v)
+    task = CASES[name](qp, st)
+    obj = task.compute_qp_objective(st)
+    k = qp.nv if task.space == "acceleration" else 12
+    assert obj.H.shape == (k, k) and obj.c.shape == (k,)
+    if task.stacked:
+        J, r = np.zeros((task.dim, k)), np.zeros(task.dim)
+        task.write_rows(st, J, r)
+        H, g = J.T @ J, -(J.T @ r)
+    else:
+        H, g = np.zeros((k, k)), np.zeros(k)
+        task.add_objective(st, H, g)
+    scale = max(1.0, np.abs(obj.H).max())
+    np.testing.assert_allclose(H, obj.H, rtol=1e-10, atol=1e-12 * scale)
+    np.testing.assert_allclose(g, obj.c, rtol=1e-10,
+                               atol=1e-12 * max(1.0, np.abs(obj.c).max()))
+
+
+def test_target_shapes_and_gains_are_checked(qp):
+    with pytest.raises(InvalidConfig,
+                       match=r"Expected target CoM of shape \(3,\), got "
+                             r"\(5,\)"):
+        qp.com_task.set_target(np.zeros(5))
+    with pytest.raises(InvalidConfig,
+                       match="Expected the swing_transform target as a "
+                             "pin.SE3, got ndarray"):
+        qp.sole_tasks["left"].set_target(np.eye(4))
+    with pytest.raises(InvalidConfig,
+                       match=r"Expected target rotation of shape \(3, 3\), "
+                             r"got \(4, 4\)"):
+        qp.torso_task.set_target(np.eye(4))
+    with pytest.raises(InvalidConfig,
+                       match=r"Expected a left load share in \[0, 1\], got "
+                             r"1.5"):
+        qp.load_share_task.set_target(1.5)
+    with pytest.raises(InvalidConfig,
+                       match="Expected a finite kp >= 0, got -1.0"):
+        ComTask(kp=-1.0, kd=1.0, weight=1.0)
+    with pytest.raises(InvalidConfig, match="CoM task needs a target"):
+        ComTask(kp=1.0, kd=1.0, weight=1.0).compute_error(
+            TickState(qp.model))

@@ -1,0 +1,274 @@
+r"""QP backends behind one small interface: ProxQP (default) and DAQP.
+
+A backend solves the dense problem
+
+.. math::
+
+    \min_x \tfrac12 x^T H x + g^T x \quad \text{s.t.}\quad A x = b,\;
+    l \le C x \le u,\; l_{box} \le x \le u_{box}
+
+held in a preallocated :class:`QpProblem` (``BIG`` = 1e20 stands for
+infinity). The task-space QP fills the problem in place each tick and calls
+``backend.solve(problem)``; a backend keeps its solver alive across ticks
+and warm-starts it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+import proxsuite
+
+from ..exceptions import InvalidConfig, QpInfeasible
+
+BIG = 1e20
+
+
+@dataclass
+class QpProblem:
+    """A dense QP, arrays written in place by the task-space QP.
+
+    Attributes:
+        H: Hessian. Shape (n, n).
+        g: Gradient. Shape (n,).
+        A: Equality matrix. Shape (n_eq, n).
+        b: Equality right-hand side. Shape (n_eq,).
+        C: Inequality matrix. Shape (n_in, n).
+        l: Inequality lower bounds. Shape (n_in,).
+        u: Inequality upper bounds. Shape (n_in,).
+        l_box: Lower bounds on x. Shape (n,).
+        u_box: Upper bounds on x. Shape (n,).
+    """
+
+    H: np.ndarray
+    g: np.ndarray
+    A: np.ndarray
+    b: np.ndarray
+    C: np.ndarray
+    l: np.ndarray  # noqa: E741 (the usual name of the lower bound)
+    u: np.ndarray
+    l_box: np.ndarray
+    u_box: np.ndarray
+
+    @classmethod
+    def zeros(cls, n: int, n_eq: int, n_in: int) -> "QpProblem":
+        """All-zero matrices and unbounded boxes of the given sizes.
+
+        Args:
+            n: Number of variables.
+            n_eq: Number of equality rows.
+            n_in: Number of two-sided inequality rows.
+        """
+        return cls(H=np.zeros((n, n)), g=np.zeros(n),
+                   A=np.zeros((n_eq, n)), b=np.zeros(n_eq),
+                   C=np.zeros((n_in, n)), l=np.zeros(n_in),
+                   u=np.zeros(n_in), l_box=np.full(n, -BIG),
+                   u_box=np.full(n, BIG))
+
+    @property
+    def sizes(self) -> tuple[int, int, int]:
+        """``(n, n_eq, n_in)``."""
+        return self.H.shape[0], self.A.shape[0], self.C.shape[0]
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        """Copies of the arrays: ``H, g, A, b, C, l, u, l_box, u_box``."""
+        return {k: getattr(self, k).copy() for k in
+                ("H", "g", "A", "b", "C", "l", "u", "l_box", "u_box")}
+
+
+@dataclass
+class QpResult:
+    """What a backend returns.
+
+    Attributes:
+        x: Primal solution. Shape (n,). May be a view of the solver's
+            memory: valid until the next solve.
+        status: 0 when solved.
+        iterations: Solver iterations.
+    """
+
+    x: np.ndarray
+    status: int
+    iterations: int
+
+
+class QpBackend(Protocol):
+    """A QP solver kept alive across ticks.
+
+    Attributes:
+        name: Backend name (``"proxqp"``, ``"daqp"``).
+        cold_restarts: Solves retried from scratch after a failure.
+    """
+
+    name: str
+    cold_restarts: int
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        """Solve ``problem``, warm-started from the previous solution.
+
+        Raises:
+            QpInfeasible: The solver found no solution.
+        """
+        ...
+
+
+class ProxQpBackend:
+    """One dense ``proxsuite.proxqp.dense.QP`` kept alive.
+
+    ``init`` on the first solve, then ``update()`` and a solve warm-started
+    from the previous result each tick. A warm start from a far-away
+    previous solution (contact switch) can make ProxQP report a false
+    infeasibility: the solve is then retried once from scratch,
+    preconditioner recomputed, and counted in :attr:`cold_restarts`.
+
+    Args:
+        n: Number of variables.
+        n_eq: Number of equality rows.
+        n_in: Number of inequality rows.
+        eps_abs: Absolute tolerance of ProxQP.
+        max_iter: Iteration limit of ProxQP.
+    """
+
+    name = "proxqp"
+
+    def __init__(self, n: int, n_eq: int, n_in: int, eps_abs: float = 1e-6,
+                 max_iter: int = 200):
+        self.qp = proxsuite.proxqp.dense.QP(
+            n, n_eq, n_in, True, proxsuite.proxqp.dense.HessianType.Dense)
+        self.qp.settings.eps_abs = eps_abs
+        self.qp.settings.eps_rel = 0.0
+        self.qp.settings.max_iter = max_iter
+        self.qp.settings.verbose = False
+        self._initialized = False
+        self.cold_restarts = 0
+
+    def _cold_solve(self, p: QpProblem, initial_guess: Any = None) -> None:
+        """``init`` (new preconditioner) and solve without warm start.
+
+        Args:
+            p: The problem.
+            initial_guess: ProxQP initial guess of this solve; None keeps
+                ProxQP's default. Warm starting is switched on only
+                afterwards, once a previous result exists (setting it
+                before the first solve crashes proxsuite 0.8).
+        """
+        if initial_guess is not None:
+            self.qp.settings.initial_guess = initial_guess
+        self.qp.init(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.l_box, p.u_box)
+        self.qp.solve()
+        self.qp.settings.initial_guess = (
+            proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT)
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        """See :class:`QpBackend`."""
+        p = problem
+        if not self._initialized:
+            self._cold_solve(p)
+            self._initialized = True
+        else:
+            self.qp.update(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.l_box,
+                           p.u_box, False)
+            self.qp.solve()
+        res = self.qp.results
+        status = int(res.info.status.value)
+        if status != 0:
+            self.cold_restarts += 1
+            self._cold_solve(p,
+                             proxsuite.proxqp.InitialGuess.NO_INITIAL_GUESS)
+            res = self.qp.results
+            status = int(res.info.status.value)
+        x = res.x
+        if status != 0 or not math.isfinite(x.sum()):
+            raise QpInfeasible(
+                f"ProxQP failed with status {res.info.status} after "
+                f"{res.info.iter} iterations (primal residual "
+                f"{res.info.pri_res:.2e}, dual {res.info.dua_res:.2e})",
+                status=status)
+        return QpResult(x=x, status=status, iterations=int(res.info.iter))
+
+
+class DaqpBackend:
+    """The same problem with DAQP, warm-started from the last solution.
+
+    Constraint stack: simple bounds on x, then the equalities (sense 5)
+    and the two-sided rows of C; 1e20 stands for infinity.
+
+    Args:
+        n: Number of variables.
+        n_eq: Number of equality rows.
+        n_in: Number of inequality rows.
+
+    Raises:
+        InvalidConfig: daqp is not installed.
+    """
+
+    name = "daqp"
+
+    def __init__(self, n: int, n_eq: int, n_in: int):
+        try:
+            import daqp
+        except ImportError:
+            raise InvalidConfig(
+                "QP backend 'daqp' needs the daqp package: pip install "
+                "daqp (or pip install -e '.[bench]')") from None
+        self._daqp = daqp
+        self.cold_restarts = 0
+        self._A = np.zeros((n_eq + n_in, n))
+        self._up = np.zeros(n + n_eq + n_in)
+        self._lo = np.zeros(n + n_eq + n_in)
+        self._sense = np.zeros(n + n_eq + n_in, dtype=np.int32)
+        self._sense[n:n + n_eq] = 5
+        self._x: np.ndarray | None = None
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        """See :class:`QpBackend`."""
+        p = problem
+        n, ne, _ = p.sizes
+        Ad, up, lo = self._A, self._up, self._lo
+        Ad[:ne] = p.A
+        Ad[ne:] = p.C
+        up[:n], lo[:n] = p.u_box, p.l_box
+        up[n:n + ne] = p.b
+        lo[n:n + ne] = p.b
+        up[n + ne:], lo[n + ne:] = p.u, p.l
+        kw = {} if self._x is None else {"primal_start": self._x}
+        x, _, exitflag, info = self._daqp.solve(p.H, p.g, Ad, up, lo,
+                                                self._sense, **kw)
+        if exitflag != 1 or not math.isfinite(float(np.sum(x))):
+            self._x = None
+            raise QpInfeasible(
+                f"DAQP failed with exit flag {exitflag}",
+                status=-exitflag if exitflag != 1 else -1)
+        self._x = x
+        return QpResult(x=x, status=0,
+                        iterations=int(info.get("iterations", -1)))
+
+
+BACKENDS = ("proxqp", "daqp")
+
+
+def make_backend(name: str, n: int, n_eq: int, n_in: int,
+                 eps_abs: float = 1e-6, max_iter: int = 200) -> QpBackend:
+    """The backend called ``name`` for a problem of the given sizes.
+
+    Args:
+        name: One of :data:`BACKENDS`.
+        n: Number of variables.
+        n_eq: Number of equality rows.
+        n_in: Number of inequality rows.
+        eps_abs: Absolute tolerance (ProxQP).
+        max_iter: Iteration limit (ProxQP).
+
+    Raises:
+        InvalidConfig: Unknown name, or its package is missing.
+    """
+    if name == "proxqp":
+        return ProxQpBackend(n, n_eq, n_in, eps_abs=eps_abs,
+                             max_iter=max_iter)
+    if name == "daqp":
+        return DaqpBackend(n, n_eq, n_in)
+    raise InvalidConfig(
+        f"Unknown QP backend '{name}': expected one of {list(BACKENDS)}")

@@ -10,8 +10,8 @@ browser; it plays offline) to --out.
 import argparse
 
 from wbc.app.config import WalkConfig
+from wbc.app.live import watch_walk
 from wbc.app.walk import run_walk
-from wbc.views.visualization import watch_walk
 
 
 def main() -> None:

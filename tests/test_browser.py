@@ -1,10 +1,16 @@
-"""The replay page and the live viewer in a real (headless) chromium.
+"""The replay page, the live viewer and ``wbc replay`` in headless chromium.
 
 Uses the system chromium through Python playwright (never a downloaded
-browser). The replay test shows a real short walk.
+browser). The replay tests show a real short walk.
 """
 
+import queue
+import shutil
+import subprocess
+import sys
+import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -13,15 +19,17 @@ from browser_util import (
     CHROMIUM_FLAGS,
     browser_skip_reason,
     changed_fraction,
+    child_pids,
     chromium_path,
     process_gone,
     set_visible_js,
     wait_scene_ready,
 )
 
-from wbc.model.robot import load_robot
 from wbc.simulation.run_file import load_run
-from wbc.views.visualization import PATHS, LiveViewer, write_replay_html
+from wbc.views.live import FramePacer, LiveViewer
+from wbc.views.replay import write_replay_html
+from wbc.views.scene import PATHS
 
 pytestmark = [
     pytest.mark.browser,
@@ -31,20 +39,17 @@ pytestmark = [
 
 
 @pytest.fixture(scope="module")
-def robot():
-    return load_robot("talos_reduced")
+def robot(talos):
+    return talos
 
 
 @pytest.fixture(scope="module")
-def replay_dir(robot, tmp_path_factory):
-    """A real short walk's folder with its replay.html."""
-    from wbc.app.config import WalkConfig
-    from wbc.app.walk import run_walk
-
+def replay_dir(robot, recorded_walk, tmp_path_factory):
+    """A real short walk's folder (a copy) with its replay.html."""
+    assert not recorded_walk.fell, recorded_walk.fall_reason
     out = tmp_path_factory.mktemp("walk")
-    result = run_walk(WalkConfig(gait="straight", steps=2, step_length=0.2),
-                      out_dir=out, plots=False, replay=False)
-    assert not result.fell, result.fall_reason
+    for name in ("run.npz", "run.json"):
+        shutil.copy(recorded_walk.run_dir / name, out / name)
     write_replay_html(out, robot=robot)
     return out
 
@@ -188,3 +193,87 @@ def test_live_viewer_in_browser(robot, browser):
     page.close()
     assert viewer.closed
     assert process_gone(pid)
+
+
+def _read_lines(stream):
+    """Lines of a text stream, read by a thread into a queue (None: EOF)."""
+    lines = queue.Queue()
+
+    def pump():
+        for line in stream:
+            lines.put(line.rstrip("\n"))
+        lines.put(None)
+
+    threading.Thread(target=pump, daemon=True).start()
+    return lines
+
+
+def _next_line(lines, contains, timeout, seen):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        try:
+            line = lines.get(timeout=0.1)
+        except queue.Empty:
+            continue
+        if line is None:
+            break
+        seen.append(line)
+        if contains in line:
+            return line
+    raise AssertionError(f"no line with {contains!r} within {timeout} s; "
+                         f"output so far: {seen}")
+
+
+def test_wbc_replay_command_plays_to_the_end(replay_dir, robot, browser):
+    """`wbc replay DIR` as typed: URL, browser, whole run, exit 0."""
+    run = load_run(replay_dir)
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "wbc.app.cli", "replay", str(replay_dir),
+         "--speed", "8"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    seen = []
+    try:
+        lines = _read_lines(proc.stdout)
+        line = _next_line(lines, "meshcat viewer at", 60, seen)
+        url = line.split(" at ", 1)[1].strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        servers = child_pids(proc.pid)
+        assert len(servers) == 1, servers
+        server_cmd = Path(f"/proc/{servers[0]}/cmdline").read_bytes()
+        assert b"meshcat_bridge.py" in server_cmd
+        _next_line(lines, "waiting for a browser", 10, seen)
+        page.goto(url)
+        done = _next_line(lines, "replay done", 120, seen)
+        rc = proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert rc == 0, seen
+    assert not any("error" in s or "warning" in s for s in seen), seen
+    # the frames of the sim time grid (8x speed, 30 per second of wall
+    # time), then the last tick
+    pacer = FramePacer(8.0, 30.0, clock=lambda: 0.0, sleep=lambda s: None)
+    on_grid = [t for t in run.t[:-1] if pacer.due(t) and pacer.hold(t) >= 0]
+    assert len(on_grid) > run.duration * 30 / 8 - 1
+    assert done.startswith(f"wbc: replay done: {len(on_grid) + 1} frames")
+    # the page shows the run's last tick (the server is gone: the page
+    # keeps its scene)
+    robot_paths = _robot_paths(robot)
+    wait_scene_ready(page, robot_paths[:1], timeout_s=5)
+    for index in (0, len(robot_paths) - 1):
+        shown = np.array(_local_position_js(page, robot_paths[index]))
+        expected = _geometry_position(robot, run["q"][-1], index)
+        np.testing.assert_allclose(shown, expected, atol=0.01)
+    first = _geometry_position(robot, run["q"][0], 0)
+    assert np.linalg.norm(expected - first) > 0.1  # the robot walked
+    zmp_shown = _local_position_js(page, f"/meshcat/{PATHS['zmp_ref']}")
+    np.testing.assert_allclose(zmp_shown[:2], run["zmp_ref"][-1],
+                               atol=0.01)
+    assert errors == []
+    page.close()
+    # no meshcat server left behind
+    assert process_gone(servers[0])

@@ -2,10 +2,8 @@
 
 import numpy as np
 import pytest
-from browser_util import fabricate_run
 
 from wbc.exceptions import InvalidConfig
-from wbc.model.robot import load_robot
 from wbc.simulation.run_file import load_run
 from wbc.views.plots import sole_rectangle_in_world, write_walk_plots
 
@@ -13,10 +11,8 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    robot = load_robot("talos_reduced")
-    return fabricate_run(tmp_path_factory.mktemp("run"), robot,
-                         duration=1.0)
+def run_dir(fabricated_run_dir):
+    return fabricated_run_dir
 
 
 def test_load_run(run_dir):

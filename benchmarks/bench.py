@@ -3,13 +3,14 @@ r"""The wbc benchmark (issue 5): control tick, plant, TSID, scaling, solvers.
     wbc bench --out out/bench           # or: python -m benchmarks --out ...
 
 Everything is measured during real closed-loop walks of Talos (controller
-and contact plant, :func:`wbc.walking.simulate`), never in a synthetic
+and contact plant, :func:`wbc.simulation.loop.simulate`, wired by
+:func:`wbc.app.walk.build_walk` as ``wbc walk`` is), never in a synthetic
 loop:
 
 1. Walk (a), ``WalkConfig(gait="straight", steps=10, step_length=0.25)``
    at 1 kHz, run twice on the same (deterministic) walk:
 
-   * **unwrapped**: plain :func:`~wbc.walking.simulate`; gives the tick
+   * **unwrapped**: plain :func:`~wbc.simulation.loop.simulate`; gives the tick
      total as ``simulate`` itself times it (log ``tick_time``) and the
      real-time factor (simulated time / wall time of ``simulate``);
    * **probed**: the bound methods of the live objects are replaced by
@@ -68,9 +69,9 @@ from typing import Any, Callable
 import numpy as np
 import pinocchio as pin
 
+from wbc.app import walk as app_walk
 from wbc.app.config import WalkConfig
-from wbc.app.walk import build_plan
-from wbc.control.walking_controller import ControllerConfig, WalkingController
+from wbc.control.walking_controller import WalkingController
 from wbc.model.robot import SIDES, RobotDescription, RobotModel, load_robot
 from wbc.simulation.loop import simulate
 from wbc.simulation.plant import ContactPlant, _sole_points
@@ -120,7 +121,7 @@ def eight_point_robot(robot: RobotModel) -> RobotModel:
 def build_walk(robot: RobotModel, config: WalkConfig,
                points_per_foot: int = 4, controller_points: int = 4
                ) -> tuple[WalkingController, ContactPlant, float]:
-    """Controller and plant of a walk, built as :func:`run_walk` does.
+    """Controller and plant of a walk, wired by :func:`run_walk`'s wiring.
 
     Args:
         robot: The robot (may have locked joints).
@@ -130,24 +131,35 @@ def build_walk(robot: RobotModel, config: WalkConfig,
 
     Returns:
         ``(controller, plant, duration)``, the plant reset at rest in the
-        reference posture; duration in [s].
+        reference posture; duration in [s]. See
+        :func:`wbc.app.walk.build_walk`.
     """
-    plan = build_plan(robot, config)
-    ctrl_robot = robot if controller_points == 4 else \
-        eight_point_robot(robot)
-    ctrl_cfg = ControllerConfig.for_robot(robot, config.controller)
-    controller = WalkingController(ctrl_robot, plan, ctrl_cfg,
-                                   dt=config.control_dt)
-    plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
-                         points_per_foot=points_per_foot,
-                         armature=ctrl_cfg.armature)
-    q0, v0 = robot.reference_state()
-    plant.reset(q0, v0)
-    return controller, plant, plan.duration + config.settle_time
+    walk = app_walk.build_walk(
+        config, robot=robot, points_per_foot=points_per_foot,
+        controller_robot=None if controller_points == 4
+        else eight_point_robot(robot))
+    return walk.controller, walk.plant, walk.duration
 
 
 # ----------------------------------------------------------------------
 # the probe
+def qp_targets(qp: Any) -> dict[str, Any]:
+    """The task targets the QP has this tick (for TSID), copied.
+
+    ``com_acceleration`` is the CoM task's desired acceleration (its PD
+    included); ``swing_*`` are None in double support.
+    """
+    swing = [s for s in SIDES if not qp.contacts[s].active]
+    task = qp.sole_tasks[swing[0]] if swing else None
+    return {
+        "com_acceleration": qp.com_task.compute_reference(qp.state).copy(),
+        "swing_side": swing[0] if swing else None,
+        "swing_transform": task.transform.copy() if task else None,
+        "swing_velocity": task.velocity.copy() if task else None,
+        "swing_acceleration": task.acceleration.copy() if task else None,
+        "torso_rotation": qp.torso_task.rotation.copy()}
+
+
 class TickProbe:
     """``perf_counter`` wrappers on the bound methods of live objects.
 
@@ -158,7 +170,8 @@ class TickProbe:
     Args:
         controller: The live controller.
         plant: The live plant.
-        capture_targets: Keep each tick's ``QpTargets`` (for TSID).
+        capture_targets: Keep each tick's task targets (:func:`qp_targets`)
+            and contact anchors (for TSID).
         capture_problems: Copy the QP of a touchdown tick, of the 30th
             tick after it (double support) and of the 100th tick of the
             first single support (``qp.problem()``); those ticks are
@@ -195,24 +208,25 @@ class TickProbe:
             finally:
                 self._u += perf() - t0
 
-        def assemble(targets):
+        def assemble():
             t0 = perf()
             try:
-                return asm(targets)
+                return asm()
             finally:
                 self._a += perf() - t0
                 if capture_targets:
-                    self.targets.append(targets)
-                    self.anchors.append(dict(targets.stance_anchor))
+                    self.targets.append(qp_targets(qp))
+                    self.anchors.append(
+                        {s: c.anchor for s, c in qp.contacts.items()})
 
-        def solve_assembled(targets):
+        def solve_assembled():
             t0 = perf()
             try:
-                return sol(targets)
+                return sol()
             finally:
                 self._s += perf() - t0
                 if capture_problems:
-                    self._capture(targets.stance)
+                    self._capture(qp.stance)
 
         def ctrl_step(t, q, v, forces):
             self._u = self._a = self._s = 0.0
@@ -509,15 +523,14 @@ def tsid_side_by_side(robot: RobotModel, config: WalkConfig,
         vcoms[k] = data.vcom[0]
     tsid_targets = []
     for k in range(n):
-        tg = probe.targets[k]
-        swing = tg.swing_side is not None
+        tg = probe.targets[k]  # qp_targets: swing_* None in double support
         tsid_targets.append(TsidTargets(
             com_position=coms[k], com_velocity=vcoms[k],
-            com_acceleration=tg.com_acceleration,
-            swing_transform=tg.swing_transform if swing else None,
-            swing_velocity=tg.swing_velocity if swing else None,
-            swing_acceleration=tg.swing_acceleration if swing else None,
-            torso_rotation=tg.torso_rotation,
+            com_acceleration=tg["com_acceleration"],
+            swing_transform=tg["swing_transform"],
+            swing_velocity=tg["swing_velocity"],
+            swing_acceleration=tg["swing_acceleration"],
+            torso_rotation=tg["torso_rotation"],
             stance_anchor=probe.anchors[k]))
     modes = [stance_to_mode(bool(a), bool(b)) for a, b in st_all[:n]]
     peers = {}

@@ -9,6 +9,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -73,3 +74,20 @@ def test_missing_tsid_is_skipped_with_the_build_command(monkeypatch,
     assert list(res) == ["tsid_skipped"]
     assert "bash benchmarks/build_tsid.sh" in res["tsid_skipped"]
     assert said == [res["tsid_skipped"]]
+
+
+def test_bench_walks_are_wired_by_the_app(talos):
+    """The bench's walks come from wbc.app.walk.build_walk, as wbc walk."""
+    from benchmarks.bench import build_walk, walk_a
+    from wbc.app.walk import build_walk as app_build_walk
+
+    cfg = walk_a(2)
+    ctrl, plant, duration = build_walk(talos, cfg, points_per_foot=8,
+                                       controller_points=8)
+    app = app_build_walk(cfg, robot=talos)
+    assert duration == app.duration == app.plan.duration + cfg.settle_time
+    assert plant.contact_points.shape == (16, 3)
+    assert ctrl.robot.description.sole_corners_in_sole.shape == (8, 3)
+    assert app.plant.contact_points.shape == (8, 3)
+    assert ctrl.config == app.controller_config
+    np.testing.assert_array_equal(plant.q, app.plant.q)

@@ -12,11 +12,18 @@ import pytest
 
 from wbc.app.config import WalkConfig
 from wbc.app.walk import run_walk
-from wbc.control.walking_controller import ControllerConfig, WalkingController
-from wbc.exceptions import InvalidConfig, InvalidState
+from wbc.control.settings import ControllerConfig
+from wbc.control.walking_controller import WalkingController
+from wbc.exceptions import (
+    InvalidConfig,
+    InvalidState,
+    QpInfeasible,
+    SimulationDiverged,
+)
 from wbc.planning.gaits import straight_plan
 from wbc.simulation.loop import FallDetector, simulate
 from wbc.simulation.plant import ContactPlant
+from wbc.simulation.run_file import Recorder, load_run, tick_bytes
 
 MU = 0.8
 
@@ -50,9 +57,8 @@ def check_walk(result, robot, final_tolerance=None):
     return s
 
 
-def test_short_walk_two_steps(talos):
-    result = run_walk(WalkConfig(gait="straight", steps=2,
-                                 settle_time=0.5))
+def test_short_walk_two_steps(talos, recorded_walk):
+    result = recorded_walk  # 2 steps, 0.5 s of settling
     check_walk(result, talos, final_tolerance=0.05)
     log = result.log
     # the robot moved forward by the plan's final foothold advance
@@ -80,6 +86,15 @@ def test_control_dt_must_be_a_multiple(talos):
     plant.reset(*talos.reference_state())
     with pytest.raises(InvalidConfig, match="multiple of the plant's dt"):
         simulate(ctrl, plant, 0.01, control_dt=1.5e-3)
+    # a recorder given must be empty and large enough
+    small = Recorder(5, talos.nq, talos.nv, 8)
+    with pytest.raises(InvalidConfig, match=r"Expected an empty recorder "
+                       r"of >= 11 ticks, nq = 39, 8 contact points; got 5"):
+        simulate(ctrl, plant, 0.01, recorder=small)
+    rec = Recorder(20, talos.nq, talos.nv, 8)
+    log, _ = simulate(ctrl, plant, 0.01, recorder=rec)
+    assert rec.i == len(log["t"]) == 11
+    assert log["q"].base is rec.arrays["q"]
 
 
 def test_nan_state_is_rejected(talos):
@@ -95,9 +110,11 @@ def test_nan_state_is_rejected(talos):
 
 
 def test_unknown_controller_setting(talos):
-    with pytest.raises(InvalidConfig, match="Unknown controller setting"):
+    with pytest.raises(InvalidConfig,
+                       match=r"\[controller\] gamm: unknown key"):
         ControllerConfig.for_robot(talos, {"gamm": 3.0})
-    with pytest.raises(InvalidConfig, match="Unknown QP setting"):
+    with pytest.raises(InvalidConfig,
+                       match=r"\[controller.qp\] w_cmo: unknown key"):
         ControllerConfig.for_robot(talos, {"qp": {"w_cmo": 3.0}})
 
 
@@ -114,28 +131,41 @@ def test_fall_detector():
     assert "tilt 35.0 deg" in fd.check(q)
 
 
-def test_a_hard_push_makes_the_robot_fall_and_is_reported(talos):
+def test_a_hard_push_makes_the_robot_fall_and_is_reported(talos,
+                                                          tmp_path):
     """The plant is not forgiving: a 1.5 m/s shove of the base cannot be
     absorbed without stepping, the robot falls and the loop stops with a
     clear report instead of running on."""
     v0 = np.zeros(talos.nv)
     v0[0] = 1.5
     result = run_walk(WalkConfig(gait="straight", steps=2, settle_time=0.0),
-                      plots=False, replay=False, initial_velocity=v0)
-    assert result.fell
+                      tmp_path, plots=False, replay=False,
+                      initial_velocity=v0)
+    assert result.fell and result.status == "fell"
     assert result.fall_reason.startswith("fell at t")
     assert result.log["t"][-1] < result.plan.duration
+    run = load_run(tmp_path)
+    assert run.status == "fell" and run.meta["fell"] is True
+    assert run.meta["stop_reason"] == result.fall_reason
+    assert run.meta["ticks"] == len(run.t) == len(result.log["t"])
+    assert result.fall_reason.startswith(
+        f"fell at t = {run.meta['stop_time']:.3f} s")
 
 
 @pytest.mark.slow
 def test_walk_a_straight_ten_steps(talos):
     config = WalkConfig(gait="straight", steps=10, step_length=0.25)
     result = run_walk(config)
-    plan_pace = 0.25 / (result.plan.phases[1].duration
-                        + result.plan.phases[2].duration)
-    assert plan_pace >= 0.2
     check_walk(result, talos, final_tolerance=0.05)
     assert result.log["com"][-1, 0] - result.log["com"][0, 0] > 2.0
+    # the robot keeps the plan's pace: from the first lift-off to the
+    # last touchdown its CoM covers what the CoM reference covers
+    log, plan = result.log, result.plan
+    t0, t1 = plan.phases[1].t_start, plan.phases[-1].t_start
+    span = [np.interp([t0, t1], log["t"], log[k][:, 0])
+            for k in ("com", "com_ref")]
+    pace, plan_pace = (np.diff(x)[0] / (t1 - t0) for x in span)
+    assert pace == pytest.approx(plan_pace, rel=0.01)
 
 
 @pytest.mark.slow
@@ -207,14 +237,14 @@ def test_touchdown_is_confirmed_by_measured_force(talos):
     assert not ctrl.stance[side]
     # no load at the planned touchdown: the target keeps going down
     seen = []
-    solve = ctrl.qp.solve
+    task = ctrl.qp.sole_tasks[side]
+    set_target = task.set_target
 
-    def spy(targets):
-        if targets.swing_transform is not None:
-            seen.append(targets.swing_transform.translation[2])
-        return solve(targets)
+    def spy(transform_sole_to_world, *args, **kwargs):
+        seen.append(transform_sole_to_world.translation[2])
+        return set_target(transform_sole_to_world, *args, **kwargs)
 
-    ctrl.qp.solve = spy
+    task.set_target = spy
     t_end = ph.t_end
     out = ctrl.step(t_end + 0.02, q, v, np.zeros((8, 3)))
     assert not ctrl.stance[side]
@@ -232,3 +262,132 @@ def test_touchdown_that_never_comes_is_given_up(talos):
     late = ph.t_end + ctrl.config.max_touchdown_delay + 0.01
     ctrl.step(late, q, v, np.zeros((8, 3)))
     assert ctrl.stance[side]  # the fall detector decides from here
+
+
+# ----------------------------------------------------------------------
+# a run that stops still saves its data; a run too large is refused
+
+
+def _fail_on_call(monkeypatch, cls, name, k, error):
+    """Make ``cls.name`` raise ``error`` on its ``k``-th call."""
+    real = getattr(cls, name)
+    calls = []
+
+    def wrapper(self, *args, **kwargs):
+        calls.append(1)
+        if len(calls) == k:
+            raise error
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(cls, name, wrapper)
+
+
+SHORT = WalkConfig(gait="straight", steps=2, settle_time=0.0)
+
+
+def test_a_diverged_plant_still_saves_the_run(monkeypatch, tmp_path):
+    # the 40th plant step blows up: ticks 0..39 were recorded
+    _fail_on_call(monkeypatch, ContactPlant, "step", 40,
+                  SimulationDiverged("Plant state became non-finite"))
+    with pytest.raises(SimulationDiverged,
+                       match=r"^walk stopped: Plant state became non-finite"
+                       r"; the run until then \(t = 0.039 s\) is in "):
+        run_walk(SHORT, tmp_path, plots=True, replay=False)
+    run = load_run(tmp_path)
+    assert len(run.t) == 40 and run.t[-1] == pytest.approx(0.039)
+    assert run.meta["ticks"] == 40
+    assert run.status == "error" and run.meta["fell"] is False
+    assert run.meta["stop_reason"] == (
+        "SimulationDiverged: Plant state became non-finite")
+    assert run.meta["stop_time"] == pytest.approx(0.039)
+    assert run.meta["summary"]["duration_simulated"] == pytest.approx(0.039)
+    assert np.all(np.isfinite(run["q"]))
+    assert (tmp_path / "zmp_com.png").is_file()
+
+
+def test_an_infeasible_qp_still_saves_the_run(monkeypatch, tmp_path):
+    # the 26th controller tick fails: ticks 0..24 were recorded
+    _fail_on_call(monkeypatch, WalkingController, "step", 26,
+                  QpInfeasible("ProxQP: primal infeasible", 3, "H, g"))
+    with pytest.raises(QpInfeasible, match="^walk stopped: ProxQP: primal "
+                       r"infeasible; the run until then \(t = 0.024 s\)"
+                       ) as info:
+        run_walk(SHORT, tmp_path, plots=False, replay=False)
+    assert (info.value.status, info.value.details) == (3, "H, g")
+    run = load_run(tmp_path)
+    assert len(run.t) == 25 and run.meta["ticks"] == 25
+    assert run.meta["stop_reason"].startswith("QpInfeasible: ProxQP")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "run.json", "run.npz"]
+
+
+def test_an_interrupted_run_saves_and_interrupts(monkeypatch, tmp_path):
+    _fail_on_call(monkeypatch, ContactPlant, "step", 30, KeyboardInterrupt)
+    with pytest.raises(KeyboardInterrupt):
+        run_walk(SHORT, tmp_path, plots=False, replay=False)
+    run = load_run(tmp_path)
+    assert run.status == "interrupted" and len(run.t) == 30
+    assert run.meta["stop_reason"] == "KeyboardInterrupt"
+
+
+def test_a_run_failing_at_its_first_tick(monkeypatch, tmp_path):
+    _fail_on_call(monkeypatch, WalkingController, "step", 1,
+                  QpInfeasible("first tick"))
+    with pytest.raises(QpInfeasible, match=r"\(no tick recorded\)"):
+        run_walk(SHORT, tmp_path, plots=True, replay=False)
+    run = load_run(tmp_path)
+    assert run["q"].shape == (0, 39) and run.meta["stop_time"] is None
+    assert math.isnan(run.meta["summary"]["com_rms_error_x"])
+
+
+def test_a_stopped_run_without_folder_says_when(monkeypatch):
+    _fail_on_call(monkeypatch, ContactPlant, "step", 5,
+                  SimulationDiverged("boom"))
+    with pytest.raises(SimulationDiverged,
+                       match=r"^walk stopped: boom; stopped at t = 0.004 s$"):
+        run_walk(SHORT)
+
+
+def test_a_run_too_large_is_refused_before_the_plan_is_built(monkeypatch):
+    # wbc walk --gait in-place --duration 100000: 1e8 ticks, ~134 GiB
+    import wbc.app.walk as walk
+
+    def no_plan(*args):
+        raise AssertionError("the plan was built")
+
+    monkeypatch.setattr(walk, "build_plan", no_plan)
+    n = 100_001_001  # 100000 s of stepping + 1 s of settling, at 1 kHz
+    with pytest.raises(InvalidConfig) as info:
+        run_walk(WalkConfig(gait="in-place", duration=100000.0))
+    gib = n * tick_bytes(39, 38, 8) / 2**30
+    assert f"about {gib:.3g} GiB ({n} ticks" in str(info.value)
+    assert "over the limit of 2 GiB" in str(info.value)
+
+
+def test_a_run_over_a_given_cap_is_refused_before_it_runs(monkeypatch,
+                                                         tmp_path):
+    import wbc.app.walk as walk
+
+    def no_controller(*args, **kwargs):
+        raise AssertionError("the controller was built")
+
+    monkeypatch.setattr(walk, "WalkingController", no_controller)
+    with pytest.raises(InvalidConfig, match="over the limit of 0.000977 GiB"):
+        run_walk(SHORT, tmp_path, max_run_bytes=1024 ** 2)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_stopped_run_that_cannot_be_saved_raises_its_stop(monkeypatch,
+                                                            tmp_path):
+    import wbc.app.walk as walk
+
+    def full_disk(*args):
+        raise OSError("No space left on device")
+
+    monkeypatch.setattr(walk, "write_run", full_disk)
+    _fail_on_call(monkeypatch, ContactPlant, "step", 5,
+                  SimulationDiverged("boom"))
+    with pytest.warns(UserWarning, match="could not be saved in .*: No "
+                      "space left"), pytest.raises(
+            SimulationDiverged, match="^walk stopped: boom; stopped at t"):
+        run_walk(SHORT, tmp_path)

@@ -9,6 +9,7 @@ from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
+from ..exceptions import InvalidConfig
 from .walk import WalkConfig, WalkResult, run_walk
 
 WALKS = {
@@ -87,7 +88,14 @@ def walking_report(out_dir: str | Path = "out/report",
 
     Returns:
         The results per walk letter.
+
+    Raises:
+        InvalidConfig: A letter of ``walks`` names no walk.
     """
+    unknown = sorted(set(walks) - set(WALKS))
+    if unknown or not walks:
+        raise InvalidConfig(
+            f"Expected walks among {''.join(WALKS)}, got '{walks}'")
     out = Path(out_dir)
     results = {}
     for key in walks:

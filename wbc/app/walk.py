@@ -1,27 +1,39 @@
 """Wiring a walk: robot, plan, controller and plant from a configuration.
 
-:func:`run_walk` builds everything a :class:`~wbc.app.config.WalkConfig`
-describes, runs :func:`~wbc.simulation.loop.simulate` and writes the run
-folder (``run.npz``, ``run.json``, plots, ``replay.html``).
+:func:`build_walk` builds everything a :class:`~wbc.app.config.WalkConfig`
+describes (the one place where a walk is wired: ``run_walk``, the
+benchmarks and the scripts use it); :func:`run_walk` runs it with
+:func:`~wbc.simulation.loop.simulate` and writes the run folder
+(``run.npz``, ``run.json`` by :func:`~wbc.simulation.run_file.write_run`,
+plots, ``replay.html``), also when the run stops early.
 """
 
 from __future__ import annotations
 
-import json
+import sys
 import time
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
+import numpy.typing as npt
 
-from ..control.walking_controller import ControllerConfig, WalkingController
-from ..exceptions import InvalidConfig, QpInfeasible
+from ..control.settings import ControllerConfig
+from ..control.walking_controller import WalkingController
+from ..exceptions import InvalidConfig, WbcError
 from ..model.robot import RobotModel, load_robot
 from ..planning.footstep_plan import FootstepPlan
-from ..simulation.loop import simulate
+from ..simulation.loop import control_ticks, simulate
 from ..simulation.metrics import summarize
 from ..simulation.plant import ContactPlant
+from ..simulation.run_file import (
+    Recorder,
+    check_run_size,
+    plan_footprints,
+    write_run,
+)
 from .config import GAITS, WalkConfig
 
 
@@ -34,7 +46,10 @@ class WalkResult:
         fall_reason: Why, or empty.
         summary: Summary figures (see :func:`summarize`).
         log: Recorded arrays, one row per control tick.
+        plan: The footstep plan walked.
         run_dir: Folder written, or None.
+        status: ``completed`` or ``fell`` (a run that raises returns no
+            result; its ``run.json`` says ``error`` or ``interrupted``).
     """
 
     fell: bool
@@ -43,6 +58,54 @@ class WalkResult:
     log: dict[str, np.ndarray]
     plan: FootstepPlan | None = None
     run_dir: Path | None = None
+    status: str = "completed"
+
+
+@dataclass
+class Walk:
+    """A walk wired and ready to run: what :func:`build_walk` returns.
+
+    Attributes:
+        config: What to walk.
+        robot: The robot simulated.
+        plan: The footstep plan.
+        controller_config: The controller's settings.
+        controller: The walking controller.
+        plant: The contact plant, reset at the start state.
+        duration: Simulated time (plan and settle time), in [s].
+        n_ticks: Control ticks of the run.
+        max_run_bytes: Cap on the run's log, in [bytes] (None: default).
+    """
+
+    config: WalkConfig
+    robot: RobotModel
+    plan: FootstepPlan
+    controller_config: ControllerConfig
+    controller: WalkingController
+    plant: ContactPlant
+    duration: float
+    n_ticks: int
+    max_run_bytes: int | None = None
+
+    def recorder(self) -> Recorder:
+        """An empty recorder sized for the run."""
+        return Recorder(self.n_ticks, self.robot.nq, self.robot.nv,
+                        self.plant.contact_points.shape[0],
+                        self.max_run_bytes)
+
+    def simulate(self, *, progress: bool = False,
+                 on_tick: Callable | None = None,
+                 recorder: Recorder | None = None
+                 ) -> tuple[dict[str, np.ndarray], str]:
+        """Run the closed loop, see :func:`~wbc.simulation.loop.simulate`.
+
+        Returns:
+            ``(log, fall_reason)``.
+        """
+        return simulate(self.controller, self.plant, self.duration,
+                        control_dt=self.config.control_dt,
+                        progress=progress, on_tick=on_tick,
+                        recorder=recorder)
 
 
 def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
@@ -70,12 +133,79 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
         f"Unknown gait '{config.gait}': expected one of {list(GAITS)}")
 
 
+def build_walk(config: WalkConfig | None = None, *,
+               robot: RobotModel | None = None,
+               controller_robot: RobotModel | None = None,
+               points_per_foot: int = 4,
+               initial_velocity: npt.ArrayLike | None = None,
+               max_run_bytes: int | None = None) -> Walk:
+    """Wire a walk: robot, plan, controller, plant reset at the start.
+
+    The run's size is checked before the long parts are built: a log over
+    the cap is refused up front.
+
+    Args:
+        config: What to walk; defaults to walk (a), 10 steps straight.
+        robot: The robot to simulate, e.g. with locked joints; default
+            ``load_robot(config.robot)``.
+        controller_robot: The robot the controller models (e.g. more
+            contact points per sole); default ``robot``.
+        points_per_foot: Contact points per sole in the plant (4 or 8).
+        initial_velocity: Start velocity (nv,) instead of rest, e.g. a
+            push of the base, in [m/s] and [rad/s].
+        max_run_bytes: Cap on the run's log, in [bytes]; default
+            :func:`~wbc.simulation.run_file.max_run_bytes`.
+
+    Returns:
+        The wired walk.
+
+    Raises:
+        InvalidConfig: Unknown gait, ``control_dt`` not a multiple of
+            ``dt``, or a log over the cap.
+    """
+    config = config or WalkConfig()
+    robot = robot or load_robot(config.robot)
+    n_points = 2 * points_per_foot
+    if config.plan is None and config.gait == "in-place":
+        # a long in-place plan takes long to build: check its size first
+        n, _ = control_ticks(config.duration + config.settle_time,
+                             config.control_dt, config.dt)
+        check_run_size(n, robot.nq, robot.nv, n_points, max_run_bytes)
+    plan = build_plan(robot, config)
+    duration = plan.duration + config.settle_time
+    n, _ = control_ticks(duration, config.control_dt, config.dt)
+    check_run_size(n, robot.nq, robot.nv, n_points, max_run_bytes)
+    ctrl_cfg = ControllerConfig.for_robot(robot, config.controller)
+    controller = WalkingController(controller_robot or robot, plan, ctrl_cfg,
+                                   dt=config.control_dt)
+    plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
+                         points_per_foot=points_per_foot,
+                         armature=ctrl_cfg.armature)
+    q0, v0 = robot.reference_state()
+    if initial_velocity is not None:
+        v0 = np.asarray(initial_velocity, dtype=float)
+    plant.reset(q0, v0)
+    return Walk(config=config, robot=robot, plan=plan,
+                controller_config=ctrl_cfg, controller=controller,
+                plant=plant, duration=duration, n_ticks=n,
+                max_run_bytes=max_run_bytes)
+
+
 def run_walk(config: WalkConfig | None = None,
              out_dir: str | Path | None = None, *, progress: bool = False,
              plots: bool = True, replay: bool = True,
              on_tick: Callable | None = None,
-             initial_velocity: np.ndarray | None = None) -> WalkResult:
+             initial_velocity: np.ndarray | None = None,
+             max_run_bytes: int | None = None) -> WalkResult:
     """Build robot, plan, controller and plant, walk, and record.
+
+    A run that stops early still writes its folder: at a fall (the result
+    says so), and when the loop raises a :class:`~wbc.exceptions.WbcError`
+    (e.g. ``QpInfeasible``, ``SimulationDiverged``) or is interrupted
+    (``KeyboardInterrupt``), ``run.npz`` holds the ticks recorded until
+    then, ``run.json`` the status, reason and time of the stop, and the
+    plots and replay are written when asked; then the exception is raised
+    again, its message saying where the run was saved.
 
     Args:
         config: What to walk; defaults to walk (a), 10 steps straight.
@@ -87,78 +217,120 @@ def run_walk(config: WalkConfig | None = None,
         on_tick: Per-tick callback, see :func:`simulate`.
         initial_velocity: Start velocity (nv,) instead of rest, e.g. a
             push of the base, in [m/s] and [rad/s].
+        max_run_bytes: Cap on the run's in-memory log, in [bytes]; default
+            :func:`~wbc.simulation.run_file.max_run_bytes` (2 GiB, or
+            ``WBC_MAX_RUN_BYTES``).
 
     Returns:
         The walk's outcome and log.
+
+    Raises:
+        InvalidConfig: A bad configuration, or a log over the cap
+            (refused before anything runs).
+        WbcError: Raised by the loop, after the run folder is written.
+        KeyboardInterrupt: Likewise.
     """
-    config = config or WalkConfig()
-    robot = load_robot(config.robot)
-    plan = build_plan(robot, config)
-    ctrl_cfg = ControllerConfig.for_robot(robot, config.controller)
-    controller = WalkingController(robot, plan, ctrl_cfg,
-                                   dt=config.control_dt)
-    plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
-                         armature=ctrl_cfg.armature)
-    q0, v0 = robot.reference_state()
-    if initial_velocity is not None:
-        v0 = np.asarray(initial_velocity, dtype=float)
-    plant.reset(q0, v0)
+    walk = build_walk(config, initial_velocity=initial_velocity,
+                      max_run_bytes=max_run_bytes)
+    rec = walk.recorder()
+    stop: WbcError | KeyboardInterrupt | None = None
+    reason = ""
     wall0 = time.perf_counter()
     try:
-        log, reason = simulate(
-            controller, plant, plan.duration + config.settle_time,
-            control_dt=config.control_dt, progress=progress,
-            on_tick=on_tick)
-    except QpInfeasible as exc:
-        raise QpInfeasible(f"walk stopped: {exc}", exc.status,
-                           exc.details) from exc
+        _, reason = walk.simulate(progress=progress, on_tick=on_tick,
+                                  recorder=rec)
+    except (WbcError, KeyboardInterrupt) as exc:
+        stop = exc
     wall = time.perf_counter() - wall0
-    summary = summarize(log, robot, plan, plant, controller, config.mu)
+    log = rec.trimmed()
+    stop_time = float(log["t"][-1]) if len(log["t"]) else None
+    if stop is None:
+        status = "fell" if reason else "completed"
+        stop_reason = reason
+    elif isinstance(stop, KeyboardInterrupt):
+        status, stop_reason = "interrupted", "KeyboardInterrupt"
+    else:
+        status, stop_reason = "error", f"{type(stop).__name__}: {stop}"
+    robot, plan, controller = walk.robot, walk.plan, walk.controller
+    try:
+        summary = summarize(log, robot, plan, walk.plant, controller,
+                            walk.config.mu)
+    except Exception as exc:
+        if stop is None:
+            raise
+        summary = {"error": f"no summary of the stopped run: {exc}"}
     summary["wall_time"] = wall
-    summary["real_time_factor"] = summary["duration_simulated"] / wall \
+    summary["real_time_factor"] = \
+        summary.get("duration_simulated", 0.0) / wall \
         if wall > 0 else float("nan")
     log["tau_max"] = robot.tau_max
     result = WalkResult(fell=bool(reason), fall_reason=reason,
-                        summary=summary, log=log, plan=plan)
+                        summary=summary, log=log, plan=plan, status=status)
     if out_dir is not None:
         out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        # numpy's stub has allow_pickle: bool next to **kwds: ArrayLike, so
-        # mypy checks a **dict of arrays against allow_pickle too
-        np.savez_compressed(out / "run.npz", **log)  # type: ignore[arg-type]
-        gains = {k: v for k, v in asdict(ctrl_cfg).items() if k != "qp"}
-        meta = {
-            "robot": robot.name, "dt": config.control_dt,
-            "plant_dt": config.dt, "mu": config.mu,
-            "gait": config.gait if config.plan is None else "custom",
-            "fell": result.fell, "fall_reason": reason,
-            "footprints": plan_footprints(plan),
-            "plan": plan.to_dict(), "gains": gains,
-            "qp": asdict(ctrl_cfg.qp),
-            "joint_names": list(robot.model.names)[2:],
-            "omega2": controller.omega2,
-            "com_height": controller.com_height,
-            "summary": summary,
-        }
-        (out / "run.json").write_text(json.dumps(meta, indent=2))
-        result.run_dir = out
+        try:
+            write_run(out, log,
+                      _run_meta(walk, result, stop_reason, stop_time))
+        except Exception as exc:
+            if stop is None:
+                raise
+            # the stop's own exception is the one to raise
+            warnings.warn(f"the stopped run could not be saved in {out}: "
+                          f"{exc}", stacklevel=2)
+        else:
+            result.run_dir = out
+            _write_views(out, plots, replay, stopped=stop is not None)
+    if stop is None:
+        return result
+    at = f"t = {stop_time:.3f} s" if stop_time is not None else ""
+    if result.run_dir is not None:
+        saved = (f"the run until then ({at or 'no tick recorded'}) is in "
+                 f"{result.run_dir}/")
+    else:
+        saved = f"stopped at {at}" if at else "stopped before its first tick"
+    if isinstance(stop, KeyboardInterrupt):
+        if progress:
+            print(f"walk interrupted: {saved}", file=sys.stderr, flush=True)
+    elif stop.args and isinstance(stop.args[0], str):
+        stop.args = (f"walk stopped: {stop.args[0]}; {saved}",) \
+            + stop.args[1:]
+    raise stop
+
+
+def _run_meta(walk: Walk, result: WalkResult, stop_reason: str,
+              stop_time: float | None) -> dict[str, Any]:
+    """Content of ``run.json`` (keys of :data:`RUN_JSON_KEYS`)."""
+    config, ctrl_cfg = walk.config, walk.controller_config
+    gains = {k: v for k, v in asdict(ctrl_cfg).items() if k != "qp"}
+    return {
+        "robot": walk.robot.name, "dt": config.control_dt,
+        "plant_dt": config.dt, "mu": config.mu,
+        "gait": config.gait if config.plan is None else "custom",
+        "status": result.status, "stop_reason": stop_reason,
+        "stop_time": stop_time, "ticks": len(result.log["t"]),
+        "fell": result.fell, "fall_reason": result.fall_reason,
+        "footprints": plan_footprints(walk.plan),
+        "plan": walk.plan.to_dict(), "gains": gains,
+        "qp": asdict(ctrl_cfg.qp),
+        "joint_names": list(walk.robot.model.names)[2:],
+        "omega2": walk.controller.omega2,
+        "com_height": walk.controller.com_height,
+        "summary": result.summary,
+    }
+
+
+def _write_views(out: Path, plots: bool, replay: bool,
+                 stopped: bool) -> None:
+    """Plots and replay of a written run; a stopped run only warns."""
+    try:
         if plots:
             from ..views.plots import write_walk_plots
             write_walk_plots(out)
         if replay:
-            from ..views.visualization import write_replay_html
+            from ..views.replay import write_replay_html
             write_replay_html(out)
-    return result
-
-
-def plan_footprints(plan: FootstepPlan) -> list[dict[str, Any]]:
-    """Every foothold of a plan as JSON-able dicts.
-
-    Keys: side, x, y, yaw (sole frame pose, in [m] and [rad]), t_land.
-    """
-    out = []
-    for item in plan.footholds_sequence():
-        side, fh, t_land = item[0], item[1], item[2]
-        out.append({"side": side, "x": fh.x, "y": fh.y, "yaw": fh.yaw,
-                    "t_land": t_land})
-    return out
+    except Exception as exc:
+        if not stopped:
+            raise
+        warnings.warn(f"views of the stopped run in {out} not written: "
+                      f"{exc}", stacklevel=3)

@@ -4,7 +4,8 @@
 :class:`~wbc.control.walking_controller.WalkingController`
 against a :class:`~wbc.simulation.plant.ContactPlant`, one control tick at a
 time, records every tick with a :class:`~wbc.simulation.run_file.Recorder`
-and stops at a fall (:class:`FallDetector`).
+and stops at a fall (:class:`FallDetector`). When the controller or the
+plant raises, the ticks recorded so far stay in the recorder passed in.
 """
 
 from __future__ import annotations
@@ -51,11 +52,37 @@ class FallDetector:
         return ""
 
 
+def control_ticks(duration: float, control_dt: float,
+                  plant_dt: float) -> tuple[int, int]:
+    """Control ticks of a run and plant substeps per tick.
+
+    Args:
+        duration: Simulated time, in [s].
+        control_dt: Control period, in [s]; a multiple of ``plant_dt``.
+        plant_dt: Plant time step, in [s].
+
+    Returns:
+        ``(n_ticks, substeps)``: ticks at ``0, control_dt, ...,
+        duration`` and plant steps per tick.
+
+    Raises:
+        InvalidConfig: ``control_dt`` is not a multiple of ``plant_dt``.
+    """
+    sub = int(round(control_dt / plant_dt))
+    if sub < 1 or abs(sub * plant_dt - control_dt) > 1e-9:
+        raise InvalidConfig(
+            f"control_dt {control_dt} s must be a multiple of the plant's "
+            f"dt {plant_dt} s")
+    return int(round(duration / control_dt)) + 1, sub
+
+
 def simulate(controller: WalkingController, plant: ContactPlant,
              duration: float, *, control_dt: float | None = None,
              progress: bool = False,
              on_tick: Callable[[int, dict[str, np.ndarray]], None]
-             | None = None) -> tuple[dict[str, np.ndarray], str]:
+             | None = None,
+             recorder: Recorder | None = None
+             ) -> tuple[dict[str, np.ndarray], str]:
     """Run the closed loop from the plant's current state.
 
     Args:
@@ -67,21 +94,38 @@ def simulate(controller: WalkingController, plant: ContactPlant,
         progress: Show a progress bar.
         on_tick: Called after each control tick with the tick index and
             the recorder's arrays (e.g. a live viewer).
+        recorder: Empty recorder of at least the run's ticks, e.g. to
+            keep what was recorded when the loop raises; default a new
+            one.
 
     Returns:
         ``(log, fall_reason)``: the per-tick log and an empty string, or
         the reason of the fall that stopped the run.
+
+    Raises:
+        InvalidConfig: ``control_dt`` is not a multiple of ``plant.dt``,
+            the log would be too large, or ``recorder`` does not fit.
+        WbcError: Raised by the controller (e.g. ``QpInfeasible``) or the
+            plant (e.g. ``SimulationDiverged``); the ticks recorded until
+            then stay in ``recorder``.
     """
     dt = plant.dt
     control_dt = control_dt or dt
-    sub = int(round(control_dt / dt))
-    if sub < 1 or abs(sub * dt - control_dt) > 1e-9:
-        raise InvalidConfig(
-            f"control_dt {control_dt} s must be a multiple of the plant's "
-            f"dt {dt} s")
-    n = int(round(duration / control_dt)) + 1
+    n, sub = control_ticks(duration, control_dt, dt)
     robot = controller.robot
-    rec = Recorder(n, robot.nq, robot.nv, plant.contact_points.shape[0])
+    n_points = plant.contact_points.shape[0]
+    if recorder is None:
+        recorder = Recorder(n, robot.nq, robot.nv, n_points)
+    else:
+        got = (recorder.capacity, recorder.arrays["q"].shape[1],
+               recorder.arrays["contact_points"].shape[1])
+        if recorder.i or got[0] < n or got[1:] != (robot.nq, n_points):
+            raise InvalidConfig(
+                f"Expected an empty recorder of >= {n} ticks, nq = "
+                f"{robot.nq}, {n_points} contact points; got {got[0]} "
+                f"ticks ({recorder.i} used), nq = {got[1]}, {got[2]} "
+                f"points")
+    rec = recorder
     q, v = plant.q, plant.v
     controller.reset(q, v)
     falls = FallDetector(float(q[2]))
@@ -91,24 +135,27 @@ def simulate(controller: WalkingController, plant: ContactPlant,
         from tqdm import tqdm
         bar = tqdm(total=n, unit="tick", desc="walk", mininterval=0.5)
     reason = ""
-    for i in range(n):
-        t = i * control_dt
-        t0 = time.perf_counter()
-        out = controller.step(t, q, v, forces)
-        tick = time.perf_counter() - t0
-        points = plant.contact_points
-        rec.add(t, q, v, out, points, forces, plant.measured_zmp(), tick)
-        if on_tick is not None:
-            on_tick(i, rec.arrays)
-        for _ in range(sub):
-            res = plant.step(out.tau)
-        q, v, forces = res.q, res.v, res.contact_forces
+    try:
+        for i in range(n):
+            t = i * control_dt
+            t0 = time.perf_counter()
+            out = controller.step(t, q, v, forces)
+            tick = time.perf_counter() - t0
+            points = plant.contact_points
+            rec.add(t, q, v, out, points, forces, plant.measured_zmp(),
+                    tick)
+            if on_tick is not None:
+                on_tick(i, rec.arrays)
+            for _ in range(sub):
+                res = plant.step(out.tau)
+            q, v, forces = res.q, res.v, res.contact_forces
+            if bar is not None:
+                bar.update(1)
+            reason = falls.check(q)
+            if reason:
+                reason = f"fell at t = {t:.3f} s: {reason}"
+                break
+    finally:
         if bar is not None:
-            bar.update(1)
-        reason = falls.check(q)
-        if reason:
-            reason = f"fell at t = {t:.3f} s: {reason}"
-            break
-    if bar is not None:
-        bar.close()
+            bar.close()
     return rec.trimmed(), reason

@@ -22,9 +22,12 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
     Returns:
         A JSON-able dict: COM and ZMP tracking RMS, final COM error, sole
         slip and tilt, friction cone excess, ZMP stability margin, torque
-        ratio, QP statistics.
+        ratio, QP statistics. NaN figures when no tick was recorded (a
+        run stopped at its first tick).
     """
     t = log["t"]
+    if len(t) == 0:
+        return _empty_summary(controller)
     com, com_ref = log["com"], log["com_ref"]
     e = com[:, :2] - com_ref[:, :2]
     zmp, zmp_ref = log["zmp"], log["zmp_ref"]
@@ -105,3 +108,23 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "touchdown_delays": [float(x) for x in controller.touchdown_delays],
         "early_touchdowns": controller.early_touchdowns,
     }
+
+
+#: Figures of :func:`summarize` that are NaN for a run without ticks.
+_FIGURES = (
+    "com_rms_error_x", "com_rms_error_y", "com_final_error",
+    "com_final_speed", "zmp_rms_distance", "zmp_margin_min",
+    "zmp_margin_median", "max_sole_slip", "max_sole_tilt_deg",
+    "friction_cone_max_excess", "tau_over_limit_max", "qp_time_median",
+    "qp_time_p99", "qp_iterations_median", "qp_iterations_p99",
+    "tick_time_median", "tick_time_p99")
+
+
+def _empty_summary(controller: WalkingController) -> dict[str, Any]:
+    out: dict[str, Any] = {"duration_simulated": 0.0}
+    out.update(dict.fromkeys(_FIGURES, float("nan")))
+    out.update(
+        qp_failures=0, qp_cold_restarts=int(controller.qp.cold_restarts),
+        touchdown_delays=[float(x) for x in controller.touchdown_delays],
+        early_touchdowns=controller.early_touchdowns)
+    return out

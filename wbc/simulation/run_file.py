@@ -1,37 +1,217 @@
 """Run files: the one writer and the one reader of ``run.npz`` + ``run.json``.
 
-A run folder holds, per control tick, the arrays recorded by the loop
-(``t``, ``q``, ``com``, ``com_ref``, ``zmp``, ``zmp_ref``,
-``contact_forces``, ``tau``, ``qp_time``...) in ``run.npz`` and a JSON
-file with the robot name, time step, footprints and summary in
-``run.json``. :class:`Recorder` fills the arrays during a run,
-:func:`write_run` writes both files and :func:`load_run` reads them.
+A run folder holds, per control tick, the arrays recorded by the loop in
+``run.npz`` (:data:`RUN_ARRAYS`: name, dtype, trailing shape) and a JSON
+file with the robot, time steps, plan, gains, how the run ended and its
+summary in ``run.json`` (:data:`RUN_JSON_KEYS`). :class:`Recorder` fills
+the arrays during a run, :func:`write_run` writes both files (each one
+atomically) and :func:`load_run` reads them; both check the schema.
+
+Trailing shapes name their robot-dependent sizes: ``nq`` and ``nv``
+(configuration and velocity sizes), ``nj = nv - 6`` (actuated joints),
+``P`` (contact points, both soles).
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
+import os
+import uuid
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import IO, Any, Callable, Mapping, NamedTuple
 
 import numpy as np
 
 from ..control.walking_controller import ControlOutput
 from ..exceptions import InvalidConfig
 from ..model.robot import SIDES
+from ..planning.footstep_plan import FootstepPlan
 
-#: Arrays every run must hold, with their trailing shapes (``None`` for a
-#: size that depends on the robot).
-REQUIRED_ARRAYS: dict[str, tuple] = {
-    "t": (),
-    "q": (None,),
-    "com": (3,),
-    "com_ref": (3,),
-    "zmp_ref": (2,),
-    "zmp": (2,),
+#: Version of the run-file layout, written as ``run.json["version"]``.
+RUN_FILE_VERSION = 1
+
+
+class ArraySpec(NamedTuple):
+    """One array of ``run.npz``.
+
+    Attributes:
+        dtype: ``float``, ``int`` or ``bool`` (stored as float64, int64,
+            bool).
+        shape: Trailing shape after the tick axis; a str names a size
+            that depends on the robot (``nq``, ``nv``, ``nj``, ``P``).
+        per_tick: Whether axis 0 is the tick (else the array is the
+            shape itself, e.g. ``tau_max``).
+        required: Whether every run must hold it.
+        doc: What it is, with its unit.
+    """
+
+    dtype: type
+    shape: tuple[int | str, ...]
+    per_tick: bool = True
+    required: bool = False
+    doc: str = ""
+
+
+#: The arrays of ``run.npz``. ``Recorder`` records the per-tick ones.
+RUN_ARRAYS: dict[str, ArraySpec] = {
+    "t": ArraySpec(float, (), required=True, doc="tick time, in [s]"),
+    "q": ArraySpec(float, ("nq",), required=True,
+                   doc="configuration at the tick (Pinocchio order)"),
+    "v": ArraySpec(float, ("nv",), doc="velocity, in [m/s] and [rad/s]"),
+    "tau": ArraySpec(float, ("nj",), doc="commanded torques, in [N.m]"),
+    "com": ArraySpec(float, (3,), required=True, doc="real CoM, in [m]"),
+    "com_ref": ArraySpec(float, (3,), required=True,
+                         doc="planned CoM reference, in [m]"),
+    "com_des": ArraySpec(float, (3,), doc="desired CoM generator, in [m]"),
+    "zmp_ref": ArraySpec(float, (2,), required=True,
+                         doc="reference ZMP, in [m]"),
+    "zmp": ArraySpec(float, (2,), required=True,
+                     doc="measured ZMP (NaN without contact), in [m]"),
+    "zmp_cmd": ArraySpec(float, (2,), doc="commanded ZMP, in [m]"),
+    "contact_points": ArraySpec(float, ("P", 3),
+                                doc="sole contact points, world, in [m]"),
+    "contact_forces": ArraySpec(float, ("P", 3),
+                                doc="measured contact forces, world, in [N]"),
+    "swing_target": ArraySpec(float, (3,),
+                              doc="swing landing point (NaN), in [m]"),
+    "stance": ArraySpec(bool, (len(SIDES),),
+                        doc="contact state per side (left, right)"),
+    "qp_time": ArraySpec(float, (), doc="QP solve time, in [s]"),
+    "qp_status": ArraySpec(int, (), doc="0 when the QP solved"),
+    "qp_iterations": ArraySpec(int, (), doc="QP iterations"),
+    "tick_time": ArraySpec(float, (), doc="controller step time, in [s]"),
+    "tau_max": ArraySpec(float, ("nj",), per_tick=False,
+                         doc="torque limits, in [N.m]"),
 }
 
+#: Arrays every run must hold, with their trailing shapes.
+REQUIRED_ARRAYS: dict[str, tuple[int | str, ...]] = {
+    k: s.shape for k, s in RUN_ARRAYS.items() if s.required}
+
+#: The keys of ``run.json``: ``(JSON types, required, meaning)``. The
+#: writer accepts only these; the reader needs the required ones and
+#: checks the types of those present.
+RUN_JSON_KEYS: dict[str, tuple[tuple[type, ...], bool, str]] = {
+    "version": ((int,), False, "run-file layout version"),
+    "robot": ((str,), True, "robot description name"),
+    "dt": ((float, int), True, "control period, in [s]"),
+    "plant_dt": ((float, int), False, "plant time step, in [s]"),
+    "mu": ((float, int), False, "plant friction coefficient"),
+    "gait": ((str,), False, "gait name, or 'custom'"),
+    "status": ((str,), False,
+               "'completed', 'fell', 'error' or 'interrupted'"),
+    "stop_reason": ((str,), False, "why the run stopped early, or ''"),
+    "stop_time": ((float, int, type(None)), False,
+                  "time of the last recorded tick, in [s]"),
+    "ticks": ((int,), False, "number of ticks recorded"),
+    "fell": ((bool,), False, "whether the fall detector stopped it"),
+    "fall_reason": ((str,), False, "the fall detector's reason, or ''"),
+    "footprints": ((list,), True,
+                   "planned footholds: side, x, y, yaw, t_land"),
+    "plan": ((dict,), False, "the footstep plan (FootstepPlan.to_dict)"),
+    "gains": ((dict,), False, "controller settings"),
+    "qp": ((dict,), False, "QP settings"),
+    "joint_names": ((list,), False, "joint names, in q order"),
+    "omega2": ((float, int), False, "LIPM omega^2, in [1/s^2]"),
+    "com_height": ((float, int), False, "CoM height target, in [m]"),
+    "summary": ((dict,), False, "summary figures (metrics.summarize)"),
+}
+
+#: Default cap of a run's in-memory log, in [bytes]; the environment
+#: variable ``WBC_MAX_RUN_BYTES`` overrides it.
+MAX_RUN_BYTES = 2 * 1024 ** 3
+
+
+def plan_footprints(plan: FootstepPlan) -> list[dict[str, Any]]:
+    """Every foothold of a plan as ``run.json`` footprints.
+
+    Keys: side, x, y, yaw (sole frame pose, in [m] and [rad]), t_land.
+    """
+    out = []
+    for item in plan.footholds_sequence():
+        side, fh, t_land = item[0], item[1], item[2]
+        out.append({"side": side, "x": fh.x, "y": fh.y, "yaw": fh.yaw,
+                    "t_land": t_land})
+    return out
+
+
+def _sizes(nq: int, nv: int, n_points: int) -> dict[str, int]:
+    return {"nq": nq, "nv": nv, "nj": nv - 6, "P": n_points}
+
+
+def _shape(spec: ArraySpec, sizes: Mapping[str, int]) -> tuple[int, ...]:
+    return tuple(sizes[d] if isinstance(d, str) else d for d in spec.shape)
+
+
+def tick_bytes(nq: int, nv: int, n_points: int) -> int:
+    """Memory the recorder takes per tick, in [bytes].
+
+    Args:
+        nq: Configuration size.
+        nv: Velocity size.
+        n_points: Contact points (both soles).
+    """
+    sizes = _sizes(nq, nv, n_points)
+    return sum(np.dtype(s.dtype).itemsize
+               * math.prod(_shape(s, sizes))
+               for s in RUN_ARRAYS.values() if s.per_tick)
+
+
+def max_run_bytes() -> int:
+    """The cap on a run's log: ``WBC_MAX_RUN_BYTES`` or the default.
+
+    Raises:
+        InvalidConfig: ``WBC_MAX_RUN_BYTES`` is not a positive number.
+    """
+    env = os.environ.get("WBC_MAX_RUN_BYTES")
+    if env is None:
+        return MAX_RUN_BYTES
+    try:
+        value = float(env)
+    except ValueError:
+        value = -1.0
+    if not value > 0:
+        raise InvalidConfig(
+            f"Expected WBC_MAX_RUN_BYTES > 0 in [bytes], got '{env}'")
+    return int(value)
+
+
+def _gib(n: float) -> str:
+    return f"{n / 1024 ** 3:.3g} GiB"
+
+
+def check_run_size(n_ticks: int, nq: int, nv: int, n_points: int,
+                   max_bytes: int | None = None) -> int:
+    """Refuse a run whose log would not fit the memory cap.
+
+    Args:
+        n_ticks: Control ticks of the run.
+        nq: Configuration size.
+        nv: Velocity size.
+        n_points: Contact points (both soles).
+        max_bytes: Cap, in [bytes]; default :func:`max_run_bytes`.
+
+    Returns:
+        The log's estimated size, in [bytes].
+
+    Raises:
+        InvalidConfig: The log would exceed the cap.
+    """
+    cap = max_run_bytes() if max_bytes is None else int(max_bytes)
+    per_tick = tick_bytes(nq, nv, n_points)
+    size = n_ticks * per_tick
+    if size > cap:
+        raise InvalidConfig(
+            f"The run's log would take about {_gib(size)} ({n_ticks} ticks "
+            f"x {per_tick} bytes), over the limit of {_gib(cap)}: shorten "
+            f"the run, raise control_dt, or raise the limit "
+            f"(max_run_bytes=..., or the environment variable "
+            f"WBC_MAX_RUN_BYTES)")
+    return size
 
 
 @dataclass(frozen=True)
@@ -78,9 +258,155 @@ class RecordedRun:
         """Planned footprints: dicts with ``side``, ``x``, ``y``, ``yaw``."""
         return list(self.meta.get("footprints", []))
 
+    @property
+    def status(self) -> str:
+        """How the run ended: ``completed``, ``fell``, ``error``..."""
+        return str(self.meta.get("status", "completed"))
+
+
+_KINDS = {float: "f", int: "iu", bool: "b"}
+
+
+def check_arrays(arrays: Mapping[str, np.ndarray], where: str) -> None:
+    """Check arrays against :data:`RUN_ARRAYS`.
+
+    Every required array is there; every known array has its dtype kind,
+    the same tick count and consistent robot sizes (``nj = nv - 6``).
+
+    Args:
+        arrays: Arrays by name.
+        where: File named in the messages.
+
+    Raises:
+        InvalidConfig: A required array is missing, or an array has the
+            wrong dtype or shape.
+    """
+    for name, spec in RUN_ARRAYS.items():
+        if spec.required and name not in arrays:
+            raise InvalidConfig(
+                f"{where}: missing array '{name}' (has {sorted(arrays)})")
+    n = len(arrays["t"])
+    sizes: dict[str, int] = {}
+    for name, spec in RUN_ARRAYS.items():
+        if name not in arrays:
+            continue
+        a = arrays[name]
+        if a.dtype.kind not in _KINDS[spec.dtype]:
+            raise InvalidConfig(
+                f"{where}: expected '{name}' of dtype "
+                f"{spec.dtype.__name__}, got {a.dtype}")
+        lead = ("N",) if spec.per_tick else ()
+        ok = a.ndim == len(lead) + len(spec.shape) and (
+            not spec.per_tick or len(a) == n)
+        if ok:
+            for d, got in zip(spec.shape, a.shape[len(lead):]):
+                if isinstance(d, str):
+                    ok = ok and sizes.setdefault(d, got) == got
+                else:
+                    ok = ok and d == got
+        if ok and "nv" in sizes and "nj" in sizes:
+            ok = sizes["nj"] == sizes["nv"] - 6
+        if not ok:
+            want = ", ".join(lead + tuple(str(d) for d in spec.shape))
+            known = "".join(f", {k} = {v}" for k, v in sizes.items())
+            raise InvalidConfig(
+                f"{where}: expected '{name}' of shape ({want}) with N = {n}"
+                f"{known}, got {a.shape}")
+
+
+def check_meta(meta: Mapping[str, Any], where: str, *,
+               strict: bool) -> None:
+    """Check the content of ``run.json`` against :data:`RUN_JSON_KEYS`.
+
+    Args:
+        meta: The content.
+        where: File named in the messages.
+        strict: Also refuse unknown keys (the writer).
+
+    Raises:
+        InvalidConfig: A required key is missing, a key has the wrong type
+            or (strict) is unknown.
+    """
+    missing = [k for k, (_, req, _) in RUN_JSON_KEYS.items()
+               if req and k not in meta]
+    if missing:
+        raise InvalidConfig(
+            f"{where}: missing key(s) {missing} (has {sorted(meta)})")
+    for key, value in meta.items():
+        if key not in RUN_JSON_KEYS:
+            if strict:
+                raise InvalidConfig(
+                    f"{where}: unknown key '{key}', expected one of "
+                    f"{sorted(RUN_JSON_KEYS)}")
+            continue
+        types = RUN_JSON_KEYS[key][0]
+        bad_bool = isinstance(value, bool) and bool not in types
+        if bad_bool or not isinstance(value, types):
+            names = " or ".join(t.__name__ for t in types)
+            raise InvalidConfig(
+                f"{where}: expected '{key}' of type {names}, got "
+                f"{type(value).__name__} {value!r:.60}")
+
+
+def _write_atomically(path: Path, write: Callable[[IO[bytes]], object]
+                      ) -> None:
+    """Write ``path`` through a temporary file of its folder."""
+    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:12]}.tmp")
+    try:
+        with open(tmp, "xb") as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            tmp.unlink()
+        raise
+
+
+def write_run(run_dir: str | Path, arrays: Mapping[str, np.ndarray],
+              meta: Mapping[str, Any]) -> Path:
+    """Write ``run.npz`` and ``run.json``, each atomically.
+
+    Each file goes to a temporary file of ``run_dir`` first, then replaces
+    the old one (``os.replace``): a reader sees the old file or the new
+    one, never a part. ``version`` is added to ``meta``.
+
+    Args:
+        run_dir: Run folder (created).
+        arrays: Arrays by name (:data:`RUN_ARRAYS`).
+        meta: Content of ``run.json`` (:data:`RUN_JSON_KEYS`).
+
+    Returns:
+        The run folder.
+
+    Raises:
+        InvalidConfig: The arrays or the meta do not follow the schema.
+    """
+    run_dir = Path(run_dir)
+    arrays = {k: np.asarray(v) for k, v in arrays.items()}
+    unknown = sorted(set(arrays) - set(RUN_ARRAYS))
+    if unknown:
+        raise InvalidConfig(
+            f"{run_dir / 'run.npz'}: unknown array(s) {unknown}, expected "
+            f"among {sorted(RUN_ARRAYS)}")
+    check_arrays(arrays, str(run_dir / "run.npz"))
+    meta = {"version": RUN_FILE_VERSION, **meta}
+    check_meta(meta, str(run_dir / "run.json"), strict=True)
+    text = json.dumps(meta, indent=2)
+    run_dir.mkdir(parents=True, exist_ok=True)
+
+    def write_npz(fh: IO[bytes]) -> None:
+        # numpy's stub has allow_pickle: bool next to **kwds: ArrayLike,
+        # so mypy checks a **dict of arrays against allow_pickle too
+        np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]
+
+    _write_atomically(run_dir / "run.npz", write_npz)
+    _write_atomically(run_dir / "run.json",
+                      lambda fh: fh.write(text.encode()))
+    return run_dir
+
 
 def load_run(run_dir: str | Path) -> RecordedRun:
-    """Read a run folder written by the walking loop.
+    """Read a run folder (the only reader of run files).
 
     Args:
         run_dir: Folder holding ``run.npz`` and ``run.json``.
@@ -89,8 +415,9 @@ def load_run(run_dir: str | Path) -> RecordedRun:
         The recorded run.
 
     Raises:
-        InvalidConfig: A file is missing, or an array is missing or has
-            the wrong shape.
+        InvalidConfig: A file is missing or unreadable, an array is
+            missing or has the wrong dtype or shape, or a required key of
+            ``run.json`` is missing or has the wrong type.
     """
     run_dir = Path(run_dir)
     npz, js = run_dir / "run.npz", run_dir / "run.json"
@@ -99,43 +426,52 @@ def load_run(run_dir: str | Path) -> RecordedRun:
             raise InvalidConfig(
                 f"Run folder {run_dir} should hold run.npz and run.json; "
                 f"{path.name} is missing")
-    with np.load(npz) as f:
-        arrays = {k: np.asarray(f[k]) for k in f.files}
-    meta = json.loads(js.read_text())
-    n = None
-    for name, tail in REQUIRED_ARRAYS.items():
-        if name not in arrays:
-            raise InvalidConfig(
-                f"{npz}: missing array '{name}' (has {sorted(arrays)})")
-        a = arrays[name]
-        n = len(a) if n is None else n
-        ok = a.ndim == 1 + len(tail) and len(a) == n and all(
-            s is None or s == d for s, d in zip(tail, a.shape[1:]))
-        if not ok:
-            want = ", ".join(["N"] + ["n" if s is None else str(s)
-                                      for s in tail])
-            raise InvalidConfig(
-                f"{npz}: expected '{name}' of shape ({want}) with N = {n}, "
-                f"got {a.shape}")
+    try:
+        with np.load(npz) as f:
+            arrays = {k: np.asarray(f[k]) for k in f.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise InvalidConfig(f"{npz}: not a readable npz file ({exc})")
+    try:
+        meta = json.loads(js.read_text())
+    except (OSError, ValueError) as exc:
+        raise InvalidConfig(f"{js}: not a readable JSON file ({exc})")
+    if not isinstance(meta, dict):
+        raise InvalidConfig(
+            f"{js}: expected a JSON object, got {type(meta).__name__}")
+    check_arrays(arrays, str(npz))
+    check_meta(meta, str(js), strict=False)
     return RecordedRun(path=run_dir, arrays=arrays, meta=meta)
 
 
 class Recorder:
-    """Preallocated per-tick log of a walk."""
+    """Preallocated per-tick log of a walk (the arrays of :data:`RUN_ARRAYS`).
 
-    def __init__(self, n: int, nq: int, nv: int, P: int):
+    Args:
+        n: Ticks to hold.
+        nq: Configuration size.
+        nv: Velocity size.
+        P: Contact points (both soles).
+        max_bytes: Cap on the log, in [bytes]; default
+            :func:`max_run_bytes`.
+
+    Raises:
+        InvalidConfig: The log would exceed the cap (checked before any
+            allocation).
+    """
+
+    def __init__(self, n: int, nq: int, nv: int, P: int,
+                 max_bytes: int | None = None):
+        check_run_size(n, nq, nv, P, max_bytes)
         self.i = 0
-        z = np.zeros
-        self.arrays = {
-            "t": z(n), "q": z((n, nq)), "v": z((n, nv)),
-            "tau": z((n, nv - 6)), "com": z((n, 3)), "com_ref": z((n, 3)),
-            "com_des": z((n, 3)), "zmp_ref": z((n, 2)), "zmp": z((n, 2)),
-            "zmp_cmd": z((n, 2)), "contact_points": z((n, P, 3)),
-            "contact_forces": z((n, P, 3)), "swing_target": z((n, 3)),
-            "stance": z((n, 2), dtype=bool), "qp_time": z(n),
-            "qp_status": z(n, dtype=int), "qp_iterations": z(n, dtype=int),
-            "tick_time": z(n),
-        }
+        sizes = _sizes(nq, nv, P)
+        self.arrays: dict[str, np.ndarray] = {
+            k: np.zeros((n,) + _shape(s, sizes), dtype=s.dtype)
+            for k, s in RUN_ARRAYS.items() if s.per_tick}
+
+    @property
+    def capacity(self) -> int:
+        """Ticks the recorder can hold."""
+        return len(self.arrays["t"])
 
     def add(self, t: float, q: np.ndarray, v: np.ndarray,
             out: ControlOutput, points: np.ndarray, forces: np.ndarray,

@@ -17,15 +17,15 @@ ROOT = Path(__file__).resolve().parents[1] / "wbc"
 #: is the public API and may import everything.
 LAYERS = {
     "exceptions": 0,
-    "geometry": 0,
-    "schema": 0,
-    "model": 1,
-    "planning": 2,
-    "control": 3,
-    "simulation": 4,
-    "views": 5,
-    "paper": 5,
-    "app": 6,
+    "geometry": 1,
+    "schema": 1,
+    "model": 2,
+    "planning": 3,
+    "control": 4,
+    "simulation": 5,
+    "views": 6,
+    "paper": 6,
+    "app": 7,
 }
 
 
@@ -169,3 +169,18 @@ def test_the_checker_sees_upward_imports_and_cycles(tmp_path):
 @pytest.mark.parametrize("layer", sorted(LAYERS))
 def test_layer_exists(layer):
     assert (ROOT / f"{layer}.py").is_file() or (ROOT / layer).is_dir()
+
+
+def test_the_wheel_ships_every_layer_and_the_robots():
+    """pyproject's package list is the tree's (a wheel misses nothing)."""
+    try:
+        import tomllib
+    except ModuleNotFoundError:  # Python 3.10
+        import tomli as tomllib
+    pyproject = tomllib.loads((ROOT.parent / "pyproject.toml").read_text())
+    setup = pyproject["tool"]["setuptools"]
+    tree = {_module_name(p.parent) for p in ROOT.rglob("__init__.py")}
+    assert set(setup["packages"]) == tree | {"wbc.robots"}
+    assert setup["package-dir"]["wbc.robots"] == "robots"
+    shipped = setup["package-data"]["wbc.robots"]
+    assert "*.toml" in shipped

@@ -1,0 +1,149 @@
+"""Tick time of this checkout against another commit, in one run.
+
+Each commit's tree is exported (``git archive``, the repository's own
+``.git`` untouched) to a temporary folder and imported from there through
+``PYTHONPATH`` in a fresh subprocess that runs walk (a) with the public
+API both versions share (``wbc.run_walk(wbc.WalkConfig(steps=N))``) and
+prints the per-tick times of the loop (``log["tick_time"]``) split by the
+contact state (``log["stance"]``). Rounds alternate between the commits
+so that both see the same machine load; medians over the ticks, then the
+median over the rounds, and the ratio of this checkout to the other.
+
+Run: ``python -m benchmarks.compare --base 5f78016 --rounds 3``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: Runs in the subprocess: one walk, tick medians per support phase.
+_MEASURE = r"""
+import json, sys
+import numpy as np
+import wbc
+steps = int(sys.argv[1])
+res = wbc.run_walk(wbc.WalkConfig(steps=steps))
+log = res.log
+tick = np.asarray(log["tick_time"])[1:]
+down = np.asarray(log["stance"]).sum(axis=1)[1:]
+print(json.dumps({
+    "module": wbc.__file__,
+    "fell": bool(res.fell),
+    "double": float(np.median(tick[down == 2])),
+    "single": float(np.median(tick[down == 1])),
+    "p99": float(np.percentile(tick, 99)),
+    "all": float(np.median(tick)),
+    "com_rms_error_x": float(res.summary["com_rms_error_x"]),
+    "com_rms_error_y": float(res.summary["com_rms_error_y"]),
+    "zmp_rms_distance": float(res.summary["zmp_rms_distance"]),
+    "zmp_margin_min": float(res.summary["zmp_margin_min"]),
+}))
+"""
+
+
+def export_tree(rev: str, dest: Path) -> str:
+    """Write the tree of ``rev`` to ``dest``; return its full hash."""
+    sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", rev],
+                         check=True, capture_output=True,
+                         text=True).stdout.strip()
+    archive = subprocess.run(["git", "-C", str(ROOT), "archive", sha],
+                             check=True, capture_output=True).stdout
+    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive,
+                   check=True)
+    return sha
+
+
+def measure(tree: Path, steps: int) -> dict[str, Any]:
+    """One walk (a) with the ``wbc`` package found in ``tree``."""
+    env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
+    out = subprocess.run([sys.executable, "-c", _MEASURE, str(steps)],
+                         check=True, capture_output=True, text=True,
+                         env=env, cwd=tempfile.gettempdir())
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    if not res["module"].startswith(str(tree)):
+        raise RuntimeError(f"imported {res['module']}, not from {tree}")
+    return res
+
+
+def compare(base: str, steps: int = 4, rounds: int = 3) -> dict[str, Any]:
+    """Interleaved rounds of walk (a) on ``base`` and on this checkout.
+
+    Returns:
+        Per-commit medians of the tick time in [s] (double support,
+        single support, p99) and the ratios this/base.
+    """
+    with tempfile.TemporaryDirectory() as tmp:
+        base_tree = Path(tmp) / "base"
+        base_tree.mkdir()
+        sha = export_tree(base, base_tree)
+        runs: dict[str, list[dict[str, Any]]] = {"base": [], "this": []}
+        for _ in range(rounds):
+            runs["base"].append(measure(base_tree, steps))
+            runs["this"].append(measure(ROOT, steps))
+    med: dict[str, dict[str, float]] = {}
+    for name, rs in runs.items():
+        med[name] = {k: float(np.median([r[k] for r in rs]))
+                     for k in ("double", "single", "p99", "all",
+                               "com_rms_error_x", "com_rms_error_y",
+                               "zmp_rms_distance", "zmp_margin_min")}
+        med[name]["falls"] = float(sum(r["fell"] for r in rs))
+    ratio = {k: med["this"][k] / med["base"][k]
+             for k in ("double", "single", "p99", "all")}
+    return {"base": sha, "steps": steps, "rounds": rounds,
+            "medians": med, "ratio_this_over_base": ratio, "runs": runs}
+
+
+def markdown(res: dict[str, Any]) -> str:
+    """The comparison as a markdown table (times in ms)."""
+    m, r = res["medians"], res["ratio_this_over_base"]
+    rows = [f"Walk (a), {res['steps']} steps, {res['rounds']} interleaved "
+            f"rounds; base = `{res['base'][:7]}`.", "",
+            "| tick median | base [ms] | this [ms] | this / base |",
+            "|---|---|---|---|"]
+    for key, label in (("double", "double support"),
+                       ("single", "single support"),
+                       ("p99", "p99 (all ticks)")):
+        rows.append(f"| {label} | {m['base'][key] * 1e3:.3f} | "
+                    f"{m['this'][key] * 1e3:.3f} | {r[key]:.2f} |")
+    rows += ["", "| walk figure | base | this |", "|---|---|---|"]
+    for key in ("com_rms_error_x", "com_rms_error_y", "zmp_rms_distance",
+                "zmp_margin_min"):
+        rows.append(f"| {key} [mm] | {m['base'][key] * 1e3:.3f} | "
+                    f"{m['this'][key] * 1e3:.3f} |")
+    return "\n".join(rows) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line: ``python -m benchmarks.compare``."""
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--base", default="5f78016",
+                   help="commit to compare with (default: 5f78016, the "
+                   "last commit before the layered architecture)")
+    p.add_argument("--steps", type=int, default=4)
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--out", default="out/bench",
+                   help="folder for compare.json and compare.md")
+    a = p.parse_args(argv)
+    res = compare(a.base, a.steps, a.rounds)
+    out = Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "compare.json").write_text(json.dumps(res, indent=2))
+    md = markdown(res)
+    (out / "compare.md").write_text(md)
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

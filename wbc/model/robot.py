@@ -9,7 +9,7 @@ with a free-flyer root.
 from __future__ import annotations
 
 import importlib.metadata
-import importlib.resources
+import importlib.util
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -38,16 +38,23 @@ def robots_dirs() -> list[Path]:
     """
     dirs = [Path(p) for p in os.environ.get("WBC_ROBOTS_PATH", "").split(
         os.pathsep) if p]
-    dirs.append(shipped_robots_dir())
-    return dirs
+    return dirs + shipped_robots_dirs()
 
 
-def shipped_robots_dir() -> Path:
-    """Folder of the robot descriptions shipped with wbc."""
+def shipped_robots_dirs() -> list[Path]:
+    """Folders of the robot descriptions shipped with wbc.
+
+    ``wbc.robots`` is a data-only (namespace) package: its folders are its
+    search locations.
+    """
     try:
-        return Path(str(importlib.resources.files("wbc.robots")))
-    except ModuleNotFoundError:  # a source tree not installed
-        return Path(__file__).resolve().parents[2] / "robots"
+        spec = importlib.util.find_spec("wbc.robots")
+    except ModuleNotFoundError:
+        spec = None
+    if spec is None or not spec.submodule_search_locations:
+        # a source tree that is not installed
+        return [Path(__file__).resolve().parents[2] / "robots"]
+    return [Path(p) for p in spec.submodule_search_locations]
 
 
 def known_robots() -> list[str]:

@@ -62,6 +62,14 @@ class QpInfeasible(WbcError):
         self.details = details
 
 
+class QpSolutionRejected(QpInfeasible):
+    """A QP solution that violates the problem's own constraints.
+
+    Checked independently of the solver's status: the dynamics residual,
+    the friction cones, the torque and joint limits.
+    """
+
+
 class RobotFell(WbcError):
     """The simulated robot fell: base too low or too tilted."""
 

@@ -16,7 +16,7 @@ and warm-starts it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -25,6 +25,11 @@ import proxsuite
 from ..exceptions import InvalidConfig, QpInfeasible
 
 BIG = 1e20
+#: Status of a problem refused before solving (non-finite data).
+STATUS_NON_FINITE = -3
+#: ProxQP inner iterations per outer iteration at most (its default,
+#: 1500, lets a degenerate problem run 300,000 iterations in one tick).
+MAX_ITER_IN = 100
 
 
 @dataclass
@@ -52,26 +57,85 @@ class QpProblem:
     u: np.ndarray
     l_box: np.ndarray
     u_box: np.ndarray
+    # the stacked rows [A; C; I] and bounds [b; l; l_box], [b; u; u_box]
+    # the arrays above are views of (set by zeros())
+    _rows: np.ndarray = field(init=False, repr=False, compare=False)
+    _lo: np.ndarray = field(init=False, repr=False, compare=False)
+    _hi: np.ndarray = field(init=False, repr=False, compare=False)
 
     @classmethod
     def zeros(cls, n: int, n_eq: int, n_in: int) -> "QpProblem":
         """All-zero matrices and unbounded boxes of the given sizes.
+
+        The rows of ``A``, ``C`` and an identity (the boxes) are views of
+        one stacked matrix, and the bounds views of two stacked vectors,
+        so that :meth:`violation` checks a solution in one product.
 
         Args:
             n: Number of variables.
             n_eq: Number of equality rows.
             n_in: Number of two-sided inequality rows.
         """
-        return cls(H=np.zeros((n, n)), g=np.zeros(n),
-                   A=np.zeros((n_eq, n)), b=np.zeros(n_eq),
-                   C=np.zeros((n_in, n)), l=np.zeros(n_in),
-                   u=np.zeros(n_in), l_box=np.full(n, -BIG),
-                   u_box=np.full(n, BIG))
+        rows = np.zeros((n_eq + n_in + n, n))
+        rows[n_eq + n_in:] = np.eye(n)
+        lo = np.zeros(n_eq + n_in + n)
+        hi = np.zeros(n_eq + n_in + n)
+        lo[n_eq + n_in:], hi[n_eq + n_in:] = -BIG, BIG
+        prob = cls(H=np.zeros((n, n)), g=np.zeros(n), A=rows[:n_eq],
+                   b=lo[:n_eq], C=rows[n_eq:n_eq + n_in],
+                   l=lo[n_eq:n_eq + n_in], u=hi[n_eq:n_eq + n_in],
+                   l_box=lo[n_eq + n_in:], u_box=hi[n_eq + n_in:])
+        prob._rows, prob._lo, prob._hi = rows, lo, hi
+        return prob
 
     @property
     def sizes(self) -> tuple[int, int, int]:
         """``(n, n_eq, n_in)``."""
         return self.H.shape[0], self.A.shape[0], self.C.shape[0]
+
+    def check_finite(self) -> None:
+        """Refuse a problem with a NaN or infinite target, at once.
+
+        The matrices come from the (checked) state; the targets enter the
+        gradient and the equality right-hand side, and the bounds: one
+        reduction each (``BIG`` bounds are finite).
+
+        Raises:
+            QpInfeasible: Non-finite ``g``, ``b``, ``l`` or ``u`` (status
+                :data:`STATUS_NON_FINITE`), before any solver runs.
+        """
+        if math.isfinite(self.g.sum() + self.b.sum() + self.l.sum()
+                         + self.u.sum()):
+            return
+        bad = [k for k in ("g", "b", "l", "u")
+               if not np.all(np.isfinite(getattr(self, k)))]
+        raise QpInfeasible(
+            f"Expected a finite QP, got NaN or inf in {bad} (a non-finite "
+            f"task target or bound)", status=STATUS_NON_FINITE)
+
+    def violation(self, x: np.ndarray) -> float:
+        """Largest violation of the constraints by ``x``.
+
+        The equality residual ``|A x - b|`` and the excesses of ``C x``
+        over ``[l, u]`` and of ``x`` over ``[l_box, u_box]``, in the rows'
+        own units, from one product with the stacked rows (see
+        :meth:`zeros`); :meth:`worst_block` names the block.
+        """
+        n_eq = self.A.shape[0]
+        self._hi[:n_eq] = self.b
+        y = self._rows @ x
+        return float(max((y - self._hi).max(), (self._lo - y).max(), 0.0))
+
+    def worst_block(self, x: np.ndarray) -> str:
+        """Name of the most violated block: equality, inequality, bounds."""
+        eq = np.max(np.abs(self.A @ x - self.b), initial=0.0)
+        Cx = self.C @ x
+        ineq = max(np.max(Cx - self.u, initial=0.0),
+                   np.max(self.l - Cx, initial=0.0))
+        box = max(np.max(x - self.u_box, initial=0.0),
+                  np.max(self.l_box - x, initial=0.0))
+        return max((eq, "equality rows"), (ineq, "inequality rows"),
+                   (box, "bounds"), key=lambda item: item[0])[1]
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """Copies of the arrays: ``H, g, A, b, C, l, u, l_box, u_box``."""
@@ -141,6 +205,7 @@ class ProxQpBackend:
         self.qp.settings.eps_abs = eps_abs
         self.qp.settings.eps_rel = 0.0
         self.qp.settings.max_iter = max_iter
+        self.qp.settings.max_iter_in = MAX_ITER_IN
         self.qp.settings.verbose = False
         self._initialized = False
         self.cold_restarts = 0
@@ -165,6 +230,7 @@ class ProxQpBackend:
     def solve(self, problem: QpProblem) -> QpResult:
         """See :class:`QpBackend`."""
         p = problem
+        p.check_finite()
         if not self._initialized:
             self._cold_solve(p)
             self._initialized = True
@@ -226,6 +292,7 @@ class DaqpBackend:
     def solve(self, problem: QpProblem) -> QpResult:
         """See :class:`QpBackend`."""
         p = problem
+        p.check_finite()
         n, ne, _ = p.sizes
         Ad, up, lo = self._A, self._up, self._lo
         Ad[:ne] = p.A

@@ -24,7 +24,12 @@ The problem is a loop over small objects filling a preallocated
   a wrench pinned to zero; the problem keeps its size across switches.
 
 The solve goes to a backend (:mod:`wbc.control.qp_backends`): ProxQP
-(default, one dense QP warm-started every tick) or DAQP.
+(default, one dense QP warm-started every tick) or DAQP. Every solution
+is checked against the problem's own rows, whatever the solver's status
+(:meth:`TaskSpaceQp.check_solution`); when the full problem fails,
+:meth:`TaskSpaceQp.solve_fallback` solves a reduced problem that always
+has a solution (dynamics, wrench cones, torque limits kept; the contact
+accelerations and the joint-limit bounds relaxed into the objective).
 
 Example::
 
@@ -46,7 +51,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidConfig, QpInfeasible
+from ..exceptions import InvalidConfig, QpInfeasible, QpSolutionRejected
 from ..model.robot import SIDES, RobotModel
 from .constraints import (
     Constraint,
@@ -56,7 +61,14 @@ from .constraints import (
 )
 from .contact_wrench import min_norm_force_metric, wrench_cone
 from .contacts import SoleContact
-from .qp_backends import BACKENDS, BIG, QpBackend, QpProblem, make_backend
+from .qp_backends import (
+    BACKENDS,
+    BIG,
+    ProxQpBackend,
+    QpBackend,
+    QpProblem,
+    make_backend,
+)
 from .settings import QpConfig
 from .tasks import (
     AngularMomentumTask,
@@ -71,6 +83,14 @@ from .tasks import (
 )
 
 __all__ = ["BIG", "QpSolution", "TaskSpaceQp"]
+
+#: Largest constraint violation a solution may show, in the rows' units
+#: (N, N.m, m/s^2): far above the solver's 1e-6 tolerance, far below a
+#: physical violation.
+SOLUTION_TOLERANCE = 1e-3
+#: Weight of the contact accelerations in the fallback objective
+#: (relaxed from equalities; the CoM task weighs 1e4).
+FALLBACK_CONTACT_WEIGHT = 1e6
 
 
 @dataclass
@@ -205,6 +225,8 @@ class TaskSpaceQp:
         self._tasks_changed()
         self.assemble_time = 0.0
         self.last: QpSolution | None = None
+        # reduced problems of solve_fallback, by number of equality rows
+        self._fallback: dict[int, tuple[QpProblem, ProxQpBackend]] = {}
 
     # ------------------------------------------------------------------
     # tasks and contacts
@@ -338,6 +360,85 @@ class TaskSpaceQp:
         self.assemble_time = t1 - t0
         return sol
 
+    def check_solution(self, problem: QpProblem, x: np.ndarray) -> None:
+        """Check a solution against its problem, whatever the solver said.
+
+        Raises:
+            QpSolutionRejected: Non-finite ``x``, or a dynamics, contact,
+                friction-cone, torque or joint-limit row violated by more
+                than :data:`SOLUTION_TOLERANCE`.
+        """
+        if not np.isfinite(x.sum()):
+            raise QpSolutionRejected(
+                "QP solution rejected: non-finite values", status=-4)
+        worst = problem.violation(x)
+        if worst > SOLUTION_TOLERANCE:
+            raise QpSolutionRejected(
+                f"QP solution rejected: {problem.worst_block(x)} violated "
+                f"by {worst:.3g} (tolerance {SOLUTION_TOLERANCE:g})",
+                status=-5)
+
+    def fallback_problem(self) -> tuple[QpProblem, ProxQpBackend]:
+        """The reduced problem of :meth:`solve_fallback` and its solver.
+
+        Built from the last :meth:`assemble`; one problem and one solver
+        are kept per number of equality rows (6 plus 6 per lifted foot).
+        """
+        p, nv = self.qp_problem, self.nv
+        active = [c for c in self.contacts.values() if c.active]
+        pinned = [c for c in self.contacts.values() if not c.active]
+        rows = [slice(0, 6)] + [c.equality_rows for c in pinned]
+        n_eq = 6 + 6 * len(pinned)
+        fb = self._fallback.get(n_eq)
+        if fb is None:
+            fb = (QpProblem.zeros(self.n, n_eq, self.n_in),
+                  ProxQpBackend(self.n, n_eq, self.n_in,
+                                eps_abs=self.config.eps_abs,
+                                max_iter=self.config.max_iter))
+            self._fallback[n_eq] = fb
+        prob, backend = fb
+        prob.H[:] = p.H
+        prob.g[:] = p.g
+        w = FALLBACK_CONTACT_WEIGHT
+        for c in active:
+            Ac = p.A[c.equality_rows, :nv]
+            prob.H[:nv, :nv] += w * (Ac.T @ Ac)
+            prob.g[:nv] -= w * (Ac.T @ p.b[c.equality_rows])
+        k = 0
+        for r in rows:
+            m = r.stop - r.start
+            prob.A[k:k + m] = p.A[r]
+            prob.b[k:k + m] = p.b[r]
+            k += m
+        prob.C[:] = p.C
+        prob.l[:] = p.l
+        prob.u[:] = p.u
+        return prob, backend
+
+    def solve_fallback(self) -> QpSolution:
+        r"""Solve the reduced problem of the last :meth:`assemble`.
+
+        The floating-base dynamics, the wrench cones, the torque limits
+        and the zero wrench of a lifted foot stay constraints; the stance
+        soles' zero-acceleration rows become a task of weight
+        :data:`FALLBACK_CONTACT_WEIGHT`, the joint-limit bounds are
+        dropped, and every task stays in the objective. The free fall
+        (zero wrenches, zero torques, :math:`\dot v = -M^{-1} h`)
+        satisfies every constraint, so the problem always has a solution.
+
+        Returns:
+            The solution of the reduced problem, checked against it.
+
+        Raises:
+            QpInfeasible: The solver still failed (numerically).
+        """
+        prob, backend = self.fallback_problem()
+        t0 = time.perf_counter()
+        res = backend.solve(prob)
+        self.check_solution(prob, res.x)
+        return self._solution(res.x, res.status, res.iterations,
+                              time.perf_counter() - t0)
+
     def assemble(self) -> None:
         """Fill the preallocated QP: a loop over tasks and constraints.
 
@@ -369,6 +470,7 @@ class TaskSpaceQp:
         t0 = time.perf_counter()
         try:
             res = self.backend.solve(self.qp_problem)
+            self.check_solution(self.qp_problem, res.x)
         except QpInfeasible as exc:
             exc.details = f"stance={self.stance}"
             raise

@@ -82,7 +82,7 @@ class QpConfig:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """Settings of the walking controller (``[controller]``).
+    r"""Settings of the walking controller (``[controller]``).
 
     Attributes:
         gamma: Indirect ZMP controller gain gamma of (18), in [1/s].
@@ -92,6 +92,13 @@ class ControllerConfig:
             set False to opt out explicitly).
         clamp_zmp_to_support: Keep the commanded ZMP inside the support
             polygon (see :class:`~wbc.zmp_controller.IndirectZmpController`).
+        initial_com_offset: Start of the desired CoM generator and of the
+            ZMP/CoM references relative to the real CoM (x, y), in [m]:
+            an initial CoM error :math:`e_c(0)`. Default zero.
+        com_servo_lag: A first-order lag put into the robot's own CoM
+            servo, in [s] (0: none): the CoM task tracks :math:`c_l` with
+            :math:`\tau \dot c_l = c_d - c_l` instead of the desired CoM
+            :math:`c_d`, the servo-lag model of ERRATA 8 (experiments).
         step_height: Swing-foot clearance, in [m].
         touchdown_force: Normal force on the swing foot that confirms a
             touchdown, as a fraction of the robot's weight.
@@ -102,8 +109,9 @@ class ControllerConfig:
             in [m/s].
         armature: Joint armature of the controller's model, in [kg m^2]
             (must match the plant's).
-        max_qp_failures: Consecutive QP failures tolerated (the last
-            torques are held) before giving up.
+        max_qp_failures: Consecutive ticks tolerated with neither the
+            full nor the reduced (fallback) QP solved, the last torques
+            held, before giving up.
         qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
             :class:`~wbc.task_space_qp.TaskSpaceQp`.
         qp: Weights and gains of the task-space QP.
@@ -114,6 +122,10 @@ class ControllerConfig:
     alpha: float = setting(1.0, gt=0.0)
     check_gain_condition: bool = True
     clamp_zmp_to_support: bool = True
+    initial_com_offset: tuple[float, float] = setting(
+        (0.0, 0.0), check=(lambda o: max(map(abs, o)) <= 0.2,
+                           "an offset of at most 0.2 m per axis"))
+    com_servo_lag: float = setting(0.0, ge=0.0, le=1.0)
     step_height: float = setting(0.05, gt=0.0)
     touchdown_force: float = setting(0.05, gt=0.0, le=1.0)
     early_touchdown_phase: float = setting(0.8, ge=0.0, le=1.0)

@@ -15,7 +15,7 @@ and whose contacts it adds (touchdown) and removes (lift-off).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
@@ -42,6 +42,9 @@ from .zmp_controller import IndirectZmpController
 _NAN3 = np.full(3, np.nan)
 _NAN3.flags.writeable = False
 
+#: Failed QPs kept for diagnosis (``failed_problems``), at most.
+MAX_FAILED_PROBLEMS_KEPT = 10
+
 
 @dataclass
 class ControlOutput:
@@ -60,6 +63,12 @@ class ControlOutput:
         qp_status: 0 when solved, else the ProxQP status code.
         qp_iterations: ProxQP iterations.
         qp_time: ProxQP solve time, in [s].
+        com_vel: Real CoM velocity, in [m/s]. (3,).
+        com_ref_vel: Reference CoM velocity, in [m/s]. (2,).
+        com_ref_acc: Reference CoM acceleration, in [m/s^2]. (2,).
+        com_des_vel: Desired CoM generator velocity, in [m/s]. (2,).
+        com_des_acc: Desired CoM acceleration (16), in [m/s^2]. (2,).
+        zmp_raw: ZMP of the law (18) before clamping, in [m]. (2,).
     """
 
     tau: np.ndarray
@@ -73,6 +82,16 @@ class ControlOutput:
     qp_status: int
     qp_iterations: int
     qp_time: float
+    com_vel: np.ndarray = field(default_factory=lambda: np.full(3, np.nan))
+    com_ref_vel: np.ndarray = field(
+        default_factory=lambda: np.full(2, np.nan))
+    com_ref_acc: np.ndarray = field(
+        default_factory=lambda: np.full(2, np.nan))
+    com_des_vel: np.ndarray = field(
+        default_factory=lambda: np.full(2, np.nan))
+    com_des_acc: np.ndarray = field(
+        default_factory=lambda: np.full(2, np.nan))
+    zmp_raw: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
 
 
 class WalkingController:
@@ -99,11 +118,13 @@ class WalkingController:
         self.com_height: float = float("nan")
         self.omega2: float = float("nan")
         self.weight = self.qp.mass * GRAVITY
-        self.qp_failures = 0
-        self.qp_failures_total = 0
+        self.qp_failures = 0  # ticks in a row with no QP solved
+        self.qp_failures_total = 0  # ticks whose full QP failed
+        self.qp_fallbacks = 0  # ... solved by the reduced QP
+        self.qp_holds = 0  # ... with the last torques held
         self.touchdown_delays: list[float] = []
         self.early_touchdowns = 0
-        # (t, status, problem) of failed solves, for diagnosis
+        # (t, status, problem) of the first failed solves, for diagnosis
         self.failed_problems: list[tuple[float, int, dict]] = []
         self._ready = False
 
@@ -123,8 +144,10 @@ class WalkingController:
         pin.updateFramePlacements(model, data)
         self.com_height = float(com[2])
         # at rest the ZMP is under the CoM: the reference starts there
+        # (displaced by initial_com_offset, an initial CoM error)
+        start = com[:2] + np.asarray(self.config.initial_com_offset, float)
         self.zmp_reference = PlanZmpReference(
-            self.plan, initial_zmp=com[:2].copy())
+            self.plan, initial_zmp=start.copy())
         self.omega2 = lipm_omega2(self.com_height, GRAVITY)
         self.com_reference = BoundedComPlanner(
             self.zmp_reference, self.omega2, self.plan.duration, dt=self.dt)
@@ -133,7 +156,7 @@ class WalkingController:
             self.omega2, gamma=cfg.gamma, zeta=cfg.zeta, alpha=cfg.alpha,
             dt=self.dt, check_gain_condition=cfg.check_gain_condition,
             clamp_to_support=cfg.clamp_zmp_to_support)
-        self.zmp_controller.reset(com[:2].copy(), dcom[:2].copy())
+        self.zmp_controller.reset(start.copy(), dcom[:2].copy())
         self.stance = {s: True for s in SIDES}
         self.anchor = {s: data.oMf[self.robot.sole_frame_ids[s]].copy()
                        for s in SIDES}
@@ -141,6 +164,9 @@ class WalkingController:
             self.qp.add_contact(s, self.anchor[s])
         self.qp.load_share_task.clear_target()
         self._com_target = np.zeros((3, 3))  # position, velocity, accel.
+        # the lagged desired CoM of com_servo_lag (x, y), and its velocity
+        self._com_lagged = start.copy()
+        self._com_lagged_vel = dcom[:2].copy()
         self.swing: SwingFootTrajectory | None = None
         self.swing_side: str | None = None
         self.swing_phase_index = -1
@@ -159,6 +185,17 @@ class WalkingController:
         if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
             raise InvalidState("Expected a finite state, got NaN or inf in "
                                f"{'v' if math.isfinite(q.sum()) else 'q'}")
+
+    def _check_forces(self, forces: np.ndarray) -> None:
+        if not (isinstance(forces, np.ndarray) and forces.ndim == 2
+                and forces.shape[1] == 3 and forces.shape[0] % 2 == 0):
+            raise InvalidState(
+                f"Expected measured contact forces of shape (P, 3), P even "
+                f"(left points then right), got "
+                f"{getattr(forces, 'shape', type(forces).__name__)}")
+        if not math.isfinite(forces.sum()):
+            raise InvalidState(
+                "Expected finite measured contact forces, got NaN or inf")
 
     # ------------------------------------------------------------------
     def _foot_force(self, forces: np.ndarray, side: str) -> float:
@@ -265,12 +302,13 @@ class WalkingController:
 
         Raises:
             InvalidState: Bad state shape or NaN.
-            QpInfeasible: More than ``max_qp_failures`` failed solves in a
-                row.
+            QpInfeasible: More than ``max_qp_failures`` ticks in a row
+                with neither the full nor the reduced QP solved.
         """
         if not self._ready:
             self.reset(q, v)
         self._check_state(q, v)
+        self._check_forces(contact_forces)
         cfg = self.config
         data = self.qp.data
         self.qp.update_state(q, v)  # the tick's one Pinocchio pass
@@ -288,6 +326,8 @@ class WalkingController:
         tgt[0, :2], tgt[0, 2] = out.c_des, self.com_height
         tgt[1, :2] = out.dc_des
         tgt[2, :2] = out.ddc_des
+        if cfg.com_servo_lag > 0.0:
+            self._lag_com_target(tgt, out.c_des, out.dc_des)
         self.qp.com_task.set_target(tgt[0], tgt[1], tgt[2])
         self._torso_target()
         swing_target = self._swing_targets(t)
@@ -299,15 +339,7 @@ class WalkingController:
             iters, qp_time = sol.iterations, sol.solve_time
             self.qp_failures = 0
         except QpInfeasible as exc:
-            self.failed_problems.append((t, exc.status, self.qp.problem()))
-            self.qp_failures += 1
-            self.qp_failures_total += 1
-            if self.qp_failures > cfg.max_qp_failures:
-                raise
-            tau, status, iters, qp_time = self.last_tau, exc.status, -1, 0.0
-        if not math.isfinite(tau.sum()):
-            tau = self.last_tau
-            status = status or -2
+            tau, status, iters, qp_time = self._recover(t, exc)
         self.last_tau = tau
         h = self.com_height
         return ControlOutput(
@@ -318,7 +350,60 @@ class WalkingController:
             zmp_cmd=np.asarray(out.u, dtype=float).copy(),
             swing_target=swing_target, stance=dict(self.stance),
             qp_status=int(status), qp_iterations=int(iters),
-            qp_time=float(qp_time))
+            qp_time=float(qp_time), com_vel=dcom.copy(),
+            com_ref_vel=np.array(ref.dc, dtype=float),
+            com_ref_acc=np.array(ref.ddc, dtype=float),
+            com_des_vel=np.array(out.dc_des, dtype=float),
+            com_des_acc=np.array(out.ddc_des, dtype=float),
+            zmp_raw=np.array(out.u_raw, dtype=float))
+
+    def _lag_com_target(self, tgt: np.ndarray, c_des: np.ndarray,
+                        dc_des: np.ndarray) -> None:
+        r"""First-order lag of the CoM servo (``com_servo_lag``).
+
+        :math:`\tau \dot c_l = c_d - c_l`: the task tracks
+        :math:`c_l, \dot c_l, \ddot c_l = (\dot c_d - \dot c_l)/\tau`;
+        :math:`c_l` advances by one control period per tick.
+        """
+        tau = self.config.com_servo_lag
+        vel = (c_des - self._com_lagged) / tau
+        tgt[0, :2] = self._com_lagged
+        tgt[1, :2] = vel
+        tgt[2, :2] = (dc_des - vel) / tau
+        self._com_lagged = self._com_lagged + self.dt * vel
+        self._com_lagged_vel = vel
+
+    def _recover(self, t: float, exc: QpInfeasible
+                 ) -> tuple[np.ndarray, int, int, float]:
+        """Torques of a tick whose full QP failed or was rejected.
+
+        The reduced QP of :meth:`TaskSpaceQp.solve_fallback` first; if it
+        fails too, the last torques are held. Both are counted
+        (:attr:`qp_fallbacks`, :attr:`qp_holds`).
+
+        Returns:
+            ``(tau, status, iterations, solve_time)``; ``status`` is the
+            full QP's (non-zero).
+
+        Raises:
+            QpInfeasible: More than ``max_qp_failures`` ticks in a row
+                with neither QP solved.
+        """
+        self.qp_failures_total += 1
+        if len(self.failed_problems) < MAX_FAILED_PROBLEMS_KEPT:
+            self.failed_problems.append((t, exc.status, self.qp.problem()))
+        status = exc.status or -1
+        try:
+            sol = self.qp.solve_fallback()
+        except QpInfeasible as fallback_exc:
+            self.qp_failures += 1
+            self.qp_holds += 1
+            if self.qp_failures > self.config.max_qp_failures:
+                raise exc from fallback_exc
+            return self.last_tau, status, -1, 0.0
+        self.qp_failures = 0
+        self.qp_fallbacks += 1
+        return sol.tau, status, sol.iterations, sol.solve_time
 
     def _torso_target(self) -> np.ndarray:
         """Torso and base orientation target (set per contact state)."""

@@ -98,6 +98,8 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "friction_cone_max_excess": cone_excess,
         "tau_over_limit_max": float(tau_ratio.max()),
         "qp_failures": int(np.count_nonzero(status != 0)),
+        "qp_fallbacks": int(controller.qp_fallbacks),
+        "qp_torque_holds": int(controller.qp_holds),
         "qp_cold_restarts": int(controller.qp.cold_restarts),
         "qp_time_median": float(np.median(qp_time)),
         "qp_time_p99": float(np.percentile(qp_time, 99)),
@@ -124,7 +126,9 @@ def _empty_summary(controller: WalkingController) -> dict[str, Any]:
     out: dict[str, Any] = {"duration_simulated": 0.0}
     out.update(dict.fromkeys(_FIGURES, float("nan")))
     out.update(
-        qp_failures=0, qp_cold_restarts=int(controller.qp.cold_restarts),
+        qp_failures=0, qp_fallbacks=int(controller.qp_fallbacks),
+        qp_torque_holds=int(controller.qp_holds),
+        qp_cold_restarts=int(controller.qp.cold_restarts),
         touchdown_delays=[float(x) for x in controller.touchdown_delays],
         early_touchdowns=controller.early_touchdowns)
     return out

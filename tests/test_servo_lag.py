@@ -1,0 +1,52 @@
+"""A first-order lag in the CoM servo (com_servo_lag) against ERRATA 8."""
+
+import numpy as np
+import pytest
+
+from wbc.app.config import WalkConfig
+from wbc.app.experiments import _stand, growth_rate
+from wbc.app.walk import build_walk
+from wbc.control.zmp_controller import max_servo_lag
+from wbc.geometry import GRAVITY
+
+
+def test_lagged_target_is_a_first_order_lag():
+    """The CoM task tracks c_l with tau c_l' = c_d - c_l (explicit Euler
+    at the control period), its velocity and acceleration consistent."""
+    walk = build_walk(WalkConfig(steps=2, controller={"com_servo_lag": 0.1}))
+    ctrl = walk.controller
+    ctrl.reset(walk.plant.q, walk.plant.v)
+    c0 = ctrl._com_lagged.copy()
+    tgt = np.zeros((3, 3))
+    c_des, dc_des = c0 + [0.01, -0.02], np.array([0.1, 0.0])
+    lagged = []
+    for _ in range(100):
+        ctrl._lag_com_target(tgt, c_des, dc_des)
+        lagged.append(tgt[0, :2].copy())
+        np.testing.assert_allclose(tgt[1, :2], (c_des - tgt[0, :2]) / 0.1)
+        np.testing.assert_allclose(tgt[2, :2], (dc_des - tgt[1, :2]) / 0.1)
+    lagged = np.array(lagged)
+    n = np.arange(100)[:, None]
+    expected = c_des + (c0 - c_des) * (1 - 1e-3 / 0.1) ** n
+    np.testing.assert_allclose(lagged, expected, atol=1e-12)
+
+
+@pytest.mark.slow
+def test_standing_error_decays_below_the_lag_limit_and_grows_above(
+        tmp_path):
+    tau_max = max_servo_lag(GRAVITY / 0.877, 10.0, 0.707)
+    assert 0.10 < tau_max < 0.16
+    errors = {}
+    for tau in (0.10, 0.16):
+        _, cert, _ = _stand(tmp_path / f"lag_{tau}", {
+            "com_servo_lag": tau, "initial_com_offset": (0.01, 0.01)})
+        errors[tau] = (cert.t, np.abs(cert.e_c).max(axis=1))
+    t, e = errors[0.10]
+    # below the limit the 10 mm initial error decays and the robot stands
+    assert t[-1] > 7.9
+    assert growth_rate(t, e) < -0.3
+    assert e[t > 6.0].max() < 2e-3
+    # above it the error grows from 10 mm to several centimetres
+    t, e = errors[0.16]
+    assert e.max() > 0.05
+    assert e[t > t[-1] - 1.0].max() > 5 * e[t < 1.0].max()

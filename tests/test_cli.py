@@ -105,12 +105,14 @@ def test_missing_config_file(tmp_path, capsys, built):
 @pytest.mark.parametrize("old, new, message", [
     ("max_step_length", "max_step_lenght",
      "[walking] max_step_lenght: unknown key (did you mean "
-     "'max_step_length'?); allowed: com_height, max_step_length, "
-     "min_foot_separation, step_height"),
+     "'max_step_length'?); allowed: com_height, double_support, "
+     "max_step_length, max_turn_per_step, min_foot_separation, "
+     "single_support, "
+     "step_height, step_length"),
     ("[actuators]", "[actuator]",
      "[actuator]: unknown table (did you mean [actuators]?); allowed: "
      "description, name, [actuators], [controller], [frames], "
-     "[sole_rectangle], [soles], [source], [walking]"),
+     "[posture], [sole_rectangle], [soles], [source], [walking]"),
     ("[actuators]", "[controller]\ngama = 3.0\n\n[actuators]",
      "[controller] gama: unknown key (did you mean 'gamma'?); allowed: "),
 ])

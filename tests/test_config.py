@@ -165,11 +165,13 @@ def _bad_copy(tmp_path, old, new):
     ("[actuators]", "[actuator]",
      "[actuator]: unknown table (did you mean [actuators]?); allowed: "
      "description, name, [actuators], [controller], [frames], "
-     "[sole_rectangle], [soles], [source], [walking]"),
+     "[posture], [sole_rectangle], [soles], [source], [walking]"),
     ("max_step_length", "max_step_lenght",
      "[walking] max_step_lenght: unknown key (did you mean "
-     "'max_step_length'?); allowed: com_height, max_step_length, "
-     "min_foot_separation, step_height"),
+     "'max_step_length'?); allowed: com_height, double_support, "
+     "max_step_length, max_turn_per_step, min_foot_separation, "
+     "single_support, "
+     "step_height, step_length"),
     ("step_height = 0.05", 'step_height = "x"',
      "[walking] step_height: expected a finite number > 0, got 'x' (str)"),
     ('torso = "torso_2_link"', "torso = 2",

@@ -114,3 +114,202 @@ def test_missing_package_names_it(tmp_path, monkeypatch):
     from wbc.exceptions import RobotDataMissing
     with pytest.raises(RobotDataMissing, match="pip install ghost-robot"):
         load_robot("ghost")
+
+
+# ---------------------------------------------------------------------------
+# Every description: per-foot rectangles, standing, a short walk
+
+
+@pytest.mark.parametrize("name", known_robots())
+def test_each_foot_matches_its_own_rectangle(name):
+    """Each foot's rectangle as written (its URDF or defined sole frame)."""
+    robot = load_robot(name)
+    d = robot.description
+    for side in SIDES:
+        sole = d.soles[side]
+        own = (sole.x, sole.y) if sole.x is not None else (d.sole_x, d.sole_y)
+        x0, x1, y0, y1 = measure_sole_rectangle(robot, side)
+        off = d.sole_offsets[side]
+        np.testing.assert_allclose([x0 + off[0], x1 + off[0]], own[0],
+                                   atol=1e-3)
+        np.testing.assert_allclose([y0 + off[1], y1 + off[1]], own[1],
+                                   atol=1e-3)
+
+
+@pytest.mark.parametrize("name", known_robots())
+def test_reference_posture_stands_on_both_feet(name):
+    """1 s in the plant: no fall, weight m g split evenly, within 2 %."""
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import build_walk
+    from wbc.planning.footstep_plan import FootstepPlan
+    from wbc.planning.gaits import initial_footholds
+
+    robot = load_robot(name)
+    feet = initial_footholds(robot)
+    d = robot.description
+    plan = FootstepPlan(feet["left"], feet["right"], [],
+                        single_support=0.8, double_support=0.3,
+                        initial_double_support=0.5,
+                        final_double_support=0.5, sole_x=d.sole_x,
+                        sole_y=d.sole_y)
+    walk = build_walk(WalkConfig(robot=name, plan=plan, settle_time=0.0),
+                      robot=robot)
+    log, fall = walk.simulate()
+    assert fall == ""
+    assert log["t"][-1] == pytest.approx(1.0, abs=2e-3)
+    fn = log["contact_forces"][..., 2]
+    npf = fn.shape[1] // 2
+    last = log["t"] > 0.5
+    weight = robot.mass * 9.81
+    left = fn[last, :npf].sum(axis=1) / weight
+    right = fn[last, npf:].sum(axis=1) / weight
+    np.testing.assert_allclose(left + right, 1.0, atol=0.02)
+    np.testing.assert_allclose(left, 0.5, atol=0.02)
+    np.testing.assert_allclose(right, 0.5, atol=0.02)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", known_robots())
+def test_walks_four_steps(name):
+    """4 steps straight at the robot's defaults: no fall, Talos's
+    acceptance criteria, a ZMP margin of 10 mm and torques under 95 %."""
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import run_walk
+
+    r = run_walk(WalkConfig(robot=name, gait="straight", steps=4),
+                 out_dir=None, plots=False, replay=False)
+    s = r.summary
+    assert not r.fell, r.fall_reason
+    assert s["com_rms_error_x"] < 0.02 and s["com_rms_error_y"] < 0.02
+    assert s["max_sole_slip"] < 0.005
+    assert s["max_sole_tilt_deg"] < 2.0
+    assert s["friction_cone_max_excess"] < 1e-6
+    assert s["qp_failures"] == 0
+    assert s["zmp_margin_min"] >= 0.010
+    assert s["tau_over_limit_max"] <= 0.95
+
+
+# ---------------------------------------------------------------------------
+# The description format
+
+
+def _write(tmp_path, monkeypatch, name, text):
+    (tmp_path / f"{name}.toml").write_text(text)
+    monkeypatch.setenv("WBC_ROBOTS_PATH", str(tmp_path))
+
+
+def test_sub_folder_descriptions_are_found():
+    names = known_robots()
+    assert {"g1", "romeo_reduced", "talos_reduced"} <= set(names)
+    assert find_description("g1").path.parent.name == "g1"
+
+
+def test_sole_frame_defined_in_the_description():
+    g1 = load_robot("g1")
+    fid = g1.sole_frame_ids["left"]
+    data = g1.model.createData()
+    q, _ = g1.reference_state()
+    pin.framesForwardKinematics(g1.model, data, q)
+    parent = g1.model.getFrameId("left_ankle_roll_link")
+    offset = data.oMf[parent].actInv(data.oMf[fid])
+    np.testing.assert_allclose(offset.translation, [0, 0, -0.035],
+                               atol=1e-12)
+
+
+def test_posture_table_and_its_errors(tmp_path, monkeypatch):
+    text = find_description("g1").path.read_text()
+    g1 = load_robot("g1")
+    j = g1.model.getJointId("left_knee_joint")
+    assert g1.q_ref[g1.model.idx_qs[j]] == pytest.approx(0.669)
+    _write(tmp_path, monkeypatch, "bad", text.replace(
+        "left_knee_joint = 0.669", "left_knee = 0.669"))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"bad.toml \[posture\] left_knee: expected a "
+                       r"joint of the URDF, got 'left_knee'"):
+        load_robot("bad")
+    _write(tmp_path, monkeypatch, "bad", text.replace(
+        "left_knee_joint = 0.669", 'left_knee_joint = "x"'))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"\[posture\] left_knee_joint: expected a "
+                       r"finite number, got 'x'"):
+        parse_description(tmp_path / "bad.toml")
+    talos = find_description("talos_reduced").path.read_text()
+    (tmp_path / "both.toml").write_text(
+        talos + "\n[posture]\narm_left_1_joint = 0.1\n")
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"\[posture\]: expected the reference posture "
+                       r"from exactly one place.*got both"):
+        parse_description(tmp_path / "both.toml")
+
+
+def test_srdf_file_relative_to_the_description(tmp_path, monkeypatch):
+    import shutil
+
+    from wbc.model.robot import package_share_dir
+
+    desc = find_description("talos_reduced")
+    shutil.copy(package_share_dir(desc) / desc.srdf, tmp_path / "my.srdf")
+    text = desc.path.read_text().replace(
+        f'srdf = "{desc.srdf}"', 'srdf_file = "my.srdf"')
+    _write(tmp_path, monkeypatch, "talos_copy", text)
+    copy = load_robot("talos_copy")
+    np.testing.assert_array_equal(copy.q_ref, load_robot(
+        "talos_reduced").q_ref)
+
+
+def test_massless_bodies_say_what_to_set(tmp_path, monkeypatch):
+    text = find_description("romeo_full").path.read_text()
+    _write(tmp_path, monkeypatch, "romeo0", text.replace(
+        "armature = 0.1", "armature = 0.0"))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"romeo0.toml \[actuators\] armature: the plant "
+                       r"cannot simulate robot 'romeo0': 24 joints move "
+                       r"bodies without mass.*expected armature > 0"):
+        load_robot("romeo0")
+
+
+def test_missing_limits_say_what_to_set(tmp_path, monkeypatch):
+    text = find_description("romeo_full").path.read_text()
+    _write(tmp_path, monkeypatch, "romeo1", text.replace(
+        '"?Finger*" = 1.0\n', ""))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"\[actuators.torque_limits\] LFinger21: "
+                       r"expected a torque limit > 0 for every joint"):
+        load_robot("romeo1")
+
+
+def test_actuator_limits_override_the_urdf():
+    romeo = load_robot("romeo_full")
+    j = romeo.model.getJointId("LFinger21")
+    assert romeo.model.effortLimit[romeo.model.idx_vs[j]] == 1.0
+    assert romeo.model.velocityLimit[romeo.model.idx_vs[j]] == 2.0
+    j = romeo.model.getJointId("LHipYaw")
+    assert romeo.model.effortLimit[romeo.model.idx_vs[j]] == \
+        pytest.approx(9.2)
+
+
+def test_primitive_geometries_are_measured():
+    g1 = load_robot("g1")
+    np.testing.assert_allclose(measure_sole_rectangle(g1, "right"),
+                               [-0.05, 0.12, -0.03, 0.03], atol=1e-9)
+
+
+def test_mirror_feet_share_one_rectangle():
+    d = find_description("romeo_reduced")
+    assert d.soles["left"].y == (-0.0559, 0.0706)
+    np.testing.assert_allclose(d.sole_y, (-0.06325, 0.06325))
+    np.testing.assert_allclose(d.sole_offsets["left"], [0, 0.00735])
+    np.testing.assert_allclose(d.sole_offsets["right"], [0, -0.00735])
+
+
+def test_walking_defaults_reach_the_plans():
+    from wbc.planning.gaits import straight_plan
+
+    g1 = load_robot("g1")
+    plan = straight_plan(g1, n_steps=2)
+    d = g1.description.walking_limits
+    assert plan.single_support == d.single_support
+    assert plan.double_support == d.double_support
+    talos_plan = straight_plan(load_robot("talos_reduced"), n_steps=2)
+    assert (talos_plan.single_support, talos_plan.double_support) == \
+        (0.8, 0.3)

@@ -1,16 +1,32 @@
-"""``wbc report``: run the four walks of Talos and write docs/walking.md."""
+"""``wbc report``: the walks of Talos and of the other robots.
+
+``wbc report`` writes docs/walking.md (Talos's four walks); ``wbc report
+--robot NAME`` runs a robot's walks (a)-(c) at its description's defaults
+and rewrites its section of docs/robots.md. :func:`limit_warnings` says
+why a finished walk was at its limits.
+"""
 
 from __future__ import annotations
 
 import math
 import platform
+import re
 import shutil
 from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ..exceptions import InvalidConfig
+from ..model.robot import find_description, known_robots, load_robot
+from ..planning import gaits
 from .walk import WalkConfig, WalkResult, run_walk
+
+#: ZMP margin under which a finished walk gets a warning line, in [m].
+WARN_ZMP_MARGIN = 5e-3
+#: Fraction of a torque or velocity limit that counts as reaching it.
+WARN_LIMIT_RATIO = 0.99
 
 WALKS = {
     "a": ("10 steps straight ahead, 0.25 m steps",
@@ -152,3 +168,191 @@ def walking_report(out_dir: str | Path = "out/report",
             lines.append(f"![walk ({k})](img/walk_{k}_zmp_com.png)")
         Path(doc).write_text("\n".join(lines) + "\n")
     return results
+
+
+def limit_warnings(result: WalkResult, robot: str) -> list[str]:
+    """Why a finished walk was at its limits, one phrase each (or none).
+
+    A ZMP margin below :data:`WARN_ZMP_MARGIN` and a joint at
+    :data:`WARN_LIMIT_RATIO` of its torque or velocity limit.
+
+    Args:
+        result: The walk.
+        robot: Its robot description name (for the velocity limits).
+
+    Returns:
+        Phrases such as ``"min ZMP margin 0.0 mm < 5 mm"``.
+    """
+    s = result.summary
+    out = []
+    margin = s.get("zmp_margin_min", float("nan"))
+    if math.isfinite(margin) and margin < WARN_ZMP_MARGIN:
+        out.append(f"min ZMP margin {margin * 1e3:.1f} mm < "
+                   f"{WARN_ZMP_MARGIN * 1e3:g} mm")
+    tau, v = result.log.get("tau"), result.log.get("v")
+    if tau is None or v is None or not len(tau):
+        return out
+    model = load_robot(robot)
+    names = list(model.model.names)[2:]
+    if len(tau):
+        ratio = np.max(np.abs(tau), axis=0) / np.maximum(model.tau_max,
+                                                         1e-9)
+        hit = [names[i] for i in np.flatnonzero(
+            ratio >= WARN_LIMIT_RATIO) if i < len(names)]
+        if hit:
+            out.append(f"torque limit reached ({ratio.max():.0%}) by "
+                       f"{', '.join(hit)}")
+    if len(v):
+        ratio = np.max(np.abs(v[:, 6:]), axis=0) / np.maximum(
+            model.velocity_max, 1e-9)
+        hit = [names[i] for i in np.flatnonzero(
+            ratio >= WARN_LIMIT_RATIO) if i < len(names)]
+        if hit:
+            out.append(f"velocity limit reached ({ratio.max():.0%}) by "
+                       f"{', '.join(hit)}")
+    return out
+
+
+def robot_walks(name: str) -> dict[str, tuple[str, WalkConfig]]:
+    """Walks (a)-(c) of a robot, at its description's defaults.
+
+    Args:
+        name: Robot description name.
+
+    Returns:
+        Letter -> (title, configuration).
+    """
+    desc = find_description(name)
+    length = desc.default("step_length", gaits.STEP_LENGTH)
+    ss = desc.default("single_support", gaits.SINGLE_SUPPORT)
+    ds = desc.default("double_support", gaits.DOUBLE_SUPPORT)
+    pace = f"{ss:g} s + {ds:g} s per step"
+    return {
+        "a": (f"10 steps straight ahead, {length:g} m steps, {pace} "
+              f"({length / (ss + ds):.2f} m/s)",
+              WalkConfig(robot=name, gait="straight", steps=10)),
+        "b": (f"90 degree turn over "
+              f"{gaits.default_turn_steps(desc, math.pi / 2)} steps, {pace}",
+              WalkConfig(robot=name, gait="turn", turn_angle=math.pi / 2)),
+        "c": (f"20 s of stepping in place, {pace}",
+              WalkConfig(robot=name, gait="in-place", duration=20.0)),
+    }
+
+
+#: The acceptance criteria of a robot's walks: row key -> (test, text).
+CRITERIA = {
+    "fell": (lambda v: v is False, "no fall"),
+    "com_rms_error_x": (lambda v: v < 0.02, "COM RMS x < 20 mm"),
+    "com_rms_error_y": (lambda v: v < 0.02, "COM RMS y < 20 mm"),
+    "max_sole_slip": (lambda v: v < 0.005, "slip < 5 mm"),
+    "max_sole_tilt_deg": (lambda v: v < 2.0, "tilt < 2 deg"),
+    "friction_cone_max_excess": (lambda v: v < 1e-6, "friction cones"),
+    "zmp_margin_min": (lambda v: v >= 0.01, "ZMP margin >= 10 mm"),
+    "tau_over_limit_max": (lambda v: v <= 0.95, "torque <= 95 % of limit"),
+}
+
+
+def missed_criteria(result: WalkResult) -> list[str]:
+    """The acceptance criteria a walk misses (see :data:`CRITERIA`)."""
+    s = dict(result.summary, fell=result.fell)
+    return [text for key, (ok, text) in CRITERIA.items()
+            if not (isinstance(s.get(key), (bool, int, float))
+                    and ok(s[key]))]
+
+
+_BEGIN = "<!-- wbc report --robot {} -->"
+_END = "<!-- end of wbc report --robot {} -->"
+
+
+def robot_section(name: str, results: dict[str, WalkResult],
+                  walks: dict[str, tuple[str, WalkConfig]],
+                  img: str) -> str:
+    """The markdown table of a robot's walks, between its markers."""
+    desc = find_description(name)
+    keys = list(results)
+    lines = [
+        _BEGIN.format(name),
+        f"### {desc.title or name}: measured walks",
+        "",
+        f"`wbc report --robot {name}` (description "
+        f"`{desc.path.parent.name}/{desc.path.name}`).",
+        "",
+        "| | " + " | ".join(f"({k}) {walks[k][0]}" for k in keys) + " |",
+        "|---|" + "---|" * len(keys),
+    ]
+    for row in ROWS:
+        lines.append(f"| {row[0]} | " + " | ".join(
+            _cell(results[k], row) for k in keys) + " |")
+    lines.append("| criteria missed | " + " | ".join(
+        ", ".join(missed_criteria(results[k])) or "none" for k in keys)
+        + " |")
+    lines.append("")
+    for k in keys:
+        lines.append(f"![{name} walk ({k})]({img}/{name}_walk_{k}_"
+                     "zmp_com.png)")
+    lines.append(_END.format(name))
+    return "\n".join(lines)
+
+
+def robot_report(robot: str, out_dir: str | Path = "out/report",
+                 doc: str | Path | None = "docs/robots.md",
+                 walks: str = "abc") -> dict[str, dict[str, WalkResult]]:
+    """Run a robot's walks (a)-(c) and update its section of ``doc``.
+
+    Args:
+        robot: Robot description name, or ``all``: every robot that has
+            a section in ``doc`` already.
+        out_dir: Folder of the runs (``out_dir/<robot>/<walk>``).
+        doc: Markdown file whose section of the robot (between its
+            ``<!-- wbc report --robot NAME -->`` markers) is replaced, or
+            appended when missing; None: no file written.
+        walks: Which walks, letters among ``abc``.
+
+    Returns:
+        Robot -> walk letter -> result.
+
+    Raises:
+        InvalidConfig: Unknown walk letter, or ``all`` without a doc.
+    """
+    unknown = sorted(set(walks) - set("abc"))
+    if unknown or not walks:
+        raise InvalidConfig(
+            f"Expected walks among abc for a robot, got '{walks}'")
+    text = Path(doc).read_text() if doc is not None and Path(
+        doc).is_file() else ""
+    if robot == "all":
+        names = [n for n in known_robots() if _BEGIN.format(n) in text]
+        if not names:
+            raise InvalidConfig(
+                f"wbc report --robot all: no robot section in {doc} "
+                "(run --robot NAME first)")
+    else:
+        find_description(robot)
+        names = [robot]
+    out: dict[str, dict[str, WalkResult]] = {}
+    for name in names:
+        plan = robot_walks(name)
+        results = {}
+        for key in walks:
+            title, config = plan[key]
+            print(f"{name} walk ({key}): {title}", flush=True)
+            results[key] = run_walk(config, out_dir=Path(out_dir) / name
+                                    / key, progress=True, replay=False)
+        out[name] = results
+        if doc is None:
+            continue
+        img = Path(doc).parent / "img"
+        img.mkdir(parents=True, exist_ok=True)
+        for key in walks:
+            src = Path(out_dir) / name / key / "zmp_com.png"
+            if src.is_file():
+                shutil.copyfile(src, img / f"{name}_walk_{key}_zmp_com.png")
+        section = robot_section(name, results, plan, "img")
+        pattern = re.compile(re.escape(_BEGIN.format(name)) + ".*?"
+                             + re.escape(_END.format(name)), re.S)
+        if pattern.search(text):
+            text = pattern.sub(lambda _: section, text)
+        else:
+            text = text.rstrip("\n") + "\n\n" + section + "\n"
+        Path(doc).write_text(text)
+    return out

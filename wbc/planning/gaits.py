@@ -4,7 +4,10 @@ Every builder starts from the robot's reference posture footholds
 (:func:`initial_footholds`, forward kinematics of
 ``robot.reference_state()``), uses the robot's sole rectangle and walking
 limits, and returns a validated :class:`~wbc.footstep_plan.FootstepPlan`
-that ends with both feet side by side, at rest.
+that ends with both feet side by side, at rest. Step length and timing
+not given come from the robot's ``[walking]`` table
+(:func:`default_timing`, :func:`default_step_length`), else 0.25 m,
+0.8 s single and 0.3 s double support.
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ import pinocchio as pin
 
 from ..exceptions import InvalidConfig
 from ..geometry import rotation_2d
-from ..model.robot import RobotModel
+from ..model.robot import RobotDescription, RobotModel
 from .footstep_plan import Foothold, Footstep, FootstepPlan
 from .zmp_reference import PeriodicZmpReference
 
@@ -44,11 +47,64 @@ def initial_footholds(robot: RobotModel) -> dict[str, Foothold]:
     return out
 
 
+#: Defaults when the robot's description sets none.
+STEP_LENGTH = 0.25
+SINGLE_SUPPORT = 0.8
+DOUBLE_SUPPORT = 0.3
+TURN_STEPS = 10
+
+
+def default_timing(robot: RobotModel, single_support: float | None = None,
+                   double_support: float | None = None
+                   ) -> tuple[float, float]:
+    """Single and double support durations, in [s].
+
+    Args:
+        robot: Loaded robot.
+        single_support: Swing duration, in [s] (None: the robot's
+            ``[walking] single_support``, else 0.8).
+        double_support: Double-support duration, in [s] (None: the
+            robot's ``[walking] double_support``, else 0.3).
+
+    Returns:
+        ``(single_support, double_support)``.
+    """
+    desc = robot.description
+    ss = desc.default("single_support", SINGLE_SUPPORT) \
+        if single_support is None else float(single_support)
+    ds = desc.default("double_support", DOUBLE_SUPPORT) \
+        if double_support is None else float(double_support)
+    return ss, ds
+
+
+def default_step_length(robot: RobotModel,
+                        step_length: float | None = None) -> float:
+    """Step length, in [m]: given, else ``[walking] step_length``, 0.25."""
+    if step_length is not None:
+        return float(step_length)
+    return robot.description.default("step_length", STEP_LENGTH)
+
+
+def default_turn_steps(description: RobotDescription,
+                       total_yaw: float) -> int:
+    """Steps of a turn by ``total_yaw`` in [rad] when none are given.
+
+    10, or as many as ``[walking] max_turn_per_step`` of the description
+    needs: each step turns the feet by ``total_yaw / (n_steps - 1)``.
+    """
+    limit = description.walking_limits.max_turn_per_step
+    if limit is None:
+        return TURN_STEPS
+    return max(2, math.ceil(abs(total_yaw) / limit - 1e-9) + 1)
+
+
 def _plan(robot: RobotModel, feet: dict[str, Foothold], steps: list,
-          single_support: float, double_support: float,
+          single_support: float | None, double_support: float | None,
           initial_double_support: float,
           final_double_support: float) -> FootstepPlan:
     desc = robot.description
+    single_support, double_support = default_timing(
+        robot, single_support, double_support)
     return FootstepPlan(
         feet["left"], feet["right"], steps,
         single_support=single_support, double_support=double_support,
@@ -67,8 +123,9 @@ def _check_count(n_steps: int, minimum: int = 1) -> int:
 
 
 def straight_plan(robot: RobotModel, n_steps: int = 10,
-                  step_length: float = 0.25, single_support: float = 0.8,
-                  double_support: float = 0.3,
+                  step_length: float | None = None,
+                  single_support: float | None = None,
+                  double_support: float | None = None,
                   initial_double_support: float = 1.0,
                   final_double_support: float = 1.0,
                   first_side: str = "right") -> FootstepPlan:
@@ -82,9 +139,12 @@ def straight_plan(robot: RobotModel, n_steps: int = 10,
         robot: Loaded robot.
         n_steps: Number of steps (>= 2: the last one closes the gait).
         step_length: Forward distance between consecutive footholds, in
-            [m].
-        single_support: Swing duration, in [s].
-        double_support: Double-support duration between steps, in [s].
+            [m] (None: the robot's default, see
+            :func:`default_step_length`).
+        single_support: Swing duration, in [s] (None: the robot's
+            default, see :func:`default_timing`).
+        double_support: Double-support duration between steps, in [s]
+            (None: the robot's default).
         initial_double_support: Standing time before the first step, in
             [s].
         final_double_support: Standing time after the last step, in [s].
@@ -94,6 +154,7 @@ def straight_plan(robot: RobotModel, n_steps: int = 10,
         The validated plan.
     """
     n = _check_count(n_steps, 2)
+    step_length = default_step_length(robot, step_length)
     feet = initial_footholds(robot)
     yaw = 0.5 * (feet["left"].yaw + feet["right"].yaw)
     fwd = np.array([math.cos(yaw), math.sin(yaw)])
@@ -111,8 +172,9 @@ def straight_plan(robot: RobotModel, n_steps: int = 10,
 
 
 def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
-              n_steps: int = 10, radius: float = 0.0,
-              single_support: float = 0.8, double_support: float = 0.3,
+              n_steps: int | None = None, radius: float = 0.0,
+              single_support: float | None = None,
+              double_support: float | None = None,
               initial_double_support: float = 1.0,
               final_double_support: float = 1.0) -> FootstepPlan:
     """Turn by ``total_yaw`` in place or along an arc.
@@ -127,10 +189,13 @@ def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
     Args:
         robot: Loaded robot.
         total_yaw: Heading change, in [rad] (positive: to the left).
-        n_steps: Number of steps (>= 2).
+        n_steps: Number of steps (>= 2; None: the robot's default, see
+            :func:`default_turn_steps`).
         radius: Radius of the arc followed by the feet midpoint, in [m].
-        single_support: Swing duration, in [s].
-        double_support: Double-support duration between steps, in [s].
+        single_support: Swing duration, in [s] (None: the robot's
+            default, see :func:`default_timing`).
+        double_support: Double-support duration between steps, in [s]
+            (None: the robot's default).
         initial_double_support: Standing time before the first step, in
             [s].
         final_double_support: Standing time after the last step, in [s].
@@ -139,12 +204,14 @@ def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
         The validated plan (raises InvalidFootstepPlan if the turn per
         step makes the feet overlap).
     """
-    n = _check_count(n_steps, 2)
     if not (math.isfinite(total_yaw) and math.isfinite(radius)
             and radius >= 0):
         raise InvalidConfig(
             f"Expected finite total_yaw and radius >= 0, got {total_yaw}, "
             f"{radius}")
+    if n_steps is None:
+        n_steps = default_turn_steps(robot.description, total_yaw)
+    n = _check_count(n_steps, 2)
     feet = initial_footholds(robot)
     yaw0 = 0.5 * (feet["left"].yaw + feet["right"].yaw)
     mid = 0.5 * (feet["left"].xy + feet["right"].xy)
@@ -167,7 +234,8 @@ def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
 
 
 def in_place_plan(robot: RobotModel, duration: float = 20.0,
-                  single_support: float = 0.8, double_support: float = 0.3,
+                  single_support: float | None = None,
+                  double_support: float | None = None,
                   initial_double_support: float = 1.0,
                   final_double_support: float = 1.0,
                   first_side: str = "right") -> FootstepPlan:
@@ -179,8 +247,10 @@ def in_place_plan(robot: RobotModel, duration: float = 20.0,
     Args:
         robot: Loaded robot.
         duration: Target plan duration, in [s].
-        single_support: Swing duration, in [s].
-        double_support: Double-support duration between steps, in [s].
+        single_support: Swing duration, in [s] (None: the robot's
+            default, see :func:`default_timing`).
+        double_support: Double-support duration between steps, in [s]
+            (None: the robot's default).
         initial_double_support: Standing time before the first step, in
             [s].
         final_double_support: Standing time after the last step, in [s].
@@ -191,6 +261,8 @@ def in_place_plan(robot: RobotModel, duration: float = 20.0,
     """
     if not (math.isfinite(duration) and duration > 0):
         raise InvalidConfig(f"Expected duration > 0 s, got {duration}")
+    single_support, double_support = default_timing(
+        robot, single_support, double_support)
     feet = initial_footholds(robot)
     period = single_support + double_support
     free = duration - initial_double_support - final_double_support \

@@ -60,6 +60,28 @@ def _finite(text: str) -> float:
     return value
 
 
+def _count(text: str) -> int:
+    """Argument type: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer >= 1, got {text!r}")
+    return value
+
+
+def _push(text: str) -> Any:
+    """Argument type: one push (see ``Push.from_text``)."""
+    from .config import Push
+
+    try:
+        return Push.from_text(text)
+    except InvalidConfig as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def _single_threaded_openmp() -> None:
     """Default ``OMP_NUM_THREADS`` to 1 for this process.
 
@@ -96,14 +118,18 @@ def _walk(args: argparse.Namespace) -> int:
     # everything the user wrote is parsed and checked here, before the
     # robot, QP and plant are built (WalkConfig checks itself)
     overrides = load_config_file(args.config) if args.config else {}
-    defaults = {"straight": 10, "turn": 10, "paper": 10, "in-place": 0}
     config = WalkConfig(
         robot=args.robot, gait=args.gait,
-        steps=args.steps if args.steps is not None else defaults[args.gait],
+        steps=args.steps,
         step_length=args.step_length,
+        single_support=args.single_support,
+        double_support=args.double_support, step_height=args.step_height,
         turn_angle=math.radians(args.turn_angle), duration=args.duration,
         dt=args.dt, control_dt=args.control_dt or args.dt, mu=args.mu,
-        controller=overrides, config_file=args.config or "")
+        controller=overrides, config_file=args.config or "",
+        pushes=tuple(args.push), noise_q=args.noise_q,
+        noise_v=args.noise_v, noise_seed=args.noise_seed,
+        torque_delay=args.torque_delay)
     viewer = None
     on_tick = None
     if args.viewer:
@@ -122,13 +148,20 @@ def _walk(args: argparse.Namespace) -> int:
     if result.fell:
         print(f"FELL: {result.fall_reason}")
     else:
-        print("walk finished without a fall")
+        from .report import limit_warnings
+
+        warnings = limit_warnings(result, config.robot)
+        print("WARNING: walk finished without a fall, but "
+              + "; ".join(warnings) if warnings
+              else "walk finished without a fall")
     print(f"  COM RMS error x/y: {s['com_rms_error_x'] * 1e3:.1f} / "
           f"{s['com_rms_error_y'] * 1e3:.1f} mm; final COM error "
           f"{s['com_final_error'] * 1e3:.3f} mm")
     print(f"  ZMP RMS distance to reference: "
           f"{s['zmp_rms_distance'] * 1e3:.1f} mm; min margin "
           f"{s['zmp_margin_min'] * 1e3:.1f} mm")
+    if result.run_dir is not None:
+        print(f"  {_certificate_verdict(result.run_dir)}")
     print(f"  QP failures: {s['qp_failures']}; tick median "
           f"{s['tick_time_median'] * 1e3:.2f} ms; real-time factor "
           f"{s['real_time_factor']:.2f}")
@@ -136,6 +169,55 @@ def _walk(args: argparse.Namespace) -> int:
           f"{', plots' if not args.no_plots else ''}"
           f"{', replay.html' if not args.no_replay else ''})")
     return 1 if result.fell else 0
+
+
+def _certificate_verdict(run_dir: Any) -> str:
+    """One-line ISS verdict of a written run (never fails the walk)."""
+    from ..paper.certificate import certify_run, verdict
+
+    try:
+        return verdict(certify_run(run_dir))
+    except WbcError as exc:
+        return f"ISS certificate: not computed ({exc})"
+
+
+def _certify(args: argparse.Namespace) -> int:
+    from ..paper.certificate import certify_run, write_certificate
+
+    if args.experiments:
+        from .experiments import run_experiments
+
+        run_experiments(args.out or "out/certify", doc=args.doc)
+        return 0
+    if args.run_dir is None:
+        raise InvalidConfig("wbc certify: expected a run folder DIR (or "
+                            "--experiments)")
+    cert = certify_run(args.run_dir)
+    path = write_certificate(cert, args.out or args.run_dir)
+    s = cert.summary
+    print(f"run {args.run_dir} ({s['status']}, {s['ticks']} ticks, gamma "
+          f"{s['gamma']:g}, zeta {s['zeta']:g})")
+    print(f"  V' <= corrected (25): {s['holding']}/{s['ticks']} ticks; "
+          f"failing by reason: " + ", ".join(
+              f"{k} {v}" for k, v in s["failing_by_reason"].items() if v))
+    print(f"  outside the proof's assumptions: {s['clamped']} clamped, "
+          f"{s['qp_failed']} QP failures, {s['no_zmp']} without ZMP; "
+          f"{s['transient']} touchdown/lift-off transient ticks")
+    mm = [f"{(v or 0.0) * 1e3:.2f}" for v in s["max_abs_e_c"]]
+    ult = [f"{v * 1e3:.3g}" if v is not None else "inf"
+           for v in s["ultimate_bound_e_c"]]
+    env = [f"{v * 1e3:.3g}" if v is not None else "inf"
+           for v in s["max_bound_conv"]]
+    print(f"  |e_c| max x/y {'/'.join(mm)} mm; predicted ultimate bound "
+          f"{'/'.join(ult)} mm (sup of eta, eta', delta), envelope "
+          f"{'/'.join(env)} mm; contained at {s['contained_conv']}/"
+          f"{s['bounded_ticks']} ticks")
+    print(f"  sup |eta| {s['sup_eta'][0] * 1e3:.1f}/"
+          f"{s['sup_eta'][1] * 1e3:.1f} mm, |eta'| {s['sup_deta'][0]:.2f}/"
+          f"{s['sup_deta'][1]:.2f} m/s, |delta| "
+          f"{s['sup_delta'][0] * 1e3:.1f}/{s['sup_delta'][1] * 1e3:.1f} mm")
+    print(f"wrote {path} and certificate.png")
+    return 0
 
 
 def _replay(args: argparse.Namespace) -> int:
@@ -151,10 +233,97 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .report import walking_report
+    from .report import robot_report, walking_report
 
-    results = walking_report(args.out, args.doc, args.walks)
+    if args.robot:
+        per_robot = robot_report(args.robot, args.out,
+                                 args.doc or "docs/robots.md",
+                                 args.walks or "abc")
+        return 1 if any(r.fell for rs in per_robot.values()
+                        for r in rs.values()) else 0
+    results = walking_report(args.out, args.doc or "docs/walking.md",
+                             args.walks or "abcd")
     return 1 if any(r.fell for r in results.values()) else 0
+
+
+def _robots(args: argparse.Namespace) -> int:
+    from ..model.robot import robot_table, robots_dirs
+
+    rows = robot_table()
+    print("robot descriptions searched in (WBC_ROBOTS_PATH first): "
+          + ", ".join(str(d) for d in robots_dirs()))
+    header = f"{'name':<16} {'nq':>4} {'nv':>4} {'joints':>6} " \
+        f"{'mass kg':>8}  description"
+    print(header)
+    bad = 0
+    for r in rows:
+        if r["error"]:
+            bad += 1
+            print(f"{r['name']:<16} {'-':>4} {'-':>4} {'-':>6} {'-':>8}  "
+                  f"{r['path']} ({r['origin']}): does not load: "
+                  f"{r['error']}")
+            continue
+        print(f"{r['name']:<16} {r['nq']:>4} {r['nv']:>4} "
+              f"{r['actuated']:>6} {r['mass']:>8.2f}  {r['path']} "
+              f"({r['origin']}; {r['urdf']})")
+    return 2 if bad else 0
+
+
+def _campaign(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    from .campaign.report import robustness_doc, write_campaign_plots
+    from .campaign.runner import dask_client, run_campaign
+    from .campaign.scale import measure_scale
+    from .campaign.spec import load_campaign
+
+    # every file is checked before anything runs
+    campaigns = [load_campaign(f) for f in args.files]
+    scale_campaign = load_campaign(args.scale) if args.scale else None
+    names = [c.name for c in campaigns]
+    if len(set(names)) != len(names):
+        raise InvalidConfig(f"campaign names must differ, got {names}")
+    out = Path(args.out)
+    entries = []
+    with dask_client(args.scheduler, args.workers) as client:
+        for c in campaigns:
+            run = run_campaign(c, out / c.name, client=client)
+            frame = run.frame[run.frame["campaign"] == c.name]
+            print(f"campaign {c.name}: {len(frame)} trials in "
+                  f"{out / c.name}/results.parquet ({run.ran} run now, "
+                  f"{run.skipped} done before, "
+                  f"{run.trials_per_minute:.1f} trials/min on "
+                  f"{run.n_workers} workers)", flush=True)
+            if not args.no_plots:
+                for p in write_campaign_plots(c, frame, out / c.name):
+                    print(f"  plot {p}", flush=True)
+            entries.append((c, frame))
+    scale = None
+    scale_file = out / "scale.json"
+    if scale_campaign is not None:
+        scale = measure_scale(scale_campaign, scale_file)
+    elif scale_file.is_file():
+        scale = json.loads(scale_file.read_text())
+    if args.doc:
+        if scale is not None:
+            walks = [f[f["scenario"] == "walk"]["wall_time"]
+                     for _, f in entries if len(f)]
+            walk_times = [t for w in walks for t in w.dropna()]
+            if walk_times:
+                scale["walk_trial_time"] = float(
+                    sorted(walk_times)[len(walk_times) // 2])
+        command = "wbc campaign " + " ".join(args.files) + (
+            f" --scale {args.scale}" if args.scale else "") + \
+            f" --doc {args.doc}"
+        note = ""
+        if scale is not None and not args.scale:
+            note = (f"the scale figures are those of `{scale_file}`, "
+                    f"measured by a run with `--scale FILE` on the "
+                    f"`{scale['campaign']}` campaign")
+        doc = robustness_doc(entries, args.doc, scale, command, note)
+        print(f"report {doc}", flush=True)
+    return 0
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -200,16 +369,34 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--out", default="out/walk", help="output folder "
                    "(default: out/walk)")
     w.add_argument("--robot", default="talos_reduced",
-                   help="robot description name (default: talos_reduced)")
+                   help="robot description name (default: talos_reduced; "
+                   "`wbc robots` lists them; WBC_ROBOTS_PATH, a "
+                   "os.pathsep-separated list of folders, adds "
+                   "descriptions <name>.toml found there or in their "
+                   "sub-folders)")
     w.add_argument("--gait", default="straight",
                    choices=GAITS,
                    help="which walk (default: straight)")
     w.add_argument("--steps", type=_walk_type("steps"), default=None,
-                   help="number of steps (default 10)")
+                   help="number of steps (default 10; for the turn, as "
+                   "many as the robot's [walking] max_turn_per_step needs)")
     w.add_argument("--step-length", type=_walk_type("step_length"),
-                   default=0.25,
+                   default=None,
                    help="distance between consecutive footholds in m "
-                   "(straight, paper; default 0.25)")
+                   "(straight, paper; default: the robot's [walking] "
+                   "step_length, else 0.25)")
+    w.add_argument("--single-support", type=_walk_type("single_support"),
+                   default=None,
+                   help="swing duration in s (default: the robot's "
+                   "[walking] single_support, else 0.8)")
+    w.add_argument("--double-support", type=_walk_type("double_support"),
+                   default=None,
+                   help="double support between steps in s (default: the "
+                   "robot's [walking] double_support, else 0.3)")
+    w.add_argument("--step-height", type=_walk_type("step_height"),
+                   default=None,
+                   help="swing-foot clearance in m (default: the robot's "
+                   "[walking] step_height, else 0.05)")
     w.add_argument("--turn-angle", type=_finite, default=90.0,
                    help="total turn in degrees (turn; default 90)")
     w.add_argument("--duration", type=_walk_type("duration"), default=20.0,
@@ -223,6 +410,23 @@ def build_parser() -> argparse.ArgumentParser:
                    help="control period in s, a multiple of --dt")
     w.add_argument("--config", default=None,
                    help="TOML file with a [controller] table of overrides")
+    w.add_argument("--push", type=_push, action="append", default=[],
+                   metavar="T:IMPULSE:DIRECTION_DEG[:DURATION[:FRAME]]",
+                   help="push the robot: a horizontal world-frame force of "
+                   "IMPULSE/DURATION N along DIRECTION_DEG (0 = forward, "
+                   "90 = left) from T s, held DURATION s (default 0.1) on "
+                   "FRAME (default: the base, the pelvis); repeatable")
+    w.add_argument("--noise-q", type=_walk_type("noise_q"), default=0.0,
+                   help="std of Gaussian noise on the measured joint "
+                   "positions in rad (default 0)")
+    w.add_argument("--noise-v", type=_walk_type("noise_v"), default=0.0,
+                   help="std of Gaussian noise on the measured joint "
+                   "velocities in rad/s (default 0)")
+    w.add_argument("--noise-seed", type=_walk_type("noise_seed"),
+                   default=0, help="seed of the state noise (default 0)")
+    w.add_argument("--torque-delay", type=_walk_type("torque_delay"),
+                   default=0, help="torque delay in control ticks "
+                   "(default 0)")
     w.add_argument("--viewer", action="store_true",
                    help="stream the simulation to a meshcat browser view")
     w.add_argument("--speed", type=_positive, default=1.0,
@@ -235,13 +439,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser(
         "report", help="run the walks (a)-(d) of Talos and write "
-        "docs/walking.md")
+        "docs/walking.md (--robot NAME: walks (a)-(c) of a robot, its "
+        "section of docs/robots.md)")
     rep.add_argument("--out", default="out/report", help="runs folder")
-    rep.add_argument("--doc", default="docs/walking.md",
-                     help="markdown file to write")
-    rep.add_argument("--walks", default="abcd",
-                     help="which walks, letters among abcd")
+    rep.add_argument("--doc", default=None,
+                     help="markdown file to write (default "
+                     "docs/walking.md, with --robot docs/robots.md)")
+    rep.add_argument("--walks", default=None,
+                     help="which walks, letters among abcd (with --robot "
+                     "among abc; default all)")
+    rep.add_argument("--robot", default=None,
+                     help="a robot's walks (a)-(c) at its description's "
+                     "defaults, or 'all': every robot with a section in "
+                     "the doc")
     rep.set_defaults(func=_report)
+
+    rb = sub.add_parser(
+        "robots", help="list the robot descriptions found",
+        description="List every robot description found (WBC_ROBOTS_PATH "
+        "folders first, then the shipped robots/), where it came from, "
+        "its model size (nq, nv, actuated joints) and mass.")
+    rb.set_defaults(func=_robots)
 
     b = sub.add_parser(
         "bench", help="benchmark the control tick, the plant, TSID, "
@@ -270,6 +488,53 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-profile", action="store_true",
                    help="skip the cProfile of a short walk")
     b.set_defaults(func=_bench)
+
+    c = sub.add_parser(
+        "certify", help="the paper's ISS certificate of a recorded run",
+        description="Per tick: e_c, e_p, eta, delta, V of (24), V' and "
+        "the corrected (25); where it holds, why not, and the ultimate "
+        "bound on |e_c|. Writes certificate.json and certificate.png to "
+        "DIR (or --out). --experiments runs the whole-body experiments "
+        "and writes the section 'On the whole body' of --doc.")
+    c.add_argument("run_dir", nargs="?", default=None,
+                   help="folder written by wbc walk")
+    c.add_argument("--out", default=None,
+                   help="output folder (default: DIR; with --experiments "
+                   "out/certify)")
+    c.add_argument("--experiments", action="store_true",
+                   help="run the Talos experiments (initial errors, "
+                   "gains, servo lag)")
+    c.add_argument("--doc", default="docs/paper.md",
+                   help="markdown file whose 'On the whole body' section "
+                   "--experiments rewrites")
+    c.set_defaults(func=_certify)
+
+    c = sub.add_parser(
+        "campaign", help="run campaigns of trials (push maps, sweeps) on "
+        "a Dask cluster",
+        description="Run each campaign file's trials on an embedded Dask "
+        "cluster (one single-threaded worker per core, dashboard on "
+        "127.0.0.1) or on --scheduler; results in OUT/<name>/"
+        "results.parquet, re-running skips the trials done; summary "
+        "plots; with --doc, the robustness report.")
+    c.add_argument("files", nargs="+", help="campaign TOML files")
+    c.add_argument("--out", default="out/campaigns",
+                   help="output folder (default: out/campaigns)")
+    c.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                   help="an existing Dask scheduler (default: embedded "
+                   "LocalCluster)")
+    c.add_argument("--workers", type=_count, default=None,
+                   help="workers of the embedded cluster (default: one "
+                   "per core)")
+    c.add_argument("--no-plots", action="store_true",
+                   help="skip the summary plots")
+    c.add_argument("--scale", default=None, metavar="FILE",
+                   help="measure throughput with a plain loop, 1 and 2 "
+                   "workers on this small grid campaign (OUT/scale.json)")
+    c.add_argument("--doc", default=None, metavar="MD",
+                   help="write the robustness report (e.g. "
+                   "docs/robustness.md) with figures in its img/ folder")
+    c.set_defaults(func=_campaign)
 
     r = sub.add_parser(
         "replay", help="show a recorded run in the live meshcat viewer",

@@ -35,6 +35,69 @@ class ConfigFile:
     controller: dict[str, Any] = setting(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class Push:
+    """A horizontal push on a frame of the robot during a walk.
+
+    A world-frame force of ``impulse / duration`` along the heading
+    ``direction_deg`` (0 = +x forward, 90 = +y left), held ``duration``
+    seconds from ``t`` (see
+    :meth:`~wbc.simulation.plant.ContactPlant.add_external_wrench`).
+
+    Attributes:
+        t: Start of the push, in [s].
+        impulse: Impulse, in [N.s].
+        direction_deg: Direction in the horizontal plane, in [deg].
+        duration: How long the force is held, in [s].
+        frame: Frame pushed (at its origin); empty: the robot's base
+            frame (the pelvis).
+    """
+
+    t: float = setting(ge=0.0)
+    impulse: float = setting(ge=0.0)
+    direction_deg: float = setting(0.0)
+    duration: float = setting(0.1, gt=0.0)
+    frame: str = ""
+
+    def __post_init__(self) -> None:
+        """Check the fields (as a parsed table would be)."""
+        check_fields(self, source="Push")
+
+    def force(self) -> tuple[float, float, float]:
+        """The world-frame force, in [N]."""
+        a = math.radians(self.direction_deg)
+        f = self.impulse / self.duration
+        return (f * math.cos(a), f * math.sin(a), 0.0)
+
+    @staticmethod
+    def from_text(text: str) -> Push:
+        """Parse ``T:IMPULSE:DIRECTION_DEG[:DURATION[:FRAME]]``.
+
+        Raises:
+            InvalidConfig: Wrong number of fields or a wrong value.
+        """
+        parts = text.split(":")
+        if not 3 <= len(parts) <= 5:
+            raise InvalidConfig(
+                f"push: expected T:IMPULSE:DIRECTION_DEG[:DURATION[:FRAME]]"
+                f", got {text!r}")
+        names = ("t", "impulse", "direction_deg", "duration")
+        values: dict[str, Any] = {}
+        for name, part in zip(names, parts[:4]):
+            try:
+                values[name] = float(part)
+            except ValueError:
+                raise InvalidConfig(
+                    f"push {text!r} {name}: expected a number, got "
+                    f"{part!r}") from None
+        if len(parts) == 5:
+            values["frame"] = parts[4]
+        try:
+            return Push(**values)
+        except InvalidConfig as exc:
+            raise InvalidConfig(f"push {text!r}: {exc}") from None
+
+
 def load_config_file(path: str | Path) -> dict[str, Any]:
     """Read the ``[controller]`` overrides of a ``--config`` file.
 
@@ -69,8 +132,18 @@ class WalkConfig:
         robot: Robot description name.
         gait: One of ``straight``, ``turn``, ``in-place``, ``paper``
             (ignored when ``plan`` is given).
-        steps: Number of steps (straight, turn, paper).
-        step_length: Step length, in [m] (straight, paper).
+        steps: Number of steps (straight, turn, paper; None: 10, or for
+            the turn the robot's ``[walking] max_turn_per_step``).
+        step_length: Step length, in [m] (straight, paper; None: the
+            robot's ``[walking] step_length``, else 0.25).
+        single_support: Swing duration, in [s] (straight, turn, in
+            place; None: the robot's ``[walking] single_support``, else
+            0.8).
+        double_support: Double-support duration between steps, in [s]
+            (None: the robot's ``[walking] double_support``, else 0.3).
+        step_height: Swing-foot clearance, in [m] (None: the robot's
+            ``[walking] step_height``, else the controller's default);
+            overrides ``controller`` ``step_height``.
         turn_angle: Total heading change of the turn gait, in [rad].
         duration: Stepping duration of the in-place gait, in [s].
         plan: A custom footstep plan (overrides gait).
@@ -83,12 +156,23 @@ class WalkConfig:
             table (see :class:`~wbc.control.settings.ControllerConfig`).
         config_file: File the overrides were read from, named in error
             messages (empty: given from Python).
+        pushes: Pushes applied during the walk.
+        noise_q: Std of the Gaussian noise on the measured joint
+            positions, in [rad].
+        noise_v: Std of the Gaussian noise on the measured joint
+            velocities, in [rad/s].
+        noise_seed: Seed of that noise.
+        torque_delay: Delay of the torques applied by the plant, in
+            [ticks] of the control period.
     """
 
     robot: str = "talos_reduced"
     gait: str = setting("straight", choices=GAITS)
-    steps: int = setting(10, ge=0)
-    step_length: float = setting(0.25, ge=0.0)
+    steps: int | None = setting(None, ge=0)
+    step_length: float | None = setting(None, ge=0.0)
+    single_support: float | None = setting(None, gt=0.0)
+    double_support: float | None = setting(None, gt=0.0)
+    step_height: float | None = setting(None, gt=0.0)
     turn_angle: float = math.pi / 2
     duration: float = setting(20.0, gt=0.0)
     plan: FootstepPlan | None = None
@@ -98,6 +182,11 @@ class WalkConfig:
     settle_time: float = setting(1.0, ge=0.0)
     controller: dict[str, Any] = setting(default_factory=dict)
     config_file: str = ""
+    pushes: tuple[Push, ...] = ()
+    noise_q: float = setting(0.0, ge=0.0)
+    noise_v: float = setting(0.0, ge=0.0)
+    noise_seed: int = setting(0, ge=0)
+    torque_delay: int = setting(0, ge=0)
 
     def __post_init__(self) -> None:
         """Check every field, the robot's tables and the gains (19).
@@ -109,7 +198,8 @@ class WalkConfig:
         """
         check_fields(self)
         minimum = MIN_STEPS[self.gait]
-        if self.plan is None and self.steps < minimum:
+        if (self.plan is None and self.steps is not None
+                and self.steps < minimum):
             raise InvalidConfig(
                 f"WalkConfig steps: expected an integer >= {minimum} for "
                 f"the {self.gait} gait, got {self.steps!r} (int)",
@@ -121,6 +211,13 @@ class WalkConfig:
                 f"{self.dt:g} s, got {self.control_dt:g} s",
                 key="control_dt")
         self.controller_config()
+
+    def controller_overrides(self) -> dict[str, Any]:
+        """:attr:`controller` with :attr:`step_height` when it is set."""
+        table = dict(self.controller)
+        if self.step_height is not None:
+            table["step_height"] = self.step_height
+        return table
 
     @property
     def _source(self) -> str:
@@ -140,8 +237,8 @@ class WalkConfig:
                 ``check_gain_condition = false``.
         """
         desc = find_description(self.robot)
-        cfg = ControllerConfig.for_description(desc, self.controller,
-                                               source=self._source)
+        cfg = ControllerConfig.for_description(
+            desc, self.controller_overrides(), source=self._source)
         if any(k in self.controller for k in GAIN_KEYS):
             source = self._source
         elif any(k in desc.controller for k in GAIN_KEYS):

@@ -25,7 +25,7 @@ from ..control.walking_controller import WalkingController
 from ..exceptions import InvalidConfig, WbcError
 from ..model.robot import RobotModel, load_robot
 from ..planning.footstep_plan import FootstepPlan
-from ..simulation.loop import control_ticks, simulate
+from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
 from ..simulation.plant import ContactPlant
 from ..simulation.run_file import (
@@ -35,6 +35,9 @@ from ..simulation.run_file import (
     write_run,
 )
 from .config import GAITS, WalkConfig
+
+#: Steps of the straight and paper gaits when none are given.
+DEFAULT_STEPS = 10
 
 
 @dataclass
@@ -102,10 +105,19 @@ class Walk:
         Returns:
             ``(log, fall_reason)``.
         """
+        config = self.config
         return simulate(self.controller, self.plant, self.duration,
-                        control_dt=self.config.control_dt,
+                        control_dt=config.control_dt,
                         progress=progress, on_tick=on_tick,
-                        recorder=recorder)
+                        recorder=recorder,
+                        noise=StateNoise(config.noise_q, config.noise_v,
+                                         config.noise_seed),
+                        torque_delay=config.torque_delay)
+
+
+def _steps(config: WalkConfig) -> int:
+    """Steps of the straight and paper gaits (None: 10)."""
+    return DEFAULT_STEPS if config.steps is None else config.steps
 
 
 def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
@@ -118,17 +130,24 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
 
     if config.plan is not None:
         return config.plan
+    ss, ds = config.single_support, config.double_support
     if config.gait == "straight":
-        return gaits.straight_plan(robot, n_steps=config.steps,
-                                   step_length=config.step_length)
+        return gaits.straight_plan(robot, n_steps=_steps(config),
+                                   step_length=config.step_length,
+                                   single_support=ss, double_support=ds)
     if config.gait == "turn":
         return gaits.turn_plan(robot, total_yaw=config.turn_angle,
-                               n_steps=config.steps)
+                               n_steps=config.steps, single_support=ss,
+                               double_support=ds)
     if config.gait == "in-place":
-        return gaits.in_place_plan(robot, duration=config.duration)
+        return gaits.in_place_plan(robot, duration=config.duration,
+                                   single_support=ss, double_support=ds)
     if config.gait == "paper":
-        return gaits.paper_gait_plan(robot, n_steps=config.steps,
-                                     step_length=config.step_length)
+        # the paper's gait has its own timing (T0 = 1 s)
+        return gaits.paper_gait_plan(
+            robot, n_steps=_steps(config),
+            step_length=gaits.default_step_length(robot,
+                                                  config.step_length))
     raise InvalidConfig(
         f"Unknown gait '{config.gait}': expected one of {list(GAITS)}")
 
@@ -161,7 +180,7 @@ def build_walk(config: WalkConfig | None = None, *,
 
     Raises:
         InvalidConfig: Unknown gait, ``control_dt`` not a multiple of
-            ``dt``, or a log over the cap.
+            ``dt``, a log over the cap, or a push on an unknown frame.
     """
     config = config or WalkConfig()
     robot = robot or load_robot(config.robot)
@@ -175,7 +194,8 @@ def build_walk(config: WalkConfig | None = None, *,
     duration = plan.duration + config.settle_time
     n, _ = control_ticks(duration, config.control_dt, config.dt)
     check_run_size(n, robot.nq, robot.nv, n_points, max_run_bytes)
-    ctrl_cfg = ControllerConfig.for_robot(robot, config.controller)
+    ctrl_cfg = ControllerConfig.for_robot(robot,
+                                         config.controller_overrides())
     controller = WalkingController(controller_robot or robot, plan, ctrl_cfg,
                                    dt=config.control_dt)
     plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
@@ -185,6 +205,10 @@ def build_walk(config: WalkConfig | None = None, *,
     if initial_velocity is not None:
         v0 = np.asarray(initial_velocity, dtype=float)
     plant.reset(q0, v0)
+    for push in config.pushes:
+        plant.add_external_wrench(
+            push.frame or robot.description.base_frame, push.force(),
+            push.t, push.duration)
     return Walk(config=config, robot=robot, plan=plan,
                 controller_config=ctrl_cfg, controller=controller,
                 plant=plant, duration=duration, n_ticks=n,

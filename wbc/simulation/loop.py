@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Callable
+from collections import deque
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -52,6 +53,29 @@ class FallDetector:
         return ""
 
 
+class StateNoise(NamedTuple):
+    """Gaussian noise on the joint state the controller measures.
+
+    The plant's own state is untouched: only the copy given to the
+    controller is perturbed, by independent zero-mean normal draws on
+    every joint position and velocity at every tick (the free-flyer part
+    of ``q`` and ``v`` is left exact).
+
+    Attributes:
+        q_std: Standard deviation on joint positions, in [rad].
+        v_std: Standard deviation on joint velocities, in [rad/s].
+        seed: Seed of the generator (``numpy.random.default_rng``).
+    """
+
+    q_std: float = 0.0
+    v_std: float = 0.0
+    seed: int = 0
+
+    def active(self) -> bool:
+        """Whether any noise is added."""
+        return self.q_std > 0.0 or self.v_std > 0.0
+
+
 def control_ticks(duration: float, control_dt: float,
                   plant_dt: float) -> tuple[int, int]:
     """Control ticks of a run and plant substeps per tick.
@@ -81,9 +105,18 @@ def simulate(controller: WalkingController, plant: ContactPlant,
              progress: bool = False,
              on_tick: Callable[[int, dict[str, np.ndarray]], None]
              | None = None,
-             recorder: Recorder | None = None
+             recorder: Recorder | None = None,
+             noise: StateNoise | None = None,
+             torque_delay: int = 0,
              ) -> tuple[dict[str, np.ndarray], str]:
     """Run the closed loop from the plant's current state.
+
+    The recorder holds the plant's true state; with ``noise`` the
+    controller sees a perturbed copy of it, and with ``torque_delay`` the
+    plant applies, during tick ``i``, the torques the controller computed
+    at tick ``i - torque_delay`` (the first torques before that). The
+    external wrench recorded at tick ``i`` is the plant's applied
+    wrench (about the world origin) averaged over the tick's substeps.
 
     Args:
         controller: The walking controller (reset on the plant's state).
@@ -97,6 +130,8 @@ def simulate(controller: WalkingController, plant: ContactPlant,
         recorder: Empty recorder of at least the run's ticks, e.g. to
             keep what was recorded when the loop raises; default a new
             one.
+        noise: Gaussian noise on the measured joint state; default none.
+        torque_delay: Delay of the torques, in [ticks] (>= 0).
 
     Returns:
         ``(log, fall_reason)``: the per-tick log and an empty string, or
@@ -125,9 +160,14 @@ def simulate(controller: WalkingController, plant: ContactPlant,
                 f"{robot.nq}, {n_points} contact points; got {got[0]} "
                 f"ticks ({recorder.i} used), nq = {got[1]}, {got[2]} "
                 f"points")
+    if not (isinstance(torque_delay, int) and torque_delay >= 0):
+        raise InvalidConfig(
+            f"Expected a torque delay in ticks >= 0, got {torque_delay!r}")
     rec = recorder
     q, v = plant.q, plant.v
     controller.reset(q, v)
+    measure = _measurement(noise, robot.nq, robot.nv)
+    delayed: deque[np.ndarray] = deque(maxlen=torque_delay + 1)
     falls = FallDetector(float(q[2]))
     forces = plant.contact_forces
     bar = None
@@ -139,15 +179,23 @@ def simulate(controller: WalkingController, plant: ContactPlant,
         for i in range(n):
             t = i * control_dt
             t0 = time.perf_counter()
-            out = controller.step(t, q, v, forces)
+            q_meas, v_meas = measure(q, v)
+            out = controller.step(t, q_meas, v_meas, forces)
             tick = time.perf_counter() - t0
             points = plant.contact_points
             rec.add(t, q, v, out, points, forces, plant.measured_zmp(),
                     tick)
             if on_tick is not None:
                 on_tick(i, rec.arrays)
+            if not delayed:  # before the first delayed torques arrive
+                delayed.extend([out.tau] * torque_delay)
+            delayed.append(out.tau)
+            tau = delayed[0]
+            wrench = np.zeros(6)
             for _ in range(sub):
-                res = plant.step(out.tau)
+                res = plant.step(tau)
+                wrench += plant.external_wrench
+            rec.arrays["external_wrench"][rec.i - 1] = wrench / sub
             q, v, forces = res.q, res.v, res.contact_forces
             if bar is not None:
                 bar.update(1)
@@ -159,3 +207,26 @@ def simulate(controller: WalkingController, plant: ContactPlant,
         if bar is not None:
             bar.close()
     return rec.trimmed(), reason
+
+
+def _measurement(noise: StateNoise | None, nq: int, nv: int
+                 ) -> Callable[[np.ndarray, np.ndarray],
+                               tuple[np.ndarray, np.ndarray]]:
+    """The state the controller measures: exact, or with noise."""
+    if noise is None or not noise.active():
+        return lambda q, v: (q, v)
+    if not (math.isfinite(noise.q_std) and math.isfinite(noise.v_std)
+            and noise.q_std >= 0 and noise.v_std >= 0):
+        raise InvalidConfig(
+            f"Expected finite noise standard deviations >= 0, got "
+            f"q_std = {noise.q_std}, v_std = {noise.v_std}")
+    rng = np.random.default_rng(noise.seed)
+
+    def measure(q: np.ndarray, v: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        q_meas, v_meas = q.copy(), v.copy()
+        q_meas[7:] += noise.q_std * rng.standard_normal(nq - 7)
+        v_meas[6:] += noise.v_std * rng.standard_normal(nv - 6)
+        return q_meas, v_meas
+
+    return measure

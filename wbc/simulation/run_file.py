@@ -72,6 +72,17 @@ RUN_ARRAYS: dict[str, ArraySpec] = {
     "zmp": ArraySpec(float, (2,), required=True,
                      doc="measured ZMP (NaN without contact), in [m]"),
     "zmp_cmd": ArraySpec(float, (2,), doc="commanded ZMP, in [m]"),
+    "zmp_raw": ArraySpec(float, (2,),
+                         doc="ZMP of the law (18) before clamping, in [m]"),
+    "com_vel": ArraySpec(float, (3,), doc="real CoM velocity, in [m/s]"),
+    "com_ref_vel": ArraySpec(float, (2,),
+                             doc="reference CoM velocity, in [m/s]"),
+    "com_ref_acc": ArraySpec(float, (2,),
+                             doc="reference CoM acceleration, in [m/s^2]"),
+    "com_des_vel": ArraySpec(float, (2,),
+                             doc="desired CoM velocity, in [m/s]"),
+    "com_des_acc": ArraySpec(float, (2,),
+                             doc="desired CoM acceleration, in [m/s^2]"),
     "contact_points": ArraySpec(float, ("P", 3),
                                 doc="sole contact points, world, in [m]"),
     "contact_forces": ArraySpec(float, ("P", 3),
@@ -84,6 +95,9 @@ RUN_ARRAYS: dict[str, ArraySpec] = {
     "qp_status": ArraySpec(int, (), doc="0 when the QP solved"),
     "qp_iterations": ArraySpec(int, (), doc="QP iterations"),
     "tick_time": ArraySpec(float, (), doc="controller step time, in [s]"),
+    "external_wrench": ArraySpec(float, (6,), doc="applied external "
+                                 "wrench, world-aligned about the origin,"
+                                 " mean over the tick, in [N] and [N.m]"),
     "tau_max": ArraySpec(float, ("nj",), per_tick=False,
                          doc="torque limits, in [N.m]"),
 }
@@ -488,6 +502,12 @@ class Recorder:
         a["zmp_ref"][i] = out.zmp_ref
         a["zmp"][i] = zmp
         a["zmp_cmd"][i] = out.zmp_cmd
+        a["zmp_raw"][i] = out.zmp_raw
+        a["com_vel"][i] = out.com_vel
+        a["com_ref_vel"][i] = out.com_ref_vel
+        a["com_ref_acc"][i] = out.com_ref_acc
+        a["com_des_vel"][i] = out.com_des_vel
+        a["com_des_acc"][i] = out.com_des_acc
         a["contact_points"][i] = points
         a["contact_forces"][i] = forces
         a["swing_target"][i] = out.swing_target

@@ -1,0 +1,365 @@
+"""Campaigns on Dask: local and external clusters, a killed worker,
+resume, malformed files, and the pure pieces (bisection, specs)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import psutil
+import pytest
+
+from wbc.app.campaign.bisection import Grid, limit, max_trials, next_indices
+from wbc.app.campaign.runner import run_campaign
+from wbc.app.campaign.spec import load_campaign, trial_id
+from wbc.app.campaign.store import RESULTS_FILE
+from wbc.app.campaign.trial import TIMING_KEYS, run_trial
+from wbc.app.cli import main
+
+# four 1.4 s standing trials: a 5 N s push survived, 50 N s falls
+TINY = """
+[campaign]
+name = "tiny"
+[walk]
+standing_time = 6.0
+horizon = 1.0
+[push]
+phases = ["standing"]
+directions_deg = [0, 180]
+impulses = [5, 50]
+standing_time = 0.3
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    path = tmp_path_factory.mktemp("campaign") / "tiny.toml"
+    path.write_text(TINY)
+    return load_campaign(path)
+
+
+def _children():
+    """Live child processes, but multiprocessing's resource tracker (one
+    per parent, started with the first worker, ends with the parent)."""
+    out = []
+    for p in psutil.Process().children(recursive=True):
+        try:
+            if p.status() != psutil.STATUS_ZOMBIE and not any(
+                    "resource_tracker" in a for a in p.cmdline()):
+                out.append(p)
+        except psutil.NoSuchProcess:
+            pass
+    return out
+
+
+def _comparable(frame):
+    cols = [c for c in frame.columns if c not in TIMING_KEYS]
+    return frame[cols].sort_values("trial_id").reset_index(drop=True)
+
+
+def _assert_same(a, b):
+    """Same trials and outcomes; figures equal to round-off (numpy and
+    Eigen sums may differ in the last bits with memory alignment)."""
+    a, b = _comparable(a), _comparable(b)
+    assert list(a["trial_id"]) == list(b["trial_id"])
+    assert list(a["outcome"]) == list(b["outcome"])
+    pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=1e-6,
+                                  atol=1e-9, check_dtype=False)
+
+
+def _check_tiny(frame):
+    assert len(frame) == 4
+    got = {(r.push_direction_deg, r.push_impulse): r.outcome
+           for r in frame.itertuples()}
+    assert got == {(0.0, 5.0): "survived", (180.0, 5.0): "survived",
+                   (0.0, 50.0): "fell", (180.0, 50.0): "fell"}
+    fell = frame[frame["outcome"] == "fell"]
+    assert (fell["fall_time"] > 0.3).all()
+    assert fell["reason"].str.contains("fell at t").all()
+
+
+@pytest.fixture(scope="module")
+def local_run(tiny, tmp_path_factory):
+    before = {p.pid for p in _children()}
+    out = tmp_path_factory.mktemp("local")
+    run = run_campaign(tiny, out, n_workers=2, log=lambda s: None)
+    left = [p for p in _children() if p.pid not in before]
+    return run, out, left
+
+
+def test_local_cluster_runs_the_campaign(local_run):
+    run, out, left = local_run
+    assert run.n_workers == 2 and run.ran == 4 and run.skipped == 0
+    _check_tiny(run.frame)
+    on_disk = pd.read_parquet(out / RESULTS_FILE)
+    pd.testing.assert_frame_equal(
+        _comparable(on_disk), _comparable(run.frame), check_dtype=False)
+    assert (run.frame["worker"].str.count(":") == 1).all()
+    assert (run.frame["wall_time"] > 0).all()
+    assert not left, f"processes left behind: {left}"
+
+
+def test_trial_is_a_pure_function_of_its_spec(tiny, local_run):
+    spec = tiny.grid_trials()[0]
+    here = run_trial(spec)
+    row = local_run[0].frame.set_index("trial_id").loc[trial_id(spec)]
+    for key, value in here.items():
+        if key in TIMING_KEYS:
+            continue
+        if isinstance(value, float):
+            np.testing.assert_allclose(row[key], value, rtol=1e-6,
+                                       atol=1e-9, err_msg=key)
+        else:
+            assert row[key] == value, key
+
+
+@pytest.fixture(scope="module")
+def external(tmp_path_factory):
+    """A `dask scheduler` and two `dask worker` processes on 127.0.0.1."""
+    d = tmp_path_factory.mktemp("dask")
+    file = d / "scheduler.json"
+    env = dict(os.environ, OMP_NUM_THREADS="1")
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    procs = [subprocess.Popen(
+        dask + ["--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                "--scheduler-file", str(file)], env=env,
+        start_new_session=True, stderr=subprocess.DEVNULL)]
+    try:
+        for _ in range(300):
+            if file.exists() and file.stat().st_size:
+                break
+            time.sleep(0.1)
+        workers = [subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker",
+             "--scheduler-file", str(file), "--nthreads", "1",
+             "--no-dashboard", "--host", "127.0.0.1", "--name", f"w{i}"],
+            env=env, start_new_session=True, stderr=subprocess.DEVNULL)
+            for i in range(2)]
+        procs += workers
+        from distributed import Client
+        with Client(scheduler_file=str(file), timeout="30s") as client:
+            client.wait_for_workers(2, timeout=60)
+            address = client.scheduler.address
+        yield address, workers
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in procs:
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(p.pid, signal.SIGKILL)
+
+
+def test_external_scheduler_gives_the_local_results(tiny, local_run,
+                                                    external, tmp_path):
+    address, _ = external
+    run = run_campaign(tiny, tmp_path, scheduler=address,
+                       log=lambda s: None)
+    assert run.n_workers == 2 and run.ran == 4
+    _assert_same(run.frame, local_run[0].frame)
+
+
+def test_bisection_runs_in_dependent_rounds(external, tmp_path):
+    from wbc.app.campaign.report import push_limits
+
+    path = tmp_path / "bis.toml"
+    path.write_text(TINY.replace("impulses = [5, 50]", "").replace(
+        "directions_deg = [0, 180]", "directions_deg = [0]")
+        + "[push.bisection]\nlow = 10\nhigh = 50\nresolution = 20\n")
+    c = load_campaign(path)
+    rounds = []
+    run = run_campaign(c, tmp_path / "out", scheduler=external[0],
+                       log=lambda s: None,
+                       on_result=lambda r: rounds.append(r["push_impulse"]))
+    # both ends first (in either order), then the middle
+    assert sorted(rounds[:2]) == [10.0, 50.0] and rounds[2:] == [30.0]
+    limits = push_limits(c, run.frame)
+    assert len(limits) == 1 and limits["done"].all()
+    ok = run.frame.set_index("push_impulse")["survived"]
+    assert ok[10.0] and not ok[50.0]
+    assert limits["limit"][0] == ("30 N s" if ok[30.0] else "10 N s")
+    again = run_campaign(c, tmp_path / "out", scheduler=external[0],
+                         log=lambda s: None)
+    assert (again.ran, again.skipped) == (0, 3)
+
+
+def test_ready_made_campaigns_parse():
+    root = Path(__file__).resolve().parents[1] / "campaigns"
+    files = sorted(root.glob("*.toml"))
+    assert {f.stem for f in files} >= {"push_map", "gains", "model_errors",
+                                       "friction", "noise", "delay"}
+    for f in files:
+        c = load_campaign(f)
+        assert c.name == f.stem and c.groups
+
+
+def test_a_killed_worker_loses_no_result(tiny, local_run, external,
+                                         tmp_path):
+    address, workers = external
+    killed = []
+
+    def kill_the_other(row):
+        if killed:
+            return
+        pid = int(row["worker"].rsplit(":", 1)[1])
+        for w in workers:
+            kids = {c.pid for c in psutil.Process(w.pid).children(True)}
+            if pid not in kids and w.pid != pid:
+                os.killpg(w.pid, signal.SIGKILL)  # nanny and worker
+                killed.append(w)
+                return
+
+    run = run_campaign(tiny, tmp_path, scheduler=address,
+                       log=lambda s: None, on_result=kill_the_other)
+    assert killed and killed[0].wait(timeout=10) == -signal.SIGKILL
+    assert run.ran == 4
+    _assert_same(run.frame, local_run[0].frame)
+    assert (run.frame["outcome"] != "error").all()
+
+
+def test_ctrl_c_stops_the_cluster_and_the_campaign_resumes(
+        tiny, local_run, tmp_path):
+    """`wbc campaign` interrupted after its first result: exit 130, no
+    process left, the result kept; re-running runs only the rest."""
+    cmd = [sys.executable, "-m", "wbc.app.cli", "campaign", tiny.source,
+           "--out", str(tmp_path), "--workers", "2", "--no-plots"]
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    lines = []
+    for line in proc.stdout:
+        lines.append(line)
+        if line.startswith("campaign: 1/4 trials"):
+            break
+    kids = psutil.Process(proc.pid).children(recursive=True)
+    assert len(kids) >= 2, lines  # the two workers (and a tracker)
+    proc.send_signal(signal.SIGINT)
+    rest, _ = proc.communicate(timeout=120)
+    assert proc.returncode == 130, "".join(lines) + rest
+    assert "wbc: interrupted" in rest
+    psutil.wait_procs(kids, timeout=10)
+    assert not [k for k in kids if k.is_running()
+                and k.status() != psutil.STATUS_ZOMBIE]
+    done = len(pd.read_parquet(tmp_path / "tiny" / RESULTS_FILE))
+    assert 1 <= done < 4
+    run = run_campaign(tiny, tmp_path / "tiny", n_workers=1,
+                       log=lambda s: None)
+    assert (run.skipped, run.ran) == (done, 4 - done)
+    _assert_same(run.frame, local_run[0].frame)
+
+
+@pytest.mark.parametrize("edit, message", [
+    (("impulses = [5, 50]", "impulses = [5, 'x']"),
+     "tiny.toml [push] impulses: expected a list of finite numbers >= 0, "
+     "got [5, 'x'] (list)"),
+    (("phases = [\"standing\"]", "phases = [\"sitting\"]"),
+     "tiny.toml [push] phases: expected a non-empty list of distinct "
+     "phases among"),
+    (("horizon = 1.0", "horizn = 1.0"),
+     "tiny.toml [walk] horizn: unknown key (did you mean 'horizon'?)"),
+    (("impulses = [5, 50]", "impulses = [50, 5]"),
+     "tiny.toml [push] impulses: expected increasing values"),
+    (("standing_time = 0.3", "standing_time = 0.3\nframe = 'torso'"),
+     "tiny.toml [push] frame: expected a frame of talos_reduced, got "
+     "'torso' (e.g. torso_1_joint"),
+    (("[walk]", "[sweep]\nmass_scale = [0.9, -1.0]\n[walk]"),
+     "tiny.toml [sweep] mass_scale: expected a list of finite numbers > "
+     "0"),
+])
+def test_a_malformed_campaign_file_is_one_line_and_exit_2(
+        tmp_path, capsys, edit, message):
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY.replace(*edit))
+    assert main(["campaign", str(path), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("wbc: error: ")
+    assert message in err
+    assert not (tmp_path / "tiny").exists()
+
+
+def test_bisection_finds_the_limit_on_its_grid():
+    grid = Grid(10.0, 60.0, 2.0)
+    assert grid.size == 26 and grid.impulse(25) == 60.0
+    for true in (5.0, 10.0, 23.0, 37.9, 58.0, 60.0, 75.0):
+        outcomes: dict[int, bool] = {}
+        rounds = 0
+        while ks := next_indices(grid, outcomes):
+            rounds += 1
+            for k in ks:
+                assert k not in outcomes
+                outcomes[k] = grid.impulse(k) <= true
+        assert len(outcomes) <= max_trials(grid)
+        ok, bad, text = limit(grid, outcomes)
+        if true < 10:
+            assert text == "< 10 N s" and ok != ok and bad == 10
+        elif true >= 60:
+            assert text == ">= 60 N s" and bad != bad
+        else:
+            assert ok <= true < bad and bad - ok == 2.0
+
+
+def test_bisection_resumes_from_partial_results():
+    grid = Grid(10.0, 60.0, 2.0)
+    assert next_indices(grid, {}) == [0, 25]
+    assert next_indices(grid, {0: True}) == [25]
+    assert next_indices(grid, {0: False}) == []
+    assert next_indices(grid, {0: True, 25: False}) == [12]
+
+
+def test_trial_ids_are_stable_and_distinct(tiny):
+    ids = [trial_id(s) for s in tiny.grid_trials()]
+    assert len(set(ids)) == 4
+    again = load_campaign(tiny.source)
+    assert ids == [trial_id(s) for s in again.grid_trials()]
+
+
+def test_sweep_expands_to_the_product(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[campaign]\nname = "s"\n[sweep]\nmu = [0.3, 0.8]\n'
+                    'torque_delay = [0, 2, 4]\nseeds = [1, 2]\n')
+    c = load_campaign(path)
+    trials = c.grid_trials()
+    assert len(trials) == 12 and c.swept() == ["mu", "torque_delay",
+                                                "seed"]
+    assert {(t["mu"], t["torque_delay"], t["seed"]) for t in trials} == {
+        (m, d, s) for m in (0.3, 0.8) for d in (0, 2, 4) for s in (1, 2)}
+
+
+def test_the_results_file_is_replaced_atomically(tiny, local_run):
+    _, out, _ = local_run
+    assert not [p for p in Path(out).iterdir() if p.name.endswith(".tmp")]
+
+
+def test_model_errors_change_the_plant_robot_only(talos):
+    import pinocchio as pin
+
+    from wbc.app.campaign.trial import perturbed_robot
+
+    assert perturbed_robot(talos) is talos
+    mass0 = talos.mass
+    heavy = perturbed_robot(talos, mass_scale=1.1)
+    assert heavy.mass == pytest.approx(1.1 * mass0)
+    q = talos.q_ref
+    com0 = pin.centerOfMass(talos.model, talos.model.createData(), q)
+    moved = perturbed_robot(talos, torso_com_offset=0.02)
+    com1 = pin.centerOfMass(moved.model, moved.model.createData(), q)
+    torso = talos.model.frames[talos.frame_id(
+        talos.description.torso_frame)].parentJoint
+    m = talos.model.inertias[torso].mass
+    data = talos.model.createData()
+    pin.forwardKinematics(talos.model, data, q)
+    shift = data.oMi[torso].rotation @ talos.model.frames[talos.frame_id(
+        talos.description.torso_frame)].placement.rotation @ [0.02, 0, 0]
+    np.testing.assert_allclose(com1 - com0, m / talos.mass * shift,
+                               atol=1e-12)
+    assert np.linalg.norm(com1 - com0) > 1e-3
+    # the nominal model is untouched
+    assert talos.mass == mass0
+    np.testing.assert_array_equal(pin.centerOfMass(
+        talos.model, talos.model.createData(), q), com0)

@@ -1,0 +1,227 @@
+"""One campaign trial: a pure function of its specification.
+
+:func:`run_trial` builds the walk a trial specification describes (see
+:data:`~wbc.app.campaign.spec.SPEC_KEYS`), runs it headless and returns
+its outcome as a flat dict: the same specification gives the same outcome
+on any worker (the state noise is seeded by the spec; the QP and plant
+are deterministic, OpenMP and BLAS held to one thread). A trial that
+falls, raises a
+:class:`~wbc.exceptions.WbcError` or any other exception is an outcome
+with its reason, never an exception. Only ``wall_time`` and ``worker``
+differ between two runs of the same trial.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+import os
+import socket
+import time
+import traceback
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ...control.settings import ControllerConfig
+from ...exceptions import InvalidGains
+from ...model.robot import RobotModel, load_robot
+from ...planning import gaits
+from ...planning.footstep_plan import FootstepPlan
+from ...simulation.metrics import summarize
+from ..config import Push, WalkConfig
+from ..walk import build_walk
+
+#: Outcome columns of a trial (besides its spec, id, wall time, worker).
+OUTCOME_KEYS = (
+    "outcome", "survived", "reason", "fall_time", "push_start",
+    "simulated_time", "final_tilt_deg", "final_height_ratio",
+    "gains_satisfy_19", "com_rms_error_x", "com_rms_error_y",
+    "com_final_error", "zmp_rms_distance", "zmp_margin_min",
+    "zmp_margin_median", "max_sole_slip", "qp_failures",
+    "qp_cold_restarts", "qp_iterations_median", "qp_iterations_p99",
+    "qp_time_median", "qp_time_p99")
+
+#: Figures that depend on the machine's timing, not on the spec.
+TIMING_KEYS = ("qp_time_median", "qp_time_p99", "wall_time", "worker")
+
+
+@functools.lru_cache(maxsize=4)
+def _nominal_robot(name: str) -> RobotModel:
+    return load_robot(name)
+
+
+def perturbed_robot(robot: RobotModel, mass_scale: float = 1.0,
+                    torso_com_offset: float = 0.0) -> RobotModel:
+    """The robot with model errors, for the plant.
+
+    Args:
+        robot: The nominal robot (not modified).
+        mass_scale: Factor on every body's mass and rotational inertia.
+        torso_com_offset: Shift of the torso body's CoM along the torso
+            frame's x axis, in [m].
+
+    Returns:
+        A robot sharing ``robot``'s description with a changed model (the
+        same object when nothing changes).
+    """
+    if mass_scale == 1.0 and torso_com_offset == 0.0:
+        return robot
+    model = pin.Model(robot.model)
+    for i in range(1, model.njoints):
+        inertia = model.inertias[i]
+        model.inertias[i] = pin.Inertia(
+            inertia.mass * mass_scale, inertia.lever.copy(),
+            inertia.inertia * mass_scale)
+    if torso_com_offset:
+        frame = model.frames[robot.frame_id(
+            robot.description.torso_frame)]
+        j = frame.parentJoint
+        inertia = model.inertias[j]
+        shift = frame.placement.rotation @ np.array(
+            [torso_com_offset, 0.0, 0.0])
+        model.inertias[j] = pin.Inertia(
+            inertia.mass, inertia.lever + shift, inertia.inertia)
+    return dataclasses.replace(robot, model=model)
+
+
+def _plan(robot: RobotModel, spec: dict[str, Any]) -> FootstepPlan:
+    ss, ds = spec["single_support"], spec["double_support"]
+    if spec["scenario"] == "standing":
+        return gaits.in_place_plan(
+            robot, duration=spec["standing_time"] + 2 * (ss + ds) + 1.0,
+            single_support=ss, double_support=ds,
+            initial_double_support=spec["standing_time"])
+    return gaits.straight_plan(robot, n_steps=spec["steps"],
+                               step_length=spec["step_length"],
+                               single_support=ss, double_support=ds)
+
+
+def push_start(plan: FootstepPlan, spec: dict[str, Any]) -> float:
+    """Start time of the trial's push, in [s].
+
+    Raises:
+        ValueError: The plan has no step ``push_step``.
+    """
+    phase = spec["push_phase"]
+    if phase == "standing":
+        return float(spec["push_time"])
+    swings = [ph for ph in plan.phases if ph.kind == "single"]
+    k = spec["push_step"]
+    if not 1 <= k <= len(swings):
+        raise ValueError(f"push_step {k}: the plan has {len(swings)} "
+                         "steps")
+    swing = swings[k - 1]
+    if phase == "mid_single_support":
+        mid = 0.5 * (swing.t_start + swing.t_end)
+        return mid - 0.5 * spec["push_duration"]
+    return swing.t_end + spec["touchdown_delay"]
+
+
+def _tilt_deg(q: np.ndarray) -> float:
+    x, y = q[3], q[4]
+    r22 = 1.0 - 2.0 * (x * x + y * y)
+    return math.degrees(math.acos(min(1.0, max(-1.0, r22))))
+
+
+def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
+    """Run one trial; never raises for the robot's or the walk's sake.
+
+    Args:
+        spec: A trial specification (keys of
+            :data:`~wbc.app.campaign.spec.SPEC_KEYS`).
+
+    Returns:
+        The outcome (keys of :data:`OUTCOME_KEYS`) plus ``wall_time`` (in
+        [s]) and ``worker`` (host and process). ``outcome`` is
+        ``survived``, ``fell`` (fall detected, or tilted or sunk at the
+        end) or ``error`` (an exception, named in ``reason``; its
+        ``fall_time`` is the last tick simulated, NaN if none).
+    """
+    from threadpoolctl import threadpool_limits
+
+    wall0 = time.perf_counter()
+    out: dict[str, Any] = dict.fromkeys(OUTCOME_KEYS, math.nan)
+    out.update(outcome="error", survived=False, reason="",
+               gains_satisfy_19=True, qp_failures=-1, qp_cold_restarts=-1)
+    try:
+        # one thread for OpenMP and BLAS, whatever the process's
+        # defaults: the same floating-point sums in every process
+        with threadpool_limits(limits=1):
+            _run(spec, out)
+    except Exception as exc:  # an outcome, not the campaign's end
+        out["outcome"], out["survived"] = "error", False
+        where = traceback.extract_tb(exc.__traceback__)[-1]
+        out["reason"] = (f"{type(exc).__name__}: {exc} "
+                         f"({os.path.basename(where.filename)}:"
+                         f"{where.lineno})")[:500]
+        out["fall_time"] = out["simulated_time"]  # where it stopped
+    out["wall_time"] = time.perf_counter() - wall0
+    out["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    return out
+
+
+def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
+    nominal = _nominal_robot(spec["robot"])
+    plant_robot = perturbed_robot(nominal, spec["mass_scale"],
+                                  spec["torso_com_offset"])
+    plan = _plan(nominal, spec)
+    controller: dict[str, Any] = {}
+    for key in ("gamma", "zeta"):
+        if spec[key] is not None:
+            controller[key] = spec[key]
+    if controller:
+        cfg = ControllerConfig.for_robot(nominal, controller)
+        try:
+            cfg.check_gains(nominal.description.walking_limits.com_height)
+        except InvalidGains:
+            out["gains_satisfy_19"] = False
+        controller["check_gain_condition"] = False
+    pushes: tuple[Push, ...] = ()
+    end = plan.duration + 1.0
+    if spec["push_phase"]:
+        t0 = push_start(plan, spec)
+        out["push_start"] = t0
+        pushes = (Push(t=t0, impulse=spec["push_impulse"],
+                       direction_deg=spec["push_direction_deg"],
+                       duration=spec["push_duration"],
+                       frame=spec["push_frame"]),)
+        end = min(end, t0 + spec["push_duration"] + spec["horizon"])
+    config = WalkConfig(
+        robot=spec["robot"], plan=plan, mu=spec["mu"],
+        controller=controller, pushes=pushes, noise_q=spec["noise_q"],
+        noise_v=spec["noise_v"], noise_seed=spec["seed"],
+        torque_delay=spec["torque_delay"])
+    walk = build_walk(config, robot=plant_robot, controller_robot=nominal)
+    walk.duration = end
+    rec = walk.recorder()
+    try:
+        _, reason = walk.simulate(recorder=rec)
+    finally:
+        log = rec.trimmed()
+        if len(log["t"]):
+            out["simulated_time"] = float(log["t"][-1])
+    q = log["q"][-1]
+    out["final_tilt_deg"] = _tilt_deg(q)
+    out["final_height_ratio"] = float(q[2] / log["q"][0][2])
+    summary = summarize(log, plant_robot, plan, walk.plant,
+                        walk.controller, spec["mu"])
+    for key in OUTCOME_KEYS:
+        if key in summary:
+            out[key] = summary[key]
+    if reason:
+        out.update(outcome="fell", survived=False, reason=reason,
+                   fall_time=float(log["t"][-1]))
+    elif out["final_tilt_deg"] >= spec["max_tilt_deg"]:
+        out.update(outcome="fell", survived=False,
+                   reason=f"base tilt {out['final_tilt_deg']:.1f} deg at "
+                   f"the end (>= {spec['max_tilt_deg']:g})")
+    elif out["final_height_ratio"] < spec["min_height_ratio"]:
+        out.update(outcome="fell", survived=False,
+                   reason=f"base height {out['final_height_ratio']:.0%} "
+                   f"of its start at the end (< "
+                   f"{spec['min_height_ratio']:.0%})")
+    else:
+        out.update(outcome="survived", survived=True, reason="")

@@ -33,6 +33,7 @@ from wbc.views.scene import PATHS
 
 pytestmark = [
     pytest.mark.browser,
+    pytest.mark.slow,  # CI runs them
     pytest.mark.skipif(browser_skip_reason() is not None,
                        reason=browser_skip_reason() or ""),
 ]

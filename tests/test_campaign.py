@@ -91,6 +91,7 @@ def local_run(tiny, tmp_path_factory):
     return run, out, left
 
 
+@pytest.mark.slow  # a Dask cluster: CI runs it
 def test_local_cluster_runs_the_campaign(local_run):
     run, out, left = local_run
     assert run.n_workers == 2 and run.ran == 4 and run.skipped == 0
@@ -103,6 +104,7 @@ def test_local_cluster_runs_the_campaign(local_run):
     assert not left, f"processes left behind: {left}"
 
 
+@pytest.mark.slow  # a Dask cluster: CI runs it
 def test_trial_is_a_pure_function_of_its_spec(tiny, local_run):
     spec = tiny.grid_trials()[0]
     here = run_trial(spec)
@@ -156,6 +158,7 @@ def external(tmp_path_factory):
                 os.killpg(p.pid, signal.SIGKILL)
 
 
+@pytest.mark.slow  # a Dask cluster: CI runs it
 def test_external_scheduler_gives_the_local_results(tiny, local_run,
                                                     external, tmp_path):
     address, _ = external
@@ -165,6 +168,7 @@ def test_external_scheduler_gives_the_local_results(tiny, local_run,
     _assert_same(run.frame, local_run[0].frame)
 
 
+@pytest.mark.slow  # a Dask cluster: CI runs it
 def test_bisection_runs_in_dependent_rounds(external, tmp_path):
     from wbc.app.campaign.report import push_limits
 
@@ -199,6 +203,7 @@ def test_ready_made_campaigns_parse():
         assert c.name == f.stem and c.groups
 
 
+@pytest.mark.slow  # a Dask cluster: CI runs it
 def test_a_killed_worker_loses_no_result(tiny, local_run, external,
                                          tmp_path):
     address, workers = external
@@ -223,6 +228,7 @@ def test_a_killed_worker_loses_no_result(tiny, local_run, external,
     assert (run.frame["outcome"] != "error").all()
 
 
+@pytest.mark.slow  # a Dask cluster: CI runs it
 def test_ctrl_c_stops_the_cluster_and_the_campaign_resumes(
         tiny, local_run, tmp_path):
     """`wbc campaign` interrupted after its first result: exit 130, no
@@ -331,6 +337,7 @@ def test_sweep_expands_to_the_product(tmp_path):
         (m, d, s) for m in (0.3, 0.8) for d in (0, 2, 4) for s in (1, 2)}
 
 
+@pytest.mark.slow  # a Dask cluster: CI runs it
 def test_the_results_file_is_replaced_atomically(tiny, local_run):
     _, out, _ = local_run
     assert not [p for p in Path(out).iterdir() if p.name.endswith(".tmp")]

@@ -9,6 +9,7 @@ from wbc.exceptions import InvalidConfig
 from wbc.simulation.run_file import load_run
 
 
+@pytest.mark.slow
 def test_a_push_is_applied_and_recorded_in_run_npz(tmp_path):
     # 12 N s to the left (90 deg) from 0.5 s, held 0.1 s: 120 N
     code = main(["walk", "--gait", "in-place", "--duration", "1.0",
@@ -63,6 +64,7 @@ def test_unknown_push_frame_is_refused_before_running():
             Push(t=0.1, impulse=1.0, frame="nope"),)))
 
 
+@pytest.mark.slow
 def test_noise_and_delay_change_the_walk_but_not_its_outcome():
     from wbc.app.walk import build_walk
 

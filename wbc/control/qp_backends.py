@@ -62,6 +62,8 @@ class QpProblem:
     _rows: np.ndarray = field(init=False, repr=False, compare=False)
     _lo: np.ndarray = field(init=False, repr=False, compare=False)
     _hi: np.ndarray = field(init=False, repr=False, compare=False)
+    #: ``[A; C; I] x`` of the last :meth:`violation` check.
+    product: np.ndarray = field(init=False, repr=False, compare=False)
 
     @classmethod
     def zeros(cls, n: int, n_eq: int, n_in: int) -> "QpProblem":
@@ -104,8 +106,8 @@ class QpProblem:
             QpInfeasible: Non-finite ``g``, ``b``, ``l`` or ``u`` (status
                 :data:`STATUS_NON_FINITE`), before any solver runs.
         """
-        if math.isfinite(self.g.sum() + self.b.sum() + self.l.sum()
-                         + self.u.sum()):
+        # b, l and l_box are views of _lo; u and u_box of _hi
+        if math.isfinite(self.g.sum() + self._lo.sum() + self._hi.sum()):
             return
         bad = [k for k in ("g", "b", "l", "u")
                if not np.all(np.isfinite(getattr(self, k)))]
@@ -124,6 +126,7 @@ class QpProblem:
         n_eq = self.A.shape[0]
         self._hi[:n_eq] = self.b
         y = self._rows @ x
+        self.product = y
         return float(max((y - self._hi).max(), (self._lo - y).max(), 0.0))
 
     def worst_block(self, x: np.ndarray) -> str:

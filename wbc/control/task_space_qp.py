@@ -436,7 +436,7 @@ class TaskSpaceQp:
         t0 = time.perf_counter()
         res = backend.solve(prob)
         self.check_solution(prob, res.x)
-        return self._solution(res.x, res.status, res.iterations,
+        return self._solution(prob, res.x, res.status, res.iterations,
                               time.perf_counter() - t0)
 
     def assemble(self) -> None:
@@ -475,11 +475,12 @@ class TaskSpaceQp:
             exc.details = f"stance={self.stance}"
             raise
         solve_time = time.perf_counter() - t0
-        return self._solution(res.x, res.status, res.iterations, solve_time)
+        return self._solution(self.qp_problem, res.x, res.status,
+                              res.iterations, solve_time)
 
-    def _solution(self, x: np.ndarray, status: int, iterations: int,
-                  solve_time: float) -> QpSolution:
-        """Torques and wrenches of a solution x."""
+    def _solution(self, problem: QpProblem, x: np.ndarray, status: int,
+                  iterations: int, solve_time: float) -> QpSolution:
+        """Torques and wrenches of a solution x checked on ``problem``."""
         nv = self.nv
         dv = x[:nv].copy()
         # a lifted foot carries no wrench (its decoupled variables sit at
@@ -488,10 +489,11 @@ class TaskSpaceQp:
         for k, contact in enumerate(self.contacts.values()):
             if not contact.active:
                 w[6 * k:6 * k + 6] = 0.0
-        # tau = (M dv + h - J^T w)[6:]: the torque rows of C times x (a
-        # lifted foot's columns there are zero, so its residue drops out)
-        tau = self.qp_problem.C[:self.nj] @ x
-        tau += self.data.nle[6:]
+        # tau = (M dv + h - J^T w)[6:]: the torque rows of C times x, from
+        # the product of the check (a lifted foot's columns there are zero,
+        # so its residue drops out)
+        n_eq = problem.A.shape[0]
+        tau = problem.product[n_eq:n_eq + self.nj] + self.data.nle[6:]
         sol = QpSolution(tau=tau, dv=dv, wrenches=w.reshape(2, 6),
                          status=status, iterations=iterations,
                          solve_time=solve_time)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -36,23 +36,19 @@ LAG_OFFSET = (0.01, 0.01)  # initial CoM error of the standing runs, in [m]
 STEPS = 4
 
 
-def _walk(out: Path, controller: dict[str, Any], stand: float = 1.0,
-          reuse: bool = False) -> tuple[dict, Certificate | None, str]:
-    """One walk (a) of STEPS steps: its summary, certificate, status.
+def _certified(out: Path, config: Callable[[], WalkConfig],
+               reuse: bool) -> tuple[dict, Certificate | None, str]:
+    """Run ``config()`` into ``out`` and certify it.
 
-    With ``reuse``, a run already recorded in ``out`` is certified again
-    instead of walked.
+    Returns the run's summary, certificate and status (with the stop
+    reason). With ``reuse``, a run already recorded in ``out`` is
+    certified again instead of walked.
     """
     from ..simulation.run_file import load_run
 
     if not (reuse and (out / "run.json").is_file()):
-        plan = straight_plan(load_robot("talos_reduced"), n_steps=STEPS,
-                             step_length=0.25,
-                             initial_double_support=stand)
-        cfg = WalkConfig(gait="straight", steps=STEPS, settle_time=0.5,
-                         controller=controller, plan=plan)
         try:
-            run_walk(cfg, out_dir=out, plots=False, replay=False)
+            run_walk(config(), out_dir=out, plots=False, replay=False)
         except WbcError:
             pass  # the run folder says how it stopped
     if not (out / "run.npz").is_file():
@@ -66,14 +62,25 @@ def _walk(out: Path, controller: dict[str, Any], stand: float = 1.0,
     return dict(run.meta.get("summary") or {}), cert, status
 
 
+def _walk(out: Path, controller: dict[str, Any], stand: float = 1.0,
+          reuse: bool = False) -> tuple[dict, Certificate | None, str]:
+    """One walk (a) of STEPS steps after ``stand`` seconds, certified."""
+    def config() -> WalkConfig:
+        plan = straight_plan(load_robot("talos_reduced"), n_steps=STEPS,
+                             step_length=0.25, initial_double_support=stand)
+        return WalkConfig(gait="straight", steps=STEPS, settle_time=0.5,
+                          controller=controller, plan=plan)
+
+    return _certified(out, config, reuse)
+
+
 def _stand(out: Path, controller: dict[str, Any], duration: float = 8.0,
            reuse: bool = False) -> tuple[dict, Certificate | None, str]:
-    """Talos standing ``duration`` seconds in double support (no step)."""
+    """Talos standing ``duration`` seconds in double support, certified."""
     from ..planning.footstep_plan import FootstepPlan
     from ..planning.gaits import initial_footholds
-    from ..simulation.run_file import load_run
 
-    if not (reuse and (out / "run.json").is_file()):
+    def config() -> WalkConfig:
         robot = load_robot("talos_reduced")
         feet, d = initial_footholds(robot), robot.description
         plan = FootstepPlan(
@@ -81,17 +88,9 @@ def _stand(out: Path, controller: dict[str, Any], duration: float = 8.0,
             double_support=0.3, initial_double_support=duration / 2,
             final_double_support=duration / 2, sole_x=d.sole_x,
             sole_y=d.sole_y)
-        cfg = WalkConfig(plan=plan, settle_time=0.0, controller=controller)
-        try:
-            run_walk(cfg, out_dir=out, plots=False, replay=False)
-        except WbcError:
-            pass  # the run folder says how it stopped
-    if not (out / "run.npz").is_file():
-        return {}, None, "error (no run written)"
-    run = load_run(out)
-    cert = certify_run(out)
-    write_certificate(cert, out)
-    return dict(run.meta.get("summary") or {}), cert, run.status
+        return WalkConfig(plan=plan, settle_time=0.0, controller=controller)
+
+    return _certified(out, config, reuse)
 
 
 def growth_rate(t: np.ndarray, e: np.ndarray, windows: tuple = (

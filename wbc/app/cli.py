@@ -36,40 +36,26 @@ def _walk_type(name: str) -> Callable[[str], Any]:
     return convert
 
 
-def _positive(text: str) -> float:
-    """Argument type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(
-            f"expected a finite number > 0, got {text!r}")
-    return value
+def _checked(kind: type, ok: Callable[[Any], bool], expected: str
+             ) -> Callable[[str], Any]:
+    """An argument type: ``kind(text)`` that ``ok`` accepts."""
+    def convert(text: str) -> Any:
+        try:
+            value = kind(text)
+        except ValueError:
+            value = None
+        if value is None or not ok(value):
+            raise argparse.ArgumentTypeError(
+                f"expected {expected}, got {text!r}")
+        return value
+
+    return convert
 
 
-def _finite(text: str) -> float:
-    """Argument type: a finite number."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(
-            f"expected a finite number, got {text!r}")
-    return value
-
-
-def _count(text: str) -> int:
-    """Argument type: an integer >= 1."""
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(
-            f"expected an integer >= 1, got {text!r}")
-    return value
+_positive = _checked(float, lambda v: math.isfinite(v) and v > 0,
+                     "a finite number > 0")
+_finite = _checked(float, math.isfinite, "a finite number")
+_count = _checked(int, lambda v: v >= 1, "an integer >= 1")
 
 
 def _push(text: str) -> Any:

@@ -350,12 +350,12 @@ class WalkingController:
             zmp_cmd=np.asarray(out.u, dtype=float).copy(),
             swing_target=swing_target, stance=dict(self.stance),
             qp_status=int(status), qp_iterations=int(iters),
+            # the reference sample and the ZMP controller's output are new
+            # arrays every tick, never written again: no copies needed
             qp_time=float(qp_time), com_vel=dcom.copy(),
-            com_ref_vel=np.array(ref.dc, dtype=float),
-            com_ref_acc=np.array(ref.ddc, dtype=float),
-            com_des_vel=np.array(out.dc_des, dtype=float),
-            com_des_acc=np.array(out.ddc_des, dtype=float),
-            zmp_raw=np.array(out.u_raw, dtype=float))
+            com_ref_vel=ref.dc, com_ref_acc=ref.ddc,
+            com_des_vel=out.dc_des, com_des_acc=out.ddc_des,
+            zmp_raw=out.u_raw)
 
     def _lag_com_target(self, tgt: np.ndarray, c_des: np.ndarray,
                         dc_des: np.ndarray) -> None:

@@ -121,7 +121,7 @@ def test_feet_too_close():
 
 @pytest.mark.parametrize("name,value", [
     ("single_support", float("nan")), ("double_support", -0.3),
-    ("initial_double_support", 0.0), ("final_double_support", math.inf)])
+    ("initial_double_support", -0.5), ("final_double_support", math.inf)])
 def test_bad_durations(name, value):
     with pytest.raises(InvalidFootstepPlan,
                        match=f"Expected {name} > 0 s and finite"):

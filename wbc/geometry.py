@@ -140,6 +140,30 @@ def signed_margin(p: npt.ArrayLike, polygon: np.ndarray) -> float:
     return float(np.min(d.sum(axis=1)))
 
 
+def distance_to_edge(p: npt.ArrayLike, direction: npt.ArrayLike,
+                     polygon: np.ndarray) -> float:
+    """Distance from ``p`` along ``direction`` to a convex polygon's edge.
+
+    Args:
+        p: Point, in [m]. Shape (2,).
+        direction: Unit vector. Shape (2,).
+        polygon: Vertices, counter-clockwise, in [m]. Shape (M, 2).
+
+    Returns:
+        The distance, in [m]; 0 when ``p`` is outside the polygon.
+    """
+    poly = np.asarray(polygon, dtype=float)
+    n = edge_normals(poly)
+    gap = ((poly - np.asarray(p, dtype=float)) * n).sum(axis=1)
+    if gap.min() < 0.0:
+        return 0.0
+    rate = n @ np.asarray(direction, dtype=float)
+    ahead = rate > 1e-12
+    if not ahead.any():
+        return math.inf
+    return float(np.min(gap[ahead] / rate[ahead]))
+
+
 def point_in_polygon(p: npt.ArrayLike, polygon: np.ndarray,
                      tol: float = 0.0) -> bool:
     """Whether a point is inside a convex counter-clockwise polygon.

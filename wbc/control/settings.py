@@ -115,6 +115,23 @@ class ControllerConfig:
         qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
             :class:`~wbc.task_space_qp.TaskSpaceQp`.
         qp: Weights and gains of the task-space QP.
+        replan_window: Length of the ZMP correction that starts a
+            replanned CoM reference at the current state, in [s] (see
+            :class:`~wbc.planning.dcm.OnlineComPlanner`).
+        step_adaptation: Move the next footholds (and shorten the swing)
+            when the measured capture point leaves what the support can
+            recover; a recovery step from standing.
+        adaptation_threshold: Capture-point error that triggers a step,
+            as a fraction of the distance from the reference ZMP to the
+            support polygon's edge in the error's direction.
+        adaptation_min_error: Smallest capture-point error that triggers
+            a step, in [m].
+        min_swing_time: Shortest remaining swing after a step adaptation
+            shortens it, in [s].
+        recovery_single_support: Swing duration of a recovery step, in
+            [s].
+        recovery_double_support: Weight shift before a recovery step from
+            standing and the double support after it, in [s].
     """
 
     gamma: float = setting(10.0, gt=0.0)
@@ -135,6 +152,13 @@ class ControllerConfig:
     max_qp_failures: int = setting(20, ge=0)
     qp_backend: str = setting("proxqp", choices=QP_BACKENDS)
     qp: QpConfig = setting(default_factory=QpConfig)
+    replan_window: float = setting(0.4, gt=0.0, le=5.0)
+    step_adaptation: bool = True
+    adaptation_threshold: float = setting(0.6, gt=0.0, le=10.0)
+    adaptation_min_error: float = setting(0.02, ge=0.0)
+    min_swing_time: float = setting(0.25, gt=0.0)
+    recovery_single_support: float = setting(0.5, gt=0.0)
+    recovery_double_support: float = setting(0.1, gt=0.0)
 
     def __post_init__(self) -> None:
         """Check types and ranges (see :func:`wbc.schema.check_fields`)."""

@@ -15,13 +15,19 @@ and whose contacts it adds (touchdown) and removes (lift-off).
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidConfig, InvalidState, QpInfeasible
+from ..exceptions import (
+    InvalidConfig,
+    InvalidFootstepPlan,
+    InvalidState,
+    QpInfeasible,
+)
 from ..geometry import (
     GRAVITY,
     mean_heading,
@@ -30,12 +36,14 @@ from ..geometry import (
     yaw_of,
 )
 from ..model.robot import SIDES, RobotModel
-from ..planning.com_reference import BoundedComPlanner
+from ..planning.com_reference import BoundedComPlanner, ComReference
+from ..planning.dcm import OnlineComPlanner
 from ..planning.footstep_plan import Foothold, FootstepPlan
 from ..planning.lipm import omega2 as lipm_omega2
-from ..planning.swing_foot import SwingFootTrajectory
+from ..planning.swing_foot import RetargetedSwing, SwingFootTrajectory
 from ..planning.zmp_reference import PlanZmpReference
 from .settings import ControllerConfig
+from .step_adaptation import StepAdapter
 from .task_space_qp import TaskSpaceQp
 from .zmp_controller import IndirectZmpController
 
@@ -126,6 +134,12 @@ class WalkingController:
         self.early_touchdowns = 0
         # (t, status, problem) of the first failed solves, for diagnosis
         self.failed_problems: list[tuple[float, int, dict]] = []
+        #: Every replan: (time in [s], reason, the plan followed from then).
+        self.replans: list[tuple[float, str, FootstepPlan]] = []
+        #: Wall time of each replan, in [s].
+        self.replan_times: list[float] = []
+        self.adapter = StepAdapter(self.config)
+        self._t = 0.0  # time of the last tick
         self._ready = False
 
     # ------------------------------------------------------------------
@@ -149,7 +163,7 @@ class WalkingController:
         self.zmp_reference = PlanZmpReference(
             self.plan, initial_zmp=start.copy())
         self.omega2 = lipm_omega2(self.com_height, GRAVITY)
-        self.com_reference = BoundedComPlanner(
+        self.com_reference: ComReference = BoundedComPlanner(
             self.zmp_reference, self.omega2, self.plan.duration, dt=self.dt)
         cfg = self.config
         self.zmp_controller = IndirectZmpController(
@@ -169,11 +183,110 @@ class WalkingController:
         self._com_lagged_vel = dcom[:2].copy()
         self.swing: SwingFootTrajectory | None = None
         self.swing_side: str | None = None
+        self._last_swing_side: str | None = None
         self.swing_phase_index = -1
         self.landing_deadline = 0.0
         self.last_tau = pin.rnea(model, data, q, v, np.zeros(model.nv))[6:]
         self._contact_changed()
         self._ready = True
+
+    # ------------------------------------------------------------------
+    def replan(self, plan: FootstepPlan, t: float, *,
+               reason: str = "replan",
+               com_state: tuple[np.ndarray, np.ndarray] | None = None
+               ) -> None:
+        """Follow ``plan`` from time ``t`` on (the next tick's time).
+
+        The plan must agree with the contact state at ``t``: a swing in
+        flight stays the same foot's first swing of the plan (its landing
+        pose and time may change: the swing is redirected, continuous in
+        position, velocity and acceleration); in double support the plan
+        is in double support at ``t``. Feet on the ground must be where
+        the plan puts them (within 5 cm).
+
+        The ZMP reference becomes the plan's, and the CoM reference an
+        :class:`~wbc.planning.dcm.OnlineComPlanner` started at ``t`` from
+        the desired CoM generator's state, so the desired CoM stays
+        continuous in position and velocity; with ``com_state`` (the
+        measured CoM position and velocity, step adaptation) both the
+        reference and the generator restart from that state.
+
+        Args:
+            plan: The plan to follow, in the controller's time.
+            t: Switch time, in [s].
+            reason: Why, for :attr:`replans`.
+            com_state: ``(c, dc)`` in [m], [m/s], shapes (2,), or None.
+
+        Raises:
+            InvalidFootstepPlan: The plan disagrees with the contact state
+                or does not cover ``t``.
+        """
+        tic = time.perf_counter()
+        if not self._ready:
+            raise InvalidState("replan() needs a started controller "
+                               "(reset or one step first)")
+        if not (plan.start_time - 1e-9 <= t < plan.duration):
+            raise InvalidFootstepPlan(
+                f"Expected a plan covering t = {t:.3f} s, got one from "
+                f"{plan.start_time:.3f} to {plan.duration:.3f} s")
+        index = plan.phase_index_at(t)
+        phase = plan.phases[index]
+        if self.swing_side is not None:
+            if phase.kind != "single" or phase.swing_side != self.swing_side:
+                raise InvalidFootstepPlan(
+                    f"Replan at t = {t:.3f} s: the {self.swing_side} foot "
+                    f"is swinging, the plan has a {phase.kind} support "
+                    f"phase with swing {phase.swing_side}")
+        elif phase.kind == "single" and not (
+                self.swing_phase_index >= 0
+                and phase.swing_side == self._last_swing_side):
+            raise InvalidFootstepPlan(
+                f"Replan at t = {t:.3f} s: both feet are down, the plan "
+                f"is in single support")
+        for side in SIDES:
+            if self.stance[side] and side in phase.footholds:
+                f = phase.footholds[side]
+                here = self.anchor[side].translation
+                gap = math.hypot(f.x - here[0], f.y - here[1])
+                if gap > 0.05:
+                    raise InvalidFootstepPlan(
+                        f"Replan at t = {t:.3f} s: the {side} foot is at "
+                        f"({here[0]:.3f}, {here[1]:.3f}) m, the plan puts "
+                        f"it {gap:.3f} m away (at most 0.05 m)")
+        p_now = self.com_reference.sample(t).p_ref
+        self.zmp_reference = PlanZmpReference(plan, initial_zmp=p_now)
+        if com_state is None:
+            c0, dc0 = self.zmp_controller.c_des, self.zmp_controller.dc_des
+        else:
+            c0 = np.asarray(com_state[0], float)
+            dc0 = np.asarray(com_state[1], float)
+            self.zmp_controller.reset(c0, dc0)
+            self._com_lagged, self._com_lagged_vel = c0.copy(), dc0.copy()
+        self.com_reference = OnlineComPlanner(
+            self.zmp_reference, self.omega2, t, c0, dc0,
+            window=self.config.replan_window)
+        if self.swing_side is not None:
+            to = cast(Foothold, phase.swing_to)
+            swing = cast(SwingFootTrajectory, self.swing)
+            end = swing.end
+            moved = (abs(to.x - end[0]) + abs(to.y - end[1])
+                     + abs(to.yaw - end[3]) > 1e-9
+                     or abs(phase.t_end - swing.t_start - swing.duration)
+                     > 1e-9)
+            if moved:
+                self.swing = RetargetedSwing(
+                    swing, t, [to.x, to.y, 0.0, to.yaw], phase.t_end)
+                self.landing_deadline = (phase.t_end
+                                         + self.config.max_touchdown_delay)
+            self.swing_phase_index = index
+        elif phase.kind == "single":
+            self.swing_phase_index = index  # its swing has landed early
+        else:
+            self.swing_phase_index = -1
+        self.plan = plan
+        self._contact_changed()
+        self.replans.append((float(t), reason, plan))
+        self.replan_times.append(time.perf_counter() - tic)
 
     def _check_state(self, q: np.ndarray, v: np.ndarray) -> None:
         model = self.robot.model
@@ -217,6 +330,7 @@ class WalkingController:
             self.stance[side] = False
             self.qp.remove_contact(side)
             self.swing_side = side
+            self._last_swing_side = side
             self.swing_phase_index = phase_index
             oMf = data.oMf[self.robot.sole_frame_ids[side]]
             start = [*oMf.translation, yaw_of(oMf.rotation)]
@@ -315,6 +429,9 @@ class WalkingController:
         com = data.com[0]
         dcom = data.vcom[0]
         self._update_contacts(t, contact_forces)
+        self._t = t
+        if cfg.step_adaptation:
+            self.adapter.check(self, t, com, dcom)
         ref = self.com_reference.sample(t)
         if cfg.clamp_zmp_to_support and self._polygon is None:
             self._polygon = self._support_polygon()

@@ -109,10 +109,17 @@ class Footstep:
     Attributes:
         side: The foot that moves, ``"left"`` or ``"right"``.
         target: Where its sole frame lands.
+        single_support: This step's swing duration, in [s]; ``None``:
+            the plan's ``single_support``.
+        double_support: Duration of the double support after this step,
+            in [s]; ``None``: the plan's (``final_double_support`` after
+            the last step).
     """
 
     side: str
     target: Foothold
+    single_support: float | None = None
+    double_support: float | None = None
 
 
 @dataclass(frozen=True)
@@ -202,6 +209,15 @@ def _check_foothold(where: str, f: Any) -> Foothold:
     return f
 
 
+def _step_dict(step: Footstep) -> dict[str, Any]:
+    out: dict[str, Any] = {"side": step.side,
+                           "target": step.target.to_dict()}
+    for name in ("single_support", "double_support"):
+        if getattr(step, name) is not None:
+            out[name] = getattr(step, name)
+    return out
+
+
 class FootstepPlan:
     """Timed sequence of alternating footsteps on flat ground.
 
@@ -223,6 +239,11 @@ class FootstepPlan:
             displacement (lift-off to landing) may reach twice this.
         min_foot_separation: Smallest lateral distance between the sole
             centres, each measured in the other sole's frame, in [m].
+        start_time: Time at which the plan starts, in [s] (a plan made
+            online, while walking, starts at the time it takes over).
+            With ``initial_double_support = 0`` the plan starts with its
+            first step's swing, already under way at ``start_time``
+            (``left``/``right`` are then the feet at its lift-off).
 
     Raises:
         InvalidFootstepPlan: Non-positive or NaN durations, unknown side,
@@ -245,13 +266,26 @@ class FootstepPlan:
         sole_y: tuple[float, float],
         max_step_length: float = 0.4,
         min_foot_separation: float = 0.0,
+        start_time: float = 0.0,
     ):
         self.single_support = _check_duration(
             "single_support", single_support)
         self.double_support = _check_duration(
             "double_support", double_support)
-        self.initial_double_support = _check_duration(
-            "initial_double_support", initial_double_support)
+        try:
+            self.start_time = float(start_time)
+        except (TypeError, ValueError):
+            raise InvalidFootstepPlan(
+                f"Expected a start_time in [s], got {start_time!r}") from None
+        if not math.isfinite(self.start_time):
+            raise InvalidFootstepPlan(
+                f"Expected a finite start_time, got {start_time}")
+        if initial_double_support == 0 and len(steps) > 0:
+            # the plan starts with its first step's swing
+            self.initial_double_support = 0.0
+        else:
+            self.initial_double_support = _check_duration(
+                "initial_double_support", initial_double_support)
         self.final_double_support = _check_duration(
             "final_double_support", final_double_support)
         self.sole_x = _check_range("sole_x", sole_x)
@@ -295,6 +329,10 @@ class FootstepPlan:
                     f"Steps {i - 1} and {i} both move the {step.side} "
                     f"foot: expected alternating sides")
             previous = step.side
+            for name in ("single_support", "double_support"):
+                value = getattr(step, name)
+                if value is not None:
+                    _check_duration(f"step {i} {name}", value)
             target = _check_foothold(f"Step {i} target", step.target)
             stance = feet[OTHER_SIDE[step.side]]
             reach = float(np.linalg.norm(
@@ -350,22 +388,29 @@ class FootstepPlan:
     def _build_phases(self) -> list[ContactPhase]:
         both = ("left", "right")
         feet = {"left": self.left, "right": self.right}
-        t = 0.0
-        phases = [ContactPhase(
-            0.0, self.initial_double_support, "double", both, None, None,
-            None, dict(feet), None)]
-        t = self.initial_double_support
+        t = self.start_time
+        phases = []
+        if self.initial_double_support > 0.0:
+            phases.append(ContactPhase(
+                t, t + self.initial_double_support, "double", both, None,
+                None, None, dict(feet), None))
+        t += self.initial_double_support
         n = len(self.steps)
         for i, step in enumerate(self.steps):
             stance = OTHER_SIDE[step.side]
+            ss = (self.single_support if step.single_support is None
+                  else float(step.single_support))
             phases.append(ContactPhase(
-                t, t + self.single_support, "single", (stance,), step.side,
+                t, t + ss, "single", (stance,), step.side,
                 feet[step.side], step.target, {stance: feet[stance]}, i))
-            t += self.single_support
+            t += ss
             feet = dict(feet)
             feet[step.side] = step.target
-            ds = (self.final_double_support if i == n - 1
-                  else self.double_support)
+            if step.double_support is not None:
+                ds = float(step.double_support)
+            else:
+                ds = (self.final_double_support if i == n - 1
+                      else self.double_support)
             phases.append(ContactPhase(
                 t, t + ds, "double", both, None, None, None, dict(feet), i))
             t += ds
@@ -377,7 +422,8 @@ class FootstepPlan:
 
     @property
     def duration(self) -> float:
-        """Total duration of the plan, in [s]."""
+        """Time at which the plan ends, in [s] (its length plus
+        ``start_time``)."""
         return self.phases[-1].t_end
 
     @property
@@ -400,8 +446,9 @@ class FootstepPlan:
 
     def footholds_sequence(self) -> list[LandedFoothold]:
         """Every foothold in landing order (initial ones at t = 0)."""
-        out = [LandedFoothold("left", self.left, 0.0, None),
-               LandedFoothold("right", self.right, 0.0, None)]
+        t0 = self.start_time
+        out = [LandedFoothold("left", self.left, t0, None),
+               LandedFoothold("right", self.right, t0, None)]
         for ph in self.phases:
             if ph.kind == "single":
                 assert ph.swing_side is not None and ph.swing_to is not None
@@ -445,8 +492,7 @@ class FootstepPlan:
         return {
             "left": self.left.to_dict(),
             "right": self.right.to_dict(),
-            "steps": [{"side": s.side, "target": s.target.to_dict()}
-                      for s in self.steps],
+            "steps": [_step_dict(s) for s in self.steps],
             "single_support": self.single_support,
             "double_support": self.double_support,
             "initial_double_support": self.initial_double_support,
@@ -455,6 +501,7 @@ class FootstepPlan:
             "sole_y": list(self.sole_y),
             "max_step_length": self.max_step_length,
             "min_foot_separation": self.min_foot_separation,
+            "start_time": self.start_time,
         }
 
     @staticmethod
@@ -472,7 +519,9 @@ class FootstepPlan:
             raise InvalidFootstepPlan(
                 f"Expected keys {list(keys)}, missing {missing}")
         try:
-            steps = [Footstep(str(s["side"]), Foothold.from_dict(s["target"]))
+            steps = [Footstep(str(s["side"]), Foothold.from_dict(s["target"]),
+                              s.get("single_support"),
+                              s.get("double_support"))
                      for s in d["steps"]]
         except (KeyError, TypeError) as exc:
             raise InvalidFootstepPlan(
@@ -487,7 +536,8 @@ class FootstepPlan:
             final_double_support=d["final_double_support"],
             sole_x=tuple(d["sole_x"]), sole_y=tuple(d["sole_y"]),
             max_step_length=d.get("max_step_length", 0.4),
-            min_foot_separation=d.get("min_foot_separation", 0.0))
+            min_foot_separation=d.get("min_foot_separation", 0.0),
+            start_time=d.get("start_time", 0.0))
 
     def __repr__(self) -> str:
         return (f"FootstepPlan({len(self.steps)} steps, "

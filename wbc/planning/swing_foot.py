@@ -95,3 +95,88 @@ class SwingFootTrajectory:
             acc[2] += self.height * ddh / T**2
             acc[5] = ddp / T**2 * self.delta[3]
         return SoleTarget(pin.SE3(rotation_z(yaw), pos), vel, acc)
+
+
+def _quintic(x0: np.ndarray, v0: np.ndarray, a0: np.ndarray,
+             x1: np.ndarray, T: float) -> np.ndarray:
+    """Coefficients (6, d) of the quintic from (x0, v0, a0) at 0 to (x1,
+    0, 0) at ``T``, in the time variable (not normalised)."""
+    c = np.zeros((6, x0.size))
+    c[0], c[1], c[2] = x0, v0, 0.5 * a0
+    T2, T3 = T * T, T ** 3
+    d = x1 - x0 - v0 * T - 0.5 * a0 * T2
+    e = -v0 - a0 * T
+    f = -a0
+    # solve for c3, c4, c5 from the end conditions
+    c[3] = (10 * d - 4 * e * T + 0.5 * f * T2) / T3
+    c[4] = (-15 * d + 7 * e * T - f * T2) / (T3 * T)
+    c[5] = (6 * d - 3 * e * T + 0.5 * f * T2) / (T3 * T2)
+    return c
+
+
+class RetargetedSwing:
+    """A swing redirected in flight to a new landing pose and time.
+
+    From the sole's target state (position, velocity, acceleration, yaw
+    and yaw rate) at the retargeting time ``t``, quintics in x, y, z and
+    yaw reach the new landing pose at ``t_land`` with zero velocity and
+    acceleration. The height keeps a clearance: the z quintic goes
+    through ``max(z(t), clearance)`` halfway, by a bump of the same shape
+    as :class:`SwingFootTrajectory`'s.
+
+    It has the interface of :class:`SwingFootTrajectory` (``at``,
+    ``start``, ``end``, ``t_start``, ``duration``); ``t_start`` stays the
+    lift-off time.
+
+    Args:
+        swing: The trajectory being flown (either class).
+        t: Retargeting time, in [s].
+        end_xyz_yaw: New landing sole position and yaw.
+        t_land: New landing time, in [s] (> t).
+    """
+
+    def __init__(self, swing, t: float, end_xyz_yaw, t_land: float):
+        now = swing.at(t)
+        p = now.transform.translation.copy()
+        yaw = float(np.arctan2(now.transform.rotation[1, 0],
+                               now.transform.rotation[0, 0]))
+        self.start = swing.start
+        self.end = np.asarray(end_xyz_yaw, dtype=float).copy()
+        self.end[3] = yaw + wrap_angle(self.end[3] - yaw)
+        self.t_start = swing.t_start
+        self.duration = float(t_land) - self.t_start
+        self.t_retarget = float(t)
+        T = float(t_land) - float(t)
+        self.T = max(T, 1e-3)
+        x0 = np.array([p[0], p[1], yaw])
+        v0 = np.array([now.velocity[0], now.velocity[1], now.velocity[5]])
+        a0 = np.array([now.acceleration[0], now.acceleration[1],
+                       now.acceleration[5]])
+        x1 = np.array([self.end[0], self.end[1], self.end[3]])
+        self._c = _quintic(x0, v0, a0, x1, self.T)
+        self._cz = _quintic(np.array([p[2]]), now.velocity[2:3],
+                            now.acceleration[2:3], self.end[2:3], self.T)
+        self.height = float(getattr(swing, "height", 0.0))
+
+    def at(self, t: float) -> SoleTarget:
+        """Target at time ``t`` in [s] (held at the landing pose after)."""
+        s = min(max(t - self.t_retarget, 0.0), self.T)
+        pw = np.array([1.0, s, s * s, s ** 3, s ** 4, s ** 5])
+        dw = np.array([0.0, 1.0, 2 * s, 3 * s * s, 4 * s ** 3, 5 * s ** 4])
+        aw = np.array([0.0, 0.0, 2.0, 6 * s, 12 * s * s, 20 * s ** 3])
+        x, v, a = pw @ self._c, dw @ self._c, aw @ self._c
+        z, vz, az = pw @ self._cz, dw @ self._cz, aw @ self._cz
+        # keep clear of the ground while far from the landing point: a
+        # bump that vanishes with its derivatives at both ends
+        h, dh, ddh = _bump(s / self.T)
+        lift = 0.5 * self.height
+        z = z + lift * h
+        vz = vz + lift * dh / self.T
+        az = az + lift * ddh / self.T ** 2
+        pos = np.array([x[0], x[1], z[0]])
+        vel = np.zeros(6)
+        acc = np.zeros(6)
+        if 0.0 <= t - self.t_retarget < self.T:
+            vel[:2], vel[2], vel[5] = v[:2], vz[0], v[2]
+            acc[:2], acc[2], acc[5] = a[:2], az[0], a[2]
+        return SoleTarget(pin.SE3(rotation_z(x[2]), pos), vel, acc)

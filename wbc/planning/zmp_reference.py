@@ -135,7 +135,11 @@ class PlanZmpReference:
                       + plan.sole_center(last["right"]))
         waypoints = [mid0] + stance_centres + [mid1]
         starts, ends, p_a, p_b = [], [], [], []
-        k = 0  # index of the waypoint the ZMP is at or leaves
+        # index of the waypoint the ZMP is at or leaves; a plan that
+        # starts with a swing (made online) has its ZMP on the stance foot
+        k = 0 if phases[0].kind == "double" else 1
+        if k == 1:
+            mid0 = stance_centres[0]
         for ph in phases:
             starts.append(ph.t_start)
             ends.append(ph.t_end)
@@ -152,6 +156,16 @@ class PlanZmpReference:
         self._pb = np.array(p_b)
         self.start = mid0.copy()
         self.end = mid1.copy()
+
+    def pieces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                              np.ndarray]:
+        """The ZMP as pieces: each moves from ``p_a`` to ``p_b`` over
+        ``[t_a, t_b]`` along the interpolation (constant when equal).
+
+        Returns:
+            ``(t_a, t_b, p_a, p_b)``, shapes (K,), (K,), (K, 2), (K, 2).
+        """
+        return self._t0, self._t1, self._pa, self._pb
 
     @property
     def duration(self) -> float:

@@ -79,7 +79,9 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
     margins_a = np.array(margins) if margins else np.array([np.nan])
     qp_time = log["qp_time"]
     status = log["qp_status"]
-    final_com_ref = controller.com_reference.sample(plan.duration).c
+    # the plan followed last (a replanned walk ends with its own)
+    final_com_ref = controller.com_reference.sample(
+        max(plan.duration, controller.plan.duration)).c
     return {
         "duration_simulated": float(t[-1]) if len(t) else 0.0,
         "com_rms_error_x": float(np.sqrt(np.mean(e[:, 0] ** 2))),
@@ -98,6 +100,8 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "friction_cone_max_excess": cone_excess,
         "tau_over_limit_max": float(tau_ratio.max()),
         "qp_failures": int(np.count_nonzero(status != 0)),
+        "replans": len(controller.replans),
+        "step_adaptations": controller.adapter.adaptations,
         "qp_fallbacks": int(controller.qp_fallbacks),
         "qp_torque_holds": int(controller.qp_holds),
         "qp_cold_restarts": int(controller.qp.cold_restarts),

@@ -1,0 +1,243 @@
+r"""Step adaptation from the measured capture point.
+
+The divergent component of motion (the capture point, DCM) of the real
+CoM, :math:`\xi = c + \dot c/\omega_n`, obeys :math:`\dot\xi =
+\omega_n(\xi - p)`: the ankle (the ZMP :math:`p` inside the support
+polygon) can stop an error :math:`e = \xi - \xi^{ref}` only while
+:math:`p^{ref} + e` stays inside the polygon. :class:`StepAdapter` checks
+that every tick; when :math:`|e|` exceeds ``adaptation_threshold`` times
+the distance from :math:`p^{ref}` to the polygon's edge in the direction
+of :math:`e` (and ``adaptation_min_error``), it moves the footholds:
+
+- in single support, the landing foothold of the swing in flight (and
+  every later one) by :math:`d = e\,e^{\omega_n T_r}`, the error grown
+  until touchdown after the remaining swing time :math:`T_r`; when that is
+  beyond reach, the swing is shortened (down to ``min_swing_time``), then
+  the shift is reduced, until the plan passes the same validation as any
+  plan (reach, overlap, crossing, separation);
+- in double support, the next step likewise when it comes soon, else (a
+  robot standing) a recovery step: after a weight shift of
+  ``recovery_double_support``, the foot on the side of the error steps
+  by :math:`d = e\,e^{\omega_n T}` over ``recovery_single_support``, the
+  other foot closes beside it, and the rest of the plan follows, shifted.
+
+The new plan is followed through
+:meth:`~wbc.control.walking_controller.WalkingController.replan` with the
+CoM reference and generator restarted at the measured CoM state: the
+reference then holds the measured capture point, and the walk goes on
+with the rest of its plan (translated by the shift).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..exceptions import InvalidFootstepPlan
+from ..geometry import distance_to_edge, yaw_of
+from ..planning.footstep_plan import (
+    OTHER_SIDE,
+    SIDES,
+    Foothold,
+    Footstep,
+    FootstepPlan,
+)
+from .settings import ControllerConfig
+
+#: Shortest time between two adaptations, in [s].
+COOLDOWN = 0.05
+#: A next step starting within this time is adapted (else: recovery step).
+NEXT_STEP_HORIZON = 0.6
+
+
+def _shifted(f: Foothold, d: np.ndarray) -> Foothold:
+    return Foothold(f.x + float(d[0]), f.y + float(d[1]), f.yaw)
+
+
+class StepAdapter:
+    """Capture-point monitor and foothold adaptation of a controller.
+
+    Args:
+        config: The controller's settings.
+
+    Attributes:
+        adaptations: Plans changed so far.
+        refused: Triggers for which no valid plan was found.
+        last_error: Capture-point error of the last tick, in [m]. (2,).
+    """
+
+    def __init__(self, config: ControllerConfig):
+        self.config = config
+        self.adaptations = 0
+        self.refused = 0
+        self.last_error = np.zeros(2)
+        self._quiet_until = -math.inf
+
+    # ------------------------------------------------------------------
+    def check(self, ctl, t: float, com: np.ndarray, dcom: np.ndarray
+              ) -> bool:
+        """Adapt the plan of controller ``ctl`` at time ``t`` if needed.
+
+        Args:
+            ctl: The :class:`WalkingController` (contacts updated for t).
+            t: Time, in [s].
+            com: Measured CoM, in [m]. Shape (3,).
+            dcom: Measured CoM velocity, in [m/s]. Shape (3,).
+
+        Returns:
+            True when the plan was changed.
+        """
+        cfg = self.config
+        w = math.sqrt(ctl.omega2)
+        ref = ctl.com_reference.sample(t)
+        e = (com[:2] + dcom[:2] / w) - (ref.c + ref.dc / w)
+        self.last_error = e
+        n = math.hypot(e[0], e[1])
+        if n < cfg.adaptation_min_error or t < self._quiet_until:
+            return False
+        polygon = ctl._polygon
+        if polygon is None:
+            polygon = ctl._polygon = ctl._support_polygon()
+        room = distance_to_edge(ref.p_ref, e / n, polygon)
+        if n < cfg.adaptation_threshold * room:
+            return False
+        self._quiet_until = t + COOLDOWN
+        plan = self.adapted_plan(ctl, t, e, w)
+        if plan is None:
+            self.refused += 1
+            return False
+        ctl.replan(plan, t, reason="step adaptation",
+                   com_state=(com[:2].copy(), dcom[:2].copy()))
+        self.adaptations += 1
+        return True
+
+    # ------------------------------------------------------------------
+    def adapted_plan(self, ctl, t: float, e: np.ndarray, w: float
+                     ) -> FootstepPlan | None:
+        """A plan whose footholds capture the error ``e`` (or None)."""
+        if ctl.swing_side is not None:
+            return self._in_swing(ctl, t, e, w)
+        return self._in_double_support(ctl, t, e, w)
+
+    @staticmethod
+    def _anchor(ctl, side: str) -> Foothold:
+        M = ctl.anchor[side]
+        return Foothold(float(M.translation[0]), float(M.translation[1]),
+                        yaw_of(M.rotation))
+
+    @staticmethod
+    def _later_steps(plan: FootstepPlan, after: float) -> list[Footstep]:
+        """The plan's steps whose swing starts at or after ``after``,
+        with their own timing."""
+        out = []
+        phases = plan.phases
+        for i, ph in enumerate(phases):
+            if ph.kind == "single" and ph.t_start >= after - 1e-9:
+                ds = phases[i + 1].duration if i + 1 < len(phases) else None
+                out.append(Footstep(ph.swing_side, ph.swing_to,
+                                    ph.duration, ds))
+        return out
+
+    @staticmethod
+    def _make(plan: FootstepPlan, feet: dict[str, Foothold],
+              steps: list[Footstep], start: float, initial: float
+              ) -> FootstepPlan | None:
+        try:
+            return FootstepPlan(
+                feet["left"], feet["right"], steps,
+                single_support=plan.single_support,
+                double_support=plan.double_support,
+                initial_double_support=initial,
+                final_double_support=plan.final_double_support,
+                sole_x=plan.sole_x, sole_y=plan.sole_y,
+                max_step_length=plan.max_step_length,
+                min_foot_separation=plan.min_foot_separation,
+                start_time=start)
+        except InvalidFootstepPlan:
+            return None
+
+    def _in_swing(self, ctl, t: float, e: np.ndarray, w: float
+                  ) -> FootstepPlan | None:
+        cfg = self.config
+        plan = ctl.plan
+        index = plan.phase_index_at(t)
+        phase = plan.phases[index]
+        side = ctl.swing_side
+        swing = ctl.swing
+        t_lift = swing.t_start
+        remaining = swing.t_start + swing.duration - t
+        if remaining < 0.5 * cfg.min_swing_time or phase.kind != "single":
+            return None  # too late to move this foot: the next step will
+        stance = OTHER_SIDE[side]
+        feet = {stance: self._anchor(ctl, stance),
+                side: phase.swing_from}
+        ds = (plan.phases[index + 1].duration
+              if index + 1 < len(plan.phases) else plan.final_double_support)
+        rest = self._later_steps(plan, phase.t_end)
+        target = phase.swing_to
+        times = [remaining]
+        T = remaining
+        while T > cfg.min_swing_time + 1e-9:
+            T = max(cfg.min_swing_time, 0.7 * T)
+            times.append(T)
+        candidates = [(T, 1.0) for T in times] + [
+            (times[-1], k) for k in (0.8, 0.6, 0.4, 0.2)]
+        for T, scale in candidates:
+            d = scale * e * math.exp(w * T)
+            steps = [Footstep(side, _shifted(target, d), t + T - t_lift, ds)]
+            steps += [Footstep(s.side, _shifted(s.target, d),
+                               s.single_support, s.double_support)
+                      for s in rest]
+            new = self._make(plan, feet, steps, t_lift, 0.0)
+            if new is not None:
+                return new
+        return None
+
+    def _in_double_support(self, ctl, t: float, e: np.ndarray, w: float
+                           ) -> FootstepPlan | None:
+        cfg = self.config
+        plan = ctl.plan
+        feet = {s: self._anchor(ctl, s) for s in SIDES}
+        rest = self._later_steps(plan, t)
+        if rest and plan.phase_at(t).t_end - t <= NEXT_STEP_HORIZON:
+            # the next step comes soon: move it (and the rest)
+            first_t = plan.phase_at(t).t_end
+            T = first_t + rest[0].single_support - t
+            wait = max(first_t - t, 1e-3)
+            for scale in (1.0, 0.8, 0.6, 0.4, 0.2):
+                d = scale * e * math.exp(w * T)
+                steps = [Footstep(s.side, _shifted(s.target, d),
+                                  s.single_support, s.double_support)
+                         for s in rest]
+                new = self._make(plan, feet, steps, t, wait)
+                if new is not None:
+                    return new
+            return None
+        # standing: a recovery step by the foot on the error's side, the
+        # other foot closing beside it, then the rest of the plan
+        side = "left" if e[1] > 0.0 else "right"
+        other = OTHER_SIDE[side]
+        t_ds, t_ss = cfg.recovery_double_support, cfg.recovery_single_support
+        for scale in (1.0, 0.8, 0.6, 0.4, 0.2):
+            d = scale * e * math.exp(w * (t_ds + t_ss))
+            steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
+                     Footstep(other, _shifted(feet[other], d), t_ss,
+                              plan.double_support if rest else None)]
+            steps += [Footstep(s.side, _shifted(s.target, d),
+                               s.single_support, s.double_support)
+                      for s in rest]
+            if rest and rest[0].side == other:
+                continue  # sides would not alternate: drop a step below
+            new = self._make(plan, feet, steps, t, t_ds)
+            if new is not None:
+                return new
+        # with the rest starting on the wrong side, or invalid: stop
+        for scale in (1.0, 0.8, 0.6, 0.4, 0.2):
+            d = scale * e * math.exp(w * (t_ds + t_ss))
+            steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
+                     Footstep(other, _shifted(feet[other], d), t_ss)]
+            new = self._make(plan, feet, steps, t, t_ds)
+            if new is not None:
+                return new
+        return None

@@ -120,7 +120,7 @@ class PlanZmpReference:
                 assert ph.swing_side is not None
                 stance = ph.footholds[OTHER_SIDE[ph.swing_side]]
                 stance_centres.append(plan.sole_center(stance))
-        first = phases[0].footholds
+        first = {"left": plan.left, "right": plan.right}
         mid0 = 0.5 * (plan.sole_center(first["left"])
                       + plan.sole_center(first["right"]))
         if initial_zmp is not None:

@@ -144,6 +144,12 @@ def test_bad_robot_description(tmp_path, monkeypatch, capsys, built, old,
     (["walk", "--gait", "turn", "--steps", "1"],
      "WalkConfig steps: expected an integer >= 2 for the turn gait"),
     (["walk", "--robot", "asimo"], "Unknown robot 'asimo'"),
+    (["walk", "--gait", "velocity"],
+     "WalkConfig commands: the velocity gait needs at least one command"),
+    (["walk", "--gait", "velocity", "--command", "1:0.3,0"],
+     "argument --command: command '1:0.3,0': expected T:VX,VY,WZ"),
+    (["walk", "--gait", "velocity", "--command=-1:0.3,0,0"],
+     "argument --command: command '-1:0.3,0,0': expected T:VX,VY,WZ"),
     (["fly"], "argument command: invalid choice: 'fly'"),
 ])
 def test_bad_arguments(capsys, built, argv, message):

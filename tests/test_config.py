@@ -264,7 +264,7 @@ def test_gain_condition_at_parse_time():
 def test_walk_config_checks_itself():
     with pytest.raises(InvalidConfig, match=re.escape(
             "WalkConfig gait: expected one of 'straight', 'turn', "
-            "'in-place', 'paper', got 'fly' (str)")):
+            "'in-place', 'paper', 'velocity', got 'fly' (str)")):
         WalkConfig(gait="fly")
     with pytest.raises(InvalidConfig, match=re.escape(
             "WalkConfig steps: expected an integer >= 0, got 2.0 (float)")):

@@ -18,10 +18,12 @@ from ..control.settings import GAIN_KEYS, ControllerConfig
 from ..exceptions import InvalidConfig
 from ..model.robot import find_description
 from ..planning.footstep_plan import FootstepPlan
+from ..planning.velocity import VelocityCommand
 from ..schema import check_fields, load_toml, parse, setting
 
-GAITS = ("straight", "turn", "in-place", "paper")
-MIN_STEPS = {"straight": 1, "turn": 2, "paper": 1, "in-place": 0}
+GAITS = ("straight", "turn", "in-place", "paper", "velocity")
+MIN_STEPS = {"straight": 1, "turn": 2, "paper": 1, "in-place": 0,
+             "velocity": 0}
 
 
 @dataclass(frozen=True)
@@ -130,8 +132,8 @@ class WalkConfig:
 
     Attributes:
         robot: Robot description name.
-        gait: One of ``straight``, ``turn``, ``in-place``, ``paper``
-            (ignored when ``plan`` is given).
+        gait: One of ``straight``, ``turn``, ``in-place``, ``paper``,
+            ``velocity`` (ignored when ``plan`` is given).
         steps: Number of steps (straight, turn, paper; None: 10, or for
             the turn the robot's ``[walking] max_turn_per_step``).
         step_length: Step length, in [m] (straight, paper; None: the
@@ -145,7 +147,10 @@ class WalkConfig:
             ``[walking] step_height``, else the controller's default);
             overrides ``controller`` ``step_height``.
         turn_angle: Total heading change of the turn gait, in [rad].
-        duration: Stepping duration of the in-place gait, in [s].
+        duration: Stepping duration of the in-place gait, in [s]; the
+            velocity gait's walk lasts this long (then ``settle_time``).
+        commands: ``(t, VelocityCommand)`` pairs of the velocity gait:
+            the command from t in [s] on (before the first: standing).
         plan: A custom footstep plan (overrides gait).
         dt: Plant time step, in [s].
         control_dt: Control period, in [s]; a multiple of ``dt``
@@ -183,6 +188,7 @@ class WalkConfig:
     controller: dict[str, Any] = setting(default_factory=dict)
     config_file: str = ""
     pushes: tuple[Push, ...] = ()
+    commands: tuple[tuple[float, VelocityCommand], ...] = ()
     noise_q: float = setting(0.0, ge=0.0)
     noise_v: float = setting(0.0, ge=0.0)
     noise_seed: int = setting(0, ge=0)
@@ -204,6 +210,19 @@ class WalkConfig:
                 f"WalkConfig steps: expected an integer >= {minimum} for "
                 f"the {self.gait} gait, got {self.steps!r} (int)",
                 key="steps")
+        for item in self.commands:
+            if not (isinstance(item, tuple) and len(item) == 2
+                    and isinstance(item[1], VelocityCommand)
+                    and isinstance(item[0], (int, float))
+                    and math.isfinite(item[0]) and item[0] >= 0.0):
+                raise InvalidConfig(
+                    f"WalkConfig commands: expected (t >= 0 s, "
+                    f"VelocityCommand) pairs, got {item!r}", key="commands")
+        if self.gait == "velocity" and self.plan is None \
+                and not self.commands:
+            raise InvalidConfig(
+                "WalkConfig commands: the velocity gait needs at least one "
+                "command (wbc walk --command T:VX,VY,WZ)", key="commands")
         sub = round(self.control_dt / self.dt)
         if sub < 1 or abs(sub * self.dt - self.control_dt) > 1e-9:
             raise InvalidConfig(

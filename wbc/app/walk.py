@@ -21,10 +21,12 @@ import numpy as np
 import numpy.typing as npt
 
 from ..control.settings import ControllerConfig
+from ..control.velocity_follower import VelocityFollower
 from ..control.walking_controller import WalkingController
 from ..exceptions import InvalidConfig, WbcError
 from ..model.robot import RobotModel, load_robot
 from ..planning.footstep_plan import FootstepPlan
+from ..planning.velocity import VelocityLimits
 from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
 from ..simulation.plant import ContactPlant
@@ -142,6 +144,9 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
     if config.gait == "in-place":
         return gaits.in_place_plan(robot, duration=config.duration,
                                    single_support=ss, double_support=ds)
+    if config.gait == "velocity":
+        # standing until the commands replan it (VelocityFollower)
+        return gaits.standing_plan(robot, duration=config.duration)
     if config.gait == "paper":
         # the paper's gait has its own timing (T0 = 1 s)
         return gaits.paper_gait_plan(
@@ -150,6 +155,17 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
                                                   config.step_length))
     raise InvalidConfig(
         f"Unknown gait '{config.gait}': expected one of {list(GAITS)}")
+
+
+def velocity_follower(robot: RobotModel, config: WalkConfig
+                      ) -> VelocityFollower:
+    """The follower of ``config.commands`` at the walk's timing."""
+    from ..planning.gaits import default_timing
+
+    ss, ds = default_timing(robot, config.single_support,
+                            config.double_support)
+    limits = VelocityLimits.for_robot(robot, ss, ds)
+    return VelocityFollower(limits, ss, ds, config.commands)
 
 
 def build_walk(config: WalkConfig | None = None, *,
@@ -198,6 +214,8 @@ def build_walk(config: WalkConfig | None = None, *,
                                          config.controller_overrides())
     controller = WalkingController(controller_robot or robot, plan, ctrl_cfg,
                                    dt=config.control_dt)
+    if config.plan is None and config.gait == "velocity":
+        controller.follow(velocity_follower(robot, config))
     plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
                          points_per_foot=points_per_foot,
                          armature=ctrl_cfg.armature)

@@ -51,6 +51,29 @@ COOLDOWN = 0.05
 NEXT_STEP_HORIZON = 0.6
 
 
+#: Bisection rounds on the shift's scale when the full shift is refused.
+SCALE_ROUNDS = 5
+
+
+def _largest_valid(build) -> FootstepPlan | None:
+    """The plan of the largest scale in [0, 1] that ``build`` accepts.
+
+    Scale 1 first, then bisection; None when none is accepted.
+    """
+    plan = build(1.0)
+    if plan is not None:
+        return plan
+    lo, hi, best = 0.0, 1.0, None
+    for _ in range(SCALE_ROUNDS):
+        mid = 0.5 * (lo + hi)
+        plan = build(mid)
+        if plan is None:
+            hi = mid
+        else:
+            lo, best = mid, plan
+    return best
+
+
 def _shifted(f: Foothold, d: np.ndarray) -> Foothold:
     return Foothold(f.x + float(d[0]), f.y + float(d[1]), f.yaw)
 
@@ -128,8 +151,10 @@ class StepAdapter:
 
     @staticmethod
     def _later_steps(plan: FootstepPlan, after: float) -> list[Footstep]:
-        """The plan's steps whose swing starts at or after ``after``,
-        with their own timing."""
+        """The plan's steps whose swing starts at or after ``after``.
+
+        Each keeps its own timing.
+        """
         out = []
         phases = plan.phases
         for i, ph in enumerate(phases):
@@ -181,18 +206,19 @@ class StepAdapter:
         while T > cfg.min_swing_time + 1e-9:
             T = max(cfg.min_swing_time, 0.7 * T)
             times.append(T)
-        candidates = [(T, 1.0) for T in times] + [
-            (times[-1], k) for k in (0.8, 0.6, 0.4, 0.2)]
-        for T, scale in candidates:
+        def build(T: float, scale: float) -> FootstepPlan | None:
             d = scale * e * math.exp(w * T)
             steps = [Footstep(side, _shifted(target, d), t + T - t_lift, ds)]
             steps += [Footstep(s.side, _shifted(s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
-            new = self._make(plan, feet, steps, t_lift, 0.0)
+            return self._make(plan, feet, steps, t_lift, 0.0)
+
+        for T in times:  # the whole shift, landing as late as possible
+            new = build(T, 1.0)
             if new is not None:
                 return new
-        return None
+        return _largest_valid(lambda k: build(times[-1], k))
 
     def _in_double_support(self, ctl, t: float, e: np.ndarray, w: float
                            ) -> FootstepPlan | None:
@@ -201,25 +227,34 @@ class StepAdapter:
         feet = {s: self._anchor(ctl, s) for s in SIDES}
         rest = self._later_steps(plan, t)
         if rest and plan.phase_at(t).t_end - t <= NEXT_STEP_HORIZON:
-            # the next step comes soon: move it (and the rest)
+            # the next step comes soon: move it (and the rest), at its own
+            # timing, else at the recovery step's (sooner, shorter)
             first_t = plan.phase_at(t).t_end
-            T = first_t + rest[0].single_support - t
-            wait = max(first_t - t, 1e-3)
-            for scale in (1.0, 0.8, 0.6, 0.4, 0.2):
-                d = scale * e * math.exp(w * T)
-                steps = [Footstep(s.side, _shifted(s.target, d),
-                                  s.single_support, s.double_support)
-                         for s in rest]
-                new = self._make(plan, feet, steps, t, wait)
-                if new is not None:
-                    return new
-            return None
+            timings = [(max(first_t - t, 1e-3), rest[0].single_support),
+                       (min(max(first_t - t, 1e-3),
+                            cfg.recovery_double_support),
+                        cfg.recovery_single_support)]
+
+            def build(k: int, scale: float) -> FootstepPlan | None:
+                wait, swing = timings[k]
+                d = scale * e * math.exp(w * (wait + swing))
+                steps = [Footstep(rest[0].side, _shifted(rest[0].target, d),
+                                  swing, rest[0].double_support)]
+                steps += [Footstep(s.side, _shifted(s.target, d),
+                                   s.single_support, s.double_support)
+                          for s in rest[1:]]
+                return self._make(plan, feet, steps, t, wait)
+
+            return build(0, 1.0) or _largest_valid(lambda k: build(1, k))
         # standing: a recovery step by the foot on the error's side, the
         # other foot closing beside it, then the rest of the plan
         side = "left" if e[1] > 0.0 else "right"
         other = OTHER_SIDE[side]
         t_ds, t_ss = cfg.recovery_double_support, cfg.recovery_single_support
-        for scale in (1.0, 0.8, 0.6, 0.4, 0.2):
+        if rest and rest[0].side == other:
+            rest = rest[1:]  # sides alternate: the other foot has stepped
+
+        def recovery(scale: float) -> FootstepPlan | None:
             d = scale * e * math.exp(w * (t_ds + t_ss))
             steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
                      Footstep(other, _shifted(feet[other], d), t_ss,
@@ -227,17 +262,6 @@ class StepAdapter:
             steps += [Footstep(s.side, _shifted(s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
-            if rest and rest[0].side == other:
-                continue  # sides would not alternate: drop a step below
-            new = self._make(plan, feet, steps, t, t_ds)
-            if new is not None:
-                return new
-        # with the rest starting on the wrong side, or invalid: stop
-        for scale in (1.0, 0.8, 0.6, 0.4, 0.2):
-            d = scale * e * math.exp(w * (t_ds + t_ss))
-            steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
-                     Footstep(other, _shifted(feet[other], d), t_ss)]
-            new = self._make(plan, feet, steps, t, t_ds)
-            if new is not None:
-                return new
-        return None
+            return self._make(plan, feet, steps, t, t_ds)
+
+        return _largest_valid(recovery)

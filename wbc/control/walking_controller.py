@@ -139,6 +139,8 @@ class WalkingController:
         #: Wall time of each replan, in [s].
         self.replan_times: list[float] = []
         self.adapter = StepAdapter(self.config)
+        #: Velocity commands followed (:meth:`follow`), or None.
+        self.follower = None
         self._t = 0.0  # time of the last tick
         self._ready = False
 
@@ -288,6 +290,15 @@ class WalkingController:
         self.replans.append((float(t), reason, plan))
         self.replan_times.append(time.perf_counter() - tic)
 
+    def follow(self, follower) -> None:
+        """Walk from velocity commands (None: stop following).
+
+        ``follower``, a
+        :class:`~wbc.control.velocity_follower.VelocityFollower`, replans
+        at each touchdown and command change.
+        """
+        self.follower = follower
+
     def _check_state(self, q: np.ndarray, v: np.ndarray) -> None:
         model = self.robot.model
         if q.shape != (model.nq,) or v.shape != (model.nv,):
@@ -430,6 +441,8 @@ class WalkingController:
         dcom = data.vcom[0]
         self._update_contacts(t, contact_forces)
         self._t = t
+        if self.follower is not None:
+            self.follower.check(self, t)
         if cfg.step_adaptation:
             self.adapter.check(self, t, com, dcom)
         ref = self.com_reference.sample(t)

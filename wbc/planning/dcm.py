@@ -69,6 +69,8 @@ def _reparametrize(coef: np.ndarray, alpha: float, beta: float
 
     Args:
         coef: Coefficients ``c_0..c_3``, shape (4, 2).
+        alpha: Offset of the affine map.
+        beta: Slope of the affine map.
 
     Returns:
         The coefficients in tau, shape (4, 2).
@@ -219,8 +221,11 @@ class OnlineComPlanner(ComReference):
     @staticmethod
     def _backward(xi_c: np.ndarray, E: np.ndarray, p_end: np.ndarray
                   ) -> np.ndarray:
-        """xi at ``t0`` (row 0) and at each piece's right end (rows 1..n),
-        integrated backward from ``xi = p_end`` at the last. (n + 1, 2)."""
+        """Backward integration of xi from ``xi = p_end`` at the end.
+
+        Returns xi at ``t0`` (row 0) and at each piece's right end (rows
+        1..n), shape (n + 1, 2).
+        """
         n = len(xi_c)
         c0 = xi_c[:, 0]
         csum = xi_c.sum(axis=1)

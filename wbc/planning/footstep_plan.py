@@ -422,8 +422,10 @@ class FootstepPlan:
 
     @property
     def duration(self) -> float:
-        """Time at which the plan ends, in [s] (its length plus
-        ``start_time``)."""
+        """Time at which the plan ends, in [s].
+
+        Its length plus ``start_time``.
+        """
         return self.phases[-1].t_end
 
     @property

@@ -278,6 +278,18 @@ def in_place_plan(robot: RobotModel, duration: float = 20.0,
                  initial_double_support, final_double_support)
 
 
+def standing_plan(robot: RobotModel, duration: float = 20.0
+                  ) -> FootstepPlan:
+    """Stand still on the reference footholds for ``duration`` seconds.
+
+    No step: the start of a walk from velocity commands.
+    """
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidConfig(f"Expected duration > 0 s, got {duration}")
+    return _plan(robot, initial_footholds(robot), [], None, None,
+                 duration / 2, duration / 2)
+
+
 def paper_gait_parameters(robot: RobotModel, step_length: float = 0.3,
                           period: float = 1.0) -> tuple[float, float, float]:
     """The paper's (A, B, T0) scaled to the robot (ERRATA 10).

@@ -99,8 +99,10 @@ class SwingFootTrajectory:
 
 def _quintic(x0: np.ndarray, v0: np.ndarray, a0: np.ndarray,
              x1: np.ndarray, T: float) -> np.ndarray:
-    """Coefficients (6, d) of the quintic from (x0, v0, a0) at 0 to (x1,
-    0, 0) at ``T``, in the time variable (not normalised)."""
+    """Coefficients (6, d) of a quintic in time (not normalised).
+
+    From (x0, v0, a0) at 0 to (x1, 0, 0) at ``T``.
+    """
     c = np.zeros((6, x0.size))
     c[0], c[1], c[2] = x0, v0, 0.5 * a0
     T2, T3 = T * T, T ** 3

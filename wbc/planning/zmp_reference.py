@@ -159,8 +159,10 @@ class PlanZmpReference:
 
     def pieces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                               np.ndarray]:
-        """The ZMP as pieces: each moves from ``p_a`` to ``p_b`` over
-        ``[t_a, t_b]`` along the interpolation (constant when equal).
+        """The ZMP as pieces along the interpolation.
+
+        Each moves from ``p_a`` to ``p_b`` over ``[t_a, t_b]`` (constant
+        when equal).
 
         Returns:
             ``(t_a, t_b, p_a, p_b)``, shapes (K,), (K,), (K, 2), (K, 2).

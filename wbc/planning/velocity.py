@@ -1,0 +1,517 @@
+"""Footsteps from a velocity command, generated online, from and to rest.
+
+A :class:`VelocityCommand` (forward, lateral and yaw velocity in the
+heading of the walking frame) becomes footsteps one step at a time by the
+usual walking-frame rule:
+
+- The **walking frame** is the pose in which the last landed foot (the
+  stance foot of the next step) sits at its nominal lateral offset,
+  ``+-nominal_width / 2``, with the frame's heading. Standing at rest,
+  side by side at nominal width, it is the mean pose of the feet
+  (midpoint, mean heading). While walking, the mean pose of the feet lags
+  half a step behind it: re-derived at every step it would walk at 2/3 of
+  the command, so the frame is taken from the stance foot, which the
+  previous step placed by this same rule.
+- Each step, the frame moves by the command integrated over one step
+  period ``T`` (the exact arc of a constant twist: rotated by ``wz T``,
+  translated along the arc), and the swinging foot lands at its nominal
+  offset in the moved frame, with the frame's heading.
+- Lateral motion is carried by the foot on its side only (the left foot
+  for ``vy > 0``), which steps out with ``2 vy``; the other foot closes to
+  nominal width. The feet are never closer than nominal width and never
+  cross; the frame moves ``vy T`` per step on average.
+- A zero command brings the swinging foot beside the stance foot (one
+  step), then gives no more steps: the robot stops to rest.
+
+:class:`VelocityLimits` derives the largest speeds for which these steps
+are accepted by a :class:`~wbc.planning.footstep_plan.FootstepPlan` with
+the robot's reach, foot separation and turn per step, and clips commands
+into them (also their combinations, e.g. forward and turning).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, replace
+from typing import Callable, NamedTuple
+
+import numpy as np
+
+from ..exceptions import InvalidConfig, InvalidFootstepPlan
+from ..geometry import rotation_2d, wrap_angle
+from ..model.robot import RobotModel
+from ..schema import check_fields, setting
+from .footstep_plan import OTHER_SIDE, SIDES, Foothold, Footstep, FootstepPlan
+from .gaits import default_timing, initial_footholds
+
+#: Side -> sign of its lateral offset in the walking frame.
+SIDE_SIGN = {"left": 1.0, "right": -1.0}
+#: Safety margin of the derived limits, in [m]: the reach is shortened,
+#: the soles widened and the foot separation raised by it.
+MARGIN = 1e-6
+#: Position and heading tolerance of "side by side at nominal width", in
+#: [m] and [rad].
+REST_TOLERANCE = 1e-4
+
+_MIN_MAX = (lambda r: r[0] < r[1], "[min, max] with min < max")
+_COMMAND_SYNTAX = (
+    "T:VX,VY,WZ (T in s >= 0, forward VX and lateral VY in m/s, yaw rate "
+    "WZ in rad/s, e.g. '2:0.3,0,0.1')")
+
+
+@dataclass(frozen=True)
+class VelocityCommand:
+    """A walking velocity in the heading of the walking frame.
+
+    Attributes:
+        vx: Forward velocity, in [m/s] (negative: backward).
+        vy: Lateral velocity, in [m/s] (positive: to the left).
+        wz: Yaw rate, in [rad/s] (positive: turning left).
+
+    Raises:
+        InvalidConfig: A value that is not a finite number.
+    """
+
+    vx: float = setting(0.0)
+    vy: float = setting(0.0)
+    wz: float = setting(0.0)
+
+    def __post_init__(self) -> None:
+        """Check that every field is a finite number."""
+        check_fields(self, source="VelocityCommand")
+
+    @property
+    def is_zero(self) -> bool:
+        """Whether the command is to stand still."""
+        return self.vx == 0.0 and self.vy == 0.0 and self.wz == 0.0
+
+    def scaled(self, factor: float) -> VelocityCommand:
+        """The command with every component multiplied by ``factor``."""
+        return VelocityCommand(factor * self.vx, factor * self.vy,
+                               factor * self.wz)
+
+
+def parse_command(text: str) -> tuple[float, VelocityCommand]:
+    """Parse the command-line syntax ``T:VX,VY,WZ``.
+
+    Args:
+        text: E.g. ``"2:0.3,0,0.1"``: from t = 2 s on, 0.3 m/s forward,
+            no lateral velocity, 0.1 rad/s to the left.
+
+    Returns:
+        ``(t, command)``, ``t`` in [s].
+
+    Raises:
+        InvalidConfig: One line saying what was expected and what was
+            given.
+    """
+    def fail(got: str) -> InvalidConfig:
+        return InvalidConfig(
+            f"command {text!r}: expected {_COMMAND_SYNTAX}, got {got}")
+
+    if not isinstance(text, str):
+        raise fail(type(text).__name__)
+    head, colon, tail = text.partition(":")
+    if not colon:
+        raise fail("no ':' after T")
+    parts = tail.split(",")
+    if len(parts) != 3:
+        raise fail(f"{len(parts)} velocity value"
+                   f"{'' if len(parts) == 1 else 's'}")
+    values = []
+    for name, part in zip(("T", "VX", "VY", "WZ"), [head, *parts]):
+        try:
+            v = float(part)
+        except ValueError:
+            raise fail(f"{name} = {part.strip()!r}") from None
+        if not math.isfinite(v) or (name == "T" and v < 0.0):
+            raise fail(f"{name} = {v:g}")
+        values.append(v)
+    return values[0], VelocityCommand(*values[1:])
+
+
+class ClampedCommand(NamedTuple):
+    """A command clipped into :class:`VelocityLimits`.
+
+    Attributes:
+        command: The command inside the limits.
+        clipped: Whether it differs from the command given.
+    """
+
+    command: VelocityCommand
+    clipped: bool
+
+
+@dataclass(frozen=True)
+class VelocityLimits:
+    """Largest walking velocities for a robot's plan limits and timing.
+
+    The speeds bound each component; :meth:`clamp` also scales down a
+    combination whose steps would break the plan's rules (e.g. forward and
+    turning near their limits: seen from the turned foot landing ahead,
+    the stance foot is closer than ``min_foot_separation``).
+    :meth:`for_robot` derives the speeds.
+
+    Attributes:
+        forward: Largest forward speed, in [m/s].
+        backward: Largest backward speed (a magnitude), in [m/s].
+        lateral: Largest lateral speed, either side, in [m/s].
+        yaw_rate: Largest yaw rate, either side, in [rad/s].
+        step_period: Single plus double support of one step, in [s].
+        nominal_width: Lateral distance between the feet standing, in [m].
+        sole_x: Sole rectangle's x range in the sole frame, in [m].
+        sole_y: Sole rectangle's y range in the sole frame, in [m].
+        max_step_length: Reach between the stance and target sole centres,
+            in [m] (the plan's).
+        min_foot_separation: Smallest lateral distance between the sole
+            centres, in [m] (the plan's).
+        max_turn_per_step: Largest heading change between consecutive
+            footholds, in [rad] (None: only the soles limit it).
+
+    Raises:
+        InvalidConfig: A value out of range, or feet at nominal width that
+            a plan refuses (soles overlapping, closer than
+            ``min_foot_separation``).
+    """
+
+    forward: float = setting(gt=0.0)
+    backward: float = setting(gt=0.0)
+    lateral: float = setting(gt=0.0)
+    yaw_rate: float = setting(gt=0.0)
+    step_period: float = setting(gt=0.0)
+    nominal_width: float = setting(gt=0.0)
+    sole_x: tuple[float, float] = setting(check=_MIN_MAX)
+    sole_y: tuple[float, float] = setting(check=_MIN_MAX)
+    max_step_length: float = setting(0.4, gt=0.0)
+    min_foot_separation: float = setting(0.0, ge=0.0)
+    max_turn_per_step: float | None = setting(None, gt=0.0,
+                                              le=math.pi / 2)
+
+    def __post_init__(self) -> None:
+        """Check the fields and the standing feet."""
+        check_fields(self, source="VelocityLimits")
+        error = _plan_error(self, VelocityCommand())
+        if error:
+            raise InvalidConfig(
+                f"VelocityLimits nominal_width: feet side by side "
+                f"{self.nominal_width} m apart are refused by a footstep "
+                f"plan: {error}", key="nominal_width")
+
+    @classmethod
+    def for_robot(cls, robot: RobotModel,
+                  single_support: float | None = None,
+                  double_support: float | None = None,
+                  nominal_width: float | None = None) -> VelocityLimits:
+        """The limits of a robot's ``[walking]`` table at a timing.
+
+        Each speed is the largest one along its axis whose steps a plan
+        with the robot's ``max_step_length``, ``min_foot_separation`` and
+        sole rectangle accepts (found by bisection, within
+        :data:`MARGIN`); the yaw rate is at most ``max_turn_per_step /
+        step_period`` when the description sets it. For parallel feet
+        this is ``forward = backward = sqrt(L^2 - w^2) / T`` and
+        ``lateral = (L - w) / (2 T)`` (reach ``L``, width ``w``, period
+        ``T``).
+
+        Args:
+            robot: Loaded robot.
+            single_support: Swing duration, in [s] (None: the robot's
+                default, see :func:`~wbc.planning.gaits.default_timing`).
+            double_support: Double-support duration, in [s] (None: the
+                robot's default).
+            nominal_width: Lateral distance between the sole frames
+                standing, in [m] (None: the reference posture's).
+        """
+        ss, ds = default_timing(robot, single_support, double_support)
+        period = ss + ds
+        if nominal_width is None:
+            feet = initial_footholds(robot)
+            nominal_width = float(
+                feet["right"].point_to_sole(feet["left"].xy)[1])
+        desc = robot.description
+        walking = desc.walking_limits
+        reach = walking.max_step_length
+        turn = min(math.pi / 2, walking.max_turn_per_step or math.pi / 2)
+        fast, spin = 2.0 * reach / period, turn / period
+        probe = cls(forward=fast, backward=fast, lateral=fast, yaw_rate=spin,
+                    step_period=period, nominal_width=float(nominal_width),
+                    sole_x=desc.sole_x, sole_y=desc.sole_y,
+                    max_step_length=reach,
+                    min_foot_separation=walking.min_foot_separation,
+                    max_turn_per_step=walking.max_turn_per_step)
+
+        def largest(hi: float, vx: float, vy: float, wz: float) -> float:
+            return _largest(lambda s: probe._feasible(
+                VelocityCommand(s * vx, s * vy, s * wz)), hi)
+
+        speeds = {
+            "forward": largest(fast, 1, 0, 0),
+            "backward": largest(fast, -1, 0, 0),
+            "lateral": min(largest(fast, 0, 1, 0), largest(fast, 0, -1, 0)),
+            "yaw_rate": min(largest(spin, 0, 0, 1), largest(spin, 0, 0, -1)),
+        }
+        for name, value in speeds.items():
+            if value <= 0.0:
+                raise InvalidConfig(
+                    f"{desc.name} [walking]: no {name} velocity is "
+                    f"possible: expected a max_step_length ({reach} m) "
+                    f"beyond the nominal width ({nominal_width:.3f} m) and "
+                    f"soles that can turn", file=str(desc.path),
+                    table="walking")
+        return replace(probe, forward=speeds["forward"],
+                       backward=speeds["backward"],
+                       lateral=speeds["lateral"],
+                       yaw_rate=speeds["yaw_rate"])
+
+    def clamp(self, command: VelocityCommand) -> ClampedCommand:
+        """Clip a command into the limits.
+
+        Each component is clipped to its speed; a combination whose steps
+        a plan would still refuse is then scaled down as a whole (keeping
+        the direction of motion and the turning radius).
+
+        Args:
+            command: The command wanted.
+
+        Returns:
+            The command inside the limits and whether it was clipped.
+        """
+        if not isinstance(command, VelocityCommand):
+            raise InvalidConfig(
+                f"Expected a VelocityCommand, got {type(command).__name__}")
+        c = VelocityCommand(
+            min(max(command.vx, -self.backward), self.forward),
+            min(max(command.vy, -self.lateral), self.lateral),
+            min(max(command.wz, -self.yaw_rate), self.yaw_rate))
+        if not self._feasible(c):
+            c = c.scaled(_largest(
+                lambda s: self._feasible(c.scaled(s)), 1.0, scan=1,
+                iterations=20))
+        return ClampedCommand(c, c != command)
+
+    def _feasible(self, command: VelocityCommand) -> bool:
+        """Whether a plan accepts the steps of ``command`` (cached)."""
+        return not _plan_error(self, command)
+
+
+@functools.lru_cache(maxsize=1024)
+def _plan_error(limits: VelocityLimits, command: VelocityCommand) -> str:
+    """Why a plan refuses the steps of ``command``, or ``""``.
+
+    The stance-to-target geometry depends only on the side and the
+    command (the walking frame comes from the stance foot), and a swing is
+    at most twice the reach (triangle inequality): two steps from rest
+    show every case.
+    """
+    if limits.max_turn_per_step is not None and \
+            abs(command.wz) * limits.step_period > limits.max_turn_per_step:
+        return "turn per step beyond max_turn_per_step"
+    w, m = limits.nominal_width, MARGIN
+    feet = {"left": Foothold(0.0, w / 2), "right": Foothold(0.0, -w / 2)}
+    steps = []
+    side = "left"
+    for _ in range(2):
+        target = _landing(walking_frame(feet, side, w), side, command,
+                          limits.step_period, w)
+        steps.append(Footstep(side, target))
+        feet[side] = target
+        side = OTHER_SIDE[side]
+    (x0, x1), (y0, y1) = limits.sole_x, limits.sole_y
+    try:
+        FootstepPlan(
+            Foothold(0.0, w / 2), Foothold(0.0, -w / 2), steps,
+            single_support=1.0, double_support=1.0,
+            initial_double_support=1.0, final_double_support=1.0,
+            sole_x=(x0 - m, x1 + m), sole_y=(y0 - m, y1 + m),
+            max_step_length=limits.max_step_length - m,
+            min_foot_separation=limits.min_foot_separation + m)
+    except InvalidFootstepPlan as exc:
+        return str(exc)
+    return ""
+
+
+def _largest(ok: Callable[[float], bool], hi: float, scan: int = 16,
+             iterations: int = 24) -> float:
+    """Largest ``s`` in [0, hi] with ``ok(s)``, given ``ok(0)``.
+
+    A scan in ``scan`` steps finds the first refusal, a bisection of
+    ``iterations`` halvings its edge (to ``hi / scan / 2**iterations``).
+    """
+    lo = 0.0
+    for k in range(1, scan + 1):
+        s = hi * k / scan
+        if not ok(s):
+            bad = s
+            break
+        lo = s
+    else:
+        return hi
+    for _ in range(iterations):
+        mid = 0.5 * (lo + bad)
+        if ok(mid):
+            lo = mid
+        else:
+            bad = mid
+    return lo
+
+
+def _arc(vx: float, vy: float, wz: float,
+         period: float) -> tuple[float, float, float]:
+    """Displacement ``(dx, dy, dyaw)`` of a constant twist over ``period``.
+
+    In the frame at the start, in [m], [m], [rad].
+    """
+    a = wz * period
+    if a == 0.0:
+        along, across = period, 0.0
+    else:
+        along = period * math.sin(a) / a
+        across = period * 2.0 * math.sin(0.5 * a) ** 2 / a
+    return vx * along - vy * across, vx * across + vy * along, a
+
+
+def _landing(frame: Foothold, side: str, command: VelocityCommand,
+             period: float, width: float) -> Foothold:
+    """Where the ``side`` foot lands from the walking frame (module doc)."""
+    s = SIDE_SIGN[side]
+    vy = 2.0 * command.vy if command.vy * s > 0.0 else 0.0
+    dx, dy, dyaw = _arc(command.vx, vy, command.wz, period)
+    moved = frame.point_to_world([dx, dy])
+    yaw = frame.yaw + dyaw
+    xy = moved + rotation_2d(yaw) @ [0.0, s * width / 2]
+    return Foothold(float(xy[0]), float(xy[1]), wrap_angle(yaw))
+
+
+def _same(given: object, derived: object) -> bool:
+    """Whether numbers (or pairs) agree within 1e-9."""
+    try:
+        a = np.asarray(given, dtype=float)
+        b = np.asarray(derived, dtype=float)
+        return a.shape == b.shape and bool(np.allclose(a, b, rtol=0.0,
+                                                       atol=1e-9))
+    except (TypeError, ValueError):
+        return False
+
+
+def walking_frame(feet: dict[str, Foothold], next_side: str,
+                  nominal_width: float) -> Foothold:
+    """The walking frame of the next step (module doc).
+
+    Args:
+        feet: Side -> foothold.
+        next_side: The foot that steps next; the other one is the stance.
+        nominal_width: Lateral distance between the feet standing, in [m].
+
+    Returns:
+        The frame's pose (origin in [m], heading in [rad]).
+    """
+    stance = feet[OTHER_SIDE[next_side]]
+    xy = stance.point_to_world([0.0, SIDE_SIGN[next_side] * nominal_width
+                                / 2])
+    return Foothold(float(xy[0]), float(xy[1]), stance.yaw)
+
+
+def feet_at_rest(feet: dict[str, Foothold], nominal_width: float,
+                 tol: float = REST_TOLERANCE) -> bool:
+    """Whether the feet stand side by side at nominal width.
+
+    Args:
+        feet: Side -> foothold.
+        nominal_width: Lateral distance between the sole frames, in [m].
+        tol: Position and heading tolerance, in [m] and [rad].
+    """
+    left, right = feet["left"], feet["right"]
+    x, y = right.point_to_sole(left.xy)
+    return (abs(x) <= tol and abs(y - nominal_width) <= tol
+            and abs(wrap_angle(left.yaw - right.yaw)) <= tol)
+
+
+def first_side(command: VelocityCommand) -> str:
+    """The foot that starts walking from rest.
+
+    The foot on the side of the lateral motion, else the inner foot of a
+    turn, else the right foot.
+    """
+    for v in (command.vy, command.wz):
+        if v != 0.0:
+            return "left" if v > 0.0 else "right"
+    return "right"
+
+
+def next_footsteps(feet: dict[str, Foothold], next_side: str | None,
+                   command: VelocityCommand, n_steps: int,
+                   step_period: float, nominal_width: float,
+                   limits: VelocityLimits, sole_x: tuple[float, float],
+                   sole_y: tuple[float, float]) -> list[Footstep]:
+    """The next footsteps of a velocity command (module doc).
+
+    The command is first clipped with ``limits.clamp``; the steps then
+    form, after the feet given, a sequence that a
+    :class:`~wbc.planning.footstep_plan.FootstepPlan` with the limits'
+    reach, foot separation and soles accepts.
+
+    Args:
+        feet: Side -> foothold: where each foot stands, or lands at the
+            end of the step under way.
+        next_side: The foot that steps next; None when either may (at
+            rest): :func:`first_side` of the command.
+        command: The velocity wanted.
+        n_steps: Number of steps wanted (>= 1). A zero command gives
+            fewer: those that bring the feet side by side at nominal
+            width, none when they already are.
+        step_period: Single plus double support, in [s]: the limits'.
+        nominal_width: Lateral distance between the sole frames standing,
+            in [m]: the limits'.
+        limits: The limits, e.g. :meth:`VelocityLimits.for_robot`.
+        sole_x: Sole rectangle's x range, in [m]: the limits'.
+        sole_y: Sole rectangle's y range, in [m]: the limits'.
+
+    Returns:
+        The footsteps, sides alternating from ``next_side``.
+
+    Raises:
+        InvalidConfig: A wrong argument, or a period, width or sole other
+            than those the limits were derived for.
+    """
+    if not isinstance(limits, VelocityLimits):
+        raise InvalidConfig(
+            f"next_footsteps: expected VelocityLimits, got "
+            f"{type(limits).__name__}")
+    for name, given in (("step_period", step_period),
+                        ("nominal_width", nominal_width),
+                        ("sole_x", sole_x), ("sole_y", sole_y)):
+        derived = getattr(limits, name)
+        if not _same(given, derived):
+            raise InvalidConfig(
+                f"next_footsteps {name}: the limits were derived for "
+                f"{derived}, got {given}: expected the same (derive them "
+                f"with VelocityLimits.for_robot for this one)", key=name)
+    if isinstance(n_steps, bool) or not isinstance(
+            n_steps, (int, np.integer)) or n_steps < 1:
+        raise InvalidConfig(
+            f"next_footsteps n_steps: expected an integer >= 1, got "
+            f"{n_steps!r}", key="n_steps")
+    if not (isinstance(feet, dict) and set(feet) == set(SIDES) and all(
+            isinstance(f, Foothold) for f in feet.values())):
+        raise InvalidConfig(
+            f"next_footsteps feet: expected {{'left': Foothold, 'right': "
+            f"Foothold}}, got {feet!r}", key="feet")
+    if next_side not in (*SIDES, None):
+        raise InvalidConfig(
+            f"next_footsteps next_side: expected 'left', 'right' or None, "
+            f"got {next_side!r}", key="next_side")
+    command = limits.clamp(command).command
+    side = first_side(command) if next_side is None else next_side
+    feet = dict(feet)
+    steps: list[Footstep] = []
+    w = limits.nominal_width
+    for _ in range(int(n_steps)):
+        if command.is_zero and feet_at_rest(feet, w):
+            break
+        target = _landing(walking_frame(feet, side, w), side, command,
+                          limits.step_period, w)
+        steps.append(Footstep(side, target))
+        feet[side] = target
+        side = OTHER_SIDE[side]
+    return steps

@@ -56,6 +56,9 @@ _positive = _checked(float, lambda v: math.isfinite(v) and v > 0,
                      "a finite number > 0")
 _finite = _checked(float, math.isfinite, "a finite number")
 _count = _checked(int, lambda v: v >= 1, "an integer >= 1")
+_nonnegative = _checked(float, lambda v: math.isfinite(v) and v >= 0,
+                        "a finite number >= 0")
+_workers = _checked(int, lambda v: v >= 0, "an integer >= 0")
 
 
 def _push(text: str) -> Any:
@@ -64,6 +67,16 @@ def _push(text: str) -> Any:
 
     try:
         return Push.from_text(text)
+    except InvalidConfig as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _command(text: str) -> Any:
+    """Argument type: one velocity command (see ``parse_command``)."""
+    from ..planning.velocity import parse_command
+
+    try:
+        return parse_command(text)
     except InvalidConfig as exc:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
@@ -113,7 +126,8 @@ def _walk(args: argparse.Namespace) -> int:
         turn_angle=math.radians(args.turn_angle), duration=args.duration,
         dt=args.dt, control_dt=args.control_dt or args.dt, mu=args.mu,
         controller=overrides, config_file=args.config or "",
-        pushes=tuple(args.push), noise_q=args.noise_q,
+        pushes=tuple(args.push), commands=tuple(args.command),
+        noise_q=args.noise_q,
         noise_v=args.noise_v, noise_seed=args.noise_seed,
         torque_delay=args.torque_delay)
     viewer = None
@@ -312,6 +326,27 @@ def _campaign(args: argparse.Namespace) -> int:
     return 0
 
 
+def _push_limits(args: argparse.Namespace) -> int:
+    from .push import PushSpec, run_push, text_table
+
+    spec = PushSpec(
+        robot=args.robot, phase=args.phase, point=args.point,
+        directions=args.directions, duration=args.duration,
+        resolution=args.resolution, min_impulse=args.min_impulse,
+        max_impulse=args.max_impulse, horizon=args.horizon)
+    result = run_push(spec, args.out, scheduler=args.scheduler,
+                      workers=args.workers)
+    print(f"push limits of {spec.robot}, {spec.phase}, {spec.point} "
+          f"({spec.duration:g} s pushes, {spec.min_impulse:g}-"
+          f"{spec.max_impulse:g} N s at {spec.resolution:g} N s; "
+          f"{sum(len(d['trials']) for d in result.limits)} trials, "
+          f"{result.run.ran} run now):")
+    print(text_table(spec, result.limits))
+    print(f"results in {args.out}/ ("
+          + ", ".join(p.name for p in result.paths) + ", results.parquet)")
+    return 0
+
+
 def _bench(args: argparse.Namespace) -> int:
     import importlib.util
     from pathlib import Path
@@ -386,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--turn-angle", type=_finite, default=90.0,
                    help="total turn in degrees (turn; default 90)")
     w.add_argument("--duration", type=_walk_type("duration"), default=20.0,
-                   help="stepping time in s (in-place; default 20)")
+                   help="stepping time in s (in-place, velocity; default 20)")
     w.add_argument("--mu", type=_walk_type("mu"), default=0.8,
                    help="ground friction coefficient (default 0.8)")
     w.add_argument("--dt", type=_walk_type("dt"), default=1e-3,
@@ -402,6 +437,12 @@ def build_parser() -> argparse.ArgumentParser:
                    "IMPULSE/DURATION N along DIRECTION_DEG (0 = forward, "
                    "90 = left) from T s, held DURATION s (default 0.1) on "
                    "FRAME (default: the base, the pelvis); repeatable")
+    w.add_argument("--command", type=_command, action="append", default=[],
+                   metavar="T:VX,VY,WZ",
+                   help="velocity command of --gait velocity from T s on: "
+                   "forward VX and lateral VY in m/s, yaw rate WZ in "
+                   "rad/s, clipped to the robot's limits; repeatable "
+                   "(the walk lasts --duration s)")
     w.add_argument("--noise-q", type=_walk_type("noise_q"), default=0.0,
                    help="std of Gaussian noise on the measured joint "
                    "positions in rad (default 0)")
@@ -521,6 +562,53 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the robustness report (e.g. "
                    "docs/robustness.md) with figures in its img/ folder")
     c.set_defaults(func=_campaign)
+
+    pu = sub.add_parser(
+        "push", help="push-recovery limits in N directions by bisection "
+        "on the impulse",
+        description="The largest push survived per direction (evenly "
+        "spaced from 0 deg = forward, counter-clockwise; 90 = left), by "
+        "bisection on the impulse, at one phase: standing (in-place "
+        "plan, push at 1 s), mid-single (middle of the swing of step 3 "
+        "of walk (a), the right foot), after-touchdown (50 ms after the "
+        "touchdown of step 3). Survived: no fall detected and, --horizon "
+        "after the push, tilt < 15 deg and base height >= 80 %%. Trials "
+        "run on the campaign engine (embedded Dask cluster, --scheduler, "
+        "or --workers 0 in this process); writes push.json, push.md, "
+        "push_polar.png and results.parquet to --out (re-running skips "
+        "the trials done).")
+    pu.add_argument("--out", default="out/push",
+                    help="output folder (default: out/push)")
+    pu.add_argument("--robot", default="talos_reduced",
+                    help="robot description name (default: talos_reduced)")
+    pu.add_argument("--phase", default="standing",
+                    choices=("standing", "mid-single", "after-touchdown"),
+                    help="when the push starts (default: standing)")
+    pu.add_argument("--point", default="pelvis", choices=("pelvis", "torso"),
+                    help="pushed frame: the base (pelvis) or the robot "
+                    "description's torso frame (default: pelvis)")
+    pu.add_argument("--directions", type=_count, default=8,
+                    help="number of directions (default 8: every 45 deg)")
+    pu.add_argument("--duration", type=_positive, default=0.1,
+                    help="push duration in s, force = impulse / duration "
+                    "(default 0.1)")
+    pu.add_argument("--resolution", type=_positive, default=2.0,
+                    help="impulse resolution of the bisection in N s "
+                    "(default 2)")
+    pu.add_argument("--min-impulse", type=_nonnegative, default=0.0,
+                    help="lowest impulse tried in N s (default 0)")
+    pu.add_argument("--max-impulse", type=_positive, default=80.0,
+                    help="highest impulse tried in N s (default 80)")
+    pu.add_argument("--horizon", type=_positive, default=2.0,
+                    help="survival judged this long after the push, in s "
+                    "(default 2)")
+    pu.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
+                    help="an existing Dask scheduler (default: embedded "
+                    "LocalCluster)")
+    pu.add_argument("--workers", type=_workers, default=None,
+                    help="workers of the embedded cluster (default: one "
+                    "per core; 0: in this process, one trial at a time)")
+    pu.set_defaults(func=_push_limits)
 
     r = sub.add_parser(
         "replay", help="show a recorded run in the live meshcat viewer",

@@ -238,7 +238,8 @@ def run_walk(config: WalkConfig | None = None,
              plots: bool = True, replay: bool = True,
              on_tick: Callable | None = None,
              initial_velocity: np.ndarray | None = None,
-             max_run_bytes: int | None = None) -> WalkResult:
+             max_run_bytes: int | None = None,
+             on_build: Callable[[Walk], None] | None = None) -> WalkResult:
     """Build robot, plan, controller and plant, walk, and record.
 
     A run that stops early still writes its folder: at a fall (the result
@@ -262,6 +263,9 @@ def run_walk(config: WalkConfig | None = None,
         max_run_bytes: Cap on the run's in-memory log, in [bytes]; default
             :func:`~wbc.simulation.run_file.max_run_bytes` (2 GiB, or
             ``WBC_MAX_RUN_BYTES``).
+        on_build: Called with the wired :class:`Walk` before it runs
+            (e.g. to keep its controller and change its velocity command
+            from ``on_tick``).
 
     Returns:
         The walk's outcome and log.
@@ -274,6 +278,8 @@ def run_walk(config: WalkConfig | None = None,
     """
     walk = build_walk(config, initial_velocity=initial_velocity,
                       max_run_bytes=max_run_bytes)
+    if on_build is not None:
+        on_build(walk)
     rec = walk.recorder()
     stop: WbcError | KeyboardInterrupt | None = None
     reason = ""

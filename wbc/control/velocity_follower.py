@@ -146,8 +146,9 @@ class VelocityFollower:
             return self._make(plan, start, [first, *steps],
                               ctl.swing.t_start, 0.0)
         feet = self._planned_feet(ctl, t)
-        at_rest = t >= plan.duration - plan.final_double_support - 1e-9 \
-            and phase.kind == "double"
+        # at rest: in double support with no step left in the plan
+        at_rest = phase.kind == "double" and not any(
+            ph.kind == "single" and ph.t_end > t for ph in plan.phases)
         last = ctl._last_swing_side
         next_side = None if at_rest or last is None else OTHER_SIDE[last]
         steps = next_footsteps(feet, next_side, self.command,

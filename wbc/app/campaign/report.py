@@ -107,12 +107,13 @@ def push_limits(campaign: Campaign, frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def write_push_map(limits: pd.DataFrame, path: str | Path,
-                   high: float) -> None:
+                   high: float, point: str = "pelvis") -> None:
     """Polar plot of push limits, one panel per phase.
 
     The radius is the largest impulse survived; an open marker at the
     radius is a limit at or beyond the highest impulse tried, a cross at
-    the centre one below the lowest.
+    the centre one below the lowest. ``point`` names what was pushed
+    (in the title).
     """
     from matplotlib.figure import Figure
 
@@ -141,8 +142,8 @@ def write_push_map(limits: pd.DataFrame, path: str | Path,
         ax.set_title(_PHASE_TITLES.get(phase, phase), fontsize=10)
         ax.legend(loc="lower right", fontsize=7,
                   bbox_to_anchor=(1.15, -0.12))
-    fig.suptitle("largest pelvis push survived [N s]\n(top view: 0 deg "
-                 "= forward, 90 deg = left)", fontsize=10)
+    fig.suptitle(f"largest {point} push survived [N s]\n(top view: 0 "
+                 "deg = forward, 90 deg = left)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
 

@@ -1,0 +1,390 @@
+"""``wbc push``: push-recovery limits by bisection on the impulse.
+
+:class:`PushSpec` says what to measure: a robot, a phase (standing, mid
+single support of step 3, just after the touchdown of step 3), a push
+point (pelvis or the description's torso frame), a number of directions
+evenly spaced counter-clockwise from 0 deg (+x, forward), the push
+duration and the impulse grid. :meth:`PushSpec.campaign` turns it into a
+bisection :class:`~wbc.app.campaign.spec.Campaign` (one bisection per
+direction), so each trial is a pure function of its specification
+(:func:`~wbc.app.campaign.trial.run_trial`) and the campaign engine runs
+them (:func:`~wbc.app.campaign.runner.run_campaign`): an embedded Dask
+``LocalCluster``, an external scheduler, or in this process one trial at
+a time. :func:`run_push` then writes ``push.json``, ``push.md`` and
+``push_polar.png`` next to the engine's ``results.parquet`` (re-running
+with the same output folder skips the trials done).
+
+The walks are those of ``campaigns/push_map.toml``: walk (a) at the
+robot's defaults (10 steps, as ``wbc walk``) for the walking phases, and
+for ``standing`` an in-place plan whose initial double support outlasts
+the push and the horizon. A trial survives when no fall is detected
+and, ``horizon`` after the push ends, the base tilt is below 15 deg and
+its height at least 80 % of its start.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import json
+import math
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import pandas as pd
+
+from ..exceptions import InvalidConfig
+from ..schema import check_fields, parse, setting
+from .campaign.bisection import Grid
+from .campaign.report import push_limits, write_push_map
+from .campaign.runner import CampaignRun, dask_client, run_campaign
+from .campaign.spec import Campaign, CampaignFile, expand, group_id, is_number
+
+#: Command-line phase names -> the campaign engine's phases.
+PHASES = {"standing": "standing", "mid-single": "mid_single_support",
+          "after-touchdown": "after_touchdown"}
+#: Push points: the base frame (pelvis) or the description's torso frame.
+POINTS = ("pelvis", "torso")
+
+#: Steps of walk (a), as ``wbc walk`` by default.
+WALK_STEPS = 10
+#: Step whose swing (right foot, the walk starts with it) or touchdown is
+#: pushed.
+PUSH_STEP = 3
+#: Start of the standing push, in [s].
+STANDING_PUSH_TIME = 1.0
+#: Delay of the after-touchdown push after the planned touchdown, in [s].
+TOUCHDOWN_DELAY = 0.05
+#: Shortest initial double support of the standing plan, in [s].
+STANDING_TIME = 6.0
+#: Survival: base tilt below this, in [deg], and height at least this
+#: fraction of its start, ``horizon`` after the push.
+MAX_TILT_DEG = 15.0
+MIN_HEIGHT_RATIO = 0.8
+
+OUTPUT_FILES = ("push.json", "push.md", "push_polar.png")
+
+#: Columns of a trial kept in ``push.json``.
+TRIAL_KEYS = ("trial_id", "push_impulse", "outcome", "survived", "reason",
+              "push_start", "fall_time", "simulated_time",
+              "final_tilt_deg", "final_height_ratio", "wall_time")
+
+
+@dataclass(frozen=True)
+class PushSpec:
+    """What ``wbc push`` measures.
+
+    Phase, point and directions are checked when built; the numbers by
+    the campaign schema when :meth:`campaign` builds the bisections (the
+    ``[walk]`` and ``[push]`` tables of :mod:`~wbc.app.campaign.spec`).
+
+    Attributes:
+        robot: Robot description name.
+        phase: ``standing``, ``mid-single`` (the push centred on the
+            middle of the swing of step 3, the right foot) or
+            ``after-touchdown`` (50 ms after the planned touchdown of
+            step 3).
+        point: ``pelvis`` (the base frame) or ``torso`` (the
+            description's torso frame).
+        directions: Number of directions, evenly spaced counter-clockwise
+            from 0 deg (+x, forward; 90 deg = left).
+        duration: How long each push is held, in [s] (force = impulse /
+            duration).
+        resolution: Impulse grid step of the bisection, in [N.s].
+        min_impulse: Lowest impulse tried, in [N.s].
+        max_impulse: Highest impulse tried, in [N.s].
+        horizon: Survival is judged this long after the push ends, in
+            [s].
+    """
+
+    robot: str = "talos_reduced"
+    phase: str = setting("standing", choices=tuple(PHASES))
+    point: str = setting("pelvis", choices=POINTS)
+    directions: int = setting(8, ge=1)
+    duration: float = 0.1
+    resolution: float = 2.0
+    min_impulse: float = 0.0
+    max_impulse: float = 80.0
+    horizon: float = 2.0
+
+    def __post_init__(self) -> None:
+        """Check phase, point, directions and the impulse range.
+
+        Raises:
+            InvalidConfig: A wrong phase, point or number of directions,
+                or ``max_impulse`` below ``min_impulse + resolution``.
+        """
+        check_fields(self, source="wbc push")
+        low, res, high = self.min_impulse, self.resolution, self.max_impulse
+        if all(map(is_number, (low, res, high))) and high < low + res:
+            raise InvalidConfig(
+                f"wbc push --max-impulse: expected at least --min-impulse "
+                f"+ --resolution = {low + res:g} N s, got {high:g}",
+                key="max_impulse")
+
+    @property
+    def directions_deg(self) -> tuple[float, ...]:
+        """The push directions, in [deg], from 0 counter-clockwise."""
+        return tuple(round(360.0 * k / self.directions, 9)
+                     for k in range(self.directions))
+
+    @property
+    def grid(self) -> Grid:
+        """The impulse grid of every bisection."""
+        return Grid(self.min_impulse, self.max_impulse, self.resolution)
+
+    def command(self) -> str:
+        """The ``wbc push`` command line that measures this spec."""
+        return (f"wbc push --robot {self.robot} --phase {self.phase} "
+                f"--point {self.point} --directions {self.directions} "
+                f"--duration {self.duration:g} --resolution "
+                f"{self.resolution:g} --min-impulse {self.min_impulse:g} "
+                f"--max-impulse {self.max_impulse:g} --horizon "
+                f"{self.horizon:g}")
+
+    def campaign(self) -> Campaign:
+        """The bisection campaign: one bisection per direction.
+
+        Raises:
+            UnknownRobot: No description of :attr:`robot`.
+            InvalidConfig: A robot description without that torso frame.
+        """
+        from ..model.robot import find_description
+        from ..planning import gaits
+
+        desc = find_description(self.robot)
+        table = {
+            "campaign": {
+                "name": "push", "robot": self.robot,
+                "description": f"{self.command()} (wbc {version()})"},
+            "walk": {
+                "steps": WALK_STEPS,
+                "step_length": desc.default("step_length", gaits.STEP_LENGTH),
+                "single_support": desc.default("single_support",
+                                               gaits.SINGLE_SUPPORT),
+                "double_support": desc.default("double_support",
+                                               gaits.DOUBLE_SUPPORT),
+                # the robot stands through the push and the horizon
+                "standing_time": max(STANDING_TIME, STANDING_PUSH_TIME
+                                     + self.duration + self.horizon
+                                     + 1.0),
+                "horizon": self.horizon, "max_tilt_deg": MAX_TILT_DEG,
+                "min_height_ratio": MIN_HEIGHT_RATIO},
+            "push": {
+                "phases": [PHASES[self.phase]],
+                "directions_deg": list(self.directions_deg),
+                "duration": self.duration,
+                "frame": desc.torso_frame if self.point == "torso" else "",
+                "step": PUSH_STEP, "standing_time": STANDING_PUSH_TIME,
+                "touchdown_delay": TOUCHDOWN_DELAY,
+                "bisection": {"low": self.min_impulse,
+                              "high": self.max_impulse,
+                              "resolution": self.resolution}}}
+        return expand(parse(CampaignFile, table, source="wbc push"),
+                      source="wbc push")
+
+
+def version() -> str:
+    """The installed wbc distribution's version (not git's)."""
+    try:
+        return importlib.metadata.version("wbc")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        return "unknown"
+
+
+@dataclass
+class PushResult:
+    """What :func:`run_push` measured and wrote.
+
+    Attributes:
+        spec: The specification.
+        limits: One row per direction: ``direction_deg``,
+            ``survived_up_to`` (largest impulse survived, None: even the
+            lowest fell), ``failed_at`` (smallest that fell, None: none
+            did), ``limit`` (text), ``done``, ``failure_reason`` (of the
+            trial at ``failed_at``) and ``trials`` (each trial's impulse,
+            outcome, reason, ...).
+        run: The campaign engine's run.
+        paths: The files written.
+    """
+
+    spec: PushSpec
+    limits: list[dict[str, Any]]
+    run: CampaignRun
+    paths: list[Path]
+
+
+@contextlib.contextmanager
+def _client(scheduler: str | None, workers: int | None,
+            log: Callable[[str], None]) -> Iterator[Any]:
+    """The engine's Dask client; ``workers == 0``: this process, serial."""
+    if workers != 0:
+        with dask_client(scheduler, workers, log) as client:
+            yield client
+        return
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    # one worker thread in this process, inproc transport: no port
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None,
+                      silence_logs=logging.ERROR) as cluster:
+        with Client(cluster) as client:
+            log("push: in this process, one trial at a time")
+            yield client
+
+
+def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
+             scheduler: str | None = None, workers: int | None = None,
+             log: Callable[[str], None] | None = None) -> PushResult:
+    """Measure the push limits of ``spec``; write them in ``out_dir``.
+
+    Args:
+        spec: What to measure.
+        out_dir: Output folder: ``results.parquet`` (the engine's table,
+            the trials already there are skipped), ``push.json``,
+            ``push.md``, ``push_polar.png``.
+        scheduler: Address of an external Dask scheduler.
+        workers: Workers of the embedded cluster (default: one per core;
+            0: the trials run in this process, one at a time).
+        log: Where progress lines go; default stdout.
+
+    Returns:
+        The limits, the engine's run and the files written.
+
+    Raises:
+        InvalidConfig: ``workers`` given with ``scheduler``.
+        WbcError: Unknown robot, unreachable scheduler, unreadable table.
+    """
+    if scheduler is not None and workers is not None:
+        raise InvalidConfig("wbc push: --workers is for the embedded "
+                            "cluster, not with --scheduler")
+    campaign = spec.campaign()  # checked before any cluster starts
+    say = log or (lambda text: print(text, flush=True))
+    out = Path(out_dir)
+    with _client(scheduler, workers, say) as client:
+        run = run_campaign(campaign, out, client=client, log=say)
+    frame = _own_rows(spec, campaign, run.frame)
+    limits = _limits(spec, campaign, frame)
+    paths = [out / name for name in OUTPUT_FILES]
+    _write_json(paths[0], spec, campaign, limits, run)
+    paths[1].write_text(markdown(spec, limits))
+    table = pd.DataFrame([{
+        "push_phase": PHASES[spec.phase],
+        "push_direction_deg": d["direction_deg"],
+        "survived": _nan(d["survived_up_to"]),
+        "fell": _nan(d["failed_at"])} for d in limits])
+    write_push_map(table, paths[2], spec.max_impulse, point=spec.point)
+    return PushResult(spec, limits, run, paths)
+
+
+def _own_rows(spec: PushSpec, campaign: Campaign,
+              frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows of this spec's bisections, on its grid.
+
+    A reused output folder may hold other phases, points or grids.
+    """
+    if frame.empty:
+        return frame
+    groups = {group_id(g) for g in campaign.groups}
+    grid = spec.grid
+    on_grid = frame["push_impulse"].map(
+        lambda i: grid.index_of(float(i)) is not None)
+    return frame[frame["group_id"].isin(groups) & on_grid]
+
+
+def _limits(spec: PushSpec, campaign: Campaign,
+            frame: pd.DataFrame) -> list[dict[str, Any]]:
+    """Per direction: the bracket of the limit and the trials."""
+    out = []
+    for r in push_limits(campaign, frame).itertuples():
+        rows = frame[frame["group_id"] == r.group_id].sort_values(
+            "push_impulse")
+        trials = [{k: _json(row[k]) for k in TRIAL_KEYS}
+                  for row in rows.to_dict("records")]
+        out.append({"direction_deg": float(r.push_direction_deg),
+                    "survived_up_to": _json(r.survived),
+                    "failed_at": _json(r.fell), "limit": r.limit,
+                    "done": bool(r.done), "failure_reason": r.reason,
+                    "trials": trials})
+    return sorted(out, key=lambda d: d["direction_deg"])
+
+
+def _json(x: Any) -> Any:
+    """A table cell as JSON: NaN is None, numpy scalars are Python's."""
+    if hasattr(x, "item"):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def _nan(x: float | None) -> float:
+    return math.nan if x is None else x
+
+
+def _write_json(path: Path, spec: PushSpec, campaign: Campaign,
+                limits: list[dict[str, Any]], run: CampaignRun) -> None:
+    base = dict(campaign.groups[0])
+    for key in ("push_direction_deg", "push_impulse"):
+        base.pop(key, None)
+    doc = {
+        "wbc_version": version(), "command": spec.command(),
+        "spec": asdict(spec), "directions_deg": list(spec.directions_deg),
+        "trial_spec": base,
+        "survival": (
+            f"no fall detected and, {spec.horizon:g} s after the push "
+            f"ends, base tilt < {MAX_TILT_DEG:g} deg and base height >= "
+            f"{MIN_HEIGHT_RATIO:.0%} of its start"),
+        "limits": limits,
+        "run": {"trials": sum(len(d["trials"]) for d in limits),
+                "ran_now": run.ran, "n_workers": run.n_workers,
+                "wall_time": run.wall_time}}
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(doc, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+def _cells(spec: PushSpec, d: dict[str, Any]) -> tuple[str, str, str]:
+    """Survived up to, failed at, failure reason, as table text."""
+    ok, bad = d["survived_up_to"], d["failed_at"]
+    survived = "none" if ok is None else f"{ok:g}"
+    failed = f"none up to {spec.max_impulse:g}" if bad is None \
+        else f"{bad:g}"
+    if not d["done"]:
+        failed += " (unfinished)"
+    return survived, failed, d["failure_reason"] or "-"
+
+
+def markdown(spec: PushSpec, limits: list[dict[str, Any]]) -> str:
+    """``push.md``: what was measured and the table of limits."""
+    lines = [
+        f"# Push recovery of {spec.robot}: {spec.phase}, {spec.point}", "",
+        f"`{spec.command()}` (wbc {version()}): a horizontal world-frame "
+        f"push of {spec.duration:g} s on the {spec.point}, impulses "
+        f"{spec.min_impulse:g}-{spec.max_impulse:g} N s by bisection at "
+        f"{spec.resolution:g} N s; survived = no fall detected and, "
+        f"{spec.horizon:g} s after the push, tilt < {MAX_TILT_DEG:g} deg "
+        f"and base height >= {MIN_HEIGHT_RATIO:.0%}. Direction 0 deg = "
+        "forward (+x), 90 deg = left.", "",
+        "| direction [deg] | survived up to [N s] | failed at [N s] | "
+        "failure reason |", "|---|---|---|---|"]
+    for d in limits:
+        cells = (f"{d['direction_deg']:g}",) + _cells(spec, d)
+        lines.append("| " + " | ".join(c.replace("|", "\\|")
+                                       for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def text_table(spec: PushSpec, limits: list[dict[str, Any]]) -> str:
+    """The limits as a short plain-text table (for the terminal)."""
+    lines = [f"{'direction':>9}  {'survived up to':>14}  "
+             f"{'failed at':>16}  failure reason"]
+    for d in limits:
+        survived, failed, reason = _cells(spec, d)
+        lines.append(f"{d['direction_deg']:>5g} deg  {survived:>10} N s  "
+                     f"{failed:>12} N s  {reason[:70]}")
+    return "\n".join(lines)

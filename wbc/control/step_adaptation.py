@@ -74,6 +74,21 @@ def _largest_valid(build) -> FootstepPlan | None:
     return best
 
 
+#: Share of the stance sole's room (centre to edge, along the error) that
+#: the ankle is counted on to hold while the foot swings.
+ANKLE_SHARE = 0.7
+
+
+def _grown(e: np.ndarray, held: np.ndarray, w: float, T: float
+           ) -> np.ndarray:
+    r"""Capture-point error after ``T`` s with the ZMP offset ``held``.
+
+    :math:`\dot e = \omega_n (e - u)` with u constant:
+    :math:`e(T) = (e - u) e^{\omega_n T} + u`.
+    """
+    return (e - held) * math.exp(w * T) + held
+
+
 def _shifted(f: Foothold, d: np.ndarray) -> Foothold:
     return Foothold(f.x + float(d[0]), f.y + float(d[1]), f.yaw)
 
@@ -144,6 +159,21 @@ class StepAdapter:
         return self._in_double_support(ctl, t, e, w)
 
     @staticmethod
+    def _held(plan: FootstepPlan, stance: Foothold, e: np.ndarray
+              ) -> np.ndarray:
+        """ZMP offset the stance sole holds along ``e``, in [m]. (2,).
+
+        ANKLE_SHARE of the room from its centre to its edge.
+        """
+        n = math.hypot(e[0], e[1])
+        if n == 0.0:
+            return np.zeros(2)
+        u = e / n
+        room = distance_to_edge(plan.sole_center(stance), u,
+                                plan.sole_corners(stance))
+        return u * min(n, ANKLE_SHARE * room)
+
+    @staticmethod
     def _anchor(ctl, side: str) -> Foothold:
         M = ctl.anchor[side]
         return Foothold(float(M.translation[0]), float(M.translation[1]),
@@ -201,13 +231,14 @@ class StepAdapter:
               if index + 1 < len(plan.phases) else plan.final_double_support)
         rest = self._later_steps(plan, phase.t_end)
         target = phase.swing_to
+        held = self._held(plan, feet[stance], e)
         times = [remaining]
         T = remaining
         while T > cfg.min_swing_time + 1e-9:
             T = max(cfg.min_swing_time, 0.7 * T)
             times.append(T)
         def build(T: float, scale: float) -> FootstepPlan | None:
-            d = scale * e * math.exp(w * T)
+            d = scale * _grown(e, held, w, T)
             steps = [Footstep(side, _shifted(target, d), t + T - t_lift, ds)]
             steps += [Footstep(s.side, _shifted(s.target, d),
                                s.single_support, s.double_support)
@@ -230,6 +261,7 @@ class StepAdapter:
             # the next step comes soon: move it (and the rest), at its own
             # timing, else at the recovery step's (sooner, shorter)
             first_t = plan.phase_at(t).t_end
+            held = self._held(plan, feet[OTHER_SIDE[rest[0].side]], e)
             timings = [(max(first_t - t, 1e-3), rest[0].single_support),
                        (min(max(first_t - t, 1e-3),
                             cfg.recovery_double_support),
@@ -237,7 +269,7 @@ class StepAdapter:
 
             def build(k: int, scale: float) -> FootstepPlan | None:
                 wait, swing = timings[k]
-                d = scale * e * math.exp(w * (wait + swing))
+                d = scale * _grown(e, held, w, wait + swing)
                 steps = [Footstep(rest[0].side, _shifted(rest[0].target, d),
                                   swing, rest[0].double_support)]
                 steps += [Footstep(s.side, _shifted(s.target, d),
@@ -253,9 +285,10 @@ class StepAdapter:
         t_ds, t_ss = cfg.recovery_double_support, cfg.recovery_single_support
         if rest and rest[0].side == other:
             rest = rest[1:]  # sides alternate: the other foot has stepped
+        held = self._held(plan, feet[other], e)
 
         def recovery(scale: float) -> FootstepPlan | None:
-            d = scale * e * math.exp(w * (t_ds + t_ss))
+            d = scale * _grown(e, held, w, t_ds + t_ss)
             steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
                      Footstep(other, _shifted(feet[other], d), t_ss,
                               plan.double_support if rest else None)]

@@ -80,6 +80,14 @@ def _reparametrize(coef: np.ndarray, alpha: float, beta: float
     return M @ coef
 
 
+def _reparametrize_batch(coef: np.ndarray, alpha: np.ndarray,
+                         beta: np.ndarray) -> np.ndarray:
+    """:func:`_reparametrize` of pieces (n, 4, 2) with maps (n,), (n,)."""
+    M = (_BINOM_T[None] * np.power(alpha[:, None, None], _EXPO[None])
+         * np.power(beta[:, None, None], _K[None, :, None]))
+    return M @ coef
+
+
 def _component_matrices(L: float, omega: float
                         ) -> tuple[np.ndarray, np.ndarray]:
     r"""Maps from ZMP coefficients to :math:`\xi_p, s_p` coefficients.
@@ -140,38 +148,27 @@ class OnlineComPlanner(ComReference):
         self.t0, self.duration = t0, T
         self.window = W = float(window)
         shape = _SMOOTH if zmp_ref.interpolation == "smooth" else _LINEAR
-        # the plan's pieces from t0 on, with cuts at t0 and t0 + W
-        first = max(int(np.searchsorted(ta, t0, side="right")) - 1, 0)
-        ta, tb = ta[first:], tb[first:]
-        pa, pb = pa[first:], pb[first:]
+        # the plan's pieces from t0 on, cut at t0 and t0 + W
+        cut = t0 + W
+        K = len(ta)
         coef = (np.eye(4)[0][None, :, None] * pa[:, None, :]
                 + shape[None, :, None] * (pb - pa)[:, None, :])  # (K, 4, 2)
-        cut = t0 + W
-        lo = np.maximum(ta, t0)
-        edges = [lo[0]]
-        coefs = []
-        for i in range(len(ta)):
-            a, b = float(ta[i]), float(tb[i])
-            spans = [(float(lo[i]), b)]
-            if spans[0][0] < cut < b:
-                spans = [(spans[0][0], cut), (cut, b)]
-            for x0, x1 in spans:
-                if x1 - x0 <= 1e-12:
-                    continue
-                if x0 == a and x1 == b:
-                    coefs.append(coef[i])
-                else:  # tau of the piece as an affine map of the new one
-                    coefs.append(_reparametrize(
-                        coef[i], (x0 - a) / (b - a), (x1 - x0) / (b - a)))
-                edges.append(x1)
-        if cut > edges[-1]:  # the window outlasts the plan: hold p(T)
-            coefs.append(np.outer(np.eye(4)[0], pb[-1]))
-            edges.append(cut)
-        self._t = np.array(edges)
-        P = np.array(coefs)  # (n, 4, 2)
+        edges = np.unique(np.concatenate([[t0, cut], tb]))
+        edges = edges[(edges >= t0) & (edges <= max(T, cut))]
+        x0, x1 = edges[:-1], edges[1:]
+        keep = x1 - x0 > 1e-12
+        x0, x1 = x0[keep], x1[keep]
+        self._t = np.append(x0, x1[-1])
+        parent = np.clip(np.searchsorted(tb, x0, side="right"), 0, K - 1)
+        a_, b_ = ta[parent], tb[parent]
+        span = b_ - a_
+        beyond = x0 >= T - 1e-12  # the window outlasts the plan: hold p(T)
+        alpha = np.where(beyond, 1.0, (x0 - a_) / span)
+        beta = np.where(beyond, 0.0, (x1 - x0) / span)
+        P = _reparametrize_batch(coef[parent], alpha, beta)  # (n, 4, 2)
         n = len(P)
-        L = np.diff(self._t)
-        E = np.exp(-w * L)
+        L = x1 - x0
+        w_t = w * self._t
         r = (1.0 / (w * L))[:, None, None]
         D1, D2, D3 = _D_POWERS
         even = np.eye(4) + r * r * D2
@@ -179,18 +176,19 @@ class OnlineComPlanner(ComReference):
         X, S = even + odd, even - odd  # (n, 4, 4)
         p_end = P[-1].sum(axis=0)  # p at tau = 1 of the last piece
         self.end = p_end
+        # decay between edges: G[k, j] = exp(-w (t_j - t_k)), j >= k
+        G = np.exp(np.minimum(w_t[:, None] - w_t[None, :], 0.0))
+        G = np.triu(G)
         # the correction: one decaying cubic on [t0, t0 + W], per unit
         Xw, _ = _component_matrices(W, w)
         dec = Xw @ _DECAY
         g = dec[0] - dec.sum() * math.exp(-w * W)
-        in_window = self._t[1:] <= cut + 1e-12
-        dP = np.zeros_like(P)
-        unit = np.outer(_DECAY, np.ones(2))
-        for k in np.flatnonzero(in_window):
-            dP[k] = _reparametrize(unit, (self._t[k] - t0) / W, L[k] / W)
+        in_window = x1 <= cut + 1e-12
+        unit = np.broadcast_to(np.outer(_DECAY, np.ones(2)), (n, 4, 2))
+        dP = np.where(in_window[:, None, None], _reparametrize_batch(
+            unit, (x0 - t0) / W, L / W), 0.0)
         # the plan's own xi(t0), backward from xi(T) = p(T)
-        xc = X @ P
-        xi_plan0 = self._backward(xc, E, p_end)[0]
+        xi_plan0 = self._backward(X @ P, G, p_end)[0]
         xi0 = c0 + dc0 / w
         s0 = c0 - dc0 / w
         #: ZMP correction amplitude lambda per axis, in [m]. (2,).
@@ -201,15 +199,15 @@ class OnlineComPlanner(ComReference):
         tot = P + dP
         xi_c = X @ tot
         s_c = S @ tot
-        xi_b = self._backward(xi_c, E, p_end)[1:]  # at the right ends
+        xi_b = self._backward(xi_c, G, p_end)[1:]  # at the right ends
         A = xi_b - xi_c.sum(axis=1)  # xi = xi_p + A exp(w (t - t_b))
-        B = np.empty((n, 2))  # s = s_p + B exp(-w (t - t_a))
-        s_a = s0
-        s_sum = s_c.sum(axis=1)
-        for k in range(n):
-            B[k] = s_a - s_c[k, 0]
-            s_a = s_sum[k] + B[k] * E[k]
-        self._s_end = s_a
+        # s forward: s_{k+1} = E_k s_k + (S_k(1) - S_k(0) E_k), i.e.
+        # s_k = G[0, k] s_0 + sum_{j < k} G[j + 1, k] b_j
+        E = np.exp(-w * L)
+        bf = s_c.sum(axis=1) - s_c[:, 0] * E[:, None]
+        s_edges = G[0][:, None] * s0 + G[1:].T @ bf  # (n + 1, 2)
+        B = s_edges[:-1] - s_c[:, 0]  # s = s_p + B exp(-w (t - t_a))
+        self._s_end = s_edges[-1]
         # per piece one (4, 8) table: basis @ table = [xi_p, s_p, p, dp]
         self._table = np.concatenate([xi_c, s_c, P, dP], axis=2)
         self._A, self._B = A, B
@@ -219,24 +217,21 @@ class OnlineComPlanner(ComReference):
         self._t_end = self._edges[-1]
 
     @staticmethod
-    def _backward(xi_c: np.ndarray, E: np.ndarray, p_end: np.ndarray
+    def _backward(xi_c: np.ndarray, G: np.ndarray, p_end: np.ndarray
                   ) -> np.ndarray:
         """Backward integration of xi from ``xi = p_end`` at the end.
 
-        Returns xi at ``t0`` (row 0) and at each piece's right end (rows
-        1..n), shape (n + 1, 2).
+        ``xi_k = c_k(0) + (xi_{k+1} - c_k(1)) E_k`` in closed form with
+        the decays ``G``. Returns xi at each edge, ``t0`` first, shape
+        (n + 1, 2).
         """
         n = len(xi_c)
-        c0 = xi_c[:, 0]
-        csum = xi_c.sum(axis=1)
-        right = np.empty((n + 1, 2))
-        right[n] = p_end
-        xi_b = p_end
-        for k in range(n - 1, -1, -1):
-            right[k + 1] = xi_b
-            xi_b = c0[k] + (xi_b - csum[k]) * E[k]
-        right[0] = xi_b
-        return right
+        E = np.diagonal(G, 1)
+        bk = xi_c[:, 0] - xi_c.sum(axis=1) * E[:, None]  # (n, 2)
+        out = np.empty((n + 1, 2))
+        out[:n] = G[:n, :n] @ bk + G[:n, n][:, None] * p_end
+        out[n] = p_end
+        return out
 
     # ------------------------------------------------------------------
     def _state(self, t: float) -> tuple[np.ndarray, np.ndarray,

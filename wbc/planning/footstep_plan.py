@@ -23,7 +23,6 @@ import numpy.typing as npt
 from ..exceptions import InvalidFootstepPlan
 from ..geometry import (
     convex_hull,
-    polygons_penetration,
     rectangle_corners,
     rotation_2d,
 )
@@ -301,6 +300,11 @@ class FootstepPlan:
             raise InvalidFootstepPlan(
                 f"Expected min_foot_separation >= 0 m, got "
                 f"{min_foot_separation}")
+        self._soles: dict[Foothold, tuple] = {}
+        self._sole_centre_local = np.array([sum(self.sole_x) / 2,
+                                            sum(self.sole_y) / 2])
+        self._sole_corners_local = rectangle_corners(self.sole_x,
+                                                     self.sole_y)
         self.left = _check_foothold("initial left foothold", left)
         self.right = _check_foothold("initial right foothold", right)
         self.steps = tuple(steps)
@@ -335,16 +339,16 @@ class FootstepPlan:
                     _check_duration(f"step {i} {name}", value)
             target = _check_foothold(f"Step {i} target", step.target)
             stance = feet[OTHER_SIDE[step.side]]
-            reach = float(np.linalg.norm(
-                self.sole_center(target) - self.sole_center(stance)))
+            c_target = self._sole(target)[0]
+            d = c_target - self._sole(stance)[0]
+            reach = math.hypot(d[0], d[1])
             if reach > self.max_step_length:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): stance-to-target distance "
                     f"{reach:.3f} m beyond reach: expected <= "
                     f"{self.max_step_length} m")
-            swing = float(np.linalg.norm(
-                self.sole_center(target)
-                - self.sole_center(feet[step.side])))
+            d = c_target - self._sole(feet[step.side])[0]
+            swing = math.hypot(d[0], d[1])
             if swing > 2.0 * self.max_step_length:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): swing displacement "
@@ -356,19 +360,16 @@ class FootstepPlan:
 
     def _check_pair(self, feet: dict[str, Foothold], where: str) -> None:
         left, right = feet["left"], feet["right"]
-        a = self.sole_corners(left)
-        b = self.sole_corners(right)
-        depth = polygons_penetration(a, b)
+        depth = self._penetration(left, right)
         if depth > 0.0:
             raise InvalidFootstepPlan(
                 f"{where}: the soles overlap by {depth:.4f} m: expected "
                 f"disjoint sole rectangles (left {left}, right {right})")
-        y_left_in_right = float(
-            right.point_to_sole(self.sole_center(left))[1]
-            - sum(self.sole_y) / 2)
-        y_right_in_left = float(
-            left.point_to_sole(self.sole_center(right))[1]
-            - sum(self.sole_y) / 2)
+        cl, _, axl = self._sole(left)
+        cr, _, axr = self._sole(right)
+        # lateral offsets of each centre in the other sole's frame
+        y_left_in_right = float(axr[1] @ (cl - cr))
+        y_right_in_left = float(axl[1] @ (cr - cl))
         if y_left_in_right <= 0.0 or y_right_in_left >= 0.0:
             raise InvalidFootstepPlan(
                 f"{where}: the feet cross: expected the left sole on the "
@@ -460,13 +461,38 @@ class FootstepPlan:
 
     def sole_center(self, foothold: Foothold) -> np.ndarray:
         """Centre of a foothold's sole rectangle in the world [m]. (2,)."""
-        return foothold.point_to_world(
-            np.array([sum(self.sole_x) / 2, sum(self.sole_y) / 2]))
+        return self._sole(foothold)[0].copy()
 
     def sole_corners(self, foothold: Foothold) -> np.ndarray:
         """Sole-rectangle corners in the world, ccw, in [m]. Shape (4, 2)."""
-        return foothold.point_to_world(
-            rectangle_corners(self.sole_x, self.sole_y))
+        return self._sole(foothold)[1].copy()
+
+    def _sole(self, foothold: Foothold) -> tuple[np.ndarray, np.ndarray,
+                                                 np.ndarray]:
+        """Centre, corners and edge axes of a foothold's sole (cached)."""
+        cached = self._soles.get(foothold)
+        if cached is None:
+            c, s = math.cos(foothold.yaw), math.sin(foothold.yaw)
+            R = np.array([[c, -s], [s, c]])
+            origin = np.array([foothold.x, foothold.y])
+            centre = R @ self._sole_centre_local + origin
+            corners = self._sole_corners_local @ R.T + origin
+            cached = (centre, corners, R.T)  # rows: the sole's x, y axes
+            self._soles[foothold] = cached
+        return cached
+
+    def _penetration(self, a: Foothold, b: Foothold) -> float:
+        """Separating-axis overlap of two soles, in [m] (> 0: overlap).
+
+        Two rectangles: the axes are their own x and y axes.
+        """
+        _, ca, axa = self._sole(a)
+        _, cb, axb = self._sole(b)
+        axes = np.vstack([axa, axb])  # (4, 2)
+        pa, pb = ca @ axes.T, cb @ axes.T
+        overlap = np.minimum(pa.max(0), pb.max(0)) - np.maximum(
+            pa.min(0), pb.min(0))
+        return float(overlap.min())
 
     def support_polygon_at(self, t: float) -> np.ndarray:
         """Convex hull of the soles in contact at time ``t``.

@@ -385,6 +385,8 @@ def _landing(frame: Foothold, side: str, command: VelocityCommand,
 
 def _same(given: object, derived: object) -> bool:
     """Whether numbers (or pairs) agree within 1e-9."""
+    if given is derived or given == derived:
+        return True
     try:
         a = np.asarray(given, dtype=float)
         b = np.asarray(derived, dtype=float)

@@ -9,6 +9,11 @@ contact state (``log["stance"]``). Rounds alternate between the commits
 so that both see the same machine load; medians over the ticks, then the
 median over the rounds, and the ratio of this checkout to the other.
 
+Also the plant step (``ContactPlant.step`` timed in the walk) and the
+real-time factor of the loop (simulated time / wall time of
+``simulate``). ``--this DIR`` measures another tree than this checkout
+(e.g. an export of it with only some files changed).
+
 Run: ``python -m benchmarks.compare --base 5f78016 --rounds 3``.
 """
 
@@ -29,10 +34,27 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Runs in the subprocess: one walk, tick medians per support phase.
 _MEASURE = r"""
-import json, sys
+import json, sys, time
 import numpy as np
 import wbc
+import wbc.app.walk as app_walk
+from wbc.simulation import plant as plant_module
 steps = int(sys.argv[1])
+plant_times, sim = [], {}
+step = plant_module.ContactPlant.step
+def timed_step(self, tau):
+    t0 = time.perf_counter()
+    out = step(self, tau)
+    plant_times.append(time.perf_counter() - t0)
+    return out
+plant_module.ContactPlant.step = timed_step
+simulate = app_walk.simulate
+def timed_simulate(controller, plant, duration, **kw):
+    t0 = time.perf_counter()
+    out = simulate(controller, plant, duration, **kw)
+    sim["wall"], sim["duration"] = time.perf_counter() - t0, duration
+    return out
+app_walk.simulate = timed_simulate
 res = wbc.run_walk(wbc.WalkConfig(steps=steps))
 log = res.log
 tick = np.asarray(log["tick_time"])[1:]
@@ -44,6 +66,8 @@ print(json.dumps({
     "single": float(np.median(tick[down == 1])),
     "p99": float(np.percentile(tick, 99)),
     "all": float(np.median(tick)),
+    "plant": float(np.median(plant_times)),
+    "rtf": sim["duration"] / sim["wall"],
     "com_rms_error_x": float(res.summary["com_rms_error_x"]),
     "com_rms_error_y": float(res.summary["com_rms_error_y"]),
     "zmp_rms_distance": float(res.summary["zmp_rms_distance"]),
@@ -76,7 +100,8 @@ def measure(tree: Path, steps: int) -> dict[str, Any]:
     return res
 
 
-def compare(base: str, steps: int = 4, rounds: int = 3) -> dict[str, Any]:
+def compare(base: str, steps: int = 4, rounds: int = 3,
+            this: Path | None = None) -> dict[str, Any]:
     """Interleaved rounds of walk (a) on ``base`` and on this checkout.
 
     Returns:
@@ -90,16 +115,17 @@ def compare(base: str, steps: int = 4, rounds: int = 3) -> dict[str, Any]:
         runs: dict[str, list[dict[str, Any]]] = {"base": [], "this": []}
         for _ in range(rounds):
             runs["base"].append(measure(base_tree, steps))
-            runs["this"].append(measure(ROOT, steps))
+            runs["this"].append(measure(this or ROOT, steps))
     med: dict[str, dict[str, float]] = {}
     for name, rs in runs.items():
         med[name] = {k: float(np.median([r[k] for r in rs]))
                      for k in ("double", "single", "p99", "all",
-                               "com_rms_error_x", "com_rms_error_y",
-                               "zmp_rms_distance", "zmp_margin_min")}
+                               "plant", "rtf", "com_rms_error_x",
+                               "com_rms_error_y", "zmp_rms_distance",
+                               "zmp_margin_min")}
         med[name]["falls"] = float(sum(r["fell"] for r in rs))
     ratio = {k: med["this"][k] / med["base"][k]
-             for k in ("double", "single", "p99", "all")}
+             for k in ("double", "single", "p99", "all", "plant", "rtf")}
     return {"base": sha, "steps": steps, "rounds": rounds,
             "medians": med, "ratio_this_over_base": ratio, "runs": runs}
 
@@ -113,9 +139,12 @@ def markdown(res: dict[str, Any]) -> str:
             "|---|---|---|---|"]
     for key, label in (("double", "double support"),
                        ("single", "single support"),
-                       ("p99", "p99 (all ticks)")):
+                       ("p99", "p99 (all ticks)"),
+                       ("plant", "plant step (walk)")):
         rows.append(f"| {label} | {m['base'][key] * 1e3:.3f} | "
                     f"{m['this'][key] * 1e3:.3f} | {r[key]:.2f} |")
+    rows.append(f"| real-time factor | {m['base']['rtf']:.2f} | "
+                f"{m['this']['rtf']:.2f} | {r['rtf']:.2f} |")
     rows += ["", "| walk figure | base | this |", "|---|---|---|"]
     for key in ("com_rms_error_x", "com_rms_error_y", "zmp_rms_distance",
                 "zmp_margin_min"):
@@ -132,10 +161,13 @@ def main(argv: list[str] | None = None) -> int:
                    "last commit before the layered architecture)")
     p.add_argument("--steps", type=int, default=4)
     p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--this", default=None,
+                   help="tree to measure instead of this checkout")
     p.add_argument("--out", default="out/bench",
                    help="folder for compare.json and compare.md")
     a = p.parse_args(argv)
-    res = compare(a.base, a.steps, a.rounds)
+    res = compare(a.base, a.steps, a.rounds,
+                  Path(a.this).resolve() if a.this else None)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "compare.json").write_text(json.dumps(res, indent=2))

@@ -34,7 +34,7 @@ def _standing_qp(robot, config=None):
 def test_solutions_are_checked_against_their_rows(talos):
     qp = _standing_qp(talos)
     sol = qp.solve()
-    p, x = qp.qp_problem, qp.backend.qp.results.x.copy()
+    p, x = qp.qp_problem, np.r_[sol.dv, sol.wrenches.ravel()]
     qp.check_solution(p, x)  # the solver's own solution passes
     assert p.violation(x) < 1e-5
     # a wrench pulling on the ground (and breaking the dynamics)
@@ -82,7 +82,10 @@ def test_a_nan_target_is_refused_before_the_solver_runs(talos, monkeypatch):
 
         solve = init = update
 
-    monkeypatch.setattr(qp.backend, "qp", NoSolver())
+    # the full formulation's backend, or one per contact state
+    inner = getattr(qp.backend, "inner", {None: qp.backend})
+    for backend in inner.values():
+        monkeypatch.setattr(backend, "qp", NoSolver())
     com = qp.data.com[0].copy()
     qp.com_task.set_target(com, np.zeros(3), [np.nan, 0.0, 0.0])
     with pytest.raises(QpInfeasible, match="NaN or inf in \\['g'\\]") as e:

@@ -27,6 +27,8 @@ from ..exceptions import InvalidConfig, QpInfeasible
 BIG = 1e20
 #: Status of a problem refused before solving (non-finite data).
 STATUS_NON_FINITE = -3
+#: Status of a problem whose eliminated equality block is singular.
+STATUS_SINGULAR = -6
 #: ProxQP inner iterations per outer iteration at most (its default,
 #: 1500, lets a degenerate problem run 300,000 iterations in one tick).
 MAX_ITER_IN = 100
@@ -171,7 +173,11 @@ class QpBackend(Protocol):
     """
 
     name: str
-    cold_restarts: int
+
+    @property
+    def cold_restarts(self) -> int:
+        """Solves retried from scratch after a failure."""
+        ...
 
     def solve(self, problem: QpProblem) -> QpResult:
         """Solve ``problem``, warm-started from the previous solution.
@@ -179,6 +185,10 @@ class QpBackend(Protocol):
         Raises:
             QpInfeasible: The solver found no solution.
         """
+        ...
+
+    def solve_finite(self, problem: QpProblem) -> QpResult:
+        """:meth:`solve` of a problem already checked finite."""
         ...
 
 
@@ -232,8 +242,12 @@ class ProxQpBackend:
 
     def solve(self, problem: QpProblem) -> QpResult:
         """See :class:`QpBackend`."""
+        problem.check_finite()
+        return self.solve_finite(problem)
+
+    def solve_finite(self, problem: QpProblem) -> QpResult:
+        """:meth:`solve` of a problem already checked finite."""
         p = problem
-        p.check_finite()
         if not self._initialized:
             self._cold_solve(p)
             self._initialized = True
@@ -294,8 +308,12 @@ class DaqpBackend:
 
     def solve(self, problem: QpProblem) -> QpResult:
         """See :class:`QpBackend`."""
+        problem.check_finite()
+        return self.solve_finite(problem)
+
+    def solve_finite(self, problem: QpProblem) -> QpResult:
+        """:meth:`solve` of a problem already checked finite."""
         p = problem
-        p.check_finite()
         n, ne, _ = p.sizes
         Ad, up, lo = self._A, self._up, self._lo
         Ad[:ne] = p.A
@@ -305,7 +323,9 @@ class DaqpBackend:
         lo[n:n + ne] = p.b
         up[n + ne:], lo[n + ne:] = p.u, p.l
         kw = {} if self._x is None else {"primal_start": self._x}
-        x, _, exitflag, info = self._daqp.solve(p.H, p.g, Ad, up, lo,
+        # daqp reads raw C-ordered buffers: no strided views
+        H, g = np.ascontiguousarray(p.H), np.ascontiguousarray(p.g)
+        x, _, exitflag, info = self._daqp.solve(H, g, Ad, up, lo,
                                                 self._sense, **kw)
         if exitflag != 1 or not math.isfinite(float(np.sum(x))):
             self._x = None
@@ -315,6 +335,184 @@ class DaqpBackend:
         self._x = x
         return QpResult(x=x, status=0,
                         iterations=int(info.get("iterations", -1)))
+
+
+class Elimination:
+    r"""The same QP on fewer variables: equalities solved in closed form.
+
+    The variables are split into *solved* ones :math:`x_s` (as many as the
+    equality rows ``solve_rows``, whose block :math:`A_{ss}` must be
+    invertible), *pinned* ones (zero: their equality rows pin them, e.g.
+    the wrench of a lifted foot) and *free* ones :math:`y = x_f`. The
+    solved rows give :math:`x_s = A_{ss}^{-1} (b_s - A_{sf} y)`, so that
+    every x meeting those rows is :math:`x = T y + t` and the problem
+
+    .. math:: \min_y \tfrac12 y^T T^T H T y + (H t + g)^T T y \quad
+        \text{s.t.}\quad A_k T y = b_k - A_k t,\;
+        l - C t \le C T y \le u - C t,\; l_{box,f} \le y \le u_{box,f}
+
+    has, through :meth:`expand`, exactly the solutions of the full one
+    (the other equality rows ``keep_rows`` stay equalities, the inequality
+    rows ``keep_in`` are kept, the others must be unbounded; the solved
+    and pinned variables must have no box). Nothing is approximated: the
+    reduced problem is an exact change of variables.
+
+    :meth:`write_map` (T's solved rows and t) solves the block by LU; a
+    subclass that knows the block's structure may override it.
+
+    Args:
+        n: Variables of the full problem.
+        solve_rows: Equality rows solved for ``solve_cols``.
+        solve_cols: Variables eliminated through those rows (same count).
+        pinned_cols: Variables that are zero (their rows dropped).
+        keep_rows: Equality rows kept as equalities.
+        keep_in: Inequality rows kept (the others are unbounded).
+    """
+
+    def __init__(self, n: int, solve_rows: Any, solve_cols: Any,
+                 pinned_cols: Any, keep_rows: Any, keep_in: Any):
+        self.solve_rows = np.asarray(solve_rows, dtype=np.intp)
+        self.solve_cols = np.asarray(solve_cols, dtype=np.intp)
+        self.pinned_cols = np.asarray(pinned_cols, dtype=np.intp)
+        self.keep_rows = np.asarray(keep_rows, dtype=np.intp)
+        self.keep_in = np.asarray(keep_in, dtype=np.intp)
+        if len(self.solve_rows) != len(self.solve_cols):
+            raise ValueError("Expected as many solved rows as columns")
+        out = np.zeros(n, dtype=bool)
+        out[self.solve_cols] = True
+        out[self.pinned_cols] = True
+        self.free_cols = f = np.flatnonzero(~out)
+        nf, n_eq, n_in = len(f), len(self.keep_rows), len(self.keep_in)
+        self.n = n
+        # [T | t]: x = T y + t with T = I on the free variables and 0 on
+        # the pinned ones, the solved rows written each tick
+        self._Tt = np.zeros((n, nf + 1))
+        self._Tt[f, np.arange(nf)] = 1.0
+        self.T, self.t = self._Tt[:, :nf], self._Tt[:, nf]
+        # the reduced problem's blocks are views of [H | g], [A | A t]
+        # and [C | C t], written by one product each
+        self._HG = np.zeros((nf, nf + 1))
+        self._KT = np.zeros((n, nf + 1))
+        self._AT = np.zeros((n_eq, nf + 1))
+        self._CT = np.zeros((n_in, nf + 1))
+        self.problem = QpProblem(
+            H=self._HG[:, :nf], g=self._HG[:, nf], A=self._AT[:, :nf],
+            b=np.zeros(n_eq), C=self._CT[:, :nf], l=np.zeros(n_in),
+            u=np.zeros(n_in), l_box=np.full(nf, -BIG),
+            u_box=np.full(nf, BIG))
+        # contiguous runs (full, reduced) of the kept rows and of the
+        # free columns: blocks copied as slices, not gathered
+        self._eq_runs = _runs(self.keep_rows)
+        self._in_runs = _runs(self.keep_in)
+        self._box_runs = _runs(f)
+        self._rhs = np.zeros((len(self.solve_rows), nf + 1))
+
+    @property
+    def sizes(self) -> tuple[int, int, int]:
+        """``(n, n_eq, n_in)`` of the reduced problem."""
+        return self.problem.sizes
+
+    def write_map(self, p: QpProblem) -> None:
+        """Write the solved rows of T and t from the solved rows of ``p``.
+
+        By LU on the solved block; a subclass knowing its structure may
+        do it in fewer operations.
+        """
+        As = p.A[self.solve_rows]
+        rhs = self._rhs
+        rhs[:, :-1] = As[:, self.free_cols]
+        rhs[:, -1] = -p.b[self.solve_rows]
+        X = np.linalg.solve(As[:, self.solve_cols], rhs)
+        self._Tt[self.solve_cols] = -X
+
+    def reduce(self, p: QpProblem) -> QpProblem:
+        """Write the reduced problem of ``p`` (in place); return it."""
+        self.write_map(p)
+        r, Tt = self.problem, self._Tt
+        KT = self._KT
+        np.matmul(p.H, Tt, out=KT)  # [H T | H t]
+        KT[:, -1] += p.g
+        np.matmul(self.T.T, KT, out=self._HG)  # [T^T H T | T^T (H t + g)]
+        for full, red in self._eq_runs:
+            AT = self._AT[red]
+            np.matmul(p.A[full], Tt, out=AT)  # [A T | A t]
+            np.subtract(p.b[full], AT[:, -1], out=r.b[red])
+        for full, red in self._in_runs:
+            CT = self._CT[red]
+            np.matmul(p.C[full], Tt, out=CT)  # [C T | C t]
+            Ct = CT[:, -1]
+            np.subtract(p.l[full], Ct, out=r.l[red])
+            np.subtract(p.u[full], Ct, out=r.u[red])
+        for full, red in self._box_runs:
+            r.l_box[red] = p.l_box[full]
+            r.u_box[red] = p.u_box[full]
+        return r
+
+    def expand(self, y: np.ndarray) -> np.ndarray:
+        """The full problem's x of a reduced solution y. Shape (n,)."""
+        x = self.T @ y
+        x += self.t
+        return x
+
+
+def _runs(index: np.ndarray) -> list[tuple[slice, slice]]:
+    """Contiguous runs of sorted indices: (full slice, position slice)."""
+    runs: list[tuple[slice, slice]] = []
+    start = 0
+    for k in range(1, len(index) + 1):
+        if k == len(index) or index[k] != index[k - 1] + 1:
+            runs.append((slice(int(index[start]), int(index[k - 1]) + 1),
+                         slice(start, k)))
+            start = k
+    return runs
+
+
+class ReducedBackend:
+    """A backend solving each problem through an :class:`Elimination`.
+
+    Holds one inner backend (its own solver, warm-started) per layout;
+    :attr:`layout` selects the layout of the next :meth:`solve`. The
+    result is the full problem's x, so that callers check it against the
+    full problem's rows.
+
+    Args:
+        layouts: The layouts by key.
+        make: Inner backend for ``(n, n_eq, n_in)``.
+    """
+
+    def __init__(self, layouts: dict[Any, Elimination],
+                 make: Any):
+        self.layouts = layouts
+        self.inner: dict[Any, QpBackend] = {
+            k: make(*e.sizes) for k, e in layouts.items()}
+        self.name = next(iter(self.inner.values())).name
+        self.layout: Any = next(iter(layouts))
+
+    @property
+    def cold_restarts(self) -> int:
+        """Solves the inner backends retried from scratch."""
+        return sum(b.cold_restarts for b in self.inner.values())
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        """See :class:`QpBackend`; x of the full problem."""
+        problem.check_finite()
+        return self.solve_finite(problem)
+
+    def solve_finite(self, problem: QpProblem) -> QpResult:
+        """:meth:`solve` of a problem already checked finite."""
+        elim = self.layouts[self.layout]
+        inner = self.inner[self.layout]
+        try:
+            reduced = elim.reduce(problem)
+        except np.linalg.LinAlgError as exc:
+            raise QpInfeasible(
+                f"Expected an invertible block of eliminated equalities, "
+                f"got {exc}", status=STATUS_SINGULAR) from None
+        # a finite problem reduces to a finite one (its solution is
+        # checked finite, and against the full problem's rows)
+        res = inner.solve_finite(reduced)
+        return QpResult(x=elim.expand(res.x), status=res.status,
+                        iterations=res.iterations)
 
 
 BACKENDS = ("proxqp", "daqp")

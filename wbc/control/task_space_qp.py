@@ -64,9 +64,11 @@ from .contacts import SoleContact
 from .qp_backends import (
     BACKENDS,
     BIG,
+    Elimination,
     ProxQpBackend,
     QpBackend,
     QpProblem,
+    ReducedBackend,
     make_backend,
 )
 from .settings import QpConfig
@@ -91,6 +93,71 @@ SOLUTION_TOLERANCE = 1e-3
 #: Weight of the contact accelerations in the fallback objective
 #: (relaxed from equalities; the CoM task weighs 1e4).
 FALLBACK_CONTACT_WEIGHT = 1e6
+
+
+class ContactElimination(Elimination):
+    r"""Elimination through the floating base and one stance sole.
+
+    Solved rows: the 6 floating-base rows :math:`M_b \dot v - J_0^{bT} w_0
+    - J_1^{bT} w_1 = -h_b` and the sole's 6 rows :math:`J_0 \dot v = a_0`;
+    solved variables: the base accelerations and the sole's wrench
+    :math:`w_0`. With :math:`P = (J_0^b)^{-1}` (the base block of a sole
+    Jacobian, a rigid transport, always invertible):
+
+    .. math:: \dot v_b = P (a_0 - J_0^j \dot v_j), \quad
+        w_0 = P^T (M_b \dot v + h_b - J_1^{bT} w_1),
+
+    the same map :meth:`Elimination.write_map` finds by LU, in a few
+    products (all blocks read from the problem's own rows). Expects
+    ``solve_rows = [0..5] + the sole's rows`` and ``solve_cols = [0..5] +
+    its wrench columns``.
+    """
+
+    def __init__(self, *args: Any):
+        super().__init__(*args)
+        r0 = self.solve_rows[6:]
+        self._rows0 = slice(int(r0[0]), int(r0[-1]) + 1)
+        # free columns: the joints first, then the other sole's wrench
+        f = self.free_cols
+        self._nj = nj = int(np.count_nonzero(f < self.solve_cols[6]))
+        self._nv = nj + 6
+        other = f[nj:]
+        self._cols1 = (slice(int(other[0]), int(other[-1]) + 1)
+                       if len(other) else None)
+        self._cols0 = slice(int(self.solve_cols[6]),
+                            int(self.solve_cols[-1]) + 1)
+        self._P = np.zeros((6, 6))
+        self._tmp = np.zeros((6, len(f) + 1))
+
+    def write_map(self, p: QpProblem) -> None:
+        """See :class:`Elimination`."""
+        A, b, Tt = p.A, p.b, self._Tt
+        nv, nj, r0, c0 = self._nv, self._nj, self._rows0, self._cols0
+        # J_0^b = [[R, X], [0, R]] (R the base rotation): its inverse is
+        # [[R^T, -R^T X R^T], [0, R^T]]
+        Jb = A[r0, :6]
+        P = self._P
+        Rt = Jb[3:, 3:].T
+        P[:3, :3] = Rt
+        P[3:, 3:] = Rt
+        np.matmul(Rt, Jb[:3, 3:] @ Rt, out=P[:3, 3:])
+        np.negative(P[:3, 3:], out=P[:3, 3:])
+        Sb = Tt[:6, :nj]
+        np.matmul(P, A[r0, 6:nv], out=Sb)
+        np.negative(Sb, out=Sb)
+        tb = Tt[:6, -1]
+        np.matmul(P, b[r0], out=tb)
+        # w_0 = P^T (M_b dv + h_b - J_1b^T w_1); the floating-base rows
+        # hold M_b, -J^T blocks and -h_b
+        Mbb = A[:6, :6]
+        tmp = self._tmp
+        np.matmul(Mbb, Sb, out=tmp[:, :nj])
+        tmp[:, :nj] += A[:6, 6:nv]
+        if self._cols1 is not None:
+            tmp[:, nj:-1] = A[:6, self._cols1]
+        np.matmul(Mbb, tb, out=tmp[:, -1])
+        tmp[:, -1] -= b[:6]
+        np.matmul(P.T, tmp, out=Tt[c0])
 
 
 @dataclass
@@ -135,16 +202,35 @@ class TaskSpaceQp:
         armature: Joint armature (reflected rotor inertia) in [kg m^2],
             shape (nv - 6,) or scalar, added to the controller's model.
         backend: ``"proxqp"`` (default) or ``"daqp"``.
+        formulation: ``"full"`` (default): the backend solves the
+            assembled problem as it is; ``"reduced"``: it solves, per
+            contact state, the same problem with its equalities solved in
+            closed form (:class:`~wbc.control.qp_backends.Elimination`:
+            the floating-base rows and one stance sole's rows eliminate
+            the base accelerations and that sole's wrench, a lifted
+            sole's wrench is zero). Both give the same solution
+            (``tests/test_qp_formulations.py``), checked against the full
+            problem's rows; the reduced one is not the default because in
+            pure Python its reduction costs what ProxQP saves (see
+            ``docs/performance.md``).
 
     Raises:
-        InvalidConfig: Unknown backend, or daqp missing for ``"daqp"``.
+        InvalidConfig: Unknown backend or formulation, or daqp missing
+            for ``"daqp"``.
     """
+
+    FORMULATIONS = ("reduced", "full")
 
     BACKENDS = BACKENDS
 
     def __init__(self, robot: RobotModel, config: QpConfig | None = None,
                  dt: float = 1e-3, armature: Any = 0.0,
-                 backend: str = "proxqp"):
+                 backend: str = "proxqp", formulation: str = "full"):
+        if formulation not in self.FORMULATIONS:
+            raise InvalidConfig(
+                f"Unknown QP formulation '{formulation}': expected one of "
+                f"{list(self.FORMULATIONS)}")
+        self.formulation = formulation
         self.robot = robot
         self.config = cfg = config or QpConfig()
         self.model = pin.Model(robot.model)
@@ -163,9 +249,16 @@ class TaskSpaceQp:
         self.n_eq = 6 + 12
         self.n_in = nj + 2 * 16
         self.qp_problem = QpProblem.zeros(self.n, self.n_eq, self.n_in)
-        self.backend: QpBackend = make_backend(
-            backend, self.n, self.n_eq, self.n_in, eps_abs=cfg.eps_abs,
-            max_iter=cfg.max_iter)
+        if formulation == "full":
+            self.backend: QpBackend = make_backend(
+                backend, self.n, self.n_eq, self.n_in, eps_abs=cfg.eps_abs,
+                max_iter=cfg.max_iter)
+        else:
+            self.backend = ReducedBackend(
+                self._eliminations(),
+                lambda n, n_eq, n_in: make_backend(
+                    backend, n, n_eq, n_in, eps_abs=cfg.eps_abs,
+                    max_iter=cfg.max_iter))
         self.mass = float(sum(i.mass for i in self.model.inertias))
         self.tau_max = np.asarray(self.model.effortLimit[6:], float).copy()
         sole_fids = [robot.sole_frame_ids[s] for s in SIDES]
@@ -227,6 +320,43 @@ class TaskSpaceQp:
         self.last: QpSolution | None = None
         # reduced problems of solve_fallback, by number of equality rows
         self._fallback: dict[int, tuple[QpProblem, ProxQpBackend]] = {}
+
+    def _eliminations(self) -> dict[tuple[bool, ...], Elimination]:
+        """The reduced problem's layout for each contact state.
+
+        The 6 floating-base rows and the first stance sole's 6 rows solve
+        for the base accelerations and that sole's wrench (their block
+        ``[[M_bb, -J_b^T], [J_b, 0]]`` is invertible: the base columns of
+        a sole Jacobian are a rigid transport); a lifted sole's wrench is
+        zero (its pinning rows and cone rows drop out); the other stance
+        sole's rows stay equalities. Walk: 38 variables, 6 equalities
+        and 64 rows in double support, 32 / 0 / 48 in single (instead of
+        50 / 18 / 64).
+        """
+        nv, nj = self.nv, self.nj
+        layouts: dict[tuple[bool, ...], Elimination] = {}
+        for stance in ((True, True), (True, False), (False, True),
+                       (False, False)):
+            active = [k for k in range(2) if stance[k]]
+            lifted = [k for k in range(2) if not stance[k]]
+            solve_rows, solve_cols = list(range(6)), list(range(6))
+            keep_rows: list[int] = []
+            for i, k in enumerate(active):
+                rows = list(range(6 + 6 * k, 12 + 6 * k))
+                if i == 0:
+                    solve_rows += rows
+                    solve_cols += list(range(nv + 6 * k, nv + 6 * k + 6))
+                else:
+                    keep_rows += rows
+            pinned = [c for k in lifted
+                      for c in range(nv + 6 * k, nv + 6 * k + 6)]
+            keep_in = list(range(nj)) + [
+                r for k in active for r in range(nj + 16 * k,
+                                                 nj + 16 * k + 16)]
+            cls = ContactElimination if active else Elimination
+            layouts[stance] = cls(self.n, solve_rows, solve_cols, pinned,
+                                  keep_rows, keep_in)
+        return layouts
 
     # ------------------------------------------------------------------
     # tasks and contacts
@@ -468,6 +598,10 @@ class TaskSpaceQp:
     def _solve_assembled(self) -> QpSolution:
         """Solve the assembled problem (warm-started) and recover tau."""
         t0 = time.perf_counter()
+        if self.formulation == "reduced":
+            self.backend.layout = (  # type: ignore[attr-defined]
+                self.contacts[SIDES[0]].active,
+                self.contacts[SIDES[1]].active)
         try:
             res = self.backend.solve(self.qp_problem)
             self.check_solution(self.qp_problem, res.x)

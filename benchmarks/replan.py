@@ -40,7 +40,8 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
         Flat dict: ``replan_plan_median``, ``replan_plan_max``,
         ``replan_refs_median``, ``replan_refs_max``,
         ``replan_total_median``, ``replan_total_max`` in [s],
-        ``replans`` (count) and ``fell``.
+        ``lambda_median``, ``lambda_max`` (the residual bound of those
+        replans) in [m], ``replans`` (count) and ``fell``.
     """
     config = WalkConfig(gait="velocity", single_support=0.7,
                         double_support=0.2, duration=duration,
@@ -48,7 +49,7 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
     walk = build_walk(config)
     ctl = walk.controller
     follower = ctl.follower
-    plan_t, refs_t = [], []
+    plan_t, refs_t, lam = [], [], []
 
     def on_tick(i: int, arrays: dict) -> None:
         t = float(arrays["t"][i]) + ctl.dt  # the next tick's time
@@ -62,6 +63,7 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
         ctl.replan(plan, t, reason="benchmark")
         plan_t.append(mid - tic)
         refs_t.append(time.perf_counter() - mid)
+        lam.append(float(np.abs(ctl.com_reference.lam).max()))
 
     _, reason = walk.simulate(on_tick=on_tick)
     p, r = np.array(plan_t), np.array(refs_t)
@@ -76,6 +78,10 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
         "replan_total_median": float(np.median(total)),
         "replan_total_p99": float(np.percentile(total, 99)),
         "replan_total_max": float(total.max()),
+        # |delta| <= |lambda| (docs/paper.md): the residual of these
+        # replans, started from the desired CoM, in [m]
+        "lambda_median": float(np.median(lam)),
+        "lambda_max": float(max(lam)),
     }
 
 
@@ -89,6 +95,7 @@ def main(argv: list[str] | None = None) -> int:
     res = replan_timings(args.duration, args.every)
     for k, v in res.items():
         print(f"{k:24s} {v * 1e3:8.3f} ms" if k.startswith("replan_")
+              else f"{k:24s} {v * 1e3:8.3f} mm" if k.startswith("lambda")
               else f"{k:24s} {v}")
     if args.json:
         with open(args.json, "w") as f:

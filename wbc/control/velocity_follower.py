@@ -34,6 +34,9 @@ from ..planning.velocity import VelocityCommand, VelocityLimits, next_footsteps
 HORIZON_STEPS = 4
 #: Double support before the first step from rest (weight shift), in [s].
 START_DOUBLE_SUPPORT = 0.4
+#: Double support that ends each plan (the ZMP comes to the feet's
+#: middle), in [s].
+FINAL_DOUBLE_SUPPORT = 1.0
 
 
 class VelocityFollower:
@@ -188,7 +191,7 @@ class VelocityFollower:
                 single_support=self.single_support,
                 double_support=self.double_support,
                 initial_double_support=initial,
-                final_double_support=plan.final_double_support,
+                final_double_support=FINAL_DOUBLE_SUPPORT,
                 sole_x=plan.sole_x, sole_y=plan.sole_y,
                 max_step_length=plan.max_step_length,
                 min_foot_separation=plan.min_foot_separation,

@@ -282,11 +282,14 @@ def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
         "resolution is in each campaign file); they assume survival is "
         "monotonic in the impulse.",
         "",
-        "The controller follows a fixed footstep plan: the reactive "
-        "walking of issue 9 (step adaptation, online replanning) has "
-        "not landed, so the push limits below are those of the ankle "
-        "(ZMP clamp) and hip strategies alone (issue 9's target is "
-        "40 N s in every direction, standing and walking). Campaigns are "
+        "The controller adapts its steps (`wbc/control/step_adaptation"
+        ".py`): when the measured capture point leaves what the support "
+        "polygon can absorb, the next footholds move and the swing is "
+        "shortened within the plan's reach, overlap and crossing limits, "
+        "with a recovery step from standing (set "
+        "`step_adaptation = false` in `[controller]` for the ankle and "
+        "hip strategies alone). Issue 9's target is 40 N s in every "
+        "direction, standing and at mid single support. Campaigns are "
         "resumable: the command above re-runs only missing trials, "
         "then rewrites this file.",
         ""]

@@ -844,6 +844,21 @@ def _ms(x: float | None) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{1e3 * x:.3f}"
 
 
+def _replan_table(res: dict[str, Any]) -> list[str]:
+    if "replan_total_median" not in res:
+        return []
+    rows = [("plan (footsteps of the horizon, validated)", "replan_plan"),
+            ("references (ZMP, online COM reference, swing)", "replan_refs"),
+            ("replan total", "replan_total")]
+    out = [f"Replans during a velocity walk ({res['replans']} replans; "
+           "budget: median <= 0.5 ms, max <= 2 ms):", "",
+           "| replan part [ms] | median | max |", "|---|---|---|"]
+    for label, k in rows:
+        out.append(f"| {label} | {_ms(res[f'{k}_median'])} | "
+                   f"{_ms(res[f'{k}_max'])} |")
+    return out + [""]
+
+
 def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
     """Markdown tables of a bench.json dict (times in ms)."""
     lines = ["| tick part [ms] | double median | double p99 | single median"
@@ -943,6 +958,7 @@ def run_bench(out_dir: str | Path, steps: int = 10,
               duration: float | None = None, tsid: bool = True,
               scaling: bool = True, solvers: bool = True,
               profile: bool = True, scaling_steps: int = 2,
+              replan: bool = True,
               solver_repeats: int = 20,
               say: Callable[[str], None] = print) -> dict[str, Any]:
     """Run the benchmark and write ``bench.json`` and friends.
@@ -955,6 +971,8 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         scaling: Run the scaling walks and plot ``scaling.png``.
         solvers: Compare QP solvers on QPs recorded from walk (a).
         profile: cProfile a short walk into ``profile.txt``.
+        replan: Time replans during a velocity walk
+            (:func:`benchmarks.replan.replan_timings`).
         scaling_steps: Steps of each scaling walk.
         solver_repeats: Cold solves per problem and solver.
         say: Progress printer.
@@ -1031,12 +1049,17 @@ def run_bench(out_dir: str | Path, steps: int = 10,
                                  "plant_points", "sim_time", "wall_time")):
                     res[f"scaling_{name}_{k}"] = v
         plot_scaling(sc, out / "scaling.png")
+    if replan:
+        say("replans during a velocity walk ...")
+        from .replan import replan_timings
+
+        res.update(replan_timings())
     if profile:
         say("cProfile of a 2-step walk ...")
         res.update(profile_walk(robot, 2, out / "profile.txt"))
     (out / "bench.json").write_text(json.dumps(res, indent=1,
                                                sort_keys=True))
-    tables = format_tables(res, solver_table)
+    tables = "\n".join(_replan_table(res)) + format_tables(res, solver_table)
     (out / "tables.md").write_text(tables + "\n")
     say("")
     say(tables)
@@ -1063,6 +1086,8 @@ def build_parser(parser: argparse.ArgumentParser | None = None
     p.add_argument("--no-scaling", action="store_true")
     p.add_argument("--no-solvers", action="store_true")
     p.add_argument("--no-profile", action="store_true")
+    p.add_argument("--no-replan", action="store_true",
+                   help="skip the replan timings (benchmarks/replan.py)")
     return p
 
 
@@ -1072,6 +1097,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                     scaling=not args.no_scaling,
                     solvers=not args.no_solvers,
                     profile=not args.no_profile,
+                    replan=not args.no_replan,
                     scaling_steps=args.scaling_steps,
                     solver_repeats=args.solver_repeats)
     return 1 if res["walk_a_fell"] else 0

@@ -66,10 +66,12 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
         lam.append(float(np.abs(ctl.com_reference.lam).max()))
 
     _, reason = walk.simulate(on_tick=on_tick)
+    adaptations = ctl.adapter.adaptations
     p, r = np.array(plan_t), np.array(refs_t)
     total = p + r
     return {
         "replans": int(len(p)),
+        "step_adaptations": int(adaptations),
         "fell": bool(reason),
         "replan_plan_median": float(np.median(p)),
         "replan_plan_max": float(p.max()),

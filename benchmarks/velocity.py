@@ -22,18 +22,20 @@ import numpy as np
 from wbc.app.config import WalkConfig
 from wbc.app.report import missed_criteria
 from wbc.app.walk import run_walk
+from wbc.model.robot import load_robot
 from wbc.planning.velocity import VelocityCommand
 
 C = VelocityCommand
 #: name -> [(t, command)], the last one the stop; the steady window is
-#: from 2.5 s after the first command to the next.
+#: the whole gait cycles (two steps) ending at the next command, starting
+#: at least 2 s after this one.
 WALKS = {
-    "forward 0.35 m/s": [(0.5, C(0.35, 0, 0)), (8.5, C())],
-    "backward 0.15 m/s": [(0.5, C(-0.15, 0, 0)), (8.5, C())],
-    "sideways 0.1 m/s": [(0.5, C(0, 0.1, 0)), (8.5, C())],
-    "turning 0.3 rad/s": [(0.5, C(0, 0, 0.3)), (8.5, C())],
-    "mixed": [(0.5, C(0.25, 0, 0)), (4.5, C(0.2, 0, 0.2)),
-              (8.5, C(0, -0.08, 0)), (12.5, C(-0.1, 0, 0)), (15.5, C())],
+    "forward 0.35 m/s": [(0.5, C(0.35, 0, 0)), (9.7, C())],
+    "backward 0.15 m/s": [(0.5, C(-0.15, 0, 0)), (9.7, C())],
+    "sideways 0.1 m/s": [(0.5, C(0, 0.1, 0)), (9.7, C())],
+    "turning 0.3 rad/s": [(0.5, C(0, 0, 0.3)), (9.7, C())],
+    "mixed": [(0.5, C(0.25, 0, 0)), (6.1, C(0.2, 0, 0.2)),
+              (11.7, C(0, -0.08, 0)), (17.3, C(-0.1, 0, 0)), (22.9, C())],
 }
 
 
@@ -46,17 +48,19 @@ def measure(name: str, timing: tuple[float, float]) -> dict:
     """Run one walk of :data:`WALKS`; its figures."""
     commands = WALKS[name]
     duration = commands[-1][0] + 3.0
-    res = run_walk(WalkConfig(gait="velocity", single_support=timing[0],
-                              double_support=timing[1], duration=duration,
-                              commands=tuple(commands)),
-                   None, plots=False, replay=False)
+    config = WalkConfig(gait="velocity", single_support=timing[0],
+                        double_support=timing[1], duration=duration,
+                        commands=tuple(commands))
+    res = run_walk(config, None, plots=False, replay=False)
     t, com, q = res.log["t"], res.log["com"], res.log["q"]
     yaw = _yaw(q)
     windows = []
+    cycle = 2.0 * (timing[0] + timing[1])
     for (t0, cmd), (t1, _) in zip(commands, commands[1:]):
-        m = (t > t0 + 2.5) & (t < t1)
-        if m.sum() < 100:
+        k = math.floor((t1 - t0 - 2.0) / cycle)
+        if k < 1:
             continue
+        m = (t >= t1 - k * cycle) & (t < t1)
         d = com[m][-1, :2] - com[m][0, :2]
         h = yaw[m][0]
         c, s = math.cos(h), math.sin(h)
@@ -64,9 +68,12 @@ def measure(name: str, timing: tuple[float, float]) -> dict:
         windows.append((cmd, (c * d[0] + s * d[1]) / dt,
                         (-s * d[0] + c * d[1]) / dt,
                         (yaw[m][-1] - yaw[m][0]) / dt))
+    ratio = np.abs(res.log["tau"]) / np.maximum(res.log["tau_max"], 1e-9)
+    names = list(load_robot(config.robot).model.names)[2:]
+    peak = names[int(np.argmax(ratio.max(axis=0)))]
     return {"name": name, "fell": res.fell, "reason": res.fall_reason,
             "windows": windows, "missed": missed_criteria(res),
-            "summary": res.summary}
+            "summary": res.summary, "peak_joint": peak}
 
 
 def table(rows: list[dict], timing: tuple[float, float]) -> str:
@@ -86,10 +93,11 @@ def table(rows: list[dict], timing: tuple[float, float]) -> str:
             tail = (f"{s.get('com_rms_error_x', math.nan) * 1e3:.1f} / "
                     f"{s.get('com_rms_error_y', math.nan) * 1e3:.1f} | "
                     f"{s.get('zmp_margin_min', math.nan) * 1e3:.1f} | "
-                    f"{s.get('tau_over_limit_max', math.nan):.2f} | "
+                    f"{s.get('tau_over_limit_max', math.nan):.2f} "
+                    f"({r['peak_joint']}) | "
                     + (", ".join(r["missed"]) or "none")
                     + (f" ({r['reason']})" if r["fell"] else "")) \
-                if first else " | | |"
+                if first else " | | | |"
             out.append(f"| {r['name'] if first else ''} | {asked} | {got} "
                        f"| {tail} |")
             first = False
@@ -104,6 +112,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--walks", default=",".join(WALKS),
                         help="comma-separated names of WALKS")
     parser.add_argument("--out", default=None)
+    parser.add_argument("--doc", default=None,
+                        help="write the table as the velocity section of "
+                        "this Markdown file (docs/robustness.md)")
     args = parser.parse_args(argv)
     timing = tuple(float(x) for x in args.timing.split(","))
     rows = [measure(n, timing) for n in args.walks.split(",")]
@@ -112,7 +123,40 @@ def main(argv: list[str] | None = None) -> int:
     if args.out:
         Path(args.out).mkdir(parents=True, exist_ok=True)
         (Path(args.out) / "velocity.md").write_text(text)
+    if args.doc:
+        write_section(Path(args.doc), text, timing)
     return 0
+
+
+START, END = "<!-- velocity:start -->", "<!-- velocity:end -->"
+
+
+def write_section(doc: Path, text: str, timing: tuple[float, float]) -> None:
+    """Put the table in ``doc`` between the velocity markers, after the
+    campaign report's kept-sections marker (which it keeps)."""
+    from wbc.app.campaign.report import KEPT_MARKER
+
+    command = ("python -m benchmarks.velocity --timing "
+               f"{timing[0]},{timing[1]} --doc {doc.as_posix()}")
+    block = "\n".join([
+        START, "## Velocity commands", "",
+        f"*Written by `{command}` (real walks in the contact plant; "
+        "criteria: walk (a)'s).*", "",
+        "Each walk starts at rest, follows its command from 0.5 s (clipped "
+        "to the robot's limits, `VelocityLimits.for_robot`), then a zero "
+        "command brings it to rest. *Reached* is the CoM displacement in "
+        "the base's heading frame per second and the base yaw rate, over "
+        "whole gait cycles of the steady part of each command.", "",
+        text.rstrip(), END])
+    old = doc.read_text() if doc.is_file() else ""
+    if START in old and END in old:
+        new = old[:old.index(START)] + block + old[old.index(END)
+                                                   + len(END):]
+    else:
+        if KEPT_MARKER not in old:
+            old = old.rstrip() + "\n\n" + KEPT_MARKER + "\n"
+        new = old.rstrip() + "\n\n" + block + "\n"
+    doc.write_text(new)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -26,7 +26,8 @@ def bench(tmp_path_factory):
     # 2 steps, cut at 1.3 s: 1000 ticks of double support and 300 of
     # single support (the first swing starts at 1.0 s)
     res = run_bench(out, steps=2, duration=1.3, tsid=False, scaling=False,
-                    solvers=False, profile=False, say=lambda s: None)
+                    solvers=False, profile=False, replan=False,
+                    say=lambda s: None)
     return out, res
 
 
@@ -91,3 +92,21 @@ def test_bench_walks_are_wired_by_the_app(talos):
     assert app.plant.contact_points.shape == (8, 3)
     assert ctrl.config == app.controller_config
     np.testing.assert_array_equal(plant.q, app.plant.q)
+
+
+def test_replans_during_a_walk_need_no_correction():
+    """Replanning a velocity walk every 50 ms with its own command (the
+    same footsteps) while it walks in the plant: the walk goes on, no step
+    is adapted, and the online COM reference, started from the old one's
+    state, needs a ZMP correction (|lambda| bounds the residual (14)) of
+    at most 1 cm: what is left of the previous replan's own correction
+    (measured 6 mm), against 9 cm for the start from rest; no timing is
+    asserted."""
+    from benchmarks.replan import replan_timings
+
+    res = replan_timings(duration=3.0, every=50)
+    assert not res["fell"]
+    assert res["replans"] >= 20
+    assert res["lambda_max"] < 0.01
+    assert res["step_adaptations"] == 0
+    assert res["replan_total_max"] >= res["replan_total_median"] > 0.0

@@ -171,19 +171,21 @@ def _controller(talos, plan):
 
 def _replan(ctl, plan, t, starts, refs):
     c, dc = ctl.zmp_controller.c_des, ctl.zmp_controller.dc_des
+    old = ctl.com_reference.sample(t)
     ctl.replan(plan, t)
     # replan does not touch the generator's state
     np.testing.assert_array_equal(ctl.zmp_controller.c_des, c)
     np.testing.assert_array_equal(ctl.zmp_controller.dc_des, dc)
-    starts.append((t, c, dc))
-    refs.append((t, c, dc, ctl.com_reference))
+    starts.append((t, old.c, old.dc))
+    refs.append((t, old.c, old.dc, ctl.com_reference))
 
 
 def test_replan_keeps_the_desired_com_continuous(talos, plan):
     """A replan between two ticks (double support, then a swing redirected
-    in flight) leaves the desired CoM continuous in position and velocity,
-    and the swing target continuous; the controller then follows the new
-    plan (its swing lands where the new plan says)."""
+    in flight) leaves the desired CoM (the generator) untouched and
+    continuous in position and velocity, starts the new reference at the
+    old one's state, and redirects the swing; the controller then follows
+    the new plan (its swing lands where the new plan says)."""
     ctl, q, v, forces = _controller(talos, plan)
     dt = ctl.dt
     outs = []
@@ -243,7 +245,7 @@ def test_replan_keeps_the_desired_com_continuous(talos, plan):
         assert vel[k] <= 2.0 * vel[near].max() + 1e-12
     swing = np.array([o.swing_target for o in outs])
     assert np.isfinite(swing[int(1.2 / dt)]).all()
-    # the new references start at the generator's state of the switch
+    # the new references go on from the old ones' state at the switch
     assert [x[0] for x in starts] == [r[0] for r in ctl.replans]
     for t1, c1, dc1, ref in starts_refs:
         sample = ref.sample(t1)

@@ -17,6 +17,7 @@ zero command brings the feet side by side and stops.
 from __future__ import annotations
 
 import bisect
+import math
 from typing import Sequence
 
 from ..exceptions import InvalidConfig, InvalidFootstepPlan
@@ -135,6 +136,8 @@ class VelocityFollower:
         args = (lim.step_period, lim.nominal_width, lim, lim.sole_x,
                 lim.sole_y)
         if ctl.swing_side is not None:
+            if phase.kind != "single":
+                return None  # a late touchdown: replan once it has landed
             side = ctl.swing_side
             stance = OTHER_SIDE[side]
             target = phase.swing_to
@@ -148,6 +151,9 @@ class VelocityFollower:
                      side: phase.swing_from}
             return self._make(plan, start, [first, *steps],
                               ctl.swing.t_start, 0.0)
+        if phase.kind == "single" and \
+                ctl.swing_phase_index != plan.phase_index_at(t):
+            return None  # a lift-off due at t: replan once it has lifted
         feet = self._planned_feet(ctl, t)
         # at rest: in double support with no step left in the plan
         at_rest = phase.kind == "double" and not any(
@@ -158,27 +164,35 @@ class VelocityFollower:
                                self.horizon_steps, *args)
         if not steps and at_rest:
             return None  # standing still and told to: nothing to change
+        start = t
         if at_rest:
             wait = START_DOUBLE_SUPPORT
         elif phase.kind == "single":  # landed early: wait to its end
             wait = max(phase.t_end - t + self.double_support, 1e-3)
-        else:
-            wait = max(phase.t_end - t, 1e-3)
-        return self._make(plan, feet, steps, t, wait)
+        else:  # the double support under way, as it was planned
+            start, wait = phase.t_start, max(phase.t_end - phase.t_start,
+                                             1e-3)
+        return self._make(plan, feet, steps, start, wait)
 
     @staticmethod
     def _planned_feet(ctl, t: float) -> dict[str, Foothold]:
-        """Where the plan put the feet (the anchors where it says none)."""
+        """Where the plan put the feet on the ground.
+
+        Its footholds, or the anchors where it says none or the foot landed
+        elsewhere (by more than 2 cm).
+        """
         phase = ctl.plan.phase_at(t)
-        feet = {}
+        planned = dict(phase.footholds)
         if phase.kind == "single":  # landed early
-            feet[phase.swing_side] = phase.swing_to
+            planned[phase.swing_side] = phase.swing_to
+        feet = {}
         for side in SIDES:
-            f = feet.get(side) or phase.footholds.get(side)
-            if f is None:
-                M = ctl.anchor[side]
-                f = Foothold(float(M.translation[0]),
-                             float(M.translation[1]), yaw_of(M.rotation))
+            M = ctl.anchor[side]
+            here = Foothold(float(M.translation[0]), float(M.translation[1]),
+                            yaw_of(M.rotation))
+            f = planned.get(side)
+            if f is None or math.hypot(f.x - here.x, f.y - here.y) > 0.02:
+                f = here
             feet[side] = f
         return feet
 

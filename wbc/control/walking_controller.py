@@ -208,10 +208,12 @@ class WalkingController:
 
         The ZMP reference becomes the plan's, and the CoM reference an
         :class:`~wbc.planning.dcm.OnlineComPlanner` started at ``t`` from
-        the desired CoM generator's state, so the desired CoM stays
-        continuous in position and velocity; with ``com_state`` (the
-        measured CoM position and velocity, step adaptation) both the
-        reference and the generator restart from that state.
+        the current reference's state: the reference is continuous in
+        position and velocity, the desired CoM generator (16) is not
+        touched (continuous too) and the feedback (18) keeps acting on
+        the real CoM's error; with ``com_state`` (the measured CoM
+        position and velocity, step adaptation) both the reference and
+        the generator restart from that state.
 
         Args:
             plan: The plan to follow, in the controller's time.
@@ -255,10 +257,15 @@ class WalkingController:
                         f"Replan at t = {t:.3f} s: the {side} foot is at "
                         f"({here[0]:.3f}, {here[1]:.3f}) m, the plan puts "
                         f"it {gap:.3f} m away (at most 0.05 m)")
-        p_now = self.com_reference.sample(t).p_ref
-        self.zmp_reference = PlanZmpReference(plan, initial_zmp=p_now)
+        now = self.com_reference.sample(t)
+        # the ZMP of a plan starting in double support leaves from where
+        # the old reference had it at the plan's start
+        p_start = self.com_reference.sample(plan.start_time).p_ref
+        self.zmp_reference = PlanZmpReference(plan, initial_zmp=p_start)
         if com_state is None:
-            c0, dc0 = self.zmp_controller.c_des, self.zmp_controller.dc_des
+            # the reference goes on from where it is: continuous, and the
+            # generator of (16) (the desired CoM) is left as it is
+            c0, dc0 = now.c, now.dc
         else:
             c0 = np.asarray(com_state[0], float)
             dc0 = np.asarray(com_state[1], float)

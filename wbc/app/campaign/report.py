@@ -246,6 +246,11 @@ def write_campaign_plots(campaign: Campaign, frame: pd.DataFrame,
     return paths
 
 
+#: Everything after this line of ``docs/robustness.md`` belongs to other
+#: generators (``python -m benchmarks.velocity --doc``) and is kept.
+KEPT_MARKER = "<!-- sections below are written by other commands -->"
+
+
 def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
                    doc: str | Path, scale: dict[str, Any] | None,
                    command: str, note: str = "") -> Path:
@@ -299,7 +304,13 @@ def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
     if scale is not None:
         lines += _scale_section(scale)
     doc.parent.mkdir(parents=True, exist_ok=True)
-    doc.write_text("\n".join(lines) + "\n")
+    kept = ""
+    if doc.is_file():  # sections other commands own (e.g. velocity)
+        old = doc.read_text()
+        if KEPT_MARKER in old:
+            kept = old[old.index(KEPT_MARKER):]
+    doc.write_text("\n".join(lines) + "\n" + (("\n" + kept) if kept
+                                                 else ""))
     return doc
 
 

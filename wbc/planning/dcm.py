@@ -41,6 +41,7 @@ p(T)` like :math:`e^{-\omega_n (t - T)}`: the walk ends at rest.
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 
 import numpy as np
@@ -52,6 +53,7 @@ from .com_reference import ComReference, ComSample, _check_omega2, _times
 _SMOOTH = np.array([0.0, 0.0, 3.0, -2.0])  # smoothstep 3 tau^2 - 2 tau^3
 _LINEAR = np.array([0.0, 1.0, 0.0, 0.0])
 _DECAY = np.array([1.0, 0.0, -3.0, 2.0])  # 1 - smoothstep
+_UNIT = np.outer(_DECAY, np.ones(2))
 
 
 _BINOM = np.array([[1, 0, 0, 0], [1, 1, 0, 0], [1, 2, 1, 0], [1, 3, 3, 1]],
@@ -86,6 +88,18 @@ def _reparametrize_batch(coef: np.ndarray, alpha: np.ndarray,
     M = (_BINOM_T[None] * np.power(alpha[:, None, None], _EXPO[None])
          * np.power(beta[:, None, None], _K[None, :, None]))
     return M @ coef
+
+
+@functools.lru_cache(maxsize=64)
+def _correction_gain(omega: float, window: float) -> float:
+    """xi(t0) of the unit correction, the gain g of lambda.
+
+    The correction is ``1 - 3 tau^2 + 2 tau^3`` on ``[t0, t0 + window]``
+    (xi = 0 after it).
+    """
+    X, _ = _component_matrices(window, omega)
+    dec = X @ _DECAY
+    return float(dec[0] - dec.sum() * math.exp(-omega * window))
 
 
 def _component_matrices(L: float, omega: float
@@ -153,11 +167,10 @@ class OnlineComPlanner(ComReference):
         K = len(ta)
         coef = (np.eye(4)[0][None, :, None] * pa[:, None, :]
                 + shape[None, :, None] * (pb - pa)[:, None, :])  # (K, 4, 2)
-        edges = np.unique(np.concatenate([[t0, cut], tb]))
-        edges = edges[(edges >= t0) & (edges <= max(T, cut))]
+        inner = tb[(tb > t0 + 1e-12) & (np.abs(tb - cut) > 1e-12)]
+        edges = np.sort(np.concatenate([[t0, cut], inner]))
+        edges = edges[edges <= max(T, cut)]
         x0, x1 = edges[:-1], edges[1:]
-        keep = x1 - x0 > 1e-12
-        x0, x1 = x0[keep], x1[keep]
         self._t = np.append(x0, x1[-1])
         parent = np.clip(np.searchsorted(tb, x0, side="right"), 0, K - 1)
         a_, b_ = ta[parent], tb[parent]
@@ -166,7 +179,6 @@ class OnlineComPlanner(ComReference):
         alpha = np.where(beyond, 1.0, (x0 - a_) / span)
         beta = np.where(beyond, 0.0, (x1 - x0) / span)
         P = _reparametrize_batch(coef[parent], alpha, beta)  # (n, 4, 2)
-        n = len(P)
         L = x1 - x0
         w_t = w * self._t
         r = (1.0 / (w * L))[:, None, None]
@@ -180,13 +192,11 @@ class OnlineComPlanner(ComReference):
         G = np.exp(np.minimum(w_t[:, None] - w_t[None, :], 0.0))
         G = np.triu(G)
         # the correction: one decaying cubic on [t0, t0 + W], per unit
-        Xw, _ = _component_matrices(W, w)
-        dec = Xw @ _DECAY
-        g = dec[0] - dec.sum() * math.exp(-w * W)
-        in_window = x1 <= cut + 1e-12
-        unit = np.broadcast_to(np.outer(_DECAY, np.ones(2)), (n, 4, 2))
-        dP = np.where(in_window[:, None, None], _reparametrize_batch(
-            unit, (x0 - t0) / W, L / W), 0.0)
+        g = _correction_gain(w, W)
+        m = int(np.count_nonzero(x1 <= cut + 1e-12))  # pieces in the window
+        dP = np.zeros_like(P)
+        dP[:m] = _reparametrize_batch(_UNIT[None].repeat(m, axis=0),
+                                      (x0[:m] - t0) / W, L[:m] / W)
         # the plan's own xi(t0), backward from xi(T) = p(T)
         xi_plan0 = self._backward(X @ P, G, p_end)[0]
         xi0 = c0 + dc0 / w

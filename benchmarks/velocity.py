@@ -62,7 +62,7 @@ def measure(name: str, timing: tuple[float, float]) -> dict:
             continue
         m = (t >= t1 - k * cycle) & (t < t1)
         d = com[m][-1, :2] - com[m][0, :2]
-        h = yaw[m][0]
+        h = 0.5 * (yaw[m][0] + yaw[m][-1])  # the chord's mean heading
         c, s = math.cos(h), math.sin(h)
         dt = t[m][-1] - t[m][0]
         windows.append((cmd, (c * d[0] + s * d[1]) / dt,
@@ -97,7 +97,7 @@ def table(rows: list[dict], timing: tuple[float, float]) -> str:
                     f"({r['peak_joint']}) | "
                     + (", ".join(r["missed"]) or "none")
                     + (f" ({r['reason']})" if r["fell"] else "")) \
-                if first else " | | | |"
+                if first else " | | |"
             out.append(f"| {r['name'] if first else ''} | {asked} | {got} "
                        f"| {tail} |")
             first = False
@@ -144,9 +144,11 @@ def write_section(doc: Path, text: str, timing: tuple[float, float]) -> None:
         "criteria: walk (a)'s).*", "",
         "Each walk starts at rest, follows its command from 0.5 s (clipped "
         "to the robot's limits, `VelocityLimits.for_robot`), then a zero "
-        "command brings it to rest. *Reached* is the CoM displacement in "
-        "the base's heading frame per second and the base yaw rate, over "
-        "whole gait cycles of the steady part of each command.", "",
+        "command brings it to rest. *Reached* is the CoM displacement "
+        "(chord) in the base's mean heading frame per second and the base "
+        "yaw rate, over whole gait cycles of the steady part of each "
+        "command (on a turn the chord is shorter than the arc: "
+        "sin(a/2)/(a/2) of it for a turn a in the window).", "",
         text.rstrip(), END])
     old = doc.read_text() if doc.is_file() else ""
     if START in old and END in old:

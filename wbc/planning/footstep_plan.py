@@ -208,6 +208,12 @@ def _check_foothold(where: str, f: Any) -> Foothold:
     return f
 
 
+#: Outcome of the pair checks by (left, right, sole_x, sole_y, separation):
+#: a replanned walk checks the same pairs again and again.
+_PAIR_ERRORS: dict[tuple, str] = {}
+_PAIR_CACHE_SIZE = 4096
+
+
 def _step_dict(step: Footstep) -> dict[str, Any]:
     out: dict[str, Any] = {"side": step.side,
                            "target": step.target.to_dict()}
@@ -359,30 +365,40 @@ class FootstepPlan:
             self._check_pair(feet, f"Step {i} ({step.side})")
 
     def _check_pair(self, feet: dict[str, Foothold], where: str) -> None:
-        left, right = feet["left"], feet["right"]
+        key = (feet["left"], feet["right"], self.sole_x, self.sole_y,
+               self.min_foot_separation)
+        error = _PAIR_ERRORS.get(key)
+        if error is None:  # a pair not seen yet (replans repeat pairs)
+            error = self._pair_error(feet["left"], feet["right"])
+            if len(_PAIR_ERRORS) >= _PAIR_CACHE_SIZE:
+                _PAIR_ERRORS.clear()
+            _PAIR_ERRORS[key] = error
+        if error:
+            raise InvalidFootstepPlan(f"{where}: {error}")
+
+    def _pair_error(self, left: Foothold, right: Foothold) -> str:
+        """Why two footholds cannot stand together, or ``""``."""
         depth = self._penetration(left, right)
         if depth > 0.0:
-            raise InvalidFootstepPlan(
-                f"{where}: the soles overlap by {depth:.4f} m: expected "
-                f"disjoint sole rectangles (left {left}, right {right})")
+            return (f"the soles overlap by {depth:.4f} m: expected "
+                    f"disjoint sole rectangles (left {left}, right {right})")
         cl, _, axl = self._sole(left)
         cr, _, axr = self._sole(right)
         # lateral offsets of each centre in the other sole's frame
         y_left_in_right = float(axr[1] @ (cl - cr))
         y_right_in_left = float(axl[1] @ (cr - cl))
         if y_left_in_right <= 0.0 or y_right_in_left >= 0.0:
-            raise InvalidFootstepPlan(
-                f"{where}: the feet cross: expected the left sole on the "
-                f"left of the right sole, got the left sole centre at "
-                f"y = {y_left_in_right:.3f} m in the right sole frame and "
-                f"the right sole centre at y = {y_right_in_left:.3f} m in "
-                f"the left sole frame")
+            return ("the feet cross: expected the left sole on the left of "
+                    f"the right sole, got the left sole centre at y = "
+                    f"{y_left_in_right:.3f} m in the right sole frame and "
+                    f"the right sole centre at y = {y_right_in_left:.3f} m "
+                    f"in the left sole frame")
         separation = min(y_left_in_right, -y_right_in_left)
         if separation < self.min_foot_separation:
-            raise InvalidFootstepPlan(
-                f"{where}: feet too close: expected a lateral distance "
-                f"between sole centres >= {self.min_foot_separation} m, "
-                f"got {separation:.4f} m")
+            return (f"feet too close: expected a lateral distance between "
+                    f"sole centres >= {self.min_foot_separation} m, got "
+                    f"{separation:.4f} m")
+        return ""
 
     # ------------------------------------------------------------------
     # timeline

@@ -396,6 +396,13 @@ def _same(given: object, derived: object) -> bool:
         return False
 
 
+@functools.lru_cache(maxsize=256)
+def _clamped(limits: VelocityLimits, command: VelocityCommand
+             ) -> VelocityCommand:
+    """``limits.clamp(command).command``, cached (replans repeat it)."""
+    return limits.clamp(command).command
+
+
 def walking_frame(feet: dict[str, Foothold], next_side: str,
                   nominal_width: float) -> Foothold:
     """The walking frame of the next step (module doc).
@@ -503,7 +510,7 @@ def next_footsteps(feet: dict[str, Foothold], next_side: str | None,
         raise InvalidConfig(
             f"next_footsteps next_side: expected 'left', 'right' or None, "
             f"got {next_side!r}", key="next_side")
-    command = limits.clamp(command).command
+    command = _clamped(limits, command)
     side = first_side(command) if next_side is None else next_side
     feet = dict(feet)
     steps: list[Footstep] = []

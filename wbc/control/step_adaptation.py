@@ -7,7 +7,9 @@ polygon) can stop an error :math:`e = \xi - \xi^{ref}` only while
 :math:`p^{ref} + e` stays inside the polygon. :class:`StepAdapter` checks
 that every tick; when :math:`|e|` exceeds ``adaptation_threshold`` times
 the distance from :math:`p^{ref}` to the polygon's edge in the direction
-of :math:`e` (and ``adaptation_min_error``), it moves the footholds:
+of :math:`e` (and ``adaptation_min_error``) while the ZMP of the law (18)
+is clamped to the support polygon (the ankle has no room left), it moves
+the footholds:
 
 - in single support, the landing foothold of the swing in flight (and
   every later one) by :math:`d = e\,e^{\omega_n T_r}`, the error grown
@@ -134,6 +136,8 @@ class StepAdapter:
         n = math.hypot(e[0], e[1])
         if n < cfg.adaptation_min_error or t < self._quiet_until:
             return False
+        if not ctl.zmp_clamped:
+            return False  # the ankle still has room: (18) is not clamped
         polygon = ctl._polygon
         if polygon is None:
             polygon = ctl._polygon = ctl._support_polygon()

@@ -139,6 +139,7 @@ class WalkingController:
         #: Wall time of each replan, in [s].
         self.replan_times: list[float] = []
         self.adapter = StepAdapter(self.config)
+        self.zmp_clamped = False
         #: Velocity commands followed (:meth:`follow`), or None.
         self.follower = None
         self._t = 0.0  # time of the last tick
@@ -458,6 +459,9 @@ class WalkingController:
         polygon = self._polygon
         out = self.zmp_controller.step(com[:2], dcom[:2], ref.p_ref, ref.c,
                                        ref.dc, polygon)
+        #: Whether the ZMP of (18) was clamped to the support this tick.
+        self.zmp_clamped = bool(out.u[0] != out.u_raw[0]
+                                or out.u[1] != out.u_raw[1])
         # CoM task: the desired CoM generator in x, y, the height in z
         tgt = self._com_target
         tgt[0, :2], tgt[0, 2] = out.c_des, self.com_height

@@ -37,7 +37,7 @@ import math
 import numpy as np
 
 from ..exceptions import InvalidFootstepPlan
-from ..geometry import distance_to_edge, yaw_of
+from ..geometry import distance_to_edge
 from ..planning.footstep_plan import (
     OTHER_SIDE,
     SIDES,
@@ -179,9 +179,7 @@ class StepAdapter:
 
     @staticmethod
     def _anchor(ctl, side: str) -> Foothold:
-        M = ctl.anchor[side]
-        return Foothold(float(M.translation[0]), float(M.translation[1]),
-                        yaw_of(M.rotation))
+        return Foothold.of_pose(ctl.anchor[side])
 
     @staticmethod
     def _later_steps(plan: FootstepPlan, after: float) -> list[Footstep]:
@@ -203,16 +201,8 @@ class StepAdapter:
               steps: list[Footstep], start: float, initial: float
               ) -> FootstepPlan | None:
         try:
-            return FootstepPlan(
-                feet["left"], feet["right"], steps,
-                single_support=plan.single_support,
-                double_support=plan.double_support,
-                initial_double_support=initial,
-                final_double_support=plan.final_double_support,
-                sole_x=plan.sole_x, sole_y=plan.sole_y,
-                max_step_length=plan.max_step_length,
-                min_foot_separation=plan.min_foot_separation,
-                start_time=start)
+            return plan.continued(feet, steps, start_time=start,
+                                  initial_double_support=initial)
         except InvalidFootstepPlan:
             return None
 

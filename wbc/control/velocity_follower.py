@@ -21,7 +21,6 @@ import math
 from typing import Sequence
 
 from ..exceptions import InvalidConfig, InvalidFootstepPlan
-from ..geometry import yaw_of
 from ..planning.footstep_plan import (
     OTHER_SIDE,
     SIDES,
@@ -187,9 +186,7 @@ class VelocityFollower:
             planned[phase.swing_side] = phase.swing_to
         feet = {}
         for side in SIDES:
-            M = ctl.anchor[side]
-            here = Foothold(float(M.translation[0]), float(M.translation[1]),
-                            yaw_of(M.rotation))
+            here = Foothold.of_pose(ctl.anchor[side])
             f = planned.get(side)
             if f is None or math.hypot(f.x - here.x, f.y - here.y) > 0.02:
                 f = here
@@ -200,15 +197,11 @@ class VelocityFollower:
               steps: list[Footstep], start: float, initial: float
               ) -> FootstepPlan | None:
         try:
-            return FootstepPlan(
-                feet["left"], feet["right"], steps,
+            return plan.continued(
+                feet, steps, start_time=start,
+                initial_double_support=initial,
                 single_support=self.single_support,
                 double_support=self.double_support,
-                initial_double_support=initial,
-                final_double_support=FINAL_DOUBLE_SUPPORT,
-                sole_x=plan.sole_x, sole_y=plan.sole_y,
-                max_step_length=plan.max_step_length,
-                min_foot_separation=plan.min_foot_separation,
-                start_time=start)
+                final_double_support=FINAL_DOUBLE_SUPPORT)
         except InvalidFootstepPlan:
             return None

@@ -80,6 +80,16 @@ class Foothold:
         p = np.asarray(p_xy_in_world, dtype=float)
         return (p - self.xy) @ self.rotation2()
 
+    @staticmethod
+    def of_pose(pose: Any) -> "Foothold":
+        """The foothold of a sole pose (``pin.SE3``).
+
+        Its origin's x, y and the heading of its x axis on the ground.
+        """
+        R, p = pose.rotation, pose.translation
+        return Foothold(float(p[0]), float(p[1]),
+                        float(math.atan2(R[1, 0], R[0, 0])))
+
     def to_dict(self) -> dict[str, float]:
         """JSON-able dictionary ``{"x", "y", "yaw"}``."""
         return {"x": float(self.x), "y": float(self.y),
@@ -444,6 +454,34 @@ class FootstepPlan:
         Its length plus ``start_time``.
         """
         return self.phases[-1].t_end
+
+    def continued(self, feet: dict[str, Foothold], steps: Sequence[Footstep],
+                  *, start_time: float, initial_double_support: float,
+                  single_support: float | None = None,
+                  double_support: float | None = None,
+                  final_double_support: float | None = None
+                  ) -> "FootstepPlan":
+        """A new plan with this plan's soles and limits (a replan).
+
+        Timing not given is this plan's.
+
+        Raises:
+            InvalidFootstepPlan: The new plan is invalid.
+        """
+        return FootstepPlan(
+            feet["left"], feet["right"], steps,
+            single_support=(self.single_support if single_support is None
+                            else single_support),
+            double_support=(self.double_support if double_support is None
+                            else double_support),
+            initial_double_support=initial_double_support,
+            final_double_support=(self.final_double_support
+                                  if final_double_support is None
+                                  else final_double_support),
+            sole_x=self.sole_x, sole_y=self.sole_y,
+            max_step_length=self.max_step_length,
+            min_foot_separation=self.min_foot_separation,
+            start_time=start_time)
 
     @property
     def final_footholds(self) -> dict[str, Foothold]:

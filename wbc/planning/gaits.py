@@ -37,14 +37,8 @@ def initial_footholds(robot: RobotModel) -> dict[str, Foothold]:
     q, _ = robot.reference_state()
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, q)
-    out = {}
-    for side, fid in robot.sole_frame_ids.items():
-        M = data.oMf[fid]
-        R = M.rotation
-        out[side] = Foothold(float(M.translation[0]),
-                             float(M.translation[1]),
-                             float(math.atan2(R[1, 0], R[0, 0])))
-    return out
+    return {side: Foothold.of_pose(data.oMf[fid])
+            for side, fid in robot.sole_frame_ids.items()}
 
 
 #: Defaults when the robot's description sets none.

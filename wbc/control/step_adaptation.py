@@ -115,8 +115,8 @@ class StepAdapter:
         self._quiet_until = -math.inf
 
     # ------------------------------------------------------------------
-    def check(self, ctl, t: float, com: np.ndarray, dcom: np.ndarray
-              ) -> bool:
+    def check(self, ctl, t: float, com: np.ndarray, dcom: np.ndarray,
+              ref=None) -> bool:
         """Adapt the plan of controller ``ctl`` at time ``t`` if needed.
 
         Args:
@@ -124,13 +124,15 @@ class StepAdapter:
             t: Time, in [s].
             com: Measured CoM, in [m]. Shape (3,).
             dcom: Measured CoM velocity, in [m/s]. Shape (3,).
+            ref: The tick's CoM reference sample (None: sampled here).
 
         Returns:
             True when the plan was changed.
         """
         cfg = self.config
         w = math.sqrt(ctl.omega2)
-        ref = ctl.com_reference.sample(t)
+        if ref is None:
+            ref = ctl.com_reference.sample(t)
         e = (com[:2] + dcom[:2] / w) - (ref.c + ref.dc / w)
         self.last_error = e
         n = math.hypot(e[0], e[1])

@@ -451,9 +451,10 @@ class WalkingController:
         self._t = t
         if self.follower is not None:
             self.follower.check(self, t)
-        if cfg.step_adaptation:
-            self.adapter.check(self, t, com, dcom)
         ref = self.com_reference.sample(t)
+        if cfg.step_adaptation and self.adapter.check(self, t, com, dcom,
+                                                      ref):
+            ref = self.com_reference.sample(t)  # the new plan's
         if cfg.clamp_zmp_to_support and self._polygon is None:
             self._polygon = self._support_polygon()
         polygon = self._polygon

@@ -20,7 +20,8 @@ from wbc.app.campaign.store import RESULTS_FILE
 from wbc.app.campaign.trial import TIMING_KEYS, run_trial
 from wbc.app.cli import main
 
-# four 1.4 s standing trials: a 5 N s push survived, 50 N s falls
+# four 1.4 s standing trials: a 5 N s push survived, 80 N s falls (even
+# with a recovery step: standing, Talos holds about 50-60 N s)
 TINY = """
 [campaign]
 name = "tiny"
@@ -30,7 +31,7 @@ horizon = 1.0
 [push]
 phases = ["standing"]
 directions_deg = [0, 180]
-impulses = [5, 50]
+impulses = [5, 80]
 standing_time = 0.3
 """
 
@@ -76,7 +77,7 @@ def _check_tiny(frame):
     got = {(r.push_direction_deg, r.push_impulse): r.outcome
            for r in frame.itertuples()}
     assert got == {(0.0, 5.0): "survived", (180.0, 5.0): "survived",
-                   (0.0, 50.0): "fell", (180.0, 50.0): "fell"}
+                   (0.0, 80.0): "fell", (180.0, 80.0): "fell"}
     fell = frame[frame["outcome"] == "fell"]
     assert (fell["fall_time"] > 0.3).all()
     assert fell["reason"].str.contains("fell at t").all()
@@ -173,21 +174,21 @@ def test_bisection_runs_in_dependent_rounds(external, tmp_path):
     from wbc.app.campaign.report import push_limits
 
     path = tmp_path / "bis.toml"
-    path.write_text(TINY.replace("impulses = [5, 50]", "").replace(
+    path.write_text(TINY.replace("impulses = [5, 80]", "").replace(
         "directions_deg = [0, 180]", "directions_deg = [0]")
-        + "[push.bisection]\nlow = 10\nhigh = 50\nresolution = 20\n")
+        + "[push.bisection]\nlow = 10\nhigh = 120\nresolution = 60\n")
     c = load_campaign(path)
     rounds = []
     run = run_campaign(c, tmp_path / "out", scheduler=external[0],
                        log=lambda s: None,
                        on_result=lambda r: rounds.append(r["push_impulse"]))
     # both ends first (in either order), then the middle
-    assert sorted(rounds[:2]) == [10.0, 50.0] and rounds[2:] == [30.0]
+    assert sorted(rounds[:2]) == [10.0, 120.0] and rounds[2:] == [70.0]
     limits = push_limits(c, run.frame)
     assert len(limits) == 1 and limits["done"].all()
     ok = run.frame.set_index("push_impulse")["survived"]
-    assert ok[10.0] and not ok[50.0]
-    assert limits["limit"][0] == ("30 N s" if ok[30.0] else "10 N s")
+    assert ok[10.0] and not ok[120.0]
+    assert limits["limit"][0] == ("70 N s" if ok[70.0] else "10 N s")
     again = run_campaign(c, tmp_path / "out", scheduler=external[0],
                          log=lambda s: None)
     assert (again.ran, again.skipped) == (0, 3)
@@ -261,7 +262,7 @@ def test_ctrl_c_stops_the_cluster_and_the_campaign_resumes(
 
 
 @pytest.mark.parametrize("edit, message", [
-    (("impulses = [5, 50]", "impulses = [5, 'x']"),
+    (("impulses = [5, 80]", "impulses = [5, 'x']"),
      "tiny.toml [push] impulses: expected a list of finite numbers >= 0, "
      "got [5, 'x'] (list)"),
     (("phases = [\"standing\"]", "phases = [\"sitting\"]"),
@@ -269,7 +270,7 @@ def test_ctrl_c_stops_the_cluster_and_the_campaign_resumes(
      "phases among"),
     (("horizon = 1.0", "horizn = 1.0"),
      "tiny.toml [walk] horizn: unknown key (did you mean 'horizon'?)"),
-    (("impulses = [5, 50]", "impulses = [50, 5]"),
+    (("impulses = [5, 80]", "impulses = [120, 5]"),
      "tiny.toml [push] impulses: expected increasing values"),
     (("standing_time = 0.3", "standing_time = 0.3\nframe = 'torso'"),
      "tiny.toml [push] frame: expected a frame of talos_reduced, got "

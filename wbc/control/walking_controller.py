@@ -142,7 +142,6 @@ class WalkingController:
         self.zmp_clamped = False
         #: Velocity commands followed (:meth:`follow`), or None.
         self.follower = None
-        self._t = 0.0  # time of the last tick
         self._ready = False
 
     # ------------------------------------------------------------------
@@ -448,7 +447,6 @@ class WalkingController:
         com = data.com[0]
         dcom = data.vcom[0]
         self._update_contacts(t, contact_forces)
-        self._t = t
         if self.follower is not None:
             self.follower.check(self, t)
         ref = self.com_reference.sample(t)

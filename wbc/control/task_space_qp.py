@@ -53,6 +53,7 @@ import pinocchio as pin
 
 from ..exceptions import InvalidConfig, QpInfeasible, QpSolutionRejected
 from ..model.robot import SIDES, RobotModel
+from . import native_assembly
 from .constraints import (
     Constraint,
     FloatingBaseDynamics,
@@ -61,6 +62,7 @@ from .constraints import (
 )
 from .contact_wrench import min_norm_force_metric, wrench_cone
 from .contacts import SoleContact
+from .native_assembly import NativeAssembly
 from .qp_backends import (
     BACKENDS,
     BIG,
@@ -213,19 +215,32 @@ class TaskSpaceQp:
             problem's rows; the reduced one is not the default because in
             pure Python its reduction costs what ProxQP saves (see
             ``docs/performance.md``).
+        assembly: ``"auto"`` (default): the compiled assembly when it is
+            built and supports the model, else the Python one;
+            ``"native"``: the compiled assembly
+            (:mod:`wbc.control.native_assembly`, the same rows in one
+            call per tick); ``"python"``: the Python loop over tasks and
+            constraints, the reference.
 
     Raises:
-        InvalidConfig: Unknown backend or formulation, or daqp missing
-            for ``"daqp"``.
+        InvalidConfig: Unknown backend, formulation or assembly, daqp
+            missing for ``"daqp"``, or ``"native"`` asked for and not
+            available.
     """
 
     FORMULATIONS = ("reduced", "full")
+    ASSEMBLIES = ("auto", "native", "python")
 
     BACKENDS = BACKENDS
 
     def __init__(self, robot: RobotModel, config: QpConfig | None = None,
                  dt: float = 1e-3, armature: Any = 0.0,
-                 backend: str = "proxqp", formulation: str = "full"):
+                 backend: str = "proxqp", formulation: str = "full",
+                 assembly: str = "auto"):
+        if assembly not in self.ASSEMBLIES:
+            raise InvalidConfig(
+                f"Unknown QP assembly '{assembly}': expected one of "
+                f"{list(self.ASSEMBLIES)}")
         if formulation not in self.FORMULATIONS:
             raise InvalidConfig(
                 f"Unknown QP formulation '{formulation}': expected one of "
@@ -237,8 +252,10 @@ class TaskSpaceQp:
         nv = self.model.nv
         arm = np.broadcast_to(np.asarray(armature, dtype=float), (nv - 6,))
         self.model.armature[6:] = self.model.armature[6:] + arm
-        self.state = TickState(self.model)
-        self.data = self.state.data
+        self._state = TickState(self.model)
+        self._stale = False  # the Python data behind the compiled pass
+        self._q = np.zeros(0)
+        self._v = np.zeros(0)
         self.dt = dt
         self.nv = nv
         self.nj = nj = nv - 6
@@ -315,6 +332,20 @@ class TaskSpaceQp:
         p = self.qp_problem
         self._H_acc, self._g_acc = p.H[:nv, :nv], p.g[:nv]
         self._H_wrench, self._g_wrench = p.H[nv:, nv:], p.g[nv:]
+        self._builtin_tasks = tuple(self.tasks)
+        self._n_constraints = len(self.constraints)
+        self._native: NativeAssembly | None = None
+        reason = native_assembly.unsupported(self)
+        if assembly == "native" and reason:
+            raise InvalidConfig(
+                f"QP assembly 'native' is not available: {reason}")
+        if assembly != "python" and not reason:
+            self._native = NativeAssembly(self)
+        #: The assembly in use: ``"native"`` or ``"python"``.
+        self.assembly = "native" if self._native is not None else "python"
+        #: Why the compiled assembly is not used ("" when it is).
+        self.native_unavailable = "" if self._native else (
+            reason or "assembly='python' asked for")
         self._tasks_changed()
         self.assemble_time = 0.0
         self.last: QpSolution | None = None
@@ -386,7 +417,15 @@ class TaskSpaceQp:
         self._tasks_changed()
 
     def _tasks_changed(self) -> None:
-        """Split the tasks into stacked rows and direct blocks."""
+        """Split the tasks into stacked rows and direct blocks.
+
+        For the compiled assembly: the built-in tasks still in the QP (as
+        flags) and the added ones, which the Python code adds on top.
+        """
+        bits = {id(t): 1 << k for k, t in enumerate(
+            getattr(self, "_builtin_tasks", ()))}
+        self._native_tasks = sum(bits.get(id(t), 0) for t in self.tasks)
+        self._extra_tasks = [t for t in self.tasks if id(t) not in bits]
         self._stacked = [t for t in self.tasks if t.stacked]
         self._direct = [
             (t, self._H_wrench, self._g_wrench) if t.space == "wrench"
@@ -462,7 +501,9 @@ class TaskSpaceQp:
     def update_state(self, q: np.ndarray, v: np.ndarray) -> None:
         """Run the tick's single Pinocchio pass on the measured state.
 
-        See :meth:`~wbc.control.tasks.TickState.update`.
+        See :meth:`~wbc.control.tasks.TickState.update`. With the compiled
+        assembly the pass runs in the core, and :attr:`data` and
+        :attr:`state` catch up on first use only.
 
         Args:
             q: Configuration. Shape (nq,).
@@ -471,7 +512,40 @@ class TaskSpaceQp:
         Raises:
             InvalidState: Non-finite q or v.
         """
-        self.state.update(q, v)
+        if self._native is None:
+            self._state.update(q, v)
+            return
+        self._native.update(q, v)
+        self._q = np.array(q, dtype=float)
+        self._v = np.array(v, dtype=float)
+        self._stale = True
+
+    @property
+    def state(self) -> TickState:
+        """The state of the last :meth:`update_state` and its pass."""
+        if self._stale:
+            self._stale = False
+            self._state.update(self._q, self._v)
+        return self._state
+
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio data of the last :meth:`update_state`.
+
+        With the compiled assembly, the first use after an update runs
+        the Python pass (the tick itself reads :meth:`measured_com`).
+        """
+        return self.state.data
+
+    def measured_com(self) -> tuple[np.ndarray, np.ndarray]:
+        """CoM [m] and CoM velocity [m/s] of the last update, (3,) each.
+
+        Views, valid until the next :meth:`update_state`.
+        """
+        if self._native is not None:
+            return self._native.measured_com()
+        data = self._state.data
+        return data.com[0], data.vcom[0]
 
     def solve(self) -> QpSolution:
         """Assemble and solve the QP at the state of :meth:`update_state`.
@@ -574,8 +648,21 @@ class TaskSpaceQp:
 
         Rows of the stacked acceleration tasks form one weighted matrix
         :math:`W^{1/2} J`, so that their Hessian block is a single product
-        :math:`J^T W J`; the other tasks add their blocks directly.
+        :math:`J^T W J`; the other tasks add their blocks directly. With
+        the compiled assembly the built-in tasks and constraints are
+        written by the core in one call, and tasks or constraints added
+        since are added here on top.
         """
+        if self._native is None:
+            self._assemble_python()
+            return
+        self._native.assemble()
+        extra = self._extra_tasks
+        if extra or len(self.constraints) != self._n_constraints:
+            self._assemble_extras(extra)
+
+    def _assemble_python(self) -> None:
+        """:meth:`assemble` by the Python tasks and constraints."""
         st = self.state
         Jt, rt = self.Jt, self.rt
         k = 0
@@ -593,6 +680,25 @@ class TaskSpaceQp:
             if task.active:
                 task.add_objective(st, H, g)
         for constraint in self.constraints:
+            constraint.fill(st, self.qp_problem)
+
+    def _assemble_extras(self, extra: list[Task]) -> None:
+        """Add the tasks and constraints beyond the built-in ones."""
+        st = self.state
+        for task in extra:
+            if not task.active:
+                continue
+            if task.stacked:
+                J = np.zeros((task.dim, self.nv))
+                r = np.zeros(task.dim)
+                task.write_rows(st, J, r)
+                self._H_acc += J.T @ J
+                self._g_acc -= J.T @ r
+            elif task.space == "wrench":
+                task.add_objective(st, self._H_wrench, self._g_wrench)
+            else:
+                task.add_objective(st, self._H_acc, self._g_acc)
+        for constraint in self.constraints[self._n_constraints:]:
             constraint.fill(st, self.qp_problem)
 
     def _solve_assembled(self) -> QpSolution:
@@ -627,7 +733,9 @@ class TaskSpaceQp:
         # the product of the check (a lifted foot's columns there are zero,
         # so its residue drops out)
         n_eq = problem.A.shape[0]
-        tau = problem.product[n_eq:n_eq + self.nj] + self.data.nle[6:]
+        bias = (self._state.data.nle[6:] if self._native is None
+                else self._native.joint_bias())
+        tau = problem.product[n_eq:n_eq + self.nj] + bias
         sol = QpSolution(tau=tau, dv=dv, wrenches=w.reshape(2, 6),
                          status=status, iterations=iterations,
                          solve_time=solve_time)

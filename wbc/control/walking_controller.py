@@ -122,7 +122,8 @@ class WalkingController:
         self.dt = float(dt)
         self.qp = TaskSpaceQp(robot, self.config.qp, dt=dt,
                               armature=self.config.armature,
-                              backend=self.config.qp_backend)
+                              backend=self.config.qp_backend,
+                              assembly=self.config.qp_assembly)
         self.com_height: float = float("nan")
         self.omega2: float = float("nan")
         self.weight = self.qp.mass * GRAVITY
@@ -339,7 +340,6 @@ class WalkingController:
         cfg = self.config
         phase_index = self.plan.phase_index_at(t)
         phase = self.plan.phases[phase_index]
-        data = self.qp.data
         # lift-off at the start of a new single-support phase
         if (phase.kind == "single" and phase_index != self.swing_phase_index
                 and self.swing_side is None):
@@ -350,7 +350,7 @@ class WalkingController:
             self.swing_side = side
             self._last_swing_side = side
             self.swing_phase_index = phase_index
-            oMf = data.oMf[self.robot.sole_frame_ids[side]]
+            oMf = self.qp.data.oMf[self.robot.sole_frame_ids[side]]
             start = [*oMf.translation, yaw_of(oMf.rotation)]
             to = cast(Foothold, phase.swing_to)
             end = [to.x, to.y, 0.0, to.yaw]
@@ -442,10 +442,8 @@ class WalkingController:
         self._check_state(q, v)
         self._check_forces(contact_forces)
         cfg = self.config
-        data = self.qp.data
         self.qp.update_state(q, v)  # the tick's one Pinocchio pass
-        com = data.com[0]
-        dcom = data.vcom[0]
+        com, dcom = self.qp.measured_com()
         self._update_contacts(t, contact_forces)
         if self.follower is not None:
             self.follower.check(self, t)

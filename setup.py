@@ -1,0 +1,45 @@
+"""Build of wbc's compiled QP assembly, ``wbc.control._assembly``.
+
+``src/assembly.cpp`` is compiled against the headers of Pinocchio, Eigen
+and Boost shipped by the cmeel wheels of the build environment (see
+``[build-system]`` in pyproject.toml). Pinocchio is used header-only: the
+module links to none of its libraries, so it does not depend on the
+binary of the installed ``pin``. Everything else is in pyproject.toml.
+"""
+
+from importlib.metadata import PackageNotFoundError, distribution
+
+from pybind11.setup_helpers import Pybind11Extension, build_ext
+from setuptools import setup
+
+
+def _prefix_include(dist: str) -> str:
+    """``cmeel.prefix/include`` of an installed cmeel wheel."""
+    try:
+        return str(distribution(dist).locate_file("cmeel.prefix/include"))
+    except PackageNotFoundError:
+        raise SystemExit(
+            f"building wbc needs the {dist} wheel (a build requirement "
+            f"in pyproject.toml)") from None
+
+
+include = sorted({_prefix_include("libpinocchio"),
+                  _prefix_include("cmeel-boost")})
+include.append(_prefix_include("cmeel-eigen") + "/eigen3")
+
+assembly = Pybind11Extension(
+    "wbc.control._assembly",
+    ["src/assembly.cpp"],
+    include_dirs=include,
+    # Pinocchio's header-only definitions (its pinocchio_headers target)
+    define_macros=[("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
+                   ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
+                   ("BOOST_MPL_CFG_NO_PREPROCESSED_HEADERS", None),
+                   ("BOOST_FUSION_INVOKE_MAX_ARITY", "12"),
+                   ("NDEBUG", None)],
+    cxx_std=17,
+    # -O2 and no debug information: about 2 minutes on one core
+    extra_compile_args=["-O2", "-g0"],
+)
+
+setup(ext_modules=[assembly], cmdclass={"build_ext": build_ext})

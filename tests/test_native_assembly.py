@@ -1,0 +1,210 @@
+"""The compiled assembly writes the Python assembly's problem.
+
+The Python loop over tasks and constraints is the reference: on states of
+a walk in the contact plant, with tasks added and removed, the compiled
+core's pass equals Pinocchio's and its QP equals the Python one's."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wbc.app.config import WalkConfig
+from wbc.app.walk import build_walk
+from wbc.control import native_assembly
+from wbc.control.task_space_qp import TaskSpaceQp
+from wbc.control.tasks import OrientationTask
+from wbc.exceptions import InvalidConfig, InvalidState
+from wbc.model.robot import SIDES
+from wbc.simulation.loop import simulate
+from wbc.simulation.metrics import summarize
+
+
+def _difference(a, b):
+    """Largest difference of two problems, relative to each array's scale
+    (the 1e20 bounds standing for infinity compared exactly)."""
+    out = {}
+    for k in a:
+        x, y = a[k], b[k]
+        finite = np.abs(y) < 1e19
+        assert np.array_equal(x[~finite], y[~finite]), k
+        scale = max(1.0, np.abs(y[finite]).max(initial=0.0))
+        out[k] = float(np.abs(x[finite] - y[finite]).max(initial=0.0)
+                       / scale)
+    return out
+
+
+def _random_state(robot, rng):
+    q = pin.integrate(robot.model, robot.q_ref,
+                      rng.normal(size=robot.nv) * 0.1)
+    return q, rng.normal(size=robot.nv) * 0.5
+
+
+def test_compiled_core_is_built_and_used_by_default(talos):
+    assert native_assembly.available(), native_assembly.IMPORT_ERROR
+    qp = TaskSpaceQp(talos)
+    assert qp.assembly == "native", qp.native_unavailable
+    assert TaskSpaceQp(talos, assembly="python").assembly == "python"
+
+
+def test_core_pass_equals_pinocchio(talos):
+    qp = TaskSpaceQp(talos)
+    nat = qp._native
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v = _random_state(talos, rng)
+        qp.update_state(q, v)
+        got = nat.check()
+        st = qp.state  # the Python pass on the same state
+        data = st.data
+        np.testing.assert_allclose(got["M"], data.M, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(got["nle"], data.nle, rtol=0,
+                                   atol=1e-10)
+        np.testing.assert_allclose(got["com"], data.com[0], atol=1e-12)
+        np.testing.assert_allclose(got["vcom"], data.vcom[0], atol=1e-12)
+        for k, fid in enumerate(nat.frame_ids):
+            np.testing.assert_allclose(got["oMf"][k],
+                                       data.oMf[fid].homogeneous,
+                                       atol=1e-12)
+            np.testing.assert_allclose(got["J"][k], st.frame_jacobian(fid),
+                                       atol=1e-12)
+            np.testing.assert_allclose(got["nu"][k],
+                                       st.frame_velocity(fid).vector,
+                                       atol=1e-11)
+            np.testing.assert_allclose(got["acc"][k],
+                                       st.frame_acceleration(fid).vector,
+                                       atol=1e-10)
+
+
+@pytest.fixture(scope="module")
+def walk_differences():
+    """Compiled against Python assembly every 5th tick of a 2-step walk
+    (a) in the contact plant: double support, both single supports,
+    touchdowns; the walk goes on with the Python-assembled problem."""
+    walk = build_walk(WalkConfig(gait="straight", steps=2,
+                                 step_length=0.25, settle_time=0.3))
+    qp = walk.controller.qp
+    assert qp.assembly == "native"
+    native = qp.assemble
+    worst: dict[str, float] = {}
+    stances = set()
+    ticks = [0]
+
+    def both():
+        native()
+        if ticks[0] % 5 == 0:
+            a = qp.problem()
+            qp._assemble_python()
+            for k, d in _difference(a, qp.problem()).items():
+                worst[k] = max(worst.get(k, 0.0), d)
+            stances.add(tuple(qp.stance[s] for s in SIDES))
+        ticks[0] += 1
+
+    qp.assemble = both
+    log, reason = simulate(walk.controller, walk.plant, walk.duration)
+    assert not reason
+    return worst, stances
+
+
+def test_same_problem_on_walk_states(walk_differences):
+    worst, stances = walk_differences
+    assert stances == {(True, True), (True, False), (False, True)}
+    assert set(worst) == {"H", "g", "A", "b", "C", "l", "u", "l_box",
+                          "u_box"}
+    for k, d in worst.items():
+        assert d < 1e-11, (k, d)
+
+
+def _qp_pair(robot, change):
+    """The same QP assembled both ways at a random state, after
+    ``change(qp)``."""
+    out = []
+    for assembly in ("native", "python"):
+        qp = TaskSpaceQp(robot, assembly=assembly)
+        rng = np.random.default_rng(7)
+        q, v = _random_state(robot, rng)
+        qp.update_state(q, v)
+        qp.add_contact("left", qp.data.oMf[robot.sole_frame_ids["left"]])
+        target = qp.data.oMf[robot.sole_frame_ids["right"]].copy()
+        target.translation[2] += 0.05
+        qp.sole_tasks["right"].set_target(target, np.ones(6) * 0.1,
+                                          np.ones(6) * 0.2)
+        qp.com_task.set_target(qp.data.com[0] + 0.01, (0.1, 0, 0),
+                               (0.2, 0.1, 0))
+        qp.torso_task.set_target(pin.rpy.rpyToMatrix(0.0, 0.05, 0.2))
+        qp.angular_momentum_task.set_target((0.1, -0.2, 0.3))
+        change(qp)
+        qp.update_state(q, v)
+        qp.assemble()
+        out.append(qp.problem())
+    return _difference(*out)
+
+
+def test_added_and_removed_tasks(talos):
+    def added(qp):
+        task = OrientationTask(talos.frame_id("arm_left_7_link"), 10.0,
+                               5.0, 3.0)
+        task.set_target(pin.rpy.rpyToMatrix(0.3, 0.0, 0.0))
+        qp.add_task(task)
+
+    def removed(qp):
+        qp.remove_task(qp.angular_momentum_task)
+        qp.remove_task(qp.wrench_task)
+
+    for change in (lambda qp: None, added, removed):
+        for k, d in _qp_pair(talos, change).items():
+            assert d < 1e-11, (k, d)
+
+
+def test_double_support_with_load_share(talos):
+    def both_feet(qp):
+        qp.add_contact("right", qp.data.oMf[talos.sole_frame_ids["right"]])
+        qp.load_share_task.set_target(0.3)
+
+    for k, d in _qp_pair(talos, both_feet).items():
+        assert d < 1e-11, (k, d)
+
+
+def test_bad_assembly_and_state_are_refused(talos):
+    with pytest.raises(InvalidConfig, match="Unknown QP assembly"):
+        TaskSpaceQp(talos, assembly="fast")
+    qp = TaskSpaceQp(talos)
+    q, v = talos.reference_state()
+    v = v.copy()
+    v[3] = np.nan
+    with pytest.raises(InvalidState, match="finite"):
+        qp.update_state(q, v)
+    qp.update_state(*talos.reference_state())
+    with pytest.raises(InvalidConfig, match="CoM task needs a target"):
+        qp.assemble()
+    qp.com_task.set_target(qp.data.com[0])
+    qp.remove_contact("left")
+    with pytest.raises(InvalidConfig, match="swing_transform"):
+        qp.assemble()
+
+
+def test_python_and_compiled_walks_agree():
+    """Walk (a), 2 steps in the contact plant, both assemblies: the same
+    walk. The problems agree to 1e-12 (above); ProxQP's solution is
+    unique to its tolerance (eps_abs 1e-6), so the torques may differ by
+    what the reduced formulation's comparison measured along the flattest
+    direction (the double-support load split, a few 1e-2 N.m at worst,
+    a few 1e-6 at the median); the summary figures by far less than 1 %.
+    """
+    out = {}
+    for assembly in ("native", "python"):
+        walk = build_walk(WalkConfig(
+            gait="straight", steps=2, step_length=0.25, settle_time=0.3,
+            controller={"qp_assembly": assembly}))
+        assert walk.controller.qp.assembly == assembly
+        log, reason = simulate(walk.controller, walk.plant, walk.duration)
+        assert not reason
+        out[assembly] = (log, summarize(log, walk.robot, walk.plan,
+                                        walk.plant, walk.controller,
+                                        walk.config.mu))
+    (a, sa), (b, sb) = out["native"], out["python"]
+    np.testing.assert_allclose(a["com"], b["com"], atol=1e-6)
+    dtau = np.abs(a["tau"] - b["tau"])
+    assert np.median(dtau) < 1e-5 and dtau.max() < 0.1, dtau.max()
+    for key in ("com_rms_error_x", "com_rms_error_y", "zmp_rms_distance",
+                "zmp_margin_min", "tau_over_limit_max"):
+        assert sa[key] == pytest.approx(sb[key], rel=1e-3), key

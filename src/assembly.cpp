@@ -194,12 +194,14 @@ class Assembly {
     new (&lb_) VecMap(mlb);
     new (&ub_) VecMap(mub);
     keep_ = py::make_tuple(H, g, A, b, C, l, u, l_box, u_box);
+    Cx_ = Vec::Zero(nj_ + 32);
+    tau_ = Vec::Zero(nj_);
     bound_ = true;
   }
 
   // The tick's one Pinocchio pass (as TickState.update), then the frame
   // quantities of the four frames and the centroidal drift.
-  void update(const Vec& q, const Vec& v) {
+  void update(const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v) {
     require_ready();
     if (q.size() != nq_ || v.size() != nv_)
       throw std::invalid_argument("Expected q of size nq and v of size nv");
@@ -233,9 +235,10 @@ class Assembly {
                 const Vec3& sole_p_l, const Vec6& sole_v_l, const Vec6& sole_a_l,
                 const Mat3& sole_R_r, const Vec3& sole_p_r, const Vec6& sole_v_r,
                 const Vec6& sole_a_r, const Mat3& torso_R, const Mat3& base_R,
-                const Vec3& momentum, const Vec& q_posture, double share,
+                const Vec3& momentum, const Eigen::Ref<const Vec>& q_posture, double share,
                 const Mat3& anchor_R_l, const Vec3& anchor_p_l,
-                const Mat3& anchor_R_r, const Vec3& anchor_p_r, const Vec& gains) {
+                const Mat3& anchor_R_r, const Vec3& anchor_p_r,
+                const Eigen::Ref<const Vec>& gains) {
     require_ready();
     if (!bound_) throw std::runtime_error("Call bind() before assemble()");
     if (gains.size() != N_GAINS) throw std::invalid_argument("Expected N_GAINS gains");
@@ -247,7 +250,7 @@ class Assembly {
     const Vec6* sole_a[2] = {&sole_a_l, &sole_a_r};
     const Mat3* anchor_R[2] = {&anchor_R_l, &anchor_R_r};
     const Vec3* anchor_p[2] = {&anchor_p_l, &anchor_p_r};
-    const Vec& G = gains;
+    const Eigen::Ref<const Vec>& G = gains;
     int k = 0;  // stacked rows
     // CoM: rows sqrt(w) Jcom, rhs sqrt(w) (a* - acom)
     if (tasks & T_COM) {
@@ -379,6 +382,32 @@ class Assembly {
     }
   }
 
+  // Largest violation of the bound problem's rows by x, in the rows' own
+  // units (as QpProblem.violation: |A x - b|, the excess of C x over
+  // [l, u] and of x over the boxes), and the torques of x kept for
+  // torques(): tau = C[:nv-6] x + nle[6:] (the torque rows).
+  double violation(const Eigen::Ref<const Vec>& x) {
+    require_bound();
+    if (x.size() != n_) throw std::invalid_argument("Expected x of size n");
+    const int ni = nj_ + 32;
+    Cx_.noalias() = C_ * x;
+    double worst = (A_ * x - b_).cwiseAbs().maxCoeff();
+    worst = std::max(worst, (Cx_ - u_).maxCoeff());
+    worst = std::max(worst, (l_ - Cx_).maxCoeff());
+    worst = std::max(worst, (x - ub_).maxCoeff());
+    worst = std::max(worst, (lb_ - x).maxCoeff());
+    tau_ = Cx_.head(nj_) + data_.nle.tail(nj_);
+    (void)ni;
+    return std::max(worst, 0.0);
+  }
+
+  // Writes the torques of the last violation() into `out` (nv - 6,).
+  void torques(py::array_t<double> out) const {
+    VecMap o = vec_map(out);
+    if (o.size() != nj_) throw std::invalid_argument("Expected an array of nv - 6");
+    o = tau_;
+  }
+
   // Outputs of the pass (copies only where Python asks).
   Vec3 com() const { return data_.com[0]; }
   Vec3 vcom() const { return data_.vcom[0]; }
@@ -411,6 +440,9 @@ class Assembly {
   void require_ready() const {
     if (!ready_) throw std::runtime_error("Call finalize() first");
   }
+  void require_bound() const {
+    if (!bound_) throw std::runtime_error("Call bind() first");
+  }
   static void check_slot(int slot) {
     if (slot < 0 || slot >= N_FRAMES) throw std::out_of_range("frame slot in 0..3");
   }
@@ -423,7 +455,7 @@ class Assembly {
   Mat6x J_[N_FRAMES];
   Vec6 nu_[N_FRAMES], acc_[N_FRAMES];
   RowMat Jt_;
-  Vec rt_, q_, v_, dq_;
+  Vec rt_, q_, v_, dq_, Cx_, tau_;
   Eigen::Matrix<double, 16, 6> cone_;
   Mat6 metric_;
   Vec tau_max_, q_lo_, q_hi_, v_max_;
@@ -457,6 +489,8 @@ PYBIND11_MODULE(_assembly, m) {
       .def("frame_velocity", &Assembly::frame_velocity)
       .def("frame_acceleration", &Assembly::frame_acceleration)
       .def("com_state", &Assembly::com_state)
+      .def("violation", &Assembly::violation)
+      .def("torques", &Assembly::torques)
       .def("joint_bias", &Assembly::joint_bias)
       .def_property_readonly("nq", &Assembly::nq)
       .def_property_readonly("nv", &Assembly::nv);

@@ -208,3 +208,29 @@ def test_python_and_compiled_walks_agree():
     for key in ("com_rms_error_x", "com_rms_error_y", "zmp_rms_distance",
                 "zmp_margin_min", "tau_over_limit_max"):
         assert sa[key] == pytest.approx(sb[key], rel=1e-3), key
+
+
+def test_solution_check_and_torques_match_python(talos):
+    """The core's check of a solution (largest row violation) and its
+    torques equal QpProblem.violation and the torque rows plus nle."""
+    qp = TaskSpaceQp(talos)
+    rng = np.random.default_rng(11)
+    q, v = _random_state(talos, rng)
+    qp.update_state(q, v)
+    qp.add_contact("left", qp.data.oMf[talos.sole_frame_ids["left"]])
+    qp.add_contact("right", qp.data.oMf[talos.sole_frame_ids["right"]])
+    qp.com_task.set_target(qp.data.com[0])
+    qp.assemble()
+    p = qp.qp_problem
+    nat = qp._native
+    for scale in (1e-3, 1.0, 100.0):
+        x = rng.normal(size=qp.n) * scale
+        got = nat.violation(x)
+        assert got == pytest.approx(p.violation(x), rel=1e-12, abs=1e-12)
+        n_eq = p.A.shape[0]
+        expected = p.product[n_eq:n_eq + qp.nj] + qp.data.nle[6:]
+        np.testing.assert_allclose(nat.torques(), expected, rtol=1e-12,
+                                   atol=1e-9)
+    sol = qp.solve()
+    assert p.violation(np.concatenate([sol.dv, sol.wrenches.ravel()])) \
+        < 1e-3

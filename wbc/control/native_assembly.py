@@ -147,6 +147,24 @@ class NativeAssembly:
         self.core.com_state(self._com)
         return self._com[:3], self._com[3:]
 
+    def violation(self, x: np.ndarray) -> float:
+        """Largest violation of the bound problem's rows by ``x``.
+
+        As :meth:`~wbc.control.qp_backends.QpProblem.violation`, in the
+        rows' own units; also keeps the torques of ``x``
+        (:meth:`torques`).
+        """
+        return self.core.violation(x)
+
+    def torques(self) -> np.ndarray:
+        """Torques of the last :meth:`violation`, in [N.m]. (nv - 6,).
+
+        ``C[:nv-6] x + nle[6:]``: the torque rows; a new array.
+        """
+        tau = np.empty(self.qp.nj)
+        self.core.torques(tau)
+        return tau
+
     def joint_bias(self) -> np.ndarray:
         """Nonlinear effects of the joints, ``nle[6:]``, in [N.m]."""
         self.core.joint_bias(self._tau_bias)

@@ -575,7 +575,10 @@ class TaskSpaceQp:
         if not np.isfinite(x.sum()):
             raise QpSolutionRejected(
                 "QP solution rejected: non-finite values", status=-4)
-        worst = problem.violation(x)
+        if self._native is not None and problem is self.qp_problem:
+            worst = self._native.violation(x)  # and the torques of x
+        else:
+            worst = problem.violation(x)
         if worst > SOLUTION_TOLERANCE:
             raise QpSolutionRejected(
                 f"QP solution rejected: {problem.worst_block(x)} violated "
@@ -732,10 +735,13 @@ class TaskSpaceQp:
         # tau = (M dv + h - J^T w)[6:]: the torque rows of C times x, from
         # the product of the check (a lifted foot's columns there are zero,
         # so its residue drops out)
-        n_eq = problem.A.shape[0]
-        bias = (self._state.data.nle[6:] if self._native is None
-                else self._native.joint_bias())
-        tau = problem.product[n_eq:n_eq + self.nj] + bias
+        if self._native is not None and problem is self.qp_problem:
+            tau = self._native.torques()
+        else:
+            n_eq = problem.A.shape[0]
+            bias = (self._state.data.nle[6:] if self._native is None
+                    else self._native.joint_bias())
+            tau = problem.product[n_eq:n_eq + self.nj] + bias
         sol = QpSolution(tau=tau, dv=dv, wrenches=w.reshape(2, 6),
                          status=status, iterations=iterations,
                          solve_time=solve_time)

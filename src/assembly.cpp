@@ -16,6 +16,7 @@
 // inequalities nv - 6 torque rows, then 16 cone rows per sole; joint
 // limits as bounds on the joint accelerations.
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -78,6 +79,9 @@ enum TaskBit {
 };
 
 RowMap row_map(py::array_t<double> a) {
+  if (a.ndim() == 2 && a.size() == 0)  // numpy gives empty arrays 0 strides
+    return RowMap(a.mutable_data(), a.shape(0), a.shape(1),
+                  Eigen::OuterStride<>(std::max<py::ssize_t>(a.shape(1), 1)));
   if (a.ndim() != 2 || a.strides(1) != sizeof(double) || !a.writeable())
     throw std::invalid_argument(
         "Expected a writable 2-D float64 array with contiguous rows");
@@ -86,6 +90,7 @@ RowMap row_map(py::array_t<double> a) {
 }
 
 VecMap vec_map(py::array_t<double> a) {
+  if (a.ndim() == 1 && a.size() == 0) return VecMap(a.mutable_data(), 0);
   if (a.ndim() != 1 || a.strides(0) != sizeof(double) || !a.writeable())
     throw std::invalid_argument(
         "Expected a writable contiguous 1-D float64 array");
@@ -408,6 +413,116 @@ class Assembly {
     o = tau_;
   }
 
+  // Register a reduced layout (wbc.control.qp_backends.Elimination): the
+  // solved rows and columns, the free columns, the kept equality and
+  // inequality rows, whether the map has the closed form of
+  // ContactElimination (floating base and one stance sole), and the
+  // Elimination's arrays: [T | t] (n x nf+1), [H_r | g_r] (nf x nf+1),
+  // [A_r | A t] and [C_r | C t] (kept rows x nf+1), b_r, l_r, u_r and the
+  // reduced boxes. Returns the layout's key for reduce().
+  int add_layout(const std::vector<int>& solve_rows, const std::vector<int>& solve_cols,
+                 const std::vector<int>& free_cols, const std::vector<int>& keep_rows,
+                 const std::vector<int>& keep_in, bool closed_form,
+                 py::array_t<double> Tt, py::array_t<double> HG, py::array_t<double> AT,
+                 py::array_t<double> CT, py::array_t<double> b, py::array_t<double> l,
+                 py::array_t<double> u, py::array_t<double> l_box, py::array_t<double> u_box) {
+    require_bound();
+    Layout L{solve_rows, solve_cols, free_cols, keep_rows, keep_in, closed_form,
+             row_map(Tt), row_map(HG), row_map(AT), row_map(CT), vec_map(b),
+             vec_map(l), vec_map(u), vec_map(l_box), vec_map(u_box), py::object()};
+    const int nf = static_cast<int>(free_cols.size());
+    if (solve_rows.size() != solve_cols.size() || L.Tt.rows() != n_ ||
+        L.Tt.cols() != nf + 1 || L.HG.rows() != nf || L.HG.cols() != nf + 1 ||
+        L.AT.rows() != static_cast<int>(keep_rows.size()) || L.AT.cols() != nf + 1 ||
+        L.CT.rows() != static_cast<int>(keep_in.size()) || L.CT.cols() != nf + 1 ||
+        L.lb.size() != nf || L.ub.size() != nf)
+      throw std::invalid_argument("Expected an Elimination of the problem's sizes");
+    if (closed_form) {
+      // solve_cols = base (0..5) + one sole's wrench; solve_rows = the
+      // floating-base rows (0..5) + that sole's rows; free = the joints,
+      // then the other sole's wrench (double support)
+      bool ok = solve_rows.size() == 12 && static_cast<int>(free_cols.size()) >= nj_;
+      for (int i = 0; ok && i < 6; ++i) ok = solve_rows[i] == i && solve_cols[i] == i;
+      for (int i = 0; ok && i < nj_; ++i) ok = free_cols[i] == 6 + i;
+      if (!ok) throw std::invalid_argument("Expected the layout of ContactElimination");
+    }
+    L.keep = py::make_tuple(Tt, HG, AT, CT, b, l, u, l_box, u_box);
+    layouts_.push_back(std::move(L));
+    return static_cast<int>(layouts_.size()) - 1;
+  }
+
+  // Write the reduced problem of the bound (assembled) problem for a
+  // layout: the map [T | t] of x = T y + t, then the blocks (as
+  // Elimination.reduce, with T's identity and zero rows not multiplied).
+  void reduce(int key) {
+    require_bound();
+    if (key < 0 || key >= static_cast<int>(layouts_.size()))
+      throw std::out_of_range("Unknown layout");
+    Layout& L = layouts_[key];
+    const int nf = static_cast<int>(L.free.size());
+    const int ns = static_cast<int>(L.solved.size());
+    // S = the solved rows of [T | t] (ns x nf+1)
+    RowMat& S = S_;
+    S.resize(ns, nf + 1);
+    if (L.closed_form) {
+      const int r0 = L.solve_rows[6], c0 = L.solved[6];
+      Mat6 Jb = A_.block(r0, 0, 6, 6);
+      Mat3 Rt = Jb.bottomRightCorner<3, 3>().transpose();
+      Mat6 P = Mat6::Zero();
+      P.topLeftCorner<3, 3>() = Rt;
+      P.bottomRightCorner<3, 3>() = Rt;
+      P.topRightCorner<3, 3>() = -Rt * (Jb.topRightCorner<3, 3>() * Rt);
+      // base rows: dv_b = P (a_0 - J_0^j dv_j)
+      S.topLeftCorner(6, nj_).noalias() = -P * A_.block(r0, 6, 6, nj_);
+      S.block(0, nj_, 6, nf - nj_).setZero();
+      S.block(0, nf, 6, 1).noalias() = P * b_.segment<6>(r0);
+      // w_0 = P^T (M_b dv + h_b - J_1b^T w_1): the floating-base rows hold
+      // M_b, -J^T blocks and -h_b
+      Mat6 Mbb = A_.topLeftCorner<6, 6>();
+      RowMat tmp(6, nf + 1);
+      tmp.leftCols(nj_).noalias() = Mbb * S.topLeftCorner(6, nj_);
+      tmp.leftCols(nj_) += A_.block(0, 6, 6, nj_);
+      for (int j = nj_; j < nf; ++j) tmp.col(j) = A_.block(0, L.free[j], 6, 1);
+      tmp.col(nf).noalias() = Mbb * S.block(0, nf, 6, 1);
+      tmp.col(nf) -= b_.head<6>();
+      S.bottomRows(6).noalias() = P.transpose() * tmp;
+      (void)c0;
+    } else {
+      RowMat As(ns, ns), rhs(ns, nf + 1);
+      for (int i = 0; i < ns; ++i) {
+        for (int j = 0; j < ns; ++j) As(i, j) = A_(L.solve_rows[i], L.solved[j]);
+        for (int j = 0; j < nf; ++j) rhs(i, j) = A_(L.solve_rows[i], L.free[j]);
+        rhs(i, nf) = -b_[L.solve_rows[i]];
+      }
+      S = -As.partialPivLu().solve(rhs);
+    }
+    for (int i = 0; i < ns; ++i) L.Tt.row(L.solved[i]) = S.row(i);
+    // [H T | H t + g] = H[:, f] + H[:, s] S, then T^T of it
+    RowMat& KT = KT_;
+    KT.resize(n_, nf + 1);
+    RowMat Hs(n_, ns);
+    for (int j = 0; j < ns; ++j) Hs.col(j) = H_.col(L.solved[j]);
+    KT.noalias() = Hs * S;
+    for (int j = 0; j < nf; ++j) KT.col(j) += H_.col(L.free[j]);
+    KT.col(nf) += g_;
+    RowMat KTs(ns, nf + 1);
+    for (int i = 0; i < ns; ++i) KTs.row(i) = KT.row(L.solved[i]);
+    for (int i = 0; i < nf; ++i) L.HG.row(i) = KT.row(L.free[i]);
+    L.HG.noalias() += S.leftCols(nf).transpose() * KTs;
+    // kept rows of A and C: [A T | A t] = A[:, f] + A[:, s] S
+    reduce_rows(A_, L.keep_eq, L, S, L.AT);
+    for (int i = 0; i < L.AT.rows(); ++i) L.b[i] = b_[L.keep_eq[i]] - L.AT(i, nf);
+    reduce_rows(C_, L.keep_in, L, S, L.CT);
+    for (int i = 0; i < L.CT.rows(); ++i) {
+      L.l[i] = l_[L.keep_in[i]] - L.CT(i, nf);
+      L.u[i] = u_[L.keep_in[i]] - L.CT(i, nf);
+    }
+    for (int j = 0; j < nf; ++j) {
+      L.lb[j] = lb_[L.free[j]];
+      L.ub[j] = ub_[L.free[j]];
+    }
+  }
+
   // Outputs of the pass (copies only where Python asks).
   Vec3 com() const { return data_.com[0]; }
   Vec3 vcom() const { return data_.vcom[0]; }
@@ -437,6 +552,28 @@ class Assembly {
   int nv() const { return model_.nv; }
 
  private:
+  struct Layout {
+    std::vector<int> solve_rows, solved, free, keep_eq, keep_in;
+    bool closed_form;
+    RowMap Tt, HG, AT, CT;
+    VecMap b, l, u, lb, ub;
+    py::object keep;
+  };
+
+  // out = M[rows, f] + M[rows, s] S (rows x nf+1; the last column M t)
+  void reduce_rows(const RowMap& M, const std::vector<int>& rows, const Layout& L,
+                   const RowMat& S, RowMap& out) {
+    const int nf = static_cast<int>(L.free.size());
+    const int ns = static_cast<int>(L.solved.size());
+    const int m = static_cast<int>(rows.size());
+    RowMat Ms(m, ns);
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < ns; ++j) Ms(i, j) = M(rows[i], L.solved[j]);
+    out.noalias() = Ms * S;
+    for (int i = 0; i < m; ++i)
+      for (int j = 0; j < nf; ++j) out(i, j) += M(rows[i], L.free[j]);
+  }
+
   void require_ready() const {
     if (!ready_) throw std::runtime_error("Call finalize() first");
   }
@@ -456,6 +593,8 @@ class Assembly {
   Vec6 nu_[N_FRAMES], acc_[N_FRAMES];
   RowMat Jt_;
   Vec rt_, q_, v_, dq_, Cx_, tau_;
+  std::vector<Layout> layouts_;
+  RowMat S_, KT_;
   Eigen::Matrix<double, 16, 6> cone_;
   Mat6 metric_;
   Vec tau_max_, q_lo_, q_hi_, v_max_;
@@ -490,6 +629,8 @@ PYBIND11_MODULE(_assembly, m) {
       .def("frame_acceleration", &Assembly::frame_acceleration)
       .def("com_state", &Assembly::com_state)
       .def("violation", &Assembly::violation)
+      .def("add_layout", &Assembly::add_layout)
+      .def("reduce", &Assembly::reduce)
       .def("torques", &Assembly::torques)
       .def("joint_bias", &Assembly::joint_bias)
       .def_property_readonly("nq", &Assembly::nq)

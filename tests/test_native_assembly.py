@@ -19,18 +19,37 @@ from wbc.simulation.loop import simulate
 from wbc.simulation.metrics import summarize
 
 
-def _difference(a, b):
+def _difference(a, b, scales=None):
     """Largest difference of two problems, relative to each array's scale
-    (the 1e20 bounds standing for infinity compared exactly)."""
+    (the 1e20 bounds standing for infinity compared exactly).
+
+    ``scales`` gives an array's entrywise scale where the entries are
+    sums of large terms that cancel (the gradient: rounding is relative
+    to the terms, not to their sum)."""
     out = {}
+    scales = scales or {}
     for k in a:
         x, y = a[k], b[k]
         finite = np.abs(y) < 1e19
         assert np.array_equal(x[~finite], y[~finite]), k
+        if k in scales:
+            d = np.abs(x - y) / np.maximum(scales[k], 1e-300)
+            out[k] = float(d[finite].max(initial=0.0))
+            continue
         scale = max(1.0, np.abs(y[finite]).max(initial=0.0))
         out[k] = float(np.abs(x[finite] - y[finite]).max(initial=0.0)
                        / scale)
     return out
+
+
+def _gradient_scale(qp):
+    """Entrywise size of the terms of g after a Python assembly: the
+    stacked tasks' |J|^T |r| and |g| itself (the direct tasks)."""
+    k = sum(t.dim for t in qp._stacked if t.active)
+    J, r = np.abs(qp.Jt[:k]), np.abs(qp.rt[:k])
+    scale = np.abs(qp.qp_problem.g).copy()
+    scale[:qp.nv] += J.T @ r
+    return np.maximum(scale, 1.0)
 
 
 def _random_state(robot, rng):
@@ -94,7 +113,8 @@ def walk_differences():
         if ticks[0] % 5 == 0:
             a = qp.problem()
             qp._assemble_python()
-            for k, d in _difference(a, qp.problem()).items():
+            scales = {"g": _gradient_scale(qp)}
+            for k, d in _difference(a, qp.problem(), scales).items():
                 worst[k] = max(worst.get(k, 0.0), d)
             stances.add(tuple(qp.stance[s] for s in SIDES))
         ticks[0] += 1
@@ -110,8 +130,12 @@ def test_same_problem_on_walk_states(walk_differences):
     assert stances == {(True, True), (True, False), (False, True)}
     assert set(worst) == {"H", "g", "A", "b", "C", "l", "u", "l_box",
                           "u_box"}
+    # the gradient carries the targets' rounding amplified by gain and
+    # weight: the CoM (0.9 m, one ulp apart in the two passes) times
+    # kp w = 1e6 is 2e-10 in a base-z entry of 3.6 (measured 3e-11
+    # relative to the terms); every other array agrees to the last bits
     for k, d in worst.items():
-        assert d < 1e-11, (k, d)
+        assert d < (1e-9 if k == "g" else 1e-12), (k, d)
 
 
 def _qp_pair(robot, change):
@@ -234,3 +258,55 @@ def test_solution_check_and_torques_match_python(talos):
     sol = qp.solve()
     assert p.violation(np.concatenate([sol.dv, sol.wrenches.ravel()])) \
         < 1e-3
+
+
+@pytest.mark.parametrize("stance", [(True, True), (True, False),
+                                    (False, True), (False, False)])
+def test_compiled_reduction_equals_numpy(talos, stance):
+    """The core's reduced problem (formulation="reduced") equals the
+    numpy Elimination's, for each contact state."""
+    qp = TaskSpaceQp(talos, formulation="reduced")
+    rng = np.random.default_rng(5)
+    q, v = _random_state(talos, rng)
+    qp.update_state(q, v)
+    for side, on in zip(SIDES, stance):
+        M = qp.data.oMf[talos.sole_frame_ids[side]].copy()
+        if on:
+            qp.add_contact(side, M)
+        else:
+            qp.remove_contact(side)
+            qp.sole_tasks[side].set_target(M)
+    qp.com_task.set_target(qp.data.com[0])
+    if all(stance):
+        qp.load_share_task.set_target(0.4)
+    qp.update_state(q, v)
+    qp.assemble()
+    elim = qp.backend.layouts[stance]
+    assert elim.reducer is not None
+    names = ("_Tt", "_HG", "_AT", "_CT")
+    native = elim.reduce(qp.qp_problem).as_dict()
+    native.update({k: getattr(elim, k).copy() for k in names})
+    reducer, elim.reducer = elim.reducer, None
+    try:
+        ref = elim.reduce(qp.qp_problem).as_dict()
+        ref.update({k: getattr(elim, k).copy() for k in names})
+    finally:
+        elim.reducer = reducer
+    for k, d in _difference(native, ref).items():
+        assert d < 1e-11, (k, d)
+    # and the solve through it is the full problem's solution
+    sol = qp.solve()
+    full = TaskSpaceQp(talos, assembly="python")
+    full.update_state(q, v)
+    for side, on in zip(SIDES, stance):
+        if on:
+            full.add_contact(side, qp.contacts[side].anchor)
+        else:
+            full.remove_contact(side)
+            full.sole_tasks[side].set_target(qp.sole_tasks[side].transform)
+    full.com_task.set_target(qp.com_task.position)
+    if all(stance):
+        full.load_share_task.set_target(0.4)
+    ref_sol = full.solve()
+    np.testing.assert_allclose(sol.tau, ref_sol.tau, atol=0.05)
+    np.testing.assert_allclose(sol.dv, ref_sol.dv, atol=1e-3)

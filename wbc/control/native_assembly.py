@@ -129,6 +129,32 @@ class NativeAssembly:
         self._tau_bias = np.zeros(qp.nj)
         self._gains = np.zeros(_assembly.N_GAINS)
 
+    def bind_reduction(self, elim: Any) -> None:
+        """Let the core write an Elimination's reduced problem.
+
+        Sets ``elim.reducer``: the map and the reduced problem of this
+        QP's problem written by the core, with T's identity and zero rows
+        not multiplied; ``tests/test_native_assembly.py`` compares it with
+        the numpy reduction.
+
+        Args:
+            elim: A :class:`~wbc.control.qp_backends.Elimination` of this
+                QP's problem (a ``ContactElimination`` gets the closed
+                form, the others the LU solve).
+        """
+        r = elim.problem
+        key = self.core.add_layout(
+            [int(i) for i in elim.solve_rows],
+            [int(i) for i in elim.solve_cols],
+            [int(i) for i in elim.free_cols],
+            [int(i) for i in elim.keep_rows],
+            [int(i) for i in elim.keep_in],
+            type(elim).__name__ == "ContactElimination",
+            elim._Tt, elim._HG, elim._AT, elim._CT, r.b, r.l, r.u,
+            r.l_box, r.u_box)
+        core = self.core
+        elim.reducer = (self.qp.qp_problem, lambda: core.reduce(key))
+
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
         """The tick's Pinocchio pass (as ``TickState.update``).
 

@@ -406,6 +406,12 @@ class Elimination:
         self._in_runs = _runs(self.keep_in)
         self._box_runs = _runs(f)
         self._rhs = np.zeros((len(self.solve_rows), nf + 1))
+        #: ``(problem, write)``: ``write()`` writes the map and the
+        #: reduced problem of ``problem`` in place, instead of
+        #: :meth:`write_map` and the products of :meth:`reduce` (the
+        #: compiled core's, see :mod:`wbc.control.native_assembly`);
+        #: None, or another problem: numpy.
+        self.reducer: tuple[QpProblem, Any] | None = None
 
     @property
     def sizes(self) -> tuple[int, int, int]:
@@ -426,7 +432,13 @@ class Elimination:
         self._Tt[self.solve_cols] = -X
 
     def reduce(self, p: QpProblem) -> QpProblem:
-        """Write the reduced problem of ``p`` (in place); return it."""
+        """Write the reduced problem of ``p`` (in place); return it.
+
+        A :attr:`reducer` bound to ``p`` writes it.
+        """
+        if self.reducer is not None and self.reducer[0] is p:
+            self.reducer[1]()
+            return self.problem
         self.write_map(p)
         r, Tt = self.problem, self._Tt
         KT = self._KT

@@ -22,6 +22,7 @@ from .zmp_controller import zeta_range
 
 QP_BACKENDS = ("proxqp", "daqp")
 QP_ASSEMBLIES = ("auto", "native", "python")
+QP_FORMULATIONS = ("full", "reduced")
 GAIN_KEYS = ("gamma", "zeta", "alpha", "check_gain_condition")
 
 
@@ -118,6 +119,9 @@ class ControllerConfig:
         qp_assembly: ``"auto"`` (default: compiled when built),
             ``"native"`` (the compiled assembly) or ``"python"`` (the
             reference), see :class:`~wbc.task_space_qp.TaskSpaceQp`.
+        qp_formulation: ``"full"`` or ``"reduced"`` (the same problem
+            with its equalities solved in closed form), see
+            :class:`~wbc.task_space_qp.TaskSpaceQp`.
         qp: Weights and gains of the task-space QP.
         replan_window: Length of the ZMP correction that starts a
             replanned CoM reference at the current state, in [s] (see
@@ -156,6 +160,7 @@ class ControllerConfig:
     max_qp_failures: int = setting(20, ge=0)
     qp_backend: str = setting("proxqp", choices=QP_BACKENDS)
     qp_assembly: str = setting("auto", choices=QP_ASSEMBLIES)
+    qp_formulation: str = setting("full", choices=QP_FORMULATIONS)
     qp: QpConfig = setting(default_factory=QpConfig)
     replan_window: float = setting(0.4, gt=0.0, le=5.0)
     step_adaptation: bool = True
@@ -270,4 +275,4 @@ class ControllerConfig:
 
 
 __all__ = ["ControllerConfig", "GAIN_KEYS", "QP_ASSEMBLIES", "QP_BACKENDS",
-           "QpConfig"]
+           "QP_FORMULATIONS", "QpConfig"]

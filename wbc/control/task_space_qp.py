@@ -341,6 +341,9 @@ class TaskSpaceQp:
                 f"QP assembly 'native' is not available: {reason}")
         if assembly != "python" and not reason:
             self._native = NativeAssembly(self)
+            if isinstance(self.backend, ReducedBackend):
+                for elim in self.backend.layouts.values():
+                    self._native.bind_reduction(elim)
         #: The assembly in use: ``"native"`` or ``"python"``.
         self.assembly = "native" if self._native is not None else "python"
         #: Why the compiled assembly is not used ("" when it is).

@@ -123,7 +123,8 @@ class WalkingController:
         self.qp = TaskSpaceQp(robot, self.config.qp, dt=dt,
                               armature=self.config.armature,
                               backend=self.config.qp_backend,
-                              assembly=self.config.qp_assembly)
+                              assembly=self.config.qp_assembly,
+                              formulation=self.config.qp_formulation)
         self.com_height: float = float("nan")
         self.omega2: float = float("nan")
         self.weight = self.qp.mass * GRAVITY

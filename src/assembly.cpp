@@ -249,6 +249,8 @@ class Assembly {
     if (gains.size() != N_GAINS) throw std::invalid_argument("Expected N_GAINS gains");
     if (q_posture.size() != nq_) throw std::invalid_argument("Expected q_posture of size nq");
     const bool stance[2] = {left, right};
+    stance_[0] = left;
+    stance_[1] = right;
     const Mat3* sole_R[2] = {&sole_R_l, &sole_R_r};
     const Vec3* sole_p[2] = {&sole_p_l, &sole_p_r};
     const Vec6* sole_v[2] = {&sole_v_l, &sole_v_r};
@@ -394,15 +396,22 @@ class Assembly {
   double violation(const Eigen::Ref<const Vec>& x) {
     require_bound();
     if (x.size() != n_) throw std::invalid_argument("Expected x of size n");
-    const int ni = nj_ + 32;
-    Cx_.noalias() = C_ * x;
-    double worst = (A_ * x - b_).cwiseAbs().maxCoeff();
+    // x and the rows live in numpy memory: Eigen's matrix-vector kernels
+    // peel by address, so their sums would differ in the last bits from
+    // one process to another; the torques go to the plant, so they are
+    // computed from Eigen's own (aligned) copies: the same in every process
+    x_ = x;
+    tau_.noalias() = data_.M.bottomRows(nj_) * x_.head(nv_);
+    tau_ += data_.nle.tail(nj_);
+    for (int s = 0; s < 2; ++s)
+      if (stance_[s])
+        tau_.noalias() -= J_[s].rightCols(nj_).transpose() * x_.segment<6>(nv_ + 6 * s);
+    Cx_.noalias() = C_ * x_;
+    double worst = (A_ * x_ - b_).cwiseAbs().maxCoeff();
     worst = std::max(worst, (Cx_ - u_).maxCoeff());
     worst = std::max(worst, (l_ - Cx_).maxCoeff());
-    worst = std::max(worst, (x - ub_).maxCoeff());
-    worst = std::max(worst, (lb_ - x).maxCoeff());
-    tau_ = Cx_.head(nj_) + data_.nle.tail(nj_);
-    (void)ni;
+    worst = std::max(worst, (x_ - ub_).maxCoeff());
+    worst = std::max(worst, (lb_ - x_).maxCoeff());
     return std::max(worst, 0.0);
   }
 
@@ -592,7 +601,8 @@ class Assembly {
   Mat6x J_[N_FRAMES];
   Vec6 nu_[N_FRAMES], acc_[N_FRAMES];
   RowMat Jt_;
-  Vec rt_, q_, v_, dq_, Cx_, tau_;
+  Vec rt_, q_, v_, dq_, Cx_, tau_, x_;
+  bool stance_[2] = {false, false};
   std::vector<Layout> layouts_;
   RowMat S_, KT_;
   Eigen::Matrix<double, 16, 6> cone_;

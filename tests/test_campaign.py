@@ -21,7 +21,11 @@ from wbc.app.campaign.trial import TIMING_KEYS, run_trial
 from wbc.app.cli import main
 
 # four 1.4 s standing trials: a 5 N s push survived, 80 N s falls (even
-# with a recovery step: standing, Talos holds about 50-60 N s)
+# with a recovery step: standing, Talos holds about 50-60 N s). Forward
+# and to the left: those falls are reproducible to the tick across
+# processes; backward (180 deg) the recovery step makes the fall chaotic
+# (measured 1.176-1.181 s from round-off that differs with memory
+# alignment between processes)
 TINY = """
 [campaign]
 name = "tiny"
@@ -30,7 +34,7 @@ standing_time = 6.0
 horizon = 1.0
 [push]
 phases = ["standing"]
-directions_deg = [0, 180]
+directions_deg = [0, 90]
 impulses = [5, 80]
 standing_time = 0.3
 """
@@ -76,8 +80,8 @@ def _check_tiny(frame):
     assert len(frame) == 4
     got = {(r.push_direction_deg, r.push_impulse): r.outcome
            for r in frame.itertuples()}
-    assert got == {(0.0, 5.0): "survived", (180.0, 5.0): "survived",
-                   (0.0, 80.0): "fell", (180.0, 80.0): "fell"}
+    assert got == {(0.0, 5.0): "survived", (90.0, 5.0): "survived",
+                   (0.0, 80.0): "fell", (90.0, 80.0): "fell"}
     fell = frame[frame["outcome"] == "fell"]
     assert (fell["fall_time"] > 0.3).all()
     assert fell["reason"].str.contains("fell at t").all()
@@ -175,7 +179,7 @@ def test_bisection_runs_in_dependent_rounds(external, tmp_path):
 
     path = tmp_path / "bis.toml"
     path.write_text(TINY.replace("impulses = [5, 80]", "").replace(
-        "directions_deg = [0, 180]", "directions_deg = [0]")
+        "directions_deg = [0, 90]", "directions_deg = [0]")
         + "[push.bisection]\nlow = 10\nhigh = 120\nresolution = 60\n")
     c = load_campaign(path)
     rounds = []

@@ -45,6 +45,7 @@ Example::
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -95,6 +96,16 @@ SOLUTION_TOLERANCE = 1e-3
 #: Weight of the contact accelerations in the fallback objective
 #: (relaxed from equalities; the CoM task weighs 1e4).
 FALLBACK_CONTACT_WEIGHT = 1e6
+
+
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    """Warn once per process and message."""
+    if message not in _WARNED:
+        _WARNED.add(message)
+        warnings.warn(message, RuntimeWarning, stacklevel=3)
 
 
 class ContactElimination(Elimination):
@@ -349,6 +360,9 @@ class TaskSpaceQp:
         #: Why the compiled assembly is not used ("" when it is).
         self.native_unavailable = "" if self._native else (
             reason or "assembly='python' asked for")
+        if assembly == "auto" and reason:
+            _warn_once(f"wbc: the Python QP assembly is used (slower): "
+                       f"{reason}")
         self._tasks_changed()
         self.assemble_time = 0.0
         self.last: QpSolution | None = None

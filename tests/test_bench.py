@@ -122,3 +122,14 @@ def test_replans_during_a_walk_need_no_correction():
     assert res["lambda_max"] < 0.01
     assert res["step_adaptations"] == 0
     assert res["replan_total_max"] >= res["replan_total_median"] > 0.0
+
+
+def test_wbc_bench_has_every_option_of_the_benchmark():
+    """``wbc bench`` parses what ``run_from_args`` reads (a missing
+    option was an AttributeError after the walk had been set up)."""
+    from benchmarks.bench import build_parser as bench_parser
+    from wbc.app.cli import build_parser
+
+    cli = vars(build_parser().parse_args(["bench"]))
+    wanted = vars(bench_parser().parse_args([]))
+    assert set(wanted) <= set(cli), set(wanted) - set(cli)

@@ -1136,7 +1136,9 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         res.update(profile_walk(robot, 2, out / "profile.txt"))
     (out / "bench.json").write_text(json.dumps(res, indent=1,
                                                sort_keys=True))
-    tables = "\n".join(_replan_table(res)) + format_tables(res, solver_table)
+    replan_lines = _replan_table(res)
+    tables = ("\n".join(replan_lines) + "\n\n" if replan_lines else "") \
+        + format_tables(res, solver_table)
     (out / "tables.md").write_text(tables + "\n")
     say("")
     say(tables)

@@ -30,6 +30,7 @@ import numpy as np
 
 from wbc.app.config import WalkConfig
 from wbc.app.walk import build_walk
+from wbc.planning.dcm import OnlineComPlanner
 from wbc.planning.velocity import VelocityCommand
 
 
@@ -49,6 +50,7 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
     walk = build_walk(config)
     ctl = walk.controller
     follower = ctl.follower
+    assert follower is not None  # the walk follows velocity commands
     plan_t, refs_t, lam = [], [], []
 
     def on_tick(i: int, arrays: dict) -> None:
@@ -63,7 +65,9 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
         ctl.replan(plan, t, reason="benchmark")
         plan_t.append(mid - tic)
         refs_t.append(time.perf_counter() - mid)
-        lam.append(float(np.abs(ctl.com_reference.lam).max()))
+        ref = ctl.com_reference
+        assert isinstance(ref, OnlineComPlanner)  # set by replan()
+        lam.append(float(np.abs(ref.lam).max()))
 
     _, reason = walk.simulate(on_tick=on_tick)
     adaptations = ctl.adapter.adaptations

@@ -116,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
                         help="write the table as the velocity section of "
                         "this Markdown file (docs/robustness.md)")
     args = parser.parse_args(argv)
-    timing = tuple(float(x) for x in args.timing.split(","))
+    single, double = (float(x) for x in args.timing.split(","))
+    timing = (single, double)
     rows = [measure(n, timing) for n in args.walks.split(",")]
     text = table(rows, timing)
     print(text)

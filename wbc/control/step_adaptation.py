@@ -193,6 +193,8 @@ class StepAdapter:
         phases = plan.phases
         for i, ph in enumerate(phases):
             if ph.kind == "single" and ph.t_start >= after - 1e-9:
+                # a single-support phase has both (FootstepPlan)
+                assert ph.swing_side is not None and ph.swing_to is not None
                 ds = phases[i + 1].duration if i + 1 < len(phases) else None
                 out.append(Footstep(ph.swing_side, ph.swing_to,
                                     ph.duration, ds))

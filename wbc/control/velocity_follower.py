@@ -146,9 +146,9 @@ class VelocityFollower:
             ds_after = self.double_support if steps else None
             first = Footstep(side, target, phase.t_end - ctl.swing.t_start,
                              ds_after)
-            start = {stance: phase.footholds[stance],
-                     side: phase.swing_from}
-            return self._make(plan, start, [first, *steps],
+            start_feet = {stance: phase.footholds[stance],
+                          side: phase.swing_from}
+            return self._make(plan, start_feet, [first, *steps],
                               ctl.swing.t_start, 0.0)
         if phase.kind == "single" and \
                 ctl.swing_phase_index != plan.phase_index_at(t):

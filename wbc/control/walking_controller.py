@@ -185,7 +185,7 @@ class WalkingController:
         # the lagged desired CoM of com_servo_lag (x, y), and its velocity
         self._com_lagged = start.copy()
         self._com_lagged_vel = dcom[:2].copy()
-        self.swing: SwingFootTrajectory | None = None
+        self.swing: SwingFootTrajectory | RetargetedSwing | None = None
         self.swing_side: str | None = None
         self._last_swing_side: str | None = None
         self.swing_phase_index = -1

@@ -394,6 +394,29 @@ def unwrapped_walk(robot: RobotModel, config: WalkConfig,
     return {"stats": st, "log": log}
 
 
+def _loop_stats(robot: RobotModel, config: WalkConfig,
+                duration: float | None, tag: str) -> dict[str, Any]:
+    """One unwrapped walk's figures, keys ``<tag>_...``: tick and QP-solve
+    medians per phase, tick p99, real-time factor, fell, QP failures, COM
+    RMS error in x, y."""
+    un = unwrapped_walk(robot, config, duration)
+    log, st = un["log"], un["stats"]
+    masks = phase_masks(log["stance"])
+    out: dict[str, Any] = {}
+    for ph in PHASES:
+        out[f"{tag}_tick_{ph}_median"] = float(
+            np.median(log["tick_time"][masks[ph]]))
+        out[f"{tag}_qp_solve_{ph}_median"] = float(
+            np.median(log["qp_time"][masks[ph]]))
+    out[f"{tag}_tick_p99"] = float(np.percentile(log["tick_time"], 99))
+    out[f"{tag}_real_time_factor"] = st["real_time_factor"]
+    out[f"{tag}_fell"] = st["fell"]
+    out[f"{tag}_qp_failures"] = int(np.count_nonzero(log["qp_status"] != 0))
+    out[f"{tag}_com_rms_xy"] = float(np.sqrt(np.mean(
+        (log["com"][:, :2] - log["com_ref"][:, :2]) ** 2)))
+    return out
+
+
 def backends_in_the_loop(robot: RobotModel, config: WalkConfig,
                          duration: float | None = None,
                          say: Callable[[str], None] = print
@@ -415,21 +438,8 @@ def backends_in_the_loop(robot: RobotModel, config: WalkConfig,
         say(f"walk (a) with {backend} in the loop ({k // 2 + 1}/2) ...")
         cfg = replace(config, controller={**config.controller,
                                           "qp_backend": backend})
-        un = unwrapped_walk(robot, cfg, duration)
-        log, st = un["log"], un["stats"]
-        masks = phase_masks(log["stance"])
-        tag = f"loop_{backend}_{k // 2 + 1}"
-        for ph in PHASES:
-            out[f"{tag}_tick_{ph}_median"] = float(
-                np.median(log["tick_time"][masks[ph]]))
-            out[f"{tag}_qp_solve_{ph}_median"] = float(
-                np.median(log["qp_time"][masks[ph]]))
-        out[f"{tag}_real_time_factor"] = st["real_time_factor"]
-        out[f"{tag}_fell"] = st["fell"]
-        out[f"{tag}_qp_failures"] = int(np.count_nonzero(
-            log["qp_status"] != 0))
-        out[f"{tag}_com_rms_xy"] = float(np.sqrt(np.mean(
-            (log["com"][:, :2] - log["com_ref"][:, :2]) ** 2)))
+        out.update(_loop_stats(robot, cfg, duration,
+                               f"loop_{backend}_{k // 2 + 1}"))
     for ph in PHASES:
         p = np.mean([out[f"loop_proxqp_{i}_tick_{ph}_median"]
                      for i in (1, 2)])
@@ -458,21 +468,8 @@ def assemblies_in_the_loop(robot: RobotModel, config: WalkConfig,
             say(f"walk (a) with the {name} assembly ({k + 1}/{rounds}) ...")
             cfg = replace(config, controller={**config.controller,
                                               "qp_assembly": name})
-            un = unwrapped_walk(robot, cfg, duration)
-            log, st = un["log"], un["stats"]
-            masks = phase_masks(log["stance"])
-            tag = f"asm_{name}_{k + 1}"
-            for ph in PHASES:
-                out[f"{tag}_tick_{ph}_median"] = float(
-                    np.median(log["tick_time"][masks[ph]]))
-                out[f"{tag}_qp_solve_{ph}_median"] = float(
-                    np.median(log["qp_time"][masks[ph]]))
-            out[f"{tag}_tick_p99"] = float(np.percentile(log["tick_time"],
-                                                         99))
-            out[f"{tag}_real_time_factor"] = st["real_time_factor"]
-            out[f"{tag}_fell"] = st["fell"]
-            out[f"{tag}_com_rms_xy"] = float(np.sqrt(np.mean(
-                (log["com"][:, :2] - log["com_ref"][:, :2]) ** 2)))
+            out.update(_loop_stats(robot, cfg, duration,
+                                   f"asm_{name}_{k + 1}"))
     for ph in PHASES:
         out[f"asm_ratio_tick_{ph}"] = float(np.median([
             out[f"asm_native_{i}_tick_{ph}_median"]

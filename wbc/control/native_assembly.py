@@ -77,6 +77,26 @@ def unsupported(qp: Any) -> str:
     return ""
 
 
+def _sole_target(task: Any, bit: int) -> tuple[int, Any, Any, Any, Any]:
+    """The flag and target of a sole task: ``(bit, R, p, v, a)``.
+
+    Zeros when the task is out of the QP or not active (in contact).
+
+    Raises:
+        InvalidConfig: The task is active and has no target.
+    """
+    if not (bit and task.active):
+        return 0, _EYE3, _ZERO3, _ZERO6, _ZERO6
+    tgt = task._target()
+    return (bit, tgt.rotation, tgt.translation, task.velocity,
+            task.acceleration)
+
+
+def _pose(M: Any) -> tuple[Any, Any]:
+    """Rotation and translation of a ``pin.SE3``; identity for None."""
+    return (_EYE3, _ZERO3) if M is None else (M.rotation, M.translation)
+
+
 class NativeAssembly:
     """The compiled assembly of one :class:`TaskSpaceQp`.
 
@@ -212,26 +232,16 @@ class NativeAssembly:
         flags = on & (_COM | _TORSO | _BASE | _MOMENTUM | _POSTURE
                       | _WRENCH)
         com_pos = com._target() if on & _COM else _ZERO3
-        if on & _SOLE_L and sl.active:
-            flags |= _SOLE_L
-            tl = sl._target()
-            Rl, pl, vl, al = (tl.rotation, tl.translation, sl.velocity,
-                              sl.acceleration)
-        else:
-            Rl, pl, vl, al = _EYE3, _ZERO3, _ZERO6, _ZERO6
-        if on & _SOLE_R and sr.active:
-            flags |= _SOLE_R
-            tr = sr._target()
-            Rr, pr, vr, ar = (tr.rotation, tr.translation, sr.velocity,
-                              sr.acceleration)
-        else:
-            Rr, pr, vr, ar = _EYE3, _ZERO3, _ZERO6, _ZERO6
+        fl, Rl, pl, vl, al = _sole_target(sl, on & _SOLE_L)
+        fr, Rr, pr, vr, ar = _sole_target(sr, on & _SOLE_R)
+        flags |= fl | fr
         share = 0.0
         if on & _LOAD and load.active:
             flags |= _LOAD
             share = float(load.share or 0.0)
-        al_ = cl.anchor if cl.anchor is not None else None
-        ar_ = cr.anchor if cr.anchor is not None else None
+        # anchors: held poses of the contacts (none before a first add)
+        Ral, pal = _pose(cl.anchor)
+        Rar, par = _pose(cr.anchor)
         self._gains[:] = (
             com.kp, com.kd, com.weight, sl.kp, sl.kd, sl.weight,
             sr.kp, sr.kd, sr.weight, torso.kp, torso.kd, torso.weight,
@@ -242,11 +252,7 @@ class NativeAssembly:
             flags, cl.active, cr.active, com_pos, com.velocity,
             com.acceleration, Rl, pl, vl, al, Rr, pr, vr, ar,
             torso.rotation, base.rotation, mom.momentum, post.q_target,
-            share,
-            _EYE3 if al_ is None else al_.rotation,
-            _ZERO3 if al_ is None else al_.translation,
-            _EYE3 if ar_ is None else ar_.rotation,
-            _ZERO3 if ar_ is None else ar_.translation, self._gains)
+            share, Ral, pal, Rar, par, self._gains)
 
     def frame_placement(self, slot: int) -> pin.SE3:
         """Placement of a frame read by the core at the last update.

@@ -533,8 +533,9 @@ class TaskSpaceQp:
             self._state.update(q, v)
             return
         self._native.update(q, v)
-        self._q = np.array(q, dtype=float)
-        self._v = np.array(v, dtype=float)
+        # read only, not copied (as TickState.update): for the Python pass
+        # of state and data, if something asks for them
+        self._q, self._v = q, v
         self._stale = True
 
     @property

@@ -474,7 +474,7 @@ class Assembly {
     RowMat& S = S_;
     S.resize(ns, nf + 1);
     if (L.closed_form) {
-      const int r0 = L.solve_rows[6], c0 = L.solved[6];
+      const int r0 = L.solve_rows[6];  // the stance sole's first row
       Mat6 Jb = A_.block(r0, 0, 6, 6);
       Mat3 Rt = Jb.bottomRightCorner<3, 3>().transpose();
       Mat6 P = Mat6::Zero();
@@ -495,7 +495,6 @@ class Assembly {
       tmp.col(nf).noalias() = Mbb * S.block(0, nf, 6, 1);
       tmp.col(nf) -= b_.head<6>();
       S.bottomRows(6).noalias() = P.transpose() * tmp;
-      (void)c0;
     } else {
       RowMat As(ns, ns), rhs(ns, nf + 1);
       for (int i = 0; i < ns; ++i) {

@@ -458,8 +458,9 @@ def assemblies_in_the_loop(robot: RobotModel, config: WalkConfig,
     The before/after of issue 13 in one run: ``python`` is the previous
     controller's assembly (the Python loop over tasks and constraints,
     kept as the reference), ``native`` the compiled core; the same walk,
-    backend and tolerances. Keys ``asm_<name>_<k>_...``: tick, QP solve and
-    plant-step medians per phase, real-time factor, COM RMS, fell; then
+    backend and tolerances. Keys ``asm_<name>_<k>_...`` of
+    :func:`_loop_stats` (tick and QP-solve medians per phase, tick p99,
+    real-time factor, COM RMS, fell); then
     ``asm_ratio_tick_<phase>``, the median over rounds of native / python.
     """
     out: dict[str, Any] = {}

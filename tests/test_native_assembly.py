@@ -11,6 +11,7 @@ import pytest
 from wbc.app.config import WalkConfig
 from wbc.app.walk import build_walk
 from wbc.control import native_assembly
+from wbc.control.qp_backends import ProxQpBackend, QpProblem
 from wbc.control.task_space_qp import TaskSpaceQp
 from wbc.control.tasks import OrientationTask
 from wbc.exceptions import InvalidConfig, InvalidState
@@ -107,26 +108,29 @@ def walk_differences():
     worst: dict[str, float] = {}
     stances = set()
     ticks = [0]
+    recorded = []
 
     def both():
         native()
         if ticks[0] % 5 == 0:
             a = qp.problem()
             qp._assemble_python()
+            b = qp.problem()
             scales = {"g": _gradient_scale(qp)}
-            for k, d in _difference(a, qp.problem(), scales).items():
+            for k, d in _difference(a, b, scales).items():
                 worst[k] = max(worst.get(k, 0.0), d)
             stances.add(tuple(qp.stance[s] for s in SIDES))
+            recorded.append((a, b, tuple(qp.stance[s] for s in SIDES)))
         ticks[0] += 1
 
     qp.assemble = both
     log, reason = simulate(walk.controller, walk.plant, walk.duration)
     assert not reason
-    return worst, stances
+    return worst, stances, recorded
 
 
 def test_same_problem_on_walk_states(walk_differences):
-    worst, stances = walk_differences
+    worst, stances, _ = walk_differences
     assert stances == {(True, True), (True, False), (False, True)}
     assert set(worst) == {"H", "g", "A", "b", "C", "l", "u", "l_box",
                           "u_box"}
@@ -136,6 +140,45 @@ def test_same_problem_on_walk_states(walk_differences):
     # relative to the terms); every other array agrees to the last bits
     for k, d in worst.items():
         assert d < (1e-9 if k == "g" else 1e-12), (k, d)
+
+
+def test_same_solutions_on_recorded_walk_qps(walk_differences):
+    """The QPs recorded from walk (a), assembled by the core and by the
+    Python loop, each sequence solved by its own ProxQP warm-started as in
+    the loop, against the Python sequence solved 1e4 times tighter: the
+    compiled problems' solutions are as close to it as the Python ones
+    (ProxQP's tolerance: problems 1e-12 apart still give solutions a few
+    1e-2 N apart along the flat load split, as the reduced formulation's
+    test measured), with the bounds of tests/test_qp_formulations.py."""
+    _, _, recorded = walk_differences
+    assert len(recorded) > 800
+    n, n_eq, n_in = (recorded[0][0][k].shape[0] for k in ("H", "A", "C"))
+    nv = n - 12
+
+    def solve_all(which, **kw):
+        solver = ProxQpBackend(n, n_eq, n_in, **kw)
+        xs, taus = [], []
+        for rec in recorded:
+            p = QpProblem.zeros(n, n_eq, n_in)
+            for k, value in rec[which].items():
+                getattr(p, k)[:] = value
+            x = solver.solve(p).x.copy()
+            xs.append(x)
+            taus.append(p.C[:nv - 6] @ x)  # nle is common to both
+        return np.array(xs), np.array(taus)
+
+    native, tau_n = solve_all(0)
+    python, tau_p = solve_all(1)
+    ref, tau_r = solve_all(1, eps_abs=1e-10, max_iter=1000)
+    for x, t in ((native, tau_n), (python, tau_p)):
+        assert np.abs(x[:, :nv] - ref[:, :nv]).max() < 1e-4  # 1/s^2
+        assert np.abs(x[:, nv:] - ref[:, nv:]).max() < 0.2  # N, N.m
+        assert np.abs(t - tau_r).max() < 0.2  # N.m
+        assert np.median(np.abs(x - ref).max(axis=1)) < 1e-4
+    assert np.abs(native[:, :nv] - python[:, :nv]).max() < 1e-4
+    assert np.abs(tau_n - tau_p).max() < 0.2
+    # typical ticks: the same solution (measured median 5e-13 N.m)
+    assert np.median(np.abs(tau_n - tau_p).max(axis=1)) < 1e-6
 
 
 def _qp_pair(robot, change):

@@ -23,7 +23,6 @@ import math
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from ..exceptions import InvalidConfig, InvalidState
 
@@ -126,7 +125,6 @@ class NativeAssembly:
                            model.jointPlacements[j].homogeneous, axis,
                            float(Y.mass), np.array(Y.lever),
                            np.array(Y.inertia), str(model.names[j]))
-        robot = qp.robot
         fids = [qp.contacts["left"].frame_id, qp.contacts["right"].frame_id,
                 qp.torso_task.frame_id, qp.base_task.frame_id]
         limits = next(c for c in qp.constraints
@@ -143,7 +141,6 @@ class NativeAssembly:
         p = qp.qp_problem
         core.bind(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.l_box, p.u_box)
         self.core = core
-        self.robot = robot
         self.frame_ids = fids
         self._com = np.zeros(6)
         self._tau_bias = np.zeros(qp.nj)
@@ -253,14 +250,6 @@ class NativeAssembly:
             com.acceleration, Rl, pl, vl, al, Rr, pr, vr, ar,
             torso.rotation, base.rotation, mom.momentum, post.q_target,
             share, Ral, pal, Rar, par, self._gains)
-
-    def frame_placement(self, slot: int) -> pin.SE3:
-        """Placement of a frame read by the core at the last update.
-
-        Args:
-            slot: 0 left sole, 1 right sole, 2 torso, 3 base.
-        """
-        return pin.SE3(self.core.frame_placement(slot))
 
     def check(self) -> dict[str, Any]:
         """The core's pass outputs, for comparison with Pinocchio's."""

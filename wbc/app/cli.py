@@ -10,6 +10,7 @@ import sys
 from typing import Any, Callable, Sequence
 
 from ..exceptions import InvalidConfig, WbcError
+from ..simulation.plants import ENGINES
 from .config import GAITS
 
 
@@ -111,12 +112,14 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _walk(args: argparse.Namespace) -> int:
-    from .config import WalkConfig, load_config_file
+    from .config import WalkConfig, load_config_engine, load_config_file
     from .walk import run_walk
 
     # everything the user wrote is parsed and checked here, before the
     # robot, QP and plant are built (WalkConfig checks itself)
     overrides = load_config_file(args.config) if args.config else {}
+    engine = args.plant or (load_config_engine(args.config)
+                            if args.config else None) or "pinocchio"
     config = WalkConfig(
         robot=args.robot, gait=args.gait,
         steps=args.steps,
@@ -129,7 +132,7 @@ def _walk(args: argparse.Namespace) -> int:
         pushes=tuple(args.push), commands=tuple(args.command),
         noise_q=args.noise_q,
         noise_v=args.noise_v, noise_seed=args.noise_seed,
-        torque_delay=args.torque_delay)
+        torque_delay=args.torque_delay, plant=engine)
     viewer = None
     on_tick = None
     if args.viewer:
@@ -429,6 +432,10 @@ def build_parser() -> argparse.ArgumentParser:
     w.add_argument("--control-dt", type=_walk_type("control_dt"),
                    default=None,
                    help="control period in s, a multiple of --dt")
+    w.add_argument("--plant", default=None, choices=ENGINES,
+                   help="plant engine: pinocchio (wbc's contact plant, "
+                   "default) or mujoco (overrides [plant] engine of "
+                   "--config)")
     w.add_argument("--config", default=None,
                    help="TOML file with a [controller] table of overrides")
     w.add_argument("--push", type=_push, action="append", default=[],

@@ -20,6 +20,7 @@ from ..model.robot import find_description
 from ..planning.footstep_plan import FootstepPlan
 from ..planning.velocity import VelocityCommand
 from ..schema import check_fields, load_toml, parse, setting
+from ..simulation.plants import ENGINES
 
 GAITS = ("straight", "turn", "in-place", "paper", "velocity")
 MIN_STEPS = {"straight": 1, "turn": 2, "paper": 1, "in-place": 0,
@@ -27,14 +28,27 @@ MIN_STEPS = {"straight": 1, "turn": 2, "paper": 1, "in-place": 0,
 
 
 @dataclass(frozen=True)
+class PlantTable:
+    """``[plant]`` of a ``--config`` file: which plant steps the robot.
+
+    Attributes:
+        engine: ``pinocchio`` (wbc's contact plant) or ``mujoco``.
+    """
+
+    engine: str = setting("pinocchio", choices=ENGINES)
+
+
+@dataclass(frozen=True)
 class ConfigFile:
     """Schema of the ``wbc walk --config`` file.
 
-    Only a ``[controller]`` table (with ``[controller.qp]``), keys of
-    :class:`ControllerConfig`.
+    A ``[controller]`` table (with ``[controller.qp]``), keys of
+    :class:`ControllerConfig`, and a ``[plant]`` table
+    (:class:`PlantTable`).
     """
 
     controller: dict[str, Any] = setting(default_factory=dict)
+    plant: PlantTable | None = None
 
 
 @dataclass(frozen=True)
@@ -121,6 +135,16 @@ def load_config_file(path: str | Path) -> dict[str, Any]:
     return table
 
 
+def load_config_engine(path: str | Path) -> str | None:
+    """The ``[plant] engine`` of a ``--config`` file, None when unset.
+
+    Raises:
+        InvalidConfig: As :func:`load_config_file`.
+    """
+    parsed = parse(ConfigFile, load_toml(path), source=str(path))
+    return parsed.plant.engine if parsed.plant is not None else None
+
+
 @dataclass
 class WalkConfig:
     """What to walk and how to simulate it.
@@ -169,6 +193,8 @@ class WalkConfig:
         noise_seed: Seed of that noise.
         torque_delay: Delay of the torques applied by the plant, in
             [ticks] of the control period.
+        plant: Plant engine, ``pinocchio`` (wbc's contact plant) or
+            ``mujoco`` (see :func:`~wbc.simulation.plants.make_plant`).
     """
 
     robot: str = "talos_reduced"
@@ -193,6 +219,7 @@ class WalkConfig:
     noise_v: float = setting(0.0, ge=0.0)
     noise_seed: int = setting(0, ge=0)
     torque_delay: int = setting(0, ge=0)
+    plant: str = setting("pinocchio", choices=ENGINES)
 
     def __post_init__(self) -> None:
         """Check every field, the robot's tables and the gains (19).

@@ -29,7 +29,7 @@ from ..planning.footstep_plan import FootstepPlan
 from ..planning.velocity import VelocityLimits
 from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
-from ..simulation.plant import ContactPlant
+from ..simulation.plants import Plant, make_plant
 from ..simulation.run_file import (
     Recorder,
     check_run_size,
@@ -76,7 +76,8 @@ class Walk:
         plan: The footstep plan.
         controller_config: The controller's settings.
         controller: The walking controller.
-        plant: The contact plant, reset at the start state.
+        plant: The plant (engine ``config.plant``), reset at the start
+            state.
         duration: Simulated time (plan and settle time), in [s].
         n_ticks: Control ticks of the run.
         max_run_bytes: Cap on the run's log, in [bytes] (None: default).
@@ -87,7 +88,7 @@ class Walk:
     plan: FootstepPlan
     controller_config: ControllerConfig
     controller: WalkingController
-    plant: ContactPlant
+    plant: Plant
     duration: float
     n_ticks: int
     max_run_bytes: int | None = None
@@ -216,9 +217,9 @@ def build_walk(config: WalkConfig | None = None, *,
                                    dt=config.control_dt)
     if config.plan is None and config.gait == "velocity":
         controller.follow(velocity_follower(robot, config))
-    plant = ContactPlant(robot, dt=config.dt, mu=config.mu,
-                         points_per_foot=points_per_foot,
-                         armature=ctrl_cfg.armature)
+    plant = make_plant(config.plant, robot, dt=config.dt, mu=config.mu,
+                       points_per_foot=points_per_foot,
+                       armature=ctrl_cfg.armature)
     q0, v0 = robot.reference_state()
     if initial_velocity is not None:
         v0 = np.asarray(initial_velocity, dtype=float)
@@ -353,6 +354,7 @@ def _run_meta(walk: Walk, result: WalkResult, stop_reason: str,
     return {
         "robot": walk.robot.name, "dt": config.control_dt,
         "plant_dt": config.dt, "mu": config.mu,
+        "plant": walk.plant.settings(),
         "gait": config.gait if config.plan is None else "custom",
         "status": result.status, "stop_reason": stop_reason,
         "stop_time": stop_time, "ticks": len(result.log["t"]),

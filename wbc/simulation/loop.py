@@ -2,7 +2,7 @@
 
 :func:`simulate` runs a
 :class:`~wbc.control.walking_controller.WalkingController`
-against a :class:`~wbc.simulation.plant.ContactPlant`, one control tick at a
+against a plant (:class:`~wbc.simulation.plants.Plant`), one control tick at a
 time, records every tick with a :class:`~wbc.simulation.run_file.Recorder`
 and stops at a fall (:class:`FallDetector`). When the controller or the
 plant raises, the ticks recorded so far stay in the recorder passed in.
@@ -19,7 +19,7 @@ import numpy as np
 
 from ..control.walking_controller import WalkingController
 from ..exceptions import InvalidConfig
-from .plant import ContactPlant
+from .plants import Plant
 from .run_file import Recorder
 
 
@@ -100,7 +100,7 @@ def control_ticks(duration: float, control_dt: float,
     return int(round(duration / control_dt)) + 1, sub
 
 
-def simulate(controller: WalkingController, plant: ContactPlant,
+def simulate(controller: WalkingController, plant: Plant,
              duration: float, *, control_dt: float | None = None,
              progress: bool = False,
              on_tick: Callable[[int, dict[str, np.ndarray]], None]

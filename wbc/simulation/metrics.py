@@ -11,11 +11,11 @@ from ..control.walking_controller import WalkingController
 from ..geometry import GRAVITY, signed_margin, support_polygon
 from ..model.robot import SIDES, RobotModel
 from ..planning.footstep_plan import FootstepPlan
-from .plant import ContactPlant
+from .plants import Plant
 
 
 def summarize(log: dict[str, np.ndarray], robot: RobotModel,
-              plan: FootstepPlan, plant: ContactPlant,
+              plan: FootstepPlan, plant: Plant,
               controller: WalkingController, mu: float) -> dict[str, Any]:
     """Summary figures of a walk (tracking, contacts, QP, torques).
 

@@ -31,7 +31,7 @@ of active points are built on first use and reused.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -159,6 +159,9 @@ class ContactPlant:
     Raises:
         InvalidConfig: Out-of-range option.
     """
+
+    #: Engine name (see :func:`wbc.simulation.plants.make_plant`).
+    engine = "pinocchio"
 
     def __init__(
         self,
@@ -336,6 +339,18 @@ class ContactPlant:
         world-aligned (zero when no push was active).
         """
         return self._wrench_applied.copy()
+
+    def settings(self) -> dict[str, Any]:
+        """The engine, its version and its settings (for ``run.json``)."""
+        return {
+            "engine": "pinocchio", "version": pin.__version__,
+            "timestep": self.dt, "solver": "admm", "cone": "coulomb",
+            "max_admm_iterations": self._settings.max_iterations,
+            "admm_tolerance": self._settings.absolute_feasibility_tol,
+            "feet": "points", "points_per_foot": self.points_per_foot,
+            "contact_margin": self.contact_margin,
+            "penetration_gain": self.penetration_gain, "mu": self.mu,
+        }
 
     def add_external_wrench(self, frame: str | int, wrench: npt.ArrayLike,
                             t_start: float, duration: float) -> None:

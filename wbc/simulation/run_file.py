@@ -115,6 +115,7 @@ RUN_JSON_KEYS: dict[str, tuple[tuple[type, ...], bool, str]] = {
     "dt": ((float, int), True, "control period, in [s]"),
     "plant_dt": ((float, int), False, "plant time step, in [s]"),
     "mu": ((float, int), False, "plant friction coefficient"),
+    "plant": ((dict,), False, "plant engine, its version and settings"),
     "gait": ((str,), False, "gait name, or 'custom'"),
     "status": ((str,), False,
                "'completed', 'fell', 'error' or 'interrupted'"),

@@ -1,0 +1,880 @@
+r"""Simulated robot in MuJoCo: a second plant, independent of Pinocchio's.
+
+:class:`MujocoPlant` has the interface of
+:class:`~wbc.simulation.plant.ContactPlant` (step with torques, state in
+Pinocchio's convention, applied torques, contact points and forces per
+foot, measured ZMP, external wrenches) but steps the robot with MuJoCo's
+own dynamics, collision detection and soft-contact solver. It is built
+from the robot description alone: the same example-robot-data URDF the
+Pinocchio model comes from, read by ``mujoco.MjSpec`` with ``package://``
+resolved, a free joint on the root body, one motor per actuated joint
+(control range = the description's torque limits) and the description's
+armature.
+
+Modelling choices (see docs/walking.md, "The MuJoCo plant"):
+
+- **Feet.** ``feet="boxes"`` (default): each sole is a thin box whose
+  bottom face is the description's sole rectangle, in the sole frame, on
+  the body that carries the sole frame. It is the cheap, well-defined
+  choice and the very rectangle the controller assumes (MuJoCo's
+  box-plane collision puts one contact at each loaded bottom corner).
+  ``feet="urdf"`` uses the foot collision geometries the description
+  names (Talos: the foot meshes, G1: its four contact spheres). Every
+  other geometry of the URDF is dropped (``discardvisual``, collisions
+  removed), so only the feet touch the floor, and the feet do not touch
+  each other (as in the Pinocchio plant).
+- **Contact.** Elliptic friction cones (Coulomb's cone, as in the
+  Pinocchio plant; ``condim`` 3: no torsional or rolling friction),
+  Newton solver, up to 100 iterations, tolerance 1e-10; floor and feet
+  friction ``mu``. MuJoCo's contacts are soft (default ``solref``
+  (0.02 s, 1), ``solimp`` (0.9, 0.95, 1 mm)): a loaded foot sinks by a
+  fraction of a millimetre, so a contact counts only above
+  :data:`CONTACT_FORCE_THRESHOLD`.
+- **Time.** One ``mj_step`` of ``dt / substeps`` (default 1 ms, the
+  control period), ``implicitfast`` integrator (joint damping and the
+  armature integrated implicitly).
+- **Rigid bodies.** The kinematics are MuJoCo's own parse of the URDF;
+  the inertias are the robot model's (``inertias="model"``, default):
+  each Pinocchio joint's composite inertia is set on the MuJoCo body of
+  that joint (its fixed children carry none), so a plant robot with
+  model errors (a campaign's mass scale or CoM offset) is the same robot
+  here. ``inertias="urdf"`` keeps MuJoCo's own URDF inertias.
+- **Limits.** Joint position limits of the URDF are enforced by MuJoCo
+  (the Pinocchio plant enforces none); torques are saturated at the
+  description's limits (``ctrlrange``).
+
+The conversions between the two engines' states (quaternion order, base
+linear velocity frame, joint order by name) live in :class:`StateMap`.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from ..exceptions import InvalidConfig, InvalidState, SimulationDiverged
+from ..geometry import GRAVITY_VECTOR
+from ..model.robot import SIDES, RobotModel, package_share_dir
+from .plant import MIN_ZMP_NORMAL_FORCE, ExternalWrench, PlantOutput
+
+#: Normal force of a contact slot above which it counts as in contact,
+#: in [N] (MuJoCo's soft contacts carry tiny forces while they close).
+CONTACT_FORCE_THRESHOLD = 1e-3
+
+#: Foot collision geometries offered.
+FEET = ("boxes", "urdf")
+
+#: Sources of the rigid-body inertias.
+INERTIAS = ("model", "urdf")
+
+#: Height of a sole box, in [m]: thin, inside the foot.
+SOLE_BOX_HEIGHT = 0.01
+
+_FOOT_GROUP, _FLOOR_GROUP = 2, 1
+
+
+def _mujoco() -> Any:
+    try:
+        import mujoco
+    except ImportError:  # pragma: no cover - a declared dependency
+        raise InvalidConfig(
+            "The MuJoCo plant needs the 'mujoco' package: pip install "
+            "mujoco") from None
+    return mujoco
+
+
+class StateMap:
+    """Conversions between Pinocchio's and MuJoCo's states of one robot.
+
+    Pinocchio: ``q = [xyz, quat xyzw, joints]``, ``v = [linear, angular]``
+    of the base in the base frame, then joints, in Pinocchio's joint order.
+    MuJoCo: ``qpos = [xyz, quat wxyz, joints]``, ``qvel = [linear in the
+    world frame, angular in the base frame]``, then joints in MuJoCo's
+    order. Joints are matched by name.
+
+    Args:
+        pin_model: The Pinocchio model (free-flyer root).
+        mj_model: The MuJoCo model (free joint on the root body).
+
+    Raises:
+        InvalidConfig: A Pinocchio joint has no MuJoCo joint of its name
+            or of its size, or the sizes differ.
+    """
+
+    def __init__(self, pin_model: pin.Model, mj_model: Any):
+        mujoco = _mujoco()
+        if (pin_model.nq, pin_model.nv) != (mj_model.nq, mj_model.nv):
+            raise InvalidConfig(
+                f"Expected MuJoCo nq, nv = {pin_model.nq}, {pin_model.nv} "
+                f"(Pinocchio's), got {mj_model.nq}, {mj_model.nv}")
+        if int(mj_model.jnt_type[0]) != int(mujoco.mjtJoint.mjJNT_FREE):
+            raise InvalidConfig(
+                "Expected MuJoCo's first joint to be the free joint of "
+                f"the root body, got type {mj_model.jnt_type[0]}")
+        q_pin, q_mj, v_pin, v_mj = [], [], [], []
+        for j in range(2, pin_model.njoints):
+            name = pin_model.names[j]
+            jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT,
+                                    name)
+            if jid < 0:
+                raise InvalidConfig(
+                    f"Pinocchio joint '{name}' has no MuJoCo joint of that "
+                    "name")
+            if pin_model.nqs[j] != 1 or pin_model.nvs[j] != 1 or \
+                    int(mj_model.jnt_type[jid]) not in (
+                        int(mujoco.mjtJoint.mjJNT_HINGE),
+                        int(mujoco.mjtJoint.mjJNT_SLIDE)):
+                raise InvalidConfig(
+                    f"Expected one-degree-of-freedom joint '{name}' in "
+                    f"both engines, got nq {pin_model.nqs[j]} (Pinocchio), "
+                    f"type {mj_model.jnt_type[jid]} (MuJoCo)")
+            q_pin.append(pin_model.idx_qs[j])
+            q_mj.append(mj_model.jnt_qposadr[jid])
+            v_pin.append(pin_model.idx_vs[j])
+            v_mj.append(mj_model.jnt_dofadr[jid])
+        #: Pinocchio and MuJoCo indices of the joints in q / qpos.
+        self.q_pin, self.q_mj = np.array(q_pin), np.array(q_mj)
+        #: Pinocchio and MuJoCo indices of the joints in v / qvel.
+        self.v_pin, self.v_mj = np.array(v_pin), np.array(v_mj)
+        #: MuJoCo dof of each actuated joint in Pinocchio's joint order,
+        #: shape (nv - 6,).
+        self.dof_of_joint = self.v_mj.copy()
+        self.nq, self.nv = pin_model.nq, pin_model.nv
+
+    def to_mujoco(self, q: np.ndarray, v: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo ``(qpos, qvel)`` of a Pinocchio ``(q, v)``.
+
+        Args:
+            q: Pinocchio configuration, shape (nq,).
+            v: Pinocchio velocity, shape (nv,).
+
+        Returns:
+            ``qpos`` shape (nq,), ``qvel`` shape (nv,).
+        """
+        qpos = np.empty(self.nq)
+        qvel = np.empty(self.nv)
+        qpos[:3] = q[:3]
+        qpos[3] = q[6]
+        qpos[4:7] = q[3:6]
+        rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
+        qvel[:3] = rot @ v[:3]
+        qvel[3:6] = v[3:6]
+        qpos[self.q_mj] = q[self.q_pin]
+        qvel[self.v_mj] = v[self.v_pin]
+        return qpos, qvel
+
+    def to_pinocchio(self, qpos: np.ndarray, qvel: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Pinocchio ``(q, v)`` of a MuJoCo ``(qpos, qvel)``.
+
+        Args:
+            qpos: MuJoCo configuration, shape (nq,).
+            qvel: MuJoCo velocity, shape (nv,).
+
+        Returns:
+            ``q`` shape (nq,), ``v`` shape (nv,).
+        """
+        q = np.empty(self.nq)
+        v = np.empty(self.nv)
+        q[:3] = qpos[:3]
+        q[3:6] = qpos[4:7]
+        q[6] = qpos[3]
+        w, x, y, z = qpos[3:7]
+        # R^T of the unit quaternion (w, x, y, z), applied to qvel[:3]
+        rot = np.array([
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
+             2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
+             2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x),
+             1 - 2 * (x * x + y * y)]])
+        v[:3] = rot.T @ qvel[:3]
+        v[3:6] = qvel[3:6]
+        q[self.q_pin] = qpos[self.q_mj]
+        v[self.v_pin] = qvel[self.v_mj]
+        return q, v
+
+
+def _foot_links(robot: RobotModel) -> dict[str, set[tuple[str, int]]]:
+    """URDF (link, collision index) of each foot's collision geometries.
+
+    Pinocchio names a link's k-th collision geometry ``<link>_<k>``.
+    """
+    out: dict[str, set[tuple[str, int]]] = {}
+    for side in SIDES:
+        names = robot.description.soles[side].geometries
+        if not names:
+            raise InvalidConfig(
+                f"Robot '{robot.name}': feet='urdf' needs the foot's "
+                f"collision geometries, but [soles.{side}] names none; "
+                "use feet='boxes'")
+        pairs = set()
+        for name in names:
+            m = re.fullmatch(r"(.+)_(\d+)", name)
+            if m is None:
+                raise InvalidConfig(
+                    f"Robot '{robot.name}': collision geometry '{name}' "
+                    "is not named <link>_<index>")
+            pairs.add((m.group(1), int(m.group(2))))
+        out[side] = pairs
+    return out
+
+
+def mujoco_urdf(robot: RobotModel, feet: str = "boxes") -> str:
+    """The robot's URDF prepared for ``mujoco.MjSpec.from_string``.
+
+    Visuals are removed, and every collision geometry but the feet's
+    (``feet="urdf"``) or all of them (``feet="boxes"``); ``package://``
+    is resolved to the installed share folder; a ``<mujoco>`` element sets
+    the compiler (visuals discarded, static bodies kept, inertias
+    balanced, mesh paths kept).
+
+    Args:
+        robot: The robot (its description names the URDF).
+        feet: ``boxes`` or ``urdf``.
+
+    Returns:
+        The URDF text.
+    """
+    desc = robot.description
+    share = package_share_dir(desc)
+    tree = ET.parse(share / desc.urdf)
+    root = tree.getroot()
+    keep = set().union(*_foot_links(robot).values()) \
+        if feet == "urdf" else set()
+    for link in root.iter("link"):
+        for vis in link.findall("visual"):
+            link.remove(vis)
+        for k, col in enumerate(link.findall("collision")):
+            if (link.get("name"), k) not in keep:
+                link.remove(col)
+    for old in root.findall("mujoco"):
+        root.remove(old)
+    mj = ET.SubElement(root, "mujoco")
+    ET.SubElement(mj, "compiler", discardvisual="true", fusestatic="false",
+                  balanceinertia="true", strippath="false")
+    text = ET.tostring(root, encoding="unicode")
+    return text.replace("package://", str(share) + "/")
+
+
+def _body_of_joint(mujoco: Any, mj_model: Any, pin_model: pin.Model,
+                   joint: int) -> int:
+    """MuJoCo body moved by Pinocchio joint ``joint`` (1: the root)."""
+    if joint == 1:
+        return int(mj_model.jnt_bodyid[0])
+    jid = mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_JOINT,
+                            pin_model.names[joint])
+    return int(mj_model.jnt_bodyid[jid])
+
+
+def _principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Principal moments (3,) and orientation quaternion wxyz (4,)."""
+    moments, axes = np.linalg.eigh(0.5 * (inertia + inertia.T))
+    if np.linalg.det(axes) < 0:
+        axes[:, 2] *= -1
+    quat = pin.Quaternion(axes)
+    return moments, np.array([quat.w, quat.x, quat.y, quat.z])
+
+
+class MujocoPlant:
+    """Floating-base robot stepped by MuJoCo, in Pinocchio's convention.
+
+    Args:
+        robot: Loaded robot; its model is copied, never modified.
+        dt: Plant time step (one call of :meth:`step`), in [s].
+        mu: Coulomb friction coefficient of floor and feet.
+        points_per_foot: Contact slots per foot: 4 (the sole rectangle's
+            corners) or 8 (corners and edge midpoints). Each MuJoCo
+            contact of a foot goes to the slot nearest to it.
+        ground_height: Height of the floor plane, in [m].
+        armature: Reflected rotor inertia added to each joint, in
+            [kg m^2]: a float or shape (nv - 6,). ``None`` reads
+            ``[actuators] armature`` of the robot description, 0 if absent.
+        gravity: Gravity vector in the world frame, in [m/s^2].
+        feet: Foot collision geometry, ``boxes`` (default) or ``urdf``.
+        inertias: ``model`` (the robot model's, default) or ``urdf``
+            (MuJoCo's own parse of the URDF's).
+        substeps: MuJoCo steps per plant step (timestep ``dt /
+            substeps``).
+        iterations: Iteration budget of MuJoCo's Newton solver.
+        tolerance: MuJoCo solver tolerance (relative cost decrease).
+
+    Attributes:
+        mj_model: The compiled ``mujoco.MjModel``.
+        mj_data: Its ``mujoco.MjData``.
+        state_map: The state conversions.
+
+    Raises:
+        InvalidConfig: Out-of-range option, or a robot MuJoCo cannot load
+            (the message says why).
+    """
+
+    engine = "mujoco"
+
+    def __init__(
+        self,
+        robot: RobotModel,
+        *,
+        dt: float = 1e-3,
+        mu: float = 0.8,
+        points_per_foot: int = 4,
+        ground_height: float = 0.0,
+        armature: float | npt.ArrayLike | None = None,
+        gravity: npt.ArrayLike = GRAVITY_VECTOR,
+        feet: str = "boxes",
+        inertias: str = "model",
+        substeps: int = 1,
+        iterations: int = 100,
+        tolerance: float = 1e-10,
+    ):
+        mujoco = _mujoco()
+        self._mj = mujoco
+        if not dt > 0:
+            raise InvalidConfig(f"Expected dt > 0 in [s], got {dt}")
+        if not mu > 0:
+            raise InvalidConfig(f"Expected mu > 0, got {mu}")
+        if points_per_foot not in (4, 8):
+            raise InvalidConfig(
+                f"Expected points_per_foot 4 or 8, got {points_per_foot}")
+        if feet not in FEET:
+            raise InvalidConfig(
+                f"Expected feet one of {list(FEET)}, got {feet!r}")
+        if inertias not in INERTIAS:
+            raise InvalidConfig(
+                f"Expected inertias one of {list(INERTIAS)}, got "
+                f"{inertias!r}")
+        if not (isinstance(substeps, int) and substeps >= 1):
+            raise InvalidConfig(
+                f"Expected substeps an integer >= 1, got {substeps!r}")
+        if not (isinstance(iterations, int) and iterations >= 1):
+            raise InvalidConfig(
+                f"Expected iterations an integer >= 1, got {iterations!r}")
+        self.robot = robot
+        self.dt = float(dt)
+        self.mu = float(mu)
+        self.ground_height = float(ground_height)
+        self.feet = feet
+        self.inertias = inertias
+        self.substeps = substeps
+        self.iterations = iterations
+        self.tolerance = float(tolerance)
+
+        model = pin.Model(robot.model)
+        nj = model.nv - 6
+        if armature is None:
+            armature = robot.description.raw.get("actuators", {}).get(
+                "armature", 0.0)
+        arm = np.asarray(armature, dtype=float)
+        if arm.ndim == 0:
+            arm = np.full(nj, float(arm))
+        if arm.shape != (nj,) or not np.all(np.isfinite(arm)) or np.any(
+                arm < 0):
+            raise InvalidConfig(
+                f"Expected armature a float or shape ({nj},) of finite "
+                f"values >= 0 in [kg m^2], got {np.shape(armature)} "
+                f"{armature!r}")
+        model.armature = np.concatenate(
+            [model.armature[:6], model.armature[6:] + arm])
+        grav = np.asarray(gravity, dtype=float)
+        if grav.shape != (3,) or not np.all(np.isfinite(grav)):
+            raise InvalidConfig(
+                f"Expected gravity of shape (3,) finite in [m/s^2], got "
+                f"{grav.shape}")
+        model.gravity = pin.Motion(grav, np.zeros(3))
+        self._model = model
+        self.armature = arm
+        self._tau_max = np.asarray(model.effortLimit[6:], dtype=float).copy()
+
+        m = self._build(robot, grav)
+        self.mj_model = m
+        self.mj_data = mujoco.MjData(m)
+        self.state_map = StateMap(model, m)
+        m.dof_armature[self.state_map.dof_of_joint] = \
+            np.asarray(model.armature[6:])
+        if inertias == "model":
+            self._set_inertias(model)
+        mujoco.mj_setConst(m, self.mj_data)
+
+        # contact slots: left foot then right foot, homes in the body
+        from .plant import _sole_points
+
+        corners = robot.description.sole_corners_in_sole
+        in_sole = _sole_points(corners, points_per_foot)
+        self.points_per_foot = points_per_foot
+        self.n_points = 2 * points_per_foot
+        self._foot_bodies = []
+        self._homes_in_body = []
+        for side in SIDES:
+            frame = model.frames[robot.sole_frame_ids[side]]
+            self._foot_bodies.append(_body_of_joint(
+                mujoco, m, model, frame.parentJoint))
+            self._homes_in_body.append(
+                in_sole @ frame.placement.rotation.T
+                + frame.placement.translation)
+        self._foot_of_geom = np.full(m.ngeom, -1)
+        for k, geoms in enumerate(self._foot_geoms):
+            self._foot_of_geom[geoms] = k
+        self._pushes: list[ExternalWrench] = []
+        self._wrench_applied = np.zeros(6)
+        q, v = robot.reference_state()
+        self.reset(q, v)
+
+    # ------------------------------------------------------------------
+    def _build(self, robot: RobotModel, grav: np.ndarray) -> Any:
+        """Compile the MuJoCo model: URDF, free joint, feet, motors."""
+        mujoco = self._mj
+        try:
+            spec = mujoco.MjSpec.from_string(mujoco_urdf(robot, self.feet))
+            spec.worldbody.first_body().add_freejoint(name="root_joint")
+        except Exception as exc:
+            raise InvalidConfig(
+                f"Robot '{robot.name}': MuJoCo cannot read its URDF "
+                f"({type(exc).__name__}: {exc})") from None
+        opt = spec.option
+        opt.timestep = self.dt / self.substeps
+        opt.gravity = grav
+        opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+        opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
+        opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        opt.iterations = self.iterations
+        opt.tolerance = self.tolerance
+        friction = [self.mu, 0.005, 0.0001]
+        spec.worldbody.add_geom(
+            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
+            size=[0.0, 0.0, 1.0], pos=[0.0, 0.0, self.ground_height],
+            contype=_FLOOR_GROUP, conaffinity=_FOOT_GROUP, condim=3,
+            friction=friction)
+        for geom in spec.geoms:
+            if geom.name != "floor":
+                geom.contype, geom.conaffinity = 0, 0
+        pin_model = robot.model
+        foot_geom_names: list[list[str]] = [[], []]
+        if self.feet == "boxes":
+            (x0, x1), (y0, y1) = robot.description.sole_x, \
+                robot.description.sole_y
+            half = [0.5 * (x1 - x0), 0.5 * (y1 - y0), 0.5 * SOLE_BOX_HEIGHT]
+            centre = np.array([0.5 * (x0 + x1), 0.5 * (y0 + y1),
+                               0.5 * SOLE_BOX_HEIGHT])
+            for k, side in enumerate(SIDES):
+                frame = pin_model.frames[robot.sole_frame_ids[side]]
+                body = spec.body(self._joint_body_name(
+                    spec, pin_model, frame.parentJoint))
+                pos = frame.placement.rotation @ centre + \
+                    frame.placement.translation
+                quat = pin.Quaternion(frame.placement.rotation)
+                name = f"{side}_sole_box"
+                body.add_geom(
+                    name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
+                    pos=pos, quat=[quat.w, quat.x, quat.y, quat.z],
+                    contype=_FOOT_GROUP, conaffinity=_FLOOR_GROUP,
+                    condim=3, friction=friction, mass=0.0, density=0.0,
+                    group=3)
+                foot_geom_names[k].append(name)
+        for i in range(len(spec.actuators) - 1, -1, -1):
+            spec.delete(spec.actuators[i])
+        for j in range(2, pin_model.njoints):
+            limit = float(pin_model.effortLimit[pin_model.idx_vs[j]])
+            spec.add_actuator(
+                name=f"{pin_model.names[j]}_motor",
+                target=pin_model.names[j],
+                trntype=mujoco.mjtTrn.mjTRN_JOINT,
+                ctrllimited=True, ctrlrange=[-limit, limit])
+        try:
+            m = spec.compile()
+        except Exception as exc:
+            raise InvalidConfig(
+                f"Robot '{robot.name}': MuJoCo cannot compile its URDF "
+                f"with feet='{self.feet}' ({type(exc).__name__}: "
+                f"{exc})") from None
+        self._foot_geoms: list[np.ndarray] = []
+        if self.feet == "urdf":
+            for side, pairs in _foot_links(robot).items():
+                ids = []
+                for link, _ in pairs:
+                    bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
+                                            link)
+                    ids += [g for g in range(m.ngeom)
+                            if m.geom_bodyid[g] == bid]
+                m.geom_contype[ids] = _FOOT_GROUP
+                m.geom_conaffinity[ids] = _FLOOR_GROUP
+                m.geom_condim[ids] = 3
+                m.geom_friction[ids] = friction
+                self._foot_geoms.append(np.array(sorted(set(ids))))
+        else:
+            for names in foot_geom_names:
+                self._foot_geoms.append(np.array([mujoco.mj_name2id(
+                    m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names]))
+        return m
+
+    @staticmethod
+    def _joint_body_name(spec: Any, pin_model: pin.Model,
+                         joint: int) -> str:
+        """Name of the MuJoCo body moved by Pinocchio joint ``joint``."""
+        if joint == 1:
+            return str(spec.worldbody.first_body().name)
+        name = pin_model.names[joint]
+        for j in spec.joints:
+            if j.name == name:
+                return str(j.parent.name)
+        raise InvalidConfig(f"No MuJoCo joint '{name}'")
+
+    def _set_inertias(self, model: pin.Model) -> None:
+        """Each Pinocchio joint's composite inertia on its MuJoCo body."""
+        mujoco, m = self._mj, self.mj_model
+        moved = np.zeros(m.nbody, dtype=bool)
+        for j in range(1, model.njoints):
+            b = _body_of_joint(mujoco, m, model, j)
+            moved[b] = True
+            inertia = model.inertias[j]
+            moments, quat = _principal(np.asarray(inertia.inertia))
+            m.body_mass[b] = inertia.mass
+            m.body_ipos[b] = np.asarray(inertia.lever)
+            m.body_iquat[b] = quat
+            m.body_inertia[b] = np.maximum(moments, 0.0)
+        # fixed children of a joint's body: their inertia is in Pinocchio's
+        # composite of that joint
+        static = ~moved
+        static[0] = False
+        m.body_mass[static] = 0.0
+        m.body_inertia[static] = 0.0
+
+    # ------------------------------------------------------------------
+    @property
+    def model(self) -> pin.Model:
+        """A Pinocchio model of the plant's robot (armature, gravity set)."""
+        return self._model
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration (Pinocchio's convention), shape (nq,) (a copy)."""
+        return self._q.copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """Velocity, free flyer in the base frame, shape (nv,) (a copy)."""
+        return self._v.copy()
+
+    @property
+    def t(self) -> float:
+        """Simulated time since the last reset, in [s]."""
+        return self._step_count * self.dt
+
+    @property
+    def tau_max(self) -> np.ndarray:
+        """Joint torque limits, in [N.m]. Shape (nv - 6,)."""
+        return self._tau_max.copy()
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """Saturated joint torques of the last step, in [N.m]. (nv - 6,)."""
+        return self._tau_applied.copy()
+
+    @property
+    def contact_points(self) -> np.ndarray:
+        """World positions where the last contact forces acted, in [m].
+
+        Shape (P, 3), left foot's slots first. A slot that carried force
+        holds the force-weighted position of its MuJoCo contacts, an
+        empty slot its home point on the sole.
+        """
+        return self._points.copy()
+
+    @property
+    def contact_forces(self) -> np.ndarray:
+        """World-frame ground forces of the last step, in [N]. (P, 3)."""
+        return self._forces.copy()
+
+    @property
+    def in_contact(self) -> np.ndarray:
+        """Slots whose normal force exceeds the threshold. Shape (P,)."""
+        return self._forces[:, 2] > CONTACT_FORCE_THRESHOLD
+
+    @property
+    def external_wrench(self) -> np.ndarray:
+        """Sum of the external wrenches of the last step. Shape (6,).
+
+        Force in [N] and moment in [N.m] about the world origin,
+        world-aligned (zero when no push was active).
+        """
+        return self._wrench_applied.copy()
+
+    def settings(self) -> dict[str, Any]:
+        """The engine, its version and its settings (for ``run.json``)."""
+        return {
+            "engine": "mujoco", "version": self._mj.__version__,
+            "timestep": self.mj_model.opt.timestep,
+            "substeps": self.substeps, "cone": "elliptic",
+            "solver": "newton", "integrator": "implicitfast",
+            "iterations": self.iterations, "tolerance": self.tolerance,
+            "feet": self.feet, "inertias": self.inertias, "mu": self.mu,
+            "condim": 3, "points_per_foot": self.points_per_foot,
+            "contact_force_threshold": CONTACT_FORCE_THRESHOLD,
+        }
+
+    def add_external_wrench(self, frame: str | int, wrench: npt.ArrayLike,
+                            t_start: float, duration: float) -> None:
+        """Apply a world-aligned wrench to a frame over a time window.
+
+        The same semantics as
+        :meth:`~wbc.simulation.plant.ContactPlant.add_external_wrench`:
+        the wrench acts at the frame origin in every step whose start
+        lies in ``[t_start, t_start + duration)``; here it enters MuJoCo
+        as ``xfrc_applied`` on the frame's body, its moment moved to the
+        body's centre of mass.
+
+        Args:
+            frame: Pinocchio frame name or id.
+            wrench: Force [N] then moment [N.m], world-aligned, at the
+                frame origin. Shape (6,) (or (3,) for a pure force).
+            t_start: Start time, in [s] of plant time.
+            duration: Window length, in [s], at least one step.
+
+        Raises:
+            InvalidConfig: Unknown frame, bad shape, non-finite values or
+                a window shorter than a step.
+        """
+        model = self._model
+        if isinstance(frame, str):
+            if not model.existFrame(frame):
+                names = [f.name for f in model.frames
+                         if f.type == pin.FrameType.BODY]
+                raise InvalidConfig(
+                    f"Unknown frame '{frame}' for an external wrench; body "
+                    f"frames are {names}")
+            fid = model.getFrameId(frame)
+        else:
+            fid = int(frame)
+            if not 0 <= fid < model.nframes:
+                raise InvalidConfig(
+                    f"Expected a frame id in [0, {model.nframes}), got {fid}")
+        w = np.asarray(wrench, dtype=float).ravel()
+        if w.shape == (3,):
+            w = np.r_[w, 0.0, 0.0, 0.0]
+        if w.shape != (6,) or not np.all(np.isfinite(w)):
+            raise InvalidConfig(
+                f"Expected a finite wrench of shape (6,) or force of shape "
+                f"(3,), got {np.shape(wrench)}")
+        if not (math.isfinite(t_start) and math.isfinite(duration)
+                and duration >= self.dt - 1e-12):
+            raise InvalidConfig(
+                f"Expected finite t_start and duration >= dt = {self.dt} s, "
+                f"got t_start = {t_start}, duration = {duration}")
+        self._pushes.append(ExternalWrench(fid, w, float(t_start),
+                                           float(duration)))
+
+    def clear_external_wrenches(self) -> None:
+        """Remove every external wrench added."""
+        self._pushes.clear()
+
+    def _apply_pushes(self) -> None:
+        """Set ``xfrc_applied`` for the wrenches active in this step.
+
+        Needs the kinematics of the current state (``mj_kinematics``).
+        """
+        mujoco, m, d = self._mj, self.mj_model, self.mj_data
+        t = self.t
+        active = [p for p in self._pushes if p.active(t, self.dt)]
+        d.xfrc_applied[:] = 0.0
+        self._wrench_applied = np.zeros(6)
+        if not active:
+            return
+        mujoco.mj_kinematics(m, d)
+        for p in active:
+            frame = self._model.frames[p.frame_id]
+            b = _body_of_joint(mujoco, m, self._model, frame.parentJoint)
+            rot = d.xmat[b].reshape(3, 3)
+            origin = rot @ frame.placement.translation + d.xpos[b]
+            force, moment = p.wrench[:3], p.wrench[3:]
+            d.xfrc_applied[b, :3] += force
+            d.xfrc_applied[b, 3:] += moment + np.cross(
+                origin - d.xipos[b], force)
+            self._wrench_applied[:3] += force
+            self._wrench_applied[3:] += moment + np.cross(origin, force)
+
+    def measured_zmp(self) -> np.ndarray:
+        r"""Centre of pressure of the last step's contact forces, in [m].
+
+        :math:`\sum_i f_{z,i} p_{xy,i} / \sum_i f_{z,i}` over the slots.
+
+        Returns:
+            Shape (2,); NaN when the total normal force is below
+            :data:`~wbc.simulation.plant.MIN_ZMP_NORMAL_FORCE` (1 N).
+        """
+        fz = self._forces[:, 2]
+        total = fz.sum()
+        if not total >= MIN_ZMP_NORMAL_FORCE:
+            return np.full(2, np.nan)
+        return fz @ self._points[:, :2] / total
+
+    # ------------------------------------------------------------------
+    def _check(self, name: str, x: npt.ArrayLike, n: int) -> np.ndarray:
+        try:
+            arr = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidState(
+                f"Expected {name} of shape ({n},) with finite values, got "
+                f"{type(x).__name__}") from None
+        if arr.shape != (n,):
+            raise InvalidState(
+                f"Expected {name} of shape ({n},), got {arr.shape}")
+        if not math.isfinite(arr.sum()):
+            raise InvalidState(
+                f"Expected {name} of shape ({n},) with finite values, got "
+                f"non-finite entries at {np.flatnonzero(~np.isfinite(arr))}")
+        return arr
+
+    def _homes(self) -> np.ndarray:
+        """World positions of the slots' home points, (P, 3).
+
+        Needs the kinematics of the state (``d.xpos``, ``d.xmat``).
+        """
+        d, n = self.mj_data, self.points_per_foot
+        out = np.empty((self.n_points, 3))
+        for k, b in enumerate(self._foot_bodies):
+            rot = d.xmat[b].reshape(3, 3)
+            out[k * n:(k + 1) * n] = self._homes_in_body[k] @ rot.T + \
+                d.xpos[b]
+        return out
+
+    def _read_contacts(self) -> None:
+        """Slot forces and points from MuJoCo's contacts of the step.
+
+        Each contact of a foot geometry with the floor goes to the
+        nearest home slot of that foot; a slot's force is the sum of its
+        contacts' world forces (on the foot), its point their
+        normal-force-weighted position.
+        """
+        d = self.mj_data
+        homes = self._homes()
+        forces = np.zeros((self.n_points, 3))
+        moments = np.zeros((self.n_points, 3))
+        ncon = d.ncon
+        if ncon:
+            con = d.contact
+            geom = con.geom[:ncon]
+            foot2 = self._foot_of_geom[geom[:, 1]]
+            foot1 = self._foot_of_geom[geom[:, 0]]
+            use = (foot1 >= 0) | (foot2 >= 0)
+            # the force on geom2 from geom1 along +normal: on the foot
+            # when the foot is geom2, opposite when it is geom1
+            foot = np.where(foot2 >= 0, foot2, foot1)[use]
+            sign = np.where(foot2 >= 0, 1.0, -1.0)[use]
+            adr = con.efc_address[:ncon][use]
+            # elliptic cones: efc_force holds the contact-frame force
+            # (normal, tangent 1, tangent 2) of each contact, as
+            # mj_contactForce returns it
+            f_local = d.efc_force[adr[:, None] + np.arange(3)]
+            frame = con.frame[:ncon][use].reshape(-1, 3, 3)
+            f = sign[:, None] * np.einsum("kij,ki->kj", frame, f_local)
+            pos = con.pos[:ncon][use]
+            n = self.points_per_foot
+            base = foot * n
+            dist = np.sum((homes.reshape(2, n, 3)[foot][:, :, :2]
+                           - pos[:, None, :2]) ** 2, axis=2)
+            slot = base + np.argmin(dist, axis=1)
+            np.add.at(forces, slot, f)
+            np.add.at(moments, slot, f[:, 2:3] * pos)
+        points = homes
+        loaded = forces[:, 2] > 0.0
+        points[loaded] = moments[loaded] / forces[loaded, 2:3]
+        self._forces = forces
+        self._points = points
+
+    def _read_state(self) -> None:
+        d = self.mj_data
+        self._q, self._v = self.state_map.to_pinocchio(d.qpos, d.qvel)
+
+    def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
+        """Set the state, zero the time, forget contact forces.
+
+        External wrenches added before are kept (their windows are in
+        plant time, which restarts at 0).
+
+        Args:
+            q: Configuration (Pinocchio's), shape (nq,); the base
+                quaternion is normalised.
+            v: Velocity (Pinocchio's), shape (nv,).
+
+        Raises:
+            InvalidState: Wrong shape or non-finite values.
+        """
+        mujoco, m, d = self._mj, self.mj_model, self.mj_data
+        q = self._check("q", q, self._model.nq).copy()
+        v = self._check("v", v, self._model.nv).copy()
+        quat_norm = np.linalg.norm(q[3:7])
+        if not quat_norm > 1e-9:
+            raise InvalidState(
+                f"Expected a unit base quaternion q[3:7], got {q[3:7]}")
+        q[3:7] /= quat_norm
+        mujoco.mj_resetData(m, d)
+        qpos, qvel = self.state_map.to_mujoco(q, v)
+        d.qpos[:] = qpos
+        d.qvel[:] = qvel
+        mujoco.mj_forward(m, d)
+        self._q, self._v = q, v
+        self._step_count = 0
+        self._wrench_applied = np.zeros(6)
+        self._tau_applied = np.zeros(self._model.nv - 6)
+        self._forces = np.zeros((self.n_points, 3))
+        self._points = self._homes()
+        self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+
+    def step(self, tau: npt.ArrayLike) -> PlantOutput:
+        """Advance the simulation by one plant step ``dt``.
+
+        Args:
+            tau: Joint torques in Pinocchio's joint order, in [N.m].
+                Shape (nv - 6,); saturated at the description's limits.
+
+        Returns:
+            State and contact measurements after the step; the contacts
+            are those of the step's last MuJoCo substep.
+
+        Raises:
+            InvalidState: Wrong shape or non-finite torques.
+            SimulationDiverged: MuJoCo's state became non-finite or its
+                accelerations were rejected (``mjWARN_BADQACC``); the
+                plant keeps the state of the start of the step.
+        """
+        mujoco, m, d = self._mj, self.mj_model, self.mj_data
+        tau_arr = self._check("tau", tau, self._model.nv - 6)
+        tau_arr = np.minimum(np.maximum(tau_arr, -self._tau_max),
+                             self._tau_max)
+        qpos0, qvel0, act_t = d.qpos.copy(), d.qvel.copy(), d.time
+        d.ctrl[:] = tau_arr
+        wrench = np.zeros(6)
+        for _ in range(self.substeps):
+            if self._pushes:
+                self._apply_pushes()
+                wrench += self._wrench_applied
+            mujoco.mj_step(m, d)
+        bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
+        if bad != self._bad_qacc or not (
+                math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
+            self._bad_qacc = bad
+            vmax = float(np.max(np.abs(qvel0)))
+            d.qpos[:], d.qvel[:], d.time = qpos0, qvel0, act_t
+            mujoco.mj_forward(m, d)
+            raise SimulationDiverged(
+                f"MuJoCo state became non-finite or its accelerations "
+                f"were rejected at t = {self.t + self.dt:.4f} s (max |qvel| "
+                f"before the step {vmax:.3g}); the state is kept at t = "
+                f"{self.t:.4f} s")
+        self._wrench_applied = wrench / self.substeps
+        # contacts of the last substep, at its start configuration
+        self._read_contacts()
+        self._read_state()
+        self._tau_applied = tau_arr
+        self._step_count += 1
+        return PlantOutput(
+            t=self.t, q=self._q.copy(), v=self._v.copy(),
+            contact_points=self._points.copy(),
+            contact_forces=self._forces.copy(),
+            zmp=self.measured_zmp(), in_contact=self.in_contact)

@@ -73,6 +73,10 @@ FEET = ("boxes", "urdf")
 #: Sources of the rigid-body inertias.
 INERTIAS = ("model", "urdf")
 
+#: MuJoCo's contact ``solref`` (time constant in [s], damping ratio):
+#: MuJoCo's default.
+DEFAULT_SOLREF = (0.02, 1.0)
+
 #: Height of a sole box, in [m]: thin, inside the foot.
 SOLE_BOX_HEIGHT = 0.01
 
@@ -146,6 +150,20 @@ class StateMap:
         #: shape (nv - 6,).
         self.dof_of_joint = self.v_mj.copy()
         self.nq, self.nv = pin_model.nq, pin_model.nv
+        # q = qpos[q_from_mj] (position, quaternion x y z w, joints), and
+        # qpos = q[mj_from_q]; likewise for the velocities (whose base
+        # linear part is rotated besides)
+        self.q_from_mj = np.r_[0, 1, 2, 4, 5, 6, 3, np.zeros(
+            self.nq - 7, dtype=int)]
+        self.q_from_mj[self.q_pin] = self.q_mj
+        self.mj_from_q = np.argsort(self.q_from_mj)
+        self.v_from_mj = np.r_[np.arange(6), np.zeros(self.nv - 6,
+                                                      dtype=int)]
+        self.v_from_mj[self.v_pin] = self.v_mj
+        self.mj_from_v = np.argsort(self.v_from_mj)
+        self._quat = np.empty(4)
+        self._lin = np.empty(3)
+        self._mujoco = mujoco
 
     def to_mujoco(self, q: np.ndarray, v: np.ndarray
                   ) -> tuple[np.ndarray, np.ndarray]:
@@ -158,16 +176,11 @@ class StateMap:
         Returns:
             ``qpos`` shape (nq,), ``qvel`` shape (nv,).
         """
-        qpos = np.empty(self.nq)
-        qvel = np.empty(self.nv)
-        qpos[:3] = q[:3]
-        qpos[3] = q[6]
-        qpos[4:7] = q[3:6]
-        rot = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()
-        qvel[:3] = rot @ v[:3]
-        qvel[3:6] = v[3:6]
-        qpos[self.q_mj] = q[self.q_pin]
-        qvel[self.v_mj] = v[self.v_pin]
+        qpos = np.asarray(q, dtype=float)[self.mj_from_q]
+        qvel = np.asarray(v, dtype=float)[self.mj_from_v]
+        # base linear velocity: local (Pinocchio) -> world (MuJoCo)
+        self._mujoco.mju_rotVecQuat(self._lin, qvel[:3], qpos[3:7])
+        qvel[:3] = self._lin
         return qpos, qvel
 
     def to_pinocchio(self, qpos: np.ndarray, qvel: np.ndarray
@@ -181,24 +194,14 @@ class StateMap:
         Returns:
             ``q`` shape (nq,), ``v`` shape (nv,).
         """
-        q = np.empty(self.nq)
-        v = np.empty(self.nv)
-        q[:3] = qpos[:3]
-        q[3:6] = qpos[4:7]
-        q[6] = qpos[3]
-        w, x, y, z = qpos[3:7]
-        # R^T of the unit quaternion (w, x, y, z), applied to qvel[:3]
-        rot = np.array([
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z),
-             2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z),
-             2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x),
-             1 - 2 * (x * x + y * y)]])
-        v[:3] = rot.T @ qvel[:3]
-        v[3:6] = qvel[3:6]
-        q[self.q_pin] = qpos[self.q_mj]
-        v[self.v_pin] = qvel[self.v_mj]
+        q = np.asarray(qpos, dtype=float)[self.q_from_mj]
+        v = np.asarray(qvel, dtype=float)[self.v_from_mj]
+        # base linear velocity: world (MuJoCo) -> local (Pinocchio), by
+        # the conjugate of the base quaternion (w, x, y, z)
+        self._mujoco.mju_negQuat(self._quat, np.asarray(qpos[3:7],
+                                                        dtype=float))
+        self._mujoco.mju_rotVecQuat(self._lin, v[:3], self._quat)
+        v[:3] = self._lin
         return q, v
 
 
@@ -333,6 +336,7 @@ class MujocoPlant:
         substeps: int = 1,
         iterations: int = 100,
         tolerance: float = 1e-10,
+        solref: tuple[float, float] = DEFAULT_SOLREF,
     ):
         mujoco = _mujoco()
         self._mj = mujoco
@@ -365,6 +369,13 @@ class MujocoPlant:
         self.substeps = substeps
         self.iterations = iterations
         self.tolerance = float(tolerance)
+        if not (len(solref) == 2 and solref[0] >= 2 * self.dt / substeps
+                and solref[1] > 0):
+            raise InvalidConfig(
+                f"Expected solref (time constant >= 2 MuJoCo steps = "
+                f"{2 * self.dt / substeps:g} s, damping ratio > 0), got "
+                f"{solref!r}")
+        self.solref = (float(solref[0]), float(solref[1]))
 
         model = pin.Model(robot.model)
         nj = model.nv - 6
@@ -418,6 +429,9 @@ class MujocoPlant:
             self._homes_in_body.append(
                 in_sole @ frame.placement.rotation.T
                 + frame.placement.translation)
+        self._homes_in_body = np.array(self._homes_in_body)
+        self._ar3 = np.arange(3)
+        self._slots = np.arange(self.n_points)
         self._foot_of_geom = np.full(m.ngeom, -1)
         for k, geoms in enumerate(self._foot_geoms):
             self._foot_of_geom[geoms] = k
@@ -450,12 +464,26 @@ class MujocoPlant:
             name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
             size=[0.0, 0.0, 1.0], pos=[0.0, 0.0, self.ground_height],
             contype=_FLOOR_GROUP, conaffinity=_FOOT_GROUP, condim=3,
-            friction=friction)
-        for geom in spec.geoms:
-            if geom.name != "floor":
-                geom.contype, geom.conaffinity = 0, 0
-        pin_model = robot.model
+            friction=friction, solref=list(self.solref))
+        # geoms without collision are visual for MuJoCo and discarded
+        # (discardvisual): only the feet's and the floor remain
         foot_geom_names: list[list[str]] = [[], []]
+        links = _foot_links(robot) if self.feet == "urdf" else {}
+        for geom in spec.geoms:
+            if geom.name == "floor":
+                continue
+            geom.contype, geom.conaffinity = 0, 0
+            for k, side in enumerate(SIDES):
+                if any(geom.parent.name == link
+                       for link, _ in links.get(side, ())):
+                    geom.name = f"{side}_foot_{len(foot_geom_names[k])}"
+                    geom.contype, geom.conaffinity = _FOOT_GROUP, \
+                        _FLOOR_GROUP
+                    geom.condim = 3
+                    geom.friction = friction
+                    geom.solref = list(self.solref)
+                    foot_geom_names[k].append(geom.name)
+        pin_model = robot.model
         if self.feet == "boxes":
             (x0, x1), (y0, y1) = robot.description.sole_x, \
                 robot.description.sole_y
@@ -474,7 +502,8 @@ class MujocoPlant:
                     name=name, type=mujoco.mjtGeom.mjGEOM_BOX, size=half,
                     pos=pos, quat=[quat.w, quat.x, quat.y, quat.z],
                     contype=_FOOT_GROUP, conaffinity=_FLOOR_GROUP,
-                    condim=3, friction=friction, mass=0.0, density=0.0,
+                    condim=3, friction=friction, solref=list(self.solref),
+                    mass=0.0, density=0.0,
                     group=3)
                 foot_geom_names[k].append(name)
         for i in range(len(spec.actuators) - 1, -1, -1):
@@ -494,23 +523,9 @@ class MujocoPlant:
                 f"with feet='{self.feet}' ({type(exc).__name__}: "
                 f"{exc})") from None
         self._foot_geoms: list[np.ndarray] = []
-        if self.feet == "urdf":
-            for side, pairs in _foot_links(robot).items():
-                ids = []
-                for link, _ in pairs:
-                    bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY,
-                                            link)
-                    ids += [g for g in range(m.ngeom)
-                            if m.geom_bodyid[g] == bid]
-                m.geom_contype[ids] = _FOOT_GROUP
-                m.geom_conaffinity[ids] = _FLOOR_GROUP
-                m.geom_condim[ids] = 3
-                m.geom_friction[ids] = friction
-                self._foot_geoms.append(np.array(sorted(set(ids))))
-        else:
-            for names in foot_geom_names:
-                self._foot_geoms.append(np.array([mujoco.mj_name2id(
-                    m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names]))
+        for names in foot_geom_names:
+            self._foot_geoms.append(np.array([mujoco.mj_name2id(
+                m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names], dtype=int))
         return m
 
     @staticmethod
@@ -614,7 +629,8 @@ class MujocoPlant:
             "solver": "newton", "integrator": "implicitfast",
             "iterations": self.iterations, "tolerance": self.tolerance,
             "feet": self.feet, "inertias": self.inertias, "mu": self.mu,
-            "condim": 3, "points_per_foot": self.points_per_foot,
+            "condim": 3, "solref": list(self.solref),
+            "points_per_foot": self.points_per_foot,
             "contact_force_threshold": CONTACT_FORCE_THRESHOLD,
         }
 
@@ -735,55 +751,48 @@ class MujocoPlant:
 
         Needs the kinematics of the state (``d.xpos``, ``d.xmat``).
         """
-        d, n = self.mj_data, self.points_per_foot
-        out = np.empty((self.n_points, 3))
-        for k, b in enumerate(self._foot_bodies):
-            rot = d.xmat[b].reshape(3, 3)
-            out[k * n:(k + 1) * n] = self._homes_in_body[k] @ rot.T + \
-                d.xpos[b]
-        return out
+        d, fb = self.mj_data, self._foot_bodies
+        rot = d.xmat[fb].reshape(2, 3, 3)
+        return (np.matmul(self._homes_in_body, rot.transpose(0, 2, 1))
+                + d.xpos[fb][:, None, :]).reshape(self.n_points, 3)
 
     def _read_contacts(self) -> None:
         """Slot forces and points from MuJoCo's contacts of the step.
 
-        Each contact of a foot geometry with the floor goes to the
-        nearest home slot of that foot; a slot's force is the sum of its
-        contacts' world forces (on the foot), its point their
-        normal-force-weighted position.
+        Only foot geometries collide, with the floor, and MuJoCo orders a
+        contact's geometries by type, so the floor (a plane) is always
+        ``geom[0]`` and the contact force on the foot is along the
+        contact normal. Each contact goes to the nearest home slot of
+        its foot; a slot's force is the sum of its contacts' world
+        forces, its point their normal-force-weighted position.
         """
         d = self.mj_data
-        homes = self._homes()
-        forces = np.zeros((self.n_points, 3))
-        moments = np.zeros((self.n_points, 3))
+        points = self._homes()
         ncon = d.ncon
-        if ncon:
-            con = d.contact
-            geom = con.geom[:ncon]
-            foot2 = self._foot_of_geom[geom[:, 1]]
-            foot1 = self._foot_of_geom[geom[:, 0]]
-            use = (foot1 >= 0) | (foot2 >= 0)
-            # the force on geom2 from geom1 along +normal: on the foot
-            # when the foot is geom2, opposite when it is geom1
-            foot = np.where(foot2 >= 0, foot2, foot1)[use]
-            sign = np.where(foot2 >= 0, 1.0, -1.0)[use]
-            adr = con.efc_address[:ncon][use]
-            # elliptic cones: efc_force holds the contact-frame force
-            # (normal, tangent 1, tangent 2) of each contact, as
-            # mj_contactForce returns it
-            f_local = d.efc_force[adr[:, None] + np.arange(3)]
-            frame = con.frame[:ncon][use].reshape(-1, 3, 3)
-            f = sign[:, None] * np.einsum("kij,ki->kj", frame, f_local)
-            pos = con.pos[:ncon][use]
-            n = self.points_per_foot
-            base = foot * n
-            dist = np.sum((homes.reshape(2, n, 3)[foot][:, :, :2]
-                           - pos[:, None, :2]) ** 2, axis=2)
-            slot = base + np.argmin(dist, axis=1)
-            np.add.at(forces, slot, f)
-            np.add.at(moments, slot, f[:, 2:3] * pos)
-        points = homes
-        loaded = forces[:, 2] > 0.0
-        points[loaded] = moments[loaded] / forces[loaded, 2:3]
+        if not ncon:
+            self._forces = np.zeros((self.n_points, 3))
+            self._points = points
+            return
+        con = d.contact
+        foot = self._foot_of_geom[con.geom[:ncon, 1]]
+        # elliptic cones: efc_force holds each contact's force in its
+        # contact frame (normal, tangent 1, tangent 2), as
+        # mj_contactForce returns it
+        f_local = d.efc_force[con.efc_address[:ncon, None] + self._ar3]
+        frame = con.frame[:ncon].reshape(ncon, 3, 3)
+        f = np.einsum("kij,ki->kj", frame, f_local)
+        pos = con.pos[:ncon]
+        n = self.points_per_foot
+        home = points.reshape(2, n, 3)[foot, :, :2]
+        slot = foot * n + np.argmin(
+            np.sum((home - pos[:, None, :2]) ** 2, axis=2), axis=1)
+        onehot = (slot[:, None] == self._slots).astype(float)  # (k, P)
+        forces = onehot.T @ f
+        fz = forces[:, 2]
+        loaded = fz > 0.0
+        if loaded.any():
+            moments = onehot.T @ (f[:, 2:3] * pos)
+            points[loaded] = moments[loaded] / fz[loaded, None]
         self._forces = forces
         self._points = points
 

@@ -1022,6 +1022,11 @@ def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
     assembly_table = _assembly_table(res)
     if assembly_table:
         lines += ["", assembly_table]
+    from .engines import engines_table
+
+    engine_lines = engines_table(res)
+    if engine_lines:
+        lines += [""] + engine_lines
     return "\n".join(lines)
 
 
@@ -1030,7 +1035,7 @@ def run_bench(out_dir: str | Path, steps: int = 10,
               scaling: bool = True, solvers: bool = True,
               profile: bool = True, scaling_steps: int = 2,
               replan: bool = True, assemblies: bool = True,
-              solver_repeats: int = 20,
+              engines: bool = True, solver_repeats: int = 20,
               say: Callable[[str], None] = print) -> dict[str, Any]:
     """Run the benchmark and write ``bench.json`` and friends.
 
@@ -1046,6 +1051,8 @@ def run_bench(out_dir: str | Path, steps: int = 10,
             (:func:`benchmarks.replan.replan_timings`).
         assemblies: Walk (a) with the Python and the compiled QP
             assembly, alternating (:func:`assemblies_in_the_loop`).
+        engines: Walk (a) and the plant step on both plant engines
+            (:func:`benchmarks.engines.engines_side_by_side`).
         scaling_steps: Steps of each scaling walk.
         solver_repeats: Cold solves per problem and solver.
         say: Progress printer.
@@ -1113,6 +1120,10 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         res.update(backends_in_the_loop(robot, cfg, duration, say=say))
     if assemblies:
         res.update(assemblies_in_the_loop(robot, cfg, duration, say=say))
+    if engines:
+        from .engines import engines_side_by_side
+
+        res.update(engines_side_by_side(robot, cfg, duration, say=say))
     if scaling:
         say(f"scaling, {scaling_steps}-step walks ...")
         sc = run_scaling(scaling_steps, say=say)
@@ -1168,6 +1179,9 @@ def build_parser(parser: argparse.ArgumentParser | None = None
                         "QP assembly")
     p.add_argument("--no-replan", action="store_true",
                    help="skip the replan timings (benchmarks/replan.py)")
+    p.add_argument("--no-engines", action="store_true",
+                   help="skip walk (a) and the plant step on both plant "
+                        "engines")
     return p
 
 
@@ -1179,6 +1193,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                     profile=not args.no_profile,
                     replan=not args.no_replan,
                     assemblies=not args.no_assemblies,
+                    engines=not args.no_engines,
                     scaling_steps=args.scaling_steps,
                     solver_repeats=args.solver_repeats)
     return 1 if res["walk_a_fell"] else 0

@@ -66,6 +66,20 @@ def test_assemblies_before_and_after_in_one_run(bench):
         assert math.isfinite(res[f"asm_ratio_tick_{ph}"])
 
 
+def test_engines_side_by_side_in_one_run(bench):
+    """Walk (a) on both plant engines and each plant's step on the same
+    states: both walk, every time is there (values not asserted)."""
+    _, res = bench
+    for engine in ("pinocchio", "mujoco"):
+        assert res[f"engines_{engine}_fell"] is False
+        assert res[f"engines_{engine}_real_time_factor"] > 0
+    for name in ("pinocchio", "mujoco", "mj_step"):
+        for ph in PHASES:
+            value = res[f"engines_{name}_{ph}_median"]
+            assert math.isfinite(value) and value > 0
+    assert res["engines_plant_states"] > 100
+
+
 def test_tsid_not_asked_is_said(bench):
     _, res = bench
     assert "tsid_skipped" in res and "ratio_wbc_tsid_double" not in res

@@ -19,6 +19,7 @@ from wbc.app.campaign.spec import load_campaign, trial_id
 from wbc.app.campaign.store import RESULTS_FILE
 from wbc.app.campaign.trial import TIMING_KEYS, run_trial
 from wbc.app.cli import main
+from wbc.exceptions import InvalidConfig
 
 # four 1.4 s standing trials: a 5 N s push survived, 80 N s falls (even
 # with a recovery step: standing, Talos holds about 50-60 N s). Forward
@@ -340,6 +341,40 @@ def test_sweep_expands_to_the_product(tmp_path):
                                                 "seed"]
     assert {(t["mu"], t["torque_delay"], t["seed"]) for t in trials} == {
         (m, d, s) for m in (0.3, 0.8) for d in (0, 2, 4) for s in (1, 2)}
+
+
+def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
+    import hashlib
+    import json
+
+    path = tmp_path / "e.toml"
+    path.write_text('[campaign]\nname = "e"\n[walk]\nengine = "mujoco"\n')
+    assert [t["engine"] for t in load_campaign(path).grid_trials()] == [
+        "mujoco"]
+    path.write_text('[campaign]\nname = "e"\n[sweep]\n'
+                    'engine = ["pinocchio", "mujoco"]\nmu = [0.3, 0.8]\n')
+    c = load_campaign(path)
+    trials = c.grid_trials()
+    assert c.swept() == ["mu", "engine"] and len(trials) == 4
+    assert len({trial_id(t) for t in trials}) == 4
+    # the default engine leaves the ids of older campaigns unchanged
+    old = {k: v for k, v in trials[0].items() if k != "engine"}
+    assert trials[0]["engine"] == "pinocchio"
+    text = json.dumps(old, sort_keys=True, separators=(",", ":"))
+    assert trial_id(trials[0]) == hashlib.sha256(
+        text.encode()).hexdigest()[:16]
+    path.write_text('[campaign]\nname = "e"\n[sweep]\n'
+                    'engine = ["bullet"]\n')
+    with pytest.raises(InvalidConfig, match=r"\[sweep\] engine"):
+        load_campaign(path)
+
+
+def test_a_trial_runs_on_mujoco(tiny):
+    spec = dict(tiny.grid_trials()[0], engine="mujoco")
+    assert spec["push_impulse"] == 5
+    out = run_trial(spec)
+    assert out["outcome"] == "survived", out["reason"]
+    assert out["simulated_time"] == pytest.approx(1.4, abs=2e-3)
 
 
 @pytest.mark.slow  # a Dask cluster: CI runs it

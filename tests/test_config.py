@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from wbc.app.config import WalkConfig, load_config_file
+from wbc.app.config import WalkConfig, load_config_engine, load_config_file
 from wbc.control.settings import ControllerConfig, QpConfig
 from wbc.exceptions import (
     InvalidConfig,
@@ -303,8 +303,24 @@ def test_config_file(tmp_path):
     path.write_text("[controler]\ngamma = 12\n")
     with pytest.raises(InvalidConfig, match="^" + re.escape(
             f"{path} [controler]: unknown table (did you mean "
-            f"[controller]?); allowed: [controller]") + "$"):
+            f"[controller]?); allowed: [controller], [plant]") + "$"):
         load_config_file(path)
     with pytest.raises(InvalidConfig, match=re.escape(
             f"{tmp_path / 'none.toml'}: no such file")):
         load_config_file(tmp_path / "none.toml")
+
+
+def test_config_file_plant_engine(tmp_path):
+    path = tmp_path / "plant.toml"
+    path.write_text("[plant]\nengine = 'mujoco'\n")
+    assert load_config_engine(path) == "mujoco"
+    assert load_config_file(path) == {}
+    path.write_text("[controller]\ngamma = 12\n")
+    assert load_config_engine(path) is None
+    path.write_text("[plant]\nengine = 'bullet'\n")
+    with pytest.raises(InvalidConfig, match=re.escape(
+            f"{path} [plant] engine")):
+        load_config_engine(path)
+    assert WalkConfig(plant="mujoco").plant == "mujoco"
+    with pytest.raises(InvalidConfig, match="plant"):
+        WalkConfig(plant="bullet")

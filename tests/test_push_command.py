@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import wbc.app.push
+import wbc.simulation.plants
 from wbc.app.campaign.spec import group_id
 from wbc.app.campaign.trial import _plan, push_start
 from wbc.app.cli import main
@@ -77,7 +78,8 @@ def test_the_cli_offers_the_phases_and_points_of_the_spec():
     choices = {a.dest: tuple(a.choices) for a in push._actions
                if a.choices}
     assert choices == {"phase": tuple(wbc.app.push.PHASES),
-                       "point": wbc.app.push.POINTS}
+                       "point": wbc.app.push.POINTS,
+                       "plant": wbc.simulation.plants.ENGINES}
 
 
 def test_the_python_api_checks_the_same_way():

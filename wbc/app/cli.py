@@ -236,8 +236,13 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .report import robot_report, walking_report
+    from .report import engines_report, robot_report, walking_report
 
+    if args.engines:
+        both = engines_report(args.out if args.out != "out/report" else
+                              "out/report/engines",
+                              args.doc or "docs/walking.md")
+        return 1 if any(r.fell for r in both.values()) else 0
     if args.robot:
         per_robot = robot_report(args.robot, args.out,
                                  args.doc or "docs/robots.md",
@@ -336,7 +341,8 @@ def _push_limits(args: argparse.Namespace) -> int:
         robot=args.robot, phase=args.phase, point=args.point,
         directions=args.directions, duration=args.duration,
         resolution=args.resolution, min_impulse=args.min_impulse,
-        max_impulse=args.max_impulse, horizon=args.horizon)
+        max_impulse=args.max_impulse, horizon=args.horizon,
+        engine=args.plant)
     result = run_push(spec, args.out, scheduler=args.scheduler,
                       workers=args.workers)
     print(f"push limits of {spec.robot}, {spec.phase}, {spec.point} "
@@ -476,6 +482,9 @@ def build_parser() -> argparse.ArgumentParser:
         "docs/walking.md (--robot NAME: walks (a)-(c) of a robot, its "
         "section of docs/robots.md)")
     rep.add_argument("--out", default="out/report", help="runs folder")
+    rep.add_argument("--engines", action="store_true",
+                     help="the walks of Talos and G1 on both plant "
+                     "engines, side by side (a section of docs/walking.md)")
     rep.add_argument("--doc", default=None,
                      help="markdown file to write (default "
                      "docs/walking.md, with --robot docs/robots.md)")
@@ -526,6 +535,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "assembly")
     b.add_argument("--no-replan", action="store_true",
                    help="skip the replan timings (benchmarks/replan.py)")
+    b.add_argument("--no-engines", action="store_true",
+                   help="skip walk (a) and the plant step on both plant "
+                   "engines")
     b.set_defaults(func=_bench)
 
     c = sub.add_parser(
@@ -614,6 +626,8 @@ def build_parser() -> argparse.ArgumentParser:
     pu.add_argument("--horizon", type=_positive, default=2.0,
                     help="survival judged this long after the push, in s "
                     "(default 2)")
+    pu.add_argument("--plant", default="pinocchio", choices=ENGINES,
+                    help="plant engine (default pinocchio)")
     pu.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                     help="an existing Dask scheduler (default: embedded "
                     "LocalCluster)")

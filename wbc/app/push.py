@@ -37,6 +37,7 @@ import pandas as pd
 
 from ..exceptions import InvalidConfig
 from ..schema import check_fields, parse, setting
+from ..simulation.plants import ENGINES
 from .campaign.bisection import Grid
 from .campaign.report import push_limits, write_push_map
 from .campaign.runner import CampaignRun, dask_client, run_campaign
@@ -97,6 +98,7 @@ class PushSpec:
         max_impulse: Highest impulse tried, in [N.s].
         horizon: Survival is judged this long after the push ends, in
             [s].
+        engine: Plant engine, ``pinocchio`` or ``mujoco``.
     """
 
     robot: str = "talos_reduced"
@@ -108,6 +110,7 @@ class PushSpec:
     min_impulse: float = 0.0
     max_impulse: float = 80.0
     horizon: float = 2.0
+    engine: str = setting("pinocchio", choices=ENGINES)
 
     def __post_init__(self) -> None:
         """Check phase, point, directions and the impulse range.
@@ -142,7 +145,9 @@ class PushSpec:
                 f"--duration {self.duration:g} --resolution "
                 f"{self.resolution:g} --min-impulse {self.min_impulse:g} "
                 f"--max-impulse {self.max_impulse:g} --horizon "
-                f"{self.horizon:g}")
+                f"{self.horizon:g}"
+                + (f" --plant {self.engine}" if self.engine != ENGINES[0]
+                   else ""))
 
     def campaign(self) -> Campaign:
         """The bisection campaign: one bisection per direction.
@@ -171,6 +176,7 @@ class PushSpec:
                                      + self.duration + self.horizon
                                      + 1.0),
                 "horizon": self.horizon, "max_tilt_deg": MAX_TILT_DEG,
+                "engine": self.engine,
                 "min_height_ratio": MIN_HEIGHT_RATIO},
             "push": {
                 "phases": [PHASES[self.phase]],
@@ -362,7 +368,8 @@ def _cells(spec: PushSpec, d: dict[str, Any]) -> tuple[str, str, str]:
 def markdown(spec: PushSpec, limits: list[dict[str, Any]]) -> str:
     """``push.md``: what was measured and the table of limits."""
     lines = [
-        f"# Push recovery of {spec.robot}: {spec.phase}, {spec.point}", "",
+        f"# Push recovery of {spec.robot}: {spec.phase}, {spec.point}, "
+        f"{spec.engine} plant", "",
         f"`{spec.command()}` (wbc {version()}): a horizontal world-frame "
         f"push of {spec.duration:g} s on the {spec.point}, impulses "
         f"{spec.min_impulse:g}-{spec.max_impulse:g} N s by bisection at "

@@ -21,6 +21,7 @@ import numpy as np
 from ..exceptions import InvalidConfig
 from ..model.robot import find_description, known_robots, load_robot
 from ..planning import gaits
+from ..planning.velocity import VelocityCommand
 from .walk import WalkConfig, WalkResult, run_walk
 
 #: ZMP margin under which a finished walk gets a warning line, in [m].
@@ -356,3 +357,122 @@ def robot_report(robot: str, out_dir: str | Path = "out/report",
             text = text.rstrip("\n") + "\n\n" + section + "\n"
         Path(doc).write_text(text)
     return out
+
+
+#: The velocity walk of the README (``wbc walk --gait velocity ...``).
+VELOCITY_WALK = (
+    "README's velocity walk (0.3 m/s from 0.5 s, turning at 0.2 rad/s "
+    "from 6 s, stopping at 10 s; 14 s)",
+    WalkConfig(gait="velocity", single_support=0.7, double_support=0.2,
+               duration=14.0, commands=(
+                   (0.5, VelocityCommand(0.3, 0.0, 0.0)),
+                   (6.0, VelocityCommand(0.0, 0.0, 0.2)),
+                   (10.0, VelocityCommand(0.0, 0.0, 0.0)))))
+
+#: Columns of the engine comparison: (header, summary key, format,
+#: scale).
+ENGINE_COLUMNS = [
+    ("COM RMS x / y [mm]", ("com_rms_error_x", "com_rms_error_y"),
+     "{:.2f} / {:.2f}", 1e3),
+    ("ZMP RMS [mm]", "zmp_rms_distance", "{:.1f}", 1e3),
+    ("ZMP margin min [mm]", "zmp_margin_min", "{:.1f}", 1e3),
+    ("slip [mm]", "max_sole_slip", "{:.3f}", 1e3),
+    ("tilt [deg]", "max_sole_tilt_deg", "{:.3f}"),
+    ("cone excess [N]", "friction_cone_max_excess", "{:.0e}"),
+    ("peak torque / limit", "tau_over_limit_max", "{:.3f}"),
+    ("real-time factor", "real_time_factor", "{:.2f}"),
+]
+
+_ENGINES_BEGIN = "<!-- wbc report --engines -->"
+_ENGINES_END = "<!-- end of wbc report --engines -->"
+
+
+def engine_walks() -> dict[str, tuple[str, WalkConfig]]:
+    """Every walk of the engine comparison: key -> (title, config).
+
+    Talos's walks (a)-(d) of :data:`WALKS` and the README's velocity
+    walk, G1's walks (a)-(c) at its defaults (:func:`robot_walks`).
+    """
+    out = {f"talos ({k})": v for k, v in WALKS.items()}
+    out["talos (velocity)"] = VELOCITY_WALK
+    out.update({f"g1 ({k})": v for k, v in robot_walks("g1").items()})
+    return out
+
+
+def engines_report(out_dir: str | Path = "out/report/engines",
+                   doc: str | Path | None = "docs/walking.md",
+                   engines: tuple[str, ...] = ("pinocchio", "mujoco"),
+                   ) -> dict[tuple[str, str], WalkResult]:
+    """Run every walk of :func:`engine_walks` on each engine, side by side.
+
+    The same walk (gains, timing, plan) on each plant, one after the
+    other in this process, so that the real-time factors compare. The
+    table (one row per walk and engine) replaces the section between
+    the ``<!-- wbc report --engines -->`` markers of ``doc`` (appended
+    when missing).
+
+    Args:
+        out_dir: Folder of the runs (``out_dir/<engine>/<walk>``).
+        doc: Markdown file to update, or None.
+        engines: The plant engines.
+
+    Returns:
+        (walk, engine) -> result.
+    """
+    import dataclasses
+
+    results: dict[tuple[str, str], WalkResult] = {}
+    walks = engine_walks()
+    for key, (title, config) in walks.items():
+        for engine in engines:
+            print(f"{key} on {engine}: {title}", flush=True)
+            folder = Path(out_dir) / engine / re.sub(r"\W+", "_", key)
+            results[key, engine] = run_walk(
+                dataclasses.replace(config, plant=engine),
+                out_dir=folder, progress=True, replay=False)
+    if doc is None:
+        return results
+    lines = [
+        _ENGINES_BEGIN, "## Both engines",
+        "",
+        "The same controller, gains, timing and plans on wbc's Pinocchio "
+        "contact plant and on MuJoCo (`--plant mujoco`: MuJoCo "
+        f"{_version_of('mujoco')}, box soles, elliptic cones, Newton "
+        "solver, dt 1 ms, default soft contacts; see \"The MuJoCo "
+        "plant\" below). `wbc report --engines`; walks run one after "
+        "the other in one process, so real-time factors compare.",
+        "",
+        "| walk | engine | fell | " + " | ".join(
+            c[0] for c in ENGINE_COLUMNS) + " | criteria missed |",
+        "|---|---|---|" + "---|" * len(ENGINE_COLUMNS) + "---|",
+    ]
+    for (key, engine), result in results.items():
+        cells = [_cell(result, (c[0],) + tuple(c[1:]))
+                 for c in ENGINE_COLUMNS]
+        lines.append(f"| {key} | {engine} | {result.fell} | "
+                     + " | ".join(cells) + " | "
+                     + (", ".join(missed_criteria(result)) or "none")
+                     + " |")
+    lines.append("")
+    lines.append("Criteria: " + ", ".join(t for _, t in CRITERIA.values())
+                 + f". Machine: {platform.machine()}, Python "
+                 f"{platform.python_version()}; a shared 2-core machine.")
+    lines.append(_ENGINES_END)
+    section = "\n".join(lines)
+    path = Path(doc)
+    text = path.read_text() if path.is_file() else ""
+    pattern = re.compile(re.escape(_ENGINES_BEGIN) + ".*?"
+                         + re.escape(_ENGINES_END), re.S)
+    if pattern.search(text):
+        text = pattern.sub(lambda _: section, text)
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    path.write_text(text)
+    return results
+
+
+def _version_of(package: str) -> str:
+    try:
+        return version(package)
+    except Exception:  # pragma: no cover - not installed
+        return "?"

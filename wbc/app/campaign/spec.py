@@ -26,6 +26,7 @@ from typing import Any
 
 from ...exceptions import InvalidConfig
 from ...schema import load_toml, parse, setting
+from ...simulation.plants import ENGINES
 
 PHASES = ("standing", "mid_single_support", "after_touchdown")
 SCENARIOS = ("standing", "walk")
@@ -72,6 +73,7 @@ class WalkTable:
             [deg].
         min_height_ratio: Survival: base height at least this fraction
             of its start at the end.
+        engine: Plant engine, ``pinocchio`` or ``mujoco``.
     """
 
     scenario: str = setting("walk", choices=SCENARIOS)
@@ -84,6 +86,7 @@ class WalkTable:
     horizon: float = setting(2.0, gt=0.0)
     max_tilt_deg: float = setting(15.0, gt=0.0, lt=90.0)
     min_height_ratio: float = setting(0.8, gt=0.0, lt=1.0)
+    engine: str = setting("pinocchio", choices=ENGINES)
 
 
 @dataclass(frozen=True)
@@ -170,6 +173,8 @@ class SweepTable:
         torque_delay: Torque delay, in [ticks].
         step_length: Step length, in [m].
         single_support: Swing duration, in [s].
+        engine: Plant engines (``pinocchio``, ``mujoco``): the same
+            trials on each.
         seeds: Seeds of the state noise.
     """
 
@@ -183,13 +188,16 @@ class SweepTable:
     torque_delay: list[int] = _list("torque_delay", lo=0)
     step_length: list[float] = _list("step_length", lo=0.0)
     single_support: list[float] = _list("single_support", gt=0.0)
+    engine: list[str] = setting(default_factory=list, check=(
+        lambda v: set(v) <= set(ENGINES) and len(set(v)) == len(v),
+        f"a list of distinct engines among {list(ENGINES)}"))
     seeds: list[int] = setting(default_factory=lambda: [0], ge=0)
 
 
 #: Parameters of :class:`SweepTable` (``seeds`` aside), in table order.
 SWEEP_KEYS = ("gamma", "zeta", "mu", "mass_scale", "torso_com_offset",
               "noise_q", "noise_v", "torque_delay", "step_length",
-              "single_support")
+              "single_support", "engine")
 
 
 @dataclass(frozen=True)
@@ -212,7 +220,7 @@ SPEC_KEYS: dict[str, Any] = {
     "push_direction_deg": 0.0, "push_impulse": 0.0, "push_duration": 0.1,
     "push_frame": "", "push_step": 3, "push_time": 1.0,
     "touchdown_delay": 0.05, "horizon": 2.0, "max_tilt_deg": 15.0,
-    "min_height_ratio": 0.8,
+    "min_height_ratio": 0.8, "engine": "pinocchio",
 }
 
 
@@ -264,7 +272,14 @@ class Campaign:
 
 
 def trial_id(spec: dict[str, Any]) -> str:
-    """Stable id of a trial: a hash of its canonical JSON."""
+    """Stable id of a trial: a hash of its canonical JSON.
+
+    The default engine (``pinocchio``) is left out of the hash, so the
+    trials of campaigns written before the engine was a key keep their
+    ids (and their stored results).
+    """
+    if spec.get("engine") == ENGINES[0]:
+        spec = {k: v for k, v in spec.items() if k != "engine"}
     text = json.dumps(spec, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -306,7 +321,7 @@ def expand(parsed: CampaignFile, source: str = "") -> Campaign:
                 double_support=walk.double_support,
                 standing_time=walk.standing_time, mu=walk.mu,
                 horizon=walk.horizon, max_tilt_deg=walk.max_tilt_deg,
-                min_height_ratio=walk.min_height_ratio)
+                min_height_ratio=walk.min_height_ratio, engine=walk.engine)
     impulses: tuple[float, ...] = ()
     pushes: list[dict[str, Any]] = [{}]
     if push is not None:

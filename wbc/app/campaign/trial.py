@@ -193,7 +193,8 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
         robot=spec["robot"], plan=plan, mu=spec["mu"],
         controller=controller, pushes=pushes, noise_q=spec["noise_q"],
         noise_v=spec["noise_v"], noise_seed=spec["seed"],
-        torque_delay=spec["torque_delay"])
+        torque_delay=spec["torque_delay"],
+        plant=spec.get("engine", "pinocchio"))
     walk = build_walk(config, robot=plant_robot, controller_robot=nominal)
     walk.duration = end
     rec = walk.recorder()

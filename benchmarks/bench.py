@@ -74,7 +74,8 @@ from wbc.app.config import WalkConfig
 from wbc.control.walking_controller import WalkingController
 from wbc.model.robot import SIDES, RobotDescription, RobotModel, load_robot
 from wbc.simulation.loop import simulate
-from wbc.simulation.plant import ContactPlant, _sole_points
+from wbc.simulation.plant import _sole_points
+from wbc.simulation.plants import Plant
 
 perf = time.perf_counter
 PHASES = ("double", "single")
@@ -120,7 +121,7 @@ def eight_point_robot(robot: RobotModel) -> RobotModel:
 
 def build_walk(robot: RobotModel, config: WalkConfig,
                points_per_foot: int = 4, controller_points: int = 4
-               ) -> tuple[WalkingController, ContactPlant, float]:
+               ) -> tuple[WalkingController, Plant, float]:
     """Controller and plant of a walk, wired by :func:`run_walk`'s wiring.
 
     Args:
@@ -178,7 +179,7 @@ class TickProbe:
             marked in :attr:`excluded`.
     """
 
-    def __init__(self, controller: WalkingController, plant: ContactPlant,
+    def __init__(self, controller: WalkingController, plant: Plant,
                  capture_targets: bool = False,
                  capture_problems: bool = False):
         self.controller, self.plant = controller, plant

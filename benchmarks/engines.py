@@ -23,6 +23,7 @@ import numpy as np
 
 from wbc.app.config import WalkConfig
 from wbc.model.robot import RobotModel
+from wbc.simulation.mujoco_plant import MujocoPlant
 from wbc.simulation.plants import ENGINES, make_plant
 
 perf = time.perf_counter
@@ -41,9 +42,10 @@ def _plant_steps(robot: RobotModel, config: WalkConfig,
     out: dict[str, Any] = {}
     plants = {e: make_plant(e, robot, dt=config.dt, mu=config.mu)
               for e in ENGINES}
+    mj = plants["mujoco"]
+    assert isinstance(mj, MujocoPlant)
     times: dict[str, list[float]] = {e: [] for e in ENGINES}
     times["mj_step"] = []
-    mj = plants["mujoco"]
     m, d = mj.mj_model, mj.mj_data
     for i in ticks:
         q, v, tau = log["q"][i], log["v"][i], log["tau"][i]

@@ -443,7 +443,7 @@ def engines_report(out_dir: str | Path = "out/report/engines",
         "the other in one process, so real-time factors compare.",
         "",
         "| walk | engine | fell | " + " | ".join(
-            c[0] for c in ENGINE_COLUMNS) + " | criteria missed |",
+            str(c[0]) for c in ENGINE_COLUMNS) + " | criteria missed |",
         "|---|---|---|" + "---|" * len(ENGINE_COLUMNS) + "---|",
     ]
     for (key, engine), result in results.items():

@@ -308,6 +308,13 @@ class MujocoPlant:
             substeps``).
         iterations: Iteration budget of MuJoCo's Newton solver.
         tolerance: MuJoCo solver tolerance (relative cost decrease).
+        solref: MuJoCo contact ``solref`` of floor and feet: time
+            constant in [s] (at least two MuJoCo steps) and damping
+            ratio.
+        joint_dynamics: Keep the joint damping and friction
+            (``<dynamics damping friction>``) of the URDF, which MuJoCo
+            reads and the Pinocchio plant ignores (Talos: 1 N.m.s/rad and
+            1 N.m on the torso and arm joints); False zeroes them.
 
     Attributes:
         mj_model: The compiled ``mujoco.MjModel``.
@@ -337,6 +344,7 @@ class MujocoPlant:
         iterations: int = 100,
         tolerance: float = 1e-10,
         solref: tuple[float, float] = DEFAULT_SOLREF,
+        joint_dynamics: bool = True,
     ):
         mujoco = _mujoco()
         self._mj = mujoco
@@ -411,6 +419,10 @@ class MujocoPlant:
             np.asarray(model.armature[6:])
         if inertias == "model":
             self._set_inertias(model)
+        self.joint_dynamics = bool(joint_dynamics)
+        if not joint_dynamics:
+            m.dof_damping[:] = 0.0
+            m.dof_frictionloss[:] = 0.0
         mujoco.mj_setConst(m, self.mj_data)
 
         # contact slots: left foot then right foot, homes in the body
@@ -421,15 +433,14 @@ class MujocoPlant:
         self.points_per_foot = points_per_foot
         self.n_points = 2 * points_per_foot
         self._foot_bodies = []
-        self._homes_in_body = []
+        homes = []
         for side in SIDES:
             frame = model.frames[robot.sole_frame_ids[side]]
             self._foot_bodies.append(_body_of_joint(
                 mujoco, m, model, frame.parentJoint))
-            self._homes_in_body.append(
-                in_sole @ frame.placement.rotation.T
-                + frame.placement.translation)
-        self._homes_in_body = np.array(self._homes_in_body)
+            homes.append(in_sole @ frame.placement.rotation.T
+                         + frame.placement.translation)
+        self._homes_in_body = np.array(homes)  # (2, n, 3)
         self._ar3 = np.arange(3)
         self._slots = np.arange(self.n_points)
         self._foot_of_geom = np.full(m.ngeom, -1)
@@ -629,6 +640,10 @@ class MujocoPlant:
             "solver": "newton", "integrator": "implicitfast",
             "iterations": self.iterations, "tolerance": self.tolerance,
             "feet": self.feet, "inertias": self.inertias, "mu": self.mu,
+            "joint_dynamics": self.joint_dynamics,
+            "joint_damping_max": float(self.mj_model.dof_damping.max()),
+            "joint_friction_max": float(
+                self.mj_model.dof_frictionloss.max()),
             "condim": 3, "solref": list(self.solref),
             "points_per_foot": self.points_per_foot,
             "contact_force_threshold": CONTACT_FORCE_THRESHOLD,

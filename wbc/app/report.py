@@ -167,6 +167,12 @@ def walking_report(out_dir: str | Path = "out/report",
         ]
         for k in walks:
             lines.append(f"![walk ({k})](img/walk_{k}_zmp_com.png)")
+        # keep the engine comparison (wbc report --engines)
+        old = Path(doc).read_text() if Path(doc).is_file() else ""
+        kept = re.search(re.escape(_ENGINES_BEGIN) + ".*?"
+                         + re.escape(_ENGINES_END), old, re.S)
+        if kept:
+            lines += ["", kept.group(0)]
         Path(doc).write_text("\n".join(lines) + "\n")
     return results
 
@@ -383,6 +389,62 @@ ENGINE_COLUMNS = [
     ("real-time factor", "real_time_factor", "{:.2f}"),
 ]
 
+#: docs/walking.md's notes on the MuJoCo plant (written with the engine
+#: table by :func:`engines_report`).
+MUJOCO_NOTES = """## The MuJoCo plant
+
+`wbc walk --plant mujoco` (or `[plant] engine = "mujoco"` in a `--config`
+file, `engine` in a campaign's `[walk]` or `[sweep]`, `wbc push --plant
+mujoco`) steps the robot in MuJoCo instead of wbc's Pinocchio contact
+plant; the controller, its gains and timing are the same. The MuJoCo model
+is built from the robot description alone (`wbc/simulation/mujoco_plant.py`):
+
+- **Model.** The same example-robot-data URDF, read by `mujoco.MjSpec`
+  with `package://` resolved and `<compiler discardvisual="true"
+  fusestatic="false" balanceinertia="true" strippath="false"/>`, a free
+  joint on the root body, one motor per actuated joint (control range =
+  the description's torque limits, so torques saturate there), the
+  description's armature (the controller's value). The kinematics are
+  MuJoCo's own parse (they equal Pinocchio's to 1e-15 m, tested to 1e-9);
+  each Pinocchio joint's composite inertia is set on its MuJoCo body, so a
+  campaign's plant with model errors (mass scale, torso CoM offset) is the
+  same robot in both engines (`inertias="urdf"` keeps MuJoCo's own).
+  MuJoCo keeps what the URDF says and the Pinocchio plant ignores: joint
+  position limits, and Talos's joint damping (1 N.m.s/rad) and friction
+  (1 N.m) on the torso and arm joints (`joint_dynamics=False` drops them).
+- **Feet.** Default: a 1 cm box per sole whose bottom face is the
+  description's sole rectangle in the sole frame, on the body carrying
+  the sole frame (G1: 35 mm below `*_ankle_roll_link`, as its description
+  defines the sole). It is the cheap, well-defined choice and exactly the
+  rectangle the controller assumes: MuJoCo's box-plane collision puts one
+  contact at each loaded bottom corner, the four points of the Pinocchio
+  plant. `feet="urdf"` uses the foot collision geometries the description
+  names instead (Talos's foot meshes, G1's four 5 mm spheres). Every other
+  geometry is dropped, so only the soles touch the floor, and the feet do
+  not touch each other (as in the Pinocchio plant). Romeo (reduced) loads
+  with box feet (its `.dae` meshes are never read); `romeo_full` does not
+  (massless finger bodies: MuJoCo refuses them, an `InvalidConfig` says so).
+- **Contact.** Elliptic cones (Coulomb's cone, as the Pinocchio plant and
+  the controller's cone check), `condim` 3 (no torsional or rolling
+  friction), Newton solver, at most 100 iterations, tolerance 1e-10;
+  floor and feet friction `--mu`. MuJoCo's default soft contact (`solref`
+  0.02 s, 1; `solimp` 0.9, 0.95, 1 mm): a standing robot sinks 0.5-0.6 mm,
+  a 2 cm drop 4.5 mm at the impact (`solref` (0.005, 1) gives 0.06 and
+  1.1 mm), and soft friction lets a loaded sole creep (0.1 mm per 0.5 s
+  standing, about 0.9 mm over walk (a)); a slot counts as in contact above
+  1 mN.
+- **Time.** One `mj_step` of 1 ms (the control period; `substeps` for
+  less), integrator `implicitfast` (damping implicit).
+- **Measurements.** Each foot has 4 contact slots at the sole corners (8
+  with the edge midpoints); every MuJoCo contact of a foot goes to its
+  nearest slot, with its world-frame force (MuJoCo's contact-frame force
+  rotated out); a slot's point is the force-weighted contact position,
+  else its corner. The measured ZMP, the slip, tilt and cone figures and
+  `run.npz` are then the same as on the Pinocchio plant.
+- **State.** `StateMap` converts MuJoCo's quaternion (w, x, y, z), world
+  base linear velocity and joint order (Talos: torso first) to
+  Pinocchio's (x, y, z, w), base-frame velocity and order, by joint name."""
+
 _ENGINES_BEGIN = "<!-- wbc report --engines -->"
 _ENGINES_END = "<!-- end of wbc report --engines -->"
 
@@ -420,9 +482,11 @@ def engines_report(out_dir: str | Path = "out/report/engines",
         (walk, engine) -> result.
     """
     import dataclasses
+    import os
 
     results: dict[tuple[str, str], WalkResult] = {}
     walks = engine_walks()
+    load0 = os.getloadavg()[0]
     for key, (title, config) in walks.items():
         for engine in engines:
             print(f"{key} on {engine}: {title}", flush=True)
@@ -456,7 +520,11 @@ def engines_report(out_dir: str | Path = "out/report/engines",
     lines.append("")
     lines.append("Criteria: " + ", ".join(t for _, t in CRITERIA.values())
                  + f". Machine: {platform.machine()}, Python "
-                 f"{platform.python_version()}; a shared 2-core machine.")
+                 f"{platform.python_version()}, {os.cpu_count()} cores, "
+                 f"shared: load average {load0:.1f} at the start of the "
+                 f"runs, {os.getloadavg()[0]:.1f} at the end (real-time "
+                 "factors drop with the load).")
+    lines.append(MUJOCO_NOTES)
     lines.append(_ENGINES_END)
     section = "\n".join(lines)
     path = Path(doc)

@@ -738,6 +738,9 @@ class MujocoPlant:
             Shape (2,); NaN when the total normal force is below
             :data:`~wbc.simulation.plant.MIN_ZMP_NORMAL_FORCE` (1 N).
         """
+        return self._zmp.copy()
+
+    def _centre_of_pressure(self) -> np.ndarray:
         fz = self._forces[:, 2]
         total = fz.sum()
         if not total >= MIN_ZMP_NORMAL_FORCE:
@@ -848,6 +851,7 @@ class MujocoPlant:
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
         self._points = self._homes()
+        self._zmp = np.full(2, np.nan)
         self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
 
     def step(self, tau: npt.ArrayLike) -> PlantOutput:
@@ -871,7 +875,6 @@ class MujocoPlant:
         tau_arr = self._check("tau", tau, self._model.nv - 6)
         tau_arr = np.minimum(np.maximum(tau_arr, -self._tau_max),
                              self._tau_max)
-        qpos0, qvel0, act_t = d.qpos.copy(), d.qvel.copy(), d.time
         d.ctrl[:] = tau_arr
         wrench = np.zeros(6)
         for _ in range(self.substeps):
@@ -883,8 +886,11 @@ class MujocoPlant:
         if bad != self._bad_qacc or not (
                 math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
             self._bad_qacc = bad
-            vmax = float(np.max(np.abs(qvel0)))
-            d.qpos[:], d.qvel[:], d.time = qpos0, qvel0, act_t
+            vmax = float(np.max(np.abs(self._v)))
+            # back to the start of the step (MuJoCo may have reset it)
+            d.qpos[:], d.qvel[:] = self.state_map.to_mujoco(self._q,
+                                                            self._v)
+            d.time = self.t
             mujoco.mj_forward(m, d)
             raise SimulationDiverged(
                 f"MuJoCo state became non-finite or its accelerations "
@@ -894,6 +900,7 @@ class MujocoPlant:
         self._wrench_applied = wrench / self.substeps
         # contacts of the last substep, at its start configuration
         self._read_contacts()
+        self._zmp = self._centre_of_pressure()
         self._read_state()
         self._tau_applied = tau_arr
         self._step_count += 1
@@ -901,4 +908,4 @@ class MujocoPlant:
             t=self.t, q=self._q.copy(), v=self._v.copy(),
             contact_points=self._points.copy(),
             contact_forces=self._forces.copy(),
-            zmp=self.measured_zmp(), in_contact=self.in_contact)
+            zmp=self._zmp.copy(), in_contact=self.in_contact)

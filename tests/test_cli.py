@@ -198,3 +198,19 @@ def test_real_command_bad_config(tmp_path):
         f"> 0, got 'x' (str)\n")
     assert proc.stdout == ""
     assert not (tmp_path / "out").exists()
+
+
+def test_plant_option_and_config_table_choose_the_engine(tmp_path, capsys,
+                                                         built):
+    out = ["--no-plots", "--no-replay", "--out", str(tmp_path / "out")]
+    path = _config(tmp_path, '[plant]\nengine = "mujoco"\n')
+    assert main(["walk"] + out) == 0
+    assert main(["walk", "--config", path] + out) == 0
+    # the command line wins over the file
+    assert main(["walk", "--config", path, "--plant", "pinocchio"]
+                + out) == 0
+    assert [c.plant for _, c in built] == ["pinocchio", "mujoco",
+                                           "pinocchio"]
+    built.clear()
+    _fails(capsys, built, ["walk", "--plant", "bullet"],
+           re.escape("argument --plant: invalid choice: 'bullet'") + ".*")

@@ -109,9 +109,17 @@ def test_joint_orders(robot, plant):
     assert same == (robot.name == "g1")
 
 
-def test_same_state_same_kinematics(robot, plant):
+@pytest.fixture(scope="module")
+def urdf_plant(robot):
+    """MuJoCo's own parse of the URDF's inertias too (none copied)."""
+    return MujocoPlant(robot, inertias="urdf")
+
+
+def test_same_state_same_kinematics(robot, urdf_plant):
     rng = np.random.default_rng(7)
+    plant = urdf_plant
     m, d = plant.mj_model, plant.mj_data
+    assert m.body_mass.sum() == pytest.approx(robot.mass, rel=1e-12)
     model = robot.model
     data = model.createData()
     for _ in range(3):
@@ -144,7 +152,24 @@ def test_same_state_same_kinematics(robot, plant):
             frame_vel = pin.getFrameVelocity(model, data, fid, pin.LOCAL)
             np.testing.assert_allclose(in_sole.vector, frame_vel.vector,
                                        atol=1e-9)
-    plant.reset(*robot.reference_state())
+
+
+def test_model_errors_reach_the_mujoco_plant(robot):
+    from wbc.app.campaign.trial import perturbed_robot
+
+    heavy = perturbed_robot(robot, mass_scale=1.1, torso_com_offset=0.02)
+    plant = MujocoPlant(heavy)
+    m, d = plant.mj_model, plant.mj_data
+    assert m.body_mass.sum() == pytest.approx(1.1 * robot.mass, rel=1e-12)
+    q, v = heavy.reference_state()
+    plant.reset(q, v)
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_comPos(m, d)
+    com = pin.centerOfMass(heavy.model, heavy.model.createData(), q)
+    np.testing.assert_allclose(d.subtree_com[m.jnt_bodyid[0]], com,
+                               atol=1e-9)
+    nominal = pin.centerOfMass(robot.model, robot.model.createData(), q)
+    assert np.linalg.norm(com - nominal) > 1e-3
 
 
 def test_sole_boxes_bottom_is_the_sole_rectangle(robot, plant):

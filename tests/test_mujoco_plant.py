@@ -358,3 +358,16 @@ def test_factory_builds_both_engines(robot):
         settings = plant.settings()
         assert settings["engine"] == engine and settings["mu"] == 0.5
         assert plant.contact_points.shape == (8, 3)
+
+
+@pytest.mark.slow  # loads both Romeo models (about 10 s)
+def test_romeo_builds_with_box_feet_only():
+    romeo = load_robot("romeo_reduced")
+    plant = MujocoPlant(romeo)
+    assert plant.mj_model.body_mass.sum() == pytest.approx(romeo.mass)
+    with pytest.raises(InvalidConfig, match=r"romeo_reduced.*feet='urdf'"
+                       r".*no COLLADA \(.dae\) meshes"):
+        MujocoPlant(romeo, feet="urdf")
+    with pytest.raises(InvalidConfig, match=r"romeo_full.*mass and inertia "
+                       r"on every moving body"):
+        MujocoPlant(load_robot("romeo_full"))

@@ -529,10 +529,18 @@ class MujocoPlant:
         try:
             m = spec.compile()
         except Exception as exc:
+            text = str(exc).strip().replace("\n", "; ")
+            why = ""
+            if ".dae" in text:
+                why = (": MuJoCo reads no COLLADA (.dae) meshes; the "
+                       "sole boxes (feet='boxes') need none")
+            elif "mass and inertia" in text:
+                why = (": MuJoCo needs mass and inertia on every moving "
+                       "body (e.g. use the robot's reduced model)")
             raise InvalidConfig(
                 f"Robot '{robot.name}': MuJoCo cannot compile its URDF "
                 f"with feet='{self.feet}' ({type(exc).__name__}: "
-                f"{exc})") from None
+                f"{text}){why}") from None
         self._foot_geoms: list[np.ndarray] = []
         for names in foot_geom_names:
             self._foot_geoms.append(np.array([mujoco.mj_name2id(

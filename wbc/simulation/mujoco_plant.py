@@ -61,7 +61,15 @@ import pinocchio as pin
 from ..exceptions import InvalidConfig, InvalidState, SimulationDiverged
 from ..geometry import GRAVITY_VECTOR
 from ..model.robot import SIDES, RobotModel, package_share_dir
-from .plant import MIN_ZMP_NORMAL_FORCE, ExternalWrench, PlantOutput
+from .plant import (
+    MIN_ZMP_NORMAL_FORCE,
+    ExternalWrench,
+    PlantOutput,
+    _sole_points,
+    check_array,
+    external_wrench,
+    plant_model,
+)
 
 #: Normal force of a contact slot above which it counts as in contact,
 #: in [N] (MuJoCo's soft contacts carry tiny forces while they close).
@@ -385,28 +393,8 @@ class MujocoPlant:
                 f"{solref!r}")
         self.solref = (float(solref[0]), float(solref[1]))
 
-        model = pin.Model(robot.model)
-        nj = model.nv - 6
-        if armature is None:
-            armature = robot.description.raw.get("actuators", {}).get(
-                "armature", 0.0)
-        arm = np.asarray(armature, dtype=float)
-        if arm.ndim == 0:
-            arm = np.full(nj, float(arm))
-        if arm.shape != (nj,) or not np.all(np.isfinite(arm)) or np.any(
-                arm < 0):
-            raise InvalidConfig(
-                f"Expected armature a float or shape ({nj},) of finite "
-                f"values >= 0 in [kg m^2], got {np.shape(armature)} "
-                f"{armature!r}")
-        model.armature = np.concatenate(
-            [model.armature[:6], model.armature[6:] + arm])
+        model, arm = plant_model(robot, armature, gravity)
         grav = np.asarray(gravity, dtype=float)
-        if grav.shape != (3,) or not np.all(np.isfinite(grav)):
-            raise InvalidConfig(
-                f"Expected gravity of shape (3,) finite in [m/s^2], got "
-                f"{grav.shape}")
-        model.gravity = pin.Motion(grav, np.zeros(3))
         self._model = model
         self.armature = arm
         self._tau_max = np.asarray(model.effortLimit[6:], dtype=float).copy()
@@ -426,8 +414,6 @@ class MujocoPlant:
         mujoco.mj_setConst(m, self.mj_data)
 
         # contact slots: left foot then right foot, homes in the body
-        from .plant import _sole_points
-
         corners = robot.description.sole_corners_in_sole
         in_sole = _sole_points(corners, points_per_foot)
         self.points_per_foot = points_per_foot
@@ -679,34 +665,8 @@ class MujocoPlant:
             InvalidConfig: Unknown frame, bad shape, non-finite values or
                 a window shorter than a step.
         """
-        model = self._model
-        if isinstance(frame, str):
-            if not model.existFrame(frame):
-                names = [f.name for f in model.frames
-                         if f.type == pin.FrameType.BODY]
-                raise InvalidConfig(
-                    f"Unknown frame '{frame}' for an external wrench; body "
-                    f"frames are {names}")
-            fid = model.getFrameId(frame)
-        else:
-            fid = int(frame)
-            if not 0 <= fid < model.nframes:
-                raise InvalidConfig(
-                    f"Expected a frame id in [0, {model.nframes}), got {fid}")
-        w = np.asarray(wrench, dtype=float).ravel()
-        if w.shape == (3,):
-            w = np.r_[w, 0.0, 0.0, 0.0]
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise InvalidConfig(
-                f"Expected a finite wrench of shape (6,) or force of shape "
-                f"(3,), got {np.shape(wrench)}")
-        if not (math.isfinite(t_start) and math.isfinite(duration)
-                and duration >= self.dt - 1e-12):
-            raise InvalidConfig(
-                f"Expected finite t_start and duration >= dt = {self.dt} s, "
-                f"got t_start = {t_start}, duration = {duration}")
-        self._pushes.append(ExternalWrench(fid, w, float(t_start),
-                                           float(duration)))
+        self._pushes.append(external_wrench(
+            self._model, frame, wrench, t_start, duration, self.dt))
 
     def clear_external_wrenches(self) -> None:
         """Remove every external wrench added."""
@@ -756,22 +716,6 @@ class MujocoPlant:
         return fz @ self._points[:, :2] / total
 
     # ------------------------------------------------------------------
-    def _check(self, name: str, x: npt.ArrayLike, n: int) -> np.ndarray:
-        try:
-            arr = np.asarray(x, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidState(
-                f"Expected {name} of shape ({n},) with finite values, got "
-                f"{type(x).__name__}") from None
-        if arr.shape != (n,):
-            raise InvalidState(
-                f"Expected {name} of shape ({n},), got {arr.shape}")
-        if not math.isfinite(arr.sum()):
-            raise InvalidState(
-                f"Expected {name} of shape ({n},) with finite values, got "
-                f"non-finite entries at {np.flatnonzero(~np.isfinite(arr))}")
-        return arr
-
     def _homes(self) -> np.ndarray:
         """World positions of the slots' home points, (P, 3).
 
@@ -841,8 +785,8 @@ class MujocoPlant:
             InvalidState: Wrong shape or non-finite values.
         """
         mujoco, m, d = self._mj, self.mj_model, self.mj_data
-        q = self._check("q", q, self._model.nq).copy()
-        v = self._check("v", v, self._model.nv).copy()
+        q = check_array("q", q, self._model.nq).copy()
+        v = check_array("v", v, self._model.nv).copy()
         quat_norm = np.linalg.norm(q[3:7])
         if not quat_norm > 1e-9:
             raise InvalidState(
@@ -880,7 +824,7 @@ class MujocoPlant:
                 plant keeps the state of the start of the step.
         """
         mujoco, m, d = self._mj, self.mj_model, self.mj_data
-        tau_arr = self._check("tau", tau, self._model.nv - 6)
+        tau_arr = check_array("tau", tau, self._model.nv - 6)
         tau_arr = np.minimum(np.maximum(tau_arr, -self._tau_max),
                              self._tau_max)
         d.ctrl[:] = tau_arr

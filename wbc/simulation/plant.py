@@ -96,6 +96,108 @@ class ExternalWrench(NamedTuple):
         return self.t_start - eps <= t < self.t_start + self.duration - eps
 
 
+def check_array(name: str, x: npt.ArrayLike, n: int) -> np.ndarray:
+    """``x`` as a finite float array of shape (n,).
+
+    Raises:
+        InvalidState: Wrong shape or non-finite values.
+    """
+    try:
+        arr = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidState(
+            f"Expected {name} of shape ({n},) with finite values, got "
+            f"{type(x).__name__}") from None
+    if arr.shape != (n,):
+        raise InvalidState(
+            f"Expected {name} of shape ({n},), got {arr.shape}")
+    if not math.isfinite(arr.sum()):  # NaN/inf in any entry
+        raise InvalidState(
+            f"Expected {name} of shape ({n},) with finite values, got "
+            f"non-finite entries at {np.flatnonzero(~np.isfinite(arr))}")
+    return arr
+
+
+def plant_model(robot: RobotModel, armature: float | npt.ArrayLike | None,
+                gravity: npt.ArrayLike) -> tuple[pin.Model, np.ndarray]:
+    """A copy of the robot's model with the armature and gravity set.
+
+    Args:
+        robot: The robot.
+        armature: Added to each joint, in [kg m^2]: a float or shape
+            (nv - 6,); None: ``[actuators] armature`` of the description,
+            0 if absent.
+        gravity: Gravity vector in the world frame, in [m/s^2]. Shape (3,).
+
+    Returns:
+        ``(model, armature)``: the model and the armature added, in
+        [kg m^2], shape (nv - 6,).
+
+    Raises:
+        InvalidConfig: A wrong armature or gravity.
+    """
+    model = pin.Model(robot.model)
+    nj = model.nv - 6
+    if armature is None:
+        armature = robot.description.raw.get("actuators", {}).get(
+            "armature", 0.0)
+    arm = np.asarray(armature, dtype=float)
+    if arm.ndim == 0:
+        arm = np.full(nj, float(arm))
+    if arm.shape != (nj,) or not np.all(np.isfinite(arm)) or np.any(
+            arm < 0):
+        raise InvalidConfig(
+            f"Expected armature a float or shape ({nj},) of finite "
+            f"values >= 0 in [kg m^2], got {np.shape(armature)} "
+            f"{armature!r}")
+    model.armature = np.concatenate(
+        [model.armature[:6], model.armature[6:] + arm])
+    grav = np.asarray(gravity, dtype=float)
+    if grav.shape != (3,) or not np.all(np.isfinite(grav)):
+        raise InvalidConfig(
+            f"Expected gravity of shape (3,) finite in [m/s^2], got "
+            f"{grav.shape}")
+    model.gravity = pin.Motion(grav, np.zeros(3))
+    return model, arm
+
+
+def external_wrench(model: pin.Model, frame: str | int,
+                    wrench: npt.ArrayLike, t_start: float, duration: float,
+                    dt: float) -> ExternalWrench:
+    """A checked :class:`ExternalWrench` (see ``add_external_wrench``).
+
+    Raises:
+        InvalidConfig: Unknown frame, bad shape, non-finite values or a
+            window shorter than ``dt``.
+    """
+    if isinstance(frame, str):
+        if not model.existFrame(frame):
+            names = [f.name for f in model.frames
+                     if f.type == pin.FrameType.BODY]
+            raise InvalidConfig(
+                f"Unknown frame '{frame}' for an external wrench; body "
+                f"frames are {names}")
+        fid = model.getFrameId(frame)
+    else:
+        fid = int(frame)
+        if not 0 <= fid < model.nframes:
+            raise InvalidConfig(
+                f"Expected a frame id in [0, {model.nframes}), got {fid}")
+    w = np.asarray(wrench, dtype=float).ravel()
+    if w.shape == (3,):
+        w = np.r_[w, 0.0, 0.0, 0.0]
+    if w.shape != (6,) or not np.all(np.isfinite(w)):
+        raise InvalidConfig(
+            f"Expected a finite wrench of shape (6,) or force of shape "
+            f"(3,), got {np.shape(wrench)}")
+    if not (math.isfinite(t_start) and math.isfinite(duration)
+            and duration >= dt - 1e-12):
+        raise InvalidConfig(
+            f"Expected finite t_start and duration >= dt = {dt} s, "
+            f"got t_start = {t_start}, duration = {duration}")
+    return ExternalWrench(fid, w, float(t_start), float(duration))
+
+
 class _ActiveSet:
     """Solver objects for one subset of the contact points, kept alive."""
 
@@ -203,28 +305,7 @@ class ContactPlant:
         self.contact_margin = float(contact_margin)
         self.penetration_gain = float(penetration_gain)
 
-        model = pin.Model(robot.model)
-        nj = model.nv - 6
-        if armature is None:
-            armature = robot.description.raw.get("actuators", {}).get(
-                "armature", 0.0)
-        arm = np.asarray(armature, dtype=float)
-        if arm.ndim == 0:
-            arm = np.full(nj, float(arm))
-        if arm.shape != (nj,) or not np.all(np.isfinite(arm)) or np.any(
-                arm < 0):
-            raise InvalidConfig(
-                f"Expected armature a float or shape ({nj},) of finite "
-                f"values >= 0 in [kg m^2], got {np.shape(armature)} "
-                f"{armature!r}")
-        model.armature = np.concatenate(
-            [model.armature[:6], model.armature[6:] + arm])
-        grav = np.asarray(gravity, dtype=float)
-        if grav.shape != (3,) or not np.all(np.isfinite(grav)):
-            raise InvalidConfig(
-                f"Expected gravity of shape (3,) finite in [m/s^2], got "
-                f"{grav.shape}")
-        model.gravity = pin.Motion(grav, np.zeros(3))
+        model, arm = plant_model(robot, armature, gravity)
         self._model = model
         self._data = model.createData()
         self.armature = arm
@@ -373,34 +454,8 @@ class ContactPlant:
             InvalidConfig: Unknown frame, bad shape, non-finite values or
                 a window shorter than a step.
         """
-        model = self._model
-        if isinstance(frame, str):
-            if not model.existFrame(frame):
-                names = [f.name for f in model.frames
-                         if f.type == pin.FrameType.BODY]
-                raise InvalidConfig(
-                    f"Unknown frame '{frame}' for an external wrench; body "
-                    f"frames are {names}")
-            fid = model.getFrameId(frame)
-        else:
-            fid = int(frame)
-            if not 0 <= fid < model.nframes:
-                raise InvalidConfig(
-                    f"Expected a frame id in [0, {model.nframes}), got {fid}")
-        w = np.asarray(wrench, dtype=float).ravel()
-        if w.shape == (3,):
-            w = np.r_[w, 0.0, 0.0, 0.0]
-        if w.shape != (6,) or not np.all(np.isfinite(w)):
-            raise InvalidConfig(
-                f"Expected a finite wrench of shape (6,) or force of shape "
-                f"(3,), got {np.shape(wrench)}")
-        if not (math.isfinite(t_start) and math.isfinite(duration)
-                and duration >= self.dt - 1e-12):
-            raise InvalidConfig(
-                f"Expected finite t_start and duration >= dt = {self.dt} s, "
-                f"got t_start = {t_start}, duration = {duration}")
-        self._pushes.append(ExternalWrench(fid, w, float(t_start),
-                                           float(duration)))
+        self._pushes.append(external_wrench(
+            self._model, frame, wrench, t_start, duration, self.dt))
 
     def clear_external_wrenches(self) -> None:
         """Remove every external wrench added."""
@@ -449,22 +504,6 @@ class ContactPlant:
         return fz @ self._points_applied[:, :2] / total
 
     # ------------------------------------------------------------------
-    def _check(self, name: str, x: npt.ArrayLike, n: int) -> np.ndarray:
-        try:
-            arr = np.asarray(x, dtype=float)
-        except (TypeError, ValueError):
-            raise InvalidState(
-                f"Expected {name} of shape ({n},) with finite values, got "
-                f"{type(x).__name__}") from None
-        if arr.shape != (n,):
-            raise InvalidState(
-                f"Expected {name} of shape ({n},), got {arr.shape}")
-        if not math.isfinite(arr.sum()):  # NaN/inf in any entry
-            raise InvalidState(
-                f"Expected {name} of shape ({n},) with finite values, got "
-                f"non-finite entries at {np.flatnonzero(~np.isfinite(arr))}")
-        return arr
-
     def _update_kinematics(self, q: np.ndarray) -> None:
         """Contact points and their Jacobian at ``q``.
 
@@ -500,8 +539,8 @@ class ContactPlant:
         Raises:
             InvalidState: Wrong shape or non-finite values.
         """
-        q = self._check("q", q, self._model.nq).copy()
-        v = self._check("v", v, self._model.nv).copy()
+        q = check_array("q", q, self._model.nq).copy()
+        v = check_array("v", v, self._model.nv).copy()
         quat_norm = np.linalg.norm(q[3:7])
         if not quat_norm > 1e-9:
             raise InvalidState(
@@ -546,7 +585,7 @@ class ContactPlant:
                 plant keeps the state of the start of the step.
         """
         model, data, dt = self._model, self._data, self.dt
-        tau_arr = self._check("tau", tau, model.nv - 6)
+        tau_arr = check_array("tau", tau, model.nv - 6)
         tau_arr = np.minimum(np.maximum(tau_arr, -self._tau_max),
                              self._tau_max)
         q, v = self._q, self._v

@@ -5,6 +5,7 @@ hands back the session's short recorded walk (``recorded_walk``), so the
 table is checked against a real run's summary.
 """
 
+import dataclasses
 import shutil
 
 import pytest
@@ -61,6 +62,34 @@ def test_report_table_from_a_short_run(tmp_path, fake_walks, recorded_walk):
         png = doc.parent / "img" / f"walk_{k}_zmp_com.png"
         assert png.read_bytes() == (
             recorded_walk.run_dir / "zmp_com.png").read_bytes()
+
+
+def test_engine_table_and_walk_table_keep_each_other(tmp_path, fake_walks,
+                                                     recorded_walk):
+    doc = tmp_path / "walking.md"
+    both = report.engines_report(tmp_path / "engines", doc)
+    walks = report.engine_walks()
+    # every walk on each engine, the engine set on the walk's config
+    assert [(c[0], c[1].parent.name) for c in fake_walks] == [
+        (dataclasses.replace(walks[k][1], plant=e), e)
+        for k in walks for e in ("pinocchio", "mujoco")]
+    assert len(both) == 2 * len(walks)
+    text = doc.read_text()
+    rows = [ln for ln in text.splitlines()
+            if ln.startswith(("| talos", "| g1"))]
+    assert len(rows) == 2 * len(walks)
+    assert rows[1].startswith("| talos (a) | mujoco | False | ")
+    assert "## The MuJoCo plant" in text
+    # the Talos table rewrites the file and keeps the engine section
+    report.walking_report(tmp_path / "runs", doc, walks="a")
+    again = doc.read_text()
+    assert again.startswith("# Walks of Talos")
+    section = text[text.index("<!-- wbc report --engines -->"):]
+    assert again.rstrip("\n").endswith(section.rstrip("\n"))
+    # and the engine report replaces its own section only
+    report.engines_report(tmp_path / "engines2", doc)
+    assert doc.read_text().count("## Both engines") == 1
+    assert doc.read_text().startswith("# Walks of Talos")
 
 
 def test_report_without_doc_writes_only_runs(tmp_path, fake_walks):

@@ -410,3 +410,34 @@ def test_model_errors_change_the_plant_robot_only(talos):
     assert talos.mass == mass0
     np.testing.assert_array_equal(pin.centerOfMass(
         talos.model, talos.model.createData(), q), com0)
+
+
+def test_push_map_draws_one_polygon_per_engine(tmp_path):
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from wbc.app.campaign import report as campaign_report
+
+    limits = pd.DataFrame([
+        {"push_phase": "standing", "push_direction_deg": d, "survived": s,
+         "fell": s + 2.0, "engine": e}
+        for e, scale in (("pinocchio", 1.0), ("mujoco", 0.8))
+        for d, s in ((0.0, 40.0 * scale), (90.0, 50.0 * scale),
+                     (180.0, 60.0 * scale))])
+    polygons = []
+    original = Figure.add_subplot
+
+    def spy(self, *args, **kwargs):
+        ax = original(self, *args, **kwargs)
+        fill = ax.fill
+        ax.fill = lambda *a, **k: polygons.append(a) or fill(*a, **k)
+        return ax
+
+    Figure.add_subplot = spy
+    try:
+        campaign_report.write_push_map(limits, tmp_path / "map.png", 80.0)
+    finally:
+        Figure.add_subplot = original
+    assert (tmp_path / "map.png").stat().st_size > 0
+    radii = sorted(tuple(p[1][:3]) for p in polygons)
+    assert radii == [(32.0, 40.0, 48.0), (40.0, 50.0, 60.0)]

@@ -113,7 +113,8 @@ def write_push_map(limits: pd.DataFrame, path: str | Path,
     The radius is the largest impulse survived; an open marker at the
     radius is a limit at or beyond the highest impulse tried, a cross at
     the centre one below the lowest. ``point`` names what was pushed
-    (in the title).
+    (in the title). With an ``engine`` column of several engines (a
+    campaign sweeping the plant engine), one polygon per engine.
     """
     from matplotlib.figure import Figure
 
@@ -121,19 +122,25 @@ def write_push_map(limits: pd.DataFrame, path: str | Path,
     fig = Figure(figsize=(4.2 * len(phases), 4.6))
     for i, phase in enumerate(phases):
         ax = fig.add_subplot(1, len(phases), i + 1, projection="polar")
-        d = limits[limits["push_phase"] == phase].sort_values(
-            "push_direction_deg")
-        th = np.radians(d["push_direction_deg"].to_numpy(float))
-        r = np.nan_to_num(d["survived"].to_numpy(float), nan=0.0)
-        ax.fill(np.r_[th, th[:1]], np.r_[r, r[:1]], alpha=0.25)
-        ax.plot(np.r_[th, th[:1]], np.r_[r, r[:1]], "o-", ms=4)
-        beyond = np.isnan(d["fell"].to_numpy(float))
-        if beyond.any():
-            ax.plot(th[beyond], r[beyond], "o", mfc="white", ms=9,
-                    label=f">= {high:g} N s")
-        for t, v in zip(th, r):
-            ax.annotate(f"{v:g}", (t, v), fontsize=8,
-                        xytext=(3, 3), textcoords="offset points")
+        in_phase = limits[limits["push_phase"] == phase]
+        engines = (sorted(set(in_phase["engine"]))
+                   if "engine" in in_phase else [])
+        parts = ([(e, in_phase[in_phase["engine"] == e]) for e in engines]
+                 if len(engines) > 1 else [("", in_phase)])
+        for name, part in parts:
+            d = part.sort_values("push_direction_deg")
+            th = np.radians(d["push_direction_deg"].to_numpy(float))
+            r = np.nan_to_num(d["survived"].to_numpy(float), nan=0.0)
+            ax.fill(np.r_[th, th[:1]], np.r_[r, r[:1]], alpha=0.25)
+            ax.plot(np.r_[th, th[:1]], np.r_[r, r[:1]], "o-", ms=4,
+                    label=name or None)
+            beyond = np.isnan(d["fell"].to_numpy(float))
+            if beyond.any():
+                ax.plot(th[beyond], r[beyond], "o", mfc="white", ms=9,
+                        label=f">= {high:g} N s")
+            for t, v in zip(th, r):
+                ax.annotate(f"{v:g}", (t, v), fontsize=8,
+                            xytext=(3, 3), textcoords="offset points")
         ring = np.linspace(0.0, 2.0 * np.pi, 73)
         ax.plot(ring, np.full_like(ring, TARGET), "--", color="gray",
                 lw=0.8, label=f"issue 9 target {TARGET:g} N s")

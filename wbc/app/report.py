@@ -524,8 +524,7 @@ def engines_report(out_dir: str | Path = "out/report/engines",
                  f"shared: load average {load0:.1f} at the start of the "
                  f"runs, {os.getloadavg()[0]:.1f} at the end (real-time "
                  "factors drop with the load).")
-    lines.append(MUJOCO_NOTES)
-    lines.append(_ENGINES_END)
+    lines += ["", MUJOCO_NOTES, _ENGINES_END]
     section = "\n".join(lines)
     path = Path(doc)
     text = path.read_text() if path.is_file() else ""

@@ -41,6 +41,10 @@ loop:
 4. QPs of the walk (a double-support, a single-support and a touchdown
    tick) solved by every qpsolvers backend (``benchmarks/solvers.py``).
 5. A cProfile of a short walk (``profile.txt``).
+6. Both plant engines in one run (``benchmarks/engines.py``): walk (a)
+   on the Pinocchio plant and on MuJoCo (real-time factor), and each
+   plant's step on the same recorded states, with ``mujoco.mj_step``
+   alone beside it.
 
 Writes ``DIR/bench.json`` (flat keys; times in [s]), ``DIR/tables.md``,
 ``DIR/scaling.png``, ``DIR/profile.txt`` and prints a table. Timings move

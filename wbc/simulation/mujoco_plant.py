@@ -31,17 +31,18 @@ Modelling choices (see docs/walking.md, "The MuJoCo plant"):
   fraction of a millimetre, so a contact counts only above
   :data:`CONTACT_FORCE_THRESHOLD`.
 - **Time.** One ``mj_step`` of ``dt / substeps`` (default 1 ms, the
-  control period), ``implicitfast`` integrator (joint damping and the
-  armature integrated implicitly).
+  control period), ``implicitfast`` integrator (joint damping integrated
+  implicitly).
 - **Rigid bodies.** The kinematics are MuJoCo's own parse of the URDF;
   the inertias are the robot model's (``inertias="model"``, default):
   each Pinocchio joint's composite inertia is set on the MuJoCo body of
   that joint (its fixed children carry none), so a plant robot with
   model errors (a campaign's mass scale or CoM offset) is the same robot
   here. ``inertias="urdf"`` keeps MuJoCo's own URDF inertias.
-- **Limits.** Joint position limits of the URDF are enforced by MuJoCo
-  (the Pinocchio plant enforces none); torques are saturated at the
-  description's limits (``ctrlrange``).
+- **Joints.** Joint position limits of the URDF are enforced by MuJoCo
+  (the Pinocchio plant enforces none), and the URDF's joint damping and
+  friction act (``joint_dynamics``; Talos's torso and arms); torques are
+  saturated at the description's limits (``ctrlrange``).
 
 The conversions between the two engines' states (quaternion order, base
 linear velocity frame, joint order by name) live in :class:`StateMap`.

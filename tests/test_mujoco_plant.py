@@ -371,3 +371,24 @@ def test_romeo_builds_with_box_feet_only():
     with pytest.raises(InvalidConfig, match=r"romeo_full.*mass and inertia "
                        r"on every moving body"):
         MujocoPlant(load_robot("romeo_full"))
+
+
+def test_joint_limits_and_dynamics_of_the_urdf(robot, plant):
+    m = plant.mj_model
+    dofs = plant.state_map.dof_of_joint
+    # MuJoCo enforces the URDF's position limits, the same as Pinocchio's
+    jnt = m.dof_jntid[dofs]
+    assert m.jnt_limited[jnt].all()
+    np.testing.assert_allclose(m.jnt_range[jnt, 0],
+                               robot.model.lowerPositionLimit[7:])
+    np.testing.assert_allclose(m.jnt_range[jnt, 1],
+                               robot.model.upperPositionLimit[7:])
+    # and applies the URDF's joint damping and friction (Pinocchio reads
+    # them too; its plant ignores them)
+    np.testing.assert_allclose(m.dof_damping[dofs], robot.model.damping[6:])
+    np.testing.assert_allclose(m.dof_frictionloss[dofs],
+                               robot.model.friction[6:])
+    free = MujocoPlant(robot, joint_limits=False, joint_dynamics=False)
+    assert not free.mj_model.jnt_limited.any()
+    assert not free.mj_model.dof_damping.any()
+    assert not free.mj_model.dof_frictionloss.any()

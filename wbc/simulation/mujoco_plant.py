@@ -324,6 +324,9 @@ class MujocoPlant:
             (``<dynamics damping friction>``) of the URDF, which MuJoCo
             reads and the Pinocchio plant ignores (Talos: 1 N.m.s/rad and
             1 N.m on the torso and arm joints); False zeroes them.
+        joint_limits: Enforce the URDF's joint position limits (MuJoCo
+            does by default; the Pinocchio plant does not); False frees
+            the joints, as in the Pinocchio plant.
 
     Attributes:
         mj_model: The compiled ``mujoco.MjModel``.
@@ -354,6 +357,7 @@ class MujocoPlant:
         tolerance: float = 1e-10,
         solref: tuple[float, float] = DEFAULT_SOLREF,
         joint_dynamics: bool = True,
+        joint_limits: bool = True,
     ):
         mujoco = _mujoco()
         self._mj = mujoco
@@ -412,6 +416,9 @@ class MujocoPlant:
         if not joint_dynamics:
             m.dof_damping[:] = 0.0
             m.dof_frictionloss[:] = 0.0
+        self.joint_limits = bool(joint_limits)
+        if not joint_limits:
+            m.jnt_limited[:] = 0
         mujoco.mj_setConst(m, self.mj_data)
 
         # contact slots: left foot then right foot, homes in the body
@@ -636,6 +643,7 @@ class MujocoPlant:
             "iterations": self.iterations, "tolerance": self.tolerance,
             "feet": self.feet, "inertias": self.inertias, "mu": self.mu,
             "joint_dynamics": self.joint_dynamics,
+            "joint_limits": self.joint_limits,
             "joint_damping_max": float(self.mj_model.dof_damping.max()),
             "joint_friction_max": float(
                 self.mj_model.dof_frictionloss.max()),

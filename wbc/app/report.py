@@ -443,7 +443,9 @@ is built from the robot description alone (`wbc/simulation/mujoco_plant.py`):
   `run.npz` are then the same as on the Pinocchio plant.
 - **State.** `StateMap` converts MuJoCo's quaternion (w, x, y, z), world
   base linear velocity and joint order (Talos: torso first) to
-  Pinocchio's (x, y, z, w), base-frame velocity and order, by joint name."""
+  Pinocchio's (x, y, z, w), base-frame velocity and order, by joint name.
+- **Pushes.** The push limits on both engines, and why they differ where
+  they do: [engines.md](engines.md)."""
 
 _ENGINES_BEGIN = "<!-- wbc report --engines -->"
 _ENGINES_END = "<!-- end of wbc report --engines -->"

@@ -73,6 +73,9 @@ def test_engines_side_by_side_in_one_run(bench):
     for engine in ("pinocchio", "mujoco"):
         assert res[f"engines_{engine}_fell"] is False
         assert res[f"engines_{engine}_real_time_factor"] > 0
+        assert res[f"engines_{engine}_loop_plant_step_median"] > 0
+        for run in (1, 2):
+            assert res[f"engines_{engine}_{run}_fell"] is False
     for name in ("pinocchio", "mujoco", "mj_step"):
         for ph in PHASES:
             value = res[f"engines_{name}_{ph}_median"]

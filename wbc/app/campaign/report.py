@@ -41,7 +41,8 @@ FORMAT = [
     "- `[walk]` the walk of every trial: `scenario` (`walk`: a straight "
     "walk of `steps` steps of `step_length`; `standing`: an in-place plan "
     "whose first double support lasts `standing_time`), "
-    "`single_support`, `double_support`, `mu`, and survival: `horizon` "
+    "`single_support`, `double_support`, `mu`, the plant `engine` "
+    "(`pinocchio` or `mujoco`), and survival: `horizon` "
     "(judged that long after the push), `max_tilt_deg`, "
     "`min_height_ratio`;",
     "- `[push]` `phases` (`standing`, `mid_single_support`, "
@@ -50,7 +51,8 @@ FORMAT = [
     "`[push.bisection]` `low`, `high`, `resolution`;",
     "- `[sweep]` one list per swept parameter (`gamma`, `zeta`, `mu`, "
     "`mass_scale`, `torso_com_offset`, `noise_q`, `noise_v`, "
-    "`torque_delay`, `step_length`, `single_support`) and `seeds`: "
+    "`torque_delay`, `step_length`, `single_support`, `engine`) and "
+    "`seeds`: "
     "trials are their Cartesian product.", "",
     "Each trial is a pure function of its flat specification (same spec "
     "and seed, same outcome on any worker; figures agree to round-off) "

@@ -278,3 +278,36 @@ def test_replan_refuses_a_plan_that_disagrees(talos, plan):
                         **kwargs)
     with pytest.raises(InvalidFootstepPlan, match="covering t"):
         ctl.replan(late, 0.001)
+
+
+def test_a_replanner_asks_and_the_tick_follows(talos):
+    """The velocity follower reads the controller and returns a request;
+    the controller is unchanged until its tick follows the request (the
+    one replanning point of ``step``), with the request's plan and
+    reason."""
+    from wbc.control.replanning import Replan
+    from wbc.control.velocity_follower import VelocityFollower
+    from wbc.planning.velocity import VelocityCommand, VelocityLimits
+
+    rest = gaits.standing_plan(talos, duration=3.0)
+    ctl, q, v, forces = _controller(talos, rest)
+    limits = VelocityLimits.for_robot(talos, 0.8, 0.3)
+    follower = VelocityFollower(limits, 0.8, 0.3)
+    ctl.step(0.0, q, v, forces)  # no follower yet: at rest
+    follower.set_command(VelocityCommand(0.2, 0.0, 0.0))
+    plan_before, replans_before = ctl.plan, list(ctl.replans)
+    request = follower.check(ctl, 0.001)
+    assert isinstance(request, Replan)
+    assert request.reason == "velocity command"
+    assert request.com_state is None  # the reference goes on continuously
+    assert ctl.plan is plan_before and ctl.replans == replans_before
+    assert len(request.plan.steps) == follower.horizon_steps
+    # asked again with nothing new: no request
+    assert follower.check(ctl, 0.001) is None
+
+    follower = VelocityFollower(limits, 0.8, 0.3)
+    follower.set_command(VelocityCommand(0.2, 0.0, 0.0))
+    ctl.follow(follower)
+    ctl.step(0.001, q, v, forces)
+    assert [r[1] for r in ctl.replans] == ["velocity command"]
+    assert ctl.plan.steps == request.plan.steps

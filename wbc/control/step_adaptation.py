@@ -23,21 +23,25 @@ the footholds:
   by :math:`d = e\,e^{\omega_n T}` over ``recovery_single_support``, the
   other foot closes beside it, and the rest of the plan follows, shifted.
 
-The new plan is followed through
-:meth:`~wbc.control.walking_controller.WalkingController.replan` with the
-CoM reference and generator restarted at the measured CoM state: the
-reference then holds the measured capture point, and the walk goes on
-with the rest of its plan (translated by the shift).
+The adapter reads the controller through
+:class:`~wbc.control.replanning.WalkingState` and returns the new plan as
+a :class:`~wbc.control.replanning.Replan` request, which the controller
+follows (:meth:`~wbc.control.walking_controller.WalkingController.replan`)
+with the CoM reference and generator restarted at the measured CoM
+state: the reference then holds the measured capture point, and the walk
+goes on with the rest of its plan (translated by the shift).
 """
 
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import numpy as np
 
 from ..exceptions import InvalidFootstepPlan
 from ..geometry import distance_to_edge
+from ..planning.com_reference import ComSample
 from ..planning.footstep_plan import (
     OTHER_SIDE,
     SIDES,
@@ -45,6 +49,7 @@ from ..planning.footstep_plan import (
     Footstep,
     FootstepPlan,
 )
+from .replanning import Replan, WalkingState
 from .settings import ControllerConfig
 
 #: Shortest time between two adaptations, in [s].
@@ -57,7 +62,8 @@ NEXT_STEP_HORIZON = 0.6
 SCALE_ROUNDS = 5
 
 
-def _largest_valid(build) -> FootstepPlan | None:
+def _largest_valid(build: Callable[[float], FootstepPlan | None]
+                   ) -> FootstepPlan | None:
     """The plan of the largest scale in [0, 1] that ``build`` accepts.
 
     Scale 1 first, then bisection; None when none is accepted.
@@ -102,7 +108,7 @@ class StepAdapter:
         config: The controller's settings.
 
     Attributes:
-        adaptations: Plans changed so far.
+        adaptations: Adapted plans returned so far.
         refused: Triggers for which no valid plan was found.
         last_error: Capture-point error of the last tick, in [m]. (2,).
     """
@@ -115,50 +121,47 @@ class StepAdapter:
         self._quiet_until = -math.inf
 
     # ------------------------------------------------------------------
-    def check(self, ctl, t: float, com: np.ndarray, dcom: np.ndarray,
-              ref=None) -> bool:
-        """Adapt the plan of controller ``ctl`` at time ``t`` if needed.
+    def check(self, ctl: WalkingState, t: float, com: np.ndarray,
+              dcom: np.ndarray, ref: ComSample) -> Replan | None:
+        """A new plan for the controller at time ``t``, when needed.
 
         Args:
-            ctl: The :class:`WalkingController` (contacts updated for t).
+            ctl: The controller, contacts updated for ``t``.
             t: Time, in [s].
             com: Measured CoM, in [m]. Shape (3,).
             dcom: Measured CoM velocity, in [m/s]. Shape (3,).
-            ref: The tick's CoM reference sample (None: sampled here).
+            ref: The tick's CoM reference sample.
 
         Returns:
-            True when the plan was changed.
+            The adapted plan, to follow from ``t`` with the CoM reference
+            restarted at the measured CoM state; None when the support
+            can absorb the error (or no valid plan was found: counted in
+            :attr:`refused`).
         """
         cfg = self.config
         w = math.sqrt(ctl.omega2)
-        if ref is None:
-            ref = ctl.com_reference.sample(t)
         e = (com[:2] + dcom[:2] / w) - (ref.c + ref.dc / w)
         self.last_error = e
         n = math.hypot(e[0], e[1])
         if n < cfg.adaptation_min_error or t < self._quiet_until:
-            return False
+            return None
         if not ctl.zmp_clamped:
-            return False  # the ankle still has room: (18) is not clamped
-        polygon = ctl._polygon
-        if polygon is None:
-            polygon = ctl._polygon = ctl._support_polygon()
-        room = distance_to_edge(ref.p_ref, e / n, polygon)
+            return None  # the ankle still has room: (18) is not clamped
+        room = distance_to_edge(ref.p_ref, e / n, ctl.support_polygon())
         if n < cfg.adaptation_threshold * room:
-            return False
+            return None
         self._quiet_until = t + COOLDOWN
         plan = self.adapted_plan(ctl, t, e, w)
         if plan is None:
             self.refused += 1
-            return False
-        ctl.replan(plan, t, reason="step adaptation",
-                   com_state=(com[:2].copy(), dcom[:2].copy()))
+            return None
         self.adaptations += 1
-        return True
+        return Replan(plan, "step adaptation",
+                      com_state=(com[:2].copy(), dcom[:2].copy()))
 
     # ------------------------------------------------------------------
-    def adapted_plan(self, ctl, t: float, e: np.ndarray, w: float
-                     ) -> FootstepPlan | None:
+    def adapted_plan(self, ctl: WalkingState, t: float, e: np.ndarray,
+                     w: float) -> FootstepPlan | None:
         """A plan whose footholds capture the error ``e`` (or None)."""
         if ctl.swing_side is not None:
             return self._in_swing(ctl, t, e, w)
@@ -180,7 +183,7 @@ class StepAdapter:
         return u * min(n, ANKLE_SHARE * room)
 
     @staticmethod
-    def _anchor(ctl, side: str) -> Foothold:
+    def _anchor(ctl: WalkingState, side: str) -> Foothold:
         return Foothold.of_pose(ctl.anchor[side])
 
     @staticmethod
@@ -210,18 +213,21 @@ class StepAdapter:
         except InvalidFootstepPlan:
             return None
 
-    def _in_swing(self, ctl, t: float, e: np.ndarray, w: float
-                  ) -> FootstepPlan | None:
+    def _in_swing(self, ctl: WalkingState, t: float, e: np.ndarray,
+                  w: float) -> FootstepPlan | None:
         cfg = self.config
         plan = ctl.plan
         index = plan.phase_index_at(t)
         phase = plan.phases[index]
-        side = ctl.swing_side
-        swing = ctl.swing
+        side, swing = ctl.swing_side, ctl.swing
+        # called with a foot in flight: both are set
+        assert side is not None and swing is not None
         t_lift = swing.t_start
         remaining = swing.t_start + swing.duration - t
         if remaining < 0.5 * cfg.min_swing_time or phase.kind != "single":
             return None  # too late to move this foot: the next step will
+        # a single-support phase has both (FootstepPlan)
+        assert phase.swing_from is not None and phase.swing_to is not None
         stance = OTHER_SIDE[side]
         feet = {stance: self._anchor(ctl, stance),
                 side: phase.swing_from}
@@ -249,8 +255,8 @@ class StepAdapter:
                 return new
         return _largest_valid(lambda k: build(times[-1], k))
 
-    def _in_double_support(self, ctl, t: float, e: np.ndarray, w: float
-                           ) -> FootstepPlan | None:
+    def _in_double_support(self, ctl: WalkingState, t: float,
+                           e: np.ndarray, w: float) -> FootstepPlan | None:
         cfg = self.config
         plan = ctl.plan
         feet = {s: self._anchor(ctl, s) for s in SIDES}
@@ -260,7 +266,9 @@ class StepAdapter:
             # timing, else at the recovery step's (sooner, shorter)
             first_t = plan.phase_at(t).t_end
             held = self._held(plan, feet[OTHER_SIDE[rest[0].side]], e)
-            timings = [(max(first_t - t, 1e-3), rest[0].single_support),
+            own_swing = rest[0].single_support
+            assert own_swing is not None  # _later_steps keeps each timing
+            timings = [(max(first_t - t, 1e-3), own_swing),
                        (min(max(first_t - t, 1e-3),
                             cfg.recovery_double_support),
                         cfg.recovery_single_support)]

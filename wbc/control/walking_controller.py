@@ -36,15 +36,21 @@ from ..geometry import (
     yaw_of,
 )
 from ..model.robot import SIDES, RobotModel
-from ..planning.com_reference import BoundedComPlanner, ComReference
+from ..planning.com_reference import (
+    BoundedComPlanner,
+    ComReference,
+    ComSample,
+)
 from ..planning.dcm import OnlineComPlanner
 from ..planning.footstep_plan import Foothold, FootstepPlan
 from ..planning.lipm import omega2 as lipm_omega2
 from ..planning.swing_foot import RetargetedSwing, SwingFootTrajectory
 from ..planning.zmp_reference import PlanZmpReference
+from .replanning import Replan
 from .settings import ControllerConfig
 from .step_adaptation import StepAdapter
 from .task_space_qp import TaskSpaceQp
+from .velocity_follower import VelocityFollower
 from .zmp_controller import IndirectZmpController
 
 _NAN3 = np.full(3, np.nan)
@@ -142,8 +148,11 @@ class WalkingController:
         self.replan_times: list[float] = []
         self.adapter = StepAdapter(self.config)
         self.zmp_clamped = False
+        # what depends on the contact state (see _contact_changed)
+        self._polygon: np.ndarray | None = None
+        self._torso_rotation: np.ndarray | None = None
         #: Velocity commands followed (:meth:`follow`), or None.
-        self.follower = None
+        self.follower: VelocityFollower | None = None
         self._ready = False
 
     # ------------------------------------------------------------------
@@ -299,14 +308,67 @@ class WalkingController:
         self.replans.append((float(t), reason, plan))
         self.replan_times.append(time.perf_counter() - tic)
 
-    def follow(self, follower) -> None:
+    def follow(self, follower: VelocityFollower | None) -> None:
         """Walk from velocity commands (None: stop following).
 
-        ``follower``, a
-        :class:`~wbc.control.velocity_follower.VelocityFollower`, replans
-        at each touchdown and command change.
+        The follower gives a new plan at each touchdown and command
+        change; :meth:`step` follows it.
         """
         self.follower = follower
+
+    @property
+    def last_swing_side(self) -> str | None:
+        """The foot that swung last, None before the first swing."""
+        return self._last_swing_side
+
+    @property
+    def touchdowns(self) -> int:
+        """Swings landed so far (late, on time or early)."""
+        return len(self.touchdown_delays) + self.early_touchdowns
+
+    def support_polygon(self) -> np.ndarray:
+        """Convex hull of the soles in contact, ccw, in [m]. Shape (M, 2).
+
+        Computed once per contact state (kept until the next lift-off,
+        touchdown or replan).
+        """
+        if self._polygon is None:
+            self._polygon = support_polygon(
+                [self.anchor[s] for s in SIDES if self.stance[s]],
+                self.robot.description.sole_corners_in_sole)
+        return self._polygon
+
+    def _replanning(self, t: float, com: np.ndarray, dcom: np.ndarray
+                    ) -> ComSample:
+        """The tick's one replanning point; the tick's CoM reference.
+
+        The velocity follower's request first, then the step adapter's,
+        which sees the plan the follower gave; each request is followed
+        here (:meth:`replan`), and nowhere else in the tick.
+
+        Args:
+            t: Time, in [s].
+            com: Measured CoM, in [m]. Shape (3,).
+            dcom: Measured CoM velocity, in [m/s]. Shape (3,).
+
+        Returns:
+            The CoM reference sample at ``t`` of the plan followed.
+        """
+        if self.follower is not None:
+            self._apply(self.follower.check(self, t), t)
+        ref = self.com_reference.sample(t)
+        if self.config.step_adaptation and self._apply(
+                self.adapter.check(self, t, com, dcom, ref), t):
+            ref = self.com_reference.sample(t)  # the new plan's
+        return ref
+
+    def _apply(self, request: Replan | None, t: float) -> bool:
+        """Follow a replanner's request, if any; whether there was one."""
+        if request is None:
+            return False
+        self.replan(request.plan, t, reason=request.reason,
+                    com_state=request.com_state)
+        return True
 
     def _check_state(self, q: np.ndarray, v: np.ndarray) -> None:
         model = self.robot.model
@@ -390,8 +452,8 @@ class WalkingController:
 
     def _contact_changed(self) -> None:
         """Drop what depends on the contact state (polygon, heading)."""
-        self._polygon: np.ndarray | None = None
-        self._torso_rotation: np.ndarray | None = None
+        self._polygon = None
+        self._torso_rotation = None
 
     def _swing_targets(self, t: float) -> np.ndarray:
         """Set the swing sole task's target; the landing point (3,)."""
@@ -446,15 +508,9 @@ class WalkingController:
         self.qp.update_state(q, v)  # the tick's one Pinocchio pass
         com, dcom = self.qp.measured_com()
         self._update_contacts(t, contact_forces)
-        if self.follower is not None:
-            self.follower.check(self, t)
-        ref = self.com_reference.sample(t)
-        if cfg.step_adaptation and self.adapter.check(self, t, com, dcom,
-                                                      ref):
-            ref = self.com_reference.sample(t)  # the new plan's
-        if cfg.clamp_zmp_to_support and self._polygon is None:
-            self._polygon = self._support_polygon()
-        polygon = self._polygon
+        ref = self._replanning(t, com, dcom)
+        polygon = (self.support_polygon() if cfg.clamp_zmp_to_support
+                   else None)
         out = self.zmp_controller.step(com[:2], dcom[:2], ref.p_ref, ref.c,
                                        ref.dc, polygon)
         #: Whether the ZMP of (18) was clamped to the support this tick.
@@ -559,9 +615,3 @@ class WalkingController:
         if self.swing is not None:
             yaws.append(float(self.swing.end[3]))
         return mean_heading(yaws)
-
-    def _support_polygon(self) -> np.ndarray:
-        """Convex hull of the soles in contact, ccw. Shape (M, 2)."""
-        return support_polygon(
-            [self.anchor[s] for s in SIDES if self.stance[s]],
-            self.robot.description.sole_corners_in_sole)

@@ -1,0 +1,92 @@
+"""What a replanner reads of a walking controller, and what it returns.
+
+The step adapter (:mod:`~wbc.control.step_adaptation`) and the velocity
+follower (:mod:`~wbc.control.velocity_follower`) decide, once per tick,
+whether the walk needs a new plan. They read the controller through the
+narrow, read-only :class:`WalkingState` and return a :class:`Replan`
+request (or None); they never change the controller.
+:meth:`~wbc.control.walking_controller.WalkingController.step` applies
+the requests at one point of its tick, after the contact update and
+before the CoM reference is sampled for the ZMP controller: the
+follower's first, then the step adapter's, which sees the plan the
+follower gave.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from ..planning.footstep_plan import FootstepPlan
+from ..planning.swing_foot import RetargetedSwing, SwingFootTrajectory
+
+
+class WalkingState(Protocol):
+    """The walking controller as a replanner reads it (read-only).
+
+    :class:`~wbc.control.walking_controller.WalkingController` provides
+    it.
+    """
+
+    @property
+    def plan(self) -> FootstepPlan:
+        """The plan followed."""
+
+    @property
+    def omega2(self) -> float:
+        r"""LIPM :math:`\omega_n^2 = g / z_c`, in [1/s^2]."""
+
+    @property
+    def zmp_clamped(self) -> bool:
+        """Whether the ZMP of (18) was clamped to the support last tick."""
+
+    @property
+    def swing_side(self) -> str | None:
+        """The swinging foot, None with both feet down."""
+
+    @property
+    def swing(self) -> SwingFootTrajectory | RetargetedSwing | None:
+        """The swing in flight (``t_start``, ``duration`` in [s])."""
+
+    @property
+    def swing_phase_index(self) -> int:
+        """Index in :attr:`plan` of the last swing's phase, or -1."""
+
+    @property
+    def last_swing_side(self) -> str | None:
+        """The foot that swung last, None before the first swing."""
+
+    @property
+    def anchor(self) -> Mapping[str, pin.SE3]:
+        """Per side, the sole pose where the foot is (or last was) down."""
+
+    @property
+    def touchdowns(self) -> int:
+        """Swings landed so far (late, on time or early)."""
+
+    def support_polygon(self) -> np.ndarray:
+        """Convex hull of the soles in contact, ccw, in [m]. (M, 2)."""
+
+
+@dataclass(frozen=True)
+class Replan:
+    """A request to follow a new plan from the tick's time on.
+
+    Applied by the controller with
+    :meth:`~wbc.control.walking_controller.WalkingController.replan`.
+
+    Attributes:
+        plan: The plan to follow.
+        reason: Why, recorded in the controller's ``replans``.
+        com_state: ``(c, dc)``, the measured CoM position and velocity in
+            [m] and [m/s], shapes (2,): the CoM reference and the desired
+            CoM generator restart there; None: the reference goes on
+            continuously.
+    """
+
+    plan: FootstepPlan
+    reason: str
+    com_state: tuple[np.ndarray, np.ndarray] | None = None

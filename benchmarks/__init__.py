@@ -1,6 +1,8 @@
-"""Benchmarks of wbc (issue 5): never a dependency of the package.
+"""Benchmarks of wbc: never a dependency of the package, never installed.
 
-``python -m benchmarks --out DIR`` (or ``wbc bench --out DIR``) runs
+They run from the root of a source checkout, where ``python -m`` finds
+this folder: ``python -m benchmarks --out DIR`` (or ``wbc bench --out
+DIR``, which runs the same command from the current folder) runs
 :func:`benchmarks.bench.run_bench`: the controller tick during a real walk
 of Talos, broken down by stage and by support phase, the plant step, the
 real-time factor, TSID side by side (when built by

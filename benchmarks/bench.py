@@ -1,6 +1,7 @@
 r"""The wbc benchmark (issue 5): control tick, plant, TSID, scaling, solvers.
 
-    wbc bench --out out/bench           # or: python -m benchmarks --out ...
+    python -m benchmarks --out out/bench   # from a source checkout's root
+    wbc bench --out out/bench              # the same, from the same folder
 
 Everything is measured during real closed-loop walks of Talos (controller
 and contact plant, :func:`wbc.simulation.loop.simulate`, wired by
@@ -70,9 +71,11 @@ import numpy as np
 import pinocchio as pin
 
 from wbc.app import walk as app_walk
+from wbc.app.cli import single_threaded_openmp
 from wbc.app.config import WalkConfig
 from wbc.control.walking_controller import WalkingController
 from wbc.model.robot import SIDES, RobotDescription, RobotModel, load_robot
+from wbc.schema import declared_default
 from wbc.simulation.loop import simulate
 from wbc.simulation.plant import ContactPlant, _sole_points
 
@@ -1148,21 +1151,37 @@ def run_bench(out_dir: str | Path, steps: int = 10,
 
 def build_parser(parser: argparse.ArgumentParser | None = None
                  ) -> argparse.ArgumentParser:
-    """Options of ``wbc bench`` / ``python -m benchmarks``."""
+    """Options of ``python -m benchmarks`` (``wbc bench``).
+
+    Each default is :func:`run_bench`'s.
+    """
     p = parser or argparse.ArgumentParser(
         prog="python -m benchmarks",
-        description=__doc__.split("\n")[0])
-    p.add_argument("--out", default="out/bench", help="output folder")
-    p.add_argument("--steps", type=int, default=10,
-                   help="steps of walk (a) (default 10)")
-    p.add_argument("--scaling-steps", type=int, default=2,
-                   help="steps of each scaling walk (default 2)")
-    p.add_argument("--solver-repeats", type=int, default=20)
+        description="Benchmarks of wbc, run from the root of a source "
+        "checkout (also as `wbc bench`): " + __doc__.split("\n")[0])
+
+    def default(name: str) -> Any:
+        return declared_default(run_bench, name)
+
+    p.add_argument("--out", default="out/bench",
+                   help="output folder (default: %(default)s)")
+    p.add_argument("--steps", type=int, default=default("steps"),
+                   help="steps of walk (a) (default %(default)s)")
+    p.add_argument("--scaling-steps", type=int,
+                   default=default("scaling_steps"),
+                   help="steps of each scaling walk (default %(default)s)")
+    p.add_argument("--solver-repeats", type=int,
+                   default=default("solver_repeats"),
+                   help="cold solves per recorded QP and solver (default "
+                   "%(default)s)")
     p.add_argument("--no-tsid", action="store_true",
                    help="skip the TSID comparison")
-    p.add_argument("--no-scaling", action="store_true")
-    p.add_argument("--no-solvers", action="store_true")
-    p.add_argument("--no-profile", action="store_true")
+    p.add_argument("--no-scaling", action="store_true",
+                   help="skip the scaling walks and scaling.png")
+    p.add_argument("--no-solvers", action="store_true",
+                   help="skip the QP solver comparison")
+    p.add_argument("--no-profile", action="store_true",
+                   help="skip the cProfile of a short walk")
     p.add_argument("--no-assemblies", action="store_true",
                    help="skip walk (a) with the Python and the compiled "
                         "QP assembly")
@@ -1185,7 +1204,12 @@ def run_from_args(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``python -m benchmarks``."""
+    """Entry point of ``python -m benchmarks`` (and ``wbc bench``).
+
+    OpenMP single-threaded unless ``OMP_NUM_THREADS`` says otherwise, as
+    for the ``wbc`` command.
+    """
+    single_threaded_openmp()
     return run_from_args(build_parser().parse_args(argv))
 
 

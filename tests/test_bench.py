@@ -6,15 +6,14 @@ keys are there and the times are finite and positive.
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks.bench import PHASES, run_bench
 
-from benchmarks.bench import PHASES, run_bench  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 PARTS = ("model_update", "assembly", "assembly_qp", "qp_solve", "total",
          "total_unwrapped")
@@ -124,12 +123,38 @@ def test_replans_during_a_walk_need_no_correction():
     assert res["replan_total_max"] >= res["replan_total_median"] > 0.0
 
 
-def test_wbc_bench_has_every_option_of_the_benchmark():
-    """``wbc bench`` parses what ``run_from_args`` reads (a missing
-    option was an AttributeError after the walk had been set up)."""
-    from benchmarks.bench import build_parser as bench_parser
-    from wbc.app.cli import build_parser
+def test_wbc_bench_runs_the_benchmarks_of_this_checkout(capfd,
+                                                       monkeypatch):
+    """``wbc bench ARGS`` is ``python -m benchmarks ARGS`` from the
+    checkout's root: the benchmark's own options (none restated)."""
+    from wbc.app.cli import main
 
-    cli = vars(build_parser().parse_args(["bench"]))
-    wanted = vars(bench_parser().parse_args([]))
-    assert set(wanted) <= set(cli), set(wanted) - set(cli)
+    monkeypatch.chdir(ROOT)
+    assert main(["bench", "--help"]) == 0
+    out = capfd.readouterr().out
+    assert out.startswith("usage: python -m benchmarks")
+    for option in ("--steps", "--no-tsid", "--no-replan", "--no-assemblies"):
+        assert option in out
+
+
+def test_wbc_bench_outside_a_checkout_says_so(capsys, monkeypatch,
+                                              tmp_path):
+    from wbc.app.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["bench", "--out", "x"]) == 2
+    err = capsys.readouterr().err
+    assert err == (
+        "wbc: error: wbc bench is a development command: run it from the "
+        f"root of a source checkout of wbc (no benchmarks/bench.py in "
+        f"{tmp_path})\n")
+    assert not (tmp_path / "x").exists()
+
+
+def test_bench_defaults_are_run_bench_s():
+    from benchmarks.bench import build_parser
+    from wbc.schema import declared_default
+
+    args = build_parser().parse_args([])
+    for name in ("steps", "scaling_steps", "solver_repeats"):
+        assert getattr(args, name) == declared_default(run_bench, name)

@@ -198,3 +198,145 @@ def test_real_command_bad_config(tmp_path):
         f"> 0, got 'x' (str)\n")
     assert proc.stdout == ""
     assert not (tmp_path / "out").exists()
+
+
+def _subcommands():
+    import argparse
+
+    from wbc.app.cli import build_parser
+
+    action = next(a for a in build_parser()._actions
+                  if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def _declared_defaults():
+    """Option -> (declaration, name) of each sub-command, written here
+    independently of the CLI's code."""
+    import math
+
+    from wbc.app.campaign.runner import dask_client
+    from wbc.app.config import WalkConfig
+    from wbc.app.experiments import run_experiments
+    from wbc.app.live import viewer_for_walk
+    from wbc.app.push import PushSpec, run_push
+    from wbc.app.report import walking_report
+    from wbc.views.live import replay_live
+
+    walk = {name: (WalkConfig, name) for name in (
+        "robot", "gait", "steps", "step_length", "single_support",
+        "double_support", "step_height", "duration", "mu", "dt",
+        "noise_q", "noise_v", "noise_seed", "torque_delay")}
+    walk["speed"] = (viewer_for_walk, "speed")
+    push = {name: (PushSpec, name) for name in (
+        "robot", "phase", "point", "directions", "duration", "resolution",
+        "min_impulse", "max_impulse", "horizon")}
+    push.update(out=(run_push, "out_dir"), scheduler=(run_push, "scheduler"),
+                workers=(run_push, "workers"))
+    return {
+        "walk": walk,
+        "push": push,
+        "report": {"out": (walking_report, "out_dir")},
+        "certify": {"doc": (run_experiments, "doc")},
+        "campaign": {"scheduler": (dask_client, "scheduler"),
+                     "workers": (dask_client, "n_workers")},
+        "replay": {"speed": (replay_live, "speed")},
+    }, {
+        # defaults that exist only on the command line (or, for None,
+        # "not given": the callee's own default applies)
+        "walk": {"out", "control_dt", "config", "turn_angle"},
+        "paper": {"out"},
+        "report": {"doc", "walks", "robot"},
+        "certify": {"run_dir", "out"},
+        "campaign": {"files", "out", "scale", "doc"},
+        "bench": {"args"},
+        "replay": {"run_dir"},
+    }, {"walk": {"turn_angle": (WalkConfig, "turn_angle", math.degrees)}}
+
+
+def test_every_option_default_is_the_declared_one():
+    """Each option's default is the one its configuration field or target
+    parameter declares; options with a default of their own are listed
+    (a literal written into the parser that disagrees fails here)."""
+    from wbc.schema import declared_default
+
+    declared, cli_only, converted = _declared_defaults()
+    checked = 0
+    for command, parser in _subcommands().items():
+        for action in parser._actions:
+            if action.dest in ("help",) or action.const is True \
+                    or action.default == []:
+                continue  # --help, flags (False), repeatable options
+            if action.dest in declared.get(command, {}):
+                source, name = declared[command][action.dest]
+                want = declared_default(source, name)
+            elif action.dest in converted.get(command, {}):
+                source, name, f = converted[command][action.dest]
+                want = f(declared_default(source, name))
+            else:
+                assert action.dest in cli_only.get(command, set()), (
+                    f"wbc {command} --{action.dest}: default "
+                    f"{action.default!r} has no declared source")
+                continue
+            assert action.default == want, (command, action.dest)
+            assert type(action.default) is type(want), (command, action.dest)
+            checked += 1
+    assert checked == sum(map(len, declared.values())) + 1
+
+
+def test_report_and_certify_leave_their_defaults_to_the_callee(
+        monkeypatch):
+    """Options not given are not restated: the report and the experiments
+    get their own declared defaults."""
+    import functools
+
+    import wbc.app.experiments
+    import wbc.app.report
+
+    calls = []
+
+    def fake(module, name, returns):
+        original = getattr(module, name)
+
+        @functools.wraps(original)  # the declared defaults stay readable
+        def record(*args, **kwargs):
+            calls.append((name, args, kwargs))
+            return returns
+
+        monkeypatch.setattr(module, name, record)
+
+    fake(wbc.app.report, "walking_report", {})
+    fake(wbc.app.report, "robot_report", {})
+    fake(wbc.app.experiments, "run_experiments", None)
+    assert main(["report"]) == 0
+    assert main(["report", "--robot", "g1", "--walks", "a"]) == 0
+    assert main(["certify", "--experiments"]) == 0
+    assert calls == [
+        ("walking_report", ("out/report",), {}),
+        ("robot_report", ("g1", "out/report"), {"walks": "a"}),
+        ("run_experiments", (), {"doc": "docs/paper.md"}),
+    ]
+
+
+def test_wbc_walk_defaults_are_the_walk_config_defaults():
+    """``wbc walk`` with no option walks ``WalkConfig()``."""
+    from wbc.app.cli import build_parser, walk_config
+    from wbc.app.config import WalkConfig
+
+    assert walk_config(build_parser().parse_args(["walk"])) == WalkConfig()
+
+
+def test_only_the_named_sub_command_gets_its_options():
+    """``wbc walk ...`` builds the walk's options only (the others are
+    listed, so that --help still names them)."""
+    import argparse
+
+    from wbc.app.cli import build_parser
+
+    parser = build_parser("walk")
+    action = next(a for a in parser._actions
+                  if isinstance(a, argparse._SubParsersAction))
+    assert set(action.choices) == set(_subcommands())
+    sizes = {name: len(p._actions) for name, p in action.choices.items()}
+    assert sizes["walk"] > 20
+    assert all(n <= 1 for name, n in sizes.items() if name != "walk")

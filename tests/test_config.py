@@ -308,3 +308,25 @@ def test_config_file(tmp_path):
     with pytest.raises(InvalidConfig, match=re.escape(
             f"{tmp_path / 'none.toml'}: no such file")):
         load_config_file(tmp_path / "none.toml")
+
+
+def test_declared_default_of_a_field_and_of_a_parameter():
+    from dataclasses import dataclass
+
+    from wbc.schema import declared_default
+
+    @dataclass(frozen=True)
+    class Table:
+        c: int = setting()
+        a: float = setting(2.5, gt=0.0)
+        b: list = setting(default_factory=lambda: [1])
+
+    def f(x, y=3, *, z="z"):
+        return x
+
+    assert declared_default(Table, "a") == 2.5
+    assert declared_default(Table, "b") == [1]
+    assert declared_default(f, "y") == 3 and declared_default(f, "z") == "z"
+    for owner, name in ((Table, "c"), (Table, "d"), (f, "x"), (f, "w")):
+        with pytest.raises(TypeError, match=f"no .*'{name}' with a default"):
+            declared_default(owner, name)

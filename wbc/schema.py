@@ -26,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import functools
+import inspect
 import math
 import numbers
 import types
@@ -41,8 +42,8 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib  # type: ignore[no-redef]
 
-__all__ = ["check_fields", "field_from_text", "load_toml", "parse",
-           "setting", "tomllib"]
+__all__ = ["check_fields", "declared_default", "field_from_text",
+           "load_toml", "parse", "setting", "tomllib"]
 
 T = TypeVar("T")
 _KEY = "wbc.schema"
@@ -420,6 +421,41 @@ def field_from_text(cls: type, name: str, text: str) -> Any:
     except InvalidConfig:
         raise InvalidConfig(
             f"expected {_expected(tp, rule, name)}, got {text!r}") from None
+
+
+def declared_default(owner: Any, name: str) -> Any:
+    """The default that a dataclass field or a function parameter declares.
+
+    One source for a default written once (e.g. a command-line option's
+    default read from the configuration it fills).
+
+    Args:
+        owner: A dataclass or a function.
+        name: The field or parameter name.
+
+    Returns:
+        The declared default (a factory's product for a field declared
+        with ``default_factory``).
+
+    Raises:
+        TypeError: ``owner`` has no such field or parameter, or it
+            declares no default (a declaration error, not a user's).
+    """
+    if _is_dataclass(owner):
+        fields = {f.name: f for f in dataclasses.fields(owner)}
+        if name in fields:
+            f = fields[name]
+            if f.default is not dataclasses.MISSING:
+                return f.default
+            if f.default_factory is not dataclasses.MISSING:
+                return f.default_factory()
+        raise TypeError(f"wbc.schema: {owner.__name__} has no field "
+                        f"{name!r} with a default")
+    param = inspect.signature(owner).parameters.get(name)
+    if param is None or param.default is inspect.Parameter.empty:
+        raise TypeError(f"wbc.schema: {owner.__qualname__} has no "
+                        f"parameter {name!r} with a default")
+    return param.default
 
 
 def load_toml(path: str | Path,

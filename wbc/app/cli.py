@@ -9,8 +9,10 @@ import os
 import sys
 from typing import Any, Callable, Sequence
 
+from ..control.settings import ControllerConfig
 from ..exceptions import InvalidConfig, WbcError
-from .config import GAITS
+from ..schema import declared_default
+from .config import GAITS, Push
 
 
 class _Parser(argparse.ArgumentParser):
@@ -81,7 +83,7 @@ def _command(text: str) -> Any:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _single_threaded_openmp() -> None:
+def single_threaded_openmp() -> None:
     """Default ``OMP_NUM_THREADS`` to 1 for this process.
 
     A 1 kHz control loop wants its QP single-threaded: with OpenMP's
@@ -110,14 +112,16 @@ def _paper(args: argparse.Namespace) -> int:
     return 0
 
 
-def _walk(args: argparse.Namespace) -> int:
-    from .config import WalkConfig, load_config_file
-    from .walk import run_walk
+def walk_config(args: argparse.Namespace) -> Any:
+    """The :class:`~wbc.app.config.WalkConfig` of ``wbc walk`` options.
 
-    # everything the user wrote is parsed and checked here, before the
-    # robot, QP and plant are built (WalkConfig checks itself)
+    Everything the user wrote is parsed and checked here, before the
+    robot, QP and plant are built (WalkConfig checks itself).
+    """
+    from .config import WalkConfig, load_config_file
+
     overrides = load_config_file(args.config) if args.config else {}
-    config = WalkConfig(
+    return WalkConfig(
         robot=args.robot, gait=args.gait,
         steps=args.steps,
         step_length=args.step_length,
@@ -130,6 +134,12 @@ def _walk(args: argparse.Namespace) -> int:
         noise_q=args.noise_q,
         noise_v=args.noise_v, noise_seed=args.noise_seed,
         torque_delay=args.torque_delay)
+
+
+def _walk(args: argparse.Namespace) -> int:
+    from .walk import run_walk
+
+    config = walk_config(args)
     viewer = None
     on_tick = None
     if args.viewer:
@@ -187,7 +197,10 @@ def _certify(args: argparse.Namespace) -> int:
     if args.experiments:
         from .experiments import run_experiments
 
-        run_experiments(args.out or "out/certify", doc=args.doc)
+        # DIR's default (the run folder) is not the experiments': an
+        # --out not given leaves run_experiments its own
+        outs = {"out_dir": args.out} if args.out else {}
+        run_experiments(doc=args.doc, **outs)
         return 0
     if args.run_dir is None:
         raise InvalidConfig("wbc certify: expected a run folder DIR (or "
@@ -235,14 +248,14 @@ def _replay(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from .report import robot_report, walking_report
 
+    # --doc and --walks not given: each report's own defaults
+    given = {k: v for k, v in (("doc", args.doc), ("walks", args.walks))
+             if v is not None}
     if args.robot:
-        per_robot = robot_report(args.robot, args.out,
-                                 args.doc or "docs/robots.md",
-                                 args.walks or "abc")
+        per_robot = robot_report(args.robot, args.out, **given)
         return 1 if any(r.fell for rs in per_robot.values()
                         for r in rs.values()) else 0
-    results = walking_report(args.out, args.doc or "docs/walking.md",
-                             args.walks or "abcd")
+    results = walking_report(args.out, **given)
     return 1 if any(r.fell for r in results.values()) else 0
 
 
@@ -348,216 +361,268 @@ def _push_limits(args: argparse.Namespace) -> int:
 
 
 def _bench(args: argparse.Namespace) -> int:
-    import importlib.util
+    """``wbc bench ARGS``: ``python -m benchmarks ARGS`` of this checkout.
+
+    The benchmarks are not part of the installed package: they run from
+    the root of a source checkout, where ``python -m`` finds
+    ``benchmarks/`` in the current folder.
+    """
+    import subprocess
     from pathlib import Path
 
-    if importlib.util.find_spec("benchmarks") is None:
-        # an editable install does not put the repository root on sys.path
-        root = Path(__file__).resolve().parents[2]
-        if not (root / "benchmarks" / "bench.py").is_file():
-            raise WbcError(
-                "wbc bench needs the benchmarks/ folder of a source "
-                f"checkout (not found in {root}): clone the repository and "
-                "`pip install -e .`")
-        sys.path.insert(0, str(root))
-    from benchmarks.bench import run_from_args
-
-    return run_from_args(args)
+    here = Path.cwd()
+    if not (here / "benchmarks" / "bench.py").is_file():
+        raise WbcError(
+            "wbc bench is a development command: run it from the root of "
+            f"a source checkout of wbc (no benchmarks/bench.py in {here})")
+    return subprocess.call([sys.executable, "-m", "benchmarks", *args.args])
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """Argument parser of the ``wbc`` command."""
-    parser = _Parser(
-        prog="wbc",
-        description="Whole-body walking controller: indirect ZMP control "
-        "and a task-space inverse-dynamics QP, simulated in Pinocchio's "
-        "frictional contact dynamics.")
-    sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser(
-        "paper", help="reproduce the paper's Figures 4, 5, 7 and 8",
+def _sub_command(sub: Any, only: str | None, name: str, **kwargs: Any
+                 ) -> argparse.ArgumentParser | None:
+    """Add sub-command ``name``; its parser to fill, or None.
+
+    None when only the sub-command ``only`` is being parsed: the others
+    are listed (name and help) but get no options, so that their imports
+    are not made.
+    """
+    p = sub.add_parser(name, **kwargs)
+    return p if only in (None, name) else None
+
+
+def _option(p: argparse.ArgumentParser, flag: str, source: Any, name: str,
+            help: str, **kwargs: Any) -> None:
+    """An option whose default is what ``source`` declares for ``name``.
+
+    ``source`` is a configuration dataclass (its field ``name``) or the
+    function the option is passed to (its parameter ``name``): the
+    default is written once, there. ``%(default)s`` in ``help`` shows it.
+    """
+    p.add_argument(flag, default=declared_default(source, name), help=help,
+                   **kwargs)
+
+
+def _add_paper(sub: Any, only: str | None) -> None:
+    p = _sub_command(
+        sub, only, "paper",
+        help="reproduce the paper's Figures 4, 5, 7 and 8",
         description="Write fig4.png, fig5.png, fig7.png, fig8.png and "
         "paper.npz (the paper's simplified model) to --out.")
-    p.add_argument("--out", default="out/paper", help="output folder")
+    if p is None:
+        return
+    p.add_argument("--out", default="out/paper",
+                   help="output folder (default: %(default)s)")
     p.set_defaults(func=_paper)
 
-    w = sub.add_parser(
-        "walk", help="simulate a walk of the robot (default: 10 steps "
-        "straight ahead)",
+
+def _add_walk(sub: Any, only: str | None) -> None:
+    from .walk import DEFAULT_STEPS
+
+    w = _sub_command(
+        sub, only, "walk",
+        help=f"simulate a walk of the robot (default: "
+        f"{DEFAULT_STEPS} steps straight ahead)",
         description="Closed-loop walk: footsteps -> ZMP reference -> COG "
         "reference -> indirect ZMP controller -> task-space QP -> torques "
         "-> Pinocchio contact plant. Writes run.npz, run.json, plots and "
         "replay.html to --out.")
-    w.add_argument("--out", default="out/walk", help="output folder "
-                   "(default: out/walk)")
-    w.add_argument("--robot", default="talos_reduced",
-                   help="robot description name (default: talos_reduced; "
-                   "`wbc robots` lists them; WBC_ROBOTS_PATH, a "
-                   "os.pathsep-separated list of folders, adds "
-                   "descriptions <name>.toml found there or in their "
-                   "sub-folders)")
-    w.add_argument("--gait", default="straight",
-                   choices=GAITS,
-                   help="which walk (default: straight)")
-    w.add_argument("--steps", type=_walk_type("steps"), default=None,
-                   help="number of steps (default 10; for the turn, as "
-                   "many as the robot's [walking] max_turn_per_step needs)")
-    w.add_argument("--step-length", type=_walk_type("step_length"),
-                   default=None,
-                   help="distance between consecutive footholds in m "
-                   "(straight, paper; default: the robot's [walking] "
-                   "step_length, else 0.25)")
-    w.add_argument("--single-support", type=_walk_type("single_support"),
-                   default=None,
-                   help="swing duration in s (default: the robot's "
-                   "[walking] single_support, else 0.8)")
-    w.add_argument("--double-support", type=_walk_type("double_support"),
-                   default=None,
-                   help="double support between steps in s (default: the "
-                   "robot's [walking] double_support, else 0.3)")
-    w.add_argument("--step-height", type=_walk_type("step_height"),
-                   default=None,
-                   help="swing-foot clearance in m (default: the robot's "
-                   "[walking] step_height, else 0.05)")
-    w.add_argument("--turn-angle", type=_finite, default=90.0,
-                   help="total turn in degrees (turn; default 90)")
-    w.add_argument("--duration", type=_walk_type("duration"), default=20.0,
-                   help="stepping time in s (in-place, velocity; default 20)")
-    w.add_argument("--mu", type=_walk_type("mu"), default=0.8,
-                   help="ground friction coefficient (default 0.8)")
-    w.add_argument("--dt", type=_walk_type("dt"), default=1e-3,
-                   help="plant time step in s (default 0.001)")
+    if w is None:
+        return
+
+    from ..planning import gaits
+    from .config import WalkConfig
+    from .live import viewer_for_walk
+
+    def config(flag: str, name: str, help: str, **kw: Any) -> None:
+        kw.setdefault("type", _walk_type(name))
+        _option(w, flag, WalkConfig, name, help, **kw)
+
+    w.add_argument("--out", default="out/walk",
+                   help="output folder (default: %(default)s)")
+    config("--robot", "robot", type=str,
+           help="robot description name (default: %(default)s; "
+           "`wbc robots` lists them; WBC_ROBOTS_PATH, a "
+           "os.pathsep-separated list of folders, adds descriptions "
+           "<name>.toml found there or in their sub-folders)")
+    config("--gait", "gait", type=str, choices=GAITS,
+           help="which walk (default: %(default)s)")
+    config("--steps", "steps",
+           help=f"number of steps (default {DEFAULT_STEPS}; for the turn, "
+           "as many as the robot's [walking] max_turn_per_step needs)")
+    config("--step-length", "step_length",
+           help="distance between consecutive footholds in m (straight, "
+           "paper; default: the robot's [walking] step_length, else "
+           f"{gaits.STEP_LENGTH:g})")
+    config("--single-support", "single_support",
+           help="swing duration in s (default: the robot's [walking] "
+           f"single_support, else {gaits.SINGLE_SUPPORT:g})")
+    config("--double-support", "double_support",
+           help="double support between steps in s (default: the robot's "
+           f"[walking] double_support, else {gaits.DOUBLE_SUPPORT:g})")
+    config("--step-height", "step_height",
+           help="swing-foot clearance in m (default: the robot's "
+           "[walking] step_height, else the controller's step_height, "
+           f"{declared_default(ControllerConfig, 'step_height'):g})")
+    w.add_argument("--turn-angle", type=_finite,
+                   default=math.degrees(
+                       declared_default(WalkConfig, "turn_angle")),
+                   help="total turn in degrees (turn; default "
+                   "%(default)g)")
+    config("--duration", "duration",
+           help="stepping time in s (in-place, velocity; default "
+           "%(default)g)")
+    config("--mu", "mu", help="ground friction coefficient (default "
+           "%(default)g)")
+    config("--dt", "dt", help="plant time step in s (default %(default)g)")
     w.add_argument("--control-dt", type=_walk_type("control_dt"),
                    default=None,
-                   help="control period in s, a multiple of --dt")
+                   help="control period in s, a multiple of --dt (default: "
+                   "--dt)")
     w.add_argument("--config", default=None,
                    help="TOML file with a [controller] table of overrides")
     w.add_argument("--push", type=_push, action="append", default=[],
                    metavar="T:IMPULSE:DIRECTION_DEG[:DURATION[:FRAME]]",
                    help="push the robot: a horizontal world-frame force of "
                    "IMPULSE/DURATION N along DIRECTION_DEG (0 = forward, "
-                   "90 = left) from T s, held DURATION s (default 0.1) on "
-                   "FRAME (default: the base, the pelvis); repeatable")
+                   "90 = left) from T s, held DURATION s (default "
+                   f"{declared_default(Push, 'duration'):g}) on FRAME "
+                   "(default: the base, the pelvis); repeatable")
     w.add_argument("--command", type=_command, action="append", default=[],
                    metavar="T:VX,VY,WZ",
                    help="velocity command of --gait velocity from T s on: "
                    "forward VX and lateral VY in m/s, yaw rate WZ in "
                    "rad/s, clipped to the robot's limits; repeatable "
                    "(the walk lasts --duration s)")
-    w.add_argument("--noise-q", type=_walk_type("noise_q"), default=0.0,
-                   help="std of Gaussian noise on the measured joint "
-                   "positions in rad (default 0)")
-    w.add_argument("--noise-v", type=_walk_type("noise_v"), default=0.0,
-                   help="std of Gaussian noise on the measured joint "
-                   "velocities in rad/s (default 0)")
-    w.add_argument("--noise-seed", type=_walk_type("noise_seed"),
-                   default=0, help="seed of the state noise (default 0)")
-    w.add_argument("--torque-delay", type=_walk_type("torque_delay"),
-                   default=0, help="torque delay in control ticks "
-                   "(default 0)")
+    config("--noise-q", "noise_q",
+           help="std of Gaussian noise on the measured joint positions in "
+           "rad (default %(default)g)")
+    config("--noise-v", "noise_v",
+           help="std of Gaussian noise on the measured joint velocities "
+           "in rad/s (default %(default)g)")
+    config("--noise-seed", "noise_seed",
+           help="seed of the state noise (default %(default)s)")
+    config("--torque-delay", "torque_delay",
+           help="torque delay in control ticks (default %(default)s)")
     w.add_argument("--viewer", action="store_true",
                    help="stream the simulation to a meshcat browser view")
-    w.add_argument("--speed", type=_positive, default=1.0,
-                   help="live-view speed factor (default 1.0 = real time)")
+    _option(w, "--speed", viewer_for_walk, "speed", type=_positive,
+            help="live-view speed factor (default %(default)g = real "
+            "time)")
     w.add_argument("--no-plots", action="store_true",
                    help="skip the PNG plots")
     w.add_argument("--no-replay", action="store_true",
                    help="skip replay.html")
     w.set_defaults(func=_walk)
 
-    rep = sub.add_parser(
-        "report", help="run the walks (a)-(d) of Talos and write "
+
+def _add_report(sub: Any, only: str | None) -> None:
+    rep = _sub_command(
+        sub, only, "report",
+        help="run the walks (a)-(d) of Talos and write "
         "docs/walking.md (--robot NAME: walks (a)-(c) of a robot, its "
         "section of docs/robots.md)")
-    rep.add_argument("--out", default="out/report", help="runs folder")
-    rep.add_argument("--doc", default=None,
-                     help="markdown file to write (default "
-                     "docs/walking.md, with --robot docs/robots.md)")
-    rep.add_argument("--walks", default=None,
-                     help="which walks, letters among abcd (with --robot "
-                     "among abc; default all)")
+    if rep is None:
+        return
+
+    from .report import robot_report, walking_report
+    _option(rep, "--out", walking_report, "out_dir",
+            help="runs folder (default: %(default)s)")
+    rep.add_argument(
+        "--doc", default=None,
+        help=f"markdown file to write (default "
+        f"{declared_default(walking_report, 'doc')}, with --robot "
+        f"{declared_default(robot_report, 'doc')})")
+    rep.add_argument(
+        "--walks", default=None,
+        help=f"which walks, letters among "
+        f"{declared_default(walking_report, 'walks')} (with --robot "
+        f"among {declared_default(robot_report, 'walks')}; default all)")
     rep.add_argument("--robot", default=None,
                      help="a robot's walks (a)-(c) at its description's "
                      "defaults, or 'all': every robot with a section in "
                      "the doc")
     rep.set_defaults(func=_report)
 
-    rb = sub.add_parser(
-        "robots", help="list the robot descriptions found",
+
+def _add_robots(sub: Any, only: str | None) -> None:
+    rb = _sub_command(
+        sub, only, "robots",
+        help="list the robot descriptions found",
         description="List every robot description found (WBC_ROBOTS_PATH "
         "folders first, then the shipped robots/), where it came from, "
         "its model size (nq, nv, actuated joints) and mass.")
+    if rb is None:
+        return
     rb.set_defaults(func=_robots)
 
-    b = sub.add_parser(
-        "bench", help="benchmark the control tick, the plant, TSID, "
-        "scaling and QP solvers during real walks",
-        description="Walk (a) of Talos at 1 kHz, probed: tick breakdown "
-        "(model update, assembly, QP solve, total) in double and single "
-        "support, plant step, real-time factor; TSID on the same states "
-        "(when built by `bash benchmarks/build_tsid.sh`); scaling with "
-        "DoF, contact points and control rate; QP solvers on recorded "
-        "QPs. Writes bench.json, tables.md, scaling.png, profile.txt to "
-        "--out (see benchmarks/bench.py).")
-    b.add_argument("--out", default="out/bench", help="output folder "
-                   "(default: out/bench)")
-    b.add_argument("--steps", type=_walk_type("steps"), default=10,
-                   help="steps of walk (a) (default 10)")
-    b.add_argument("--scaling-steps", type=int, default=2,
-                   help="steps of each scaling walk (default 2)")
-    b.add_argument("--solver-repeats", type=int, default=20,
-                   help="cold solves per recorded QP and solver")
-    b.add_argument("--no-tsid", action="store_true",
-                   help="skip the TSID comparison")
-    b.add_argument("--no-scaling", action="store_true",
-                   help="skip the scaling walks and scaling.png")
-    b.add_argument("--no-solvers", action="store_true",
-                   help="skip the QP solver comparison")
-    b.add_argument("--no-profile", action="store_true",
-                   help="skip the cProfile of a short walk")
-    b.add_argument("--no-assemblies", action="store_true",
-                   help="skip walk (a) with the Python and the compiled QP "
-                        "assembly")
-    b.add_argument("--no-replan", action="store_true",
-                   help="skip the replan timings (benchmarks/replan.py)")
+
+def _add_bench(sub: Any, only: str | None) -> None:
+    # every argument goes to the benchmark's own parser (no prefix
+    # characters: --help and the options are passed on, not parsed here)
+    b = _sub_command(
+        sub, only, "bench", add_help=False, prefix_chars="\0",
+        help="development: the benchmarks of a source checkout (python -m "
+        "benchmarks; wbc bench --help lists their options)",
+        description="Run `python -m benchmarks ARGS` from the root of a "
+        "source checkout: the control tick, the plant, TSID, scaling and "
+        "QP solvers during real walks (see benchmarks/bench.py).")
+    if b is None:
+        return
+    b.add_argument("args", nargs=argparse.REMAINDER,
+                   help="options of python -m benchmarks")
     b.set_defaults(func=_bench)
 
-    c = sub.add_parser(
-        "certify", help="the paper's ISS certificate of a recorded run",
+
+def _add_certify(sub: Any, only: str | None) -> None:
+    c = _sub_command(
+        sub, only, "certify",
+        help="the paper's ISS certificate of a recorded run",
         description="Per tick: e_c, e_p, eta, delta, V of (24), V' and "
         "the corrected (25); where it holds, why not, and the ultimate "
         "bound on |e_c|. Writes certificate.json and certificate.png to "
         "DIR (or --out). --experiments runs the whole-body experiments "
         "and writes the section 'On the whole body' of --doc.")
+    if c is None:
+        return
+
+    from .experiments import run_experiments
     c.add_argument("run_dir", nargs="?", default=None,
                    help="folder written by wbc walk")
     c.add_argument("--out", default=None,
-                   help="output folder (default: DIR; with --experiments "
-                   "out/certify)")
+                   help=f"output folder (default: DIR; with --experiments "
+                   f"{declared_default(run_experiments, 'out_dir')})")
     c.add_argument("--experiments", action="store_true",
                    help="run the Talos experiments (initial errors, "
                    "gains, servo lag)")
-    c.add_argument("--doc", default="docs/paper.md",
-                   help="markdown file whose 'On the whole body' section "
-                   "--experiments rewrites")
+    _option(c, "--doc", run_experiments, "doc",
+            help="markdown file whose 'On the whole body' section "
+            "--experiments rewrites (default: %(default)s)")
     c.set_defaults(func=_certify)
 
-    c = sub.add_parser(
-        "campaign", help="run campaigns of trials (push maps, sweeps) on "
+
+def _add_campaign(sub: Any, only: str | None) -> None:
+    c = _sub_command(
+        sub, only, "campaign",
+        help="run campaigns of trials (push maps, sweeps) on "
         "a Dask cluster",
         description="Run each campaign file's trials on an embedded Dask "
         "cluster (one single-threaded worker per core, dashboard on "
         "127.0.0.1) or on --scheduler; results in OUT/<name>/"
         "results.parquet, re-running skips the trials done; summary "
         "plots; with --doc, the robustness report.")
+    if c is None:
+        return
+
+    from .campaign.runner import dask_client
     c.add_argument("files", nargs="+", help="campaign TOML files")
     c.add_argument("--out", default="out/campaigns",
-                   help="output folder (default: out/campaigns)")
-    c.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                   help="an existing Dask scheduler (default: embedded "
-                   "LocalCluster)")
-    c.add_argument("--workers", type=_count, default=None,
-                   help="workers of the embedded cluster (default: one "
-                   "per core)")
+                   help="output folder (default: %(default)s)")
+    _option(c, "--scheduler", dask_client, "scheduler",
+            metavar="tcp://HOST:PORT",
+            help="an existing Dask scheduler (default: embedded "
+            "LocalCluster)")
+    _option(c, "--workers", dask_client, "n_workers", type=_count,
+            help="workers of the embedded cluster (default: one per core)")
     c.add_argument("--no-plots", action="store_true",
                    help="skip the summary plots")
     c.add_argument("--scale", default=None, metavar="FILE",
@@ -568,62 +633,85 @@ def build_parser() -> argparse.ArgumentParser:
                    "docs/robustness.md) with figures in its img/ folder")
     c.set_defaults(func=_campaign)
 
-    pu = sub.add_parser(
-        "push", help="push-recovery limits in N directions by bisection "
-        "on the impulse",
-        description="The largest push survived per direction (evenly "
-        "spaced from 0 deg = forward, counter-clockwise; 90 = left), by "
-        "bisection on the impulse, at one phase: standing (in-place "
-        "plan, push at 1 s), mid-single (middle of the swing of step 3 "
-        "of walk (a), the right foot), after-touchdown (50 ms after the "
-        "touchdown of step 3). Survived: no fall detected and, --horizon "
-        "after the push, tilt < 15 deg and base height >= 80 %%. Trials "
+
+def _add_push(sub: Any, only: str | None) -> None:
+    pu = _sub_command(
+        sub, only, "push",
+        help="push-recovery limits in N directions by bisection "
+        "on the impulse")
+    if pu is None:
+        return
+
+    from . import push
+    from .push import PHASES, POINTS, PushSpec, run_push
+
+    pu.description = (
+        "The largest push survived per direction (evenly spaced from 0 "
+        "deg = forward, counter-clockwise; 90 = left), by bisection on the "
+        "impulse, at one phase: standing (in-place plan, push at "
+        f"{push.STANDING_PUSH_TIME:g} s), mid-single (middle of the swing "
+        f"of step {push.PUSH_STEP} of walk (a), the right foot), "
+        f"after-touchdown ({push.TOUCHDOWN_DELAY * 1e3:g} ms after the "
+        f"touchdown of step {push.PUSH_STEP}). Survived: no fall detected "
+        f"and, --horizon after the push, tilt < {push.MAX_TILT_DEG:g} deg "
+        f"and base height >= {push.MIN_HEIGHT_RATIO * 100:g} %. Trials "
         "run on the campaign engine (embedded Dask cluster, --scheduler, "
-        "or --workers 0 in this process); writes push.json, push.md, "
-        "push_polar.png and results.parquet to --out (re-running skips "
-        "the trials done).")
-    pu.add_argument("--out", default="out/push",
-                    help="output folder (default: out/push)")
-    pu.add_argument("--robot", default="talos_reduced",
-                    help="robot description name (default: talos_reduced)")
-    pu.add_argument("--phase", default="standing",
-                    choices=("standing", "mid-single", "after-touchdown"),
-                    help="when the push starts (default: standing)")
-    pu.add_argument("--point", default="pelvis", choices=("pelvis", "torso"),
-                    help="pushed frame: the base (pelvis) or the robot "
-                    "description's torso frame (default: pelvis)")
-    pu.add_argument("--directions", type=_count, default=8,
-                    help="number of directions (default 8: every 45 deg)")
-    pu.add_argument("--duration", type=_positive, default=0.1,
-                    help="push duration in s, force = impulse / duration "
-                    "(default 0.1)")
-    pu.add_argument("--resolution", type=_positive, default=2.0,
-                    help="impulse resolution of the bisection in N s "
-                    "(default 2)")
-    pu.add_argument("--min-impulse", type=_nonnegative, default=0.0,
-                    help="lowest impulse tried in N s (default 0)")
-    pu.add_argument("--max-impulse", type=_positive, default=80.0,
-                    help="highest impulse tried in N s (default 80)")
-    pu.add_argument("--horizon", type=_positive, default=2.0,
-                    help="survival judged this long after the push, in s "
-                    "(default 2)")
-    pu.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                    help="an existing Dask scheduler (default: embedded "
-                    "LocalCluster)")
-    pu.add_argument("--workers", type=_workers, default=None,
-                    help="workers of the embedded cluster (default: one "
-                    "per core; 0: in this process, one trial at a time)")
+        "or --workers 0 in this process); writes "
+        f"{', '.join(push.OUTPUT_FILES)} and results.parquet to --out "
+        "(re-running skips the trials done).")
+
+    def spec(flag: str, name: str, help: str, **kw: Any) -> None:
+        _option(pu, flag, PushSpec, name, help, **kw)
+
+    _option(pu, "--out", run_push, "out_dir",
+            help="output folder (default: %(default)s)")
+    spec("--robot", "robot",
+         help="robot description name (default: %(default)s)")
+    spec("--phase", "phase", choices=tuple(PHASES),
+         help="when the push starts (default: %(default)s)")
+    spec("--point", "point", choices=POINTS,
+         help="pushed frame: the base (pelvis) or the robot description's "
+         "torso frame (default: %(default)s)")
+    spec("--directions", "directions", type=_count,
+         help="number of directions (default %(default)s, evenly spaced)")
+    spec("--duration", "duration", type=_positive,
+         help="push duration in s, force = impulse / duration (default "
+         "%(default)g)")
+    spec("--resolution", "resolution", type=_positive,
+         help="impulse resolution of the bisection in N s (default "
+         "%(default)g)")
+    spec("--min-impulse", "min_impulse", type=_nonnegative,
+         help="lowest impulse tried in N s (default %(default)g)")
+    spec("--max-impulse", "max_impulse", type=_positive,
+         help="highest impulse tried in N s (default %(default)g)")
+    spec("--horizon", "horizon", type=_positive,
+         help="survival judged this long after the push, in s (default "
+         "%(default)g)")
+    _option(pu, "--scheduler", run_push, "scheduler",
+            metavar="tcp://HOST:PORT",
+            help="an existing Dask scheduler (default: embedded "
+            "LocalCluster)")
+    _option(pu, "--workers", run_push, "workers", type=_workers,
+            help="workers of the embedded cluster (default: one per core; "
+            "0: in this process, one trial at a time)")
     pu.set_defaults(func=_push_limits)
 
-    r = sub.add_parser(
-        "replay", help="show a recorded run in the live meshcat viewer",
+
+def _add_replay(sub: Any, only: str | None) -> None:
+    r = _sub_command(
+        sub, only, "replay",
+        help="show a recorded run in the live meshcat viewer",
         description="Serve a live meshcat page on 127.0.0.1 (URL printed), "
         "wait for a browser to open it, play the run to its last frame, "
         "then exit (with --hold: serve the page until Ctrl-C).")
+    if r is None:
+        return
+
+    from ..views.live import replay_live
     r.add_argument("run_dir", help="folder written by wbc walk")
-    r.add_argument("--speed", type=float, default=1.0,
-                   help="playback rate relative to real time (default 1; "
-                   "0: as fast as possible)")
+    _option(r, "--speed", replay_live, "speed", type=float,
+            help="playback rate relative to real time (default "
+            "%(default)g; 0: as fast as possible)")
     r.add_argument("--hold", action="store_true",
                    help="after the last frame, keep serving the page "
                    "until Ctrl-C")
@@ -632,7 +720,39 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--open", action="store_true",
                    help="open the page in the default web browser")
     r.set_defaults(func=_replay)
+
+
+#: The sub-commands, in the order of ``wbc --help``.
+SUBCOMMANDS: tuple[Callable[[Any, str | None], None], ...] = (
+    _add_paper, _add_walk, _add_report, _add_robots, _add_bench,
+    _add_certify, _add_campaign, _add_push, _add_replay)
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """Argument parser of the ``wbc`` command.
+
+    Each sub-command's options are added by its own ``_add_*`` function;
+    an option that fills a configuration field or a function parameter
+    takes its default from that declaration (:func:`_option`).
+
+    Args:
+        only: Give options to this sub-command only (the others are
+            listed without them); None: to every sub-command.
+    """
+    parser = _Parser(
+        prog="wbc",
+        description="Whole-body walking controller: indirect ZMP control "
+        "and a task-space inverse-dynamics QP, simulated in Pinocchio's "
+        "frictional contact dynamics.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    for add in SUBCOMMANDS:
+        add(sub, only)
     return parser
+
+
+def _command_name(argv: Sequence[str]) -> str | None:
+    """The sub-command named on a command line, if any."""
+    return next((a for a in argv if not a.startswith("-")), None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -643,9 +763,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         arguments, configuration, robot description: one ``wbc: error:``
         line on stderr, nothing simulated), 130 on Ctrl-C.
     """
-    _single_threaded_openmp()
+    single_threaded_openmp()
     try:
-        args = build_parser().parse_args(argv)
+        argv = sys.argv[1:] if argv is None else list(argv)
+        args = build_parser(_command_name(argv)).parse_args(argv)
         return int(args.func(args))
     except WbcError as exc:
         print(f"wbc: error: {exc}", file=sys.stderr)

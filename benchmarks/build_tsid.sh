@@ -18,10 +18,12 @@
 #     install/  TSID itself (lib/, include/, lib/python3.X/site-packages/)
 #     build.log, env.sh
 #
+# The sdist comes from pip's configured package index (pip.conf, PIP_*
+# variables), checked against its sha256.
+#
 # Environment: WBC_TSID_PREFIX (cache folder), PYTHON (interpreter, default
 # `python`), WBC_TSID_JOBS (default 2), WBC_TSID_PROXQP (ON/OFF, default ON:
-# falls back to OFF if the ProxQP build fails), WBC_PYPI_SIMPLE (PEP 503
-# index, default https://pypi.org/simple).
+# falls back to OFF if the ProxQP build fails).
 set -euo pipefail
 
 VERSION=1.10.0
@@ -30,7 +32,6 @@ PREFIX="${WBC_TSID_PREFIX:-$HOME/.cache/wbc/tsid}"
 PYTHON="${PYTHON:-python}"
 JOBS="${WBC_TSID_JOBS:-2}"
 PROXQP="${WBC_TSID_PROXQP:-ON}"
-INDEX="${WBC_PYPI_SIMPLE:-https://pypi.org/simple}"
 BUILD_DEPS=(cmeel-eigen cmeel-urdfdom-headers cmeel-cereal cmeel-simde
             eiquadprog)
 
@@ -58,30 +59,35 @@ PIN="$("$PYEXE" -c 'import pinocchio; print(pinocchio.__version__)')"
 say "python $PYEXE ($PYVER), pin $PIN, cmeel prefix $CMEEL"
 say "cache $PREFIX"
 
-# 1. The sdist. `pip download libtsid` prepares the sdist's metadata, which
-# runs the whole CMake configure in an isolated env (and fails there without
-# Eigen), so fetch the file from the same PEP 503 index pip reads and check
-# its sha256.
+# 1. The sdist, fetched by `pip download` from pip's configured index, its
+# sha256 checked by pip (--require-hashes). pip then prepares the sdist's
+# metadata, which for this CMake package is a whole build and fails here
+# (no Eigen yet, no build isolation): the source tree pip verified and
+# unpacked is kept (--no-clean, in a temporary folder of ours) and used.
 SRC="$PREFIX/src/libtsid-$VERSION"
 if [ ! -f "$SRC/CMakeLists.txt" ]; then
-    mkdir -p "$PREFIX/src"
-    say "downloading libtsid-$VERSION.tar.gz from $INDEX"
-    "$PYEXE" - "$INDEX" "$VERSION" "$SHA256" "$PREFIX/src" <<'EOF'
-import hashlib, pathlib, re, sys, urllib.parse, urllib.request
-index, version, sha, dest = sys.argv[1:]
-name = f"libtsid-{version}.tar.gz"
-page = urllib.request.urlopen(f"{index}/libtsid/", timeout=60).read()
-links = re.findall(rf'href="([^"]*/{re.escape(name)})[^"]*"', page.decode())
-if not links:
-    sys.exit(f"error: {name} not listed at {index}/libtsid/")
-url = urllib.parse.urljoin(f"{index}/libtsid/", links[0])
-blob = urllib.request.urlopen(url, timeout=300).read()
-got = hashlib.sha256(blob).hexdigest()
-if got != sha:
-    sys.exit(f"error: sha256 of {name}: expected {sha}, got {got}")
-(pathlib.Path(dest) / name).write_bytes(blob)
-EOF
-    tar -xzf "$PREFIX/src/libtsid-$VERSION.tar.gz" -C "$PREFIX/src"
+    fetch="$PREFIX/fetch"
+    rm -rf "$fetch" "$SRC"
+    mkdir -p "$fetch/tmp" "$PREFIX/src"
+    echo "libtsid==$VERSION --hash=sha256:$SHA256" > "$fetch/requirements.txt"
+    say "pip download libtsid==$VERSION (sdist, sha256 checked)"
+    TMPDIR="$fetch/tmp" "$PYEXE" -m pip download --quiet --no-deps \
+        --no-binary libtsid --no-build-isolation --no-clean \
+        --require-hashes -r "$fetch/requirements.txt" -d "$fetch" \
+        > "$fetch/pip.log" 2>&1 || true
+    if [ -f "$fetch/libtsid-$VERSION.tar.gz" ]; then
+        tar -xzf "$fetch/libtsid-$VERSION.tar.gz" -C "$PREFIX/src"
+    else
+        tree="$(find "$fetch/tmp" -mindepth 2 -maxdepth 2 -type d \
+            -name 'libtsid_*' | head -1)"
+        if [ -z "$tree" ] || [ ! -f "$tree/CMakeLists.txt" ]; then
+            echo "error: pip download libtsid==$VERSION failed (see" \
+                 "$fetch/pip.log)" >&2
+            exit 1
+        fi
+        mv "$tree" "$SRC"
+    fi
+    rm -rf "$fetch"
 fi
 
 # 2. Build-only headers (and the eiquadprog library TSID links to), outside

@@ -1,6 +1,7 @@
 r"""Compare QP solvers on wbc's task-space QPs through qpsolvers (issue 5).
 
-Problems are the dicts of :meth:`wbc.task_space_qp.TaskSpaceQp.problem`:
+Problems are the dicts of
+:meth:`wbc.control.task_space_qp.TaskSpaceQp.problem`:
 :math:`\min \tfrac12 x^T H x + g^T x` s.t. :math:`A x = b`,
 :math:`l \le C x \le u`, :math:`l_{box} \le x \le u_{box}`, with ``1e20``
 for infinity. :func:`to_qpsolvers` turns one into a ``qpsolvers.Problem``:

@@ -1,4 +1,6 @@
-r"""TSID on Talos with the problem of :class:`wbc.task_space_qp.TaskSpaceQp`.
+r"""TSID on Talos with the problem of our task-space QP.
+
+The problem is :class:`wbc.control.task_space_qp.TaskSpaceQp`'s.
 
 The peer of the benchmark (issue 5): TSID 1.10.0 (C++ with Python
 bindings), built by ``bash benchmarks/build_tsid.sh``, set up on the same

@@ -7,6 +7,8 @@ among the modules. Imports inside functions count too.
 """
 
 import ast
+import importlib
+import re
 from pathlib import Path
 
 import pytest
@@ -184,3 +186,158 @@ def test_the_wheel_ships_every_layer_and_the_robots():
     assert setup["package-dir"]["wbc.robots"] == "robots"
     shipped = setup["package-data"]["wbc.robots"]
     assert "*.toml" in shipped
+
+
+# -- names of modules in the prose -------------------------------------
+
+REPO = ROOT.parent
+#: A dotted ``wbc.<module>`` name (not inside a longer name).
+_DOTTED = re.compile(r"(?<![\w./-])wbc(?:\.\w+)+")
+#: ``wbc/a/b.py``, or a layer-relative ``control/tasks.py`` as the docs'
+#: module tables write them.
+_PATH = re.compile(
+    r"(?<![\w./-])((?:wbc/)?(?:" + "|".join(
+        sorted(n for n in LAYERS if (ROOT / n).is_dir()))
+    + r")/[\w/]+\.py|wbc/\w+\.py)")
+
+
+def _prose() -> list[tuple[str, str]]:
+    """(where, text): every docstring of the repository's Python files,
+    the docs and the README."""
+    out = []
+    for folder in ("wbc", "benchmarks", "scripts", "tests"):
+        for path in sorted((REPO / folder).rglob("*.py")):
+            tree = ast.parse(path.read_text(), filename=str(path))
+            for node in ast.walk(tree):
+                if isinstance(node, (ast.Module, ast.ClassDef,
+                                     ast.FunctionDef, ast.AsyncFunctionDef)):
+                    doc = ast.get_docstring(node, clean=False)
+                    if doc:
+                        line = getattr(node, "lineno", 1)
+                        out.append((f"{path.relative_to(REPO)}:{line}", doc))
+    for path in sorted((REPO / "docs").glob("*.md")) + [REPO / "README.md"]:
+        out.append((str(path.relative_to(REPO)), path.read_text()))
+    return out
+
+
+def _missing(dotted: str) -> str:
+    """Why a dotted name ``wbc.<module>.<name>`` names nothing, or ``""``.
+
+    The longest prefix that is a module of the tree (``wbc.robots``: the
+    shipped descriptions, ``robots/``), then the next name must be one of
+    that module's attributes (deeper names, methods and attributes of a
+    class, are not checked).
+    """
+    parts = dotted.split(".")
+    if parts[:2] == ["wbc", "robots"]:
+        return "" if (REPO / "robots").is_dir() else "no robots/ folder"
+    for k in range(len(parts), 0, -1):
+        rel = REPO.joinpath(*parts[:k])
+        if rel.with_suffix(".py").is_file() or (rel / "__init__.py").is_file():
+            break
+    if k == len(parts):
+        return ""
+    module = importlib.import_module(".".join(parts[:k]))
+    if not hasattr(module, parts[k]):
+        return f"module {module.__name__} has no {parts[k]!r}"
+    return ""
+
+
+def test_every_module_named_in_docstrings_and_docs_exists():
+    """Dotted ``wbc.<module>`` names and ``wbc/<module>.py`` paths in
+    docstrings, docs/ and the README point at modules (and their
+    top-level names) that exist."""
+    bad = set()
+    for where, text in _prose():
+        for name in _DOTTED.findall(text):
+            why = _missing(name.rstrip("."))
+            if why:
+                bad.add(f"{where}: {name}: {why}")
+        for path in _PATH.findall(text):
+            full = path if path.startswith("wbc/") else f"wbc/{path}"
+            if not (REPO / full).is_file():
+                bad.add(f"{where}: {path}: no such file")
+    assert not bad, "names of missing modules:\n" + "\n".join(sorted(bad))
+
+
+def test_the_name_checker_sees_missing_modules_and_names():
+    assert _missing("wbc.control.walking_controller.WalkingController."
+                    "replan") == ""
+    assert _missing("wbc.robots") == ""
+    assert _missing("wbc.task_space_qp.TaskSpaceQp") == (
+        "module wbc has no 'task_space_qp'")
+    assert _missing("wbc.paper.PAPER") == "module wbc.paper has no 'PAPER'"
+    assert _PATH.findall("see `control/tasks.py` and wbc/geometry.py") == [
+        "control/tasks.py", "wbc/geometry.py"]
+
+
+# -- private attributes ------------------------------------------------
+
+
+def _foreign_private_writes(tree: ast.AST) -> list[str]:
+    """``obj._name = ...`` where ``obj`` is not ``self``/``cls`` and the
+    class around it does not declare ``_name`` itself."""
+    out = []
+
+    def own(cls: ast.ClassDef) -> set[str]:
+        names = set()
+        for node in ast.walk(cls):
+            if isinstance(node, ast.AnnAssign) and isinstance(
+                    node.target, ast.Name):
+                names.add(node.target.id)
+            targets = node.targets if isinstance(node, ast.Assign) else [
+                node.target] if isinstance(node, (ast.AnnAssign,
+                                                  ast.AugAssign)) else []
+            for t in targets:
+                if isinstance(t, ast.Attribute) and isinstance(
+                        t.value, ast.Name) and t.value.id == "self":
+                    names.add(t.attr)
+        return names
+
+    def visit(node: ast.AST, declared: set[str]) -> None:
+        if isinstance(node, ast.ClassDef):
+            declared = declared | own(node)
+        targets: list[ast.AST] = []
+        if isinstance(node, ast.Assign):
+            targets = list(node.targets)
+        elif isinstance(node, (ast.AnnAssign, ast.AugAssign)):
+            targets = [node.target]
+        while targets:
+            t = targets.pop()
+            if isinstance(t, (ast.Tuple, ast.List)):
+                targets.extend(t.elts)
+            elif (isinstance(t, ast.Attribute) and t.attr.startswith("_")
+                  and not t.attr.startswith("__")
+                  and not (isinstance(t.value, ast.Name)
+                           and t.value.id in ("self", "cls"))
+                  and t.attr not in declared):
+                out.append(f"line {t.lineno}: {ast.unparse(t)}")
+        for child in ast.iter_child_nodes(node):
+            visit(child, declared)
+
+    visit(tree, set())
+    return out
+
+
+def test_no_private_attribute_written_across_classes():
+    """A class writes only its own private attributes (a step adapter
+    once wrote the controller's polygon cache)."""
+    bad = []
+    for mod, path in _modules().items():
+        tree = ast.parse(path.read_text(), filename=str(path))
+        bad += [f"{mod} {w}" for w in _foreign_private_writes(tree)]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_private_write_checker_sees_one():
+    tree = ast.parse(
+        "class A:\n"
+        "    _x: int\n"
+        "    @classmethod\n"
+        "    def make(cls):\n"
+        "        a = cls(); a._x = 1; return a\n"
+        "class B:\n"
+        "    def poke(self, ctl):\n"
+        "        self._y = 1\n"
+        "        ctl._polygon = None\n")
+    assert _foreign_private_writes(tree) == ["line 9: ctl._polygon"]

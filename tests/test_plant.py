@@ -1,4 +1,4 @@
-"""Physics of the contact plant (wbc.plant) on Talos."""
+"""Physics of the contact plant (wbc.simulation.plant) on Talos."""
 
 import numpy as np
 import pinocchio as pin

@@ -93,7 +93,8 @@ class ControllerConfig:
         check_gain_condition: Reject gains outside (19) (only sufficient:
             set False to opt out explicitly).
         clamp_zmp_to_support: Keep the commanded ZMP inside the support
-            polygon (see :class:`~wbc.zmp_controller.IndirectZmpController`).
+            polygon (see
+            :class:`~wbc.control.zmp_controller.IndirectZmpController`).
         initial_com_offset: Start of the desired CoM generator and of the
             ZMP/CoM references relative to the real CoM (x, y), in [m]:
             an initial CoM error :math:`e_c(0)`. Default zero.
@@ -115,13 +116,13 @@ class ControllerConfig:
             full nor the reduced (fallback) QP solved, the last torques
             held, before giving up.
         qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
-            :class:`~wbc.task_space_qp.TaskSpaceQp`.
+            :class:`~wbc.control.task_space_qp.TaskSpaceQp`.
         qp_assembly: ``"auto"`` (default: compiled when built),
             ``"native"`` (the compiled assembly) or ``"python"`` (the
-            reference), see :class:`~wbc.task_space_qp.TaskSpaceQp`.
+            reference), see :class:`~wbc.control.task_space_qp.TaskSpaceQp`.
         qp_formulation: ``"full"`` or ``"reduced"`` (the same problem
             with its equalities solved in closed form), see
-            :class:`~wbc.task_space_qp.TaskSpaceQp`.
+            :class:`~wbc.control.task_space_qp.TaskSpaceQp`.
         qp: Weights and gains of the task-space QP.
         replan_window: Length of the ZMP correction that starts a
             replanned CoM reference at the current state, in [s] (see

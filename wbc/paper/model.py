@@ -1,7 +1,7 @@
 r"""The paper's simplified model as a closed-loop simulator.
 
 A LIPM "robot" tracks the desired CoM of an
-:class:`~wbc.zmp_controller.IndirectZmpController` with one of three
+:class:`~wbc.control.zmp_controller.IndirectZmpController` with one of three
 tracking-error models (the paper's (17), :math:`c = c^d + \epsilon`):
 
 - ``"ideal"``: :math:`c = c^d` (:math:`\eta = 0`);
@@ -224,7 +224,7 @@ def simulate_paper_loop(
     the ZMP of a static CoM is below it.
 
     Args:
-        reference: A :class:`~wbc.com_reference.ComReference` (its
+        reference: A :class:`~wbc.planning.com_reference.ComReference` (its
             ``evaluate``, ``zmp`` and ``residual``).
         controller_params: Gains; default gamma 10, zeta 0.707, alpha 1.
         tracking: ``"ideal"``, ``"lag"`` or ``"sine"``.

@@ -10,11 +10,12 @@ Three planners share one interface (:class:`ComReference`):
   (12)-(13), a ramp plus ``n`` harmonics. Only even harmonics contribute
   to x and only odd ones to y (ERRATA 4).
 - :class:`BoundedComPlanner`: any finite plan (e.g. a
-  :class:`~wbc.zmp_reference.PlanZmpReference`), starting and stopping at
-  rest over the feet. It is the :math:`n \to \infty` limit of the Fourier
-  planner (the bounded solution of the LIPM, a two-sided exponential
-  kernel) plus two small ZMP corrections confined to the first and last
-  double supports that make the start and the end rest states exact.
+  :class:`~wbc.planning.zmp_reference.PlanZmpReference`), starting and
+  stopping at rest over the feet. It is the :math:`n \to \infty` limit
+  of the Fourier planner (the bounded solution of the LIPM, a two-sided
+  exponential kernel) plus two small ZMP corrections confined to the
+  first and last double supports that make the start and the end rest
+  states exact.
 
 Every planner gives :meth:`~ComReference.sample` (one time, fast: a
 precomputed grid, linearly interpolated; for the 1 kHz loop),
@@ -320,8 +321,8 @@ class BoundedComPlanner(ComReference):
 
     Args:
         zmp_ref: Reference ZMP with ``evaluate(t) -> (N, 2)`` (e.g. a
-            :class:`~wbc.zmp_reference.PlanZmpReference`); held constant
-            before 0 and after ``duration``.
+            :class:`~wbc.planning.zmp_reference.PlanZmpReference`); held
+            constant before 0 and after ``duration``.
         omega2: :math:`\omega_n^2`, in [1/s^2].
         duration: Plan duration T, in [s]; default ``zmp_ref.duration``.
         dt: Largest grid step, in [s].

@@ -3,11 +3,12 @@
 Every builder starts from the robot's reference posture footholds
 (:func:`initial_footholds`, forward kinematics of
 ``robot.reference_state()``), uses the robot's sole rectangle and walking
-limits, and returns a validated :class:`~wbc.footstep_plan.FootstepPlan`
-that ends with both feet side by side, at rest. Step length and timing
-not given come from the robot's ``[walking]`` table
-(:func:`default_timing`, :func:`default_step_length`), else 0.25 m,
-0.8 s single and 0.3 s double support.
+limits, and returns a validated
+:class:`~wbc.planning.footstep_plan.FootstepPlan` that ends with both feet
+side by side, at rest. Step length and timing not given come from the
+robot's ``[walking]`` table (:func:`default_timing`,
+:func:`default_step_length`), else 0.25 m, 0.8 s single and 0.3 s double
+support.
 """
 
 from __future__ import annotations

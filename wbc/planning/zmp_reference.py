@@ -5,10 +5,11 @@ in x (a step of ``B`` every ``T0``) and a square wave of amplitude ``A``
 in y. Its period is ``T0`` in x (up to the ramp) and ``2 T0`` in y
 (ERRATA 4).
 
-:class:`PlanZmpReference` follows a :class:`~wbc.footstep_plan.FootstepPlan`
-as in the paper's Fig. 3: in single support the ZMP sits at the centre of
-the stance sole rectangle; in double support it moves to the centre of
-the next stance sole. The initial double support moves it from the
+:class:`PlanZmpReference` follows a
+:class:`~wbc.planning.footstep_plan.FootstepPlan` as in the paper's Fig. 3:
+in single support the ZMP sits at the centre of the stance sole
+rectangle; in double support it moves to the centre of the next stance
+sole. The initial double support moves it from the
 midpoint of both sole centres to the first stance sole, the final one to
 the midpoint of the final soles. The move is a C1 "smoothstep"
 :math:`s(\tau) = 3\tau^2 - 2\tau^3` of the phase's normalised time by

@@ -22,7 +22,8 @@ from .bisection import Grid, limit
 from .scale import project_push_map
 from .spec import PHASES, Campaign
 
-#: Push-recovery target of issue 9 (every direction), in [N.s].
+#: Push-recovery target: the impulse to survive in every direction, in
+#: [N.s].
 TARGET = 40.0
 
 _PHASE_TITLES = {"standing": "standing (double support)",
@@ -136,7 +137,7 @@ def write_push_map(limits: pd.DataFrame, path: str | Path,
                         xytext=(3, 3), textcoords="offset points")
         ring = np.linspace(0.0, 2.0 * np.pi, 73)
         ax.plot(ring, np.full_like(ring, TARGET), "--", color="gray",
-                lw=0.8, label=f"issue 9 target {TARGET:g} N s")
+                lw=0.8, label=f"target {TARGET:g} N s")
         ax.set_ylim(0, high * 1.05)
         ax.set_theta_zero_location("N")  # type: ignore[attr-defined]
         ax.set_title(_PHASE_TITLES.get(phase, phase), fontsize=10)
@@ -293,7 +294,7 @@ def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
         "shortened within the plan's reach, overlap and crossing limits, "
         "with a recovery step from standing (set "
         "`step_adaptation = false` in `[controller]` for the ankle and "
-        "hip strategies alone). Issue 9's target is 40 N s in every "
+        f"hip strategies alone). The target is {TARGET:g} N s in every "
         "direction, standing and at mid single support. Campaigns are "
         "resumable: the command above re-runs only missing trials, "
         "then rewrites this file.",
@@ -361,7 +362,7 @@ def _limits_table(limits: pd.DataFrame) -> list[str]:
             cells.append(r["limit"] + ("" if r["done"] else " (unfinished)"))
         lines.append("| " + " | ".join(cells) + " |")
     ok = limits["survived"].fillna(-1.0) >= TARGET
-    lines += ["", f"Bisections reaching issue 9's {TARGET:g} N s target: "
+    lines += ["", f"Bisections reaching the {TARGET:g} N s target: "
               f"{int(ok.sum())} of {len(limits)}."]
     reasons = limits[limits["reason"] != ""]["reason"]
     if len(reasons):

@@ -18,6 +18,20 @@ def talos():
 
 
 @pytest.fixture(scope="session")
+def loaded():
+    """``loaded(name)``: a robot loaded once per session, for tests that
+    only read it (a URDF with meshes takes 1-4 s to load)."""
+    cache = {}
+
+    def get(name):
+        if name not in cache:
+            cache[name] = load_robot(name)
+        return cache[name]
+
+    return get
+
+
+@pytest.fixture(scope="session")
 def recorded_walk(tmp_path_factory):
     """A 2-step walk with 0.5 s of settling, recorded once with its plots.
 

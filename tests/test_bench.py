@@ -1,7 +1,8 @@
 """The benchmark harness runs on a tiny walk and writes bench.json.
 
 No timing is asserted (timings are never asserted in tests): only that the
-keys are there and the times are finite and positive.
+keys are there and the times are finite and positive. The harness's walks
+(about 20 s) check plumbing, not physics: marked slow.
 """
 
 import json
@@ -30,6 +31,7 @@ def bench(tmp_path_factory):
     return out, res
 
 
+@pytest.mark.slow
 def test_bench_json_has_finite_positive_times(bench):
     out, res = bench
     data = json.loads((out / "bench.json").read_text())
@@ -53,6 +55,7 @@ def test_bench_json_has_finite_positive_times(bench):
         assert isinstance(data[k], str) and data[k]
 
 
+@pytest.mark.slow
 def test_assemblies_before_and_after_in_one_run(bench):
     """The Python (before) and compiled (after) assemblies, alternating:
     both walk, and the ratio is there (its value is not asserted)."""
@@ -65,11 +68,13 @@ def test_assemblies_before_and_after_in_one_run(bench):
         assert math.isfinite(res[f"asm_ratio_tick_{ph}"])
 
 
+@pytest.mark.slow
 def test_tsid_not_asked_is_said(bench):
     _, res = bench
     assert "tsid_skipped" in res and "ratio_wbc_tsid_double" not in res
 
 
+@pytest.mark.slow
 def test_tables_written(bench):
     out, _ = bench
     text = (out / "tables.md").read_text()
@@ -105,6 +110,7 @@ def test_bench_walks_are_wired_by_the_app(talos):
     np.testing.assert_array_equal(plant.q, app.plant.q)
 
 
+@pytest.mark.slow
 def test_replans_during_a_walk_need_no_correction():
     """Replanning a velocity walk every 50 ms with its own command (the
     same footsteps) while it walks in the plant: the walk goes on, no step

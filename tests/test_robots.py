@@ -16,8 +16,8 @@ from wbc.model.robot import (
 
 
 @pytest.mark.parametrize("name", known_robots())
-def test_description_loads_with_free_flyer(name):
-    robot = load_robot(name)
+def test_description_loads_with_free_flyer(name, loaded):
+    robot = loaded(name)
     assert robot.model.joints[1].shortname() == "JointModelFreeFlyer"
     assert robot.q_ref.shape == (robot.model.nq,)
     assert robot.mass > 10.0
@@ -28,8 +28,8 @@ def test_description_loads_with_free_flyer(name):
 
 
 @pytest.mark.parametrize("name", known_robots())
-def test_sole_rectangle_matches_collision_mesh(name):
-    robot = load_robot(name)
+def test_sole_rectangle_matches_collision_mesh(name, loaded):
+    robot = loaded(name)
     d = robot.description
     for side in SIDES:
         x0, x1, y0, y1 = measure_sole_rectangle(robot, side)
@@ -96,9 +96,9 @@ def test_malformed_description(tmp_path):
 
 
 @pytest.mark.parametrize("name", known_robots())
-def test_nominal_com_height_matches_the_model(name):
+def test_nominal_com_height_matches_the_model(name, loaded):
     """``[walking] com_height`` (for (19) at parse time) is the model's."""
-    robot = load_robot(name)
+    robot = loaded(name)
     q, _ = robot.reference_state()
     data = robot.model.createData()
     com = pin.centerOfMass(robot.model, data, q)
@@ -121,9 +121,9 @@ def test_missing_package_names_it(tmp_path, monkeypatch):
 
 
 @pytest.mark.parametrize("name", known_robots())
-def test_each_foot_matches_its_own_rectangle(name):
+def test_each_foot_matches_its_own_rectangle(name, loaded):
     """Each foot's rectangle as written (its URDF or defined sole frame)."""
-    robot = load_robot(name)
+    robot = loaded(name)
     d = robot.description
     for side in SIDES:
         sole = d.soles[side]
@@ -204,8 +204,8 @@ def test_sub_folder_descriptions_are_found():
     assert find_description("g1").path.parent.name == "g1"
 
 
-def test_sole_frame_defined_in_the_description():
-    g1 = load_robot("g1")
+def test_sole_frame_defined_in_the_description(loaded):
+    g1 = loaded("g1")
     fid = g1.sole_frame_ids["left"]
     data = g1.model.createData()
     q, _ = g1.reference_state()
@@ -216,9 +216,9 @@ def test_sole_frame_defined_in_the_description():
                                atol=1e-12)
 
 
-def test_posture_table_and_its_errors(tmp_path, monkeypatch):
+def test_posture_table_and_its_errors(tmp_path, monkeypatch, loaded):
     text = find_description("g1").path.read_text()
-    g1 = load_robot("g1")
+    g1 = loaded("g1")
     j = g1.model.getJointId("left_knee_joint")
     assert g1.q_ref[g1.model.idx_qs[j]] == pytest.approx(0.669)
     _write(tmp_path, monkeypatch, "bad", text.replace(
@@ -242,7 +242,8 @@ def test_posture_table_and_its_errors(tmp_path, monkeypatch):
         parse_description(tmp_path / "both.toml")
 
 
-def test_srdf_file_relative_to_the_description(tmp_path, monkeypatch):
+def test_srdf_file_relative_to_the_description(tmp_path, monkeypatch,
+                                               loaded):
     import shutil
 
     from wbc.model.robot import package_share_dir
@@ -253,8 +254,7 @@ def test_srdf_file_relative_to_the_description(tmp_path, monkeypatch):
         f'srdf = "{desc.srdf}"', 'srdf_file = "my.srdf"')
     _write(tmp_path, monkeypatch, "talos_copy", text)
     copy = load_robot("talos_copy")
-    np.testing.assert_array_equal(copy.q_ref, load_robot(
-        "talos_reduced").q_ref)
+    np.testing.assert_array_equal(copy.q_ref, loaded("talos_reduced").q_ref)
 
 
 def test_massless_bodies_say_what_to_set(tmp_path, monkeypatch):
@@ -278,8 +278,8 @@ def test_missing_limits_say_what_to_set(tmp_path, monkeypatch):
         load_robot("romeo1")
 
 
-def test_actuator_limits_override_the_urdf():
-    romeo = load_robot("romeo_full")
+def test_actuator_limits_override_the_urdf(loaded):
+    romeo = loaded("romeo_full")
     j = romeo.model.getJointId("LFinger21")
     assert romeo.model.effortLimit[romeo.model.idx_vs[j]] == 1.0
     assert romeo.model.velocityLimit[romeo.model.idx_vs[j]] == 2.0
@@ -288,8 +288,8 @@ def test_actuator_limits_override_the_urdf():
         pytest.approx(9.2)
 
 
-def test_primitive_geometries_are_measured():
-    g1 = load_robot("g1")
+def test_primitive_geometries_are_measured(loaded):
+    g1 = loaded("g1")
     np.testing.assert_allclose(measure_sole_rectangle(g1, "right"),
                                [-0.05, 0.12, -0.03, 0.03], atol=1e-9)
 
@@ -302,14 +302,14 @@ def test_mirror_feet_share_one_rectangle():
     np.testing.assert_allclose(d.sole_offsets["right"], [0, -0.00735])
 
 
-def test_walking_defaults_reach_the_plans():
+def test_walking_defaults_reach_the_plans(loaded):
     from wbc.planning.gaits import straight_plan
 
-    g1 = load_robot("g1")
+    g1 = loaded("g1")
     plan = straight_plan(g1, n_steps=2)
     d = g1.description.walking_limits
     assert plan.single_support == d.single_support
     assert plan.double_support == d.double_support
-    talos_plan = straight_plan(load_robot("talos_reduced"), n_steps=2)
+    talos_plan = straight_plan(loaded("talos_reduced"), n_steps=2)
     assert (talos_plan.single_support, talos_plan.double_support) == \
         (0.8, 0.3)

@@ -218,7 +218,6 @@ def _declared_defaults():
     from wbc.app.campaign.runner import dask_client
     from wbc.app.config import WalkConfig
     from wbc.app.experiments import run_experiments
-    from wbc.app.live import viewer_for_walk
     from wbc.app.push import PushSpec, run_push
     from wbc.app.report import walking_report
     from wbc.views.live import replay_live
@@ -227,7 +226,6 @@ def _declared_defaults():
         "robot", "gait", "steps", "step_length", "single_support",
         "double_support", "step_height", "duration", "mu", "dt",
         "noise_q", "noise_v", "noise_seed", "torque_delay")}
-    walk["speed"] = (viewer_for_walk, "speed")
     push = {name: (PushSpec, name) for name in (
         "robot", "phase", "point", "directions", "duration", "resolution",
         "min_impulse", "max_impulse", "horizon")}
@@ -242,15 +240,17 @@ def _declared_defaults():
                      "workers": (dask_client, "n_workers")},
         "replay": {"speed": (replay_live, "speed")},
     }, {
-        # defaults that exist only on the command line (or, for None,
-        # "not given": the callee's own default applies)
-        "walk": {"out", "control_dt", "config", "turn_angle"},
-        "paper": {"out"},
-        "report": {"doc", "walks", "robot"},
-        "certify": {"run_dir", "out"},
-        "campaign": {"files", "out", "scale", "doc"},
-        "bench": {"args"},
-        "replay": {"run_dir"},
+        # defaults that exist only on the command line, or None: not
+        # given, the callee's own default applies
+        "walk": {"out": "out/walk", "control_dt": None, "config": None,
+                 "speed": None},
+        "paper": {"out": "out/paper"},
+        "report": {"doc": None, "walks": None, "robot": None},
+        "certify": {"run_dir": None, "out": None},
+        "campaign": {"files": None, "out": "out/campaigns", "scale": None,
+                     "doc": None},
+        "bench": {"args": None},
+        "replay": {"run_dir": None},
     }, {"walk": {"turn_angle": (WalkConfig, "turn_angle", math.degrees)}}
 
 
@@ -274,9 +274,12 @@ def test_every_option_default_is_the_declared_one():
                 source, name, f = converted[command][action.dest]
                 want = f(declared_default(source, name))
             else:
-                assert action.dest in cli_only.get(command, set()), (
+                own = cli_only.get(command, {})
+                assert action.dest in own, (
                     f"wbc {command} --{action.dest}: default "
                     f"{action.default!r} has no declared source")
+                assert action.default == own[action.dest], (command,
+                                                            action.dest)
                 continue
             assert action.default == want, (command, action.dest)
             assert type(action.default) is type(want), (command, action.dest)

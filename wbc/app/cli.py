@@ -144,7 +144,9 @@ def _walk(args: argparse.Namespace) -> int:
     on_tick = None
     if args.viewer:
         from .live import viewer_for_walk
-        viewer = viewer_for_walk(config, speed=args.speed)
+        # --speed not given: the viewer's own default
+        speed = {} if args.speed is None else {"speed": args.speed}
+        viewer = viewer_for_walk(config, **speed)
         on_tick = viewer.on_tick
         print(f"meshcat viewer: {viewer.url}", flush=True)
     try:
@@ -431,7 +433,6 @@ def _add_walk(sub: Any, only: str | None) -> None:
 
     from ..planning import gaits
     from .config import WalkConfig
-    from .live import viewer_for_walk
 
     def config(flag: str, name: str, help: str, **kw: Any) -> None:
         kw.setdefault("type", _walk_type(name))
@@ -505,9 +506,9 @@ def _add_walk(sub: Any, only: str | None) -> None:
            help="torque delay in control ticks (default %(default)s)")
     w.add_argument("--viewer", action="store_true",
                    help="stream the simulation to a meshcat browser view")
-    _option(w, "--speed", viewer_for_walk, "speed", type=_positive,
-            help="live-view speed factor (default %(default)g = real "
-            "time)")
+    w.add_argument("--speed", type=_positive, default=None,
+                   help="live-view speed factor, 1 = real time (default: "
+                   "the viewer's, wbc.app.live.viewer_for_walk)")
     w.add_argument("--no-plots", action="store_true",
                    help="skip the PNG plots")
     w.add_argument("--no-replay", action="store_true",

@@ -41,6 +41,7 @@ from .campaign.bisection import Grid
 from .campaign.report import push_limits, write_push_map
 from .campaign.runner import CampaignRun, dask_client, run_campaign
 from .campaign.spec import Campaign, CampaignFile, expand, group_id, is_number
+from .walk import DEFAULT_STEPS
 
 #: Command-line phase names -> the campaign engine's phases.
 PHASES = {"standing": "standing", "mid-single": "mid_single_support",
@@ -49,7 +50,7 @@ PHASES = {"standing": "standing", "mid-single": "mid_single_support",
 POINTS = ("pelvis", "torso")
 
 #: Steps of walk (a), as ``wbc walk`` by default.
-WALK_STEPS = 10
+WALK_STEPS = DEFAULT_STEPS
 #: Step whose swing (right foot, the walk starts with it) or touchdown is
 #: pushed.
 PUSH_STEP = 3

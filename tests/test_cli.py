@@ -33,8 +33,9 @@ def built(monkeypatch):
         summary = dict.fromkeys(
             ["com_rms_error_x", "com_rms_error_y", "com_final_error",
              "zmp_rms_distance", "zmp_margin_min", "tick_time_median",
-             "real_time_factor"], 0.0)
-        summary["qp_failures"] = 0
+             "tick_time_p99", "tick_time_max", "real_time_factor",
+             "com_final_speed", "duration_simulated"], 0.0)
+        summary.update(qp_failures=0, qp_fallbacks=0, qp_torque_holds=0)
         return WalkResult(fell=False, fall_reason="", summary=summary,
                           log={}, run_dir=Path("out"))
 
@@ -178,10 +179,10 @@ def test_main_defaults_omp_threads_import_does_not(monkeypatch, built):
          "print(os.environ.get('OMP_NUM_THREADS'))"],
         env=env, capture_output=True, text=True, check=True).stdout
     assert out == "None\n"
-    assert main(["walk", "--steps", "1"]) == 0
+    assert main(["walk", "--steps", "2"]) == 0
     assert os.environ["OMP_NUM_THREADS"] == "1"
     monkeypatch.setenv("OMP_NUM_THREADS", "2")
-    assert main(["walk", "--steps", "1"]) == 0
+    assert main(["walk", "--steps", "2"]) == 0
     assert os.environ["OMP_NUM_THREADS"] == "2"
 
 

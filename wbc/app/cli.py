@@ -111,11 +111,15 @@ def _paper(args: argparse.Namespace) -> int:
 
 
 def _walk(args: argparse.Namespace) -> int:
+    from ..simulation.metrics import AT_REST_SPEED
+    from ..simulation.run_file import check_out_dir
     from .config import WalkConfig, load_config_file
+    from .report import fixed as _num
     from .walk import run_walk
 
     # everything the user wrote is parsed and checked here, before the
     # robot, QP and plant are built (WalkConfig checks itself)
+    check_out_dir(args.out, "--out")
     overrides = load_config_file(args.config) if args.config else {}
     config = WalkConfig(
         robot=args.robot, gait=args.gait,
@@ -151,20 +155,33 @@ def _walk(args: argparse.Namespace) -> int:
         from .report import limit_warnings
 
         warnings = limit_warnings(result, config.robot)
+        speed = s.get("com_final_speed", 0.0)
+        if speed > AT_REST_SPEED:
+            warnings.insert(0, f"it was cut off while still moving (CoM "
+                            f"at {_num(speed, 2)} m/s at "
+                            f"{_num(s['duration_simulated'], 2)} s: "
+                            f"raise --duration to see it stop)")
         print("WARNING: walk finished without a fall, but "
               + "; ".join(warnings) if warnings
-              else "walk finished without a fall")
-    print(f"  COM RMS error x/y: {s['com_rms_error_x'] * 1e3:.1f} / "
-          f"{s['com_rms_error_y'] * 1e3:.1f} mm; final COM error "
-          f"{s['com_final_error'] * 1e3:.3f} mm")
+              else "walk finished without a fall, at rest")
+    print(f"  COM RMS error x/y: {_num(s['com_rms_error_x'] * 1e3, 1)} / "
+          f"{_num(s['com_rms_error_y'] * 1e3, 1)} mm; final COM error "
+          f"{_num(s['com_final_error'] * 1e3, 3)} mm")
     print(f"  ZMP RMS distance to reference: "
-          f"{s['zmp_rms_distance'] * 1e3:.1f} mm; min margin "
-          f"{s['zmp_margin_min'] * 1e3:.1f} mm")
-    if result.run_dir is not None:
+          f"{_num(s['zmp_rms_distance'] * 1e3, 1)} mm; min margin "
+          f"{_num(s['zmp_margin_min'] * 1e3, 1)} mm")
+    if result.fell:
+        print("  ISS certificate: none for a run that fell (the proof "
+              "assumes the contacts hold)")
+    elif result.run_dir is not None:
         print(f"  {_certificate_verdict(result.run_dir)}")
-    print(f"  QP failures: {s['qp_failures']}; tick median "
-          f"{s['tick_time_median'] * 1e3:.2f} ms; real-time factor "
-          f"{s['real_time_factor']:.2f}")
+    print(f"  QP failures: {s['qp_failures']} ({s['qp_fallbacks']} solved "
+          f"by the fallback QP, {s['qp_torque_holds']} held the last "
+          f"torques); tick median / p99 / max "
+          f"{_num(s['tick_time_median'] * 1e3, 2)} / "
+          f"{_num(s['tick_time_p99'] * 1e3, 2)} / "
+          f"{_num(s['tick_time_max'] * 1e3, 2)} ms; real-time factor "
+          f"{_num(s['real_time_factor'], 2)}")
     print(f"results in {result.run_dir}/ (run.npz, run.json"
           f"{', plots' if not args.no_plots else ''}"
           f"{', replay.html' if not args.no_replay else ''})")
@@ -635,6 +652,49 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _value_options(parser: argparse.ArgumentParser
+                   ) -> tuple[set[str], set[str]]:
+    """Option strings taking one value, and all option strings.
+
+    Over the parser and its sub-commands' parsers.
+    """
+    takes, every = set(), set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                t, e = _value_options(sub)
+                takes |= t
+                every |= e
+            continue
+        every.update(action.option_strings)
+        if action.option_strings and action.nargs is None:
+            takes.update(action.option_strings)
+    return takes, every
+
+
+def _glue_dash_values(parser: argparse.ArgumentParser,
+                      argv: list[str]) -> list[str]:
+    """``--push -1:30:0`` as ``--push=-1:30:0``.
+
+    argparse takes a value that starts with ``-`` and is not a plain
+    negative number for an option, and says "expected one argument"; a
+    value glued to its option reaches the option's own check.
+    """
+    takes, every = _value_options(parser)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if (a in takes and i + 1 < len(argv) and argv[i + 1][:1] == "-"
+                and argv[i + 1] not in every and argv[i + 1] != "--"):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``wbc`` console script.
 
@@ -645,7 +705,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """
     _single_threaded_openmp()
     try:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        argv = list(sys.argv[1:] if argv is None else argv)
+        args = parser.parse_args(_glue_dash_values(parser, argv))
         return int(args.func(args))
     except WbcError as exc:
         print(f"wbc: error: {exc}", file=sys.stderr)

@@ -18,12 +18,11 @@ from ..control.settings import GAIN_KEYS, ControllerConfig
 from ..exceptions import InvalidConfig
 from ..model.robot import find_description
 from ..planning.footstep_plan import FootstepPlan
+from ..planning.gaits import MIN_STEPS
 from ..planning.velocity import VelocityCommand
 from ..schema import check_fields, load_toml, parse, setting
 
 GAITS = ("straight", "turn", "in-place", "paper", "velocity")
-MIN_STEPS = {"straight": 1, "turn": 2, "paper": 1, "in-place": 0,
-             "velocity": 0}
 
 
 @dataclass(frozen=True)
@@ -35,6 +34,30 @@ class ConfigFile:
     """
 
     controller: dict[str, Any] = setting(default_factory=dict)
+
+
+#: Push points named by their role, accepted by every command: the key of
+#: the robot description's frame each one stands for.
+FRAME_ALIASES = {"pelvis": "base_frame", "base": "base_frame",
+                 "torso": "torso_frame"}
+
+#: Largest push accepted, as the velocity change it gives the whole robot
+#: (impulse / mass), in [m/s]: 3.75 times the 0.8 m/s IHMC's Atlas
+#: recovers from; beyond it a walk is not a push-recovery experiment.
+MAX_PUSH_DELTA_V = 3.0
+
+
+def push_frame(description: Any, name: str) -> str:
+    """The frame a push names: an alias resolved, or the name itself.
+
+    Args:
+        description: The robot's
+            :class:`~wbc.model.robot.RobotDescription`.
+        name: ``""`` or ``pelvis``/``base`` (the base frame), ``torso``
+            (the description's torso frame), or a frame name.
+    """
+    key = FRAME_ALIASES.get(name or "pelvis")
+    return getattr(description, key) if key else name
 
 
 @dataclass(frozen=True)
@@ -223,6 +246,7 @@ class WalkConfig:
             raise InvalidConfig(
                 "WalkConfig commands: the velocity gait needs at least one "
                 "command (wbc walk --command T:VX,VY,WZ)", key="commands")
+        self._check_commands()
         sub = round(self.control_dt / self.dt)
         if sub < 1 or abs(sub * self.dt - self.control_dt) > 1e-9:
             raise InvalidConfig(
@@ -230,6 +254,36 @@ class WalkConfig:
                 f"{self.dt:g} s, got {self.control_dt:g} s",
                 key="control_dt")
         self.controller_config()
+
+    def _check_commands(self) -> None:
+        """Velocity commands: only for the velocity gait, in time order.
+
+        Raises:
+            InvalidConfig: Commands with another gait (or a custom plan),
+                times not strictly increasing, or a time at or after the
+                walk's ``duration``.
+        """
+        if not self.commands:
+            return
+        if self.gait != "velocity" or self.plan is not None:
+            what = "a custom plan" if self.plan is not None \
+                else f"the {self.gait} gait"
+            raise InvalidConfig(
+                f"WalkConfig commands: velocity commands drive the velocity "
+                f"gait only (--gait velocity), got {len(self.commands)} "
+                f"with {what}", key="commands")
+        times = [float(t) for t, _ in self.commands]
+        for a, b in zip(times, times[1:]):
+            if not b > a:
+                raise InvalidConfig(
+                    f"WalkConfig commands: expected strictly increasing "
+                    f"times, got {b:g} s after {a:g} s (a duplicate or out "
+                    f"of order)", key="commands")
+        if times[-1] >= self.duration:
+            raise InvalidConfig(
+                f"WalkConfig commands: expected every command before the "
+                f"walk's duration {self.duration:g} s, got one at "
+                f"{times[-1]:g} s (raise --duration)", key="commands")
 
     def controller_overrides(self) -> dict[str, Any]:
         """:attr:`controller` with :attr:`step_height` when it is set."""

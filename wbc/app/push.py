@@ -41,6 +41,7 @@ from .campaign.bisection import Grid
 from .campaign.report import push_limits, write_push_map
 from .campaign.runner import CampaignRun, dask_client, run_campaign
 from .campaign.spec import Campaign, CampaignFile, expand, group_id, is_number
+from .config import push_frame
 
 #: Command-line phase names -> the campaign engine's phases.
 PHASES = {"standing": "standing", "mid-single": "mid_single_support",
@@ -176,7 +177,9 @@ class PushSpec:
                 "phases": [PHASES[self.phase]],
                 "directions_deg": list(self.directions_deg),
                 "duration": self.duration,
-                "frame": desc.torso_frame if self.point == "torso" else "",
+                # "" is the base frame (as in a campaign file)
+                "frame": "" if self.point == "pelvis"
+                else push_frame(desc, self.point),
                 "step": PUSH_STEP, "standing_time": STANDING_PUSH_TIME,
                 "touchdown_delay": TOUCHDOWN_DELAY,
                 "bisection": {"low": self.min_impulse,

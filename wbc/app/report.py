@@ -170,6 +170,17 @@ def walking_report(out_dir: str | Path = "out/report",
     return results
 
 
+def fixed(value: float, digits: int) -> str:
+    """``value`` with ``digits`` decimals, never ``-0.0``.
+
+    A value that rounds to zero prints without its sign.
+    """
+    text = f"{value:.{digits}f}"
+    if text.startswith("-") and float(text) == 0.0:
+        return text[1:]
+    return text
+
+
 def limit_warnings(result: WalkResult, robot: str) -> list[str]:
     """Why a finished walk was at its limits, one phrase each (or none).
 
@@ -187,7 +198,7 @@ def limit_warnings(result: WalkResult, robot: str) -> list[str]:
     out = []
     margin = s.get("zmp_margin_min", float("nan"))
     if math.isfinite(margin) and margin < WARN_ZMP_MARGIN:
-        out.append(f"min ZMP margin {margin * 1e3:.1f} mm < "
+        out.append(f"min ZMP margin {fixed(margin * 1e3, 1)} mm < "
                    f"{WARN_ZMP_MARGIN * 1e3:g} mm")
     tau, v = result.log.get("tau"), result.log.get("v")
     if tau is None or v is None or not len(tau):

@@ -10,15 +10,19 @@ plots, ``replay.html``), also when the run stops early.
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import sys
+import threading
 import time
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 import numpy.typing as npt
+import pinocchio as pin
 
 from ..control.settings import ControllerConfig
 from ..control.velocity_follower import VelocityFollower
@@ -27,16 +31,26 @@ from ..exceptions import InvalidConfig, WbcError
 from ..model.robot import RobotModel, load_robot
 from ..planning.footstep_plan import FootstepPlan
 from ..planning.velocity import VelocityLimits
+from ..simulation.footholds import taken_footholds
 from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
 from ..simulation.plant import ContactPlant
 from ..simulation.run_file import (
     Recorder,
+    check_out_dir,
     check_run_size,
     plan_footprints,
+    run_folder,
     write_run,
 )
-from .config import GAITS, WalkConfig
+from .config import (
+    FRAME_ALIASES,
+    GAITS,
+    MAX_PUSH_DELTA_V,
+    Push,
+    WalkConfig,
+    push_frame,
+)
 
 #: Steps of the straight and paper gaits when none are given.
 DEFAULT_STEPS = 10
@@ -223,14 +237,63 @@ def build_walk(config: WalkConfig | None = None, *,
     if initial_velocity is not None:
         v0 = np.asarray(initial_velocity, dtype=float)
     plant.reset(q0, v0)
-    for push in config.pushes:
-        plant.add_external_wrench(
-            push.frame or robot.description.base_frame, push.force(),
-            push.t, push.duration)
+    for push in _checked_pushes(config, robot, duration):
+        plant.add_external_wrench(push_frame(robot.description, push.frame),
+                                  push.force(), push.t, push.duration)
     return Walk(config=config, robot=robot, plan=plan,
                 controller_config=ctrl_cfg, controller=controller,
                 plant=plant, duration=duration, n_ticks=n,
                 max_run_bytes=max_run_bytes)
+
+
+def _checked_pushes(config: WalkConfig, robot: RobotModel,
+                    duration: float) -> tuple[Push, ...]:
+    """The walk's pushes, each inside the walk and physically plausible.
+
+    Raises:
+        InvalidConfig: A push that starts at or after the walk's end, an
+            impulse giving the robot more than :data:`MAX_PUSH_DELTA_V`,
+            or an unknown frame (the aliases and body frames listed).
+    """
+    model = robot.model
+    for push in config.pushes:
+        what = (f"push at t = {push.t:g} s of {push.impulse:g} N s")
+        if push.t >= duration:
+            raise InvalidConfig(
+                f"{what}: expected a start before the walk's end at "
+                f"{duration:g} s (plan and settling), got {push.t:g} s",
+                key="pushes")
+        dv = push.impulse / robot.mass
+        if dv > MAX_PUSH_DELTA_V:
+            raise InvalidConfig(
+                f"{what}: expected at most {MAX_PUSH_DELTA_V:g} m/s of "
+                f"velocity change for the {robot.mass:.1f} kg robot "
+                f"({MAX_PUSH_DELTA_V * robot.mass:.0f} N s), got "
+                f"{dv:.3g} m/s", key="pushes")
+        frame = push_frame(robot.description, push.frame)
+        if not model.existFrame(frame):
+            bodies = [f.name for f in model.frames
+                      if f.type == pin.FrameType.BODY]
+            raise InvalidConfig(
+                f"{what}: unknown frame '{push.frame}'; expected one of "
+                f"{sorted(FRAME_ALIASES)} or a body frame of "
+                f"{robot.name}: {bodies}", key="pushes")
+    return config.pushes
+
+
+def push_records(config: WalkConfig, robot: RobotModel
+                 ) -> list[dict[str, Any]]:
+    """The pushes of a walk as ``run.json`` records.
+
+    Keys: ``t`` and ``duration`` in [s], ``impulse`` in [N.s],
+    ``direction_deg``, ``delta_v`` (impulse / mass) in [m/s], ``frame``
+    (the frame pushed) and ``force`` (world frame, in [N]).
+    """
+    return [{"t": p.t, "duration": p.duration, "impulse": p.impulse,
+             "direction_deg": p.direction_deg,
+             "delta_v": p.impulse / robot.mass,
+             "frame": push_frame(robot.description, p.frame),
+             "force": list(p.force())} for p in config.pushes]
 
 
 def run_walk(config: WalkConfig | None = None,
@@ -271,11 +334,14 @@ def run_walk(config: WalkConfig | None = None,
         The walk's outcome and log.
 
     Raises:
-        InvalidConfig: A bad configuration, or a log over the cap
-            (refused before anything runs).
+        InvalidConfig: A bad configuration, an output folder that
+            cannot be written, or a log over the cap (refused before
+            anything runs).
         WbcError: Raised by the loop, after the run folder is written.
         KeyboardInterrupt: Likewise.
     """
+    if out_dir is not None:
+        check_out_dir(out_dir, "output folder")
     walk = build_walk(config, initial_velocity=initial_velocity,
                       max_run_bytes=max_run_bytes)
     if on_build is not None:
@@ -317,8 +383,15 @@ def run_walk(config: WalkConfig | None = None,
     if out_dir is not None:
         out = Path(out_dir)
         try:
-            write_run(out, log,
-                      _run_meta(walk, result, stop_reason, stop_time))
+            meta = _run_meta(walk, result, stop_reason, stop_time)
+            with run_folder(out) as tmp:
+                # run.npz and run.json are always whole: a Ctrl-C there
+                # waits until they are written, then skips the views
+                with _sigint_deferred() as caught:
+                    write_run(tmp, log, meta)
+                interrupted = bool(caught) or _write_views(
+                    tmp, plots and not caught, replay and not caught,
+                    stopped=stop is not None)
         except Exception as exc:
             if stop is None:
                 raise
@@ -327,7 +400,8 @@ def run_walk(config: WalkConfig | None = None,
                           f"{exc}", stacklevel=2)
         else:
             result.run_dir = out
-            _write_views(out, plots, replay, stopped=stop is not None)
+            if interrupted and stop is None:
+                stop = KeyboardInterrupt()
     if stop is None:
         return result
     at = f"t = {stop_time:.3f} s" if stop_time is not None else ""
@@ -358,6 +432,8 @@ def _run_meta(walk: Walk, result: WalkResult, stop_reason: str,
         "stop_time": stop_time, "ticks": len(result.log["t"]),
         "fell": result.fell, "fall_reason": result.fall_reason,
         "footprints": plan_footprints(walk.plan),
+        "footholds_taken": taken_footholds(result.log, walk.robot),
+        "pushes": push_records(config, walk.robot),
         "plan": walk.plan.to_dict(), "gains": gains,
         "qp": asdict(ctrl_cfg.qp),
         "joint_names": list(walk.robot.model.names)[2:],
@@ -367,18 +443,54 @@ def _run_meta(walk: Walk, result: WalkResult, stop_reason: str,
     }
 
 
+@contextlib.contextmanager
+def _sigint_deferred() -> Iterator[list[int]]:
+    """Hold Ctrl-C while the block runs (main thread only).
+
+    Yields:
+        The signals caught during the block (empty: none); the caller
+        decides what a Ctrl-C then means.
+    """
+    caught: list[int] = []
+    if threading.current_thread() is not threading.main_thread():
+        yield caught
+        return
+    previous = signal.signal(signal.SIGINT,
+                             lambda signum, frame: caught.append(signum))
+    try:
+        yield caught
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _write_views(out: Path, plots: bool, replay: bool,
-                 stopped: bool) -> None:
-    """Plots and replay of a written run; a stopped run only warns."""
+                 stopped: bool) -> bool:
+    """Plots and replay of a written run; a stopped run only warns.
+
+    Returns:
+        Whether a Ctrl-C stopped the views (the run files are whole; the
+        views written until then stay, a warning names the missing ones).
+    """
+    done: list[str] = []
     try:
         if plots:
             from ..views.plots import write_walk_plots
             write_walk_plots(out)
+            done.append("plots")
         if replay:
             from ..views.replay import write_replay_html
             write_replay_html(out)
+            done.append("replay")
+    except KeyboardInterrupt:
+        missing = [v for v, on in (("plots", plots), ("replay", replay))
+                   if on and v not in done]
+        warnings.warn(f"interrupted while writing the views: run.npz and "
+                      f"run.json are whole, not written: "
+                      f"{', '.join(missing)}", stacklevel=3)
+        return True
     except Exception as exc:
         if not stopped:
             raise
         warnings.warn(f"views of the stopped run in {out} not written: "
                       f"{exc}", stacklevel=3)
+    return False

@@ -70,7 +70,8 @@ class ControlOutput:
         stance: Contact state used by the QP per side.
         qp_status: 0 when solved, else the ProxQP status code.
         qp_iterations: ProxQP iterations.
-        qp_time: ProxQP solve time, in [s].
+        qp_time: Wall time of the QP stage of the tick (assembly, solve
+            and any fallback), in [s].
         com_vel: Real CoM velocity, in [m/s]. (3,).
         com_ref_vel: Reference CoM velocity, in [m/s]. (2,).
         com_ref_acc: Reference CoM acceleration, in [m/s^2]. (2,).
@@ -472,13 +473,15 @@ class WalkingController:
         swing_target = self._swing_targets(t)
         if self.swing_side is None:
             self.qp.load_share_task.set_target(self._load_share(ref.p_ref))
+        t_qp = time.perf_counter()
         try:
             sol = self.qp.solve()
-            tau, status = sol.tau, sol.status
-            iters, qp_time = sol.iterations, sol.solve_time
+            tau, status, iters = sol.tau, sol.status, sol.iterations
             self.qp_failures = 0
         except QpInfeasible as exc:
-            tau, status, iters, qp_time = self._recover(t, exc)
+            tau, status, iters = self._recover(t, exc)
+        # the whole QP stage: assembly, solve, and any fallback
+        qp_time = time.perf_counter() - t_qp
         self.last_tau = tau
         h = self.com_height
         return ControlOutput(
@@ -513,7 +516,7 @@ class WalkingController:
         self._com_lagged_vel = vel
 
     def _recover(self, t: float, exc: QpInfeasible
-                 ) -> tuple[np.ndarray, int, int, float]:
+                 ) -> tuple[np.ndarray, int, int]:
         """Torques of a tick whose full QP failed or was rejected.
 
         The reduced QP of :meth:`TaskSpaceQp.solve_fallback` first; if it
@@ -521,8 +524,8 @@ class WalkingController:
         (:attr:`qp_fallbacks`, :attr:`qp_holds`).
 
         Returns:
-            ``(tau, status, iterations, solve_time)``; ``status`` is the
-            full QP's (non-zero).
+            ``(tau, status, iterations)``; ``status`` is the full QP's
+            (non-zero).
 
         Raises:
             QpInfeasible: More than ``max_qp_failures`` ticks in a row
@@ -539,10 +542,10 @@ class WalkingController:
             self.qp_holds += 1
             if self.qp_failures > self.config.max_qp_failures:
                 raise exc from fallback_exc
-            return self.last_tau, status, -1, 0.0
+            return self.last_tau, status, -1
         self.qp_failures = 0
         self.qp_fallbacks += 1
-        return sol.tau, status, sol.iterations, sol.solve_time
+        return sol.tau, status, sol.iterations
 
     def _torso_target(self) -> np.ndarray:
         """Torso and base orientation target (set per contact state)."""

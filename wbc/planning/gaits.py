@@ -46,6 +46,10 @@ STEP_LENGTH = 0.25
 SINGLE_SUPPORT = 0.8
 DOUBLE_SUPPORT = 0.3
 TURN_STEPS = 10
+#: Fewest steps of each gait's plan ("in-place" and "velocity" take a
+#: duration or commands instead).
+MIN_STEPS = {"straight": 2, "turn": 2, "paper": 2, "in-place": 0,
+             "velocity": 0}
 
 
 def default_timing(robot: RobotModel, single_support: float | None = None,
@@ -147,7 +151,7 @@ def straight_plan(robot: RobotModel, n_steps: int = 10,
     Returns:
         The validated plan.
     """
-    n = _check_count(n_steps, 2)
+    n = _check_count(n_steps, MIN_STEPS["straight"])
     step_length = default_step_length(robot, step_length)
     feet = initial_footholds(robot)
     yaw = 0.5 * (feet["left"].yaw + feet["right"].yaw)
@@ -205,7 +209,7 @@ def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
             f"{radius}")
     if n_steps is None:
         n_steps = default_turn_steps(robot.description, total_yaw)
-    n = _check_count(n_steps, 2)
+    n = _check_count(n_steps, MIN_STEPS["turn"])
     feet = initial_footholds(robot)
     yaw0 = 0.5 * (feet["left"].yaw + feet["right"].yaw)
     mid = 0.5 * (feet["left"].xy + feet["right"].xy)

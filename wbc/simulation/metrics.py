@@ -88,9 +88,7 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "com_rms_error_y": float(np.sqrt(np.mean(e[:, 1] ** 2))),
         "com_final_error": float(np.linalg.norm(
             com[-1, :2] - final_com_ref)),
-        "com_final_speed": float(np.linalg.norm(
-            np.diff(com[-2:, :2], axis=0)) / max(t[1] - t[0], 1e-9))
-        if len(t) > 1 else 0.0,
+        "com_final_speed": _final_com_speed(log, robot),
         "zmp_rms_distance": float(np.sqrt(np.mean(dz ** 2)))
         if len(dz) else float("nan"),
         "zmp_margin_min": float(np.nanmin(margins_a)),
@@ -111,9 +109,29 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "qp_iterations_p99": float(np.percentile(log["qp_iterations"], 99)),
         "tick_time_median": float(np.median(log["tick_time"])),
         "tick_time_p99": float(np.percentile(log["tick_time"], 99)),
+        "tick_time_max": float(np.max(log["tick_time"])),
         "touchdown_delays": [float(x) for x in controller.touchdown_delays],
         "early_touchdowns": controller.early_touchdowns,
     }
+
+
+#: Horizontal CoM speed below which a run ends at rest, in [m/s].
+AT_REST_SPEED = 0.05
+
+
+def _final_com_speed(log: dict[str, np.ndarray],
+                     robot: RobotModel) -> float:
+    """Horizontal CoM speed of the last tick's true state, in [m/s].
+
+    From the recorded plant state (``q``, ``v``), not the controller's
+    measurement, which carries the injected sensor noise.
+    """
+    v = log.get("v")
+    if v is None or len(v) == 0:
+        return float("nan")
+    data = robot.model.createData()
+    pin.centerOfMass(robot.model, data, log["q"][-1], v[-1])
+    return float(np.linalg.norm(data.vcom[0][:2]))
 
 
 #: Figures of :func:`summarize` that are NaN for a run without ticks.
@@ -123,7 +141,7 @@ _FIGURES = (
     "zmp_margin_median", "max_sole_slip", "max_sole_tilt_deg",
     "friction_cone_max_excess", "tau_over_limit_max", "qp_time_median",
     "qp_time_p99", "qp_iterations_median", "qp_iterations_p99",
-    "tick_time_median", "tick_time_p99")
+    "tick_time_median", "tick_time_p99", "tick_time_max")
 
 
 def _empty_summary(controller: WalkingController) -> dict[str, Any]:

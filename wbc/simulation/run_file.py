@@ -18,11 +18,12 @@ import contextlib
 import json
 import math
 import os
+import shutil
 import uuid
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import IO, Any, Callable, Mapping, NamedTuple
+from typing import IO, Any, Callable, Iterator, Mapping, NamedTuple
 
 import numpy as np
 
@@ -91,7 +92,8 @@ RUN_ARRAYS: dict[str, ArraySpec] = {
                               doc="swing landing point (NaN), in [m]"),
     "stance": ArraySpec(bool, (len(SIDES),),
                         doc="contact state per side (left, right)"),
-    "qp_time": ArraySpec(float, (), doc="QP solve time, in [s]"),
+    "qp_time": ArraySpec(float, (), doc="QP stage time (assembly, solve, "
+                       "fallbacks), in [s]"),
     "qp_status": ArraySpec(int, (), doc="0 when the QP solved"),
     "qp_iterations": ArraySpec(int, (), doc="QP iterations"),
     "tick_time": ArraySpec(float, (), doc="controller step time, in [s]"),
@@ -125,7 +127,14 @@ RUN_JSON_KEYS: dict[str, tuple[tuple[type, ...], bool, str]] = {
     "fell": ((bool,), False, "whether the fall detector stopped it"),
     "fall_reason": ((str,), False, "the fall detector's reason, or ''"),
     "footprints": ((list,), True,
-                   "planned footholds: side, x, y, yaw, t_land"),
+                   "planned footholds (the plan before any replan): side, "
+                   "x, y, yaw, t_land"),
+    "footholds_taken": ((list,), False,
+                        "contacts the soles made (simulation.footholds): "
+                        "side, x, y, z, yaw, t_land, t_lift"),
+    "pushes": ((list,), False,
+               "pushes applied: t, duration, impulse, direction_deg, "
+               "delta_v, frame, force"),
     "plan": ((dict,), False, "the footstep plan (FootstepPlan.to_dict)"),
     "gains": ((dict,), False, "controller settings"),
     "qp": ((dict,), False, "QP settings"),
@@ -273,6 +282,16 @@ class RecordedRun:
         return list(self.meta.get("footprints", []))
 
     @property
+    def footholds(self) -> list[dict[str, Any]]:
+        """The footholds the run took, else (older runs) the planned ones.
+
+        Dicts with ``side``, ``x``, ``y``, ``yaw`` (and more, see
+        ``run.json``).
+        """
+        taken = self.meta.get("footholds_taken")
+        return list(taken) if taken is not None else self.footprints
+
+    @property
     def status(self) -> str:
         """How the run ended: ``completed``, ``fell``, ``error``..."""
         return str(self.meta.get("status", "completed"))
@@ -374,6 +393,81 @@ def _write_atomically(path: Path, write: Callable[[IO[bytes]], object]
         with contextlib.suppress(FileNotFoundError):
             tmp.unlink()
         raise
+
+
+def check_out_dir(out_dir: str | Path, what: str = "run folder") -> Path:
+    """Check, before a run, that its folder can be written.
+
+    Nothing is created: the folder (or its nearest existing parent) must
+    be a writable folder, which a folder made and removed there proves.
+
+    Args:
+        out_dir: The folder the run will be written to.
+        what: How messages name it (e.g. ``--out``).
+
+    Returns:
+        The folder as a path.
+
+    Raises:
+        InvalidConfig: An empty name, a file in the folder's place or in
+            its path, or a place that cannot be written.
+    """
+    if not str(out_dir).strip():
+        raise InvalidConfig(
+            f"{what}: expected a folder name, got {str(out_dir)!r}")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InvalidConfig(
+            f"{what} {out}: expected a folder, got an existing file")
+    base = out
+    while not base.exists():
+        if base.parent == base:
+            break
+        base = base.parent
+    if not base.is_dir():
+        raise InvalidConfig(
+            f"{what} {out}: expected a folder path, but {base} is a file")
+    probe = base / f".wbc-probe-{uuid.uuid4().hex[:12]}"
+    try:
+        probe.mkdir()
+        probe.rmdir()
+    except OSError as exc:
+        raise InvalidConfig(
+            f"{what} {out}: {base} cannot be written "
+            f"({exc.strerror or exc})") from None
+    return out
+
+
+@contextlib.contextmanager
+def run_folder(out_dir: str | Path) -> Iterator[Path]:
+    """Write a run folder whole or not at all.
+
+    Yields a fresh hidden folder beside ``out_dir``; when the block ends
+    without an exception, that folder takes ``out_dir``'s place (an older
+    run folder there is replaced, then removed). When the block raises,
+    the hidden folder is removed and ``out_dir`` is left as it was.
+
+    Args:
+        out_dir: The run folder to write.
+
+    Yields:
+        The folder to write the files into.
+    """
+    out = Path(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tag = uuid.uuid4().hex[:12]
+    tmp = out.with_name(f".{out.name}.partial-{tag}")
+    tmp.mkdir()
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    old = out.with_name(f".{out.name}.old-{tag}")
+    if out.exists():
+        os.replace(out, old)
+    os.replace(tmp, out)
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def write_run(run_dir: str | Path, arrays: Mapping[str, np.ndarray],

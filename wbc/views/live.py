@@ -346,7 +346,7 @@ def replay_live(run_dir: str | Path, speed: float | None = 1.0, *,
     if viewer is None:
         if robot is None:
             robot = load_robot(run.robot_name)
-        context: Any = LiveViewer(robot, run.footprints, speed=speed,
+        context: Any = LiveViewer(robot, run.footholds, speed=speed,
                                   open_browser=open_browser)
     else:
         context = contextlib.nullcontext(viewer)

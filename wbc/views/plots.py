@@ -69,6 +69,14 @@ def _plot_zmp_com(run: RecordedRun, path: Path) -> Path:
                 label="CoM")
         ax.set_ylabel(f"{axis} [m]")
         ax.grid(True, alpha=0.3)
+    for k, push in enumerate(run.meta.get("pushes", [])):
+        for ax in axes:
+            ax.axvspan(push["t"], push["t"] + push["duration"],
+                       color="tab:purple", alpha=0.25, lw=0,
+                       label=None if k or ax is not axes[0] else "push")
+        axes[0].annotate(_push_label(push), (push["t"], 1.0),
+                         xycoords=("data", "axes fraction"), fontsize=7,
+                         color="tab:purple", ha="left", va="top")
     axes[0].legend(loc="best", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time [s]")
     axes[0].set_title("ZMP and CoM (cf. the paper's Figs. 7 and 8)")
@@ -84,32 +92,86 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
     sole_x, sole_y = _sole_ranges(run)
     fig = Figure(figsize=(8, 5))
     ax = fig.subplots()
+    taken = run.meta.get("footholds_taken")
+    # the plan as drawn before the walk: outlines when the steps taken
+    # are known (they are filled), filled otherwise (older runs)
     for i, fp in enumerate(run.footprints):
         color = LEFT_COLOR if fp.get("side") == "left" else RIGHT_COLOR
         corners = sole_rectangle_in_world(fp, sole_x, sole_y)
-        ax.add_patch(Polygon(corners, closed=True, fill=True, alpha=0.15,
+        if taken is None:
+            ax.add_patch(Polygon(corners, closed=True, fill=True,
+                                 alpha=0.15, fc=color, ec=color, lw=1.2))
+            toe = corners[1:3].mean(axis=0)  # label at the toe edge
+            ax.annotate(f"{fp.get('side', '?')[0].upper()}{i}", toe,
+                        ha="right", va="center", fontsize=8, color=color,
+                        fontweight="bold", zorder=5)
+        else:
+            ax.add_patch(Polygon(corners, closed=True, fill=False,
+                                 ec=color, lw=0.8, ls=":", alpha=0.8))
+    for i, fp in enumerate(taken or []):
+        color = LEFT_COLOR if fp["side"] == "left" else RIGHT_COLOR
+        corners = sole_rectangle_in_world(fp, sole_x, sole_y)
+        ax.add_patch(Polygon(corners, closed=True, fill=True, alpha=0.2,
                              fc=color, ec=color, lw=1.2))
-        toe = corners[1:3].mean(axis=0)  # label at the toe edge
-        ax.annotate(f"{fp.get('side', '?')[0].upper()}{i}", toe,
-                    ha="right", va="center", fontsize=8, color=color,
+        toe = corners[1:3].mean(axis=0)
+        ax.annotate(f"{fp['side'][0].upper()}{i}", toe, ha="right",
+                    va="center", fontsize=8, color=color,
                     fontweight="bold", zorder=5)
+    _draw_pushes(ax, run)
     ax.plot(*run["zmp_ref"].T, "k--", lw=1.0, label="ZMP reference")
     ax.plot(*run["zmp"].T, color="tab:orange", lw=0.7, label="ZMP measured")
     ax.plot(*run["com_ref"][:, :2].T, color="tab:green", lw=1.5,
             label="CoM reference")
     ax.plot(*run["com"][:, :2].T, color="tab:blue", lw=1.0, ls="-.",
             label="CoM")
-    ax.plot([], [], color=LEFT_COLOR, lw=4, alpha=0.4, label="left sole")
-    ax.plot([], [], color=RIGHT_COLOR, lw=4, alpha=0.4, label="right sole")
+    what = "taken" if taken is not None else "planned"
+    ax.plot([], [], color=LEFT_COLOR, lw=4, alpha=0.4,
+            label=f"left sole, {what}")
+    ax.plot([], [], color=RIGHT_COLOR, lw=4, alpha=0.4,
+            label=f"right sole, {what}")
+    if taken is not None:
+        ax.plot([], [], color="0.3", lw=0.8, ls=":", label="planned soles")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title("Top view: footprints, ZMP and CoM paths")
+    ax.set_title("Top view: footholds, ZMP and CoM paths")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
+
+
+def _push_label(push: Mapping[str, Any]) -> str:
+    """``40 N s (0.44 m/s) at 90 deg`` of a ``run.json`` push."""
+    dv = push.get("delta_v")
+    extra = f" ({dv:.2f} m/s)" if dv is not None else ""
+    return (f"{push['impulse']:g} N s{extra} at "
+            f"{push['direction_deg']:g} deg")
+
+
+def _draw_pushes(ax: Any, run: RecordedRun) -> None:
+    """Arrows of the pushes at the CoM where each began (top view)."""
+    pushes = run.meta.get("pushes", [])
+    if not pushes:
+        return
+    t, com = run.t, run["com"]
+    span = max(float(np.ptp(com[:, 0])), float(np.ptp(com[:, 1])), 0.3)
+    for k, push in enumerate(pushes):
+        i = int(np.searchsorted(t, push["t"]))
+        if i >= len(t):
+            continue
+        a = np.radians(push["direction_deg"])
+        d = 0.15 * span * np.array([np.cos(a), np.sin(a)])
+        start = com[i, :2] - d
+        ax.annotate("", com[i, :2], start, arrowprops={
+            "arrowstyle": "-|>", "color": "tab:purple", "lw": 1.5},
+            zorder=6)
+        ax.annotate(f"t = {push['t']:g} s\n{_push_label(push)}", start,
+                    fontsize=7, color="tab:purple", ha="center",
+                    va="center", zorder=6)
+        if k == 0:
+            ax.plot([], [], color="tab:purple", lw=1.5, label="push")
 
 
 def _plot_torques(run: RecordedRun, path: Path) -> Path | None:
@@ -158,7 +220,12 @@ def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
     t = run.t
     fig = Figure(figsize=(8, 3.5))
     ax = fig.subplots()
-    ax.plot(t, ms, lw=0.5, color="tab:blue", label="QP time per tick")
+    ax.plot(t, ms, lw=0.5, color="tab:blue",
+            label="QP stage per tick (assembly, solve, fallbacks)")
+    tick = run.get("tick_time")
+    if tick is not None and tick.size == ms.size:
+        ax.plot(t, 1e3 * np.asarray(tick, dtype=float), lw=0.4,
+                color="0.5", alpha=0.7, label="whole control tick")
     finite = ms[np.isfinite(ms)]
     if finite.size:
         med, p99 = np.median(finite), np.percentile(finite, 99)
@@ -173,7 +240,7 @@ def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
             ax.plot(t[bad], ms[bad], "rx", ms=4,
                     label=f"status != 0 ({int(bad.sum())} ticks)")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("QP time [ms]")
+    ax.set_ylabel("time [ms]")
     ax.set_ylim(bottom=0.0)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)

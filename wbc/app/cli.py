@@ -10,6 +10,7 @@ import sys
 from typing import Any, Callable, Sequence
 
 from ..exceptions import InvalidConfig, WbcError
+from ..planning.gaits import MIN_STEPS
 from .config import GAITS
 
 
@@ -417,7 +418,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="which walk (default: straight)")
     w.add_argument("--steps", type=_walk_type("steps"), default=None,
                    help="number of steps (default 10; for the turn, as "
-                   "many as the robot's [walking] max_turn_per_step needs)")
+                   "many as the robot's [walking] max_turn_per_step needs;"
+                   " at least " + ", ".join(
+                       f"{n} ({g})" for g, n in MIN_STEPS.items() if n)
+                   + ")")
     w.add_argument("--step-length", type=_walk_type("step_length"),
                    default=None,
                    help="distance between consecutive footholds in m "
@@ -594,7 +598,7 @@ def build_parser() -> argparse.ArgumentParser:
         "plan, push at 1 s), mid-single (middle of the swing of step 3 "
         "of walk (a), the right foot), after-touchdown (50 ms after the "
         "touchdown of step 3). Survived: no fall detected and, --horizon "
-        "after the push, tilt < 15 deg and base height >= 80 %%. Trials "
+        "after the push, tilt < 15 deg and base height >= 80 %. Trials "
         "run on the campaign engine (embedded Dask cluster, --scheduler, "
         "or --workers 0 in this process); writes push.json, push.md, "
         "push_polar.png and results.parquet to --out (re-running skips "

@@ -12,7 +12,7 @@ import pytest
 
 import wbc.app.push
 from wbc.app.campaign.spec import group_id
-from wbc.app.campaign.trial import _plan, push_start
+from wbc.app.campaign.trial import _plan, push_start, run_trial
 from wbc.app.cli import main
 from wbc.app.config import WalkConfig
 from wbc.app.push import PushSpec
@@ -129,7 +129,7 @@ def test_push_times_fall_in_the_right_contact_phases(talos):
         t0 = push_start(plan, g)
         assert t0 == pytest.approx(t_expected, abs=1e-9), phase
         t1 = t0 + g["push_duration"]
-        judged = t1 + g["horizon"]
+        judged = t1 + g["horizon"]  # at least; the trial runs the plan
         assert judged <= plan.duration + 1e-9
         inside = _window(plan, t0, t1)
         if phase == "standing":
@@ -249,3 +249,16 @@ def test_a_small_push_run_writes_consistent_files(tmp_path, capsys):
             again["limits"]] == [(d["survived_up_to"], d["failed_at"])
                                  for d in limits]
     assert not math.isnan(again["run"]["wall_time"])
+
+
+@pytest.mark.slow  # one 6 s walk
+def test_a_push_is_judged_to_the_end_of_the_walk():
+    # 35 N s backward at mid single support of step 3: the walk seems to
+    # absorb it, then falls more than `horizon` after the push; judging
+    # at the horizon called it survived
+    g = next(g for g in PushSpec(phase="mid-single").campaign().groups
+             if g["push_direction_deg"] == 180.0)
+    out = run_trial(dict(g, push_impulse=35.0))
+    assert out["outcome"] == "fell", out["reason"]
+    assert out["fall_time"] > out["push_start"] + g["push_duration"] \
+        + g["horizon"]

@@ -597,8 +597,9 @@ def build_parser() -> argparse.ArgumentParser:
         "bisection on the impulse, at one phase: standing (in-place "
         "plan, push at 1 s), mid-single (middle of the swing of step 3 "
         "of walk (a), the right foot), after-touchdown (50 ms after the "
-        "touchdown of step 3). Survived: no fall detected and, --horizon "
-        "after the push, tilt < 15 deg and base height >= 80 %. Trials "
+        "touchdown of step 3). Survived: no fall detected to the end of "
+        "the walk (at least --horizon after the push), then tilt < 15 deg "
+        "and base height >= 80 %. Trials "
         "run on the campaign engine (embedded Dask cluster, --scheduler, "
         "or --workers 0 in this process); writes push.json, push.md, "
         "push_polar.png and results.parquet to --out (re-running skips "
@@ -626,8 +627,8 @@ def build_parser() -> argparse.ArgumentParser:
     pu.add_argument("--max-impulse", type=_positive, default=80.0,
                     help="highest impulse tried in N s (default 80)")
     pu.add_argument("--horizon", type=_positive, default=2.0,
-                    help="survival judged this long after the push, in s "
-                    "(default 2)")
+                    help="survival judged at the end of the walk and at "
+                    "least this long after the push, in s (default 2)")
     pu.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                     help="an existing Dask scheduler (default: embedded "
                     "LocalCluster)")

@@ -18,8 +18,9 @@ The walks are those of ``campaigns/push_map.toml``: walk (a) at the
 robot's defaults (10 steps, as ``wbc walk``) for the walking phases, and
 for ``standing`` an in-place plan whose initial double support outlasts
 the push and the horizon. A trial survives when no fall is detected
-and, ``horizon`` after the push ends, the base tilt is below 15 deg and
-its height at least 80 % of its start.
+to the end of the walk (at least ``horizon`` after the push ends) and
+the base tilt is then below 15 deg and its height at least 80 % of its
+start.
 """
 
 from __future__ import annotations
@@ -96,8 +97,8 @@ class PushSpec:
         resolution: Impulse grid step of the bisection, in [N.s].
         min_impulse: Lowest impulse tried, in [N.s].
         max_impulse: Highest impulse tried, in [N.s].
-        horizon: Survival is judged this long after the push ends, in
-            [s].
+        horizon: Survival is judged at the end of the walk, and at
+            least this long after the push ends, in [s].
     """
 
     robot: str = "talos_reduced"
@@ -339,8 +340,9 @@ def _write_json(path: Path, spec: PushSpec, campaign: Campaign,
         "spec": asdict(spec), "directions_deg": list(spec.directions_deg),
         "trial_spec": base,
         "survival": (
-            f"no fall detected and, {spec.horizon:g} s after the push "
-            f"ends, base tilt < {MAX_TILT_DEG:g} deg and base height >= "
+            f"no fall detected to the end of the walk (at least "
+            f"{spec.horizon:g} s after the push ends), then base tilt < "
+            f"{MAX_TILT_DEG:g} deg and base height >= "
             f"{MIN_HEIGHT_RATIO:.0%} of its start"),
         "limits": limits,
         "run": {"trials": sum(len(d["trials"]) for d in limits),
@@ -369,9 +371,10 @@ def markdown(spec: PushSpec, limits: list[dict[str, Any]]) -> str:
         f"`{spec.command()}` (wbc {version()}): a horizontal world-frame "
         f"push of {spec.duration:g} s on the {spec.point}, impulses "
         f"{spec.min_impulse:g}-{spec.max_impulse:g} N s by bisection at "
-        f"{spec.resolution:g} N s; survived = no fall detected and, "
-        f"{spec.horizon:g} s after the push, tilt < {MAX_TILT_DEG:g} deg "
-        f"and base height >= {MIN_HEIGHT_RATIO:.0%}. Direction 0 deg = "
+        f"{spec.resolution:g} N s; survived = no fall detected to the "
+        f"end of the walk (at least {spec.horizon:g} s after the push), "
+        f"then tilt < {MAX_TILT_DEG:g} deg and base height >= "
+        f"{MIN_HEIGHT_RATIO:.0%}. Direction 0 deg = "
         "forward (+x), 90 deg = left.", "",
         "| direction [deg] | survived up to [N s] | failed at [N s] | "
         "failure reason |", "|---|---|---|---|"]

@@ -65,9 +65,9 @@ class WalkTable:
         standing_time: Initial double support of the standing plan, in
             [s].
         mu: Plant friction coefficient.
-        horizon: Survival is judged this long after the push ends, in
-            [s] (after the plan's end without a push: the run is the
-            whole plan and its settle time).
+        horizon: Survival is judged at the end of the walk (the whole
+            plan and 1 s of settling), and at least this long after the
+            push ends, in [s].
         max_tilt_deg: Survival: base tilt below this at the end, in
             [deg].
         min_height_ratio: Survival: base height at least this fraction

@@ -188,7 +188,10 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
                        direction_deg=spec["push_direction_deg"],
                        duration=spec["push_duration"],
                        frame=spec["push_frame"]),)
-        end = min(end, t0 + spec["push_duration"] + spec["horizon"])
+        # judged at the end of the walk, never sooner than the horizon
+        # after the push: a walk can fall seconds after a push it seemed
+        # to have absorbed
+        end = max(end, t0 + spec["push_duration"] + spec["horizon"])
     config = WalkConfig(
         robot=spec["robot"], plan=plan, mu=spec["mu"],
         controller=controller, pushes=pushes, noise_q=spec["noise_q"],

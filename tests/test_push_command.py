@@ -262,3 +262,29 @@ def test_a_push_is_judged_to_the_end_of_the_walk():
     assert out["outcome"] == "fell", out["reason"]
     assert out["fall_time"] > out["push_start"] + g["push_duration"] \
         + g["horizon"]
+
+
+def test_a_scan_tries_every_impulse_and_reports_above_the_failure():
+    spec = PushSpec(directions=1, resolution=10.0, max_impulse=40.0,
+                    scan=True)
+    c = spec.campaign()
+    assert c.bisection is None
+    assert c.impulses == (0.0, 10.0, 20.0, 30.0, 40.0)
+    assert spec.command().endswith(" --scan")
+    # a direction survived at 0-10, fell at 20, survived at 30, fell at 40
+    g = c.groups[0]
+    rows = [dict(g, group_id=group_id(g), push_impulse=i, survived=ok,
+                 outcome="survived" if ok else "fell",
+                 reason="" if ok else f"fell at {i:g}",
+                 trial_id=f"t{i:g}", push_start=1.0, fall_time=2.0,
+                 simulated_time=3.0, final_tilt_deg=1.0,
+                 final_height_ratio=1.0, wall_time=1.0)
+            for i, ok in ((0.0, True), (10.0, True), (20.0, False),
+                          (30.0, True), (40.0, False))]
+    (d,) = wbc.app.push._limits(spec, c, pd.DataFrame(rows))
+    assert (d["survived_up_to"], d["failed_at"]) == (10.0, 20.0)
+    assert d["survived_above"] == [30.0] and d["done"]
+    assert d["failure_reason"] == "fell at 20"
+    md = wbc.app.push.markdown(spec, [d])
+    assert "| 0 | 10 | 20 (survived above: 30) | fell at 20 |" in md
+    assert "every 10 N s" in md

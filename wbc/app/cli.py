@@ -351,7 +351,8 @@ def _push_limits(args: argparse.Namespace) -> int:
         robot=args.robot, phase=args.phase, point=args.point,
         directions=args.directions, duration=args.duration,
         resolution=args.resolution, min_impulse=args.min_impulse,
-        max_impulse=args.max_impulse, horizon=args.horizon)
+        max_impulse=args.max_impulse, horizon=args.horizon,
+        scan=args.scan)
     result = run_push(spec, args.out, scheduler=args.scheduler,
                       workers=args.workers)
     print(f"push limits of {spec.robot}, {spec.phase}, {spec.point} "
@@ -629,6 +630,11 @@ def build_parser() -> argparse.ArgumentParser:
     pu.add_argument("--horizon", type=_positive, default=2.0,
                     help="survival judged at the end of the walk and at "
                     "least this long after the push, in s (default 2)")
+    pu.add_argument("--scan", action="store_true",
+                    help="try every impulse of the grid instead of "
+                    "bisecting (survival is not monotonic in the impulse:"
+                    " the table lists the impulses survived above the "
+                    "first that fell)")
     pu.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                     help="an existing Dask scheduler (default: embedded "
                     "LocalCluster)")

@@ -99,6 +99,9 @@ class PushSpec:
         max_impulse: Highest impulse tried, in [N.s].
         horizon: Survival is judged at the end of the walk, and at
             least this long after the push ends, in [s].
+        scan: Try every impulse of the grid instead of bisecting:
+            survival is not monotonic in the impulse, and a scan shows
+            the impulses survived above the first that fell.
     """
 
     robot: str = "talos_reduced"
@@ -110,6 +113,7 @@ class PushSpec:
     min_impulse: float = 0.0
     max_impulse: float = 80.0
     horizon: float = 2.0
+    scan: bool = False
 
     def __post_init__(self) -> None:
         """Check phase, point, directions and the impulse range.
@@ -144,7 +148,7 @@ class PushSpec:
                 f"--duration {self.duration:g} --resolution "
                 f"{self.resolution:g} --min-impulse {self.min_impulse:g} "
                 f"--max-impulse {self.max_impulse:g} --horizon "
-                f"{self.horizon:g}")
+                f"{self.horizon:g}" + (" --scan" if self.scan else ""))
 
     def campaign(self) -> Campaign:
         """The bisection campaign: one bisection per direction.
@@ -157,7 +161,7 @@ class PushSpec:
         from ..planning import gaits
 
         desc = find_description(self.robot)
-        table = {
+        table: dict[str, dict[str, Any]] = {
             "campaign": {
                 "name": "push", "robot": self.robot,
                 "description": f"{self.command()} (wbc {version()})"},
@@ -182,10 +186,15 @@ class PushSpec:
                 "frame": "" if self.point == "pelvis"
                 else push_frame(desc, self.point),
                 "step": PUSH_STEP, "standing_time": STANDING_PUSH_TIME,
-                "touchdown_delay": TOUCHDOWN_DELAY,
-                "bisection": {"low": self.min_impulse,
-                              "high": self.max_impulse,
-                              "resolution": self.resolution}}}
+                "touchdown_delay": TOUCHDOWN_DELAY}}
+        if self.scan:
+            grid = self.grid
+            table["push"]["impulses"] = [grid.impulse(k)
+                                         for k in range(grid.size)]
+        else:
+            table["push"]["bisection"] = {"low": self.min_impulse,
+                                          "high": self.max_impulse,
+                                          "resolution": self.resolution}
         return expand(parse(CampaignFile, table, source="wbc push"),
                       source="wbc push")
 
@@ -300,9 +309,53 @@ def _own_rows(spec: PushSpec, campaign: Campaign,
     return frame[frame["group_id"].isin(groups) & on_grid]
 
 
+def _scan_limits(spec: PushSpec, campaign: Campaign,
+                 frame: pd.DataFrame) -> list[dict[str, Any]]:
+    """Per direction, from a scan: every impulse of the grid tried.
+
+    ``survived_up_to`` is the largest impulse below which every impulse
+    was survived, ``failed_at`` the first that fell; ``survived_above``
+    lists the impulses survived above it (survival is not monotonic).
+    """
+    grid = spec.grid
+    out = []
+    for g in campaign.groups:
+        rows = frame[frame["group_id"] == group_id(g)].sort_values(
+            "push_impulse") if not frame.empty else frame
+        records = rows.to_dict("records") if len(rows) else []
+        ok_up_to: float | None = None
+        failed: dict[str, Any] | None = None
+        above: list[float] = []
+        for row in records:
+            imp = float(row["push_impulse"])
+            if failed is None:
+                if row["survived"]:
+                    ok_up_to = imp
+                else:
+                    failed = row
+            elif row["survived"]:
+                above.append(imp)
+        bad = None if failed is None else float(failed["push_impulse"])
+        text = ("< " + f"{grid.impulse(0):g} N s" if ok_up_to is None
+                else f">= {ok_up_to:g} N s" if bad is None
+                else f"{ok_up_to:g} N s")
+        out.append({
+            "direction_deg": float(g["push_direction_deg"]),
+            "survived_up_to": ok_up_to, "failed_at": bad, "limit": text,
+            "survived_above": above,
+            "done": len(records) == grid.size,
+            "failure_reason": "" if failed is None
+            else str(failed["reason"]),
+            "trials": [{k: _json(row[k]) for k in TRIAL_KEYS}
+                       for row in records]})
+    return sorted(out, key=lambda d: d["direction_deg"])
+
+
 def _limits(spec: PushSpec, campaign: Campaign,
             frame: pd.DataFrame) -> list[dict[str, Any]]:
     """Per direction: the bracket of the limit and the trials."""
+    if spec.scan:
+        return _scan_limits(spec, campaign, frame)
     out = []
     for r in push_limits(campaign, frame).itertuples():
         rows = frame[frame["group_id"] == r.group_id].sort_values(
@@ -354,11 +407,18 @@ def _write_json(path: Path, spec: PushSpec, campaign: Campaign,
 
 
 def _cells(spec: PushSpec, d: dict[str, Any]) -> tuple[str, str, str]:
-    """Survived up to, failed at, failure reason, as table text."""
+    """Survived up to, failed at, failure reason, as table text.
+
+    A scan's impulses survived above the first failure follow it.
+    """
     ok, bad = d["survived_up_to"], d["failed_at"]
     survived = "none" if ok is None else f"{ok:g}"
     failed = f"none up to {spec.max_impulse:g}" if bad is None \
         else f"{bad:g}"
+    above = d.get("survived_above")
+    if above:
+        failed += " (survived above: " + ", ".join(
+            f"{a:g}" for a in above) + ")"
     if not d["done"]:
         failed += " (unfinished)"
     return survived, failed, d["failure_reason"] or "-"
@@ -370,7 +430,8 @@ def markdown(spec: PushSpec, limits: list[dict[str, Any]]) -> str:
         f"# Push recovery of {spec.robot}: {spec.phase}, {spec.point}", "",
         f"`{spec.command()}` (wbc {version()}): a horizontal world-frame "
         f"push of {spec.duration:g} s on the {spec.point}, impulses "
-        f"{spec.min_impulse:g}-{spec.max_impulse:g} N s by bisection at "
+        f"{spec.min_impulse:g}-{spec.max_impulse:g} N s "
+        f"{'every' if spec.scan else 'by bisection at'} "
         f"{spec.resolution:g} N s; survived = no fall detected to the "
         f"end of the walk (at least {spec.horizon:g} s after the push), "
         f"then tilt < {MAX_TILT_DEG:g} deg and base height >= "

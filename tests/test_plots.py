@@ -61,3 +61,20 @@ def test_plots_without_optional_arrays(tmp_path, run_dir):
     (tmp_path / "run.json").write_text((run_dir / "run.json").read_text())
     names = [p.name for p in write_walk_plots(tmp_path)]
     assert names == ["zmp_com.png", "top_view.png"]
+
+
+def test_envelope_keeps_every_peak_of_a_long_series():
+    from wbc.views.plots import envelope
+
+    rng = np.random.default_rng(42)
+    t = np.arange(100_000) * 1e-3
+    y = rng.standard_normal((100_000, 2))
+    y[31_337, 0] = 50.0  # one spike, one tick long
+    y[77_000, 1] = -40.0
+    tt, yy = envelope(t, y, max_samples=1000)
+    assert len(tt) == 1000 and yy.shape == (1000, 2)
+    assert yy[:, 0].max() == 50.0 and yy[:, 1].min() == -40.0
+    assert np.all(np.diff(tt) >= 0) and tt[0] == t[0] and tt[-1] == t[-1]
+    short_t, short_y = envelope(t[:10], y[:10])
+    np.testing.assert_array_equal(short_t, t[:10])
+    np.testing.assert_array_equal(short_y, y[:10])

@@ -10,6 +10,7 @@ Figs. 7-8), a top view, joint torques against their limits and the QP time.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -53,6 +54,46 @@ def _sole_ranges(run: RecordedRun) -> tuple[tuple[float, float],
     return desc.sole_x, desc.sole_y
 
 
+#: Samples per plotted curve above which a curve is drawn from the minima
+#: and maxima of buckets of ticks (the peaks kept, the memory bounded).
+MAX_PLOT_SAMPLES = 4000
+
+
+def envelope(t: np.ndarray, y: np.ndarray,
+             max_samples: int = MAX_PLOT_SAMPLES
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """A long time series reduced to the extremes of its buckets.
+
+    Args:
+        t: Times, in [s]. Shape (N,).
+        y: Values. Shape (N,) or (N, k).
+        max_samples: Most samples returned.
+
+    Returns:
+        ``(t, y)`` as they are when ``N <= max_samples``; else, per bucket
+        of consecutive ticks, the minimum and the maximum of each column
+        (at the bucket's first and last time), so a line drawn through
+        them reaches every peak. NaN samples are skipped by the extremes.
+    """
+    n = len(t)
+    if n <= max_samples:
+        return t, y
+    buckets = max_samples // 2
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    y2 = y.reshape(n, -1)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bucket
+        lo = np.fmin.reduceat(y2, edges[:-1], axis=0)
+        hi = np.fmax.reduceat(y2, edges[:-1], axis=0)
+    tt = np.empty(2 * buckets)
+    tt[0::2] = t[edges[:-1]]
+    tt[1::2] = t[edges[1:] - 1]
+    yy = np.empty((2 * buckets, y2.shape[1]))
+    yy[0::2] = lo
+    yy[1::2] = hi
+    return tt, yy.reshape((2 * buckets,) + y.shape[1:])
+
+
 def _plot_zmp_com(run: RecordedRun, path: Path) -> Path:
     from matplotlib.figure import Figure
 
@@ -60,13 +101,14 @@ def _plot_zmp_com(run: RecordedRun, path: Path) -> Path:
     fig = Figure(figsize=(8, 6))
     axes = fig.subplots(2, 1, sharex=True)
     for i, (ax, axis) in enumerate(zip(axes, "xy")):
-        ax.plot(t, run["zmp_ref"][:, i], "k--", lw=1.2, label="ZMP reference")
-        ax.plot(t, run["zmp"][:, i], color="tab:orange", lw=0.8,
-                label="ZMP measured")
-        ax.plot(t, run["com_ref"][:, i], color="tab:green", lw=1.5,
-                label="CoM reference")
-        ax.plot(t, run["com"][:, i], color="tab:blue", lw=1.2, ls="-.",
-                label="CoM")
+        ax.plot(*envelope(t, run["zmp_ref"][:, i]), "k--", lw=1.2,
+                label="ZMP reference")
+        ax.plot(*envelope(t, run["zmp"][:, i]), color="tab:orange",
+                lw=0.8, label="ZMP measured")
+        ax.plot(*envelope(t, run["com_ref"][:, i]), color="tab:green",
+                lw=1.5, label="CoM reference")
+        ax.plot(*envelope(t, run["com"][:, i]), color="tab:blue", lw=1.2,
+                ls="-.", label="CoM")
         ax.set_ylabel(f"{axis} [m]")
         ax.grid(True, alpha=0.3)
     for k, push in enumerate(run.meta.get("pushes", [])):
@@ -118,11 +160,15 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
                     va="center", fontsize=8, color=color,
                     fontweight="bold", zorder=5)
     _draw_pushes(ax, run)
-    ax.plot(*run["zmp_ref"].T, "k--", lw=1.0, label="ZMP reference")
-    ax.plot(*run["zmp"].T, color="tab:orange", lw=0.7, label="ZMP measured")
-    ax.plot(*run["com_ref"][:, :2].T, color="tab:green", lw=1.5,
+    # paths in the plane: every k-th tick (a bucket's extremes would mix
+    # the x of one tick with the y of another)
+    k = max(1, -(-len(run.t) // MAX_PLOT_SAMPLES))
+    ax.plot(*run["zmp_ref"][::k].T, "k--", lw=1.0, label="ZMP reference")
+    ax.plot(*run["zmp"][::k].T, color="tab:orange", lw=0.7,
+            label="ZMP measured")
+    ax.plot(*run["com_ref"][::k, :2].T, color="tab:green", lw=1.5,
             label="CoM reference")
-    ax.plot(*run["com"][:, :2].T, color="tab:blue", lw=1.0, ls="-.",
+    ax.plot(*run["com"][::k, :2].T, color="tab:blue", lw=1.0, ls="-.",
             label="CoM")
     what = "taken" if taken is not None else "planned"
     ax.plot([], [], color=LEFT_COLOR, lw=4, alpha=0.4,
@@ -182,6 +228,9 @@ def _plot_torques(run: RecordedRun, path: Path) -> Path | None:
         return None
     limit = np.where(np.asarray(tau_max) > 0, tau_max, np.inf)
     ratio = np.abs(tau) / limit
+    if len(ratio) > MAX_PLOT_SAMPLES:  # the image: the max of buckets
+        edges = np.linspace(0, len(ratio), MAX_PLOT_SAMPLES + 1).astype(int)
+        ratio = np.maximum.reduceat(ratio, edges[:-1], axis=0)
     names = list(run.meta.get("joint_names", []))
     if len(names) != tau.shape[1]:
         names = [f"joint {j}" for j in range(tau.shape[1])]
@@ -220,11 +269,11 @@ def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
     t = run.t
     fig = Figure(figsize=(8, 3.5))
     ax = fig.subplots()
-    ax.plot(t, ms, lw=0.5, color="tab:blue",
+    ax.plot(*envelope(t, ms), lw=0.5, color="tab:blue",
             label="QP stage per tick (assembly, solve, fallbacks)")
     tick = run.get("tick_time")
     if tick is not None and tick.size == ms.size:
-        ax.plot(t, 1e3 * np.asarray(tick, dtype=float), lw=0.4,
+        ax.plot(*envelope(t, 1e3 * np.asarray(tick, dtype=float)), lw=0.4,
                 color="0.5", alpha=0.7, label="whole control tick")
     finite = ms[np.isfinite(ms)]
     if finite.size:

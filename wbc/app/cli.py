@@ -200,7 +200,11 @@ def _certificate_verdict(run_dir: Any) -> str:
 
 
 def _certify(args: argparse.Namespace) -> int:
-    from ..paper.certificate import certify_run, write_certificate
+    from ..paper.certificate import (
+        certify_run,
+        pair_text,
+        write_certificate,
+    )
 
     if args.experiments:
         from .experiments import run_experiments
@@ -213,8 +217,23 @@ def _certify(args: argparse.Namespace) -> int:
     cert = certify_run(args.run_dir)
     path = write_certificate(cert, args.out or args.run_dir)
     s = cert.summary
+    i = s["iss"]
     print(f"run {args.run_dir} ({s['status']}, {s['ticks']} ticks, gamma "
-          f"{s['gamma']:g}, zeta {s['zeta']:g})")
+          f"{s['gamma']:g}, zeta {s['zeta']:g}, omega_n^2 "
+          f"{s['omega2']:.4g} 1/s^2)")
+    print(f"  linear ISS bound (docs/paper.md): |e_c| <= |free response| "
+          f"+ ||g||_1 W + Gamma_T J on {i['ticks']} ticks where (18) "
+          f"acted")
+    print(f"    ||g||_1 = {i['l1_gain']:.6g} s^2, W = sup |w| off the "
+          f"impacts = {pair_text(i['sup_w_flow'], 1.0, '.4g')} m/s^2, J = "
+          f"max impact integral = {pair_text(i['impact_l1'], 1.0, '.4g')} "
+          f"m/s over {i['impact_windows']} windows of {i['window']:.3g} s "
+          f"at least T = {i['dwell_time']:.3g} s apart, Gamma_T = "
+          f"{i['impact_gain']:.4g} s")
+    print(f"    ultimate bound x/y {pair_text(i['ultimate_bound'])} mm; |e_c| "
+          f"max {pair_text(i['max_abs_e_c'])} mm (bound / measured "
+          f"{pair_text(i['ratio_to_measured'], 1.0, '.3g')}); contained at "
+          f"{i['contained']}/{i['ticks']} ticks")
     print(f"  V' <= corrected (25): {s['holding']}/{s['ticks']} ticks; "
           f"failing by reason: " + ", ".join(
               f"{k} {v}" for k, v in s["failing_by_reason"].items() if v))
@@ -226,7 +245,7 @@ def _certify(args: argparse.Namespace) -> int:
            for v in s["ultimate_bound_e_c"]]
     env = [f"{v * 1e3:.3g}" if v is not None else "inf"
            for v in s["max_bound_conv"]]
-    print(f"  |e_c| max x/y {'/'.join(mm)} mm; predicted ultimate bound "
+    print(f"  |e_c| max x/y {'/'.join(mm)} mm; (25)'s ultimate bound "
           f"{'/'.join(ult)} mm (sup of eta, eta', delta), envelope "
           f"{'/'.join(env)} mm; contained at {s['contained_conv']}/"
           f"{s['bounded_ticks']} ticks")

@@ -53,6 +53,13 @@ import numpy as np
 
 from ..exceptions import InvalidConfig
 from ..simulation.run_file import load_run
+from .iss import (
+    disturbance,
+    free_response,
+    impact_gain,
+    impact_windows,
+    l1_gain,
+)
 from .model import dissipation_bound, lyapunov, lyapunov_weight
 
 AXES = ("x", "y")
@@ -118,10 +125,19 @@ class Certificate:
             no QP failure, ZMP measured). Shape (N,).
         reason: Why (25) fails at a tick (:data:`REASONS`), "" where it
             holds on both axes. Shape (N,).
-        bound_sup, bound_conv: Predicted bounds on :math:`|e_c|` from the
-            sups and from the measured s(t), NaN outside the
+        bound_sup, bound_conv: Bounds on :math:`|e_c|` from (25) with
+            the sups and with the measured s(t), NaN outside the
             assumptions, in [m].
         coefficients: See :func:`coefficients`.
+        w: Disturbance of the error dynamics (:mod:`wbc.paper.iss`), in
+            [m/s^2].
+        law: Ticks where the law (18) was applied as computed (not
+            clamped, no QP failure): the linear bound's assumption.
+            Shape (N,).
+        bound: The linear ISS bound on :math:`|e_c|`
+            (:mod:`wbc.paper.iss`), NaN where (18) was not applied, in
+            [m].
+        iss: Its constants and figures (see :func:`_iss`).
         summary: The JSON figures.
     """
 
@@ -151,6 +167,10 @@ class Certificate:
     bound_sup: np.ndarray
     bound_conv: np.ndarray
     coefficients: dict[str, float]
+    w: np.ndarray
+    law: np.ndarray
+    bound: np.ndarray
+    iss: dict[str, Any]
     summary: dict[str, Any] = field(default_factory=dict)
 
 
@@ -194,10 +214,94 @@ def _envelope(V: np.ndarray, s: np.ndarray, t: np.ndarray, rate: float,
     return sup, conv
 
 
+#: Total normal force of a sole above which it carries load, in [N]
+#: (contact events: a sole starts or stops carrying load).
+LOAD_FORCE = 1.0
+
+
+def contact_events(arrays: Mapping[str, np.ndarray], n: int) -> np.ndarray:
+    """Ticks where a contact changed: the controller's or the plant's.
+
+    A change of the recorded ``stance`` (lift-off, touchdown declared)
+    and a sole starting or stopping to carry load in the measured
+    ``contact_forces`` (left points first): the impact starts when the
+    force does, a tick or more before the controller declares it.
+    """
+    events: set[int] = set()
+    stance = arrays.get("stance")
+    if stance is not None and len(stance) == n:
+        st = np.asarray(stance, int)
+        events |= set((np.flatnonzero(np.any(np.diff(st, axis=0) != 0,
+                                             axis=1)) + 1).tolist())
+    f = arrays.get("contact_forces")
+    if f is not None and len(f) == n and f.shape[1] >= 2:
+        fz = np.asarray(f, dtype=float)[..., 2]
+        half = fz.shape[1] // 2
+        loaded = np.stack([fz[:, :half].sum(axis=1),
+                           fz[:, half:].sum(axis=1)], axis=1) > LOAD_FORCE
+        events |= set((np.flatnonzero(np.any(
+            np.diff(loaded.astype(int), axis=0) != 0, axis=1)) + 1).tolist())
+    return np.array(sorted(events), dtype=int)
+
+
+def _iss(t: np.ndarray, e_c: np.ndarray, de_c: np.ndarray,
+         law: np.ndarray, events: np.ndarray, gamma: float, zeta: float,
+         before: float, after: float
+         ) -> tuple[np.ndarray, dict[str, Any]]:
+    r"""The linear ISS bound on each interval where (18) was applied.
+
+    On an interval starting at :math:`t_i`: :math:`|e_c(t)| \le
+    |\phi(t - t_i)| + \|g\|_1 W + \Gamma_T J` (:mod:`wbc.paper.iss`),
+    W the sup of :math:`|w|` off the impact windows, J the largest
+    running integral of w inside a window (the interval's start and each
+    contact event), T the shortest time between two windows.
+
+    Returns:
+        The bound (N, 2), NaN off the intervals, in [m], and ``{"w":
+        (N, 2), "summary": figures of the interval with the largest
+        ultimate bound, and the counts}``.
+    """
+    n = len(t)
+    w = disturbance(t, e_c, de_c, gamma, zeta)
+    bound = np.full((n, 2), np.nan)
+    g1 = l1_gain(gamma, zeta)
+    worst: dict[str, Any] = {}
+    intervals = _intervals(law)
+    for i, j in intervals:
+        if j - i < 2:
+            continue
+        tt = t[i:j]
+        ev = [0] + [int(e) - i for e in events if i < e < j]
+        win = impact_windows(tt, np.array(ev), before, after)
+        ww = np.abs(w[i:j])
+        flow = ww[~win.mask]
+        sup_w = flow.max(axis=0) if len(flow) else np.zeros(2)
+        h = np.r_[np.diff(tt), tt[-1] - tt[-2]][:, None]
+        impact = np.max([
+            np.abs(np.cumsum(w[i + a:i + b] * h[a:b], axis=0)).max(axis=0)
+            for a, b in zip(win.starts, win.ends)], axis=0)
+        gamma_t = impact_gain(win.dwell, win.length, gamma, zeta)
+        ult = g1 * sup_w + gamma_t * impact
+        free = np.abs(free_response(e_c[i], de_c[i], tt - tt[0], gamma,
+                                    zeta))
+        bound[i:j] = free + ult
+        if not worst or np.max(ult) > np.max(worst["ultimate_bound"]):
+            worst = {"t_start": float(tt[0]), "t_end": float(tt[-1]),
+                     "sup_w_flow": sup_w, "impact_l1": impact,
+                     "impact_windows": len(win.starts),
+                     "dwell_time": win.dwell, "window": win.length,
+                     "impact_gain": gamma_t, "ultimate_bound": ult}
+    summary = {"l1_gain": g1, "window_before": before,
+               "window_after": after, "intervals": len(intervals),
+               **worst}
+    return bound, {"w": w, "summary": summary}
+
+
 def certify_arrays(arrays: Mapping[str, np.ndarray], *, omega2: float,
                    gamma: float, zeta: float, alpha: float,
                    transient_window: float = 0.03,
-                   clamp_tol: float = 1e-9) -> Certificate:
+                   clamp_tol: float = 1e-9, impact_before: float = 0.005,
+                   impact_after: float = 0.03) -> Certificate:
     r"""The certificate of a run given as arrays.
 
     Args:
@@ -214,6 +318,9 @@ def certify_arrays(arrays: Mapping[str, np.ndarray], *, omega2: float,
             touchdown/lift-off transient, in [s].
         clamp_tol: Distance :math:`|u - u_{raw}|` above which a tick is
             clamped, in [m].
+        impact_before: Time an impact window starts before a contact
+            event, in [s] (the linear bound, :mod:`wbc.paper.iss`).
+        impact_after: Time it lasts after the event, in [s].
 
     Returns:
         The certificate.
@@ -297,6 +404,9 @@ def certify_arrays(arrays: Mapping[str, np.ndarray], *, omega2: float,
     for name, flag in zip(reversed(REASONS), reversed(flags)):
         reason[fail & flag] = name
 
+    iss_bound, iss = _iss(t, e_c, de_c, ~(clamped | qp_failed),
+                          contact_events(arrays, n), gamma, zeta,
+                          impact_before, impact_after)
     co = coefficients(omega2, gamma, zeta, alpha)
     zg = zeta * gamma
     s = co["k_eta"] * eta ** 2 + co["k_delta"] * delta ** 2 + \
@@ -324,7 +434,8 @@ def certify_arrays(arrays: Mapping[str, np.ndarray], *, omega2: float,
         holds_model=holds_m, clamped=clamped, qp_failed=qp_failed,
         no_zmp=no_zmp, transient=transient, assumptions=assumptions,
         reason=reason, bound_sup=bound_sup, bound_conv=bound_conv,
-        coefficients=co)
+        coefficients=co, w=iss["w"], law=~(clamped | qp_failed),
+        bound=iss_bound, iss=iss["summary"])
     cert.summary = _summary(cert, a, b, beta, ult, omega2, gamma, zeta,
                             alpha)
     return cert
@@ -353,7 +464,23 @@ def _summary(c: Certificate, a: np.ndarray, b: np.ndarray,
         in_conv = np.all(abs_ec[ok] <= c.bound_conv[ok], axis=1)
     margin = c.rhs - c.V_dot
     worst = int(np.nanargmin(margin.min(axis=1))) if n else 0
+    on = c.law & np.all(np.isfinite(c.bound), axis=1)
+    with np.errstate(invalid="ignore"):
+        inside = np.all(abs_ec[on] <= c.bound[on], axis=1)
+    measured = abs_ec[on].max(axis=0) if on.any() else np.full(2, np.nan)
+    iss = {k: _f(v) if not isinstance(v, (int, str)) else v
+           for k, v in c.iss.items()}
+    linear = np.asarray(c.iss.get("ultimate_bound", np.full(2, np.nan)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = linear / measured
+    iss.update(
+        ticks=int(on.sum()), contained=int(inside.sum()),
+        max_abs_e_c=_f(measured),
+        max_bound=_f(np.nanmax(c.bound[on], axis=0) if on.any()
+                     else np.full(2, np.nan)),
+        ratio_to_measured=_f(ratio))
     return {
+        "iss": iss,
         "omega2": omega2, "gamma": gamma, "zeta": zeta, "alpha": alpha,
         "coefficients": {k: _f(v) for k, v in c.coefficients.items()},
         "ticks": n,
@@ -423,20 +550,22 @@ def certify_run(run_dir: str | Path, **kw: Any) -> Certificate:
     return cert
 
 
+def pair_text(values: Any, scale: float = 1e3, fmt: str = ".2f") -> str:
+    """``x/y`` of a JSON pair (None as ``-``)."""
+    return "/".join("-" if v is None else f"{v * scale:{fmt}}"
+                    for v in values)
+
+
 def verdict(cert: Certificate) -> str:
-    """One line: where (25) holds and the bound against the measured."""
+    """One line: the linear ISS bound against the measured, and (25)."""
     s = cert.summary
-    ult = max((v for v in s["ultimate_bound_e_c"] if v is not None),
-              default=math.inf)
-    meas = max(s["max_abs_e_c_in_assumptions"], key=lambda v: v or 0.0)
-    conv = max((v for v in s["max_bound_conv"] if v is not None),
-               default=math.nan)
-    return (f"ISS certificate: (25) holds at {s['holding']}/{s['ticks']} "
-            f"ticks ({s['holding_in_assumptions']}/{s['in_assumptions']} "
-            f"inside its assumptions; {s['clamped']} clamped, "
-            f"{s['qp_failed']} QP failures); |e_c| max "
-            f"{(meas or 0.0) * 1e3:.1f} mm vs bound {conv * 1e3:.1f} mm "
-            f"(envelope), {ult * 1e3:.3g} mm (sup)")
+    i = s["iss"]
+    return (f"ISS certificate: |e_c| max x/y {pair_text(i['max_abs_e_c'])} mm "
+            f"within the bound {pair_text(i['ultimate_bound'])} mm (ratio "
+            f"{pair_text(i['ratio_to_measured'], 1.0, '.2g')}) at "
+            f"{i['contained']}/{i['ticks']} ticks where (18) acted "
+            f"({s['clamped']} clamped, {s['qp_failed']} QP failures); "
+            f"(25) holds at {s['holding']}/{s['ticks']} ticks")
 
 
 def write_certificate(cert: Certificate, out_dir: str | Path) -> Path:

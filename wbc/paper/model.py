@@ -169,9 +169,12 @@ def dissipation_bound(e_c: np.ndarray, e_p: np.ndarray, eta: np.ndarray,
     w2, g2, z = omega2, gamma ** 2, zeta
     D = (g2 + w2) ** 2 - 4 * z ** 2 * g2 * w2
     c_ep = w2 ** 2 * ((4 - alpha ** 2) * z ** 2 * g2 - g2 - w2) / D
-    f = 1.0 if corrected else 0.25  # d^2 coefficient w^4/(alpha^2 D) * f
+    # the d^2 coefficient: w^4 / (alpha^2 D) corrected (ERRATA 7), a
+    # quarter of it printed; d^2 <= 3 (2 z g delta)^2 + 3 ((g^2 + w^2) /
+    # (2 z g) eta)^2 + 3 eta'^2 (the paper's Schwarz step)
+    f = 1.0 if corrected else 0.25
     k_eta = w2 / 4 + f * 3 * w2 ** 2 * (g2 + w2) ** 2 / (
-        alpha ** 2 * z ** 2 * g2 * D)
+        4 * alpha ** 2 * z ** 2 * g2 * D)
     k_delta = f * 12 * w2 ** 2 * z ** 2 * g2 / (alpha ** 2 * D)
     k_deta = f * 3 * w2 ** 2 / (alpha ** 2 * D)
     return (-g2 * e_c ** 2 - c_ep * e_p ** 2 + k_eta * eta ** 2

@@ -143,13 +143,14 @@ def impact_gain(dwell: float, window: float, gamma: float,
     r"""The impact gain :math:`\Gamma_T` of a train of windows, in [s].
 
     :math:`\Gamma_T = \sum_{k \ge 0} \bar g(\tau_k) + L \bar g'(\tau_k)`,
-    :math:`\tau_k = \max(0, kT - L)`, bars the sups beyond. The most a train of windows of length L, starting at least T apart,
-    can add to :math:`|e_c|` at any time, per unit of the largest running
-    integral :math:`P(\sigma) = \int_{s_j}^\sigma w` inside a window:
-    integrating by parts, :math:`|\int_{W_j} g(t - \sigma) w(\sigma)
-    d\sigma| \le \sup|P| (|g(t - e_j)| + L \sup_{W_j}|g'(t - \sigma)|)`
-    (:math:`e_j` the window's end), so a window whose w oscillates from
-    tick to tick costs its net effect, not the sum of its peaks.
+    :math:`\tau_k = \max(0, kT - L)`, bars the sups beyond. The most a
+    train of windows of length L, starting at least T apart, can add to
+    :math:`|e_c|` at any time, per unit of the largest running integral
+    :math:`P(\sigma) = \int_{s_j}^\sigma w` inside a window. By parts,
+    :math:`|\int_{W_j} g(t - \sigma) w(\sigma) d\sigma| \le \sup|P|
+    (|g(t - e_j)| + L \sup_{W_j}|g'(t - \sigma)|)` (:math:`e_j` the
+    window's end), so a window whose w oscillates from tick to tick costs
+    its net effect, not the sum of its peaks.
 
     Args:
         dwell: T, in [s] (``inf``: a single window).

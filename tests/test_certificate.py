@@ -109,7 +109,8 @@ def test_missing_arrays_are_refused():
                        omega2=W2, gamma=GAMMA, zeta=ZETA, alpha=ALPHA)
 
 
-def test_talos_walk_counts_add_up_and_bound_contains(recorded_walk):
+def test_talos_walk_counts_add_up_and_bound_contains(recorded_walk,
+                                                      talos):
     cert = certify_run(recorded_walk.run_dir)
     s = cert.summary
     n = len(cert.t)
@@ -133,7 +134,17 @@ def test_talos_walk_counts_add_up_and_bound_contains(recorded_walk):
     assert np.all(np.abs(cert.e_c[ok]) <= cert.bound_conv[ok])
     assert np.all(np.abs(cert.e_c[ok]) <= cert.bound_sup[ok])
     assert s["contained_conv"] == s["bounded_ticks"]
-    assert verdict(cert).startswith("ISS certificate: (25) holds at ")
+    assert verdict(cert).startswith("ISS certificate: |e_c| max x/y ")
+    # the linear bound: inside at every tick where (18) acted, within
+    # 10x of the measured error, below the sole's half-width
+    i = s["iss"]
+    law = cert.law
+    assert i["ticks"] == int(law.sum()) and i["contained"] == i["ticks"]
+    assert np.all(np.abs(cert.e_c[law]) <= cert.bound[law])
+    assert all(1.0 <= r <= 10.0 for r in i["ratio_to_measured"])
+    desc = talos.description
+    half_width = 0.5 * min(np.ptp(desc.sole_y), np.ptp(desc.sole_x))
+    assert max(i["ultimate_bound"]) < half_width
 
 
 def test_cli_certify_writes_files(recorded_walk, tmp_path, capsys):
@@ -141,6 +152,8 @@ def test_cli_certify_writes_files(recorded_walk, tmp_path, capsys):
                  str(tmp_path)]) == 0
     text = capsys.readouterr().out
     assert "V' <= corrected (25):" in text
+    assert "linear ISS bound (docs/paper.md)" in text
+    assert "bound / measured" in text
     data = json.loads((tmp_path / "certificate.json").read_text())
     assert data["ticks"] == len(recorded_walk.log["t"])
     assert (tmp_path / "certificate.png").stat().st_size > 10_000

@@ -224,12 +224,14 @@ def _certify(args: argparse.Namespace) -> int:
     print(f"  linear ISS bound (docs/paper.md): |e_c| <= |free response| "
           f"+ ||g||_1 W + Gamma_T J on {i['ticks']} ticks where (18) "
           f"acted")
-    print(f"    ||g||_1 = {i['l1_gain']:.6g} s^2, W = sup |w| off the "
-          f"impacts = {pair_text(i['sup_w_flow'], 1.0, '.4g')} m/s^2, J = "
-          f"max impact integral = {pair_text(i['impact_l1'], 1.0, '.4g')} "
-          f"m/s over {i['impact_windows']} windows of {i['window']:.3g} s "
-          f"at least T = {i['dwell_time']:.3g} s apart, Gamma_T = "
-          f"{i['impact_gain']:.4g} s")
+    print(f"    ||g||_1 = {i['l1_gain']:.6g} s^2; x/y: W = sup |w| off "
+          f"the impacts = {pair_text(i['sup_w_flow'], 1.0, '.4g')} m/s^2, "
+          f"J = largest running integral of w in a window = "
+          f"{pair_text(i['impact_l1'], 1.0, '.4g')} m/s, "
+          f"{pair_text(i['impact_windows'], 1.0, 'g')} windows of "
+          f"{pair_text(i['window'], 1.0, '.3g')} s at least T = "
+          f"{pair_text(i['dwell_time'], 1.0, '.3g')} s apart, Gamma_T = "
+          f"{pair_text(i['impact_gain'], 1.0, '.4g')} s")
     print(f"    ultimate bound x/y {pair_text(i['ultimate_bound'])} mm; |e_c| "
           f"max {pair_text(i['max_abs_e_c'])} mm (bound / measured "
           f"{pair_text(i['ratio_to_measured'], 1.0, '.3g')}); contained at "

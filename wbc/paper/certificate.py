@@ -244,6 +244,31 @@ def contact_events(arrays: Mapping[str, np.ndarray], n: int) -> np.ndarray:
     return np.array(sorted(events), dtype=int)
 
 
+def _window_bound(t: np.ndarray, w: np.ndarray, events: np.ndarray,
+                  g1: float, gamma: float, zeta: float, before: float,
+                  after: float) -> dict[str, Any]:
+    """The ultimate part of the linear bound for one set of windows."""
+    win = impact_windows(t, events, before, after) if len(events) else \
+        None
+    ww = np.abs(w)
+    flow = ww if win is None else ww[~win.mask]
+    sup_w = flow.max(axis=0) if len(flow) else np.zeros(2)
+    if win is None:
+        return {"sup_w_flow": sup_w, "impact_l1": np.zeros(2),
+                "impact_windows": 0, "dwell_time": math.inf,
+                "window": 0.0, "impact_gain": 0.0,
+                "ultimate_bound": g1 * sup_w}
+    h = np.r_[np.diff(t), t[-1] - t[-2]][:, None]
+    impact = np.max([
+        np.abs(np.cumsum(w[a:b] * h[a:b], axis=0)).max(axis=0)
+        for a, b in zip(win.starts, win.ends)], axis=0)
+    gamma_t = impact_gain(win.dwell, win.length, gamma, zeta)
+    return {"sup_w_flow": sup_w, "impact_l1": impact,
+            "impact_windows": len(win.starts), "dwell_time": win.dwell,
+            "window": win.length, "impact_gain": gamma_t,
+            "ultimate_bound": g1 * sup_w + gamma_t * impact}
+
+
 def _iss(t: np.ndarray, e_c: np.ndarray, de_c: np.ndarray,
          law: np.ndarray, events: np.ndarray, gamma: float, zeta: float,
          before: float, after: float
@@ -271,26 +296,25 @@ def _iss(t: np.ndarray, e_c: np.ndarray, de_c: np.ndarray,
         if j - i < 2:
             continue
         tt = t[i:j]
-        ev = [0] + [int(e) - i for e in events if i < e < j]
-        win = impact_windows(tt, np.array(ev), before, after)
-        ww = np.abs(w[i:j])
-        flow = ww[~win.mask]
-        sup_w = flow.max(axis=0) if len(flow) else np.zeros(2)
-        h = np.r_[np.diff(tt), tt[-1] - tt[-2]][:, None]
-        impact = np.max([
-            np.abs(np.cumsum(w[i + a:i + b] * h[a:b], axis=0)).max(axis=0)
-            for a, b in zip(win.starts, win.ends)], axis=0)
-        gamma_t = impact_gain(win.dwell, win.length, gamma, zeta)
-        ult = g1 * sup_w + gamma_t * impact
+        ev = [int(e) - i for e in events if i < e < j]
+        # any set of windows gives a valid bound: the contact events with
+        # the interval's start (the plant settles, the law starts), the
+        # events alone, none; the least bound per axis is kept
+        options = [_window_bound(tt, w[i:j], np.array(choice, int), g1,
+                                 gamma, zeta, before, after)
+                   for choice in ([0] + ev, ev, [])]
+        pick = [min(options, key=lambda o: o["ultimate_bound"][k])
+                for k in range(2)]
+        best = {key: [v if np.ndim(v) == 0 else v[k] for k, v in
+                      enumerate(o[key] for o in pick)]
+                for key in pick[0]}
+        ult = np.asarray(best["ultimate_bound"], dtype=float)
         free = np.abs(free_response(e_c[i], de_c[i], tt - tt[0], gamma,
                                     zeta))
         bound[i:j] = free + ult
         if not worst or np.max(ult) > np.max(worst["ultimate_bound"]):
             worst = {"t_start": float(tt[0]), "t_end": float(tt[-1]),
-                     "sup_w_flow": sup_w, "impact_l1": impact,
-                     "impact_windows": len(win.starts),
-                     "dwell_time": win.dwell, "window": win.length,
-                     "impact_gain": gamma_t, "ultimate_bound": ult}
+                     **best}
     summary = {"l1_gain": g1, "window_before": before,
                "window_after": after, "intervals": len(intervals),
                **worst}

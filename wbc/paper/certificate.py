@@ -617,8 +617,10 @@ def plot_certificate(cert: Certificate, path: str | Path) -> None:
     for k, ax_name in enumerate(AXES):
         axs[0].plot(t, np.abs(cert.e_c[:, k]) * 1e3, lw=1,
                     label=f"|e_c| {ax_name}")
-        axs[0].plot(t, cert.bound_conv[:, k] * 1e3, ls="--", lw=1,
-                    label=f"bound (envelope) {ax_name}")
+        axs[0].plot(t, cert.bound[:, k] * 1e3, ls="--", lw=1.2,
+                    label=f"linear ISS bound {ax_name}")
+        axs[0].plot(t, cert.bound_conv[:, k] * 1e3, ls=":", lw=0.8,
+                    label=f"(25)'s envelope {ax_name}")
         axs[1].plot(t, cert.eta[:, k] * 1e3, lw=0.8, label=f"eta {ax_name}")
         axs[1].plot(t, cert.delta[:, k] * 1e3, lw=0.8,
                     label=f"delta {ax_name}")
@@ -627,6 +629,7 @@ def plot_certificate(cert: Certificate, path: str | Path) -> None:
         axs[3].plot(t, m, lw=0.6, label=f"rhs(25) - V' {ax_name}")
     axs[0].set_ylabel("mm")
     axs[0].set_yscale("log")
+    axs[0].set_ylim(bottom=1e-4)
     axs[1].set_ylabel("mm")
     axs[2].set_ylabel("V (24)")
     axs[2].set_yscale("log")
@@ -640,6 +643,9 @@ def plot_certificate(cert: Certificate, path: str | Path) -> None:
         ax.legend(fontsize=7, ncol=4, loc="upper right")
     s = cert.summary
     out = s["ticks"] - s["in_assumptions"]
-    fig.suptitle(f"(25) holds at {s['holding']}/{s['ticks']} ticks; "
-                 f"grey: clamped / QP failure / no ZMP ({out} ticks)")
+    i = s["iss"]
+    fig.suptitle(f"|e_c| inside the linear bound at {i['contained']}/"
+                 f"{i['ticks']} ticks; (25) holds at {s['holding']}/"
+                 f"{s['ticks']} ticks; grey: clamped / QP failure / no ZMP "
+                 f"({out} ticks)", fontsize=9)
     fig.savefig(str(path), dpi=90)

@@ -87,7 +87,7 @@ def test_ctrl_c_while_writing_views_keeps_the_run_whole(tmp_path,
                                                          monkeypatch):
     import wbc.views.replay as replay
 
-    def interrupted(run_dir):
+    def interrupted(run_dir, **kwargs):
         raise KeyboardInterrupt
 
     monkeypatch.setattr(replay, "write_replay_html", interrupted)

@@ -36,6 +36,7 @@ from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
 from ..simulation.plant import ContactPlant
 from ..simulation.run_file import (
+    RecordedRun,
     Recorder,
     check_out_dir,
     check_run_size,
@@ -389,9 +390,10 @@ def run_walk(config: WalkConfig | None = None,
                 # waits until they are written, then skips the views
                 with _sigint_deferred() as caught:
                     write_run(tmp, log, meta)
+                # the views draw from the log in memory (no second copy)
                 interrupted = bool(caught) or _write_views(
-                    tmp, plots and not caught, replay and not caught,
-                    stopped=stop is not None)
+                    RecordedRun(tmp, log, meta), plots and not caught,
+                    replay and not caught, stopped=stop is not None)
         except Exception as exc:
             if stop is None:
                 raise
@@ -463,7 +465,7 @@ def _sigint_deferred() -> Iterator[list[int]]:
         signal.signal(signal.SIGINT, previous)
 
 
-def _write_views(out: Path, plots: bool, replay: bool,
+def _write_views(run: RecordedRun, plots: bool, replay: bool,
                  stopped: bool) -> bool:
     """Plots and replay of a written run; a stopped run only warns.
 
@@ -472,14 +474,15 @@ def _write_views(out: Path, plots: bool, replay: bool,
         views written until then stay, a warning names the missing ones).
     """
     done: list[str] = []
+    out = run.path
     try:
         if plots:
             from ..views.plots import write_walk_plots
-            write_walk_plots(out)
+            write_walk_plots(out, run=run)
             done.append("plots")
         if replay:
             from ..views.replay import write_replay_html
-            write_replay_html(out)
+            write_replay_html(out, run=run)
             done.append("replay")
     except KeyboardInterrupt:
         missing = [v for v, on in (("plots", plots), ("replay", replay))

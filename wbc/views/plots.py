@@ -298,7 +298,8 @@ def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
     return path
 
 
-def write_walk_plots(run_dir: str | Path) -> list[Path]:
+def write_walk_plots(run_dir: str | Path,
+                     run: RecordedRun | None = None) -> list[Path]:
     """Draw a recorded run's plots as PNG files in its folder.
 
     Writes ``zmp_com.png`` (x(t) and y(t) of the reference and measured
@@ -309,11 +310,16 @@ def write_walk_plots(run_dir: str | Path) -> list[Path]:
 
     Args:
         run_dir: Folder holding ``run.npz`` and ``run.json``.
+        run: The run already in memory (its arrays are not read again);
+            the plots go to ``run_dir``.
 
     Returns:
         Paths of the PNG files written.
     """
-    run = load_run(run_dir)
+    if run is None:
+        run = load_run(run_dir)
+    else:
+        run = RecordedRun(Path(run_dir), run.arrays, run.meta)
     out = run.path
     written = [
         _plot_zmp_com(run, out / "zmp_com.png"),

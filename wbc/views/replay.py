@@ -21,7 +21,7 @@ from meshcat.servers.tree import SceneTree, find_node, walk
 
 from ..exceptions import InvalidConfig
 from ..model.robot import RobotModel, load_robot
-from ..simulation.run_file import load_run
+from ..simulation.run_file import RecordedRun, load_run
 from .scene import GROUND_MARKERS, WalkScene, run_frame
 
 
@@ -130,7 +130,8 @@ def _sample_indices(t: np.ndarray, fps: float) -> np.ndarray:
 
 def write_replay_html(run_dir: str | Path, *, fps: float = 25.0,
                       robot: RobotModel | None = None,
-                      filename: str = "replay.html") -> Path:
+                      filename: str = "replay.html",
+                      run: RecordedRun | None = None) -> Path:
     """Write a self-contained meshcat replay of a recorded walk.
 
     The page embeds meshcat's viewer, the robot meshes and an animation of
@@ -145,11 +146,13 @@ def write_replay_html(run_dir: str | Path, *, fps: float = 25.0,
         robot: The robot, if already loaded (else loaded by name from
             ``run.json``).
         filename: Name of the HTML file written in ``run_dir``.
+        run: The run already in memory (its arrays are not read again).
 
     Returns:
         Path of the HTML file.
     """
-    run = load_run(run_dir)
+    run = load_run(run_dir) if run is None else RecordedRun(
+        Path(run_dir), run.arrays, run.meta)
     robot = load_robot(run.robot_name) if robot is None else robot
     t = run.t
     if len(t) == 0:

@@ -42,7 +42,8 @@ FORMAT = [
     "walk of `steps` steps of `step_length`; `standing`: an in-place plan "
     "whose first double support lasts `standing_time`), "
     "`single_support`, `double_support`, `mu`, and survival: `horizon` "
-    "(judged that long after the push), `max_tilt_deg`, "
+    "(judged at the end of the walk, and at least that long after the "
+    "push), `max_tilt_deg`, "
     "`min_height_ratio`;",
     "- `[push]` `phases` (`standing`, `mid_single_support`, "
     "`after_touchdown` of step `step`), `directions_deg`, `duration`, "
@@ -280,12 +281,14 @@ def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
         "campaign`, see the README). A push is a horizontal world-frame "
         "force `F = I / duration` on the pelvis (the base frame), held "
         "0.1 s. A trial **survives** when no fall is detected (base "
-        "below 60 % of its height or tilted over 30 deg) and, at the "
-        "end of the trial (`horizon` after the push), the base tilt is "
-        "below 15 deg and its height at least 80 % of its start. Push "
-        "limits come from a bisection on the impulse on a grid (the "
-        "resolution is in each campaign file); they assume survival is "
-        "monotonic in the impulse.",
+        "below 60 % of its height or tilted over 30 deg) to the end of "
+        "the walk (its plan and 1 s of settling, at least `horizon` after "
+        "the push) and there the base tilt is below 15 deg and its height "
+        "at least 80 % of its start. Push limits come from a bisection "
+        "on the impulse on a grid (the resolution is in each campaign "
+        "file); a bisection assumes survival is monotonic in the impulse, "
+        "which it is not everywhere: `wbc push --scan` tries every "
+        "impulse of the grid.",
         "",
         "The controller adapts its steps (`wbc/control/step_adaptation"
         ".py`): when the measured capture point leaves what the support "

@@ -11,6 +11,7 @@ from typing import Any, Callable, Sequence
 
 from ..control.settings import ControllerConfig
 from ..exceptions import InvalidConfig, WbcError
+from ..planning.gaits import MIN_STEPS
 from ..schema import declared_default
 from .config import GAITS, Push
 
@@ -137,8 +138,12 @@ def walk_config(args: argparse.Namespace) -> Any:
 
 
 def _walk(args: argparse.Namespace) -> int:
+    from ..simulation.metrics import AT_REST_SPEED
+    from ..simulation.run_file import check_out_dir
+    from .report import fixed as _num
     from .walk import run_walk
 
+    check_out_dir(args.out, "--out")  # before anything runs
     config = walk_config(args)
     viewer = None
     on_tick = None
@@ -163,20 +168,33 @@ def _walk(args: argparse.Namespace) -> int:
         from .report import limit_warnings
 
         warnings = limit_warnings(result, config.robot)
+        speed = s.get("com_final_speed", 0.0)
+        if speed > AT_REST_SPEED:
+            warnings.insert(0, f"it was cut off while still moving (CoM "
+                            f"at {_num(speed, 2)} m/s at "
+                            f"{_num(s['duration_simulated'], 2)} s: "
+                            f"raise --duration to see it stop)")
         print("WARNING: walk finished without a fall, but "
               + "; ".join(warnings) if warnings
-              else "walk finished without a fall")
-    print(f"  COM RMS error x/y: {s['com_rms_error_x'] * 1e3:.1f} / "
-          f"{s['com_rms_error_y'] * 1e3:.1f} mm; final COM error "
-          f"{s['com_final_error'] * 1e3:.3f} mm")
+              else "walk finished without a fall, at rest")
+    print(f"  COM RMS error x/y: {_num(s['com_rms_error_x'] * 1e3, 1)} / "
+          f"{_num(s['com_rms_error_y'] * 1e3, 1)} mm; final COM error "
+          f"{_num(s['com_final_error'] * 1e3, 3)} mm")
     print(f"  ZMP RMS distance to reference: "
-          f"{s['zmp_rms_distance'] * 1e3:.1f} mm; min margin "
-          f"{s['zmp_margin_min'] * 1e3:.1f} mm")
-    if result.run_dir is not None:
+          f"{_num(s['zmp_rms_distance'] * 1e3, 1)} mm; min margin "
+          f"{_num(s['zmp_margin_min'] * 1e3, 1)} mm")
+    if result.fell:
+        print("  ISS certificate: none for a run that fell (the proof "
+              "assumes the contacts hold)")
+    elif result.run_dir is not None:
         print(f"  {_certificate_verdict(result.run_dir)}")
-    print(f"  QP failures: {s['qp_failures']}; tick median "
-          f"{s['tick_time_median'] * 1e3:.2f} ms; real-time factor "
-          f"{s['real_time_factor']:.2f}")
+    print(f"  QP failures: {s['qp_failures']} ({s['qp_fallbacks']} solved "
+          f"by the fallback QP, {s['qp_torque_holds']} held the last "
+          f"torques); tick median / p99 / max "
+          f"{_num(s['tick_time_median'] * 1e3, 2)} / "
+          f"{_num(s['tick_time_p99'] * 1e3, 2)} / "
+          f"{_num(s['tick_time_max'] * 1e3, 2)} ms; real-time factor "
+          f"{_num(s['real_time_factor'], 2)}")
     print(f"results in {result.run_dir}/ (run.npz, run.json"
           f"{', plots' if not args.no_plots else ''}"
           f"{', replay.html' if not args.no_replay else ''})")
@@ -194,7 +212,11 @@ def _certificate_verdict(run_dir: Any) -> str:
 
 
 def _certify(args: argparse.Namespace) -> int:
-    from ..paper.certificate import certify_run, write_certificate
+    from ..paper.certificate import (
+        certify_run,
+        pair_text,
+        write_certificate,
+    )
 
     if args.experiments:
         from .experiments import run_experiments
@@ -210,8 +232,25 @@ def _certify(args: argparse.Namespace) -> int:
     cert = certify_run(args.run_dir)
     path = write_certificate(cert, args.out or args.run_dir)
     s = cert.summary
+    i = s["iss"]
     print(f"run {args.run_dir} ({s['status']}, {s['ticks']} ticks, gamma "
-          f"{s['gamma']:g}, zeta {s['zeta']:g})")
+          f"{s['gamma']:g}, zeta {s['zeta']:g}, omega_n^2 "
+          f"{s['omega2']:.4g} 1/s^2)")
+    print(f"  linear ISS bound (docs/paper.md): |e_c| <= |free response| "
+          f"+ ||g||_1 W + Gamma_T J on {i['ticks']} ticks where (18) "
+          f"acted")
+    print(f"    ||g||_1 = {i['l1_gain']:.6g} s^2; x/y: W = sup |w| off "
+          f"the impacts = {pair_text(i['sup_w_flow'], 1.0, '.4g')} m/s^2, "
+          f"J = largest running integral of w in a window = "
+          f"{pair_text(i['impact_l1'], 1.0, '.4g')} m/s, "
+          f"{pair_text(i['impact_windows'], 1.0, 'g')} windows of "
+          f"{pair_text(i['window'], 1.0, '.3g')} s at least T = "
+          f"{pair_text(i['dwell_time'], 1.0, '.3g')} s apart, Gamma_T = "
+          f"{pair_text(i['impact_gain'], 1.0, '.4g')} s")
+    print(f"    ultimate bound x/y {pair_text(i['ultimate_bound'])} mm; |e_c| "
+          f"max {pair_text(i['max_abs_e_c'])} mm (bound / measured "
+          f"{pair_text(i['ratio_to_measured'], 1.0, '.3g')}); contained at "
+          f"{i['contained']}/{i['ticks']} ticks")
     print(f"  V' <= corrected (25): {s['holding']}/{s['ticks']} ticks; "
           f"failing by reason: " + ", ".join(
               f"{k} {v}" for k, v in s["failing_by_reason"].items() if v))
@@ -223,7 +262,7 @@ def _certify(args: argparse.Namespace) -> int:
            for v in s["ultimate_bound_e_c"]]
     env = [f"{v * 1e3:.3g}" if v is not None else "inf"
            for v in s["max_bound_conv"]]
-    print(f"  |e_c| max x/y {'/'.join(mm)} mm; predicted ultimate bound "
+    print(f"  |e_c| max x/y {'/'.join(mm)} mm; (25)'s ultimate bound "
           f"{'/'.join(ult)} mm (sup of eta, eta', delta), envelope "
           f"{'/'.join(env)} mm; contained at {s['contained_conv']}/"
           f"{s['bounded_ticks']} ticks")
@@ -348,7 +387,8 @@ def _push_limits(args: argparse.Namespace) -> int:
         robot=args.robot, phase=args.phase, point=args.point,
         directions=args.directions, duration=args.duration,
         resolution=args.resolution, min_impulse=args.min_impulse,
-        max_impulse=args.max_impulse, horizon=args.horizon)
+        max_impulse=args.max_impulse, horizon=args.horizon,
+        scan=args.scan)
     result = run_push(spec, args.out, scheduler=args.scheduler,
                       workers=args.workers)
     print(f"push limits of {spec.robot}, {spec.phase}, {spec.point} "
@@ -449,7 +489,9 @@ def _add_walk(sub: Any, only: str | None) -> None:
            help="which walk (default: %(default)s)")
     config("--steps", "steps",
            help=f"number of steps (default {DEFAULT_STEPS}; for the turn, "
-           "as many as the robot's [walking] max_turn_per_step needs)")
+           "as many as the robot's [walking] max_turn_per_step needs; at "
+           "least " + ", ".join(f"{n} ({g})" for g, n in MIN_STEPS.items()
+                                if n) + ")")
     config("--step-length", "step_length",
            help="distance between consecutive footholds in m (straight, "
            "paper; default: the robot's [walking] step_length, else "
@@ -654,8 +696,9 @@ def _add_push(sub: Any, only: str | None) -> None:
         f"of step {push.PUSH_STEP} of walk (a), the right foot), "
         f"after-touchdown ({push.TOUCHDOWN_DELAY * 1e3:g} ms after the "
         f"touchdown of step {push.PUSH_STEP}). Survived: no fall detected "
-        f"and, --horizon after the push, tilt < {push.MAX_TILT_DEG:g} deg "
-        f"and base height >= {push.MIN_HEIGHT_RATIO * 100:g} %. Trials "
+        f"to the end of the walk (at least --horizon after the push), then "
+        f"tilt < {push.MAX_TILT_DEG:g} deg and base height >= "
+        f"{push.MIN_HEIGHT_RATIO * 100:g} %. Trials "
         "run on the campaign engine (embedded Dask cluster, --scheduler, "
         "or --workers 0 in this process); writes "
         f"{', '.join(push.OUTPUT_FILES)} and results.parquet to --out "
@@ -686,8 +729,13 @@ def _add_push(sub: Any, only: str | None) -> None:
     spec("--max-impulse", "max_impulse", type=_positive,
          help="highest impulse tried in N s (default %(default)g)")
     spec("--horizon", "horizon", type=_positive,
-         help="survival judged this long after the push, in s (default "
-         "%(default)g)")
+         help="survival judged at the end of the walk and at least this "
+         "long after the push, in s (default %(default)g)")
+    pu.add_argument("--scan", action="store_true",
+                    help="try every impulse of the grid instead of "
+                    "bisecting (survival is not monotonic in the impulse:"
+                    " the table lists the impulses survived above the "
+                    "first that fell)")
     _option(pu, "--scheduler", run_push, "scheduler",
             metavar="tcp://HOST:PORT",
             help="an existing Dask scheduler (default: embedded "
@@ -756,6 +804,49 @@ def _command_name(argv: Sequence[str]) -> str | None:
     return next((a for a in argv if not a.startswith("-")), None)
 
 
+def _value_options(parser: argparse.ArgumentParser
+                   ) -> tuple[set[str], set[str]]:
+    """Option strings taking one value, and all option strings.
+
+    Over the parser and its sub-commands' parsers.
+    """
+    takes, every = set(), set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                t, e = _value_options(sub)
+                takes |= t
+                every |= e
+            continue
+        every.update(action.option_strings)
+        if action.option_strings and action.nargs is None:
+            takes.update(action.option_strings)
+    return takes, every
+
+
+def _glue_dash_values(parser: argparse.ArgumentParser,
+                      argv: list[str]) -> list[str]:
+    """``--push -1:30:0`` as ``--push=-1:30:0``.
+
+    argparse takes a value that starts with ``-`` and is not a plain
+    negative number for an option, and says "expected one argument"; a
+    value glued to its option reaches the option's own check.
+    """
+    takes, every = _value_options(parser)
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if (a in takes and i + 1 < len(argv) and argv[i + 1][:1] == "-"
+                and argv[i + 1] not in every and argv[i + 1] != "--"):
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``wbc`` console script.
 
@@ -767,7 +858,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     single_threaded_openmp()
     try:
         argv = sys.argv[1:] if argv is None else list(argv)
-        args = build_parser(_command_name(argv)).parse_args(argv)
+        parser = build_parser(_command_name(argv))
+        args = parser.parse_args(_glue_dash_values(parser, argv))
         return int(args.func(args))
     except WbcError as exc:
         print(f"wbc: error: {exc}", file=sys.stderr)

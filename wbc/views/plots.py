@@ -10,6 +10,7 @@ Figs. 7-8), a top view, joint torques against their limits and the QP time.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -53,6 +54,46 @@ def _sole_ranges(run: RecordedRun) -> tuple[tuple[float, float],
     return desc.sole_x, desc.sole_y
 
 
+#: Samples per plotted curve above which a curve is drawn from the minima
+#: and maxima of buckets of ticks (the peaks kept, the memory bounded).
+MAX_PLOT_SAMPLES = 4000
+
+
+def envelope(t: np.ndarray, y: np.ndarray,
+             max_samples: int = MAX_PLOT_SAMPLES
+             ) -> tuple[np.ndarray, np.ndarray]:
+    """A long time series reduced to the extremes of its buckets.
+
+    Args:
+        t: Times, in [s]. Shape (N,).
+        y: Values. Shape (N,) or (N, k).
+        max_samples: Most samples returned.
+
+    Returns:
+        ``(t, y)`` as they are when ``N <= max_samples``; else, per bucket
+        of consecutive ticks, the minimum and the maximum of each column
+        (at the bucket's first and last time), so a line drawn through
+        them reaches every peak. NaN samples are skipped by the extremes.
+    """
+    n = len(t)
+    if n <= max_samples:
+        return t, y
+    buckets = max_samples // 2
+    edges = np.linspace(0, n, buckets + 1).astype(int)
+    y2 = y.reshape(n, -1)
+    with np.errstate(invalid="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN bucket
+        lo = np.fmin.reduceat(y2, edges[:-1], axis=0)
+        hi = np.fmax.reduceat(y2, edges[:-1], axis=0)
+    tt = np.empty(2 * buckets)
+    tt[0::2] = t[edges[:-1]]
+    tt[1::2] = t[edges[1:] - 1]
+    yy = np.empty((2 * buckets, y2.shape[1]))
+    yy[0::2] = lo
+    yy[1::2] = hi
+    return tt, yy.reshape((2 * buckets,) + y.shape[1:])
+
+
 def _plot_zmp_com(run: RecordedRun, path: Path) -> Path:
     from matplotlib.figure import Figure
 
@@ -60,15 +101,24 @@ def _plot_zmp_com(run: RecordedRun, path: Path) -> Path:
     fig = Figure(figsize=(8, 6))
     axes = fig.subplots(2, 1, sharex=True)
     for i, (ax, axis) in enumerate(zip(axes, "xy")):
-        ax.plot(t, run["zmp_ref"][:, i], "k--", lw=1.2, label="ZMP reference")
-        ax.plot(t, run["zmp"][:, i], color="tab:orange", lw=0.8,
-                label="ZMP measured")
-        ax.plot(t, run["com_ref"][:, i], color="tab:green", lw=1.5,
-                label="CoM reference")
-        ax.plot(t, run["com"][:, i], color="tab:blue", lw=1.2, ls="-.",
-                label="CoM")
+        ax.plot(*envelope(t, run["zmp_ref"][:, i]), "k--", lw=1.2,
+                label="ZMP reference")
+        ax.plot(*envelope(t, run["zmp"][:, i]), color="tab:orange",
+                lw=0.8, label="ZMP measured")
+        ax.plot(*envelope(t, run["com_ref"][:, i]), color="tab:green",
+                lw=1.5, label="CoM reference")
+        ax.plot(*envelope(t, run["com"][:, i]), color="tab:blue", lw=1.2,
+                ls="-.", label="CoM")
         ax.set_ylabel(f"{axis} [m]")
         ax.grid(True, alpha=0.3)
+    for k, push in enumerate(run.meta.get("pushes", [])):
+        for ax in axes:
+            ax.axvspan(push["t"], push["t"] + push["duration"],
+                       color="tab:purple", alpha=0.25, lw=0,
+                       label=None if k or ax is not axes[0] else "push")
+        axes[0].annotate(_push_label(push), (push["t"], 1.0),
+                         xycoords=("data", "axes fraction"), fontsize=7,
+                         color="tab:purple", ha="left", va="top")
     axes[0].legend(loc="best", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time [s]")
     axes[0].set_title("ZMP and CoM (cf. the paper's Figs. 7 and 8)")
@@ -84,32 +134,90 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
     sole_x, sole_y = _sole_ranges(run)
     fig = Figure(figsize=(8, 5))
     ax = fig.subplots()
+    taken = run.meta.get("footholds_taken")
+    # the plan as drawn before the walk: outlines when the steps taken
+    # are known (they are filled), filled otherwise (older runs)
     for i, fp in enumerate(run.footprints):
         color = LEFT_COLOR if fp.get("side") == "left" else RIGHT_COLOR
         corners = sole_rectangle_in_world(fp, sole_x, sole_y)
-        ax.add_patch(Polygon(corners, closed=True, fill=True, alpha=0.15,
+        if taken is None:
+            ax.add_patch(Polygon(corners, closed=True, fill=True,
+                                 alpha=0.15, fc=color, ec=color, lw=1.2))
+            toe = corners[1:3].mean(axis=0)  # label at the toe edge
+            ax.annotate(f"{fp.get('side', '?')[0].upper()}{i}", toe,
+                        ha="right", va="center", fontsize=8, color=color,
+                        fontweight="bold", zorder=5)
+        else:
+            ax.add_patch(Polygon(corners, closed=True, fill=False,
+                                 ec=color, lw=0.8, ls=":", alpha=0.8))
+    for i, fp in enumerate(taken or []):
+        color = LEFT_COLOR if fp["side"] == "left" else RIGHT_COLOR
+        corners = sole_rectangle_in_world(fp, sole_x, sole_y)
+        ax.add_patch(Polygon(corners, closed=True, fill=True, alpha=0.2,
                              fc=color, ec=color, lw=1.2))
-        toe = corners[1:3].mean(axis=0)  # label at the toe edge
-        ax.annotate(f"{fp.get('side', '?')[0].upper()}{i}", toe,
-                    ha="right", va="center", fontsize=8, color=color,
+        toe = corners[1:3].mean(axis=0)
+        ax.annotate(f"{fp['side'][0].upper()}{i}", toe, ha="right",
+                    va="center", fontsize=8, color=color,
                     fontweight="bold", zorder=5)
-    ax.plot(*run["zmp_ref"].T, "k--", lw=1.0, label="ZMP reference")
-    ax.plot(*run["zmp"].T, color="tab:orange", lw=0.7, label="ZMP measured")
-    ax.plot(*run["com_ref"][:, :2].T, color="tab:green", lw=1.5,
+    _draw_pushes(ax, run)
+    # paths in the plane: every k-th tick (a bucket's extremes would mix
+    # the x of one tick with the y of another)
+    k = max(1, -(-len(run.t) // MAX_PLOT_SAMPLES))
+    ax.plot(*run["zmp_ref"][::k].T, "k--", lw=1.0, label="ZMP reference")
+    ax.plot(*run["zmp"][::k].T, color="tab:orange", lw=0.7,
+            label="ZMP measured")
+    ax.plot(*run["com_ref"][::k, :2].T, color="tab:green", lw=1.5,
             label="CoM reference")
-    ax.plot(*run["com"][:, :2].T, color="tab:blue", lw=1.0, ls="-.",
+    ax.plot(*run["com"][::k, :2].T, color="tab:blue", lw=1.0, ls="-.",
             label="CoM")
-    ax.plot([], [], color=LEFT_COLOR, lw=4, alpha=0.4, label="left sole")
-    ax.plot([], [], color=RIGHT_COLOR, lw=4, alpha=0.4, label="right sole")
+    what = "taken" if taken is not None else "planned"
+    ax.plot([], [], color=LEFT_COLOR, lw=4, alpha=0.4,
+            label=f"left sole, {what}")
+    ax.plot([], [], color=RIGHT_COLOR, lw=4, alpha=0.4,
+            label=f"right sole, {what}")
+    if taken is not None:
+        ax.plot([], [], color="0.3", lw=0.8, ls=":", label="planned soles")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title("Top view: footprints, ZMP and CoM paths")
+    ax.set_title("Top view: footholds, ZMP and CoM paths")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
+
+
+def _push_label(push: Mapping[str, Any]) -> str:
+    """``40 N s (0.44 m/s) at 90 deg`` of a ``run.json`` push."""
+    dv = push.get("delta_v")
+    extra = f" ({dv:.2f} m/s)" if dv is not None else ""
+    return (f"{push['impulse']:g} N s{extra} at "
+            f"{push['direction_deg']:g} deg")
+
+
+def _draw_pushes(ax: Any, run: RecordedRun) -> None:
+    """Arrows of the pushes at the CoM where each began (top view)."""
+    pushes = run.meta.get("pushes", [])
+    if not pushes:
+        return
+    t, com = run.t, run["com"]
+    span = max(float(np.ptp(com[:, 0])), float(np.ptp(com[:, 1])), 0.3)
+    for k, push in enumerate(pushes):
+        i = int(np.searchsorted(t, push["t"]))
+        if i >= len(t):
+            continue
+        a = np.radians(push["direction_deg"])
+        d = 0.15 * span * np.array([np.cos(a), np.sin(a)])
+        start = com[i, :2] - d
+        ax.annotate("", com[i, :2], start, arrowprops={
+            "arrowstyle": "-|>", "color": "tab:purple", "lw": 1.5},
+            zorder=6)
+        ax.annotate(f"t = {push['t']:g} s\n{_push_label(push)}", start,
+                    fontsize=7, color="tab:purple", ha="center",
+                    va="center", zorder=6)
+        if k == 0:
+            ax.plot([], [], color="tab:purple", lw=1.5, label="push")
 
 
 def _plot_torques(run: RecordedRun, path: Path) -> Path | None:
@@ -120,6 +228,9 @@ def _plot_torques(run: RecordedRun, path: Path) -> Path | None:
         return None
     limit = np.where(np.asarray(tau_max) > 0, tau_max, np.inf)
     ratio = np.abs(tau) / limit
+    if len(ratio) > MAX_PLOT_SAMPLES:  # the image: the max of buckets
+        edges = np.linspace(0, len(ratio), MAX_PLOT_SAMPLES + 1).astype(int)
+        ratio = np.maximum.reduceat(ratio, edges[:-1], axis=0)
     names = list(run.meta.get("joint_names", []))
     if len(names) != tau.shape[1]:
         names = [f"joint {j}" for j in range(tau.shape[1])]
@@ -158,7 +269,12 @@ def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
     t = run.t
     fig = Figure(figsize=(8, 3.5))
     ax = fig.subplots()
-    ax.plot(t, ms, lw=0.5, color="tab:blue", label="QP time per tick")
+    ax.plot(*envelope(t, ms), lw=0.5, color="tab:blue",
+            label="QP stage per tick (assembly, solve, fallbacks)")
+    tick = run.get("tick_time")
+    if tick is not None and tick.size == ms.size:
+        ax.plot(*envelope(t, 1e3 * np.asarray(tick, dtype=float)), lw=0.4,
+                color="0.5", alpha=0.7, label="whole control tick")
     finite = ms[np.isfinite(ms)]
     if finite.size:
         med, p99 = np.median(finite), np.percentile(finite, 99)
@@ -173,7 +289,7 @@ def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
             ax.plot(t[bad], ms[bad], "rx", ms=4,
                     label=f"status != 0 ({int(bad.sum())} ticks)")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("QP time [ms]")
+    ax.set_ylabel("time [ms]")
     ax.set_ylim(bottom=0.0)
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=8)
@@ -182,7 +298,8 @@ def _plot_qp_time(run: RecordedRun, path: Path) -> Path | None:
     return path
 
 
-def write_walk_plots(run_dir: str | Path) -> list[Path]:
+def write_walk_plots(run_dir: str | Path,
+                     run: RecordedRun | None = None) -> list[Path]:
     """Draw a recorded run's plots as PNG files in its folder.
 
     Writes ``zmp_com.png`` (x(t) and y(t) of the reference and measured
@@ -193,11 +310,16 @@ def write_walk_plots(run_dir: str | Path) -> list[Path]:
 
     Args:
         run_dir: Folder holding ``run.npz`` and ``run.json``.
+        run: The run already in memory (its arrays are not read again);
+            the plots go to ``run_dir``.
 
     Returns:
         Paths of the PNG files written.
     """
-    run = load_run(run_dir)
+    if run is None:
+        run = load_run(run_dir)
+    else:
+        run = RecordedRun(Path(run_dir), run.arrays, run.meta)
     out = run.path
     written = [
         _plot_zmp_com(run, out / "zmp_com.png"),

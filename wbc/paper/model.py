@@ -1,7 +1,7 @@
 r"""The paper's simplified model as a closed-loop simulator.
 
 A LIPM "robot" tracks the desired CoM of an
-:class:`~wbc.zmp_controller.IndirectZmpController` with one of three
+:class:`~wbc.control.zmp_controller.IndirectZmpController` with one of three
 tracking-error models (the paper's (17), :math:`c = c^d + \epsilon`):
 
 - ``"ideal"``: :math:`c = c^d` (:math:`\eta = 0`);
@@ -169,9 +169,12 @@ def dissipation_bound(e_c: np.ndarray, e_p: np.ndarray, eta: np.ndarray,
     w2, g2, z = omega2, gamma ** 2, zeta
     D = (g2 + w2) ** 2 - 4 * z ** 2 * g2 * w2
     c_ep = w2 ** 2 * ((4 - alpha ** 2) * z ** 2 * g2 - g2 - w2) / D
-    f = 1.0 if corrected else 0.25  # d^2 coefficient w^4/(alpha^2 D) * f
+    # the d^2 coefficient: w^4 / (alpha^2 D) corrected (ERRATA 7), a
+    # quarter of it printed; d^2 <= 3 (2 z g delta)^2 + 3 ((g^2 + w^2) /
+    # (2 z g) eta)^2 + 3 eta'^2 (the paper's Schwarz step)
+    f = 1.0 if corrected else 0.25
     k_eta = w2 / 4 + f * 3 * w2 ** 2 * (g2 + w2) ** 2 / (
-        alpha ** 2 * z ** 2 * g2 * D)
+        4 * alpha ** 2 * z ** 2 * g2 * D)
     k_delta = f * 12 * w2 ** 2 * z ** 2 * g2 / (alpha ** 2 * D)
     k_deta = f * 3 * w2 ** 2 / (alpha ** 2 * D)
     return (-g2 * e_c ** 2 - c_ep * e_p ** 2 + k_eta * eta ** 2
@@ -224,7 +227,7 @@ def simulate_paper_loop(
     the ZMP of a static CoM is below it.
 
     Args:
-        reference: A :class:`~wbc.com_reference.ComReference` (its
+        reference: A :class:`~wbc.planning.com_reference.ComReference` (its
             ``evaluate``, ``zmp`` and ``residual``).
         controller_params: Gains; default gamma 10, zeta 0.707, alpha 1.
         tracking: ``"ideal"``, ``"lag"`` or ``"sine"``.

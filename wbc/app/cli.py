@@ -125,8 +125,8 @@ def walk_config(args: argparse.Namespace) -> Any:
     overrides = load_config_file(args.config) if args.config else {}
     # --plant, else the file's [plant] engine, else WalkConfig's default
     engine = args.plant or (load_config_engine(args.config)
-                            if args.config else None)
-    plant = {"plant": engine} if engine else {}
+                            if args.config else None) \
+        or declared_default(WalkConfig, "plant")
     return WalkConfig(
         robot=args.robot, gait=args.gait,
         steps=args.steps,
@@ -139,7 +139,7 @@ def walk_config(args: argparse.Namespace) -> Any:
         pushes=tuple(args.push), commands=tuple(args.command),
         noise_q=args.noise_q,
         noise_v=args.noise_v, noise_seed=args.noise_seed,
-        torque_delay=args.torque_delay, **plant)
+        torque_delay=args.torque_delay, plant=engine)
 
 
 def _walk(args: argparse.Namespace) -> int:

@@ -370,11 +370,14 @@ def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
 
 
 def test_a_trial_runs_on_mujoco(tiny):
-    spec = dict(tiny.grid_trials()[0], engine="mujoco")
-    assert spec["push_impulse"] == 5
+    # the tiny campaign's 5 N s standing push, on a shorter standing plan
+    spec = dict(tiny.grid_trials()[0], engine="mujoco", standing_time=0.5)
+    assert spec["push_impulse"] == 5 and spec["push_time"] == 0.3
     out = run_trial(spec)
     assert out["outcome"] == "survived", out["reason"]
-    assert out["simulated_time"] == pytest.approx(1.4, abs=2e-3)
+    # judged at the end of the walk, after the push and its horizon
+    assert out["simulated_time"] > 0.3 + 0.1 + spec["horizon"]
+    assert out["final_tilt_deg"] < 2.0
 
 
 @pytest.mark.slow  # a Dask cluster: CI runs it

@@ -680,6 +680,7 @@ class MujocoPlant:
     def clear_external_wrenches(self) -> None:
         """Remove every external wrench added."""
         self._pushes.clear()
+        self.mj_data.xfrc_applied[:] = 0.0
 
     def _apply_pushes(self) -> None:
         """Set ``xfrc_applied`` for the wrenches active in this step.

@@ -449,64 +449,6 @@ def backends_in_the_loop(robot: RobotModel, config: WalkConfig,
     return out
 
 
-def assemblies_in_the_loop(robot: RobotModel, config: WalkConfig,
-                           duration: float | None = None, rounds: int = 2,
-                           say: Callable[[str], None] = print
-                           ) -> dict[str, Any]:
-    """Walk (a) with the Python and the compiled QP assembly, alternating.
-
-    The before/after of issue 13 in one run: ``python`` is the previous
-    controller's assembly (the Python loop over tasks and constraints,
-    kept as the reference), ``native`` the compiled core; the same walk,
-    backend and tolerances. Keys ``asm_<name>_<k>_...`` of
-    :func:`_loop_stats` (tick and QP-solve medians per phase, tick p99,
-    real-time factor, COM RMS, fell); then
-    ``asm_ratio_tick_<phase>``, the median over rounds of native / python.
-    """
-    out: dict[str, Any] = {}
-    for k in range(rounds):
-        for name in ("python", "native"):
-            say(f"walk (a) with the {name} assembly ({k + 1}/{rounds}) ...")
-            cfg = replace(config, controller={**config.controller,
-                                              "qp_assembly": name})
-            out.update(_loop_stats(robot, cfg, duration,
-                                   f"asm_{name}_{k + 1}"))
-    for ph in PHASES:
-        out[f"asm_ratio_tick_{ph}"] = float(np.median([
-            out[f"asm_native_{i}_tick_{ph}_median"]
-            / out[f"asm_python_{i}_tick_{ph}_median"]
-            for i in range(1, rounds + 1)]))
-    out["asm_rounds"] = rounds
-    return out
-
-
-def _assembly_table(res: dict[str, Any]) -> str:
-    if "asm_rounds" not in res:
-        return ""
-    rows = ["| QP assembly in the loop (walk (a), round) | tick double "
-            "[ms] | tick single [ms] | tick p99 [ms] | QP solve double / "
-            "single [ms] | RTF | COM RMS [mm] | fell |",
-            "|---|---|---|---|---|---|---|---|"]
-    for i in range(1, res["asm_rounds"] + 1):
-        for name, label in (("python", "before: Python loop"),
-                            ("native", "after: compiled core")):
-            t = f"asm_{name}_{i}"
-            rows.append(
-                f"| {label} ({i}) | "
-                f"{res[t + '_tick_double_median'] * 1e3:.3f} | "
-                f"{res[t + '_tick_single_median'] * 1e3:.3f} | "
-                f"{res[t + '_tick_p99'] * 1e3:.3f} | "
-                f"{res[t + '_qp_solve_double_median'] * 1e3:.3f} / "
-                f"{res[t + '_qp_solve_single_median'] * 1e3:.3f} | "
-                f"{res[t + '_real_time_factor']:.2f} | "
-                f"{res[t + '_com_rms_xy'] * 1e3:.3f} | {res[t + '_fell']} |")
-    rows.append(
-        f"\nratio after / before of the tick median (median over rounds): "
-        f"double {res['asm_ratio_tick_double']:.2f}, single "
-        f"{res['asm_ratio_tick_single']:.2f}")
-    return "\n".join(rows)
-
-
 def _backend_table(res: dict[str, Any]) -> str:
     if "loop_proxqp_1_fell" not in res:
         return ""
@@ -1019,9 +961,6 @@ def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
     backend_table = _backend_table(res)
     if backend_table:
         lines += ["", backend_table]
-    assembly_table = _assembly_table(res)
-    if assembly_table:
-        lines += ["", assembly_table]
     return "\n".join(lines)
 
 
@@ -1029,7 +968,7 @@ def run_bench(out_dir: str | Path, steps: int = 10,
               duration: float | None = None, tsid: bool = True,
               scaling: bool = True, solvers: bool = True,
               profile: bool = True, scaling_steps: int = 2,
-              replan: bool = True, assemblies: bool = True,
+              replan: bool = True,
               solver_repeats: int = 20,
               say: Callable[[str], None] = print) -> dict[str, Any]:
     """Run the benchmark and write ``bench.json`` and friends.
@@ -1044,8 +983,6 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         profile: cProfile a short walk into ``profile.txt``.
         replan: Time replans during a velocity walk
             (:func:`benchmarks.replan.replan_timings`).
-        assemblies: Walk (a) with the Python and the compiled QP
-            assembly, alternating (:func:`assemblies_in_the_loop`).
         scaling_steps: Steps of each scaling walk.
         solver_repeats: Cold solves per problem and solver.
         say: Progress printer.
@@ -1111,8 +1048,6 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         res.update(sres)
     if solvers:
         res.update(backends_in_the_loop(robot, cfg, duration, say=say))
-    if assemblies:
-        res.update(assemblies_in_the_loop(robot, cfg, duration, say=say))
     if scaling:
         say(f"scaling, {scaling_steps}-step walks ...")
         sc = run_scaling(scaling_steps, say=say)
@@ -1163,9 +1098,6 @@ def build_parser(parser: argparse.ArgumentParser | None = None
     p.add_argument("--no-scaling", action="store_true")
     p.add_argument("--no-solvers", action="store_true")
     p.add_argument("--no-profile", action="store_true")
-    p.add_argument("--no-assemblies", action="store_true",
-                   help="skip walk (a) with the Python and the compiled "
-                        "QP assembly")
     p.add_argument("--no-replan", action="store_true",
                    help="skip the replan timings (benchmarks/replan.py)")
     return p
@@ -1178,7 +1110,6 @@ def run_from_args(args: argparse.Namespace) -> int:
                     solvers=not args.no_solvers,
                     profile=not args.no_profile,
                     replan=not args.no_replan,
-                    assemblies=not args.no_assemblies,
                     scaling_steps=args.scaling_steps,
                     solver_repeats=args.solver_repeats)
     return 1 if res["walk_a_fell"] else 0

@@ -54,18 +54,6 @@ def test_bench_json_has_finite_positive_times(bench):
         assert isinstance(data[k], str) and data[k]
 
 
-def test_assemblies_before_and_after_in_one_run(bench):
-    """The Python (before) and compiled (after) assemblies, alternating:
-    both walk, and the ratio is there (its value is not asserted)."""
-    _, res = bench
-    for name in ("python", "native"):
-        for i in (1, 2):
-            assert res[f"asm_{name}_{i}_fell"] is False
-            assert res[f"asm_{name}_{i}_tick_double_median"] > 0
-    for ph in PHASES:
-        assert math.isfinite(res[f"asm_ratio_tick_{ph}"])
-
-
 def test_tsid_not_asked_is_said(bench):
     _, res = bench
     assert "tsid_skipped" in res and "ratio_wbc_tsid_double" not in res

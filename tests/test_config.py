@@ -224,10 +224,6 @@ def test_controller_config_from_robot_tables():
      "number > 0, got 'x' (str)"),
     ({"qp_backend": "osqp"}, "[controller] qp_backend: expected one of "
      "'proxqp', 'daqp', got 'osqp' (str)"),
-    ({"qp_assembly": "compiled"}, "[controller] qp_assembly: expected one "
-     "of 'auto', 'native', 'python', got 'compiled' (str)"),
-    ({"qp_formulation": 1}, "[controller] qp_formulation: expected one "
-     "of 'full', 'reduced', got 1 (int)"),
     ({"qp": {"max_iter": 2.5}}, "[controller.qp] max_iter: expected an "
      "integer >= 1, got 2.5 (float)"),
 ])

@@ -83,7 +83,7 @@ def test_com_jacobian_and_drift_against_finite_differences(talos, qp):
     q, v = _state(talos, rng)
     a = rng.normal(size=talos.nv)
     qp.update_state(q, v)
-    Jcom, drift = qp.data.Jcom.copy(), qp.data.acom[0].copy()
+    Jcom, drift = qp.tick.Jcom.copy(), qp.tick.acom.copy()  # the core's
 
     def vcom(q, v):
         d = talos.model.createData()
@@ -144,7 +144,7 @@ def test_com_acceleration_task_is_achieved(talos, qp):
     _set_targets(qp, com_acceleration=target,
                  stance={"left": True, "right": True}, anchors=anchors)
     sol = qp.solve()
-    achieved = qp.data.Jcom @ sol.dv + qp.data.acom[0]
+    achieved = qp.tick.Jcom @ sol.dv + qp.tick.acom
     np.testing.assert_allclose(achieved, target, atol=5e-3)
     # Newton: total contact force = m (a_com - g)
     np.testing.assert_allclose(
@@ -191,7 +191,8 @@ def test_bad_inputs(talos, qp):
     _set_targets(qp, com_acceleration=np.zeros(3),
                  stance={"left": True, "right": False},
                  anchors=anchors, swing_side="right")
-    with pytest.raises(InvalidConfig, match="needs a swing_transform"):
+    with pytest.raises(InvalidConfig, match="Frame task .right. needs a "
+                       r"target \(pin.SE3\): call set_target\(\) first"):
         qp.solve()
 
 

@@ -1,9 +1,11 @@
 """Every task of the QP: Jacobian and drift against finite differences,
 zero error at the target, targets copied, objective consistent.
 
-The cases below build each task type from a :class:`TaskSpaceQp` (so
-with its gains from ``QpConfig``); a new task class must be added to
-``CASES`` (checked by ``test_every_task_class_is_covered``).
+The tasks are the compiled core's objects: the Jacobians, drifts and
+references checked here are the ones the QP's loop writes. The cases
+below build each task type from a :class:`TaskSpaceQp` (so with its gains
+from ``QpConfig``); a new task class must be added to ``CASES`` (checked
+by ``test_every_task_class_is_covered``).
 """
 
 import inspect
@@ -12,19 +14,22 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from wbc.control import _assembly as core
 from wbc.control import tasks as tasks_module
 from wbc.control.task_space_qp import TaskSpaceQp
 from wbc.control.tasks import (
+    POSITION,
     AngularMomentumTask,
     ComTask,
+    FrameTask,
     LoadShareTask,
     OrientationTask,
     PostureTask,
     SoleTask,
     Task,
-    TickState,
     WrenchRegularizationTask,
 )
+from wbc.control.tick import frame_placement, make_tick
 from wbc.exceptions import InvalidConfig
 from wbc.model.robot import SIDES
 
@@ -44,7 +49,7 @@ def _state(talos, seed=42, scale=0.3):
 
 
 def _at(model, q, v, wrenches=None):
-    st = TickState(model)
+    st = make_tick(model)
     st.update(q, v)
     if wrenches is not None:
         st.wrenches = wrenches
@@ -55,31 +60,39 @@ def _at(model, q, v, wrenches=None):
 # -- zero error --, a mutable target to check copying or None)
 def _com(qp, st):
     t = qp.com_task
-    t.set_target(st.data.com[0].copy(), st.data.vcom[0].copy())
+    t.set_target(st.com.copy(), st.vcom.copy())
     return t
 
 
 def _sole(qp, st):
     t = qp.sole_tasks["left"]
-    t.set_target(st.data.oMf[t.frame_id].copy())
+    t.set_target(frame_placement(st, t.frame_id))
     return t
 
 
 def _torso(qp, st):
     t = qp.torso_task
-    t.set_target(st.data.oMf[t.frame_id].rotation.copy())
+    t.set_target(st.frame_rotation(t.frame_id).copy())
     return t
 
 
 def _base(qp, st):
     t = qp.base_task
-    t.set_target(st.data.oMf[t.frame_id].rotation.copy())
+    t.set_target(st.frame_rotation(t.frame_id).copy())
+    return t
+
+
+def _hand(qp, st):
+    """A frame task on any frame of the model: a hand's position."""
+    fid = qp.model.getFrameId("arm_left_7_link")
+    t = FrameTask(fid, 10.0, 5.0, 1.0, POSITION, "hand")
+    t.set_target(frame_placement(st, fid))
     return t
 
 
 def _momentum(qp, st):
     t = qp.angular_momentum_task
-    t.set_target(st.data.hg.angular.copy())
+    t.set_target(st.hg[3:].copy())
     return t
 
 
@@ -105,18 +118,18 @@ def _wrench(qp, st):
 
 
 CASES = {"com": _com, "sole": _sole, "torso": _torso, "base": _base,
-         "angular_momentum": _momentum, "posture": _posture,
+         "hand": _hand, "angular_momentum": _momentum, "posture": _posture,
          "load_share": _load_share, "wrench_regularization": _wrench}
 # error of what: configuration (J = de/dq), velocity (J = de/dv) or the
 # wrenches (J = de/dw)
 ERROR_OF = {ComTask: "q", SoleTask: "q", OrientationTask: "q",
-            PostureTask: "q", AngularMomentumTask: "v",
+            FrameTask: "q", PostureTask: "q", AngularMomentumTask: "v",
             LoadShareTask: "wrenches", WrenchRegularizationTask: "wrenches"}
 
 
 def test_every_task_class_is_covered(talos, qp):
     classes = {c for _, c in inspect.getmembers(tasks_module, inspect.isclass)
-               if issubclass(c, Task) and c is not Task}
+               if issubclass(c, core.Task) and c is not Task}
     assert classes == set(ERROR_OF)
     q, v = _state(talos)
     st = _at(qp.model, q, v)
@@ -166,11 +179,10 @@ def test_drift_against_finite_differences(talos, qp, name):
     q, v = _state(talos)
     st = _at(model, q, v)
     task = CASES[name](qp, st)
+    if task.kind == core.WRENCHES:
+        return  # no motion term
     drift = task.compute_drift(st)
     assert drift.shape == (task.dim,)
-    if task.space == "wrench":
-        np.testing.assert_array_equal(drift, 0.0)  # no motion term
-        return
     a = rng.normal(size=model.nv)
 
     def jv(q, v):
@@ -198,13 +210,13 @@ def test_targets_are_copied(talos, qp, name):
     st = _at(qp.model, q, v)
     task = CASES[name](qp, st)
     if isinstance(task, ComTask):
-        args = [st.data.com[0].copy(), np.ones(3), np.ones(3)]
-    elif isinstance(task, SoleTask):
-        args = [st.data.oMf[task.frame_id].copy(), np.ones(6), np.ones(6)]
+        args = [st.com.copy(), np.ones(3), np.ones(3)]
     elif isinstance(task, OrientationTask):
-        args = [st.data.oMf[task.frame_id].rotation.copy()]
+        args = [st.frame_rotation(task.frame_id).copy()]
+    elif isinstance(task, FrameTask):
+        args = [frame_placement(st, task.frame_id), np.ones(6), np.ones(6)]
     elif isinstance(task, AngularMomentumTask):
-        args = [st.data.hg.angular.copy()]
+        args = [st.hg[3:].copy()]
     elif isinstance(task, PostureTask):
         args = [st.q.copy()]
     else:
@@ -224,25 +236,31 @@ def test_targets_are_copied(talos, qp, name):
 
 @pytest.mark.parametrize("name", CASES)
 def test_objective_matches_what_the_qp_adds(talos, qp, name):
-    """The pink-style objective (w J^T J, -w J^T (a* - drift)) is what
-    the task writes into the QP (stacked rows or added blocks)."""
+    """What the task writes into the QP (stacked rows or added blocks) is
+    the pink-style objective of its own Jacobian, drift and reference:
+    w J^T J and -w J^T (a* - drift)."""
     q, v = _state(talos)
     st = _at(qp.model, q, v)
     task = CASES[name](qp, st)
-    obj = task.compute_qp_objective(st)
-    k = qp.nv if task.space == "acceleration" else 12
-    assert obj.H.shape == (k, k) and obj.c.shape == (k,)
-    if task.stacked:
-        J, r = np.zeros((task.dim, k)), np.zeros(task.dim)
-        task.write_rows(st, J, r)
-        H, g = J.T @ J, -(J.T @ r)
+    w = task.weight
+    J = task.compute_jacobian(st)
+    k = qp.nv if task.kind != core.WRENCHES else 12
+    if task.kind == core.WRENCHES:
+        H_ref, g_ref = w * J.T @ J, np.zeros(k)
+    else:
+        r = task.compute_reference(st) - task.compute_drift(st)
+        H_ref, g_ref = w * J.T @ J, -w * (J.T @ r)
+    if task.kind == core.ROWS:
+        Jw, rw = np.zeros((task.dim, k)), np.zeros(task.dim)
+        task.write(st, Jw, rw)
+        H, g = Jw.T @ Jw, -(Jw.T @ rw)
     else:
         H, g = np.zeros((k, k)), np.zeros(k)
         task.add_objective(st, H, g)
-    scale = max(1.0, np.abs(obj.H).max())
-    np.testing.assert_allclose(H, obj.H, rtol=1e-10, atol=1e-12 * scale)
-    np.testing.assert_allclose(g, obj.c, rtol=1e-10,
-                               atol=1e-12 * max(1.0, np.abs(obj.c).max()))
+    scale = max(1.0, np.abs(H_ref).max())
+    np.testing.assert_allclose(H, H_ref, rtol=1e-10, atol=1e-12 * scale)
+    np.testing.assert_allclose(g, g_ref, rtol=1e-10,
+                               atol=1e-12 * max(1.0, np.abs(g_ref).max()))
 
 
 def test_target_shapes_and_gains_are_checked(qp):
@@ -267,4 +285,4 @@ def test_target_shapes_and_gains_are_checked(qp):
         ComTask(kp=-1.0, kd=1.0, weight=1.0)
     with pytest.raises(InvalidConfig, match="CoM task needs a target"):
         ComTask(kp=1.0, kd=1.0, weight=1.0).compute_error(
-            TickState(qp.model))
+            make_tick(qp.model))

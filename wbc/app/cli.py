@@ -514,9 +514,6 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skip the QP solver comparison")
     b.add_argument("--no-profile", action="store_true",
                    help="skip the cProfile of a short walk")
-    b.add_argument("--no-assemblies", action="store_true",
-                   help="skip walk (a) with the Python and the compiled QP "
-                        "assembly")
     b.add_argument("--no-replan", action="store_true",
                    help="skip the replan timings (benchmarks/replan.py)")
     b.set_defaults(func=_bench)

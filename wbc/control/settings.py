@@ -21,8 +21,6 @@ from .zmp_controller import gamma_min as _gamma_min
 from .zmp_controller import zeta_range
 
 QP_BACKENDS = ("proxqp", "daqp")
-QP_ASSEMBLIES = ("auto", "native", "python")
-QP_FORMULATIONS = ("full", "reduced")
 GAIN_KEYS = ("gamma", "zeta", "alpha", "check_gain_condition")
 
 
@@ -116,12 +114,6 @@ class ControllerConfig:
             held, before giving up.
         qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
             :class:`~wbc.task_space_qp.TaskSpaceQp`.
-        qp_assembly: ``"auto"`` (default: compiled when built),
-            ``"native"`` (the compiled assembly) or ``"python"`` (the
-            reference), see :class:`~wbc.task_space_qp.TaskSpaceQp`.
-        qp_formulation: ``"full"`` or ``"reduced"`` (the same problem
-            with its equalities solved in closed form), see
-            :class:`~wbc.task_space_qp.TaskSpaceQp`.
         qp: Weights and gains of the task-space QP.
         replan_window: Length of the ZMP correction that starts a
             replanned CoM reference at the current state, in [s] (see
@@ -159,8 +151,6 @@ class ControllerConfig:
     armature: float = setting(0.0, ge=0.0)
     max_qp_failures: int = setting(20, ge=0)
     qp_backend: str = setting("proxqp", choices=QP_BACKENDS)
-    qp_assembly: str = setting("auto", choices=QP_ASSEMBLIES)
-    qp_formulation: str = setting("full", choices=QP_FORMULATIONS)
     qp: QpConfig = setting(default_factory=QpConfig)
     replan_window: float = setting(0.4, gt=0.0, le=5.0)
     step_adaptation: bool = True
@@ -274,5 +264,4 @@ class ControllerConfig:
                 file=source, table="controller", key="gamma")
 
 
-__all__ = ["ControllerConfig", "GAIN_KEYS", "QP_ASSEMBLIES", "QP_BACKENDS",
-           "QP_FORMULATIONS", "QpConfig"]
+__all__ = ["ControllerConfig", "GAIN_KEYS", "QP_BACKENDS", "QpConfig"]

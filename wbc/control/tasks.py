@@ -1,148 +1,59 @@
-r"""Tasks of the task-space QP, as small objects in the manner of pink/mink.
+r"""Tasks of the task-space QP: handles on the compiled core's objects.
 
-A task has an error :math:`e` (:meth:`Task.compute_error`), its Jacobian
-:math:`J` (:meth:`Task.compute_jacobian`), the drift
-:math:`\dot J v` (:meth:`Task.compute_drift`) and a desired task
-acceleration :math:`a^*` (:meth:`Task.compute_reference`, a PD on the
-error plus feed-forward). Its QP objective is the weighted least squares
+Each built-in task is defined once, in C++ (``src/assembly.cpp``): its
+error :math:`e`, Jacobian :math:`J`, drift :math:`\dot J v` and desired
+task acceleration :math:`a^*` (a PD on the error plus feed-forward). The
+classes below derive from the core's classes: their targets, ``kp``,
+``kd``, ``weight`` and ``active`` are the C++ object's fields, so what a
+handle says is what the QP receives. They only check their inputs and
+raise :class:`~wbc.exceptions.InvalidConfig` with the expected and actual
+values. The QP objective of an acceleration task is the weighted least
+squares
 
 .. math:: w \, \| J \dot v + \dot J v - a^* \|^2
-    = \dot v^T (w J^T J) \dot v - 2 w (a^* - \dot J v)^T J \dot v + c
 
-on the accelerations :math:`\dot v` (``space = "acceleration"``), or
-:math:`w \| J x_w \|^2` on the contact wrenches :math:`x_w` (left, right;
-``space = "wrench"``). Jacobians of acceleration tasks are taken
-``pin.LOCAL_WORLD_ALIGNED``: :math:`\dot e = J v` for position-level
-tasks (exactly at the target for orientations), :math:`e = J v` for the
-momentum task.
+on the accelerations :math:`\dot v`, or :math:`w \| J x_w \|^2` on the
+contact wrenches :math:`x_w` (left, right). Jacobians are
+``pin.LOCAL_WORLD_ALIGNED``. Gains: ``kp`` in [1/s^2], ``kd`` in [1/s];
+weights are dimensionless (per [N^2] on wrenches).
 
-The QP stacks the rows :math:`\sqrt w J` and :math:`\sqrt w (a^* - \dot J
-v)` of the acceleration tasks into one matrix (:meth:`Task.write_rows`) so
-that their Hessian is a single product; the posture and wrench tasks add
-their blocks directly (:meth:`Task.add_objective`). Gains: ``kp`` in
-[1/s^2], ``kd`` in [1/s]; weights are dimensionless.
+Every task reads the one :class:`~wbc.control.tick.Tick` of the QP
+(``compute_error(tick)``, ``compute_jacobian(tick)``,
+``compute_drift(tick)``, ``compute_reference(tick)``: the rows the loop
+executes). A task written in Python derives from :class:`Task`, see its
+docstring and ``docs/architecture.md``.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, ClassVar, NamedTuple, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from ..exceptions import InvalidConfig, InvalidState
+from ..exceptions import InvalidConfig
+from . import _assembly as core
+from .tick import Tick
 
-_LWA = pin.LOCAL_WORLD_ALIGNED
+__all__ = ["AngularMomentumTask", "ComTask", "FrameTask", "LoadShareTask",
+           "OrientationTask", "PostureTask", "SoleTask", "Task",
+           "WrenchRegularizationTask"]
 
-
-class Objective(NamedTuple):
-    r"""Quadratic objective :math:`\tfrac12 x^T H x + c^T x` of a task.
-
-    Attributes:
-        H: Hessian in the task's variable space. Shape (k, k).
-        c: Linear term. Shape (k,).
-    """
-
-    H: np.ndarray
-    c: np.ndarray
-
-
-class TickState:
-    """Measured state of a tick and the one Pinocchio pass on it.
-
-    Frame Jacobians, velocities and classical accelerations
-    (``pin.LOCAL_WORLD_ALIGNED``) are computed on first use and cached
-    until the next :meth:`update`, so that tasks and constraints on the
-    same frame share them.
-
-    Args:
-        model: Pinocchio model (not copied).
-
-    Attributes:
-        model: The model.
-        data: Its data, updated by :meth:`update`.
-        q: Configuration of the last update. Shape (nq,).
-        v: Velocity of the last update. Shape (nv,).
-        wrenches: Contact wrenches (left, right) at which wrench tasks
-            evaluate their error, force in [N] and moment in [N.m],
-            world-aligned at the sole origins. Shape (2, 6).
-    """
-
-    def __init__(self, model: pin.Model):
-        self.model = model
-        self.data = model.createData()
-        self.q = pin.neutral(model)
-        self.v = np.zeros(model.nv)
-        self.wrenches = np.zeros((2, 6))
-        self._jacobians: dict[int, np.ndarray] = {}
-        self._velocities: dict[int, pin.Motion] = {}
-        self._accelerations: dict[int, pin.Motion] = {}
-
-    def update(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Run the tick's single Pinocchio pass on the measured state.
-
-        ``computeAllTerms`` (mass matrix, nonlinear effects, Jacobians,
-        CoM and its Jacobian, centroidal map, bias accelerations), frame
-        placements and the CoM bias acceleration. Afterwards
-        ``data.com[0]`` and ``data.vcom[0]`` hold the measured CoM.
-
-        Args:
-            q: Configuration, read only (not copied). Shape (nq,).
-            v: Velocity, read only (not copied). Shape (nv,).
-
-        Raises:
-            InvalidState: Non-finite q or v.
-        """
-        if not (math.isfinite(q.sum()) and math.isfinite(v.sum())):
-            raise InvalidState("Expected finite q and v, got NaN or inf")
-        model, data = self.model, self.data
-        pin.computeAllTerms(model, data, q, v)
-        pin.updateFramePlacements(model, data)
-        pin.centerOfMass(model, data, pin.KinematicLevel.ACCELERATION,
-                         False)
-        self.q = q
-        self.v = v
-        self._jacobians.clear()
-        self._velocities.clear()
-        self._accelerations.clear()
-
-    def frame_jacobian(self, frame_id: int) -> np.ndarray:
-        """Frame Jacobian, ``LOCAL_WORLD_ALIGNED``, read only. (6, nv)."""
-        J = self._jacobians.get(frame_id)
-        if J is None:
-            J = pin.getFrameJacobian(self.model, self.data, frame_id, _LWA)
-            self._jacobians[frame_id] = J
-        return J
-
-    def frame_velocity(self, frame_id: int) -> pin.Motion:
-        """Frame velocity, ``LOCAL_WORLD_ALIGNED``, in [m/s] and [rad/s]."""
-        nu = self._velocities.get(frame_id)
-        if nu is None:
-            nu = pin.getFrameVelocity(self.model, self.data, frame_id, _LWA)
-            self._velocities[frame_id] = nu
-        return nu
-
-    def frame_acceleration(self, frame_id: int) -> pin.Motion:
-        """Classical frame acceleration at zero joint acceleration.
-
-        The drift of the frame's task, ``LOCAL_WORLD_ALIGNED``, in [m/s^2]
-        and [rad/s^2].
-        """
-        a = self._accelerations.get(frame_id)
-        if a is None:
-            a = pin.getFrameClassicalAcceleration(self.model, self.data,
-                                                  frame_id, _LWA)
-            self._accelerations[frame_id] = a
-        return a
+#: Task kinds: stacked acceleration rows, a block on the accelerations,
+#: a block on the wrenches.
+KINDS = {"rows": core.ROWS, "joints": core.JOINTS,
+         "wrenches": core.WRENCHES}
+#: Row masks of a frame task: all six, position, rotation.
+POSE, POSITION, ROTATION = (0, 1, 2, 3, 4, 5), (0, 1, 2), (3, 4, 5)
 
 
 def _vector(value: npt.ArrayLike, shape: tuple[int, ...],
             what: str) -> np.ndarray:
     """Float copy of ``value`` of the given shape.
 
-    A hot path: no finiteness check (a NaN target fails the solve).
+    No finiteness check: a NaN target fails the solve.
     """
     arr = np.array(value, dtype=float)
     if arr.shape != shape:
@@ -163,100 +74,72 @@ def _transform(value: Any, what: str) -> pin.SE3:
     if not isinstance(value, pin.SE3):
         raise InvalidConfig(
             f"Expected {what} as a pin.SE3, got {type(value).__name__}")
-    return value.copy()
+    return value
 
 
-class Task:
-    """Base class: a weighted least-squares task of the QP.
+class Task(core.Task):
+    r"""A task written in Python, called by the core's loop.
+
+    Define :meth:`compute_error`, :meth:`compute_jacobian` (shape
+    (dim, nv)), and, when not zero, :meth:`compute_drift` and
+    :meth:`compute_reference`, all reading the tick (its views, no
+    Pinocchio call of your own: the tick's pass has run). The core calls
+    :meth:`write` with views of the task's rows of the stacked matrix.
+    A task on a block of the Hessian (``kind="joints"`` or
+    ``"wrenches"``) overrides :meth:`add_objective` instead.
 
     Args:
-        weight: Task weight (dimensionless, >= 0).
-
-    Attributes:
         dim: Number of task rows.
-        weight: Task weight.
-        space: ``"acceleration"`` (Jacobian on v, shape (dim, nv)) or
-            ``"wrench"`` (Jacobian on the two contact wrenches, shape
-            (dim, 12)).
-        stacked: True when the QP stacks the task's rows
-            (:meth:`write_rows`), False when it calls
-            :meth:`add_objective`.
-        active: Whether the task is part of this tick's QP.
+        weight: Task weight (dimensionless, >= 0).
+        name: Name used in messages.
+        kind: ``"rows"`` (default), ``"joints"`` or ``"wrenches"``.
     """
 
-    dim: int = 0
-    space: ClassVar[str] = "acceleration"
-    stacked: ClassVar[bool] = True
-    active: bool = True
+    def __init__(self, dim: int, weight: float, name: str = "task",
+                 kind: str = "rows"):
+        if kind not in KINDS:
+            raise InvalidConfig(
+                f"Unknown task kind '{kind}': expected one of "
+                f"{list(KINDS)}")
+        super().__init__(int(dim), KINDS[kind], _gain(weight, "task weight"),
+                         name)
 
-    def __init__(self, weight: float):
-        self.weight = _gain(weight, "task weight")
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """Task error at the state. Shape (dim,)."""
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        """Task error at the tick. Shape (dim,)."""
         raise NotImplementedError
 
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """Jacobian of the error. Shape (dim, nv) or (dim, 12)."""
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
+        """Jacobian of the error. Shape (dim, nv)."""
         raise NotImplementedError
 
-    def compute_drift(self, state: TickState) -> np.ndarray:
+    def compute_drift(self, tick: Tick) -> np.ndarray:
         r""":math:`\dot J v`. Shape (dim,)."""
         return np.zeros(self.dim)
 
-    def compute_reference(self, state: TickState) -> np.ndarray:
-        """Desired value of :math:`J x + drift`. Shape (dim,).
-
-        PD on the error plus feed-forward for acceleration tasks, zero for
-        wrench tasks.
-        """
+    def compute_reference(self, tick: Tick) -> np.ndarray:
+        """Desired value of ``J dv + drift``. Shape (dim,)."""
         return np.zeros(self.dim)
 
-    def compute_qp_objective(self, state: TickState) -> Objective:
-        r"""Objective in the task's variable space.
-
-        :math:`H = w J^T J`, :math:`c = -w J^T (a^* - \dot J v)`.
-        """
-        drift = self.compute_drift(state)
-        r = self.compute_reference(state) - drift
-        J = self.compute_jacobian(state)
-        return Objective(self.weight * J.T @ J, -self.weight * (J.T @ r))
-
-    def write_rows(self, state: TickState, J_out: np.ndarray,
-                   r_out: np.ndarray) -> None:
+    def write(self, tick: Tick, J: np.ndarray, r: np.ndarray) -> None:
         r"""Write :math:`\sqrt w J` and :math:`\sqrt w (a^* - \dot J v)`.
 
         Args:
-            state: The tick's state.
-            J_out: Rows to fill. Shape (dim, nv).
-            r_out: Right-hand side to fill. Shape (dim,).
+            tick: The tick (its pass done).
+            J: The task's rows, written in place. Shape (dim, nv).
+            r: Their right-hand side, written in place. Shape (dim,).
         """
         sw = math.sqrt(self.weight)
-        drift = self.compute_drift(state)  # first: it may run a pass
-        np.multiply(self.compute_jacobian(state), sw, out=J_out)
-        np.subtract(self.compute_reference(state), drift, out=r_out)
-        r_out *= sw
-
-    def add_objective(self, state: TickState, H: np.ndarray,
-                      g: np.ndarray) -> None:
-        """Add the objective to the QP's block of the task's variables.
-
-        Args:
-            state: The tick's state.
-            H: Hessian block, written in place. Shape (k, k).
-            g: Gradient block, written in place. Shape (k,).
-        """
-        obj = self.compute_qp_objective(state)
-        H += obj.H
-        g += obj.c
+        np.multiply(self.compute_jacobian(tick), sw, out=J)
+        np.subtract(self.compute_reference(tick), self.compute_drift(tick),
+                    out=r)
+        r *= sw
 
 
-class ComTask(Task):
-    r"""CoM position: PD with feed-forward.
+class ComTask(core.ComTask):
+    r"""CoM position: a PD with feed-forward.
 
-    :math:`a^* = a_t - k_p (c - c_t) - k_d (\dot c - \dot c_t)`: the walking
-    controller passes the desired CoM generator's state in x, y (indirect
-    ZMP controller) and the CoM height target in z.
+    :math:`a^* = a_t + k_p (c_t - c) + k_d (\dot c_t - \dot c)`, J the
+    CoM Jacobian, drift the CoM bias acceleration.
 
     Args:
         kp: Proportional gain, in [1/s^2].
@@ -264,15 +147,9 @@ class ComTask(Task):
         weight: Task weight.
     """
 
-    dim = 3
-
     def __init__(self, kp: float, kd: float, weight: float):
-        super().__init__(weight)
-        self.kp = _gain(kp, "kp")
-        self.kd = _gain(kd, "kd")
-        self.position: np.ndarray | None = None
-        self.velocity = np.zeros(3)
-        self.acceleration = np.zeros(3)
+        super().__init__(_gain(kp, "kp"), _gain(kd, "kd"),
+                         _gain(weight, "task weight"))
 
     def set_target(self, position: npt.ArrayLike,
                    velocity: npt.ArrayLike = (0.0, 0.0, 0.0),
@@ -285,294 +162,184 @@ class ComTask(Task):
             acceleration: Feed-forward CoM acceleration, in [m/s^2].
                 Shape (3,).
         """
-        self.position = _vector(position, (3,), "target CoM")
-        self.velocity = _vector(velocity, (3,), "target CoM velocity")
-        self.acceleration = _vector(acceleration, (3,),
-                                    "target CoM acceleration")
-
-    def _target(self) -> np.ndarray:
-        if self.position is None:
-            raise InvalidConfig(
-                "CoM task needs a target: call set_target(position), got "
-                "None")
-        return self.position
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """:math:`c - c_t`, in [m]. Shape (3,)."""
-        return state.data.com[0] - self._target()
-
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """CoM Jacobian in world. Shape (3, nv)."""
-        return state.data.Jcom
-
-    def compute_drift(self, state: TickState) -> np.ndarray:
-        """CoM acceleration at zero joint acceleration. Shape (3,)."""
-        return state.data.acom[0]
-
-    def compute_reference(self, state: TickState) -> np.ndarray:
-        """Desired CoM acceleration, in [m/s^2]. Shape (3,)."""
-        data = state.data
-        return self.acceleration + self.kp * (
-            self._target() - data.com[0]) + self.kd * (
-            self.velocity - data.vcom[0])
+        self._set_target(
+            _vector(position, (3,), "target CoM"),
+            _vector(velocity, (3,), "target CoM velocity"),
+            _vector(acceleration, (3,), "target CoM acceleration"))
 
 
-class SoleTask(Task):
-    r"""6D pose of a sole frame (the swing foot).
+class FrameTask(core.FrameTask):
+    r"""Pose of a frame on a mask of its six rows.
 
-    Error :math:`e = [p - p_t, R \log_3(R_t^T R)]` (world-aligned);
-    :math:`a^* = a_t - k_p e - k_d (\nu - \nu_t)`. The task is active
-    while the sole's contact is removed (:attr:`active`, switched by
-    :class:`~wbc.control.task_space_qp.TaskSpaceQp`).
+    Error :math:`e = [p - p_t, R \log_3(R_t^T R)]` (world-aligned) on the
+    rows of ``mask`` (0-2 position, 3-5 rotation);
+    :math:`a^* = a_t - k_p e - k_d (\nu - \nu_t)`; J the frame Jacobian's
+    rows, drift the frame's classical acceleration.
+
+    Args:
+        frame_id: Pinocchio id of the frame (any frame of the model).
+        kp: Proportional gain, in [1/s^2].
+        kd: Derivative gain, in [1/s].
+        weight: Task weight.
+        mask: Rows of the 6D error kept, increasing.
+        name: Name used in messages.
+        needs_target: Whether a target must be set before solving (else
+            the identity pose at the origin).
+    """
+
+    def __init__(self, frame_id: int, kp: float, kd: float, weight: float,
+                 mask: Sequence[int] = POSE, name: str = "frame",
+                 needs_target: bool = True):
+        super().__init__(int(frame_id), [int(m) for m in mask],
+                         _gain(kp, "kp"), _gain(kd, "kd"),
+                         _gain(weight, "task weight"), name, needs_target)
+
+    @property
+    def transform(self) -> pin.SE3 | None:
+        """The target pose (a copy), None when none is set."""
+        if not self.has_target:
+            return None
+        return pin.SE3(self.rotation, self.translation)
+
+    def set_target(self, transform_frame_to_world: pin.SE3,
+                   velocity: npt.ArrayLike = (0.0,) * 6,
+                   acceleration: npt.ArrayLike = (0.0,) * 6) -> None:
+        """Set the target (copied).
+
+        Args:
+            transform_frame_to_world: Target pose.
+            velocity: Target velocity [linear, angular], world-aligned,
+                in [m/s] and [rad/s]. Shape (6,).
+            acceleration: Feed-forward acceleration, in [m/s^2] and
+                [rad/s^2]. Shape (6,).
+        """
+        M = _transform(transform_frame_to_world,
+                       f"the target of frame task '{self.name}'")
+        self._set_target(M.rotation, M.translation,
+                         _vector(velocity, (6,), "target velocity"),
+                         _vector(acceleration, (6,), "target acceleration"))
+
+
+class SoleTask(FrameTask):
+    """6D pose of a sole (the swing foot).
+
+    A :class:`FrameTask` on all six rows, active while the sole's
+    contact is removed.
 
     Args:
         frame_id: Pinocchio id of the sole frame.
         kp: Proportional gain, in [1/s^2].
         kd: Derivative gain, in [1/s].
         weight: Task weight.
-        name: Name used in messages (e.g. the side).
+        name: Name used in messages (the side).
     """
-
-    dim = 6
 
     def __init__(self, frame_id: int, kp: float, kd: float, weight: float,
                  name: str = "sole"):
-        super().__init__(weight)
-        self.frame_id = frame_id
-        self.kp = _gain(kp, "kp")
-        self.kd = _gain(kd, "kd")
-        self.name = name
-        self.transform: pin.SE3 | None = None
-        self.velocity = np.zeros(6)
-        self.acceleration = np.zeros(6)
+        super().__init__(frame_id, kp, kd, weight, POSE, name, True)
 
     def set_target(self, transform_sole_to_world: pin.SE3,
                    velocity: npt.ArrayLike = (0.0,) * 6,
                    acceleration: npt.ArrayLike = (0.0,) * 6) -> None:
-        """Set the target (copied).
+        """Set the swing target (copied); see :meth:`FrameTask.set_target`.
 
         Args:
             transform_sole_to_world: Target sole pose.
-            velocity: Target sole velocity [linear, angular],
-                world-aligned, in [m/s] and [rad/s]. Shape (6,).
-            acceleration: Feed-forward sole acceleration, in [m/s^2] and
-                [rad/s^2]. Shape (6,).
+            velocity: Target sole velocity. Shape (6,).
+            acceleration: Feed-forward sole acceleration. Shape (6,).
         """
-        self.transform = _transform(transform_sole_to_world,
-                                    "the swing_transform target")
-        self.velocity = _vector(velocity, (6,), "target sole velocity")
-        self.acceleration = _vector(acceleration, (6,),
-                                    "target sole acceleration")
-
-    def clear_target(self) -> None:
-        """Forget the target (a new one must be set before solving)."""
-        self.transform = None
-
-    def _target(self) -> pin.SE3:
-        if self.transform is None:
-            raise InvalidConfig(
-                f"Sole task '{self.name}' needs a swing_transform target "
-                f"(pin.SE3): call set_target() first, got None")
-        return self.transform
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """Position [m] and rotation [rad] error, world. Shape (6,)."""
-        tgt = self._target()
-        oMf = state.data.oMf[self.frame_id]
-        R = oMf.rotation
-        err = np.empty(6)
-        err[:3] = oMf.translation - tgt.translation
-        err[3:] = R @ pin.log3(tgt.rotation.T @ R)
-        return err
-
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """Sole Jacobian, ``LOCAL_WORLD_ALIGNED``. Shape (6, nv)."""
-        return state.frame_jacobian(self.frame_id)
-
-    def compute_drift(self, state: TickState) -> np.ndarray:
-        """Classical sole acceleration at zero joint acceleration. (6,)."""
-        return state.frame_acceleration(self.frame_id).vector
-
-    def compute_reference(self, state: TickState) -> np.ndarray:
-        """Desired sole acceleration. Shape (6,)."""
-        nu = state.frame_velocity(self.frame_id).vector
-        return (self.acceleration - self.kp * self.compute_error(state)
-                - self.kd * (nu - self.velocity))
+        M = _transform(transform_sole_to_world, "the swing_transform target")
+        super().set_target(M, velocity, acceleration)
 
 
-class OrientationTask(Task):
-    r"""Orientation of a frame (torso, base): PD to a target rotation.
+class OrientationTask(FrameTask):
+    r"""Orientation of a frame (torso, base).
 
-    Error :math:`e = R_t \log_3(R_t^T R)` (world);
-    :math:`a^* = -k_p e - k_d \omega`.
+    The rotation rows of a :class:`FrameTask`, :math:`a^* = -k_p e - k_d
+    \omega` (zero target velocity), the identity until a target is set.
 
     Args:
         frame_id: Pinocchio id of the frame.
         kp: Proportional gain, in [1/s^2].
         kd: Derivative gain, in [1/s].
         weight: Task weight.
+        name: Name used in messages.
     """
 
-    dim = 3
+    def __init__(self, frame_id: int, kp: float, kd: float, weight: float,
+                 name: str = "orientation"):
+        super().__init__(frame_id, kp, kd, weight, ROTATION, name, False)
 
-    def __init__(self, frame_id: int, kp: float, kd: float, weight: float):
-        super().__init__(weight)
-        self.frame_id = frame_id
-        self.kp = _gain(kp, "kp")
-        self.kd = _gain(kd, "kd")
-        self.rotation = np.eye(3)
-
-    def set_target(self, rotation: npt.ArrayLike) -> None:
+    def set_target(self, rotation: npt.ArrayLike,  # type: ignore[override]
+                   velocity: npt.ArrayLike = (0.0,) * 6,
+                   acceleration: npt.ArrayLike = (0.0,) * 6) -> None:
         """Set the target rotation, frame to world (copied). (3, 3)."""
-        self.rotation = _vector(rotation, (3, 3), "target rotation")
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """Rotation error in world, in [rad]. Shape (3,)."""
-        Rd = self.rotation
-        return Rd @ pin.log3(Rd.T @ state.data.oMf[self.frame_id].rotation)
-
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """Angular rows of the frame Jacobian (LWA). Shape (3, nv)."""
-        return state.frame_jacobian(self.frame_id)[3:]
-
-    def compute_drift(self, state: TickState) -> np.ndarray:
-        """Angular classical acceleration at zero joint acceleration."""
-        return state.frame_acceleration(self.frame_id).angular
-
-    def compute_reference(self, state: TickState) -> np.ndarray:
-        """Desired angular acceleration, in [rad/s^2]. Shape (3,)."""
-        om = state.frame_velocity(self.frame_id).angular
-        return -self.kp * self.compute_error(state) - self.kd * om
+        R = _vector(rotation, (3, 3), "target rotation")
+        self._set_target(R, np.zeros(3),
+                         _vector(velocity, (6,), "target velocity"),
+                         _vector(acceleration, (6,), "target acceleration"))
 
 
-class AngularMomentumTask(Task):
+class AngularMomentumTask(core.AngularMomentumTask):
     r"""Centroidal angular momentum damping.
 
-    Error :math:`e = k_G - k_t` (momentum about the CoM, in [kg m^2/s]);
-    Jacobian the angular rows of the centroidal momentum matrix;
-    :math:`a^* = -k_d e`.
+    :math:`e = k_G - k_t`, J the angular rows of the centroidal momentum
+    matrix, :math:`a^* = -k_d e`.
 
     Args:
         kd: Damping gain, in [1/s].
         weight: Task weight.
     """
 
-    dim = 3
-
     def __init__(self, kd: float, weight: float):
-        super().__init__(weight)
-        self.kd = _gain(kd, "kd")
-        self.momentum = np.zeros(3)
+        super().__init__(_gain(kd, "kd"), _gain(weight, "task weight"))
 
     def set_target(self, momentum: npt.ArrayLike) -> None:
         """Set the target angular momentum (copied), in [kg m^2/s]. (3,)."""
-        self.momentum = _vector(momentum, (3,), "target angular momentum")
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """Angular momentum minus its target. Shape (3,)."""
-        return state.data.hg.angular - self.momentum
-
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """Angular rows of the centroidal momentum matrix. (3, nv)."""
-        return state.data.Ag[3:]
-
-    def compute_drift(self, state: TickState) -> np.ndarray:
-        r""":math:`\dot A_G v` (angular). Shape (3,)."""
-        pin.computeCentroidalMomentumTimeVariation(state.model, state.data)
-        return state.data.dhg.angular
-
-    def compute_reference(self, state: TickState) -> np.ndarray:
-        """Desired rate of angular momentum, in [N.m]. Shape (3,)."""
-        return -self.kd * (state.data.hg.angular - self.momentum)
+        self._set_target(_vector(momentum, (3,), "target angular momentum"))
 
 
-class PostureTask(Task):
-    r"""Joint posture: a diagonal task on the joint accelerations.
+class PostureTask(core.PostureTask):
+    r"""Joint posture, added to the Hessian's diagonal.
 
-    Error :math:`e = q \ominus q_t` (joints); :math:`a^* = -k_p e - k_d
-    v_j`; added straight onto the Hessian's diagonal.
+    :math:`e = q \ominus q_t` (joints), J = [0 I],
+    :math:`a^* = k_p (q_t \ominus q) - k_d v_j`.
 
     Args:
-        model: Pinocchio model (free-flyer first).
+        tick: The QP's tick (for the model's sizes).
         q_target: Target configuration. Shape (nq,).
         kp: Proportional gain, in [1/s^2].
         kd: Derivative gain, in [1/s].
         weight: Task weight.
     """
 
-    stacked = False
-
-    def __init__(self, model: pin.Model, q_target: npt.ArrayLike,
-                 kp: float, kd: float, weight: float):
-        super().__init__(weight)
-        self.model = model
-        self.kp = _gain(kp, "kp")
-        self.kd = _gain(kd, "kd")
-        self.dim = model.nv - 6
-        self._H: np.ndarray | None = None
-        self._H_joints = np.zeros(0)
-        self.set_target(q_target)
+    def __init__(self, tick: Tick, q_target: npt.ArrayLike, kp: float,
+                 kd: float, weight: float):
+        super().__init__(tick, _vector(q_target, (tick.nq,),
+                                       "target configuration"),
+                         _gain(kp, "kp"), _gain(kd, "kd"),
+                         _gain(weight, "task weight"))
 
     def set_target(self, q_target: npt.ArrayLike) -> None:
         """Set the target configuration (copied). Shape (nq,)."""
-        self.q_target = _vector(q_target, (self.model.nq,),
-                                "target configuration")
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """Joint error, in [rad] (or [m]). Shape (nv - 6,)."""
-        return -pin.difference(self.model, state.q, self.q_target)[6:]
-
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """``[0 I]``. Shape (nv - 6, nv)."""
-        J = np.zeros((self.dim, self.model.nv))
-        J[:, 6:] = np.eye(self.dim)
-        return J
-
-    def compute_reference(self, state: TickState) -> np.ndarray:
-        """Desired joint accelerations. Shape (nv - 6,)."""
-        dq = pin.difference(self.model, state.q, self.q_target)[6:]
-        return self.kp * dq - self.kd * state.v[6:]
-
-    def add_objective(self, state: TickState, H: np.ndarray,
-                      g: np.ndarray) -> None:
-        """Add ``w`` to the joint diagonal and ``-w a*`` to g (nv block)."""
-        if H is not self._H:  # a view of the joints' diagonal, kept
-            self._H = H
-            self._H_joints = np.einsum("ii->i", H[6:, 6:])
-        self._H_joints += self.weight
-        g[6:] -= self.weight * self.compute_reference(state)
+        self._set_target(_vector(q_target, (len(self.q_target),),
+                                 "target configuration"))
 
 
-class LoadShareTask(Task):
+class LoadShareTask(core.LoadShareTask):
     r"""Share of the vertical force on the left foot in double support.
 
     Error :math:`e = (1 - s) f_{z,l} - s f_{z,r}` (zero when the left foot
-    carries the fraction s of the total); active while both contacts are
-    and a share is set.
+    carries the fraction s of the total); in the objective while both
+    contacts are added, a share is set and the task is active.
 
     Args:
-        contacts: The two contacts (left, right); objects with an
-            ``active`` attribute.
+        contacts: The two contacts (left, right).
         weight: Task weight, per [N^2].
     """
 
-    space = "wrench"
-    stacked = False
-    dim = 1
-
-    def __init__(self, contacts: Sequence[Any], weight: float):
-        super().__init__(weight)
-        self.contacts = tuple(contacts)
-        self.share: float | None = None
-        self._row = np.zeros(12)
-
-    @property  # read only: follows the contacts
-    def active(self) -> bool:  # type: ignore[override]
-        """Both contacts active and a share set."""
-        if self.share is None:
-            return False
-        left, right = self.contacts
-        return left.active and right.active
+    def __init__(self, contacts: Sequence[core.SoleContact], weight: float):
+        super().__init__(list(contacts), _gain(weight, "task weight"))
 
     def set_target(self, left_share: float) -> None:
         """Set the left foot's fraction of the vertical force, in [0, 1]."""
@@ -580,88 +347,26 @@ class LoadShareTask(Task):
         if not 0.0 <= s <= 1.0:
             raise InvalidConfig(
                 f"Expected a left load share in [0, 1], got {s!r}")
-        self.share = s
-
-    def clear_target(self) -> None:
-        """Switch the task off."""
-        self.share = None
-
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """Row on the wrenches (left, right). Shape (1, 12)."""
-        if self.share is None:
-            raise InvalidConfig(
-                "Load share task needs a target: call set_target(share), "
-                "got None")
-        J = np.zeros((1, 12))
-        J[0, 2] = 1.0 - self.share
-        J[0, 8] = -self.share
-        return J
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """At ``state.wrenches``, in [N]. Shape (1,)."""
-        return self.compute_jacobian(state) @ state.wrenches.reshape(12)
-
-    def add_objective(self, state: TickState, H: np.ndarray,
-                      g: np.ndarray) -> None:
-        """Add :math:`w c c^T` to the wrench block (12, 12)."""
-        s = float(self.share or 0.0)  # set: the task is active
-        c = self._row
-        c[2] = 1.0 - s
-        c[8] = -s
-        c *= math.sqrt(self.weight)
-        H += np.multiply.outer(c, c)
+        self._set_target(s)
 
 
-class WrenchRegularizationTask(Task):
+class WrenchRegularizationTask(core.WrenchRegularizationTask):
     r"""Least sum of squared corner forces of each sole's wrench.
 
-    With :math:`K = (G G^T)^{-1}` the corner-force metric in the sole frame
-    (:func:`~wbc.control.contact_wrench.min_norm_force_metric`),
-    :math:`K = L L^T` and :math:`B = \mathrm{blockdiag}(R, R)` the sole
-    rotation, the error is :math:`e_k = L^T B^T w_k`, so that
-    :math:`w \|e\|^2 = w \sum_k w_k^T B K B^T w_k`.
+    With :math:`K = L L^T` the corner-force metric in the sole frame
+    (:func:`~wbc.control.contact_wrench.min_norm_force_metric`) and
+    :math:`B_k = \mathrm{blockdiag}(R_k, R_k)` the sole rotation, the
+    error is :math:`e_k = L^T B_k^T w_k`: :math:`w \|e\|^2 = w \sum_k
+    w_k^T B_k K B_k^T w_k`.
 
     Args:
-        frame_ids: Sole frame ids (left, right).
+        contacts: The contacts (left, right).
         metric: K in the sole frame. Shape (6, 6).
         weight: Task weight, per [N^2].
     """
 
-    space = "wrench"
-    stacked = False
-    dim = 12
-
-    def __init__(self, frame_ids: Sequence[int], metric: np.ndarray,
-                 weight: float):
-        super().__init__(weight)
-        self.frame_ids = tuple(frame_ids)
-        self.metric = np.array(metric, dtype=float)
-        self._L = np.linalg.cholesky(self.metric)
-        self._B = np.zeros((6, 6))
-
-    def _rotation_blocks(self, state: TickState, k: int) -> np.ndarray:
-        B = self._B
-        R = state.data.oMf[self.frame_ids[k]].rotation
-        B[:3, :3] = R
-        B[3:, 3:] = R
-        return B
-
-    def compute_jacobian(self, state: TickState) -> np.ndarray:
-        """``blockdiag(L^T B_l^T, L^T B_r^T)``. Shape (12, 12)."""
-        J = np.zeros((12, 12))
-        for k in range(2):
-            J[6 * k:6 * k + 6, 6 * k:6 * k + 6] = self._L.T @ \
-                self._rotation_blocks(state, k).T
-        return J
-
-    def compute_error(self, state: TickState) -> np.ndarray:
-        """At ``state.wrenches``, in [N]. Shape (12,)."""
-        return self.compute_jacobian(state) @ state.wrenches.reshape(12)
-
-    def add_objective(self, state: TickState, H: np.ndarray,
-                      g: np.ndarray) -> None:
-        """Add :math:`w B K B^T` on each sole's diagonal block."""
-        w, K = self.weight, self.metric
-        for k in range(2):
-            B = self._rotation_blocks(state, k)
-            H[6 * k:6 * k + 6, 6 * k:6 * k + 6] += w * (B @ K @ B.T)
+    def __init__(self, contacts: Sequence[core.SoleContact],
+                 metric: npt.ArrayLike, weight: float):
+        super().__init__(list(contacts),
+                         _vector(metric, (6, 6), "corner-force metric"),
+                         _gain(weight, "task weight"))

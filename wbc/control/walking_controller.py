@@ -122,9 +122,7 @@ class WalkingController:
         self.dt = float(dt)
         self.qp = TaskSpaceQp(robot, self.config.qp, dt=dt,
                               armature=self.config.armature,
-                              backend=self.config.qp_backend,
-                              assembly=self.config.qp_assembly,
-                              formulation=self.config.qp_formulation)
+                              backend=self.config.qp_backend)
         self.com_height: float = float("nan")
         self.omega2: float = float("nan")
         self.weight = self.qp.mass * GRAVITY
@@ -351,7 +349,7 @@ class WalkingController:
             self.swing_side = side
             self._last_swing_side = side
             self.swing_phase_index = phase_index
-            oMf = self.qp.data.oMf[self.robot.sole_frame_ids[side]]
+            oMf = self.qp.frame_placement(self.robot.sole_frame_ids[side])
             start = [*oMf.translation, yaw_of(oMf.rotation)]
             to = cast(Foothold, phase.swing_to)
             end = [to.x, to.y, 0.0, to.yaw]
@@ -381,8 +379,8 @@ class WalkingController:
     def _touchdown(self, side: str) -> None:
         """Contact where the sole is now."""
         self.stance[side] = True
-        self.anchor[side] = self.qp.data.oMf[
-            self.robot.sole_frame_ids[side]].copy()
+        self.anchor[side] = self.qp.frame_placement(
+            self.robot.sole_frame_ids[side])
         self.qp.add_contact(side, self.anchor[side])
         self.swing_side = None
         self.swing = None

@@ -1,0 +1,303 @@
+"""Every handle operation gives the QP its definition says, on every robot.
+
+The QP is written by the compiled core alone; the handles of
+``wbc.control.tasks`` / ``constraints`` / ``contacts`` are the core's
+objects. Each operation (active on and off, remove and add of every task
+and constraint, gains, weights, targets, contact switches, kp_contact >
+0) is followed by an assembly, compared with the NumPy oracle of
+``tests/reference_problem.py`` (Pinocchio's Python data, the formulas of
+the docstrings) to 1e-10 relative. Python tasks and constraints join the
+same loop and read the tick's one pass.
+"""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from reference_problem import differences, reference_problem
+
+from wbc.control.constraints import Constraint
+from wbc.control.task_space_qp import TaskSpaceQp
+from wbc.control.tasks import POSITION, FrameTask, Task
+from wbc.exceptions import InvalidConfig, InvalidState
+from wbc.model.robot import SIDES, known_robots, load_robot
+
+TOL = 1e-10
+ROBOTS = known_robots()
+
+
+def test_every_robot_is_covered():
+    assert {"talos_reduced", "talos_full", "g1", "romeo_reduced",
+            "romeo_full"} <= set(ROBOTS)
+
+
+def _ready_qp(robot, seed=5):
+    """A QP at a random state near the reference, both feet down, every
+    target set (away from the state: non-zero errors)."""
+    rng = np.random.default_rng(seed)
+    qp = TaskSpaceQp(robot)
+    q = pin.integrate(robot.model, robot.q_ref,
+                      rng.normal(size=robot.nv) * 0.05)
+    v = rng.normal(size=robot.nv) * 0.3
+    qp.update_state(q, v)
+    for s in SIDES:
+        M = qp.frame_placement(robot.sole_frame_ids[s])
+        M.translation[:] += rng.normal(size=3) * 0.01
+        qp.add_contact(s, M)
+    qp.com_task.set_target(qp.tick.com + 0.02, rng.normal(size=3),
+                           rng.normal(size=3))
+    R = pin.rpy.rpyToMatrix(*rng.normal(size=3) * 0.1)
+    qp.torso_task.set_target(R)
+    qp.base_task.set_target(R.T)
+    qp.angular_momentum_task.set_target(rng.normal(size=3))
+    qp.load_share_task.set_target(0.3)
+    return qp, rng
+
+
+def _check(qp, what):
+    qp.assemble()
+    d = differences(qp.problem(), reference_problem(qp))
+    worst = max(d, key=d.get)
+    assert d[worst] < TOL, f"{what}: {worst} off by {d[worst]:.3g}"
+
+
+def _swing_target(qp, side, rng):
+    M = qp.frame_placement(qp.robot.sole_frame_ids[side])
+    M.translation[:] += (0.02, 0.0, 0.03)
+    qp.sole_tasks[side].set_target(M, rng.normal(size=6),
+                                   rng.normal(size=6))
+
+
+def _operations(qp, rng):
+    """(name, operation) pairs; each leaves the QP usable."""
+    ops = []
+    for task in qp.tasks:
+        def off(t=task):
+            t.active = False
+
+        def on(t=task):
+            if t in qp.sole_tasks.values():  # in contact: no target yet
+                _swing_target(qp, t.name, rng)
+            t.active = True
+
+        def remove(t=task):
+            qp.remove_task(t)
+
+        def add(t=task):
+            qp.add_task(t)
+
+        def weight(t=task):
+            t.weight = 3.0 * t.weight + 1.0
+        ops += [(f"{task.name} off", off), (f"{task.name} on", on),
+                (f"{task.name} removed", remove),
+                (f"{task.name} added", add),
+                (f"{task.name} weight", weight)]
+        if hasattr(task, "kd"):
+            def gains(t=task):
+                t.kp, t.kd = 2.0 * t.kp + 1.0, 0.5 * t.kd + 2.0
+            ops.append((f"{task.name} gains", gains))
+    for c in (qp.dynamics, qp.torque_limits, qp.joint_limits):
+        def remove_c(c=c):
+            qp.remove_constraint(c)
+
+        def add_c(c=c):
+            qp.add_constraint(c)
+        ops += [(f"{c.name} removed", remove_c), (f"{c.name} added", add_c)]
+
+    def lift(side):
+        def op():
+            qp.remove_contact(side)
+            _swing_target(qp, side, rng)
+        return op
+
+    def land(side):
+        def op():
+            qp.add_contact(side, qp.frame_placement(
+                qp.robot.sole_frame_ids[side]))
+        return op
+
+    def kp_contact():  # anchors away from the soles: a pose error
+        for s, c in qp.contacts.items():
+            c.kp, c.kd = 50.0, 7.0
+            M = qp.frame_placement(qp.robot.sole_frame_ids[s])
+            M.translation[:] += rng.normal(size=3) * 0.01
+            M.rotation[:] = M.rotation @ pin.rpy.rpyToMatrix(
+                *rng.normal(size=3) * 0.05)
+            qp.add_contact(s, M)
+
+    def targets():
+        qp.com_task.set_target(qp.tick.com - 0.01)
+        qp.posture_task.set_target(pin.integrate(
+            qp.model, qp.robot.q_ref, rng.normal(size=qp.nv) * 0.1))
+        qp.load_share_task.set_target(0.8)
+        qp.angular_momentum_task.set_target(rng.normal(size=3))
+
+    def share_cleared():
+        qp.load_share_task.clear_target()
+    ops += [("left lifted", lift("left")), ("left landed", land("left")),
+            ("right lifted", lift("right")), ("both lifted", lift("left")),
+            ("right landed", land("right")), ("left landed", land("left")),
+            ("kp_contact > 0", kp_contact), ("targets", targets),
+            ("share cleared", share_cleared)]
+    return ops
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_every_handle_operation_reaches_the_problem(name):
+    robot = load_robot(name)
+    qp, rng = _ready_qp(robot)
+    _check(qp, "initial")
+    for what, op in _operations(qp, rng):
+        op()
+        _check(qp, what)
+
+
+def test_divergences_of_issue_19_are_impossible(talos):
+    """A switched-off torso task leaves the problem; a removed joint-limit
+    constraint leaves the boxes; the constraint list is read only."""
+    qp, _ = _ready_qp(talos)
+    qp.assemble()
+    before = qp.problem()
+    qp.torso_task.active = False
+    qp.assemble()
+    after = qp.problem()
+    assert np.abs(after["H"] - before["H"]).max() > 1.0
+    _check(qp, "torso off")
+    qp.remove_constraint(qp.joint_limits)
+    qp.assemble()
+    assert np.all(np.abs(qp.problem()["u_box"]) == 1e20)
+    _check(qp, "joint limits removed")
+    with pytest.raises(AttributeError):
+        qp.constraints.remove(qp.dynamics)  # a tuple: no second copy
+    with pytest.raises(InvalidConfig, match="owns wrench variables"):
+        qp.remove_constraint(qp.contacts["left"])
+    with pytest.raises(InvalidConfig, match="is not in the QP"):
+        qp.remove_constraint(qp.joint_limits)
+    with pytest.raises(InvalidConfig, match="already in the QP"):
+        qp.add_task(qp.com_task)
+
+
+class HandPosition(Task):
+    """The worked example of docs/architecture.md: a hand's position, in
+    Python, reading the tick."""
+
+    def __init__(self, frame_id, target, kp, kd, weight):
+        super().__init__(dim=3, weight=weight, name="hand")
+        self.frame_id, self.target = frame_id, np.array(target, float)
+        self.kp, self.kd = kp, kd
+
+    def compute_error(self, tick):
+        return tick.frame_translation(self.frame_id) - self.target
+
+    def compute_jacobian(self, tick):
+        return tick.frame_jacobian(self.frame_id)[:3]
+
+    def compute_drift(self, tick):
+        return tick.frame_acceleration(self.frame_id)[:3]
+
+    def compute_reference(self, tick):
+        return (-self.kp * self.compute_error(tick)
+                - self.kd * tick.frame_velocity(self.frame_id)[:3])
+
+
+class JointAccelerationBox(Constraint):
+    """The worked example of docs/architecture.md: |dv_j| <= a_max on one
+    joint, one inequality row."""
+
+    def __init__(self, joint, a_max):
+        super().__init__(n_in=1, name="joint_acceleration")
+        self.joint, self.a_max = joint, a_max
+
+    def fill(self, tick, A, b, C, l, u, l_box, u_box):  # noqa: E741
+        C[:] = 0.0
+        C[0, 6 + self.joint] = 1.0
+        l[0], u[0] = -self.a_max, self.a_max
+
+
+def test_a_python_task_equals_the_built_in_frame_task(talos):
+    qp, _ = _ready_qp(talos)
+    fid = qp.model.getFrameId("arm_left_7_link")
+    target = qp.tick.frame_translation(fid) + (0.05, -0.02, 0.03)
+    hand = HandPosition(fid, target, 40.0, 12.0, 7.0)
+    qp.add_task(hand)
+    qp.assemble()
+    with_python = qp.problem()
+    _check(qp, "python hand task")
+    qp.remove_task(hand)
+    builtin = FrameTask(fid, 40.0, 12.0, 7.0, POSITION, "hand")
+    builtin.set_target(pin.SE3(np.eye(3), target))
+    qp.add_task(builtin)
+    qp.assemble()
+    with_builtin = qp.problem()
+    for k in ("H", "g"):
+        scale = max(1.0, np.abs(with_builtin[k]).max())
+        assert np.abs(with_python[k] - with_builtin[k]).max() < TOL * scale
+    qp.remove_task(builtin)
+    qp.assemble()
+    assert np.abs(qp.problem()["H"] - with_builtin["H"]).max() > 1.0
+
+
+def test_python_tasks_read_the_one_pass(talos, monkeypatch):
+    """With a Python task in the QP, a tick is one Pinocchio pass: no
+    Python Pinocchio algorithm runs while it assembles and solves."""
+    qp, _ = _ready_qp(talos)
+    fid = qp.model.getFrameId("arm_left_7_link")
+    qp.add_task(HandPosition(fid, qp.tick.frame_translation(fid).copy(),
+                             40.0, 12.0, 1.0))
+    q, v = np.array(qp.tick.q), np.array(qp.tick.v)
+    qp.solve()
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("a second Pinocchio pass")
+    for name in ("computeAllTerms", "forwardKinematics", "centerOfMass",
+                 "computeJointJacobians", "updateFramePlacements",
+                 "updateFramePlacement", "getFrameJacobian",
+                 "computeFrameJacobian", "getFrameVelocity",
+                 "getFrameClassicalAcceleration", "crba", "rnea",
+                 "nonLinearEffects", "framesForwardKinematics",
+                 "computeCentroidalMomentumTimeVariation", "ccrba"):
+        monkeypatch.setattr(pin, name, forbidden)
+    passes = qp.tick.passes
+    for k in range(5):
+        qp.update_state(q, v + 0.01 * k)
+        sol = qp.solve()
+        assert sol.status == 0
+    assert qp.tick.passes == passes + 5
+
+
+def test_a_python_constraint_grows_the_problem(talos):
+    qp, _ = _ready_qp(talos)
+    n, n_eq, n_in = qp.core.sizes()
+    qp.assemble()
+    before = qp.problem()
+    box = JointAccelerationBox(joint=3, a_max=0.5)
+    qp.add_constraint(box)
+    assert qp.core.sizes() == (n, n_eq, n_in + 1)
+    _check(qp, "python constraint")
+    sol = qp.solve()
+    assert abs(sol.dv[6 + 3]) <= 0.5 + 1e-6
+    eq0, m_eq, in0, m_in = qp.core.rows_of(box)
+    assert (eq0, m_eq, in0, m_in) == (n_eq, 0, n_in, 1)
+    qp.remove_constraint(box)
+    assert qp.core.sizes() == (n, n_eq, n_in)
+    qp.assemble()
+    for k, x in qp.problem().items():
+        np.testing.assert_array_equal(x, before[k], err_msg=k)
+
+
+def test_core_errors_are_wbc_errors(talos):
+    qp = TaskSpaceQp(talos)
+    with pytest.raises(InvalidState, match="Expected finite q and v"):
+        q, v = talos.reference_state()
+        qp.update_state(q, v * math.nan)
+    with pytest.raises(InvalidState, match="Expected q of size 39"):
+        qp.update_state(np.zeros(3), np.zeros(38))
+    with pytest.raises(InvalidConfig, match=r"Expected a frame id in \[0, "):
+        qp.tick.frame_jacobian(10**6)
+    with pytest.raises(InvalidConfig, match="Expected a finite kp >= 0, "
+                       "got -1"):
+        qp.com_task.kp = -1.0
+    with pytest.raises(InvalidConfig, match="CoM task needs a target"):
+        qp.update_state(*talos.reference_state())
+        qp.solve()

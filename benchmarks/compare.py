@@ -12,7 +12,10 @@ median over the rounds, and the ratio of this checkout to the other.
 Also the plant step (``ContactPlant.step`` timed in the walk) and the
 real-time factor of the loop (simulated time / wall time of
 ``simulate``). ``--this DIR`` measures another tree than this checkout
-(e.g. an export of it with only some files changed).
+(e.g. an export of it with only some files changed); ``--base-tree DIR``
+measures a tree as it is (a checkout with its compiled core built: an
+export of a commit has no compiled core, the core's ``.so`` being
+untracked) instead of exporting ``--base``.
 
 Run: ``python -m benchmarks.compare --base 5f78016 --rounds 3``.
 """
@@ -101,17 +104,26 @@ def measure(tree: Path, steps: int) -> dict[str, Any]:
 
 
 def compare(base: str, steps: int = 4, rounds: int = 3,
-            this: Path | None = None) -> dict[str, Any]:
+            this: Path | None = None,
+            base_tree: Path | None = None) -> dict[str, Any]:
     """Interleaved rounds of walk (a) on ``base`` and on this checkout.
+
+    ``base_tree``, if given, is measured as it is instead of an export
+    of ``base`` (whose hash is then that tree's ``HEAD``).
 
     Returns:
         Per-commit medians of the tick time in [s] (double support,
         single support, p99) and the ratios this/base.
     """
     with tempfile.TemporaryDirectory() as tmp:
-        base_tree = Path(tmp) / "base"
-        base_tree.mkdir()
-        sha = export_tree(base, base_tree)
+        if base_tree is None:
+            base_tree = Path(tmp) / "base"
+            base_tree.mkdir()
+            sha = export_tree(base, base_tree)
+        else:
+            sha = subprocess.run(
+                ["git", "-C", str(base_tree), "rev-parse", "HEAD"],
+                check=True, capture_output=True, text=True).stdout.strip()
         runs: dict[str, list[dict[str, Any]]] = {"base": [], "this": []}
         for _ in range(rounds):
             runs["base"].append(measure(base_tree, steps))
@@ -163,11 +175,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--rounds", type=int, default=3)
     p.add_argument("--this", default=None,
                    help="tree to measure instead of this checkout")
+    p.add_argument("--base-tree", default=None,
+                   help="a checkout (compiled core built) measured as the "
+                   "base instead of an export of --base")
     p.add_argument("--out", default="out/bench",
                    help="folder for compare.json and compare.md")
     a = p.parse_args(argv)
     res = compare(a.base, a.steps, a.rounds,
-                  Path(a.this).resolve() if a.this else None)
+                  Path(a.this).resolve() if a.this else None,
+                  Path(a.base_tree).resolve() if a.base_tree else None)
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "compare.json").write_text(json.dumps(res, indent=2))

@@ -11,6 +11,9 @@ same loop and read the tick's one pass.
 """
 
 import math
+import re
+import textwrap
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -178,54 +181,33 @@ def test_divergences_of_issue_19_are_impossible(talos):
         qp.add_task(qp.com_task)
 
 
-class HandPosition(Task):
-    """The worked example of docs/architecture.md: a hand's position, in
-    Python, reading the tick."""
-
-    def __init__(self, frame_id, target, kp, kd, weight):
-        super().__init__(dim=3, weight=weight, name="hand")
-        self.frame_id, self.target = frame_id, np.array(target, float)
-        self.kp, self.kd = kp, kd
-
-    def compute_error(self, tick):
-        return tick.frame_translation(self.frame_id) - self.target
-
-    def compute_jacobian(self, tick):
-        return tick.frame_jacobian(self.frame_id)[:3]
-
-    def compute_drift(self, tick):
-        return tick.frame_acceleration(self.frame_id)[:3]
-
-    def compute_reference(self, tick):
-        return (-self.kp * self.compute_error(tick)
-                - self.kd * tick.frame_velocity(self.frame_id)[:3])
+DOC = Path(__file__).resolve().parents[1] / "docs" / "architecture.md"
 
 
-class JointAccelerationBox(Constraint):
-    """The worked example of docs/architecture.md: |dv_j| <= a_max on one
-    joint, one inequality row."""
-
-    def __init__(self, joint, a_max):
-        super().__init__(n_in=1, name="joint_acceleration")
-        self.joint, self.a_max = joint, a_max
-
-    def fill(self, tick, A, b, C, l, u, l_box, u_box):  # noqa: E741
-        C[:] = 0.0
-        C[0, 6 + self.joint] = 1.0
-        l[0], u[0] = -self.a_max, self.a_max
+def _doc_example(name, **names):
+    """Run the worked example of docs/architecture.md that defines
+    ``name`` (it ends by adding its object to ``qp``)."""
+    blocks = re.findall(r"```python\n(.*?)```", DOC.read_text(), re.S)
+    code = textwrap.dedent(next(b for b in blocks if f"class {name}(" in b))
+    ns = {"np": np, **names}
+    exec(compile(code, str(DOC), "exec"), ns)
+    return ns[name]
 
 
-def test_a_python_task_equals_the_built_in_frame_task(talos):
+def test_the_worked_example_task_equals_the_built_in_frame_task(talos):
+    """The Python task of docs/architecture.md gives the H and g of the
+    built-in frame task on the same rows."""
     qp, _ = _ready_qp(talos)
-    fid = qp.model.getFrameId("arm_left_7_link")
+    fid = talos.frame_id("arm_left_7_link")
     target = qp.tick.frame_translation(fid) + (0.05, -0.02, 0.03)
-    hand = HandPosition(fid, target, 40.0, 12.0, 7.0)
-    qp.add_task(hand)
+    cls = _doc_example("HandPosition", qp=qp, robot=talos, target=target)
+    hand = next(t for t in qp.tasks if isinstance(t, cls))
+    assert issubclass(cls, Task)
     qp.assemble()
     with_python = qp.problem()
     _check(qp, "python hand task")
     qp.remove_task(hand)
-    builtin = FrameTask(fid, 40.0, 12.0, 7.0, POSITION, "hand")
+    builtin = FrameTask(fid, 40.0, 12.0, 10.0, POSITION, "hand")
     builtin.set_target(pin.SE3(np.eye(3), target))
     qp.add_task(builtin)
     qp.assemble()
@@ -242,9 +224,9 @@ def test_python_tasks_read_the_one_pass(talos, monkeypatch):
     """With a Python task in the QP, a tick is one Pinocchio pass: no
     Python Pinocchio algorithm runs while it assembles and solves."""
     qp, _ = _ready_qp(talos)
-    fid = qp.model.getFrameId("arm_left_7_link")
-    qp.add_task(HandPosition(fid, qp.tick.frame_translation(fid).copy(),
-                             40.0, 12.0, 1.0))
+    fid = talos.frame_id("arm_left_7_link")
+    _doc_example("HandPosition", qp=qp, robot=talos,
+                 target=qp.tick.frame_translation(fid).copy())
     q, v = np.array(qp.tick.q), np.array(qp.tick.v)
     qp.solve()
 
@@ -266,13 +248,14 @@ def test_python_tasks_read_the_one_pass(talos, monkeypatch):
     assert qp.tick.passes == passes + 5
 
 
-def test_a_python_constraint_grows_the_problem(talos):
+def test_the_worked_example_constraint_grows_the_problem(talos):
     qp, _ = _ready_qp(talos)
     n, n_eq, n_in = qp.core.sizes()
     qp.assemble()
     before = qp.problem()
-    box = JointAccelerationBox(joint=3, a_max=0.5)
-    qp.add_constraint(box)
+    cls = _doc_example("JointAccelerationBox", qp=qp)
+    box = next(c for c in qp.constraints if isinstance(c, cls))
+    assert issubclass(cls, Constraint)
     assert qp.core.sizes() == (n, n_eq, n_in + 1)
     _check(qp, "python constraint")
     sol = qp.solve()

@@ -838,7 +838,9 @@ class Assembly {
 
   // Write the QP: the stacked rows of the ROWS tasks (one J^T J product),
   // the blocks of the others, every constraint's rows and the boxes.
-  void assemble() {
+  // Returns whether g and every bound are finite (a NaN target shows
+  // there; the matrices come from the checked state).
+  bool assemble() {
     if (!bound_) throw ConfigError("Call bind() before assemble()");
     Tick& t = *tick_;
     int k = 0;
@@ -869,6 +871,8 @@ class Assembly {
       e.ptr->fill(t, A_.middleRows(e.eq0, e.n_eq), b_.segment(e.eq0, e.n_eq),
                   C_.middleRows(e.in0, e.n_in), l_.segment(e.in0, e.n_in),
                   u_.segment(e.in0, e.n_in), lb_, ub_);
+    return std::isfinite(g_.sum() + b_.sum() + l_.sum() + u_.sum() +
+                         lb_.sum() + ub_.sum());
   }
 
   // Largest violation of the bound problem's rows by x, in the rows' own

@@ -82,10 +82,7 @@ def test_a_nan_target_is_refused_before_the_solver_runs(talos, monkeypatch):
 
         solve = init = update
 
-    # the full formulation's backend, or one per contact state
-    inner = getattr(qp.backend, "inner", {None: qp.backend})
-    for backend in inner.values():
-        monkeypatch.setattr(backend, "qp", NoSolver())
+    monkeypatch.setattr(qp.backend, "qp", NoSolver())
     com = qp.data.com[0].copy()
     qp.com_task.set_target(com, np.zeros(3), [np.nan, 0.0, 0.0])
     with pytest.raises(QpInfeasible, match="NaN or inf in \\['g'\\]") as e:
@@ -157,7 +154,7 @@ def _walk(**controller):
 def test_a_failing_qp_falls_back_and_the_robot_keeps_walking(talos):
     walk = _walk()
     ctrl = walk.controller
-    solve = ctrl.qp.backend.solve
+    solve = ctrl.qp.backend.solve_finite  # what the QP calls
     calls = {"n": 0}
 
     def failing(problem):
@@ -167,7 +164,7 @@ def test_a_failing_qp_falls_back_and_the_robot_keeps_walking(talos):
             raise QpInfeasible("forced failure", status=7)
         return solve(problem)
 
-    ctrl.qp.backend.solve = failing
+    ctrl.qp.backend.solve_finite = failing
     log, reason = simulate(ctrl, walk.plant, walk.duration)
     assert not reason
     assert ctrl.qp_fallbacks == 100 and ctrl.qp_holds == 0
@@ -185,7 +182,7 @@ def test_a_failing_qp_falls_back_and_the_robot_keeps_walking(talos):
 def test_both_qps_failing_hold_the_torques_then_give_up(talos):
     walk = _walk(max_qp_failures=3)
     ctrl = walk.controller
-    solve = ctrl.qp.backend.solve
+    solve = ctrl.qp.backend.solve_finite  # what the QP calls
     calls = {"n": 0}
 
     def failing(problem):
@@ -197,7 +194,7 @@ def test_both_qps_failing_hold_the_torques_then_give_up(talos):
     def no_fallback():
         raise QpInfeasible("forced fallback failure", status=8)
 
-    ctrl.qp.backend.solve = failing
+    ctrl.qp.backend.solve_finite = failing
     ctrl.qp.solve_fallback = no_fallback
     with pytest.raises(QpInfeasible, match="forced failure"):
         simulate(ctrl, walk.plant, walk.duration)

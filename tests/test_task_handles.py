@@ -191,6 +191,8 @@ def _doc_example(name, **names):
     code = textwrap.dedent(next(b for b in blocks if f"class {name}(" in b))
     ns = {"np": np, **names}
     exec(compile(code, str(DOC), "exec"), ns)
+    for k in names:  # no cycle through the core (qp -> task -> globals)
+        del ns[k]
     return ns[name]
 
 

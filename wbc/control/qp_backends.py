@@ -9,7 +9,8 @@ A backend solves the dense problem
 
 held in a preallocated :class:`QpProblem` (``BIG`` = 1e20 stands for
 infinity). The task-space QP fills the problem in place each tick and calls
-``backend.solve(problem)``; a backend keeps its solver alive across ticks
+``backend.solve(problem)`` (or ``solve_finite`` once the problem is known
+finite); a backend keeps its solver alive across ticks
 and warm-starts it.
 """
 

@@ -225,6 +225,7 @@ class TaskSpaceQp:
         self.backend: QpBackend
         self._allocate()
         self.assemble_time = 0.0
+        self._finite = False  # g and the bounds of the last assembly
         self.last: QpSolution | None = None
         # reduced problems of solve_fallback, by their sizes
         self._fallback: dict[tuple[int, int],
@@ -409,7 +410,7 @@ class TaskSpaceQp:
         Raises:
             InvalidConfig: An active task has no target.
         """
-        self.core.assemble()
+        self._finite = self.core.assemble()
 
     def solve(self) -> QpSolution:
         """Assemble and solve the QP at the state of :meth:`update_state`.
@@ -517,7 +518,9 @@ class TaskSpaceQp:
         """Solve the assembled problem (warm-started) and recover tau."""
         t0 = time.perf_counter()
         try:
-            res = self.backend.solve(self.qp_problem)
+            if not self._finite:  # checked by the core: say where
+                self.qp_problem.check_finite()
+            res = self.backend.solve_finite(self.qp_problem)
             self.check_solution(self.qp_problem, res.x)
         except QpInfeasible as exc:
             exc.details = f"stance={self.stance}"

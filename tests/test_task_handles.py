@@ -156,6 +156,50 @@ def test_every_handle_operation_reaches_the_problem(name):
         _check(qp, what)
 
 
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_tick_shows_pinocchios_pass(name):
+    """The views a Python task reads equal Pinocchio's Python pass, on
+    every frame of the model."""
+    robot = load_robot(name)
+    qp, rng = _ready_qp(robot, seed=9)
+    tick, model = qp.tick, qp.model
+    assert tick.nframes == model.nframes
+    d = model.createData()
+    q, v = np.array(tick.q), np.array(tick.v)
+    pin.computeAllTerms(model, d, q, v)
+    pin.updateFramePlacements(model, d)
+    pin.centerOfMass(model, d, pin.KinematicLevel.ACCELERATION, False)
+    pin.computeCentroidalMomentumTimeVariation(model, d)
+    M = np.triu(d.M) + np.triu(d.M, 1).T
+    np.testing.assert_allclose(tick.M, M, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(tick.nle, d.nle, rtol=0, atol=1e-10)
+    for got, want in ((tick.com, d.com[0]), (tick.vcom, d.vcom[0]),
+                      (tick.acom, d.acom[0]), (tick.Jcom, d.Jcom),
+                      (tick.Ag, d.Ag), (tick.hg, d.hg.vector),
+                      (tick.dhg, d.dhg.vector)):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9)
+    lwa = pin.LOCAL_WORLD_ALIGNED
+    for fid in rng.choice(model.nframes, size=12, replace=False):
+        fid = int(fid)
+        oMf = d.oMf[fid]
+        np.testing.assert_allclose(tick.frame_rotation(fid), oMf.rotation,
+                                   atol=1e-12)
+        np.testing.assert_allclose(tick.frame_translation(fid),
+                                   oMf.translation, atol=1e-12)
+        np.testing.assert_allclose(
+            tick.frame_jacobian(fid),
+            pin.getFrameJacobian(model, d, fid, lwa), atol=1e-12)
+        np.testing.assert_allclose(
+            tick.frame_velocity(fid),
+            pin.getFrameVelocity(model, d, fid, lwa).vector, atol=1e-11)
+        np.testing.assert_allclose(
+            tick.frame_acceleration(fid),
+            pin.getFrameClassicalAcceleration(model, d, fid, lwa).vector,
+            atol=1e-10)
+    with pytest.raises(ValueError, match="read-only"):
+        tick.M[0, 0] = 1.0
+
+
 def test_divergences_of_issue_19_are_impossible(talos):
     """A switched-off torso task leaves the problem; a removed joint-limit
     constraint leaves the boxes; the constraint list is read only."""

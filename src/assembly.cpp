@@ -915,6 +915,20 @@ class Assembly {
   std::shared_ptr<Tick> tick_;
   Contacts contacts_;
 
+  // For Python's garbage collector: the registered objects (a task written
+  // in Python may refer back to the QP that holds this formulation).
+  int traverse(visitproc visit, void* arg) const {
+    for (const auto& e : tasks_) Py_VISIT(e.obj.ptr());
+    for (const auto& e : constraints_) Py_VISIT(e.obj.ptr());
+    return 0;
+  }
+  void clear() {
+    tasks_.clear();
+    constraints_.clear();
+    resize_rows();
+    offsets();
+  }
+
  private:
   template <class P>
   struct Entry {
@@ -1036,7 +1050,6 @@ PYBIND11_MODULE(_assembly, m) {
     }
   });
 
-  using RVI = py::return_value_policy;
   py::class_<Tick, std::shared_ptr<Tick>>(m, "Tick")
       .def(py::init<const Vec3&>(), py::arg("gravity"))
       .def("add_joint", &Tick::add_joint)
@@ -1237,7 +1250,21 @@ PYBIND11_MODULE(_assembly, m) {
       .def_property_readonly("position_horizon", [](const JointLimits& c) { return c.Tp_; })
       .def_property_readonly("velocity_horizon", [](const JointLimits& c) { return c.Tv_; });
 
-  py::class_<Assembly>(m, "Assembly")
+  py::class_<Assembly>(m, "Assembly", py::custom_type_setup([](PyHeapTypeObject* heap) {
+    auto* type = &heap->ht_type;
+    type->tp_flags |= Py_TPFLAGS_HAVE_GC;
+    type->tp_traverse = [](PyObject* self, visitproc visit, void* arg) {
+      Py_VISIT(Py_TYPE(self));
+      if (py::detail::is_holder_constructed(self))
+        return py::cast<const Assembly&>(py::handle(self)).traverse(visit, arg);
+      return 0;
+    };
+    type->tp_clear = [](PyObject* self) {
+      if (py::detail::is_holder_constructed(self))
+        py::cast<Assembly&>(py::handle(self)).clear();
+      return 0;
+    };
+  }))
       .def(py::init<std::shared_ptr<Tick>, Contacts>(), py::arg("tick"),
            py::arg("contacts"))
       .def("add_task", &Assembly::add_task)

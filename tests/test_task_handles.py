@@ -10,9 +10,11 @@ the docstrings) to 1e-10 relative. Python tasks and constraints join the
 same loop and read the tick's one pass.
 """
 
+import gc
 import math
 import re
 import textwrap
+import weakref
 from pathlib import Path
 
 import numpy as np
@@ -313,6 +315,22 @@ def test_the_worked_example_constraint_grows_the_problem(talos):
     qp.assemble()
     for k, x in qp.problem().items():
         np.testing.assert_array_equal(x, before[k], err_msg=k)
+
+
+def test_a_python_task_referring_to_its_qp_is_collected(talos):
+    """A QP and a Python task that refers back to it (through the core)
+    form a cycle the garbage collector sees and frees."""
+    class Follower(Task):
+        def __init__(self, qp):
+            super().__init__(dim=3, weight=1.0, name="follower")
+            self.qp = qp
+
+    qp = TaskSpaceQp(talos)
+    qp.add_task(Follower(qp))
+    ref = weakref.ref(qp)
+    del qp
+    gc.collect()
+    assert ref() is None
 
 
 def test_core_errors_are_wbc_errors(talos):

@@ -3,11 +3,12 @@
 Every builder starts from the robot's reference posture footholds
 (:func:`initial_footholds`, forward kinematics of
 ``robot.reference_state()``), uses the robot's sole rectangle and walking
-limits, and returns a validated :class:`~wbc.footstep_plan.FootstepPlan`
-that ends with both feet side by side, at rest. Step length and timing
-not given come from the robot's ``[walking]`` table
-(:func:`default_timing`, :func:`default_step_length`), else 0.25 m,
-0.8 s single and 0.3 s double support.
+limits, and returns a validated
+:class:`~wbc.planning.footstep_plan.FootstepPlan` that ends with both feet
+side by side, at rest. Step length and timing not given come from the
+robot's ``[walking]`` table (:func:`default_timing`,
+:func:`default_step_length`), else 0.25 m, 0.8 s single and 0.3 s double
+support.
 """
 
 from __future__ import annotations
@@ -46,6 +47,10 @@ STEP_LENGTH = 0.25
 SINGLE_SUPPORT = 0.8
 DOUBLE_SUPPORT = 0.3
 TURN_STEPS = 10
+#: Fewest steps of each gait's plan ("in-place" and "velocity" take a
+#: duration or commands instead).
+MIN_STEPS = {"straight": 2, "turn": 2, "paper": 2, "in-place": 0,
+             "velocity": 0}
 
 
 def default_timing(robot: RobotModel, single_support: float | None = None,
@@ -147,7 +152,7 @@ def straight_plan(robot: RobotModel, n_steps: int = 10,
     Returns:
         The validated plan.
     """
-    n = _check_count(n_steps, 2)
+    n = _check_count(n_steps, MIN_STEPS["straight"])
     step_length = default_step_length(robot, step_length)
     feet = initial_footholds(robot)
     yaw = 0.5 * (feet["left"].yaw + feet["right"].yaw)
@@ -205,7 +210,7 @@ def turn_plan(robot: RobotModel, total_yaw: float = math.pi / 2,
             f"{radius}")
     if n_steps is None:
         n_steps = default_turn_steps(robot.description, total_yaw)
-    n = _check_count(n_steps, 2)
+    n = _check_count(n_steps, MIN_STEPS["turn"])
     feet = initial_footholds(robot)
     yaw0 = 0.5 * (feet["left"].yaw + feet["right"].yaw)
     mid = 0.5 * (feet["left"].xy + feet["right"].xy)

@@ -22,7 +22,8 @@ from .bisection import Grid, limit
 from .scale import project_push_map
 from .spec import PHASES, Campaign
 
-#: Push-recovery target of issue 9 (every direction), in [N.s].
+#: Push-recovery target: the impulse to survive in every direction, in
+#: [N.s].
 TARGET = 40.0
 
 _PHASE_TITLES = {"standing": "standing (double support)",
@@ -42,7 +43,8 @@ FORMAT = [
     "walk of `steps` steps of `step_length`; `standing`: an in-place plan "
     "whose first double support lasts `standing_time`), "
     "`single_support`, `double_support`, `mu`, and survival: `horizon` "
-    "(judged that long after the push), `max_tilt_deg`, "
+    "(judged at the end of the walk, and at least that long after the "
+    "push), `max_tilt_deg`, "
     "`min_height_ratio`;",
     "- `[push]` `phases` (`standing`, `mid_single_support`, "
     "`after_touchdown` of step `step`), `directions_deg`, `duration`, "
@@ -136,7 +138,7 @@ def write_push_map(limits: pd.DataFrame, path: str | Path,
                         xytext=(3, 3), textcoords="offset points")
         ring = np.linspace(0.0, 2.0 * np.pi, 73)
         ax.plot(ring, np.full_like(ring, TARGET), "--", color="gray",
-                lw=0.8, label=f"issue 9 target {TARGET:g} N s")
+                lw=0.8, label=f"target {TARGET:g} N s")
         ax.set_ylim(0, high * 1.05)
         ax.set_theta_zero_location("N")  # type: ignore[attr-defined]
         ax.set_title(_PHASE_TITLES.get(phase, phase), fontsize=10)
@@ -280,12 +282,14 @@ def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
         "campaign`, see the README). A push is a horizontal world-frame "
         "force `F = I / duration` on the pelvis (the base frame), held "
         "0.1 s. A trial **survives** when no fall is detected (base "
-        "below 60 % of its height or tilted over 30 deg) and, at the "
-        "end of the trial (`horizon` after the push), the base tilt is "
-        "below 15 deg and its height at least 80 % of its start. Push "
-        "limits come from a bisection on the impulse on a grid (the "
-        "resolution is in each campaign file); they assume survival is "
-        "monotonic in the impulse.",
+        "below 60 % of its height or tilted over 30 deg) to the end of "
+        "the walk (its plan and 1 s of settling, at least `horizon` after "
+        "the push) and there the base tilt is below 15 deg and its height "
+        "at least 80 % of its start. Push limits come from a bisection "
+        "on the impulse on a grid (the resolution is in each campaign "
+        "file); a bisection assumes survival is monotonic in the impulse, "
+        "which it is not everywhere: `wbc push --scan` tries every "
+        "impulse of the grid.",
         "",
         "The controller adapts its steps (`wbc/control/step_adaptation"
         ".py`): when the measured capture point leaves what the support "
@@ -293,7 +297,7 @@ def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
         "shortened within the plan's reach, overlap and crossing limits, "
         "with a recovery step from standing (set "
         "`step_adaptation = false` in `[controller]` for the ankle and "
-        "hip strategies alone). Issue 9's target is 40 N s in every "
+        f"hip strategies alone). The target is {TARGET:g} N s in every "
         "direction, standing and at mid single support. Campaigns are "
         "resumable: the command above re-runs only missing trials, "
         "then rewrites this file.",
@@ -361,7 +365,7 @@ def _limits_table(limits: pd.DataFrame) -> list[str]:
             cells.append(r["limit"] + ("" if r["done"] else " (unfinished)"))
         lines.append("| " + " | ".join(cells) + " |")
     ok = limits["survived"].fillna(-1.0) >= TARGET
-    lines += ["", f"Bisections reaching issue 9's {TARGET:g} N s target: "
+    lines += ["", f"Bisections reaching the {TARGET:g} N s target: "
               f"{int(ok.sum())} of {len(limits)}."]
     reasons = limits[limits["reason"] != ""]["reason"]
     if len(reasons):

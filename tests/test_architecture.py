@@ -198,7 +198,7 @@ _DOTTED = re.compile(r"(?<![\w./-])wbc(?:\.\w+)+")
 _PATH = re.compile(
     r"(?<![\w./-])((?:wbc/)?(?:" + "|".join(
         sorted(n for n in LAYERS if (ROOT / n).is_dir()))
-    + r")/[\w/]+\.py|wbc/\w+\.py)")
+    + r")/[\w/]+\.py|wbc/\w+\.py)(?!\w)")
 
 
 def _prose() -> list[tuple[str, str]]:

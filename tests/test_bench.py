@@ -56,19 +56,6 @@ def test_bench_json_has_finite_positive_times(bench):
 
 
 @pytest.mark.slow
-def test_assemblies_before_and_after_in_one_run(bench):
-    """The Python (before) and compiled (after) assemblies, alternating:
-    both walk, and the ratio is there (its value is not asserted)."""
-    _, res = bench
-    for name in ("python", "native"):
-        for i in (1, 2):
-            assert res[f"asm_{name}_{i}_fell"] is False
-            assert res[f"asm_{name}_{i}_tick_double_median"] > 0
-    for ph in PHASES:
-        assert math.isfinite(res[f"asm_ratio_tick_{ph}"])
-
-
-@pytest.mark.slow
 def test_tsid_not_asked_is_said(bench):
     _, res = bench
     assert "tsid_skipped" in res and "ratio_wbc_tsid_double" not in res
@@ -139,7 +126,7 @@ def test_wbc_bench_runs_the_benchmarks_of_this_checkout(capfd,
     assert main(["bench", "--help"]) == 0
     out = capfd.readouterr().out
     assert out.startswith("usage: python -m benchmarks")
-    for option in ("--steps", "--no-tsid", "--no-replan", "--no-assemblies"):
+    for option in ("--steps", "--no-tsid", "--no-replan"):
         assert option in out
 
 

@@ -59,7 +59,9 @@ def test_bad_push_flag_is_one_line_and_exit_2(capsys):
 def test_unknown_push_frame_is_refused_before_running():
     from wbc.app.walk import build_walk
 
-    with pytest.raises(InvalidConfig, match="Unknown frame 'nope'"):
+    with pytest.raises(InvalidConfig, match=r"unknown frame 'nope'; expected "
+                       r"one of \['base', 'pelvis', 'torso'\] or a body "
+                       r"frame"):
         build_walk(WalkConfig(gait="in-place", duration=1.0, pushes=(
             Push(t=0.1, impulse=1.0, frame="nope"),)))
 

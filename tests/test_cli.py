@@ -208,7 +208,13 @@ def _subcommands():
 
     action = next(a for a in build_parser()._actions
                   if isinstance(a, argparse._SubParsersAction))
-    return action.choices
+    out = dict(action.choices)
+    for name, parser in action.choices.items():
+        # sub-commands of a sub-command (wbc robots new, wbc robots check)
+        for a in parser._actions:
+            if isinstance(a, argparse._SubParsersAction):
+                out.update({f"{name} {k}": v for k, v in a.choices.items()})
+    return out
 
 
 def _declared_defaults():
@@ -221,6 +227,8 @@ def _declared_defaults():
     from wbc.app.experiments import run_experiments
     from wbc.app.push import PushSpec, run_push
     from wbc.app.report import walking_report
+    from wbc.app.robot_check import check_robot
+    from wbc.app.robot_new import new_robot
     from wbc.views.live import replay_live
 
     walk = {name: (WalkConfig, name) for name in (
@@ -240,6 +248,10 @@ def _declared_defaults():
         "campaign": {"scheduler": (dask_client, "scheduler"),
                      "workers": (dask_client, "n_workers")},
         "replay": {"speed": (replay_live, "speed")},
+        "robots new": {"name": (new_robot, "name"),
+                       "out": (new_robot, "out_dir"),
+                       "reference": (new_robot, "reference")},
+        "robots check": {"steps": (check_robot, "steps")},
     }, {
         # defaults that exist only on the command line, or None: not
         # given, the callee's own default applies
@@ -252,6 +264,9 @@ def _declared_defaults():
                      "doc": None},
         "bench": {"args": None},
         "replay": {"run_dir": None},
+        "robots": {"robots_command": None},
+        "robots new": {"urdf": None, "srdf": None},
+        "robots check": {"name": None},
     }, {"walk": {"turn_angle": (WalkConfig, "turn_angle", math.degrees)}}
 
 
@@ -340,7 +355,7 @@ def test_only_the_named_sub_command_gets_its_options():
     parser = build_parser("walk")
     action = next(a for a in parser._actions
                   if isinstance(a, argparse._SubParsersAction))
-    assert set(action.choices) == set(_subcommands())
+    assert set(action.choices) == {k for k in _subcommands() if " " not in k}
     sizes = {name: len(p._actions) for name, p in action.choices.items()}
     assert sizes["walk"] > 20
     assert all(n <= 1 for name, n in sizes.items() if name != "walk")

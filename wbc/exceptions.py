@@ -34,6 +34,14 @@ class InvalidRobotDescription(InvalidConfig):
     """A robot description file is malformed or incomplete."""
 
 
+class NotABiped(WbcError):
+    """A URDF whose kinematic tree and geometry show no two legs and feet.
+
+    Raised by :func:`wbc.model.generate.analyze_urdf` (``wbc robots
+    new``); the message says what was found instead.
+    """
+
+
 class InvalidFootstepPlan(WbcError):
     """A footstep plan is malformed: times, overlap, crossing or reach."""
 

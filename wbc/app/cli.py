@@ -323,6 +323,81 @@ def _robots(args: argparse.Namespace) -> int:
     return 2 if bad else 0
 
 
+def _robots_new(args: argparse.Namespace) -> int:
+    from .robot_check import robots_path
+    from .robot_new import new_robot
+
+    made = new_robot(args.urdf, args.srdf, args.name, args.out,
+                     args.reference)
+    a, w = made.analysis, made.defaults
+    feet = a.feet
+    print(f"wrote {made.path}: base {a.base_frame}, torso "
+          f"{a.torso_frame}, feet {feet['left'].joint} / "
+          f"{feet['right'].joint}, soles {feet['left'].sole_frame} / "
+          f"{feet['right'].sole_frame} ("
+          + ("the URDF's" if feet["left"].sole_existing else "new") + ")")
+    for side in ("left", "right"):
+        x0, x1, y0, y1 = feet[side].rectangle
+        print(f"  {side} sole rectangle x [{x0:.4f}, {x1:.4f}] y "
+              f"[{y0:.4f}, {y1:.4f}] m")
+    print(f"  leg length {a.leg_length:.3f} m; standing COM height "
+          f"{a.com_height:.3f} m; step {w.step_length:g} m, "
+          f"{w.single_support:g} s + {w.double_support:g} s; gamma "
+          f"{made.gains[0]:g} 1/s (gamma_min {made.gains[3]:.2f})")
+    for finding in a.findings:
+        print(f"  model check: {finding.message}")
+    if args.no_check:
+        print(f"walk it with WBC_ROBOTS_PATH={made.path.parent} wbc walk "
+              f"--robot {made.name}")
+        return 0
+    with robots_path(made.path.parent):
+        result = _check_and_print(made.name)
+        code = 0 if result.passed else 1
+        if args.walk:
+            code = _ladder(made.name, made.path, result)
+    print(f"walk it with WBC_ROBOTS_PATH={made.path.parent} wbc walk "
+          f"--robot {made.name}")
+    return code
+
+
+def _check_and_print(name: str, steps: int | None = None) -> Any:
+    """Check a description and print it; the check's result."""
+    from .robot_check import check_robot, summary_lines
+
+    result = check_robot(name) if steps is None else \
+        check_robot(name, steps=steps)
+    for line in summary_lines(result):
+        print(line, flush=True)
+    return result
+
+
+def _ladder(name: str, path: Any, first: Any) -> int:
+    from .robot_check import fastest, keep_gait, walk_ladder
+
+    rungs = walk_ladder(name, first=first)
+    for r in rungs:
+        print(f"  ladder: {r.step_length:g} m, {r.single_support:g} s + "
+              f"{r.double_support:g} s ({r.speed:.2f} m/s): "
+              + ("meets the criteria" if r.passed
+                 else "misses " + ", ".join(r.missed)), flush=True)
+    best = fastest(rungs)
+    if best is None:
+        print("no gait of the ladder meets the criteria")
+        return 1
+    keep_gait(path, best)
+    print(f"kept in {path}: step_length = {best.step_length:g}, "
+          f"single_support = {best.single_support:g}, double_support = "
+          f"{best.double_support:g} ({best.speed:.2f} m/s)")
+    return 0
+
+
+def _robots_check(args: argparse.Namespace) -> int:
+    from ..model.robot import find_description
+
+    find_description(args.name)  # an unknown robot: one error line
+    return 0 if _check_and_print(args.name, args.steps).passed else 1
+
+
 def _campaign(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
@@ -590,13 +665,59 @@ def _add_report(sub: Any, only: str | None) -> None:
 def _add_robots(sub: Any, only: str | None) -> None:
     rb = _sub_command(
         sub, only, "robots",
-        help="list the robot descriptions found",
+        help="list the robot descriptions found; new: write one from a "
+        "URDF; check: stand and walk one",
         description="List every robot description found (WBC_ROBOTS_PATH "
         "folders first, then the shipped robots/), where it came from, "
-        "its model size (nq, nv, actuated joints) and mass.")
+        "its model size (nq, nv, actuated joints) and mass. `wbc robots "
+        "new URDF` writes a walking description from a URDF and checks "
+        "it; `wbc robots check NAME` checks any description.")
     if rb is None:
         return
     rb.set_defaults(func=_robots)
+
+    from .robot_check import CHECK_STEPS, STAND_TIME, check_robot
+    from .robot_new import new_robot
+    acts = rb.add_subparsers(dest="robots_command", metavar="{new,check}")
+    new = acts.add_parser(
+        "new", help="write a walking description from a URDF, and check it",
+        description="Analyse a URDF as a biped (floating base, legs, feet "
+        "and soles from the kinematic tree and the collision geometry; "
+        "model checks; a standing posture solved with Pinocchio), derive "
+        "the walking defaults from the leg length and the LIPM frequency "
+        "and the gains from (19), write OUT/NAME.toml with every value "
+        "commented by how it was found, then check it (stand "
+        f"{STAND_TIME:g} s, walk {CHECK_STEPS} steps) unless --no-check. "
+        "Exit 2 when the URDF is not a biped.")
+    new.add_argument("urdf", help="the URDF file")
+    new.add_argument("--srdf", default=None,
+                     help="an SRDF whose --reference configuration puts "
+                     "the arms at rest (default: none, neutral arms)")
+    _option(new, "--reference", new_robot, "reference",
+            help="the SRDF's configuration (default: %(default)s)")
+    _option(new, "--name", new_robot, "name",
+            help="description name (default: the URDF's file name)")
+    _option(new, "--out", new_robot, "out_dir",
+            help="folder of the description (default: %(default)s); put "
+            "it on WBC_ROBOTS_PATH to walk the robot")
+    new.add_argument("--no-check", action="store_true",
+                     help="write the description only")
+    new.add_argument("--walk", action="store_true",
+                     help="after the check, try a short ladder of faster "
+                     "step lengths and timings and report the fastest "
+                     "that meets the criteria")
+    new.set_defaults(func=_robots_new)
+    chk = acts.add_parser(
+        "check", help="stand and walk a description, and say what to "
+        "change",
+        description=f"Stand {STAND_TIME:g} s and walk straight steps at "
+        "the description's defaults on the Pinocchio plant; print the ZMP "
+        "margin, the torque peak and the COM error, the acceptance "
+        "criteria of docs/robots.md missed and what to change first.")
+    chk.add_argument("name", help="robot description name")
+    _option(chk, "--steps", check_robot, "steps", type=_count,
+            help="straight steps walked (default %(default)s)")
+    chk.set_defaults(func=_robots_check)
 
 
 def _add_bench(sub: Any, only: str | None) -> None:

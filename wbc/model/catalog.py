@@ -35,7 +35,8 @@ def robot_table() -> list[dict[str, Any]]:
         except (WbcError, OSError, ValueError) as exc:
             row["error"] = str(exc)
         else:
-            row.update(urdf=robot.description.urdf, nq=robot.nq,
+            row.update(urdf=robot.description.urdf
+                       or str(robot.description.urdf_path), nq=robot.nq,
                        nv=robot.nv, actuated=robot.n_actuated,
                        mass=robot.mass)
         rows.append(row)

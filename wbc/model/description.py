@@ -28,11 +28,20 @@ SIDES = ("left", "right")
 class SourceTable:
     """``[source]``: where the URDF and SRDF are installed.
 
+    The URDF is either installed (``package``, ``share``, ``urdf``) or a
+    file beside the description (``urdf_file``, e.g. one written by
+    ``wbc robots new`` from a URDF outside any installed package).
+
     Attributes:
-        package: Pip distribution shipping the URDF and SRDF.
+        package: Pip distribution shipping the URDF and SRDF (empty:
+            ``urdf_file``).
         share: Folder inside the distribution that ``package://`` refers
             to.
         urdf: URDF path relative to ``share``.
+        urdf_file: URDF path relative to the description file (or
+            absolute; empty: ``urdf`` in ``package``). ``package://``
+            URIs in it resolve against the folder above the package
+            named.
         srdf: SRDF path relative to ``share`` (empty: none).
         srdf_file: SRDF path relative to the description file (for an
             SRDF written for wbc; empty: none).
@@ -40,9 +49,10 @@ class SourceTable:
             the ``[posture]`` table gives the posture).
     """
 
-    package: str
-    share: str
-    urdf: str
+    package: str = ""
+    share: str = ""
+    urdf: str = ""
+    urdf_file: str = ""
     srdf: str = ""
     srdf_file: str = ""
     reference_posture: str = ""
@@ -219,6 +229,8 @@ class RobotDescription:
         actuators: ``[actuators]``, typed, with defaults.
         title: The ``description`` string of the file.
         srdf_file: SRDF path relative to the description file, or empty.
+        urdf_file: URDF path relative to the description file (or
+            absolute), or empty (``urdf`` in ``package``).
         posture: ``[posture]``: joint name -> angle in [rad].
         sole_offsets: Per side, where the centre of that foot's own
             rectangle lies from the centre of the common one (``sole_x``,
@@ -247,6 +259,7 @@ class RobotDescription:
     actuators: ActuatorsTable = field(default_factory=ActuatorsTable)
     title: str = ""
     srdf_file: str = ""
+    urdf_file: str = ""
     posture: dict[str, float] = field(default_factory=dict)
     sole_offsets: dict[str, np.ndarray] = field(default_factory=dict)
 
@@ -264,6 +277,15 @@ class RobotDescription:
     def sole_center_in_sole(self) -> np.ndarray:
         """Centre of the sole rectangle in the sole frame, in [m]. (3,)."""
         return np.array([sum(self.sole_x) / 2, sum(self.sole_y) / 2, 0.0])
+
+    @property
+    def urdf_path(self) -> Path | None:
+        """The URDF file beside the description (``urdf_file``), or None.
+
+        An installed URDF (``urdf``) is resolved by :func:`load_robot`.
+        """
+        return self.path.parent / self.urdf_file if self.urdf_file \
+            else None
 
     @property
     def srdf_path(self) -> Path | None:
@@ -385,6 +407,17 @@ def parse_description(path: Path) -> RobotDescription:
     f = parse(DescriptionFile, raw, source=str(path),
               error=InvalidRobotDescription)
     src = f.source
+    installed = bool(src.package or src.share or src.urdf)
+    if installed == bool(src.urdf_file) or (
+            installed and not (src.package and src.share and src.urdf)):
+        description_error(
+            path, "source", "urdf",
+            "expected the URDF from exactly one place: installed "
+            "(package, share and urdf) or a file (urdf_file, relative to "
+            "the description), got "
+            + ("both" if installed and src.urdf_file else
+               "neither" if not installed else
+               "package, share and urdf incomplete"))
     if src.srdf and src.srdf_file:
         description_error(
             path, "source", "srdf_file",
@@ -435,6 +468,7 @@ def parse_description(path: Path) -> RobotDescription:
         actuators=f.actuators,
         title=f.description,
         srdf_file=src.srdf_file,
+        urdf_file=src.urdf_file,
         posture=posture,
         sole_offsets=offsets,
     )

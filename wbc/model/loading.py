@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import fnmatch
 import importlib.metadata
+import re
 from pathlib import Path
 from typing import Sequence
 
@@ -39,6 +40,49 @@ def package_share_dir(desc: RobotDescription) -> Path:
             f"'{desc.package}': install it with `pip install "
             f"{desc.package}`") from None
     return Path(str(dist.locate_file(desc.share)))
+
+
+def package_root(urdf: Path) -> Path:
+    """Folder that the ``package://`` URIs of a URDF file resolve against.
+
+    The URDF's first ``package://NAME/`` names its package: the folder
+    above the nearest ancestor of the file called ``NAME``. A URDF that
+    names no package (or lies outside it) resolves against its own
+    folder.
+
+    Args:
+        urdf: The URDF file.
+    """
+    urdf = Path(urdf).resolve()
+    found = re.search(r"package://([^/\"'\s]+)/", urdf.read_text())
+    if found:
+        for folder in urdf.parents:
+            if folder.name == found.group(1):
+                return folder.parent
+    return urdf.parent
+
+
+def urdf_location(desc: RobotDescription) -> tuple[Path, Path]:
+    """The description's URDF file and its ``package://`` root.
+
+    Raises:
+        RobotDataMissing: The package or the URDF is missing.
+    """
+    if desc.urdf_path is not None:
+        urdf = desc.urdf_path
+        if not urdf.is_file():
+            raise RobotDataMissing(
+                f"Robot '{desc.name}': URDF {urdf} not found (urdf_file "
+                f"is relative to {desc.path.parent})")
+        return urdf, package_root(urdf)
+    share = package_share_dir(desc)
+    urdf = share / desc.urdf
+    if not urdf.is_file():
+        raise RobotDataMissing(
+            f"Robot '{desc.name}': file {urdf} not found in package "
+            f"'{desc.package}' (expected {desc.package} to ship it; "
+            f"check its version)")
+    return urdf, share
 
 
 def _joint_names(model: pin.Model) -> list[str]:
@@ -184,13 +228,7 @@ def load_robot(name: str,
             or a model the plant cannot simulate.
     """
     desc = find_description(name)
-    share = package_share_dir(desc)
-    urdf = share / desc.urdf
-    if not urdf.is_file():
-        raise RobotDataMissing(
-            f"Robot '{name}': file {urdf} not found in package "
-            f"'{desc.package}' (expected {desc.package} to ship it; "
-            f"check its version)")
+    urdf, share = urdf_location(desc)
     model, collision, visual = pin.buildModelsFromUrdf(
         str(urdf), str(share), pin.JointModelFreeFlyer())
     q_ref = _reference_posture(desc, model, share)

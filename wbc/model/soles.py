@@ -6,12 +6,13 @@ import math
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ..exceptions import InvalidRobotDescription
 from .robot_model import RobotModel
 
 
-def _geometry_points(geom: Any) -> tuple[np.ndarray, bool]:
+def geometry_points(geom: Any) -> tuple[np.ndarray, bool]:
     """Points of a collision geometry in its own frame, in [m].
 
     Returns:
@@ -25,6 +26,8 @@ def _geometry_points(geom: Any) -> tuple[np.ndarray, bool]:
     if hasattr(shape, "vertices"):
         return np.asarray(shape.vertices()) * np.asarray(geom.meshScale), \
             False
+    if kind == "Convex":
+        return np.asarray(shape.points()), False
     if kind == "Box":
         half = np.asarray(shape.halfSide)
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1)
@@ -43,7 +46,7 @@ def _geometry_points(geom: Any) -> tuple[np.ndarray, bool]:
                               ), False
     raise InvalidRobotDescription(
         f"Collision geometry '{geom.name}': cannot measure a {kind} "
-        "(expected a mesh, box, sphere, capsule or cylinder)")
+        "(expected a mesh, convex, box, sphere, capsule or cylinder)")
 
 
 def measure_sole_rectangle(robot: RobotModel, side: str = "left",
@@ -74,19 +77,48 @@ def measure_sole_rectangle(robot: RobotModel, side: str = "left",
         raise InvalidRobotDescription(
             f"Robot '{robot.name}': [soles.{side}] names no collision "
             "geometry (collision_geometry or collision_geometries)")
-    frame = robot.model.frames[robot.sole_frame_ids[side]]
+    return measure_rectangle(robot.model, robot.collision_model,
+                             robot.sole_frame_ids[side], names, band,
+                             f"Robot '{robot.name}'", side)
+
+
+def measure_rectangle(model: pin.Model, collision_model: pin.GeometryModel,
+                      frame_id: int, names: list[str], band: float = 0.01,
+                      label: str = "Robot", side: str = "") -> np.ndarray:
+    """Bounding box of the bottom of some geometries, in a sole frame.
+
+    See :func:`measure_sole_rectangle`: the same measure on any model,
+    frame and geometries (e.g. a URDF being turned into a description).
+
+    Args:
+        model: Pinocchio model holding the frame.
+        collision_model: Its collision geometries.
+        frame_id: The sole frame (z along the contact normal).
+        names: Collision geometry names, on the frame's joint.
+        band: Height of the bottom slab kept, in [m].
+        label: Start of error messages (e.g. the robot's name).
+        side: The foot's side, for error messages.
+
+    Returns:
+        ``[x_min, x_max, y_min, y_max]`` in the sole frame, in [m].
+
+    Raises:
+        InvalidRobotDescription: Unknown geometry, a geometry on another
+            joint than the frame, or an unsupported shape.
+    """
+    frame = model.frames[frame_id]
     points = []
     for name in names:
-        gid = robot.collision_model.getGeometryId(name)
-        if gid >= len(robot.collision_model.geometryObjects):
+        gid = collision_model.getGeometryId(name)
+        if gid >= len(collision_model.geometryObjects):
             raise InvalidRobotDescription(
-                f"Robot '{robot.name}': no collision geometry '{name}'")
-        geom = robot.collision_model.geometryObjects[gid]
+                f"{label}: no collision geometry '{name}'")
+        geom = collision_model.geometryObjects[gid]
         if frame.parentJoint != geom.parentJoint:
             raise InvalidRobotDescription(
-                f"Robot '{robot.name}': sole frame and collision geometry "
+                f"{label}: sole frame and collision geometry "
                 f"'{name}' of the {side} foot hang from different joints")
-        pts, lowest_only = _geometry_points(geom)
+        pts, lowest_only = geometry_points(geom)
         in_joint = pts @ geom.placement.rotation.T + \
             geom.placement.translation
         in_sole = (in_joint - frame.placement.translation) @ \

@@ -10,9 +10,9 @@ finds
 - the two feet: at the neutral configuration, the joints whose own
   collision geometry reaches the lowest :data:`FOOT_BAND` of the whole
   robot, at least :data:`MIN_LEG_JOINTS` joints below the base, keeping the
-  uppermost of a chain (an ankle, not its toe); anything but two is not a
-  biped (:class:`~wbc.exceptions.NotABiped`); left is the foot with the
-  larger y;
+  uppermost of a chain (an ankle, not its toe), the hips below the base;
+  anything else is not a biped (:class:`~wbc.exceptions.NotABiped`);
+  left is the foot with the larger y;
 - each sole: an existing frame of the foot named ``*sole*``, level and on
   the foot's lowest point, or a new frame under the ankle joint at the
   foot's lowest point, level, x forward; its rectangle measured by
@@ -211,7 +211,9 @@ def find_feet(model: pin.Model, collision: pin.GeometryModel,
     Rule: the joints whose own collision geometry reaches within
     :data:`FOOT_BAND` of the robot's lowest point and lie at least
     :data:`MIN_LEG_JOINTS` joints below the free flyer, keeping only the
-    uppermost joint of each chain; left is the one with the larger y.
+    uppermost joint of each chain; left is the one with the larger y;
+    each leg's first joint (the hip) below the base's origin (arms hang
+    from above it).
 
     Raises:
         NotABiped: No collision geometry, or other than two feet.
@@ -247,9 +249,18 @@ def find_feet(model: pin.Model, collision: pin.GeometryModel,
     left, right = (legs[0], legs[1]) if ys[0] > ys[1] else \
         (legs[1], legs[0])
     common = set(_ancestors(model, left)) & set(_ancestors(model, right))
+    base_z = float(data.oMi[1].translation[2])
     out = {}
     for side, j in (("left", left), ("right", right)):
         chain = [a for a in _ancestors(model, j) if a not in common]
+        hip_z = float(data.oMi[chain[-1]].translation[2])
+        if hip_z > base_z:
+            raise NotABiped(
+                f"not a biped: the lowest chains ({model.names[chain[-1]]} "
+                f"to {model.names[j]}, ...) hang from a joint above the "
+                f"base ({hip_z - zmin:.3f} m over {base_z - zmin:.3f} m "
+                "above the lowest point): expected legs, whose hips are "
+                "below the base")
         out[side] = Foot(
             side=side, joint=model.names[j], body=_body_frame(model, j),
             leg=[model.names[a] for a in reversed(chain)],

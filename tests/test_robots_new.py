@@ -288,3 +288,54 @@ def test_generated_descriptions_stand_and_walk(name, tmp_path, monkeypatch):
     assert not result.stand.fell and not result.walk.fell
     assert result.missed == {"stand": [], "walk": []}, result.advice
     assert result.walk.summary["zmp_margin_min"] >= 0.01
+
+
+def test_ladder_keeps_its_fastest_gait_in_the_description(urdf, tmp_path):
+    """``--walk`` writes the rung it kept into ``[walking]``; the file
+    still parses, with those values."""
+    from wbc.app.robot_check import Rung, fastest, keep_gait
+
+    made = new_robot(urdf(), out_dir=tmp_path)
+    rungs = [Rung(0.2, 0.6, 0.25, True, []), Rung(0.25, 0.6, 0.25, True, []),
+             Rung(0.3, 0.6, 0.25, False, ["ZMP margin >= 10 mm"])]
+    best = fastest(rungs)
+    assert best is rungs[1]
+    keep_gait(made.path, best)
+    w = find_description_at(made.path).walking_limits
+    assert (w.step_length, w.single_support, w.double_support) == (
+        0.25, 0.6, 0.25)
+
+
+def test_advice_for_a_leg_at_its_torque_limit_and_a_small_margin():
+    """A leg joint over 95 % and a 5 mm margin: a slower swing first,
+    then shorter steps."""
+    from wbc.app.robot_check import CheckResult, advice
+    from wbc.app.walk import WalkResult
+
+    ok = WalkResult(fell=False, fall_reason="", summary={}, log={})
+    walk = WalkResult(fell=False, fall_reason="", log={}, summary={
+        "tau_over_limit_max": 0.99, "zmp_margin_min": 0.005})
+    result = CheckResult(
+        name="x", stand=ok, walk=walk, peak_joint="knee",
+        missed={"stand": [], "walk": ["torque <= 95 % of limit",
+                                      "ZMP margin >= 10 mm"]},
+        timing=(0.2, 0.7, 0.3))
+    lines = advice(result, {"knee"})
+    assert lines[0].startswith("knee peaks at 99% of its torque limit: "
+                               "slow the swing first ([walking] "
+                               "single_support = 0.9)")
+    assert lines[1].startswith("ZMP margin 5.0 mm: shorten the steps first "
+                               "(step_length = 0.14)")
+    arm = advice(CheckResult(
+        name="x", stand=ok, walk=walk, peak_joint="wrist",
+        missed={"stand": [], "walk": ["torque <= 95 % of limit"]},
+        timing=(0.2, 0.7, 0.3)), {"knee"})
+    assert "w_posture = 10" in arm[0]
+
+
+def test_cli_check_of_an_unknown_robot_is_one_error(capsys):
+    """``wbc robots check`` of a name with no description: exit 2."""
+    assert main(["robots", "check", "no_such_robot"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("wbc: error: Unknown robot 'no_such_robot'")

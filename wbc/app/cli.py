@@ -346,6 +346,12 @@ def _robots_new(args: argparse.Namespace) -> int:
           f"{made.gains[0]:g} 1/s (gamma_min {made.gains[3]:.2f})")
     for finding in a.findings:
         print(f"  model check: {finding.message}")
+    from ..model.registry import shipped_robots_dirs
+    if any(list(d.glob(f"{made.name}.toml")) + list(d.glob(
+            f"*/{made.name}.toml")) for d in shipped_robots_dirs()):
+        print(f"  note: while {made.path.parent} is on WBC_ROBOTS_PATH, "
+              f"{made.name} is this description, not the shipped one "
+              "(--name gives another)")
     if args.no_check:
         print(f"walk it with WBC_ROBOTS_PATH={made.path.parent} wbc walk "
               f"--robot {made.name}")

@@ -398,7 +398,8 @@ def check_model(analysis: BipedAnalysis, q: np.ndarray) -> None:
                 f"{', ...' if len(bad) > 6 else ''}): set to {fill:g} "
                 f"{unit}, the smallest of the model's (check the "
                 f"actuators' data sheet)"))
-    mimic = _mimic_joints(analysis.urdf)
+    mimic = {a: b for a, b in _mimic_joints(analysis.urdf).items()
+             if model.existJointName(a)}  # a fixed joint's tag is moot
     if mimic:
         analysis.findings.append(Finding(
             "mimic", tuple(mimic),

@@ -339,3 +339,22 @@ def test_cli_check_of_an_unknown_robot_is_one_error(capsys):
     err = capsys.readouterr().err
     assert err.count("\n") == 1
     assert err.startswith("wbc: error: Unknown robot 'no_such_robot'")
+
+
+def test_romeo_full_fingers_are_found_and_made_simulable(tmp_path,
+                                                         monkeypatch):
+    """Romeo's full URDF: 24 massless finger joints without limits and
+    22 mimic joints found; the written armature and limits make the
+    model one the plant accepts."""
+    desc, urdf, srdf = _shipped("romeo_full")
+    made = new_robot(urdf, srdf, name="gen_full", out_dir=tmp_path)
+    kinds = {f.kind: f.joints for f in made.analysis.findings}
+    assert len(kinds["massless"]) == 24
+    assert set(kinds["torque_limit"]) == set(kinds["massless"])
+    assert set(kinds["velocity_limit"]) == set(kinds["massless"])
+    assert len(kinds["mimic"]) == 22
+    monkeypatch.setenv("WBC_ROBOTS_PATH", str(tmp_path))
+    robot = load_robot("gen_full")
+    assert robot.tau_max.min() > 0 and robot.velocity_max.min() > 0
+    with pytest.raises(InvalidRobotDescription, match="without mass"):
+        check_simulable(robot, armature=0.0)

@@ -382,8 +382,11 @@ def _ladder(name: str, path: Any, first: Any) -> int:
 
     rungs = walk_ladder(name, first=first)
     for r in rungs:
+        figures = "" if math.isnan(r.zmp_margin) else (
+            f"ZMP margin {r.zmp_margin * 1e3:.1f} mm, torque peak "
+            f"{r.torque_peak:.0%}: ")
         print(f"  ladder: {r.step_length:g} m, {r.single_support:g} s + "
-              f"{r.double_support:g} s ({r.speed:.2f} m/s): "
+              f"{r.double_support:g} s ({r.speed:.2f} m/s): {figures}"
               + ("meets the criteria" if r.passed
                  else "misses " + ", ".join(r.missed)), flush=True)
     best = fastest(rungs)

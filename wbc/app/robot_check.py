@@ -13,6 +13,7 @@ and timings and keeps the fastest that meets the criteria.
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +21,9 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from ..exceptions import WbcError
 from ..model.robot import find_description, load_robot
-from ..planning.gaits import standing_plan
+from ..planning.gaits import initial_footholds, standing_plan
 from .config import WalkConfig
 from .report import missed_criteria
 from .walk import WalkResult, run_walk
@@ -234,13 +236,25 @@ def summary_lines(result: CheckResult) -> list[str]:
 
 @dataclass
 class Rung:
-    """One try of the ladder: a gait and whether it met the criteria."""
+    """One try of the ladder: a gait and whether it met the criteria.
+
+    Attributes:
+        step_length: Step length, in [m].
+        single_support: Swing duration, in [s].
+        double_support: Double support, in [s].
+        passed: Whether the walk met every criterion.
+        missed: The criteria missed (or why the plan was refused).
+        zmp_margin: Minimum ZMP margin, in [m] (NaN: not walked).
+        torque_peak: Torque peak over the limit (NaN: not walked).
+    """
 
     step_length: float
     single_support: float
     double_support: float
     passed: bool
     missed: list[str]
+    zmp_margin: float = math.nan
+    torque_peak: float = math.nan
 
     @property
     def speed(self) -> float:
@@ -263,8 +277,10 @@ def walk_ladder(name: str, steps: int = CHECK_STEPS,
     From the description's gait (``first``, or walked here): when it
     misses a criterion, the :data:`SLOWER` rungs (shorter steps, longer
     phases) until one meets them all; when it meets them, the
-    :data:`FASTER` rungs (longer steps up to the reach, then shorter
-    phases) until one misses. Each rung walks ``steps`` straight steps.
+    :data:`FASTER` rungs (longer steps up to the reach, lateral
+    separation included, then shorter phases) until one misses; a rung
+    the plan refuses counts as missed. Each rung walks ``steps``
+    straight steps.
 
     Returns:
         The rungs tried, the description's first.
@@ -273,25 +289,43 @@ def walk_ladder(name: str, steps: int = CHECK_STEPS,
     length = desc.default("step_length", 0.25)
     ss = desc.default("single_support", 0.8)
     ds = desc.default("double_support", 0.3)
-    reach = desc.walking_limits.max_step_length
+    # the plan's reach holds the stance-to-target distance, lateral
+    # separation included: the longest step that the reach allows
+    feet = initial_footholds(load_robot(name))
+    sep = float(np.linalg.norm(feet["left"].xy - feet["right"].xy))
+    reach = math.sqrt(max(desc.walking_limits.max_step_length ** 2
+                          - sep ** 2, 0.0))
 
     def walk(lg: float, s1: float, d1: float) -> Rung:
-        result = run_walk(WalkConfig(robot=name, gait="straight",
-                                     steps=steps, step_length=lg,
-                                     single_support=s1, double_support=d1),
-                          plots=False, replay=False)
+        try:
+            result = run_walk(WalkConfig(
+                robot=name, gait="straight", steps=steps, step_length=lg,
+                single_support=s1, double_support=d1),
+                plots=False, replay=False)
+        except WbcError as exc:
+            return Rung(lg, s1, d1, False, [f"refused ({exc})"])
         missed = missed_criteria(result)
-        return Rung(lg, s1, d1, not missed, missed)
+        return Rung(lg, s1, d1, not missed, missed,
+                    result.summary.get("zmp_margin_min", math.nan),
+                    result.summary.get("tau_over_limit_max", math.nan))
 
     if first is None:
         rungs = [walk(length, ss, ds)]
     else:
         missed = first.missed["walk"]
-        rungs = [Rung(length, ss, ds, not missed, missed)]
+        s = first.walk.summary
+        rungs = [Rung(length, ss, ds, not missed, missed,
+                      s.get("zmp_margin_min", math.nan),
+                      s.get("tau_over_limit_max", math.nan))]
     passed = rungs[0].passed
     for k_len, k_ss, k_ds in (FASTER if passed else SLOWER):
-        rung = walk(round(min(length * k_len, reach), 2),
-                    round(ss * k_ss, 2), round(ds * k_ds, 2))
+        gait = (math.floor(min(length * k_len, reach) * 100) / 100,
+                round(ss * k_ss, 2), round(ds * k_ds, 2))
+        last = rungs[-1]
+        if gait == (last.step_length, last.single_support,
+                    last.double_support):
+            continue  # capped by the reach: the same gait again
+        rung = walk(*gait)
         rungs.append(rung)
         if rung.passed != passed:
             break

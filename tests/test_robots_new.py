@@ -358,3 +358,16 @@ def test_romeo_full_fingers_are_found_and_made_simulable(tmp_path,
     assert robot.tau_max.min() > 0 and robot.velocity_max.min() > 0
     with pytest.raises(InvalidRobotDescription, match="without mass"):
         check_simulable(robot, armature=0.0)
+
+
+@pytest.mark.slow
+def test_generated_box_biped_stands_and_walks(urdf, tmp_path, monkeypatch):
+    """The biped of boxes, from its URDF file alone (``urdf_file``),
+    stands and walks 4 steps meeting the acceptance criteria."""
+    from wbc.app.robot_check import check_robot
+
+    path = urdf()
+    new_robot(path, name="boxbot", out_dir=path.parent)
+    monkeypatch.setenv("WBC_ROBOTS_PATH", str(path.parent))
+    result = check_robot("boxbot")
+    assert result.missed == {"stand": [], "walk": []}, result.advice

@@ -24,7 +24,7 @@ the standing posture):
   joint off the legs has a torque limit under :data:`WEAK_JOINT` of
   :math:`m g L` (weight times leg length): the QP otherwise uses such
   light joints (a head, wrists) to absorb angular momentum until they
-  reach their limits (measured on Romeo, robots/romeo/README.md).
+  reach their limits (Romeo: robots/romeo/romeo_reduced.toml).
 """
 
 from __future__ import annotations

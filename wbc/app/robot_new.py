@@ -377,6 +377,7 @@ def new_robot(urdf: str | Path, srdf: str | Path | None = None,
 
     Raises:
         InvalidConfig: A missing URDF or SRDF, or a bad name.
+        RobotDataMissing: Pinocchio cannot build the model.
         NotABiped: Not two legs and feet.
         InvalidRobotDescription: No standing posture.
     """

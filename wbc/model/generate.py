@@ -33,7 +33,11 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidRobotDescription, NotABiped
+from ..exceptions import (
+    InvalidRobotDescription,
+    NotABiped,
+    RobotDataMissing,
+)
 from .description import SIDES
 from .soles import geometry_points, measure_rectangle
 
@@ -611,11 +615,21 @@ def analyze_urdf(urdf: Path, share: Path, srdf: Path | None = None,
         The analysis, posture included.
 
     Raises:
+        RobotDataMissing: Pinocchio cannot build the model (e.g. meshes
+            not found).
         NotABiped: Not two legs and feet, or a foot without a flat sole.
         InvalidRobotDescription: No posture within the joint limits.
     """
-    model, collision, _ = pin.buildModelsFromUrdf(
-        str(urdf), str(share), pin.JointModelFreeFlyer())
+    try:
+        model, collision, _ = pin.buildModelsFromUrdf(
+            str(urdf), str(share), pin.JointModelFreeFlyer())
+    except (ValueError, RuntimeError) as exc:
+        lines = [ln for ln in str(exc).splitlines() if ln.strip()]
+        why = next((ln for ln in lines if ln.startswith("message:")),
+                   lines[0] if lines else type(exc).__name__)
+        raise RobotDataMissing(
+            f"cannot build a model of {urdf} (package:// resolved against "
+            f"{share}): {why}") from None
     q0 = pin.neutral(model)
     feet = find_feet(model, collision, q0)
     masses = _link_masses(Path(urdf))

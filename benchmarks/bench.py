@@ -42,6 +42,10 @@ loop:
 4. QPs of the walk (a double-support, a single-support and a touchdown
    tick) solved by every qpsolvers backend (``benchmarks/solvers.py``).
 5. A cProfile of a short walk (``profile.txt``).
+6. Both plant engines in one run (``benchmarks/engines.py``): walk (a)
+   on the Pinocchio plant and on MuJoCo (real-time factor), and each
+   plant's step on the same recorded states, with ``mujoco.mj_step``
+   alone beside it.
 
 Writes ``DIR/bench.json`` (flat keys; times in [s]), ``DIR/tables.md``,
 ``DIR/scaling.png``, ``DIR/profile.txt`` and prints a table. Timings move
@@ -77,7 +81,8 @@ from wbc.control.walking_controller import WalkingController
 from wbc.model.robot import SIDES, RobotDescription, RobotModel, load_robot
 from wbc.schema import declared_default
 from wbc.simulation.loop import simulate
-from wbc.simulation.plant import ContactPlant, _sole_points
+from wbc.simulation.plant import _sole_points
+from wbc.simulation.plants import Plant
 
 perf = time.perf_counter
 PHASES = ("double", "single")
@@ -123,7 +128,7 @@ def eight_point_robot(robot: RobotModel) -> RobotModel:
 
 def build_walk(robot: RobotModel, config: WalkConfig,
                points_per_foot: int = 4, controller_points: int = 4
-               ) -> tuple[WalkingController, ContactPlant, float]:
+               ) -> tuple[WalkingController, Plant, float]:
     """Controller and plant of a walk, wired by :func:`run_walk`'s wiring.
 
     Args:
@@ -181,7 +186,7 @@ class TickProbe:
             marked in :attr:`excluded`.
     """
 
-    def __init__(self, controller: WalkingController, plant: ContactPlant,
+    def __init__(self, controller: WalkingController, plant: Plant,
                  capture_targets: bool = False,
                  capture_problems: bool = False):
         self.controller, self.plant = controller, plant
@@ -964,6 +969,11 @@ def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
     backend_table = _backend_table(res)
     if backend_table:
         lines += ["", backend_table]
+    from .engines import engines_table
+
+    engine_lines = engines_table(res)
+    if engine_lines:
+        lines += [""] + engine_lines
     return "\n".join(lines)
 
 
@@ -971,7 +981,7 @@ def run_bench(out_dir: str | Path, steps: int = 10,
               duration: float | None = None, tsid: bool = True,
               scaling: bool = True, solvers: bool = True,
               profile: bool = True, scaling_steps: int = 2,
-              replan: bool = True,
+              replan: bool = True, engines: bool = True,
               solver_repeats: int = 20,
               say: Callable[[str], None] = print) -> dict[str, Any]:
     """Run the benchmark and write ``bench.json`` and friends.
@@ -986,6 +996,8 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         profile: cProfile a short walk into ``profile.txt``.
         replan: Time replans during a velocity walk
             (:func:`benchmarks.replan.replan_timings`).
+        engines: Walk (a) and the plant step on both plant engines
+            (:func:`benchmarks.engines.engines_side_by_side`).
         scaling_steps: Steps of each scaling walk.
         solver_repeats: Cold solves per problem and solver.
         say: Progress printer.
@@ -1051,6 +1063,10 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         res.update(sres)
     if solvers:
         res.update(backends_in_the_loop(robot, cfg, duration, say=say))
+    if engines:
+        from .engines import engines_side_by_side
+
+        res.update(engines_side_by_side(robot, cfg, duration, say=say))
     if scaling:
         say(f"scaling, {scaling_steps}-step walks ...")
         sc = run_scaling(scaling_steps, say=say)
@@ -1119,6 +1135,9 @@ def build_parser(parser: argparse.ArgumentParser | None = None
                    help="skip the cProfile of a short walk")
     p.add_argument("--no-replan", action="store_true",
                    help="skip the replan timings (benchmarks/replan.py)")
+    p.add_argument("--no-engines", action="store_true",
+                   help="skip walk (a) and the plant step on both plant "
+                        "engines")
     return p
 
 
@@ -1129,6 +1148,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                     solvers=not args.no_solvers,
                     profile=not args.no_profile,
                     replan=not args.no_replan,
+                    engines=not args.no_engines,
                     scaling_steps=args.scaling_steps,
                     solver_repeats=args.solver_repeats)
     return 1 if res["walk_a_fell"] else 0

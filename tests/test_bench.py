@@ -56,6 +56,24 @@ def test_bench_json_has_finite_positive_times(bench):
 
 
 @pytest.mark.slow
+def test_engines_side_by_side_in_one_run(bench):
+    """Walk (a) on both plant engines and each plant's step on the same
+    states: both walk, every time is there (values not asserted)."""
+    _, res = bench
+    for engine in ("pinocchio", "mujoco"):
+        assert res[f"engines_{engine}_fell"] is False
+        assert res[f"engines_{engine}_real_time_factor"] > 0
+        assert res[f"engines_{engine}_loop_plant_step_median"] > 0
+        for run in (1, 2):
+            assert res[f"engines_{engine}_{run}_fell"] is False
+    for name in ("pinocchio", "mujoco", "mj_step"):
+        for ph in PHASES:
+            value = res[f"engines_{name}_{ph}_median"]
+            assert math.isfinite(value) and value > 0
+    assert res["engines_plant_states"] > 100
+
+
+@pytest.mark.slow
 def test_tsid_not_asked_is_said(bench):
     _, res = bench
     assert "tsid_skipped" in res and "ratio_wbc_tsid_double" not in res

@@ -19,6 +19,7 @@ from wbc.app.campaign.spec import load_campaign, trial_id
 from wbc.app.campaign.store import RESULTS_FILE
 from wbc.app.campaign.trial import TIMING_KEYS, run_trial
 from wbc.app.cli import main
+from wbc.exceptions import InvalidConfig
 
 # four 1.4 s standing trials: a 5 N s push survived, 80 N s falls (even
 # with a recovery step: standing, Talos holds about 50-60 N s). Forward
@@ -342,6 +343,43 @@ def test_sweep_expands_to_the_product(tmp_path):
         (m, d, s) for m in (0.3, 0.8) for d in (0, 2, 4) for s in (1, 2)}
 
 
+def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
+    import hashlib
+    import json
+
+    path = tmp_path / "e.toml"
+    path.write_text('[campaign]\nname = "e"\n[walk]\nengine = "mujoco"\n')
+    assert [t["engine"] for t in load_campaign(path).grid_trials()] == [
+        "mujoco"]
+    path.write_text('[campaign]\nname = "e"\n[sweep]\n'
+                    'engine = ["pinocchio", "mujoco"]\nmu = [0.3, 0.8]\n')
+    c = load_campaign(path)
+    trials = c.grid_trials()
+    assert c.swept() == ["mu", "engine"] and len(trials) == 4
+    assert len({trial_id(t) for t in trials}) == 4
+    # the default engine leaves the ids of older campaigns unchanged
+    old = {k: v for k, v in trials[0].items() if k != "engine"}
+    assert trials[0]["engine"] == "pinocchio"
+    text = json.dumps(old, sort_keys=True, separators=(",", ":"))
+    assert trial_id(trials[0]) == hashlib.sha256(
+        text.encode()).hexdigest()[:16]
+    path.write_text('[campaign]\nname = "e"\n[sweep]\n'
+                    'engine = ["bullet"]\n')
+    with pytest.raises(InvalidConfig, match=r"\[sweep\] engine"):
+        load_campaign(path)
+
+
+def test_a_trial_runs_on_mujoco(tiny):
+    # the tiny campaign's 5 N s standing push, on a shorter standing plan
+    spec = dict(tiny.grid_trials()[0], engine="mujoco", standing_time=0.5)
+    assert spec["push_impulse"] == 5 and spec["push_time"] == 0.3
+    out = run_trial(spec)
+    assert out["outcome"] == "survived", out["reason"]
+    # judged at the end of the walk, after the push and its horizon
+    assert out["simulated_time"] > 0.3 + 0.1 + spec["horizon"]
+    assert out["final_tilt_deg"] < 2.0
+
+
 @pytest.mark.slow  # a Dask cluster: CI runs it
 def test_the_results_file_is_replaced_atomically(tiny, local_run):
     _, out, _ = local_run
@@ -375,3 +413,34 @@ def test_model_errors_change_the_plant_robot_only(talos):
     assert talos.mass == mass0
     np.testing.assert_array_equal(pin.centerOfMass(
         talos.model, talos.model.createData(), q), com0)
+
+
+def test_push_map_draws_one_polygon_per_engine(tmp_path):
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from wbc.app.campaign import report as campaign_report
+
+    limits = pd.DataFrame([
+        {"push_phase": "standing", "push_direction_deg": d, "survived": s,
+         "fell": s + 2.0, "engine": e}
+        for e, scale in (("pinocchio", 1.0), ("mujoco", 0.8))
+        for d, s in ((0.0, 40.0 * scale), (90.0, 50.0 * scale),
+                     (180.0, 60.0 * scale))])
+    polygons = []
+    original = Figure.add_subplot
+
+    def spy(self, *args, **kwargs):
+        ax = original(self, *args, **kwargs)
+        fill = ax.fill
+        ax.fill = lambda *a, **k: polygons.append(a) or fill(*a, **k)
+        return ax
+
+    Figure.add_subplot = spy
+    try:
+        campaign_report.write_push_map(limits, tmp_path / "map.png", 80.0)
+    finally:
+        Figure.add_subplot = original
+    assert (tmp_path / "map.png").stat().st_size > 0
+    radii = sorted(tuple(p[1][:3]) for p in polygons)
+    assert radii == [(32.0, 40.0, 48.0), (40.0, 50.0, 60.0)]

@@ -201,6 +201,22 @@ def test_real_command_bad_config(tmp_path):
     assert not (tmp_path / "out").exists()
 
 
+def test_plant_option_and_config_table_choose_the_engine(tmp_path, capsys,
+                                                         built):
+    out = ["--no-plots", "--no-replay", "--out", str(tmp_path / "out")]
+    path = _config(tmp_path, '[plant]\nengine = "mujoco"\n')
+    assert main(["walk"] + out) == 0
+    assert main(["walk", "--config", path] + out) == 0
+    # the command line wins over the file
+    assert main(["walk", "--config", path, "--plant", "pinocchio"]
+                + out) == 0
+    assert [c.plant for _, c in built] == ["pinocchio", "mujoco",
+                                           "pinocchio"]
+    built.clear()
+    _fails(capsys, built, ["walk", "--plant", "bullet"],
+           re.escape("argument --plant: invalid choice: 'bullet'") + ".*")
+
+
 def _subcommands():
     import argparse
 
@@ -239,7 +255,7 @@ def _declared_defaults():
         "robot", "phase", "point", "directions", "duration", "resolution",
         "min_impulse", "max_impulse", "horizon")}
     push.update(out=(run_push, "out_dir"), scheduler=(run_push, "scheduler"),
-                workers=(run_push, "workers"))
+                workers=(run_push, "workers"), plant=(PushSpec, "engine"))
     return {
         "walk": walk,
         "push": push,
@@ -256,7 +272,7 @@ def _declared_defaults():
         # defaults that exist only on the command line, or None: not
         # given, the callee's own default applies
         "walk": {"out": "out/walk", "control_dt": None, "config": None,
-                 "speed": None},
+                 "speed": None, "plant": None},
         "paper": {"out": "out/paper"},
         "report": {"doc": None, "walks": None, "robot": None},
         "certify": {"run_dir": None, "out": None},

@@ -13,6 +13,7 @@ from ..control.settings import ControllerConfig
 from ..exceptions import InvalidConfig, WbcError
 from ..planning.gaits import MIN_STEPS
 from ..schema import declared_default
+from ..simulation.plants import ENGINES
 from .config import GAITS, Push
 
 
@@ -119,9 +120,13 @@ def walk_config(args: argparse.Namespace) -> Any:
     Everything the user wrote is parsed and checked here, before the
     robot, QP and plant are built (WalkConfig checks itself).
     """
-    from .config import WalkConfig, load_config_file
+    from .config import WalkConfig, load_config_engine, load_config_file
 
     overrides = load_config_file(args.config) if args.config else {}
+    # --plant, else the file's [plant] engine, else WalkConfig's default
+    engine = args.plant or (load_config_engine(args.config)
+                            if args.config else None) \
+        or declared_default(WalkConfig, "plant")
     return WalkConfig(
         robot=args.robot, gait=args.gait,
         steps=args.steps,
@@ -134,7 +139,7 @@ def walk_config(args: argparse.Namespace) -> Any:
         pushes=tuple(args.push), commands=tuple(args.command),
         noise_q=args.noise_q,
         noise_v=args.noise_v, noise_seed=args.noise_seed,
-        torque_delay=args.torque_delay)
+        torque_delay=args.torque_delay, plant=engine)
 
 
 def _walk(args: argparse.Namespace) -> int:
@@ -287,11 +292,15 @@ def _replay(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .report import robot_report, walking_report
+    from .report import engines_report, robot_report, walking_report
 
     # --doc and --walks not given: each report's own defaults
     given = {k: v for k, v in (("doc", args.doc), ("walks", args.walks))
              if v is not None}
+    if args.engines:
+        out = {"doc": args.doc} if args.doc is not None else {}
+        both = engines_report(args.out + "/engines", **out)
+        return 1 if any(r.fell for r in both.values()) else 0
     if args.robot:
         per_robot = robot_report(args.robot, args.out, **given)
         return 1 if any(r.fell for rs in per_robot.values()
@@ -472,7 +481,7 @@ def _push_limits(args: argparse.Namespace) -> int:
         directions=args.directions, duration=args.duration,
         resolution=args.resolution, min_impulse=args.min_impulse,
         max_impulse=args.max_impulse, horizon=args.horizon,
-        scan=args.scan)
+        scan=args.scan, engine=args.plant)
     result = run_push(spec, args.out, scheduler=args.scheduler,
                       workers=args.workers)
     print(f"push limits of {spec.robot}, {spec.phase}, {spec.point} "
@@ -605,8 +614,13 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    default=None,
                    help="control period in s, a multiple of --dt (default: "
                    "--dt)")
+    w.add_argument("--plant", default=None, choices=ENGINES,
+                   help="plant engine: pinocchio (wbc's contact plant) or "
+                   "mujoco (default: [plant] engine of --config, else "
+                   f"{declared_default(WalkConfig, 'plant')})")
     w.add_argument("--config", default=None,
-                   help="TOML file with a [controller] table of overrides")
+                   help="TOML file with a [controller] table of overrides "
+                   "and a [plant] table (engine)")
     w.add_argument("--push", type=_push, action="append", default=[],
                    metavar="T:IMPULSE:DIRECTION_DEG[:DURATION[:FRAME]]",
                    help="push the robot: a horizontal world-frame force of "
@@ -668,6 +682,10 @@ def _add_report(sub: Any, only: str | None) -> None:
                      help="a robot's walks (a)-(c) at its description's "
                      "defaults, or 'all': every robot with a section in "
                      "the doc")
+    rep.add_argument("--engines", action="store_true",
+                     help="the walks of Talos and G1 on both plant "
+                     "engines, side by side: a section of the doc "
+                     "(runs in --out/engines)")
     rep.set_defaults(func=_report)
 
 
@@ -861,6 +879,8 @@ def _add_push(sub: Any, only: str | None) -> None:
     spec("--horizon", "horizon", type=_positive,
          help="survival judged at the end of the walk and at least this "
          "long after the push, in s (default %(default)g)")
+    spec("--plant", "engine", choices=ENGINES,
+         help="plant engine (default: %(default)s)")
     pu.add_argument("--scan", action="store_true",
                     help="try every impulse of the grid instead of "
                     "bisecting (survival is not monotonic in the impulse:"

@@ -21,6 +21,7 @@ import numpy as np
 from ..exceptions import InvalidConfig
 from ..model.robot import find_description, known_robots, load_robot
 from ..planning import gaits
+from ..planning.velocity import VelocityCommand
 from .walk import WalkConfig, WalkResult, run_walk
 
 #: ZMP margin under which a finished walk gets a warning line, in [m].
@@ -166,6 +167,12 @@ def walking_report(out_dir: str | Path = "out/report",
         ]
         for k in walks:
             lines.append(f"![walk ({k})](img/walk_{k}_zmp_com.png)")
+        # keep the engine comparison (wbc report --engines)
+        old = Path(doc).read_text() if Path(doc).is_file() else ""
+        kept = re.search(re.escape(_ENGINES_BEGIN) + ".*?"
+                         + re.escape(_ENGINES_END), old, re.S)
+        if kept:
+            lines += ["", kept.group(0)]
         Path(doc).write_text("\n".join(lines) + "\n")
     return results
 
@@ -367,3 +374,185 @@ def robot_report(robot: str, out_dir: str | Path = "out/report",
             text = text.rstrip("\n") + "\n\n" + section + "\n"
         Path(doc).write_text(text)
     return out
+
+
+#: The velocity walk of the README (``wbc walk --gait velocity ...``).
+VELOCITY_WALK = (
+    "README's velocity walk (0.3 m/s from 0.5 s, turning at 0.2 rad/s "
+    "from 6 s, stopping at 10 s; 14 s)",
+    WalkConfig(gait="velocity", single_support=0.7, double_support=0.2,
+               duration=14.0, commands=(
+                   (0.5, VelocityCommand(0.3, 0.0, 0.0)),
+                   (6.0, VelocityCommand(0.0, 0.0, 0.2)),
+                   (10.0, VelocityCommand(0.0, 0.0, 0.0)))))
+
+#: Columns of the engine comparison: (header, summary key, format,
+#: scale).
+ENGINE_COLUMNS = [
+    ("COM RMS x / y [mm]", ("com_rms_error_x", "com_rms_error_y"),
+     "{:.2f} / {:.2f}", 1e3),
+    ("ZMP RMS [mm]", "zmp_rms_distance", "{:.1f}", 1e3),
+    ("ZMP margin min [mm]", "zmp_margin_min", "{:.1f}", 1e3),
+    ("slip [mm]", "max_sole_slip", "{:.3f}", 1e3),
+    ("tilt [deg]", "max_sole_tilt_deg", "{:.3f}"),
+    ("cone excess [N]", "friction_cone_max_excess", "{:.0e}"),
+    ("peak torque / limit", "tau_over_limit_max", "{:.3f}"),
+    ("real-time factor", "real_time_factor", "{:.2f}"),
+]
+
+#: docs/walking.md's notes on the MuJoCo plant (written with the engine
+#: table by :func:`engines_report`).
+MUJOCO_NOTES = """## The MuJoCo plant
+
+`wbc walk --plant mujoco` (or `[plant] engine = "mujoco"` in a `--config`
+file, `engine` in a campaign's `[walk]` or `[sweep]`, `wbc push --plant
+mujoco`) steps the robot in MuJoCo instead of wbc's Pinocchio contact
+plant; the controller, its gains and timing are the same. The MuJoCo model
+is built from the robot description alone (`wbc/simulation/mujoco_plant.py`):
+
+- **Model.** The same example-robot-data URDF, read by `mujoco.MjSpec`
+  with `package://` resolved and `<compiler discardvisual="true"
+  fusestatic="false" balanceinertia="true" strippath="false"/>`, a free
+  joint on the root body, one motor per actuated joint (control range =
+  the description's torque limits, so torques saturate there), the
+  description's armature (the controller's value). The kinematics are
+  MuJoCo's own parse (they equal Pinocchio's to 1e-15 m, tested to 1e-9);
+  each Pinocchio joint's composite inertia is set on its MuJoCo body, so a
+  campaign's plant with model errors (mass scale, torso CoM offset) is the
+  same robot in both engines (`inertias="urdf"` keeps MuJoCo's own).
+  MuJoCo keeps what the URDF says and the Pinocchio plant ignores: joint
+  position limits, and Talos's joint damping (1 N.m.s/rad) and friction
+  (1 N.m) on the torso and arm joints (`joint_dynamics=False` drops them).
+- **Feet.** Default: a 1 cm box per sole whose bottom face is the
+  description's sole rectangle in the sole frame, on the body carrying
+  the sole frame (G1: 35 mm below `*_ankle_roll_link`, as its description
+  defines the sole). It is the cheap, well-defined choice and exactly the
+  rectangle the controller assumes: MuJoCo's box-plane collision puts one
+  contact at each loaded bottom corner, the four points of the Pinocchio
+  plant. `feet="urdf"` uses the foot collision geometries the description
+  names instead (Talos's foot meshes, G1's four 5 mm spheres). Every other
+  geometry is dropped, so only the soles touch the floor, and the feet do
+  not touch each other (as in the Pinocchio plant). Romeo (reduced) loads
+  with box feet (its `.dae` meshes are never read); `romeo_full` does not
+  (massless finger bodies: MuJoCo refuses them, an `InvalidConfig` says so).
+- **Contact.** Elliptic cones (Coulomb's cone, as the Pinocchio plant and
+  the controller's cone check), `condim` 3 (no torsional or rolling
+  friction), Newton solver, at most 100 iterations, tolerance 1e-10;
+  floor and feet friction `--mu`. MuJoCo's default soft contact (`solref`
+  0.02 s, 1; `solimp` 0.9, 0.95, 1 mm): a standing robot sinks 0.5-0.6 mm,
+  a 2 cm drop 4.5 mm at the impact (`solref` (0.005, 1) gives 0.06 and
+  1.1 mm), and soft friction lets a loaded sole creep (0.1 mm per 0.5 s
+  standing, about 0.9 mm over walk (a)); a slot counts as in contact above
+  1 mN.
+- **Time.** One `mj_step` of 1 ms (the control period; `substeps` for
+  less), integrator `implicitfast` (damping implicit).
+- **Measurements.** Each foot has 4 contact slots at the sole corners (8
+  with the edge midpoints); every MuJoCo contact of a foot goes to its
+  nearest slot, with its world-frame force (MuJoCo's contact-frame force
+  rotated out); a slot's point is the force-weighted contact position,
+  else its corner. The measured ZMP, the slip, tilt and cone figures and
+  `run.npz` are then the same as on the Pinocchio plant.
+- **State.** `StateMap` converts MuJoCo's quaternion (w, x, y, z), world
+  base linear velocity and joint order (Talos: torso first) to
+  Pinocchio's (x, y, z, w), base-frame velocity and order, by joint name.
+- **Pushes.** The push limits on both engines, and why they differ where
+  they do: [engines.md](engines.md)."""
+
+_ENGINES_BEGIN = "<!-- wbc report --engines -->"
+_ENGINES_END = "<!-- end of wbc report --engines -->"
+
+
+def engine_walks() -> dict[str, tuple[str, WalkConfig]]:
+    """Every walk of the engine comparison: key -> (title, config).
+
+    Talos's walks (a)-(d) of :data:`WALKS` and the README's velocity
+    walk, G1's walks (a)-(c) at its defaults (:func:`robot_walks`).
+    """
+    out = {f"talos ({k})": v for k, v in WALKS.items()}
+    out["talos (velocity)"] = VELOCITY_WALK
+    out.update({f"g1 ({k})": v for k, v in robot_walks("g1").items()})
+    return out
+
+
+def engines_report(out_dir: str | Path = "out/report/engines",
+                   doc: str | Path | None = "docs/walking.md",
+                   engines: tuple[str, ...] = ("pinocchio", "mujoco"),
+                   ) -> dict[tuple[str, str], WalkResult]:
+    """Run every walk of :func:`engine_walks` on each engine, side by side.
+
+    The same walk (gains, timing, plan) on each plant, one after the
+    other in this process, so that the real-time factors compare. The
+    table (one row per walk and engine) replaces the section between
+    the ``<!-- wbc report --engines -->`` markers of ``doc`` (appended
+    when missing).
+
+    Args:
+        out_dir: Folder of the runs (``out_dir/<engine>/<walk>``).
+        doc: Markdown file to update, or None.
+        engines: The plant engines.
+
+    Returns:
+        (walk, engine) -> result.
+    """
+    import dataclasses
+    import os
+
+    results: dict[tuple[str, str], WalkResult] = {}
+    walks = engine_walks()
+    load0 = os.getloadavg()[0]
+    for key, (title, config) in walks.items():
+        for engine in engines:
+            print(f"{key} on {engine}: {title}", flush=True)
+            folder = Path(out_dir) / engine / re.sub(r"\W+", "_", key)
+            results[key, engine] = run_walk(
+                dataclasses.replace(config, plant=engine),
+                out_dir=folder, progress=True, replay=False)
+    if doc is None:
+        return results
+    lines = [
+        _ENGINES_BEGIN, "## Both engines",
+        "",
+        "The same controller, gains, timing and plans on wbc's Pinocchio "
+        "contact plant and on MuJoCo (`--plant mujoco`: MuJoCo "
+        f"{_version_of('mujoco')}, box soles, elliptic cones, Newton "
+        "solver, dt 1 ms, default soft contacts; see \"The MuJoCo "
+        "plant\" below). `wbc report --engines`; walks run one after "
+        "the other in one process, so real-time factors compare.",
+        "",
+        "| walk | engine | fell | " + " | ".join(
+            str(c[0]) for c in ENGINE_COLUMNS) + " | criteria missed |",
+        "|---|---|---|" + "---|" * len(ENGINE_COLUMNS) + "---|",
+    ]
+    for (key, engine), result in results.items():
+        cells = [_cell(result, (c[0],) + tuple(c[1:]))
+                 for c in ENGINE_COLUMNS]
+        lines.append(f"| {key} | {engine} | {result.fell} | "
+                     + " | ".join(cells) + " | "
+                     + (", ".join(missed_criteria(result)) or "none")
+                     + " |")
+    lines.append("")
+    lines.append("Criteria: " + ", ".join(t for _, t in CRITERIA.values())
+                 + f". Machine: {platform.machine()}, Python "
+                 f"{platform.python_version()}, {os.cpu_count()} cores, "
+                 f"shared: load average {load0:.1f} at the start of the "
+                 f"runs, {os.getloadavg()[0]:.1f} at the end (real-time "
+                 "factors drop with the load).")
+    lines += ["", MUJOCO_NOTES, _ENGINES_END]
+    section = "\n".join(lines)
+    path = Path(doc)
+    text = path.read_text() if path.is_file() else ""
+    pattern = re.compile(re.escape(_ENGINES_BEGIN) + ".*?"
+                         + re.escape(_ENGINES_END), re.S)
+    if pattern.search(text):
+        text = pattern.sub(lambda _: section, text)
+    else:
+        text = text.rstrip("\n") + "\n\n" + section + "\n"
+    path.write_text(text)
+    return results
+
+
+def _version_of(package: str) -> str:
+    try:
+        return version(package)
+    except Exception:  # pragma: no cover - not installed
+        return "?"

@@ -61,7 +61,8 @@ import pinocchio as pin
 
 from ..exceptions import InvalidConfig, InvalidState, SimulationDiverged
 from ..geometry import GRAVITY_VECTOR
-from ..model.robot import SIDES, RobotModel, package_share_dir
+from ..model.loading import urdf_location
+from ..model.robot import SIDES, RobotModel
 from .plant import (
     MIN_ZMP_NORMAL_FORCE,
     ExternalWrench,
@@ -256,8 +257,10 @@ def mujoco_urdf(robot: RobotModel, feet: str = "boxes") -> str:
         The URDF text.
     """
     desc = robot.description
-    share = package_share_dir(desc)
-    tree = ET.parse(share / desc.urdf)
+    # the same file the Pinocchio model was built from (a package's URDF
+    # or a description's own urdf_file), and its package:// root
+    urdf, share = urdf_location(desc)
+    tree = ET.parse(urdf)
     root = tree.getroot()
     keep = set().union(*_foot_links(robot).values()) \
         if feet == "urdf" else set()

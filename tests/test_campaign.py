@@ -444,3 +444,19 @@ def test_push_map_draws_one_polygon_per_engine(tmp_path):
     assert (tmp_path / "map.png").stat().st_size > 0
     radii = sorted(tuple(p[1][:3]) for p in polygons)
     assert radii == [(32.0, 40.0, 48.0), (40.0, 50.0, 60.0)]
+
+
+def test_sweep_plots_draw_one_line_per_engine(tmp_path):
+    from wbc.app.campaign.report import write_sweep_plots
+
+    path = tmp_path / "e.toml"
+    path.write_text('[campaign]\nname = "e"\n[sweep]\n'
+                    'mu = [0.3, 0.8]\nengine = ["pinocchio", "mujoco"]\n')
+    c = load_campaign(path)
+    rows = [dict(t, outcome="survived", zmp_margin_min=0.05 + 0.01 * k,
+                 com_rms_error_x=1e-4, com_rms_error_y=1e-3)
+            for k, t in enumerate(c.grid_trials())]
+    png = tmp_path / "sweep.png"
+    # the engine is not plotted as an axis: a line per (mu, engine) pair
+    assert write_sweep_plots(c, pd.DataFrame(rows), png) == ["mu", "engine"]
+    assert png.stat().st_size > 10_000

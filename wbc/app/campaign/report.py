@@ -169,25 +169,30 @@ def write_sweep_plots(campaign: Campaign, frame: pd.DataFrame,
     from matplotlib.figure import Figure
 
     swept = [k for k in campaign.swept() if k != "seed"]
-    if not swept or frame.empty:
+    # the plant engine is a name, not an axis: one line per engine
+    numeric = [k for k in swept if k != "engine"]
+    if not numeric or frame.empty:
         return []
     figs = (("zmp_margin_min", 1e3, "min ZMP margin [mm]"),
             ("com_rms_error_x", 1e3, "COM RMS error x [mm]"),
             ("com_rms_error_y", 1e3, "COM RMS error y [mm]"))
-    fig = Figure(figsize=(4.0 * len(figs), 3.0 * len(swept)))
-    for i, key in enumerate(swept):
-        others = [k for k in swept if k != key]
-        groups = frame.groupby(others[0]) if others else [("", frame)]
+    fig = Figure(figsize=(4.0 * len(figs), 3.0 * len(numeric)))
+    for i, key in enumerate(numeric):
+        others = [k for k in numeric if k != key][:1] + (
+            ["engine"] if "engine" in swept else [])
+        groups = list(frame.groupby(others)) if others else [((), frame)]
         for j, (col, scale, label) in enumerate(figs):
-            ax = fig.add_subplot(len(swept), len(figs),
+            ax = fig.add_subplot(len(numeric), len(figs),
                                  i * len(figs) + j + 1)
             for value, d in groups:
                 d = d.sort_values(key)
                 x = d[key].astype(float).to_numpy()
                 y = d[col].astype(float).to_numpy() * scale
-                name = f"{others[0]} = {_fmt(_scalar(value))}" \
-                    if others else "trials"
-                line, = ax.plot(x, y, "o-", ms=4, label=name)
+                values = value if isinstance(value, tuple) else (value,)
+                name = ", ".join(f"{k} = {_fmt(_scalar(v))}" for k, v in
+                                 zip(others, values)) or "trials"
+                style = "o--" if "mujoco" in values else "o-"
+                line, = ax.plot(x, y, style, ms=4, label=name)
                 bad = (d["outcome"] != "survived").to_numpy()
                 if bad.any():
                     ax.plot(x[bad], np.nan_to_num(y[bad]), "x", ms=9,

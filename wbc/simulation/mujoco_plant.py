@@ -67,6 +67,7 @@ from .plant import (
     MIN_ZMP_NORMAL_FORCE,
     ExternalWrench,
     PlantOutput,
+    PlantState,
     _sole_points,
     check_array,
     external_wrench,
@@ -298,7 +299,7 @@ def _principal(inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return moments, np.array([quat.w, quat.x, quat.y, quat.z])
 
 
-class MujocoPlant:
+class MujocoPlant(PlantState):
     """Floating-base robot stepped by MuJoCo, in Pinocchio's convention.
 
     Args:
@@ -578,36 +579,6 @@ class MujocoPlant:
 
     # ------------------------------------------------------------------
     @property
-    def model(self) -> pin.Model:
-        """A Pinocchio model of the plant's robot (armature, gravity set)."""
-        return self._model
-
-    @property
-    def q(self) -> np.ndarray:
-        """Configuration (Pinocchio's convention), shape (nq,) (a copy)."""
-        return self._q.copy()
-
-    @property
-    def v(self) -> np.ndarray:
-        """Velocity, free flyer in the base frame, shape (nv,) (a copy)."""
-        return self._v.copy()
-
-    @property
-    def t(self) -> float:
-        """Simulated time since the last reset, in [s]."""
-        return self._step_count * self.dt
-
-    @property
-    def tau_max(self) -> np.ndarray:
-        """Joint torque limits, in [N.m]. Shape (nv - 6,)."""
-        return self._tau_max.copy()
-
-    @property
-    def tau_applied(self) -> np.ndarray:
-        """Saturated joint torques of the last step, in [N.m]. (nv - 6,)."""
-        return self._tau_applied.copy()
-
-    @property
     def contact_points(self) -> np.ndarray:
         """World positions where the last contact forces acted, in [m].
 
@@ -618,23 +589,9 @@ class MujocoPlant:
         return self._points.copy()
 
     @property
-    def contact_forces(self) -> np.ndarray:
-        """World-frame ground forces of the last step, in [N]. (P, 3)."""
-        return self._forces.copy()
-
-    @property
     def in_contact(self) -> np.ndarray:
         """Slots whose normal force exceeds the threshold. Shape (P,)."""
         return self._forces[:, 2] > CONTACT_FORCE_THRESHOLD
-
-    @property
-    def external_wrench(self) -> np.ndarray:
-        """Sum of the external wrenches of the last step. Shape (6,).
-
-        Force in [N] and moment in [N.m] about the world origin,
-        world-aligned (zero when no push was active).
-        """
-        return self._wrench_applied.copy()
 
     def settings(self) -> dict[str, Any]:
         """The engine, its version and its settings (for ``run.json``)."""

@@ -222,7 +222,73 @@ def _sole_points(corners: np.ndarray, points_per_foot: int) -> np.ndarray:
     return np.vstack([corners, mids])
 
 
-class ContactPlant:
+class PlantState:
+    """The state and measurement properties both plants share.
+
+    A plant sets ``_model``, ``_q``, ``_v``, ``_step_count``, ``dt``,
+    ``_tau_max``, ``_tau_applied``, ``_forces`` and ``_wrench_applied``;
+    these read them (copies, so a caller cannot change the plant).
+    """
+
+    _model: pin.Model
+    _q: np.ndarray
+    _v: np.ndarray
+    _step_count: int
+    dt: float
+    _tau_max: np.ndarray
+    _tau_applied: np.ndarray
+    _forces: np.ndarray
+    _wrench_applied: np.ndarray
+
+    @property
+    def model(self) -> pin.Model:
+        """The plant's own Pinocchio model (armature and gravity set)."""
+        return self._model
+
+    @property
+    def q(self) -> np.ndarray:
+        """Configuration (Pinocchio's convention), shape (nq,), a copy."""
+        return self._q.copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """Velocity, free flyer in the base frame, shape (nv,), a copy."""
+        return self._v.copy()
+
+    @property
+    def t(self) -> float:
+        """Simulated time since the last reset, in [s]."""
+        return self._step_count * self.dt
+
+    @property
+    def tau_max(self) -> np.ndarray:
+        """Joint torque limits, in [N.m]. Shape (nv - 6,)."""
+        return self._tau_max.copy()
+
+    @property
+    def tau_applied(self) -> np.ndarray:
+        """Saturated joint torques of the last step, in [N.m]. (nv - 6,)."""
+        return self._tau_applied.copy()
+
+    @property
+    def contact_forces(self) -> np.ndarray:
+        """World-frame ground forces of the last step, in [N]. (P, 3).
+
+        Zero where nothing touched.
+        """
+        return self._forces.copy()
+
+    @property
+    def external_wrench(self) -> np.ndarray:
+        """Sum of the external wrenches of the last step. Shape (6,).
+
+        Force in [N] and moment in [N.m] about the world origin,
+        world-aligned (zero when no push was active).
+        """
+        return self._wrench_applied.copy()
+
+
+class ContactPlant(PlantState):
     """Floating-base robot with frictional unilateral sole contacts.
 
     Args:
@@ -361,36 +427,6 @@ class ContactPlant:
 
     # ------------------------------------------------------------------
     @property
-    def model(self) -> pin.Model:
-        """The plant's own Pinocchio model (armature and gravity set)."""
-        return self._model
-
-    @property
-    def q(self) -> np.ndarray:
-        """Configuration, shape (nq,) (a copy)."""
-        return self._q.copy()
-
-    @property
-    def v(self) -> np.ndarray:
-        """Velocity, free flyer in the base frame, shape (nv,) (a copy)."""
-        return self._v.copy()
-
-    @property
-    def t(self) -> float:
-        """Simulated time since the last reset, in [s]."""
-        return self._step_count * self.dt
-
-    @property
-    def tau_max(self) -> np.ndarray:
-        """Joint torque limits, in [N.m]. Shape (nv - 6,)."""
-        return self._tau_max.copy()
-
-    @property
-    def tau_applied(self) -> np.ndarray:
-        """Saturated joint torques of the last step, in [N.m]. (nv - 6,)."""
-        return self._tau_applied.copy()
-
-    @property
     def contact_points(self) -> np.ndarray:
         """World positions where the last contact forces acted, in [m].
 
@@ -400,26 +436,9 @@ class ContactPlant:
         return self._points_applied.copy()
 
     @property
-    def contact_forces(self) -> np.ndarray:
-        """World-frame ground forces of the last step, in [N]. (P, 3).
-
-        Exactly zero at points that were not in the contact solver.
-        """
-        return self._forces.copy()
-
-    @property
     def in_contact(self) -> np.ndarray:
         """Points with a positive normal force in the last step. (P,)."""
         return self._forces[:, 2] > 0.0
-
-    @property
-    def external_wrench(self) -> np.ndarray:
-        """Sum of the external wrenches of the last step. Shape (6,).
-
-        Force in [N] and moment in [N.m] about the world origin,
-        world-aligned (zero when no push was active).
-        """
-        return self._wrench_applied.copy()
 
     def settings(self) -> dict[str, Any]:
         """The engine, its version and its settings (for ``run.json``)."""

@@ -460,3 +460,18 @@ def test_sweep_plots_draw_one_line_per_engine(tmp_path):
     # the engine is not plotted as an axis: a line per (mu, engine) pair
     assert write_sweep_plots(c, pd.DataFrame(rows), png) == ["mu", "engine"]
     assert png.stat().st_size > 10_000
+
+
+def test_push_limit_table_has_a_row_per_engine_and_delta_v():
+    from wbc.app.campaign.report import _limits_table
+
+    limits = pd.DataFrame([
+        {"push_phase": "standing", "push_direction_deg": 90.0,
+         "engine": e, "survived": s, "limit": f"{s:g} N s", "done": True,
+         "reason": ""} for e, s in (("pinocchio", 52.0), ("mujoco", 44.0))])
+    text = "\n".join(_limits_table(limits, 90.27))
+    assert "| phase | engine | 90 deg |" in text
+    assert "| standing (double support) | mujoco | 44 N s (0.49 m/s) |" \
+        in text
+    assert "| standing (double support) | pinocchio | 52 N s (0.58 m/s) |" \
+        in text

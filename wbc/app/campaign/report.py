@@ -349,7 +349,7 @@ def _campaign_section(campaign: Campaign, frame: pd.DataFrame,
     if campaign.bisection is not None:
         limits = push_limits(campaign, frame)
         if len(limits):
-            lines += _limits_table(limits)
+            lines += _limits_table(limits, _robot_mass(c.robot))
             lines += _fall_delays(frame)
     elif len(frame):
         lines += [sweep_table(campaign, frame), ""]
@@ -360,24 +360,45 @@ def _campaign_section(campaign: Campaign, frame: pd.DataFrame,
     return lines
 
 
-def _limits_table(limits: pd.DataFrame) -> list[str]:
+def _robot_mass(robot: str) -> float:
+    """Total mass of a robot description's model, in [kg]."""
+    from ...model.robot import load_robot
+
+    return load_robot(robot).mass
+
+
+def _limits_table(limits: pd.DataFrame, mass: float) -> list[str]:
+    """Limits per phase (and plant engine) and direction, N s and m/s.
+
+    The velocity change is impulse / mass, the unit of IHMC's push tests.
+    """
     phases = [p for p in PHASES if p in set(limits["push_phase"])]
     dirs = sorted(set(limits["push_direction_deg"]))
-    head = ["phase"] + [f"{d:g} deg" for d in dirs]
+    engines = sorted(set(limits["engine"])) if "engine" in limits else [""]
+    head = ["phase"] + (["engine"] if len(engines) > 1 else []) + [
+        f"{d:g} deg" for d in dirs]
     lines = ["Largest impulse survived per direction (0 = forward, 90 = "
-             "left):", "", "| " + " | ".join(head) + " |",
+             f"left), in N s and as the velocity change impulse / mass "
+             f"({mass:.2f} kg) in m/s:", "", "| " + " | ".join(head) + " |",
              "|" + "---|" * len(head)]
     for phase in phases:
-        cells = [_PHASE_TITLES[phase]]
-        for d in dirs:
-            r = limits[(limits["push_phase"] == phase)
-                       & (limits["push_direction_deg"] == d)]
-            if not len(r):
-                cells.append("")
-                continue
-            r = r.iloc[0]
-            cells.append(r["limit"] + ("" if r["done"] else " (unfinished)"))
-        lines.append("| " + " | ".join(cells) + " |")
+        for engine in engines:
+            cells = [_PHASE_TITLES[phase]] + (
+                [engine] if len(engines) > 1 else [])
+            for d in dirs:
+                r = limits[(limits["push_phase"] == phase)
+                           & (limits["push_direction_deg"] == d)]
+                if len(engines) > 1:
+                    r = r[r["engine"] == engine]
+                if not len(r):
+                    cells.append("")
+                    continue
+                r = r.iloc[0]
+                dv = (f" ({r['survived'] / mass:.2f} m/s)"
+                      if pd.notna(r["survived"]) else "")
+                cells.append(r["limit"] + dv
+                             + ("" if r["done"] else " (unfinished)"))
+            lines.append("| " + " | ".join(cells) + " |")
     ok = limits["survived"].fillna(-1.0) >= TARGET
     lines += ["", f"Bisections reaching the {TARGET:g} N s target: "
               f"{int(ok.sum())} of {len(limits)}."]

@@ -8,11 +8,11 @@ import sys
 from pathlib import Path
 
 import pytest
+from fakes import unsimulated_walk
 
 import wbc.app.walk
 import wbc.model.robot
 from wbc.app.cli import main
-from wbc.app.walk import WalkResult
 from wbc.model.robot import find_description
 
 
@@ -30,14 +30,7 @@ def built(monkeypatch):
 
     def fake_run_walk(config, **kwargs):
         calls.append(("run_walk", config))
-        summary = dict.fromkeys(
-            ["com_rms_error_x", "com_rms_error_y", "com_final_error",
-             "zmp_rms_distance", "zmp_margin_min", "tick_time_median",
-             "tick_time_p99", "tick_time_max", "real_time_factor",
-             "com_final_speed", "duration_simulated"], 0.0)
-        summary.update(qp_failures=0, qp_fallbacks=0, qp_torque_holds=0)
-        return WalkResult(fell=False, fall_reason="", summary=summary,
-                          log={}, run_dir=Path("out"))
+        return unsimulated_walk(Path("out"))
 
     def fake_load_robot(name, *args, **kwargs):
         calls.append(("load_robot", name))

@@ -5,10 +5,11 @@ import shlex
 from pathlib import Path
 
 import pytest
+from fakes import unsimulated_walk
 
 import wbc.app.walk
 from wbc.app.cli import build_parser, main
-from wbc.app.walk import WalkResult, build_plan
+from wbc.app.walk import build_plan
 from wbc.model.robot import load_robot
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -43,14 +44,7 @@ def test_the_default_walk_is_what_the_readme_says(monkeypatch):
 
     def fake_run_walk(config, **kwargs):
         configs.append(config)
-        summary = dict.fromkeys(
-            ["com_rms_error_x", "com_rms_error_y", "com_final_error",
-             "zmp_rms_distance", "zmp_margin_min", "tick_time_median",
-             "tick_time_p99", "tick_time_max", "real_time_factor",
-             "com_final_speed", "duration_simulated"], 0.0)
-        summary.update(qp_failures=0, qp_fallbacks=0, qp_torque_holds=0)
-        return WalkResult(fell=False, fall_reason="", summary=summary,
-                          log={}, run_dir=None)
+        return unsimulated_walk(None)
 
     monkeypatch.setattr(wbc.app.walk, "run_walk", fake_run_walk)
     (argv,) = [a for a, c in _commands() if "the default" in c]

@@ -881,11 +881,10 @@ def _add_push(sub: Any, only: str | None) -> None:
          "long after the push, in s (default %(default)g)")
     spec("--plant", "engine", choices=ENGINES,
          help="plant engine (default: %(default)s)")
-    pu.add_argument("--scan", action="store_true",
-                    help="try every impulse of the grid instead of "
-                    "bisecting (survival is not monotonic in the impulse:"
-                    " the table lists the impulses survived above the "
-                    "first that fell)")
+    spec("--scan", "scan", action="store_true",
+         help="try every impulse of the grid instead of bisecting "
+         "(survival is not monotonic in the impulse: the table lists the "
+         "impulses survived above the first that fell)")
     _option(pu, "--scheduler", run_push, "scheduler",
             metavar="tcp://HOST:PORT",
             help="an existing Dask scheduler (default: embedded "

@@ -1,0 +1,307 @@
+"""Terrain: the ground the robot walks on, as planar patches over the floor.
+
+A :class:`Terrain` is the floor ``z = 0`` plus a tuple of :class:`Surface`
+patches. A patch is a rectangle ``[x0, x1] x [y0, y1]`` of the horizontal
+plane carrying a plane surface ``z = height + slope_x (x - x0)``: a tread,
+a box top or an incline rising along +x. Risers and box sides are not
+surfaces: a point is on the surface *under* it (the highest patch whose
+rectangle contains its horizontal position, or the floor), and a step's
+edge is where two patches meet. That is what the plants' contacts, the
+gaits' footholds and the views read (:meth:`Terrain.surface_at`,
+:meth:`Terrain.heights`, :meth:`Terrain.normals`).
+
+:class:`TerrainConfig` is the ``[terrain]`` table of a configuration file
+and :func:`parse_terrain_spec` its command-line shortcut
+(``flat``, ``stairs:RISE:TREAD:COUNT``, ``slope:DEGREES[:LENGTH]``).
+Stairs and slopes go up along +x from ``start``, then (``down = true``)
+down again after a landing. Lengths in [m], angles in [deg].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .exceptions import InvalidConfig
+from .schema import parse, setting
+
+__all__ = ["FLOOR", "KINDS", "BoxConfig", "Surface", "Terrain",
+           "TerrainConfig", "parse_terrain_spec"]
+
+#: Terrain kinds of the ``[terrain]`` table.
+KINDS = ("flat", "stairs", "slope", "boxes")
+#: Half extent of the patches across the walking direction, in [m].
+_HALF_WIDTH = 1.0
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A planar patch of terrain over a horizontal rectangle.
+
+    Attributes:
+        x_range: Rectangle's extent along x, in [m] (x0 < x1).
+        y_range: Rectangle's extent along y, in [m] (y0 < y1).
+        height: Surface height at ``x = x0``, in [m].
+        slope_x: Surface rise per unit x (dz/dx, dimensionless); 0 for a
+            flat patch.
+        name: What the patch is (``tread 3``, ``box 1``, ``slope up``).
+    """
+
+    x_range: tuple[float, float]
+    y_range: tuple[float, float]
+    height: float
+    slope_x: float = 0.0
+    name: str = ""
+
+    @property
+    def flat(self) -> bool:
+        """Whether the patch is horizontal."""
+        return self.slope_x == 0.0
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit upward normal of the surface. Shape (3,)."""
+        n = np.array([-self.slope_x, 0.0, 1.0])
+        return n / np.linalg.norm(n)
+
+    @property
+    def angle_deg(self) -> float:
+        """Inclination of the surface about y, in [deg] (positive rising)."""
+        return math.degrees(math.atan(self.slope_x))
+
+    def z(self, x: npt.ArrayLike) -> np.ndarray:
+        """Surface height above the abscissae ``x``, in [m]."""
+        return self.height + self.slope_x * (np.asarray(x, float)
+                                             - self.x_range[0])
+
+    def contains(self, points_xy: npt.ArrayLike,
+                 margin: float = 0.0) -> np.ndarray:
+        """Which points lie over the rectangle shrunk by ``margin`` [m].
+
+        Args:
+            points_xy: Horizontal positions, in [m]. Shape (2,) or (N, 2).
+            margin: Distance kept from every edge, in [m].
+
+        Returns:
+            Booleans, shape () or (N,).
+        """
+        p = np.asarray(points_xy, float)
+        (x0, x1), (y0, y1) = self.x_range, self.y_range
+        return ((p[..., 0] >= x0 + margin) & (p[..., 0] <= x1 - margin)
+                & (p[..., 1] >= y0 + margin) & (p[..., 1] <= y1 - margin))
+
+
+#: The floor, z = 0 everywhere (the surface under a point off every patch).
+FLOOR = Surface((-math.inf, math.inf), (-math.inf, math.inf), 0.0,
+                name="floor")
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """The floor ``z = 0`` and patches over it.
+
+    Attributes:
+        surfaces: The patches; where rectangles overlap, the highest
+            surface is the one under a point.
+        kind: How the terrain was described (one of :data:`KINDS`).
+    """
+
+    surfaces: tuple[Surface, ...] = ()
+    kind: str = "flat"
+
+    @property
+    def flat(self) -> bool:
+        """Whether the terrain is the bare floor."""
+        return not self.surfaces
+
+    def _index(self, points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Index into ``(FLOOR,) + surfaces`` and height under each point."""
+        p = np.atleast_2d(np.asarray(points_xy, float))
+        best = np.zeros(len(p), int)
+        z = np.zeros(len(p))
+        for k, s in enumerate(self.surfaces, start=1):
+            inside = s.contains(p)
+            zs = s.z(p[:, 0])
+            better = inside & ((best == 0) | (zs > z))
+            best[better] = k
+            z[better] = zs[better]
+        return best, z
+
+    def surface_at(self, point_xy: npt.ArrayLike) -> Surface:
+        """The surface under a horizontal position [m] (shape (2,))."""
+        k = int(self._index(np.asarray(point_xy, float)[:2])[0][0])
+        return (FLOOR, *self.surfaces)[k]
+
+    def height(self, point_xy: npt.ArrayLike) -> float:
+        """Height of the surface under a horizontal position, in [m]."""
+        return float(self._index(np.asarray(point_xy, float)[:2])[1][0])
+
+    def heights(self, points_xy: npt.ArrayLike) -> np.ndarray:
+        """Heights under horizontal positions [m], shape (N, 2) -> (N,)."""
+        return self._index(np.asarray(points_xy, float)[..., :2])[1]
+
+    def normals(self, points_xy: npt.ArrayLike) -> np.ndarray:
+        """Unit upward normals under positions [m], (N, 2) -> (N, 3)."""
+        idx, _ = self._index(np.asarray(points_xy, float)[..., :2])
+        table = np.array([s.normal for s in (FLOOR, *self.surfaces)])
+        return table[idx]
+
+    def patch_fits(self, corners_xy: npt.ArrayLike,
+                   margin: float = 0.0) -> Surface | None:
+        """The one surface that carries all ``corners_xy`` [m] (N, 2).
+
+        A sole fits when all its corners lie on the same surface, at least
+        ``margin`` [m] inside its rectangle: no sole across an edge.
+
+        Returns:
+            That surface, or None when the corners straddle an edge.
+        """
+        c = np.atleast_2d(np.asarray(corners_xy, float))
+        idx, _ = self._index(c)
+        if np.any(idx != idx[0]):
+            return None
+        s = (FLOOR, *self.surfaces)[int(idx[0])]
+        if s is not FLOOR and not bool(np.all(s.contains(c, margin))):
+            return None
+        if s is FLOOR:
+            near = [t for t in self.surfaces
+                    if np.any(t.contains(c, -margin))]
+            if near:
+                return None
+        return s
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-ready description (``run.json``): kind and patches."""
+        return {"kind": self.kind, "surfaces": [
+            {"name": s.name, "x_range": list(s.x_range),
+             "y_range": list(s.y_range), "height": s.height,
+             "slope_x": s.slope_x} for s in self.surfaces]}
+
+
+@dataclass(frozen=True)
+class BoxConfig:
+    """One box of ``[[terrain.boxes]]``: a flat top over a rectangle."""
+
+    x: float = setting(0.0)
+    y: float = setting(0.0)
+    length: float = setting(0.3, gt=0.0)
+    width: float = setting(0.3, gt=0.0)
+    height: float = setting(0.05, gt=0.0)
+
+
+@dataclass(frozen=True)
+class TerrainConfig:
+    """The ``[terrain]`` table: what the robot walks on.
+
+    Attributes:
+        kind: ``flat``, ``stairs``, ``slope`` or ``boxes``.
+        start: Abscissa where the stairs or the slope begin, in [m].
+        rise: Stair rise, in [m].
+        tread: Stair tread (depth along x), in [m].
+        count: Rises up (and down again when ``down``).
+        angle: Slope inclination, in [deg].
+        length: Horizontal run of the incline, in [m].
+        landing: Length of the top landing, in [m].
+        down: Whether the stairs or slope go down again after the landing.
+        width: Extent of the stairs or slope across y (centred), in [m].
+        boxes: The boxes of ``kind = "boxes"``.
+    """
+
+    kind: str = setting("flat", choices=KINDS)
+    start: float = setting(0.5, ge=0.0)
+    rise: float = setting(0.15, gt=0.0, le=0.5)
+    tread: float = setting(0.30, gt=0.0)
+    count: int = setting(6, ge=1, le=50)
+    angle: float = setting(10.0, gt=-45.0, lt=45.0)
+    length: float = setting(1.5, gt=0.0)
+    landing: float = setting(0.9, gt=0.0)
+    down: bool = setting(True)
+    width: float = setting(2 * _HALF_WIDTH, gt=0.0)
+    boxes: list[BoxConfig] = setting(default_factory=list)
+
+    def build(self) -> Terrain:
+        """The terrain this table describes."""
+        y = (-self.width / 2, self.width / 2)
+        s: list[Surface] = []
+        if self.kind == "stairs":
+            x = self.start
+            for k in range(1, self.count):
+                s.append(Surface((x, x + self.tread), y, k * self.rise,
+                                 name=f"tread {k}"))
+                x += self.tread
+            s.append(Surface((x, x + self.landing), y,
+                             self.count * self.rise, name="landing"))
+            x += self.landing
+            if self.down:
+                for k in range(self.count - 1, 0, -1):
+                    s.append(Surface((x, x + self.tread), y, k * self.rise,
+                                     name=f"tread {2 * self.count - k}"))
+                    x += self.tread
+        elif self.kind == "slope":
+            g = math.tan(math.radians(self.angle))
+            x, top = self.start, g * self.length
+            s.append(Surface((x, x + self.length), y, 0.0, g,
+                             name="slope up"))
+            x += self.length
+            s.append(Surface((x, x + self.landing), y, top, name="landing"))
+            x += self.landing
+            if self.down:
+                s.append(Surface((x, x + self.length), y, top, -g,
+                                 name="slope down"))
+        elif self.kind == "boxes":
+            for k, b in enumerate(self.boxes, start=1):
+                s.append(Surface((b.x - b.length / 2, b.x + b.length / 2),
+                                 (b.y - b.width / 2, b.y + b.width / 2),
+                                 b.height, name=f"box {k}"))
+        return Terrain(tuple(s), self.kind)
+
+    @property
+    def top(self) -> float:
+        """Highest point of the terrain, in [m]."""
+        t = self.build()
+        if t.flat:
+            return 0.0
+        return max(max(float(x.z(x.x_range[0])), float(x.z(x.x_range[1])))
+                   for x in t.surfaces)
+
+
+_SPEC_FIELDS = {"flat": (), "stairs": ("rise", "tread", "count"),
+                "slope": ("angle", "length")}
+
+
+def parse_terrain_spec(text: str, *, source: str = "--terrain"
+                       ) -> TerrainConfig:
+    """The terrain of a command-line shortcut.
+
+    ``flat``, ``stairs:RISE:TREAD:COUNT`` (e.g. ``stairs:0.15:0.30:6``) or
+    ``slope:DEGREES[:LENGTH]`` (e.g. ``slope:10``).
+
+    Raises:
+        InvalidConfig: Unknown kind, wrong number of fields, or a value
+            outside its range.
+    """
+    kind, *values = text.strip().split(":")
+    if kind not in _SPEC_FIELDS:
+        raise InvalidConfig(
+            f"{source}: expected flat, stairs:RISE:TREAD:COUNT or "
+            f"slope:DEGREES[:LENGTH], got {text!r}")
+    names = _SPEC_FIELDS[kind]
+    need = len(names) if kind != "slope" else 1
+    if not need <= len(values) <= len(names):
+        raise InvalidConfig(
+            f"{source}: {kind} takes {':'.join(n.upper() for n in names)}"
+            f"{' (LENGTH optional)' if kind == 'slope' else ''}, got {text!r}")
+    table: dict[str, Any] = {"kind": kind}
+    for name, value in zip(names, values):
+        try:
+            table[name] = int(value) if name == "count" else float(value)
+        except ValueError:
+            raise InvalidConfig(
+                f"{source}: {name} of {text!r} must be a number, got "
+                f"{value!r}") from None
+    return parse(TerrainConfig, table, source=source, table="terrain")
+

@@ -21,7 +21,7 @@ LAYERS = {
     "exceptions": 0,
     "geometry": 1,
     "schema": 1,
-    "terrain": 1,
+    "terrain": 2,
     "model": 2,
     "planning": 3,
     "control": 4,

@@ -10,6 +10,13 @@ edge is where two patches meet. That is what the plants' contacts, the
 gaits' footholds and the views read (:meth:`Terrain.surface_at`,
 :meth:`Terrain.heights`, :meth:`Terrain.normals`).
 
+For contacts, each patch is also a solid: the box from the floor up to its
+surface (:meth:`Surface.solid`, what the MuJoCo plant and the views draw),
+so a riser or a box side is a vertical wall. :meth:`Terrain.contact` gives
+a point's gap and contact normal against those solids: the surface under
+it, or the wall it has just crossed when that is nearer than the surface
+above it (a toe hitting a stair's front).
+
 :class:`TerrainConfig` is the ``[terrain]`` table of a configuration file
 and :func:`parse_terrain_spec` its command-line shortcut
 (``flat``, ``stairs:RISE:TREAD:COUNT``, ``slope:DEGREES[:LENGTH]``).
@@ -29,13 +36,39 @@ import numpy.typing as npt
 from .exceptions import InvalidConfig
 from .schema import parse, setting
 
-__all__ = ["FLOOR", "KINDS", "BoxConfig", "Surface", "Terrain",
-           "TerrainConfig", "parse_terrain_spec"]
+__all__ = ["FLOOR", "KINDS", "BoxConfig", "Solid", "Surface", "Terrain",
+           "TerrainConfig", "contact_frames", "parse_terrain_spec"]
 
 #: Terrain kinds of the ``[terrain]`` table.
 KINDS = ("flat", "stairs", "slope", "boxes")
 #: Half extent of the patches across the walking direction, in [m].
 _HALF_WIDTH = 1.0
+#: Thickness of the solid under an inclined patch, in [m].
+SLOPE_SLAB = 0.1
+#: Thickness of the solid under a flat patch at or below the floor, in [m].
+_THIN_SLAB = 0.01
+
+
+@dataclass(frozen=True)
+class Solid:
+    """A box whose top face is a patch's surface (world frame, [m]).
+
+    Attributes:
+        centre: Box centre, shape (3,).
+        half_extents: Half sizes along the box's own axes, shape (3,).
+        pitch: Rotation of the box about the world y axis, in [rad]
+            (``-atan(slope_x)``: a patch rising along +x).
+    """
+
+    centre: np.ndarray
+    half_extents: np.ndarray
+    pitch: float
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """World rotation of the box (about y by :attr:`pitch`). (3, 3)."""
+        c, s = math.cos(self.pitch), math.sin(self.pitch)
+        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
 @dataclass(frozen=True)
@@ -75,8 +108,31 @@ class Surface:
 
     def z(self, x: npt.ArrayLike) -> np.ndarray:
         """Surface height above the abscissae ``x``, in [m]."""
-        return self.height + self.slope_x * (np.asarray(x, float)
-                                             - self.x_range[0])
+        x = np.asarray(x, float)
+        if self.slope_x == 0.0:  # also the floor, whose x0 is -inf
+            return np.full(x.shape, self.height)
+        return self.height + self.slope_x * (x - self.x_range[0])
+
+    def solid(self) -> Solid:
+        """The box under the surface, its top face the surface.
+
+        From the floor up for a flat patch (a riser is its side), a slab
+        of :data:`SLOPE_SLAB` under an incline.
+        """
+        (x0, x1), (y0, y1) = self.x_range, self.y_range
+        if self.flat:
+            top = self.height
+            bottom = 0.0 if top > 0.0 else top - _THIN_SLAB
+            return Solid(np.array([(x0 + x1) / 2, (y0 + y1) / 2,
+                                   (top + bottom) / 2]),
+                         np.array([(x1 - x0) / 2, (y1 - y0) / 2,
+                                   (top - bottom) / 2]), 0.0)
+        theta = math.atan(self.slope_x)
+        mid = np.array([(x0 + x1) / 2, (y0 + y1) / 2,
+                        float(self.z((x0 + x1) / 2))])
+        return Solid(mid - self.normal * SLOPE_SLAB / 2,
+                     np.array([(x1 - x0) / 2 / math.cos(theta),
+                               (y1 - y0) / 2, SLOPE_SLAB / 2]), -theta)
 
     def contains(self, points_xy: npt.ArrayLike,
                  margin: float = 0.0) -> np.ndarray:
@@ -149,6 +205,49 @@ class Terrain:
         idx, _ = self._index(np.asarray(points_xy, float)[..., :2])
         table = np.array([s.normal for s in (FLOOR, *self.surfaces)])
         return table[idx]
+
+    def contact(self, points: npt.ArrayLike
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Gap and contact normal of points against the terrain's solids.
+
+        A point over a patch (or the floor) at or above its surface: the
+        gap is its distance to the surface's plane along the surface's
+        normal (``z - height`` on a flat patch), the normal the surface's.
+        A point below the surface under it (inside that patch's solid) is
+        pushed out through the nearer of the top face and the exposed
+        side walls (a wall is exposed where the terrain beyond it is
+        lower than the point): a toe that has just crossed a riser gets
+        the riser's horizontal normal and a gap of minus its horizontal
+        depth, not the whole rise.
+
+        Args:
+            points: World positions, in [m]. Shape (N, 3).
+
+        Returns:
+            ``(gap, normal)``: signed gaps in [m], negative inside, shape
+            (N,); unit outward normals, shape (N, 3).
+        """
+        p = np.atleast_2d(np.asarray(points, float))
+        idx, h = self._index(p[:, :2])
+        patches = (FLOOR, *self.surfaces)
+        normal = np.array([patches[k].normal for k in idx])
+        gap = (p[:, 2] - h) * normal[:, 2]
+        for i in np.flatnonzero((gap < 0.0) & (idx > 0)):
+            s = patches[idx[i]]
+            (x0, x1), (y0, y1) = s.x_range, s.y_range
+            x, y, z = p[i]
+            eps = 1e-9
+            sides = ((x - x0, (-1.0, 0.0), (x0 - eps, y)),
+                     (x1 - x, (1.0, 0.0), (x1 + eps, y)),
+                     (y - y0, (0.0, -1.0), (x, y0 - eps)),
+                     (y1 - y, (0.0, 1.0), (x, y1 + eps)))
+            best = -gap[i]
+            for depth, (nx, ny), beyond in sides:
+                if depth < best and self.height(beyond) < z:
+                    best = depth
+                    gap[i] = -depth
+                    normal[i] = (nx, ny, 0.0)
+        return gap, normal
 
     def patch_fits(self, corners_xy: npt.ArrayLike,
                    margin: float = 0.0) -> Surface | None:
@@ -267,6 +366,27 @@ class TerrainConfig:
             return 0.0
         return max(max(float(x.z(x.x_range[0])), float(x.z(x.x_range[1])))
                    for x in t.surfaces)
+
+
+def contact_frames(normals: npt.ArrayLike) -> np.ndarray:
+    """Contact frames ``[t1, t2, n]`` (columns) of unit normals.
+
+    ``t1`` is horizontal where the normal is not (along the incline for a
+    slope); on flat ground the frame is the identity.
+
+    Args:
+        normals: Unit normals, shape (N, 3).
+
+    Returns:
+        Rotations, shape (N, 3, 3); column 2 is the normal.
+    """
+    n = np.atleast_2d(np.asarray(normals, float))
+    ref = np.where(np.abs(n[:, 1:2]) < 0.9, [[0.0, 1.0, 0.0]],
+                   [[1.0, 0.0, 0.0]])
+    t1 = np.cross(ref, n)
+    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
+    t2 = np.cross(n, t1)
+    return np.stack([t1, t2, n], axis=2)
 
 
 _SPEC_FIELDS = {"flat": (), "stairs": ("rise", "tread", "count"),

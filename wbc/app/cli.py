@@ -120,9 +120,18 @@ def walk_config(args: argparse.Namespace) -> Any:
     Everything the user wrote is parsed and checked here, before the
     robot, QP and plant are built (WalkConfig checks itself).
     """
-    from .config import WalkConfig, load_config_engine, load_config_file
+    from ..terrain import TerrainConfig, parse_terrain_spec
+    from .config import (
+        WalkConfig,
+        load_config_engine,
+        load_config_file,
+        load_config_terrain,
+    )
 
     overrides = load_config_file(args.config) if args.config else {}
+    # --terrain, else the file's [terrain] table, else flat
+    terrain = parse_terrain_spec(args.terrain) if args.terrain else (
+        load_config_terrain(args.config) if args.config else None)
     # --plant, else the file's [plant] engine, else WalkConfig's default
     engine = args.plant or (load_config_engine(args.config)
                             if args.config else None) \
@@ -139,7 +148,8 @@ def walk_config(args: argparse.Namespace) -> Any:
         pushes=tuple(args.push), commands=tuple(args.command),
         noise_q=args.noise_q,
         noise_v=args.noise_v, noise_seed=args.noise_seed,
-        torque_delay=args.torque_delay, plant=engine)
+        torque_delay=args.torque_delay, plant=engine,
+        terrain=terrain if terrain is not None else TerrainConfig())
 
 
 def _walk(args: argparse.Namespace) -> int:
@@ -618,6 +628,10 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    help="plant engine: pinocchio (wbc's contact plant) or "
                    "mujoco (default: [plant] engine of --config, else "
                    f"{declared_default(WalkConfig, 'plant')})")
+    w.add_argument("--terrain", default=None, metavar="SPEC",
+                   help="ground: flat, stairs:RISE:TREAD:COUNT (e.g. "
+                   "stairs:0.15:0.30:6) or slope:DEGREES[:LENGTH] (default:"
+                   " [terrain] of --config, else flat)")
     w.add_argument("--config", default=None,
                    help="TOML file with a [controller] table of overrides "
                    "and a [plant] table (engine)")

@@ -22,6 +22,7 @@ from ..planning.gaits import MIN_STEPS
 from ..planning.velocity import VelocityCommand
 from ..schema import check_fields, load_toml, parse, setting
 from ..simulation.plants import ENGINES
+from ..terrain import TerrainConfig
 
 GAITS = ("straight", "turn", "in-place", "paper", "velocity")
 
@@ -42,12 +43,13 @@ class ConfigFile:
     """Schema of the ``wbc walk --config`` file.
 
     A ``[controller]`` table (with ``[controller.qp]``), keys of
-    :class:`ControllerConfig`, and a ``[plant]`` table
-    (:class:`PlantTable`).
+    :class:`ControllerConfig`, a ``[plant]`` table (:class:`PlantTable`)
+    and a ``[terrain]`` table (:class:`~wbc.terrain.TerrainConfig`).
     """
 
     controller: dict[str, Any] = setting(default_factory=dict)
     plant: PlantTable | None = None
+    terrain: TerrainConfig | None = None
 
 
 #: Push points named by their role, accepted by every command: the key of
@@ -158,6 +160,15 @@ def load_config_file(path: str | Path) -> dict[str, Any]:
     return table
 
 
+def load_config_terrain(path: str | Path) -> TerrainConfig | None:
+    """The ``[terrain]`` table of a ``--config`` file, None when absent.
+
+    Raises:
+        InvalidConfig: As :func:`load_config_file`.
+    """
+    return parse(ConfigFile, load_toml(path), source=str(path)).terrain
+
+
 def load_config_engine(path: str | Path) -> str | None:
     """The ``[plant] engine`` of a ``--config`` file, None when unset.
 
@@ -218,6 +229,8 @@ class WalkConfig:
             [ticks] of the control period.
         plant: Plant engine, ``pinocchio`` (wbc's contact plant) or
             ``mujoco`` (see :func:`~wbc.simulation.plants.make_plant`).
+        terrain: The ground the robot walks on, a ``[terrain]`` table
+            (default flat; both plants simulate it).
     """
 
     robot: str = "talos_reduced"
@@ -243,6 +256,7 @@ class WalkConfig:
     noise_seed: int = setting(0, ge=0)
     torque_delay: int = setting(0, ge=0)
     plant: str = setting("pinocchio", choices=ENGINES)
+    terrain: TerrainConfig = setting(default_factory=TerrainConfig)
 
     def __post_init__(self) -> None:
         """Check every field, the robot's tables and the gains (19).

@@ -44,6 +44,7 @@ from ..simulation.run_file import (
     run_folder,
     write_run,
 )
+from ..simulation.stance import start_state
 from .config import (
     FRAME_ALIASES,
     GAITS,
@@ -232,10 +233,11 @@ def build_walk(config: WalkConfig | None = None, *,
                                    dt=config.control_dt)
     if config.plan is None and config.gait == "velocity":
         controller.follow(velocity_follower(robot, config))
+    terrain = config.terrain.build()
     plant = make_plant(config.plant, robot, dt=config.dt, mu=config.mu,
                        points_per_foot=points_per_foot,
-                       armature=ctrl_cfg.armature)
-    q0, v0 = robot.reference_state()
+                       armature=ctrl_cfg.armature, terrain=terrain)
+    q0, v0 = start_state(robot, terrain)
     if initial_velocity is not None:
         v0 = np.asarray(initial_velocity, dtype=float)
     plant.reset(q0, v0)
@@ -431,6 +433,7 @@ def _run_meta(walk: Walk, result: WalkResult, stop_reason: str,
         "robot": walk.robot.name, "dt": config.control_dt,
         "plant_dt": config.dt, "mu": config.mu,
         "plant": walk.plant.settings(),
+        "terrain": walk.plant.terrain.describe(),
         "gait": config.gait if config.plan is None else "custom",
         "status": result.status, "stop_reason": stop_reason,
         "stop_time": stop_time, "ticks": len(result.log["t"]),

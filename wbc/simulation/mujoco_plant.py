@@ -39,6 +39,11 @@ Modelling choices (see docs/walking.md, "The MuJoCo plant"):
   that joint (its fixed children carry none), so a plant robot with
   model errors (a campaign's mass scale or CoM offset) is the same robot
   here. ``inertias="urdf"`` keeps MuJoCo's own URDF inertias.
+- **Terrain.** The floor plane plus one static box per terrain patch
+  (:meth:`~wbc.terrain.Surface.solid`: a tread or box from the floor up to
+  its height, so risers are solid walls; a tilted slab under an incline),
+  with the floor's friction and ``solref``; only the feet collide with
+  them.
 - **Joints.** Joint position limits of the URDF are enforced by MuJoCo
   (the Pinocchio plant enforces none), and the URDF's joint damping and
   friction act (``joint_dynamics``; Talos's torso and arms); torques are
@@ -63,12 +68,13 @@ from ..exceptions import InvalidConfig, InvalidState, SimulationDiverged
 from ..geometry import GRAVITY_VECTOR
 from ..model.loading import urdf_location
 from ..model.robot import SIDES, RobotModel
+from ..terrain import Terrain
 from .plant import (
-    MIN_ZMP_NORMAL_FORCE,
     ExternalWrench,
     PlantOutput,
     PlantState,
     _sole_points,
+    centre_of_pressure,
     check_array,
     external_wrench,
     plant_model,
@@ -309,7 +315,8 @@ class MujocoPlant(PlantState):
         points_per_foot: Contact slots per foot: 4 (the sole rectangle's
             corners) or 8 (corners and edge midpoints). Each MuJoCo
             contact of a foot goes to the slot nearest to it.
-        ground_height: Height of the floor plane, in [m].
+        ground_height: Vertical offset of the whole terrain, in [m] (the
+            floor plane at ``z = ground_height``).
         armature: Reflected rotor inertia added to each joint, in
             [kg m^2]: a float or shape (nv - 6,). ``None`` reads
             ``[actuators] armature`` of the robot description, 0 if absent.
@@ -331,6 +338,8 @@ class MujocoPlant(PlantState):
         joint_limits: Enforce the URDF's joint position limits (MuJoCo
             does by default; the Pinocchio plant does not); False frees
             the joints, as in the Pinocchio plant.
+        terrain: The ground's patches, as static boxes (default: the flat
+            floor only).
 
     Attributes:
         mj_model: The compiled ``mujoco.MjModel``.
@@ -362,6 +371,7 @@ class MujocoPlant(PlantState):
         solref: tuple[float, float] = DEFAULT_SOLREF,
         joint_dynamics: bool = True,
         joint_limits: bool = True,
+        terrain: Terrain | None = None,
     ):
         mujoco = _mujoco()
         self._mj = mujoco
@@ -389,6 +399,7 @@ class MujocoPlant(PlantState):
         self.dt = float(dt)
         self.mu = float(mu)
         self.ground_height = float(ground_height)
+        self.terrain = terrain if terrain is not None else Terrain()
         self.feet = feet
         self.inertias = inertias
         self.substeps = substeps
@@ -474,12 +485,22 @@ class MujocoPlant(PlantState):
             size=[0.0, 0.0, 1.0], pos=[0.0, 0.0, self.ground_height],
             contype=_FLOOR_GROUP, conaffinity=_FOOT_GROUP, condim=3,
             friction=friction, solref=list(self.solref))
+        for k, surface in enumerate(self.terrain.surfaces):
+            solid = surface.solid()
+            quat = pin.Quaternion(solid.rotation)
+            spec.worldbody.add_geom(
+                name=f"terrain_{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                size=solid.half_extents,
+                pos=solid.centre + [0.0, 0.0, self.ground_height],
+                quat=[quat.w, quat.x, quat.y, quat.z],
+                contype=_FLOOR_GROUP, conaffinity=_FOOT_GROUP, condim=3,
+                friction=friction, solref=list(self.solref))
         # geoms without collision are visual for MuJoCo and discarded
         # (discardvisual): only the feet's and the floor remain
         foot_geom_names: list[list[str]] = [[], []]
         links = _foot_links(robot) if self.feet == "urdf" else {}
         for geom in spec.geoms:
-            if geom.name == "floor":
+            if geom.name == "floor" or geom.name.startswith("terrain_"):
                 continue
             geom.contype, geom.conaffinity = 0, 0
             for k, side in enumerate(SIDES):
@@ -591,7 +612,7 @@ class MujocoPlant(PlantState):
     @property
     def in_contact(self) -> np.ndarray:
         """Slots whose normal force exceeds the threshold. Shape (P,)."""
-        return self._forces[:, 2] > CONTACT_FORCE_THRESHOLD
+        return self._normal_forces > CONTACT_FORCE_THRESHOLD
 
     def settings(self) -> dict[str, Any]:
         """The engine, its version and its settings (for ``run.json``)."""
@@ -610,6 +631,8 @@ class MujocoPlant(PlantState):
             "condim": 3, "solref": list(self.solref),
             "points_per_foot": self.points_per_foot,
             "contact_force_threshold": CONTACT_FORCE_THRESHOLD,
+            "ground_height": self.ground_height,
+            "terrain": self.terrain.describe(),
         }
 
     def add_external_wrench(self, frame: str | int, wrench: npt.ArrayLike,
@@ -670,7 +693,8 @@ class MujocoPlant(PlantState):
     def measured_zmp(self) -> np.ndarray:
         r"""Centre of pressure of the last step's contact forces, in [m].
 
-        :math:`\sum_i f_{z,i} p_{xy,i} / \sum_i f_{z,i}` over the slots.
+        :func:`~wbc.simulation.plant.centre_of_pressure` of the slots
+        (flat terrain: :math:`\sum_i f_{z,i} p_{xy,i} / \sum_i f_{z,i}`).
 
         Returns:
             Shape (2,); NaN when the total normal force is below
@@ -679,11 +703,8 @@ class MujocoPlant(PlantState):
         return self._zmp.copy()
 
     def _centre_of_pressure(self) -> np.ndarray:
-        fz = self._forces[:, 2]
-        total = fz.sum()
-        if not total >= MIN_ZMP_NORMAL_FORCE:
-            return np.full(2, np.nan)
-        return fz @ self._points[:, :2] / total
+        return centre_of_pressure(self._points, self._forces,
+                                  self.terrain.flat)
 
     # ------------------------------------------------------------------
     def _homes(self) -> np.ndarray:
@@ -699,18 +720,21 @@ class MujocoPlant(PlantState):
     def _read_contacts(self) -> None:
         """Slot forces and points from MuJoCo's contacts of the step.
 
-        Only foot geometries collide, with the floor, and MuJoCo orders a
-        contact's geometries by type, so the floor (a plane) is always
-        ``geom[0]`` and the contact force on the foot is along the
-        contact normal. Each contact goes to the nearest home slot of
-        its foot; a slot's force is the sum of its contacts' world
-        forces, its point their normal-force-weighted position.
+        Only foot geometries collide, with the floor or a terrain box.
+        MuJoCo's contact normal points from ``geom[0]`` to ``geom[1]``;
+        the floor (a plane) is always ``geom[0]``, a terrain box is
+        ``geom[0]`` against a box or mesh foot and ``geom[1]`` against a
+        sphere: the force on the foot is along the normal, or against it
+        when the foot is ``geom[0]``. Each contact goes to the nearest
+        home slot of its foot; a slot's force is the sum of its contacts'
+        world forces, its point their normal-force-weighted position.
         """
         d = self.mj_data
         points = self._homes()
         ncon = d.ncon
         if not ncon:
             self._forces = np.zeros((self.n_points, 3))
+            self._normal_forces = np.zeros(self.n_points)
             self._points = points
             return
         con = d.contact
@@ -720,6 +744,11 @@ class MujocoPlant(PlantState):
         # mj_contactForce returns it
         f_local = d.efc_force[con.efc_address[:ncon, None] + self._ar3]
         frame = con.frame[:ncon].reshape(ncon, 3, 3)
+        first = foot < 0  # the foot is geom[0]
+        if first.any():
+            foot = np.where(first, self._foot_of_geom[con.geom[:ncon, 0]],
+                            foot)
+            frame = np.where(first[:, None, None], -frame, frame)
         f = np.einsum("kij,ki->kj", frame, f_local)
         pos = con.pos[:ncon]
         n = self.points_per_foot
@@ -728,12 +757,16 @@ class MujocoPlant(PlantState):
             np.sum((home - pos[:, None, :2]) ** 2, axis=2), axis=1)
         onehot = (slot[:, None] == self._slots).astype(float)  # (k, P)
         forces = onehot.T @ f
-        fz = forces[:, 2]
-        loaded = fz > 0.0
+        # a slot's normal force: the vertical one on flat ground, else the
+        # sum of its contacts' normal forces (a riser's is horizontal)
+        normal = f[:, 2] if self.terrain.flat else f_local[:, 0]
+        fn = onehot.T @ normal
+        loaded = fn > 0.0
         if loaded.any():
-            moments = onehot.T @ (f[:, 2:3] * pos)
-            points[loaded] = moments[loaded] / fz[loaded, None]
+            moments = onehot.T @ (normal[:, None] * pos)
+            points[loaded] = moments[loaded] / fn[loaded, None]
         self._forces = forces
+        self._normal_forces = fn
         self._points = points
 
     def _read_state(self) -> None:
@@ -772,6 +805,7 @@ class MujocoPlant(PlantState):
         self._wrench_applied = np.zeros(6)
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
+        self._normal_forces = np.zeros(self.n_points)
         self._points = self._homes()
         self._zmp = np.full(2, np.nan)
         self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number

@@ -1,10 +1,16 @@
 r"""Simulated robot: Pinocchio 4 forward dynamics with frictional contacts.
 
-:class:`ContactPlant` steps a floating-base robot on flat ground
-``z = ground_height``. Each sole touches the ground through point contacts
-at the corners of its rectangle (optionally also the edge midpoints). The
-contacts are unilateral and frictional (Coulomb cone of coefficient ``mu``)
-and are solved as a nonlinear complementarity problem by Pinocchio's
+:class:`ContactPlant` steps a floating-base robot on a
+:class:`~wbc.terrain.Terrain` (default: the flat floor), raised by
+``ground_height``. Each sole touches the ground through point contacts at
+the corners of its rectangle (optionally also the edge midpoints). Each
+point meets the terrain's solid under it
+(:meth:`~wbc.terrain.Terrain.contact`): its gap is measured along that
+surface's normal, its normal force acts along the normal and its friction
+in the tangent plane (the cone about the normal); a point that has just
+crossed a riser meets the riser's wall instead. The contacts are
+unilateral and frictional (Coulomb cone of coefficient ``mu``) and are
+solved as a nonlinear complementarity problem by Pinocchio's
 ``ADMMConstraintSolver`` (``solve_ncp``: De Saxce correction, so sliding
 contacts obey maximal dissipation). One step of length ``dt`` is:
 
@@ -13,15 +19,18 @@ contacts obey maximal dissipation). One step of length ``dt`` is:
    solver; the others carry exactly 0 N;
 3. the solver finds impulses :math:`\lambda` in the friction cones with
    contact velocities :math:`G \lambda + J v_f + \phi / dt` complementary
-   to them (:math:`G = J M^{-1} J^T` dense, :math:`\phi` the normal gap,
-   scaled by ``penetration_gain`` when negative), so a point may close its
-   gap but not cross the ground;
+   to them (:math:`J` the points' velocity Jacobian in their contact
+   frames ``[t1, t2, n]``, :math:`G = J M^{-1} J^T` dense, :math:`\phi`
+   the normal gap, scaled by ``penetration_gain`` when negative), so a
+   point may close its gap but not cross the ground;
 4. :math:`v^+ = v_f + M^{-1} J^T \lambda`, :math:`q^+ = q \oplus v^+ dt`
    (semi-implicit Euler).
 
-Only the soles collide: other bodies go through the ground. Joint position
-and velocity limits are not enforced (a robot that collapses folds through
-its joint stops); torques are saturated at the URDF's ``effortLimit``.
+Only the soles collide: other bodies go through the ground (and the
+terrain). Contact forces, points and the measured ZMP are world-frame.
+Joint position and velocity limits are not enforced (a robot that
+collapses folds through its joint stops); torques are saturated at the
+URDF's ``effortLimit``.
 
 The plant keeps its own Pinocchio model (with the armature added) and data,
 created once; the constraint models, datas, solver and result of each set
@@ -40,10 +49,44 @@ import pinocchio as pin
 from ..exceptions import InvalidConfig, InvalidState, SimulationDiverged
 from ..geometry import GRAVITY_VECTOR
 from ..model.robot import SIDES, RobotModel
+from ..terrain import Terrain, contact_frames
 
 #: Total normal force below which :meth:`ContactPlant.measured_zmp` is NaN,
 #: in [N].
 MIN_ZMP_NORMAL_FORCE = 1.0
+
+
+def centre_of_pressure(points: np.ndarray, forces: np.ndarray,
+                       flat: bool = True) -> np.ndarray:
+    r"""ZMP of point forces on a horizontal plane, in [m] (world frame).
+
+    On flat ground (``flat``): :math:`\sum_i f_{z,i} p_{xy,i} / \sum_i
+    f_{z,i}`. On terrain the points lie at different heights and the
+    forces are not vertical: the point of the horizontal plane
+    :math:`z = \bar z` (:math:`\bar z = \sum_i f_{z,i} p_{z,i} / \sum_i
+    f_{z,i}`, the points' height weighted by their vertical forces) where
+    the contact wrench has no horizontal moment,
+    :math:`p_{xy} = \sum_i (f_{z,i} p_{xy,i} - (p_{z,i} - \bar z)
+    f_{xy,i}) / \sum_i f_{z,i}` (the same on a flat patch).
+
+    Args:
+        points: World positions of the forces, in [m]. Shape (P, 3).
+        forces: World forces, in [N]. Shape (P, 3).
+        flat: Whether the points lie on one horizontal plane.
+
+    Returns:
+        Shape (2,); NaN when the total vertical force is below
+        :data:`MIN_ZMP_NORMAL_FORCE` (1 N).
+    """
+    fz = forces[:, 2]
+    total = fz.sum()
+    if not total >= MIN_ZMP_NORMAL_FORCE:
+        return np.full(2, np.nan)
+    if flat:
+        return fz @ points[:, :2] / total
+    z_bar = fz @ points[:, 2] / total
+    return (fz @ points[:, :2] - (points[:, 2] - z_bar) @ forces[:, :2]
+            ) / total
 
 
 class PlantOutput(NamedTuple):
@@ -297,7 +340,8 @@ class ContactPlant(PlantState):
         mu: Coulomb friction coefficient of the ground (dimensionless).
         points_per_foot: 4 (sole rectangle corners) or 8 (corners and edge
             midpoints).
-        ground_height: Height of the flat ground, in [m].
+        ground_height: Vertical offset of the whole terrain, in [m] (the
+            floor at ``z = ground_height``).
         armature: Reflected rotor inertia added to each joint's armature, in
             [kg m^2]: a float or shape (nv - 6,). ``None`` reads
             ``[actuators] armature`` of the robot description, 0 if absent.
@@ -314,6 +358,7 @@ class ContactPlant(PlantState):
         admm_tolerance: Absolute and relative feasibility and
             complementarity tolerance of the ADMM solver (impulses in
             [N.s], velocities in [m/s]).
+        terrain: The ground's patches (default: the flat floor).
 
     Attributes:
         admm_iterations: ADMM iterations of the last step (0 without
@@ -345,6 +390,7 @@ class ContactPlant(PlantState):
         penetration_gain: float = 0.2,
         max_admm_iterations: int = 100,
         admm_tolerance: float = 1e-8,
+        terrain: Terrain | None = None,
     ):
         if not dt > 0:
             raise InvalidConfig(f"Expected dt > 0 in [s], got {dt}")
@@ -368,6 +414,7 @@ class ContactPlant(PlantState):
         self.dt = float(dt)
         self.mu = float(mu)
         self.ground_height = float(ground_height)
+        self.terrain = terrain if terrain is not None else Terrain()
         self.contact_margin = float(contact_margin)
         self.penetration_gain = float(penetration_gain)
 
@@ -438,7 +485,7 @@ class ContactPlant(PlantState):
     @property
     def in_contact(self) -> np.ndarray:
         """Points with a positive normal force in the last step. (P,)."""
-        return self._forces[:, 2] > 0.0
+        return self._normal_forces > 0.0
 
     def settings(self) -> dict[str, Any]:
         """The engine, its version and its settings (for ``run.json``)."""
@@ -450,6 +497,8 @@ class ContactPlant(PlantState):
             "feet": "points", "points_per_foot": self.points_per_foot,
             "contact_margin": self.contact_margin,
             "penetration_gain": self.penetration_gain, "mu": self.mu,
+            "ground_height": self.ground_height,
+            "terrain": self.terrain.describe(),
         }
 
     def add_external_wrench(self, frame: str | int, wrench: npt.ArrayLike,
@@ -506,21 +555,17 @@ class ContactPlant(PlantState):
         return tau_ext
 
     def measured_zmp(self) -> np.ndarray:
-        r"""Centre of pressure of the last step's contact forces, in [m].
+        """Centre of pressure of the last step's contact forces, in [m].
 
-        :math:`\sum_i f_{z,i} p_{xy,i} / \sum_i f_{z,i}` over the contact
-        points. Only the normal forces enter (the points lie on the flat
-        ground).
+        See :func:`centre_of_pressure` (flat terrain: the normal forces'
+        centre).
 
         Returns:
             Shape (2,); NaN when the total normal force is below
             :data:`MIN_ZMP_NORMAL_FORCE` (1 N).
         """
-        fz = self._forces[:, 2]
-        total = fz.sum()
-        if not total >= MIN_ZMP_NORMAL_FORCE:
-            return np.full(2, np.nan)
-        return fz @ self._points_applied[:, :2] / total
+        return centre_of_pressure(self._points_applied, self._forces,
+                                  self.terrain.flat)
 
     # ------------------------------------------------------------------
     def _update_kinematics(self, q: np.ndarray) -> None:
@@ -573,6 +618,7 @@ class ContactPlant(PlantState):
         self.unconverged_steps = 0
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
+        self._normal_forces = np.zeros(self.n_points)
         self._impulses = np.zeros((self.n_points, 3))
         self._points = np.zeros((self.n_points, 3))
         self._jac = np.zeros((3 * self.n_points, self._model.nv))
@@ -621,7 +667,16 @@ class ContactPlant(PlantState):
                 force += ext
         v_free = v + dt * (minv @ force)
 
-        gap = points[:, 2] - self.ground_height
+        frames = None
+        if self.terrain.flat:
+            gap = points[:, 2] - self.ground_height
+        else:
+            gap, normals = self.terrain.contact(
+                points - [0.0, 0.0, self.ground_height])
+            frames = contact_frames(normals)
+            # the points' velocities in their contact frames [t1, t2, n]
+            jac = np.matmul(frames.transpose(0, 2, 1), self._jac3).reshape(
+                3 * self.n_points, model.nv)
         vz = jac[2::3] @ v
         mask = gap + dt * np.minimum(vz, 0.0) < self.contact_margin
         forces = np.zeros((self.n_points, 3))
@@ -662,7 +717,11 @@ class ContactPlant(PlantState):
         self._v = v_next
         self._q = q_next
         self._update_kinematics(self._q)
+        # impulses stay in the contact frames (the next step's guess)
         self._impulses = impulses
+        self._normal_forces = forces[:, 2].copy()
+        if frames is not None:
+            forces = np.matmul(frames, forces[:, :, None])[:, :, 0]
         self._forces = forces
         self._tau_applied = tau_arr
         self._step_count += 1
@@ -670,7 +729,7 @@ class ContactPlant(PlantState):
             t=self.t, q=self._q.copy(), v=self._v.copy(),
             contact_points=self._points_applied.copy(),
             contact_forces=forces.copy(),
-            zmp=self.measured_zmp(), in_contact=forces[:, 2] > 0.0)
+            zmp=self.measured_zmp(), in_contact=self.in_contact)
 
 
 class StandingPd:

@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from ..exceptions import InvalidConfig
 from ..model.robot import RobotModel
+from ..terrain import Terrain
 from .plant import ContactPlant, PlantOutput
 
 #: Plant engines, the first the default.
@@ -31,6 +32,7 @@ class Plant(Protocol):
     engine: str
     dt: float
     robot: RobotModel
+    terrain: Terrain
 
     @property
     def model(self) -> pin.Model:
@@ -105,6 +107,7 @@ def check_engine(engine: str) -> str:
 def make_plant(engine: str, robot: RobotModel, *, dt: float = 1e-3,
                mu: float = 0.8, points_per_foot: int = 4,
                armature: float | npt.ArrayLike | None = None,
+               terrain: Terrain | None = None,
                **options: Any) -> Plant:
     """Build the plant of an engine (the one place a plant is chosen).
 
@@ -116,6 +119,9 @@ def make_plant(engine: str, robot: RobotModel, *, dt: float = 1e-3,
         points_per_foot: Contact points (slots) per sole, 4 or 8.
         armature: Armature added to each joint, in [kg m^2] (None: the
             description's).
+        terrain: The ground (None: the flat floor); both engines
+            simulate its patches (see docs/engines.md, "Terrain in the
+            plants").
         **options: Engine-specific keywords (e.g. ``feet`` of the MuJoCo
             plant).
 
@@ -131,7 +137,7 @@ def make_plant(engine: str, robot: RobotModel, *, dt: float = 1e-3,
 
         return MujocoPlant(robot, dt=dt, mu=mu,
                            points_per_foot=points_per_foot,
-                           armature=armature, **options)
+                           armature=armature, terrain=terrain, **options)
     return ContactPlant(robot, dt=dt, mu=mu,
                         points_per_foot=points_per_foot, armature=armature,
-                        **options)
+                        terrain=terrain, **options)

@@ -118,6 +118,8 @@ RUN_JSON_KEYS: dict[str, tuple[tuple[type, ...], bool, str]] = {
     "plant_dt": ((float, int), False, "plant time step, in [s]"),
     "mu": ((float, int), False, "plant friction coefficient"),
     "plant": ((dict,), False, "plant engine, its version and settings"),
+    "terrain": ((dict,), False,
+                "the ground (Terrain.describe): kind and surfaces"),
     "gait": ((str,), False, "gait name, or 'custom'"),
     "status": ((str,), False,
                "'completed', 'fell', 'error' or 'interrupted'"),

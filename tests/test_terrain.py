@@ -7,7 +7,7 @@ import pytest
 
 from wbc.exceptions import InvalidConfig
 from wbc.schema import parse
-from wbc.terrain import TerrainConfig, parse_terrain_spec
+from wbc.terrain import TerrainConfig, contact_frames, parse_terrain_spec
 
 
 def test_stairs_go_up_and_down_by_their_rise():
@@ -56,3 +56,65 @@ def test_boxes_from_a_table_and_bad_terrain_named():
     with pytest.raises(InvalidConfig, match="w.toml.*kind"):
         parse(TerrainConfig, {"kind": "hill"}, source="w.toml",
               table="terrain")
+
+
+def test_a_point_gets_the_normal_of_the_surface_under_it():
+    t = parse_terrain_spec("stairs:0.15:0.30:6").build()
+    # over tread 2 (x in [0.8, 1.1]), 1 cm above it; over the floor
+    gap, n = t.contact([[0.9, 0.0, 0.31], [0.2, 0.0, 0.004]])
+    assert gap == pytest.approx([0.01, 0.004])
+    assert n == pytest.approx(np.array([[0, 0, 1], [0, 0, 1.0]]))
+    s = parse_terrain_spec("slope:10:2.0").build()
+    g = math.tan(math.radians(10))
+    above = 0.02  # vertically above the incline at x = 1.5
+    gap, n = s.contact([[1.5, 0.3, g * 1.0 + above]])
+    assert n[0] == pytest.approx(s.surfaces[0].normal)
+    # the gap is the distance along the normal, not the vertical one
+    assert gap[0] == pytest.approx(above * math.cos(math.radians(10)))
+
+
+def test_a_toe_past_a_riser_meets_the_riser_not_the_tread_top():
+    t = parse_terrain_spec("stairs:0.15:0.30:6").build()
+    # 2 mm past the first riser (x = 0.5), 1 cm above the floor: inside
+    # tread 1's solid, 14 cm below its top
+    gap, n = t.contact([[0.502, 0.0, 0.01]])
+    assert gap[0] == pytest.approx(-0.002)
+    assert n[0] == pytest.approx([-1.0, 0.0, 0.0])
+    # just below the tread top, the top is nearer: pushed up
+    gap, n = t.contact([[0.6, 0.0, 0.148]])
+    assert gap[0] == pytest.approx(-0.002) and n[0] == pytest.approx(
+        [0, 0, 1])
+    # against the next riser up (tread 2 is higher: tread 1's far side is
+    # not exposed), the point under tread 2's front gets tread 2's riser
+    gap, n = t.contact([[0.801, 0.0, 0.2]])
+    assert gap[0] == pytest.approx(-0.001)
+    assert n[0] == pytest.approx([-1.0, 0.0, 0.0])
+
+
+def test_contact_frames_are_rotations_about_the_normal():
+    normals = np.array([[0, 0, 1.0], [-math.sin(0.2), 0, math.cos(0.2)],
+                        [-1.0, 0, 0], [0, 1.0, 0]])
+    frames = contact_frames(normals)
+    for r, n in zip(frames, normals):
+        assert r.T @ r == pytest.approx(np.eye(3))
+        assert np.linalg.det(r) == pytest.approx(1.0)
+        assert r[:, 2] == pytest.approx(n)
+    assert frames[0] == pytest.approx(np.eye(3))
+
+
+def test_each_solid_has_its_surface_as_top_face():
+    for spec in ("stairs:0.15:0.30:3", "slope:10:2.0"):
+        t = parse_terrain_spec(spec).build()
+        for s in t.surfaces:
+            b = s.solid()
+            up = b.rotation[:, 2]
+            assert up == pytest.approx(s.normal)
+            top = b.centre + up * b.half_extents[2]
+            x = top[0]
+            assert top[2] == pytest.approx(float(s.z(x)))
+            if s.flat:  # from the floor up: the riser is solid
+                assert b.centre[2] - b.half_extents[2] == pytest.approx(0.0)
+            # the top face spans the patch along x
+            along = b.rotation[:, 0] * b.half_extents[0]
+            assert top[0] - along[0] == pytest.approx(s.x_range[0])
+            assert top[0] + along[0] == pytest.approx(s.x_range[1])

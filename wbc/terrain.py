@@ -34,7 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .exceptions import InvalidConfig
-from .schema import parse, setting
+from .schema import check_fields, parse, setting
 
 __all__ = ["FLOOR", "KINDS", "BoxConfig", "Solid", "Surface", "Terrain",
            "TerrainConfig", "contact_frames", "parse_terrain_spec"]
@@ -321,6 +321,10 @@ class TerrainConfig:
     down: bool = setting(True)
     width: float = setting(2 * _HALF_WIDTH, gt=0.0)
     boxes: list[BoxConfig] = setting(default_factory=list)
+
+    def __post_init__(self) -> None:
+        """Check the fields as a parsed table (boxes may be tables)."""
+        check_fields(self, source="TerrainConfig", table="terrain")
 
     def build(self) -> Terrain:
         """The terrain this table describes."""

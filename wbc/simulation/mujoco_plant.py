@@ -340,6 +340,12 @@ class MujocoPlant(PlantState):
             the joints, as in the Pinocchio plant.
         terrain: The ground's patches, as static boxes (default: the flat
             floor only).
+        impratio: MuJoCo's ratio of frictional to normal constraint
+            impedance (``opt.impratio``, >= 1). MuJoCo's soft friction
+            lets a loaded foot creep under a tangential force (Talos
+            standing on a 10 degree slope at ``mu`` 0.8: 2.3 mm/s at 1);
+            a larger ratio stiffens the friction (see docs/engines.md,
+            "Terrain in the plants").
 
     Attributes:
         mj_model: The compiled ``mujoco.MjModel``.
@@ -372,6 +378,7 @@ class MujocoPlant(PlantState):
         joint_dynamics: bool = True,
         joint_limits: bool = True,
         terrain: Terrain | None = None,
+        impratio: float = 1.0,
     ):
         mujoco = _mujoco()
         self._mj = mujoco
@@ -400,6 +407,10 @@ class MujocoPlant(PlantState):
         self.mu = float(mu)
         self.ground_height = float(ground_height)
         self.terrain = terrain if terrain is not None else Terrain()
+        if not (math.isfinite(impratio) and impratio >= 1.0):
+            raise InvalidConfig(
+                f"Expected impratio >= 1 (finite), got {impratio!r}")
+        self.impratio = float(impratio)
         self.feet = feet
         self.inertias = inertias
         self.substeps = substeps
@@ -479,6 +490,7 @@ class MujocoPlant(PlantState):
         opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         opt.iterations = self.iterations
         opt.tolerance = self.tolerance
+        opt.impratio = self.impratio
         friction = [self.mu, 0.005, 0.0001]
         spec.worldbody.add_geom(
             name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE,
@@ -629,6 +641,7 @@ class MujocoPlant(PlantState):
             "joint_friction_max": float(
                 self.mj_model.dof_frictionloss.max()),
             "condim": 3, "solref": list(self.solref),
+            "impratio": self.impratio,
             "points_per_foot": self.points_per_foot,
             "contact_force_threshold": CONTACT_FORCE_THRESHOLD,
             "ground_height": self.ground_height,

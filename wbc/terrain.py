@@ -26,6 +26,7 @@ down again after a landing. Lengths in [m], angles in [deg].
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -174,17 +175,34 @@ class Terrain:
         """Whether the terrain is the bare floor."""
         return not self.surfaces
 
+    @functools.cached_property
+    def _table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Patch bounds (6, S) and normals of floor and patches (S + 1, 3).
+
+        Bounds rows: ``x0, x1, y0, y1, height, slope_x``.
+        """
+        bounds = np.array([[*s.x_range, *s.y_range, s.height, s.slope_x]
+                           for s in self.surfaces]).reshape(-1, 6).T
+        normals = np.array([s.normal for s in (FLOOR, *self.surfaces)])
+        return bounds, normals
+
     def _index(self, points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Index into ``(FLOOR,) + surfaces`` and height under each point."""
+        """Index into ``(FLOOR,) + surfaces`` and height under each point.
+
+        The highest patch containing the point (the first of equals), else
+        the floor (index 0, height 0).
+        """
         p = np.atleast_2d(np.asarray(points_xy, float))
-        best = np.zeros(len(p), int)
-        z = np.zeros(len(p))
-        for k, s in enumerate(self.surfaces, start=1):
-            inside = s.contains(p)
-            zs = s.z(p[:, 0])
-            better = inside & ((best == 0) | (zs > z))
-            best[better] = k
-            z[better] = zs[better]
+        if not self.surfaces:
+            return np.zeros(len(p), int), np.zeros(len(p))
+        (x0, x1, y0, y1, h, g), _ = self._table
+        x, y = p[:, :1], p[:, 1:2]
+        inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        zs = np.where(inside, h + g * (x - x0), -np.inf)
+        k = np.argmax(zs, axis=1)
+        found = inside[np.arange(len(p)), k]
+        best = np.where(found, k + 1, 0)
+        z = np.where(found, zs[np.arange(len(p)), k], 0.0)
         return best, z
 
     def surface_at(self, point_xy: npt.ArrayLike) -> Surface:
@@ -203,8 +221,7 @@ class Terrain:
     def normals(self, points_xy: npt.ArrayLike) -> np.ndarray:
         """Unit upward normals under positions [m], (N, 2) -> (N, 3)."""
         idx, _ = self._index(np.asarray(points_xy, float)[..., :2])
-        table = np.array([s.normal for s in (FLOOR, *self.surfaces)])
-        return table[idx]
+        return self._table[1][idx]
 
     def contact(self, points: npt.ArrayLike
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -230,7 +247,7 @@ class Terrain:
         p = np.atleast_2d(np.asarray(points, float))
         idx, h = self._index(p[:, :2])
         patches = (FLOOR, *self.surfaces)
-        normal = np.array([patches[k].normal for k in idx])
+        normal = self._table[1][idx]
         gap = (p[:, 2] - h) * normal[:, 2]
         for i in np.flatnonzero((gap < 0.0) & (idx > 0)):
             s = patches[idx[i]]
@@ -385,11 +402,16 @@ def contact_frames(normals: npt.ArrayLike) -> np.ndarray:
         Rotations, shape (N, 3, 3); column 2 is the normal.
     """
     n = np.atleast_2d(np.asarray(normals, float))
-    ref = np.where(np.abs(n[:, 1:2]) < 0.9, [[0.0, 1.0, 0.0]],
-                   [[1.0, 0.0, 0.0]])
-    t1 = np.cross(ref, n)
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    t2 = np.cross(n, t1)
+    nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+    zero = np.zeros(len(n))
+    # t1 = e_y x n, or e_x x n for a normal near +-y
+    side = np.abs(ny) >= 0.9
+    t1 = np.where(side[:, None], np.stack([zero, -nz, ny], axis=1),
+                  np.stack([nz, zero, -nx], axis=1))
+    t1 /= np.sqrt(np.sum(t1 * t1, axis=1, keepdims=True))
+    a, b, c = t1[:, 0], t1[:, 1], t1[:, 2]
+    t2 = np.stack([ny * c - nz * b, nz * a - nx * c, nx * b - ny * a],
+                  axis=1)
     return np.stack([t1, t2, n], axis=2)
 
 

@@ -673,10 +673,13 @@ class ContactPlant(PlantState):
         else:
             gap, normals = self.terrain.contact(
                 points - [0.0, 0.0, self.ground_height])
-            frames = contact_frames(normals)
-            # the points' velocities in their contact frames [t1, t2, n]
-            jac = np.matmul(frames.transpose(0, 2, 1), self._jac3).reshape(
-                3 * self.n_points, model.nv)
+            if not np.all(normals[:, 2] == 1.0):  # else all frames are I
+                frames = contact_frames(normals)
+                # the points' velocities in their contact frames
+                # [t1, t2, n]
+                jac = np.matmul(frames.transpose(0, 2, 1),
+                                self._jac3).reshape(3 * self.n_points,
+                                                    model.nv)
         vz = jac[2::3] @ v
         mask = gap + dt * np.minimum(vz, 0.0) < self.contact_margin
         forces = np.zeros((self.n_points, 3))

@@ -290,6 +290,19 @@ class Terrain:
                 return None
         return s
 
+    @classmethod
+    def from_description(cls, description: dict[str, Any] | None
+                         ) -> Terrain:
+        """The terrain :meth:`describe` wrote (None: the flat floor)."""
+        if not description:
+            return cls()
+        return cls(tuple(Surface(
+            (float(s["x_range"][0]), float(s["x_range"][1])),
+            (float(s["y_range"][0]), float(s["y_range"][1])),
+            float(s["height"]), float(s.get("slope_x", 0.0)),
+            str(s.get("name", ""))) for s in description["surfaces"]),
+            str(description.get("kind", "flat")))
+
     def describe(self) -> dict[str, Any]:
         """JSON-ready description (``run.json``): kind and patches."""
         return {"kind": self.kind, "surfaces": [

@@ -36,7 +36,8 @@ def viewer_for_walk(config: WalkConfig, *, speed: float | None = 1.0,
     """
     robot = load_robot(config.robot)
     plan = build_plan(robot, config)
-    return LiveViewer(robot, plan_footprints(plan), speed=speed, fps=fps,
+    return LiveViewer(robot, plan_footprints(plan),
+                      terrain=config.terrain.build(), speed=speed, fps=fps,
                       open_browser=open_browser)
 
 

@@ -31,6 +31,7 @@ from ..control.walking_controller import ControlOutput
 from ..exceptions import InvalidConfig
 from ..model.robot import SIDES
 from ..planning.footstep_plan import FootstepPlan
+from ..terrain import Terrain
 
 #: Version of the run-file layout, written as ``run.json["version"]``.
 RUN_FILE_VERSION = 1
@@ -283,6 +284,11 @@ class RecordedRun:
     def footprints(self) -> list[dict[str, Any]]:
         """Planned footprints: dicts with ``side``, ``x``, ``y``, ``yaw``."""
         return list(self.meta.get("footprints", []))
+
+    @property
+    def terrain(self) -> Terrain:
+        """The ground the run walked on (older runs: the flat floor)."""
+        return Terrain.from_description(self.meta.get("terrain"))
 
     @property
     def footholds(self) -> list[dict[str, Any]]:

@@ -28,6 +28,7 @@ import numpy.typing as npt
 from ..exceptions import InvalidConfig
 from ..model.robot import RobotModel, load_robot
 from ..simulation.run_file import load_run
+from ..terrain import Terrain
 from .scene import FRAME_KEYS, WalkScene, run_frame
 from .server import (
     PipelinedWindow,
@@ -137,6 +138,7 @@ class LiveViewer:
     """
 
     def __init__(self, robot: RobotModel, footprints: Any = (), *,
+                 terrain: Terrain | None = None,
                  speed: float | None = 1.0, fps: float = 30.0,
                  open_browser: bool = False,
                  clock: Callable[[], float] = time.perf_counter,
@@ -147,6 +149,7 @@ class LiveViewer:
             robot: The robot to draw.
             footprints: Planned footprints (dicts as in ``run.json``,
                 footsteps or a footstep plan).
+            terrain: The ground drawn (None: the flat floor).
             speed: Playback rate relative to real time; None or 0 for no
                 real-time hold.
             fps: Frames drawn per second of scaled sim time, in [Hz].
@@ -168,7 +171,8 @@ class LiveViewer:
                 self.zmq_url, self.url,
                 alive=lambda: self.process.poll() is None)
             self.visualizer = meshcat.Visualizer(window=self._window)
-            self.scene = WalkScene(self.visualizer, robot, footprints)
+            self.scene = WalkScene(self.visualizer, robot, footprints,
+                                   terrain=terrain)
             self._window.flush()
         except BaseException:
             self.close()
@@ -346,7 +350,8 @@ def replay_live(run_dir: str | Path, speed: float | None = 1.0, *,
     if viewer is None:
         if robot is None:
             robot = load_robot(run.robot_name)
-        context: Any = LiveViewer(robot, run.footholds, speed=speed,
+        context: Any = LiveViewer(robot, run.footholds, terrain=run.terrain,
+                                  speed=speed,
                                   open_browser=open_browser)
     else:
         context = contextlib.nullcontext(viewer)

@@ -6,6 +6,12 @@ loop (``t``, ``q``, ``com``, ``com_ref``, ``zmp``, ``zmp_ref``,
 name, time step and footprints. :func:`load_run` reads both;
 :func:`write_walk_plots` draws the ZMP and CoM curves (as the paper's
 Figs. 7-8), a top view, joint torques against their limits and the QP time.
+
+On terrain, the top view draws the patches (shaded by height, each
+labelled with its name and height) under the footholds, each foothold
+labelled with the height of the surface under it; the ZMP curves stay the
+horizontal coordinates of the ZMP (the plants' ZMP on the horizontal plane
+through the contacts, :func:`~wbc.simulation.plant.centre_of_pressure`).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ import numpy as np
 
 from ..geometry import rectangle_corners, transform_points_2d
 from ..simulation.run_file import RecordedRun, load_run
+from ..terrain import Terrain
 
 LEFT_COLOR = "#3070d0"
 RIGHT_COLOR = "#d04030"
@@ -121,7 +128,10 @@ def _plot_zmp_com(run: RecordedRun, path: Path) -> Path:
                          color="tab:purple", ha="left", va="top")
     axes[0].legend(loc="best", fontsize=8, ncol=2)
     axes[-1].set_xlabel("time [s]")
-    axes[0].set_title("ZMP and CoM (cf. the paper's Figs. 7 and 8)")
+    title = "ZMP and CoM (cf. the paper's Figs. 7 and 8)"
+    if not run.terrain.flat:
+        title += f"; on {run.terrain.kind}: horizontal x, y"
+    axes[0].set_title(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
@@ -134,6 +144,16 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
     sole_x, sole_y = _sole_ranges(run)
     fig = Figure(figsize=(8, 5))
     ax = fig.subplots()
+    terrain = run.terrain
+    ys = [fp["y"] for fp in run.footholds]
+    _draw_terrain(ax, terrain, (min(ys) - 0.4, max(ys) + 0.4) if ys
+                  else None)
+
+    def height_label(corners: np.ndarray) -> str:
+        if terrain.flat:
+            return ""
+        return f"\n{terrain.height(corners.mean(axis=0)):.2f}"
+
     taken = run.meta.get("footholds_taken")
     # the plan as drawn before the walk: outlines when the steps taken
     # are known (they are filled), filled otherwise (older runs)
@@ -144,7 +164,8 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
             ax.add_patch(Polygon(corners, closed=True, fill=True,
                                  alpha=0.15, fc=color, ec=color, lw=1.2))
             toe = corners[1:3].mean(axis=0)  # label at the toe edge
-            ax.annotate(f"{fp.get('side', '?')[0].upper()}{i}", toe,
+            ax.annotate(f"{fp.get('side', '?')[0].upper()}{i}"
+                        f"{height_label(corners)}", toe,
                         ha="right", va="center", fontsize=8, color=color,
                         fontweight="bold", zorder=5)
         else:
@@ -156,7 +177,8 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
         ax.add_patch(Polygon(corners, closed=True, fill=True, alpha=0.2,
                              fc=color, ec=color, lw=1.2))
         toe = corners[1:3].mean(axis=0)
-        ax.annotate(f"{fp['side'][0].upper()}{i}", toe, ha="right",
+        ax.annotate(f"{fp['side'][0].upper()}{i}{height_label(corners)}",
+                    toe, ha="right",
                     va="center", fontsize=8, color=color,
                     fontweight="bold", zorder=5)
     _draw_pushes(ax, run)
@@ -182,10 +204,43 @@ def _plot_top_view(run: RecordedRun, path: Path) -> Path:
     ax.set_ylabel("y [m]")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title("Top view: footholds, ZMP and CoM paths")
+    ax.set_title("Top view: footholds, ZMP and CoM paths" + (
+        "" if terrain.flat else " (labels: surface height [m])"))
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
+
+
+def _draw_terrain(ax: Any, terrain: Terrain,
+                  y_range: tuple[float, float] | None = None) -> None:
+    """The terrain's patches in a top view, grey by height, labelled.
+
+    Args:
+        ax: The top view's axes.
+        terrain: The terrain.
+        y_range: Band of y drawn, in [m] (None: the patches' own).
+    """
+    from matplotlib.patches import Rectangle
+
+    if terrain.flat:
+        return
+    tops = [max(float(s.z(s.x_range[0])), float(s.z(s.x_range[1])))
+            for s in terrain.surfaces]
+    top = max(max(tops), 1e-9)
+    for s, h in zip(terrain.surfaces, tops):
+        (x0, x1), (y0, y1) = s.x_range, s.y_range
+        if y_range is not None:
+            y0, y1 = max(y0, y_range[0]), min(y1, y_range[1])
+            if y0 >= y1:
+                continue
+        shade = 0.92 - 0.45 * max(h, 0.0) / top
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc=str(shade),
+                               ec="0.45", lw=0.6, zorder=0))
+        what = (f"{s.height:.2f} m" if s.flat else
+                f"{s.angle_deg:+.0f} deg")
+        ax.annotate(f"{s.name}\n{what}", ((x0 + x1) / 2, y1), ha="center",
+                    va="top", fontsize=6, color="0.2", zorder=1)
+    ax.plot([], [], color="0.6", lw=6, label="terrain (darker: higher)")
 
 
 def _push_label(push: Mapping[str, Any]) -> str:

@@ -159,7 +159,7 @@ def write_replay_html(run_dir: str | Path, *, fps: float = 25.0,
         raise InvalidConfig(f"Run {run.path} holds no tick")
     window = RecordingWindow()
     vis = meshcat.Visualizer(window=window)
-    scene = WalkScene(vis, robot, run.footholds)
+    scene = WalkScene(vis, robot, run.footholds, terrain=run.terrain)
     if "contact_points" in run.arrays:
         scene.ensure_force_arrows(run["contact_points"].shape[1])
     # traces, drawn from 100 Hz samples

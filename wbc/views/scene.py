@@ -1,10 +1,13 @@
 """The meshcat scene of a walk: robot, ground, footprints, markers, camera.
 
 :class:`WalkScene` draws, in a meshcat scene, the robot's meshes, the
-ground, the planned footprints (sole rectangles, blue left, red right), the
-reference and measured ZMP, the reference and real CoM projected on the
-ground with their traces, the contact forces at the sole corners (arrows of
-length proportional to the force) and the swing sole's landing target; the
+ground and its terrain (each patch's solid box,
+:meth:`~wbc.terrain.Surface.solid`, shaded by height), the planned
+footprints (sole rectangles, blue left, red right, on the surface under
+them), the reference and measured ZMP, the reference and real CoM projected
+on the ground (on the terrain's surface under them) with their traces, the
+contact forces at the sole corners (arrows of length proportional to the
+force) and the swing sole's landing target; the
 camera follows the robot. Node names (under ``/meshcat``) are in
 :data:`PATHS`. The same scene is drawn live (:mod:`wbc.views.live`) and
 recorded into an offline replay (:mod:`wbc.views.replay`).
@@ -26,11 +29,13 @@ from ..exceptions import InvalidConfig
 from ..geometry import rotation_taking, rotation_z
 from ..model.robot import RobotModel
 from ..simulation.run_file import RecordedRun
+from ..terrain import Terrain
 
 #: Meshcat node names of the scene elements, relative to ``/meshcat``.
 PATHS: dict[str, str] = {
     "robot": "robot",
     "ground": "ground",
+    "terrain": "terrain",
     "footprints": "footprints",
     "zmp_ref": "markers/zmp_ref",
     "zmp": "markers/zmp",
@@ -55,7 +60,13 @@ COLORS: dict[str, int] = {
     "force": 0xFF3300,
     "swing_target": 0x00C8C8,
     "ground": 0xDEDED6,
+    "terrain_low": 0xC8BFA8,
+    "terrain_high": 0x7A6A50,
 }
+
+#: Height over the surface at which ground markers and traces are drawn,
+#: in [m].
+_TRACE_LIFT = 0.002
 
 #: Markers drawn on the ground, with their trace names.
 GROUND_MARKERS = ("zmp_ref", "zmp", "com_ref", "com")
@@ -129,6 +140,7 @@ class WalkScene:
         robot: The robot drawn.
         footprints: ``(side, x, y, yaw)`` of each planned footprint (sole
             frame poses, in [m] and [rad]).
+        terrain: The ground drawn.
         force_scale: Arrow length per newton, in [m/N].
         geometry_paths: Meshcat path of each robot visual, in the order of
             ``robot.visual_model.geometryObjects``.
@@ -139,7 +151,8 @@ class WalkScene:
                  camera_offset: Sequence[float] = (1.0, -1.9, 0.9),
                  camera_height: float = 0.5,
                  camera_time_constant: float = 0.5,
-                 trace_period: float = 0.25):
+                 trace_period: float = 0.25,
+                 terrain: Terrain | None = None):
         """Build the scene.
 
         Args:
@@ -154,6 +167,7 @@ class WalkScene:
                 in [s].
             trace_period: Live view only: sim time between two redraws of
                 the traces, in [s].
+            terrain: The ground's patches (None: the flat floor).
         """
         self.viewer = viewer
         self.robot = robot
@@ -163,6 +177,7 @@ class WalkScene:
         self.camera_height = float(camera_height)
         self.camera_time_constant = float(camera_time_constant)
         self.trace_period = float(trace_period)
+        self.terrain = terrain if terrain is not None else Terrain()
         self._model = robot.model
         self._data = robot.model.createData()
         self._gmodel = robot.visual_model
@@ -176,6 +191,7 @@ class WalkScene:
         self._trace_t: float | None = None
         self._build_robot()
         self._build_ground()
+        self._build_terrain()
         self._build_footprints()
         self._build_markers()
         self._set_camera_view()
@@ -218,6 +234,40 @@ class WalkScene:
             mg.PointsGeometry(np.array(ends, dtype=np.float32).T),
             mg.LineBasicMaterial(color=0x9A9A90)))
 
+    def _build_terrain(self) -> None:
+        surfaces = self.terrain.surfaces
+        if not surfaces:
+            return
+        tops = [max(float(s.z(s.x_range[0])), float(s.z(s.x_range[1])))
+                for s in surfaces]
+        top = max(max(tops), 1e-9)
+        low, high = (np.array([(COLORS[k] >> b) & 0xFF for b in (16, 8, 0)],
+                              float) for k in ("terrain_low",
+                                               "terrain_high"))
+        for k, (s, h) in enumerate(zip(surfaces, tops)):
+            solid = s.solid()
+            rgb = np.rint(low + (high - low) * max(h, 0.0) / top).astype(int)
+            T = np.eye(4)
+            T[:3, :3] = solid.rotation
+            T[:3, 3] = solid.centre
+            node = self.viewer[f"{PATHS['terrain']}/{k:02d}"]
+            node.set_object(mg.Box((2 * solid.half_extents).tolist()),
+                            mg.MeshLambertMaterial(
+                                color=int(rgb[0] << 16 | rgb[1] << 8
+                                          | rgb[2])))
+            node.set_transform(T)
+
+    def ground_heights(self, points_xy: npt.ArrayLike) -> np.ndarray:
+        """Heights of the terrain under horizontal positions, in [m].
+
+        Shape (N, 2) -> (N,); 0 on the floor (and where a position is
+        NaN).
+        """
+        p = np.asarray(points_xy, dtype=float).reshape(-1, 2)
+        if self.terrain.flat:
+            return np.zeros(len(p))
+        return self.terrain.heights(p)
+
     def _build_footprints(self) -> None:
         (x0, x1), (y0, y1) = (self.robot.description.sole_x,
                               self.robot.description.sole_y)
@@ -230,7 +280,13 @@ class WalkScene:
                                        opacity=0.45))
             T = np.eye(4)
             T[:3, :3] = rotation_z(yaw)
-            T[:3, 3] = np.array([x, y, 0.001]) + T[:3, :3] @ center
+            mid = np.array([x, y, 0.0]) + T[:3, :3] @ center
+            surface = self.terrain.surface_at(mid[:2])
+            if not surface.flat:  # lie on the incline
+                T[:3, :3] = rotation_taking(np.array([0.0, 0.0, 1.0]),
+                                            surface.normal) @ T[:3, :3]
+            mid[2] = float(surface.z(mid[0]))
+            T[:3, 3] = mid + T[:3, :3] @ np.array([0.0, 0.0, 0.001])
             node.set_transform(T)
 
     def _build_markers(self) -> None:
@@ -337,7 +393,10 @@ class WalkScene:
         for name in GROUND_MARKERS:
             value = frame.get(name)
             if value is not None:
-                self._place_marker(target, name, np.asarray(value)[:2])
+                xy = np.asarray(value)[:2]
+                z = 0.0 if self.terrain.flat else float(
+                    self.ground_heights(xy)[0])
+                self._place_marker(target, name, xy, z=z)
         self._place_marker(target, "swing_target", frame.get("swing_target"),
                            z=None)
         self._update_forces(target, live, frame.get("contact_points"),
@@ -410,7 +469,8 @@ class WalkScene:
             value = frame.get(name)
             if value is not None:
                 p = np.asarray(value, dtype=float)[:2]
-                self._traces[name].append(np.array([p[0], p[1], 0.002]))
+                z = float(self.ground_heights(p)[0]) + _TRACE_LIFT
+                self._traces[name].append(np.array([p[0], p[1], z]))
         if self._trace_t is not None and \
                 0.0 <= t - self._trace_t < self.trace_period:
             return
@@ -447,7 +507,7 @@ class WalkScene:
         for name, values in series.items():
             pts = np.zeros((len(t), 3))
             pts[:, :2] = np.asarray(values, dtype=float)[:, :2]
-            pts[:, 2] = 0.002
+            pts[:, 2] = self.ground_heights(pts[:, :2]) + _TRACE_LIFT
             for k in range(len(edges) - 1):
                 sel = np.flatnonzero((t >= edges[k]) & (t <= edges[k + 1]))
                 if len(sel) == 0:

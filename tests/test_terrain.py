@@ -84,6 +84,10 @@ def test_a_toe_past_a_riser_meets_the_riser_not_the_tread_top():
     gap, n = t.contact([[0.6, 0.0, 0.148]])
     assert gap[0] == pytest.approx(-0.002) and n[0] == pytest.approx(
         [0, 0, 1])
+    # at the riser's foot, 1 mm under the floor: on the floor
+    gap, n = t.contact([[0.5005, 0.0, -0.001]])
+    assert gap[0] == pytest.approx(-0.001) and n[0] == pytest.approx(
+        [0, 0, 1])
     # against the next riser up (tread 2 is higher: tread 1's far side is
     # not exposed), the point under tread 2's front gets tread 2's riser
     gap, n = t.contact([[0.801, 0.0, 0.2]])

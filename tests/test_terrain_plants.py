@@ -191,3 +191,33 @@ def test_walk_config_passes_the_terrain_to_the_plant(tmp_path):
         load_config_terrain(f)
     assert main(["walk", "--terrain", "stairs:0.1", "--out",
                  str(tmp_path / "o")]) == 2
+
+
+def test_pinocchio_toe_into_a_riser_is_pushed_back_not_up(talos):
+    """A toe 2 mm into a 15 cm riser: the riser's wall, not the tread top.
+
+    Taking the tread top as the surface would correct a 0.15 m
+    penetration (0.2 x 0.15 m per 1 ms step: 30 m/s).
+    """
+    q, v = talos.reference_state()
+    (x0, x1) = talos.description.sole_x
+    toe = _soles(talos, q)[0].translation[0] + x1
+    start = toe - 0.002
+    t = TerrainConfig(kind="stairs", start=start, rise=0.15, count=2
+                      ).build()
+    plant = make_plant("pinocchio", talos, terrain=t)
+    plant.reset(q, v)
+    ctrl = StandingPd(talos, plant.model, q)
+    out = plant.step(ctrl(q, v))
+    # the toe corners above the floor are in the riser (the reference
+    # sole rolls by 1.7 mrad: the outer corners are 0.1 mm under the
+    # floor, at the riser's foot, and stand on the floor)
+    p, f = out.contact_points, out.contact_forces
+    wall = (p[:, 0] > start) & (p[:, 2] > 0.0)
+    assert wall.sum() == 2
+    assert np.all(f[wall, 0] < 0.0)  # pushed back, off the riser
+    assert np.all(np.hypot(f[wall, 1], f[wall, 2]) <= 0.8 * -f[wall, 0]
+                  + 1e-6)  # friction in the riser's tangent plane
+    # the correction of 2 mm (0.4 mm per step), not of 0.15 m
+    assert np.max(np.abs(f)) < 5000.0
+    assert np.max(np.abs(out.v[:3])) < 0.05  # [m/s]

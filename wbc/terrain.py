@@ -231,11 +231,13 @@ class Terrain:
         gap is its distance to the surface's plane along the surface's
         normal (``z - height`` on a flat patch), the normal the surface's.
         A point below the surface under it (inside that patch's solid) is
-        pushed out through the nearer of the top face and the exposed
-        side walls (a wall is exposed where the terrain beyond it is
-        lower than the point): a toe that has just crossed a riser gets
-        the riser's horizontal normal and a gap of minus its horizontal
-        depth, not the whole rise.
+        pushed out through the nearer of the top face (depth ``height -
+        z``) and the walls of the patch that rise above the terrain beyond
+        them (depth: the horizontal distance to the wall, plus how far the
+        point is below the terrain beyond): a toe that has just crossed a
+        riser gets the riser's horizontal normal and a gap of minus its
+        horizontal depth, not the whole rise; a point at the foot of the
+        riser, below the lower surface too, is on that lower surface.
 
         Args:
             points: World positions, in [m]. Shape (N, 3).
@@ -254,16 +256,25 @@ class Terrain:
             (x0, x1), (y0, y1) = s.x_range, s.y_range
             x, y, z = p[i]
             eps = 1e-9
-            sides = ((x - x0, (-1.0, 0.0), (x0 - eps, y)),
+            walls = ((x - x0, (-1.0, 0.0), (x0 - eps, y)),
                      (x1 - x, (1.0, 0.0), (x1 + eps, y)),
                      (y - y0, (0.0, -1.0), (x, y0 - eps)),
                      (y1 - y, (0.0, 1.0), (x, y1 + eps)))
-            best = -gap[i]
-            for depth, (nx, ny), beyond in sides:
-                if depth < best and self.height(beyond) < z:
+            best = h[i] - z
+            for depth, (nx, ny), beyond in walls:
+                below = self.surface_at(beyond)
+                h_below = float(below.z(beyond[0]))
+                if h_below >= float(s.z(beyond[0])):
+                    continue  # no wall: the terrain beyond is as high
+                depth += max(h_below - z, 0.0)
+                if depth < best:
                     best = depth
-                    gap[i] = -depth
-                    normal[i] = (nx, ny, 0.0)
+                    if z >= h_below:  # through the wall
+                        gap[i] = -(depth)
+                        normal[i] = (nx, ny, 0.0)
+                    else:  # at the wall's foot: on the surface beyond
+                        normal[i] = below.normal
+                        gap[i] = (z - h_below) * below.normal[2]
         return gap, normal
 
     def patch_fits(self, corners_xy: npt.ArrayLike,

@@ -221,3 +221,29 @@ def test_pinocchio_toe_into_a_riser_is_pushed_back_not_up(talos):
     # the correction of 2 mm (0.4 mm per step), not of 0.15 m
     assert np.max(np.abs(f)) < 5000.0
     assert np.max(np.abs(out.v[:3])) < 0.05  # [m/s]
+
+
+def test_mujoco_toe_into_a_riser_meets_the_riser_face(talos):
+    import mujoco
+
+    q, v = talos.reference_state()
+    (x0, x1) = talos.description.sole_x
+    start = _soles(talos, q)[0].translation[0] + x1 - 0.002
+    t = TerrainConfig(kind="stairs", start=start, rise=0.15, count=2
+                      ).build()
+    plant = make_plant("mujoco", talos, terrain=t)
+    plant.reset(q, v)
+    ctrl = StandingPd(talos, plant.model, q)
+    for _ in range(20):
+        out = plant.step(ctrl(plant.q, plant.v))
+    m, d = plant.mj_model, plant.mj_data
+    names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
+             for g in d.contact.geom[:d.ncon, 0]]
+    riser = np.array([n == "terrain_0" for n in names])
+    assert riser.sum() >= 2 and (~riser).sum() >= 4  # riser and floor
+    # the riser's contacts: normal along -x, at the riser's face
+    assert d.contact.frame[:d.ncon][riser, :3] == pytest.approx(
+        np.tile([-1.0, 0.0, 0.0], (riser.sum(), 1)), abs=1e-9)
+    assert d.contact.pos[:d.ncon][riser, 0] == pytest.approx(start,
+                                                             abs=2e-3)
+    assert np.max(np.abs(out.v[:3])) < 0.05  # [m/s]

@@ -251,7 +251,17 @@ class Terrain:
         patches = (FLOOR, *self.surfaces)
         normal = self._table[1][idx]
         gap = (p[:, 2] - h) * normal[:, 2]
-        for i in np.flatnonzero((gap < 0.0) & (idx > 0)):
+        inside = np.flatnonzero((gap < 0.0) & (idx > 0))
+        if len(inside):
+            # a wall can be nearer than the top only within the top's
+            # depth of the patch's edges
+            (x0, x1, y0, y1, _, _), _ = self._table
+            k = idx[inside] - 1
+            px, py = p[inside, 0], p[inside, 1]
+            edge = np.min([px - x0[k], x1[k] - px, py - y0[k], y1[k] - py],
+                          axis=0)
+            inside = inside[edge < h[inside] - p[inside, 2]]
+        for i in inside:
             s = patches[idx[i]]
             (x0, x1), (y0, y1) = s.x_range, s.y_range
             x, y, z = p[i]

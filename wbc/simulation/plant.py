@@ -619,6 +619,9 @@ class ContactPlant(PlantState):
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
         self._normal_forces = np.zeros(self.n_points)
+        # contact frames of the last normals (reused while they hold)
+        self._frame_normals = np.zeros((self.n_points, 3))
+        self._frames = np.zeros((self.n_points, 3, 3))
         self._impulses = np.zeros((self.n_points, 3))
         self._points = np.zeros((self.n_points, 3))
         self._jac = np.zeros((3 * self.n_points, self._model.nv))
@@ -674,7 +677,10 @@ class ContactPlant(PlantState):
             gap, normals = self.terrain.contact(
                 points - [0.0, 0.0, self.ground_height])
             if not np.all(normals[:, 2] == 1.0):  # else all frames are I
-                frames = contact_frames(normals)
+                if not np.array_equal(normals, self._frame_normals):
+                    self._frame_normals = normals
+                    self._frames = contact_frames(normals)
+                frames = self._frames
                 # the points' velocities in their contact frames
                 # [t1, t2, n]
                 jac = np.matmul(frames.transpose(0, 2, 1),

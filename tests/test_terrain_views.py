@@ -60,3 +60,9 @@ def test_terrain_round_trips_through_run_json_and_plots(tmp_path,
     assert run.terrain.flat  # a run without terrain: the floor
     for p in write_walk_plots(tmp_path, run=terrain_run):
         assert p.read_bytes().startswith(PNG_SIGNATURE)
+
+
+def test_a_walk_records_its_terrain_in_run_json(recorded_walk):
+    meta = json.loads((recorded_walk.run_dir / "run.json").read_text())
+    assert meta["terrain"] == {"kind": "flat", "surfaces": []}
+    assert meta["plant"]["terrain"] == meta["terrain"]

@@ -27,6 +27,7 @@ from browser_util import (
 )
 
 from wbc.simulation.run_file import load_run
+from wbc.terrain import TerrainConfig
 from wbc.views.live import FramePacer, LiveViewer
 from wbc.views.replay import write_replay_html
 from wbc.views.scene import PATHS
@@ -278,3 +279,36 @@ def test_wbc_replay_command_plays_to_the_end(replay_dir, robot, browser):
     page.close()
     # no meshcat server left behind
     assert process_gone(servers[0])
+
+
+def test_replay_page_draws_the_terrain(robot, browser, tmp_path):
+    """A replay of a run on stairs shows the treads' boxes."""
+    import json
+
+    from browser_util import fabricate_run
+
+    run_dir = fabricate_run(tmp_path / "stairs", robot, duration=0.5)
+    terrain = TerrainConfig(kind="stairs", start=0.3, rise=0.15,
+                            tread=0.3, count=3).build()
+    meta = json.loads((run_dir / "run.json").read_text())
+    meta["terrain"] = terrain.describe()
+    (run_dir / "run.json").write_text(json.dumps(meta))
+    write_replay_html(run_dir, robot=robot)
+    page = browser.new_page(viewport={"width": 800, "height": 600})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto((run_dir / "replay.html").as_uri())
+    assert page.evaluate("wbcCommandErrors") == 0
+    boxes = [f"/meshcat/{PATHS['terrain']}/{k:02d}"
+             for k in range(len(terrain.surfaces))]
+    state = wait_scene_ready(page, boxes)
+    assert all(state[p]["isMesh"] for p in boxes)
+    page.evaluate("viewer.animator.pause(); viewer.animator.seek(0)")
+    page.wait_for_timeout(300)
+    with_terrain = page.screenshot()
+    set_visible_js(page, f"/meshcat/{PATHS['terrain']}", False)
+    page.wait_for_timeout(200)
+    without = page.screenshot()
+    assert changed_fraction(with_terrain, without) > 0.01
+    assert errors == []
+    page.close()

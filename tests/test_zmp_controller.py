@@ -106,3 +106,43 @@ def test_max_servo_lag():
         2 * 0.707 * 10 / 110)
     assert IndirectZmpController(W2).max_servo_lag == pytest.approx(0.12854,
                                                                     rel=1e-4)
+
+
+SQUARE = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
+
+
+def test_zmp_offset_clamps_u_plus_offset_into_the_support():
+    # a moment's ZMP offset o: u is clamped so that u + o is in the polygon
+    ctrl = IndirectZmpController(W2, clamp_to_support=True)
+    ctrl.reset([0.0, 0.0], [0.0, 0.0])
+    o = np.array([0.0, 0.04])
+    out = ctrl.step([0.0, -0.2], [0, 0], [0, 0], [0, 0], [0, 0], SQUARE, o)
+    # u_raw = -kp e_c = -(gamma^2 + w2) / w2 * 0.2 = -2.2 m in y
+    np.testing.assert_allclose(out.u_raw, [0.0, -2.2])
+    np.testing.assert_allclose(out.u, [0.0, -0.1 - 0.04])
+    assert point_in_polygon(out.u + o, SQUARE)
+    # inside the shifted polygon the law (18) is untouched
+    ctrl.reset([0.0, 0.0], [0.0, 0.0])
+    out = ctrl.step([0.0, -0.01], [0, 0], [0, 0], [0, 0], [0, 0], SQUARE, o)
+    np.testing.assert_array_equal(out.u, out.u_raw)
+
+
+def test_anti_windup_restarts_the_generator_only_when_clamped():
+    c = np.array([0.05, 0.0])
+    dc = np.array([0.3, 0.0])
+    for clamped_state in (True, False):
+        ctrl = IndirectZmpController(W2, clamp_to_support=True,
+                                     anti_windup=True)
+        ctrl.reset([0.0, 0.0], [0.0, 0.0])
+        # a far reference clamps u; a near one does not
+        ref = np.array([0.5, 0.0]) if clamped_state else c
+        dref = np.zeros(2) if clamped_state else dc
+        out = ctrl.step(c, dc, ref, ref, dref, SQUARE)
+        assert ctrl.windup_reset is clamped_state
+        if clamped_state:
+            # the generator restarts at the real CoM, driven by u clamped
+            np.testing.assert_array_equal(out.c_des, c)
+            np.testing.assert_array_equal(out.dc_des, dc)
+            np.testing.assert_allclose(out.ddc_des, W2 * (c - out.u))
+        else:
+            np.testing.assert_array_equal(out.c_des, [0.0, 0.0])

@@ -133,6 +133,23 @@ class ControllerConfig:
             [s].
         recovery_double_support: Weight shift before a recovery step from
             standing and the double support after it, in [s].
+        recovery_speed_up: A recovery step from standing swings faster
+            (down to ``min_swing_time``) when its foothold is beyond reach
+            at ``recovery_single_support`` (swing speed-up).
+        generator_anti_windup: While the ZMP of (18) is clamped, restart
+            the desired CoM generator (16) at the real CoM state every
+            tick (see "Saturation" in ``docs/paper.md``).
+        angular_momentum_recovery: Damp the measured centroidal angular
+            momentum through the contact moment: while its horizontal
+            part exceeds ``angular_momentum_deadband``, the ZMP input of
+            (18) is clamped so that the ZMP plus the offset of the moment
+            :math:`-k_L (L - L_0)` stays in the support polygon (see
+            "Saturation" in ``docs/paper.md``).
+        angular_momentum_gain: :math:`k_L`, in [1/s].
+        angular_momentum_deadband: :math:`|L_0|`, horizontal centroidal
+            angular momentum left alone, in [kg m^2/s].
+        angular_momentum_max_offset: Largest ZMP offset of that moment,
+            in [m].
     """
 
     gamma: float = setting(10.0, gt=0.0)
@@ -160,6 +177,12 @@ class ControllerConfig:
     min_swing_time: float = setting(0.25, gt=0.0)
     recovery_single_support: float = setting(0.5, gt=0.0)
     recovery_double_support: float = setting(0.1, gt=0.0)
+    recovery_speed_up: bool = True
+    generator_anti_windup: bool = False
+    angular_momentum_recovery: bool = False
+    angular_momentum_gain: float = setting(5.0, ge=0.0)
+    angular_momentum_deadband: float = setting(3.0, ge=0.0)
+    angular_momentum_max_offset: float = setting(0.05, ge=0.0)
 
     def __post_init__(self) -> None:
         """Check types and ranges (see :func:`wbc.schema.check_fields`)."""

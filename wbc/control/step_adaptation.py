@@ -272,6 +272,10 @@ class StepAdapter:
                        (min(max(first_t - t, 1e-3),
                             cfg.recovery_double_support),
                         cfg.recovery_single_support)]
+            if cfg.recovery_speed_up:  # then faster swings
+                wait = timings[1][0]
+                timings += [(wait, T) for T in
+                            self._swing_times(timings[1][1])[1:]]
 
             def build(k: int, scale: float) -> FootstepPlan | None:
                 wait, swing = timings[k]
@@ -283,7 +287,11 @@ class StepAdapter:
                           for s in rest[1:]]
                 return self._make(plan, feet, steps, t, wait)
 
-            return build(0, 1.0) or _largest_valid(lambda k: build(1, k))
+            for k in range(len(timings)):
+                new = build(k, 1.0)
+                if new is not None:
+                    return new
+            return _largest_valid(lambda k: build(len(timings) - 1, k))
         # standing: a recovery step by the foot on the error's side, the
         # other foot closing beside it, then the rest of the plan
         side = "left" if e[1] > 0.0 else "right"
@@ -293,7 +301,7 @@ class StepAdapter:
             rest = rest[1:]  # sides alternate: the other foot has stepped
         held = self._held(plan, feet[other], e)
 
-        def recovery(scale: float) -> FootstepPlan | None:
+        def recovery(t_ss: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, t_ds + t_ss)
             steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
                      Footstep(other, _shifted(feet[other], d), t_ss,
@@ -303,4 +311,19 @@ class StepAdapter:
                       for s in rest]
             return self._make(plan, feet, steps, t, t_ds)
 
-        return _largest_valid(recovery)
+        times = self._swing_times(t_ss) if cfg.recovery_speed_up \
+            else [t_ss]
+        for T in times:  # the whole shift, the slowest swing that has it
+            new = recovery(T, 1.0)
+            if new is not None:
+                return new
+        return _largest_valid(lambda k: recovery(times[-1], k))
+
+    def _swing_times(self, longest: float) -> list[float]:
+        """Swing durations tried, in [s]: ``longest``, then 0.7 times
+        shorter down to ``min_swing_time`` (swing speed-up)."""
+        T, times = longest, [longest]
+        while T > self.config.min_swing_time + 1e-9:
+            T = max(self.config.min_swing_time, 0.7 * T)
+            times.append(T)
+        return times

@@ -147,6 +147,10 @@ class WalkingController:
         self.replan_times: list[float] = []
         self.adapter = StepAdapter(self.config)
         self.zmp_clamped = False
+        #: ZMP offset of the angular-momentum recovery this tick, in [m].
+        self.zmp_offset = np.zeros(2)
+        #: Ticks where that offset changed the clamped ZMP input.
+        self.angular_recovery_ticks = 0
         # what depends on the contact state (see _contact_changed)
         self._polygon: np.ndarray | None = None
         self._torso_rotation: np.ndarray | None = None
@@ -181,7 +185,8 @@ class WalkingController:
         self.zmp_controller = IndirectZmpController(
             self.omega2, gamma=cfg.gamma, zeta=cfg.zeta, alpha=cfg.alpha,
             dt=self.dt, check_gain_condition=cfg.check_gain_condition,
-            clamp_to_support=cfg.clamp_zmp_to_support)
+            clamp_to_support=cfg.clamp_zmp_to_support,
+            anti_windup=cfg.generator_anti_windup)
         self.zmp_controller.reset(start.copy(), dcom[:2].copy())
         self.stance = {s: True for s in SIDES}
         self.anchor = {s: data.oMf[self.robot.sole_frame_ids[s]].copy()
@@ -510,8 +515,13 @@ class WalkingController:
         ref = self._replanning(t, com, dcom)
         polygon = (self.support_polygon() if cfg.clamp_zmp_to_support
                    else None)
+        offset = (self._angular_offset() if polygon is not None
+                  and cfg.angular_momentum_recovery else None)
         out = self.zmp_controller.step(com[:2], dcom[:2], ref.p_ref, ref.c,
-                                       ref.dc, polygon)
+                                       ref.dc, polygon, offset)
+        if offset is not None and (out.u[0] != out.u_raw[0]
+                                   or out.u[1] != out.u_raw[1]):
+            self.angular_recovery_ticks += 1
         #: Whether the ZMP of (18) was clamped to the support this tick.
         self.zmp_clamped = bool(out.u[0] != out.u_raw[0]
                                 or out.u[1] != out.u_raw[1])
@@ -552,6 +562,33 @@ class WalkingController:
             com_ref_vel=ref.dc, com_ref_acc=ref.ddc,
             com_des_vel=out.dc_des, com_des_acc=out.ddc_des,
             zmp_raw=out.u_raw)
+
+    def _angular_offset(self) -> np.ndarray | None:
+        r"""ZMP offset of the angular-momentum recovery, in [m], or None.
+
+        The moment about the CoM :math:`\tau = -k_L (L - L_0)` on the
+        horizontal centroidal angular momentum :math:`L` beyond the
+        deadband :math:`|L_0|` moves the ZMP by :math:`o = (-\tau_y,
+        \tau_x) / (m g)` from the input ``u`` of the LIPM (the CMP);
+        capped at ``angular_momentum_max_offset``. None inside the
+        deadband.
+        """
+        cfg = self.config
+        h = self.qp.state.hg
+        lx, ly = float(h[3]), float(h[4])
+        n = math.hypot(lx, ly)
+        if n <= cfg.angular_momentum_deadband:
+            self.zmp_offset = np.zeros(2)
+            return None
+        k = cfg.angular_momentum_gain * (1.0 - cfg.angular_momentum_deadband
+                                         / n)
+        tx, ty = -k * lx, -k * ly
+        o = np.array([-ty, tx]) / self.weight
+        m = math.hypot(o[0], o[1])
+        if m > cfg.angular_momentum_max_offset:
+            o *= cfg.angular_momentum_max_offset / m
+        self.zmp_offset = o
+        return o
 
     def _lag_com_target(self, tgt: np.ndarray, c_des: np.ndarray,
                         dc_des: np.ndarray) -> None:

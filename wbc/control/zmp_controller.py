@@ -136,6 +136,10 @@ class IndirectZmpController:
             False to opt out explicitly: (19) is only sufficient.
         clamp_to_support: Project ``u`` into the support polygon given to
             :meth:`step` (see the module docstring on saturation).
+        anti_windup: On a tick where ``u`` is clamped, restart the
+            generator (16) at the real CoM state before advancing it (see
+            the module docstring); the law is unchanged on unclamped
+            ticks.
 
     Raises:
         InvalidGains: Gains outside (19) (message with gamma_min and the
@@ -145,7 +149,7 @@ class IndirectZmpController:
     def __init__(self, omega2: float, gamma: float = 10.0,
                  zeta: float = 0.707, alpha: float = 1.0,
                  dt: float = 1e-3, *, check_gain_condition: bool = True,
-                 clamp_to_support: bool = False):
+                 clamp_to_support: bool = False, anti_windup: bool = False):
         for name, v in (("omega2", omega2), ("gamma", gamma),
                         ("zeta", zeta), ("dt", dt)):
             if not (math.isfinite(v) and v > 0):
@@ -155,6 +159,9 @@ class IndirectZmpController:
         self.gamma, self.zeta, self.alpha = float(gamma), float(zeta), alpha
         self.dt = float(dt)
         self.clamp_to_support = bool(clamp_to_support)
+        self.anti_windup = bool(anti_windup)
+        #: Whether the last :meth:`step` restarted the generator.
+        self.windup_reset = False
         if check_gain_condition:
             gmin = gamma_min(self.omega2, self.zeta, self.alpha)
             if not self.gamma > gmin:
@@ -219,7 +226,8 @@ class IndirectZmpController:
     def step(self, c: npt.ArrayLike, dc: npt.ArrayLike,
              p_ref: npt.ArrayLike, c_ref: npt.ArrayLike,
              dc_ref: npt.ArrayLike,
-             support_polygon: np.ndarray | None = None) -> ZmpControlOutput:
+             support_polygon: np.ndarray | None = None,
+             zmp_offset: np.ndarray | None = None) -> ZmpControlOutput:
         r"""One control tick.
 
         Computes :math:`e_c = c^{ref} - c` from the REAL CoM, ``u`` from
@@ -236,6 +244,10 @@ class IndirectZmpController:
             dc_ref: Reference CoM velocity, in [m/s]. Shape (2,).
             support_polygon: Counter-clockwise vertices, in [m], shape
                 (M, 2); used only with ``clamp_to_support``.
+            zmp_offset: ZMP offset :math:`o` of a commanded moment about
+                the CoM (angular-momentum recovery), in [m], shape (2,),
+                or None: ``u`` is clamped so that ``u + o`` stays in the
+                polygon (``u`` of (18) unchanged when it does already).
 
         Returns:
             The current desired state, acceleration and inputs.
@@ -264,9 +276,19 @@ class IndirectZmpController:
                 self._offsets = e[:, 0] * poly[:, 1] - e[:, 1] * poly[:, 0]
                 self._polygon = support_polygon
                 self._poly_array = poly
-            if not (self._halfplanes @ u_raw >= self._offsets).all():
-                u = project_to_polygon(u_raw, self._poly_array)
+            if zmp_offset is None:
+                if not (self._halfplanes @ u_raw >= self._offsets).all():
+                    u = project_to_polygon(u_raw, self._poly_array)
+            else:
+                p = u_raw + zmp_offset
+                if not (self._halfplanes @ p >= self._offsets).all():
+                    u = project_to_polygon(p, self._poly_array) - zmp_offset
         c_des, dc_des = self._c, self._dc
+        self.windup_reset = False
+        if self.anti_windup and u is not u_raw:
+            # clamped: the generator restarts at the real CoM (anti-windup)
+            c_des, dc_des = c.copy(), dc.copy()
+            self.windup_reset = True
         ddc_des = self.omega2 * (c_des - u)
         x = c_des - u
         self._c = u + x * self._ch + dc_des * (self._sh / self.omega)

@@ -236,11 +236,8 @@ class StepAdapter:
         rest = self._later_steps(plan, phase.t_end)
         target = phase.swing_to
         held = self._held(plan, feet[stance], e)
-        times = [remaining]
-        T = remaining
-        while T > cfg.min_swing_time + 1e-9:
-            T = max(cfg.min_swing_time, 0.7 * T)
-            times.append(T)
+        times = self._swing_times(remaining)
+
         def build(T: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, T)
             steps = [Footstep(side, _shifted(target, d), t + T - t_lift, ds)]
@@ -320,8 +317,11 @@ class StepAdapter:
         return _largest_valid(lambda k: recovery(times[-1], k))
 
     def _swing_times(self, longest: float) -> list[float]:
-        """Swing durations tried, in [s]: ``longest``, then 0.7 times
-        shorter down to ``min_swing_time`` (swing speed-up)."""
+        """Swing durations tried, in [s] (swing speed-up).
+
+        ``longest``, then each 0.7 times the last, down to
+        ``min_swing_time``.
+        """
         T, times = longest, [longest]
         while T > self.config.min_swing_time + 1e-9:
             T = max(self.config.min_swing_time, 0.7 * T)

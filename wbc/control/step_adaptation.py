@@ -238,9 +238,14 @@ class StepAdapter:
         held = self._held(plan, feet[stance], e)
         times = self._swing_times(remaining)
 
+        here = swing.at(t).transform.translation
+
         def build(T: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, T)
-            steps = [Footstep(side, _shifted(target, d), t + T - t_lift, ds)]
+            landing = _shifted(target, d)
+            if not self._swing_speed_ok(here, landing, T):
+                return None
+            steps = [Footstep(side, landing, t + T - t_lift, ds)]
             steps += [Footstep(s.side, _shifted(s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
@@ -277,7 +282,11 @@ class StepAdapter:
             def build(k: int, scale: float) -> FootstepPlan | None:
                 wait, swing = timings[k]
                 d = scale * _grown(e, held, w, wait + swing)
-                steps = [Footstep(rest[0].side, _shifted(rest[0].target, d),
+                landing = _shifted(rest[0].target, d)
+                if not self._swing_speed_ok(
+                        ctl.anchor[rest[0].side].translation, landing, swing):
+                    return None
+                steps = [Footstep(rest[0].side, landing,
                                   swing, rest[0].double_support)]
                 steps += [Footstep(s.side, _shifted(s.target, d),
                                    s.single_support, s.double_support)
@@ -300,6 +309,9 @@ class StepAdapter:
 
         def recovery(t_ss: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, t_ds + t_ss)
+            if not self._swing_speed_ok(ctl.anchor[side].translation,
+                                        _shifted(feet[side], d), t_ss):
+                return None
             steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
                      Footstep(other, _shifted(feet[other], d), t_ss,
                               plan.double_support if rest else None)]
@@ -315,6 +327,20 @@ class StepAdapter:
             if new is not None:
                 return new
         return _largest_valid(lambda k: recovery(times[-1], k))
+
+    def _swing_speed_ok(self, here: np.ndarray, landing: Foothold,
+                        duration: float) -> bool:
+        """Whether an adapted swing is slow enough.
+
+        From ``here`` (in [m], (3,)) to ``landing`` in ``duration`` s at
+        most ``max_swing_speed`` on average (horizontal distance).
+        """
+        limit = self.config.max_swing_speed
+        if limit <= 0.0:
+            return True
+        dist = math.hypot(landing.x - float(here[0]),
+                          landing.y - float(here[1]))
+        return dist <= limit * duration
 
     def _swing_times(self, longest: float) -> list[float]:
         """Swing durations tried, in [s] (swing speed-up).

@@ -84,6 +84,10 @@ class ControlOutput:
         com_des_vel: Desired CoM generator velocity, in [m/s]. (2,).
         com_des_acc: Desired CoM acceleration (16), in [m/s^2]. (2,).
         zmp_raw: ZMP of the law (18) before clamping, in [m]. (2,).
+        zmp_extension: Which extension of the clamp acted this tick:
+            bit 1 the angular-momentum offset moved ``u``, bit 2 the
+            generator (16) was restarted (anti-windup); 0: the clamp
+            alone (or nothing).
     """
 
     tau: np.ndarray
@@ -107,6 +111,7 @@ class ControlOutput:
     com_des_acc: np.ndarray = field(
         default_factory=lambda: np.full(2, np.nan))
     zmp_raw: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    zmp_extension: int = 0
 
 
 class WalkingController:
@@ -519,9 +524,13 @@ class WalkingController:
                   and cfg.angular_momentum_recovery else None)
         out = self.zmp_controller.step(com[:2], dcom[:2], ref.p_ref, ref.c,
                                        ref.dc, polygon, offset)
+        extension = 0
         if offset is not None and (out.u[0] != out.u_raw[0]
                                    or out.u[1] != out.u_raw[1]):
             self.angular_recovery_ticks += 1
+            extension |= 1
+        if self.zmp_controller.windup_reset:
+            extension |= 2
         #: Whether the ZMP of (18) was clamped to the support this tick.
         self.zmp_clamped = bool(out.u[0] != out.u_raw[0]
                                 or out.u[1] != out.u_raw[1])
@@ -561,7 +570,7 @@ class WalkingController:
             qp_time=float(qp_time), com_vel=dcom.copy(),
             com_ref_vel=ref.dc, com_ref_acc=ref.ddc,
             com_des_vel=out.dc_des, com_des_acc=out.ddc_des,
-            zmp_raw=out.u_raw)
+            zmp_raw=out.u_raw, zmp_extension=extension)
 
     def _angular_offset(self) -> np.ndarray | None:
         r"""ZMP offset of the angular-momentum recovery, in [m], or None.

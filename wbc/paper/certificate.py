@@ -159,6 +159,7 @@ class Certificate:
     holds: np.ndarray
     holds_model: np.ndarray
     clamped: np.ndarray
+    extension: np.ndarray
     qp_failed: np.ndarray
     no_zmp: np.ndarray
     transient: np.ndarray
@@ -403,6 +404,9 @@ def certify_arrays(arrays: Mapping[str, np.ndarray], *, omega2: float,
         holds_m = V_dot <= rhs_m
 
     clamped = np.linalg.norm(u - u_raw, axis=1) > clamp_tol
+    ext = arrays.get("zmp_extension")
+    extension = np.zeros(n, int) if ext is None else \
+        np.asarray(ext, int).reshape(n)
     status = arrays.get("qp_status")
     qp_failed = np.zeros(n, bool) if status is None else \
         np.asarray(status) != 0
@@ -455,7 +459,8 @@ def certify_arrays(arrays: Mapping[str, np.ndarray], *, omega2: float,
         t=t, e_c=e_c, de_c=de_c, e_p=e_p, epsilon=epsilon, eta=eta,
         deta=deta, delta=delta, residual=resid, u=u, u_raw=u_raw, V=V,
         V_dot=V_dot, rhs=rhs, rhs_model=rhs_m, holds=holds,
-        holds_model=holds_m, clamped=clamped, qp_failed=qp_failed,
+        holds_model=holds_m, clamped=clamped, extension=extension,
+        qp_failed=qp_failed,
         no_zmp=no_zmp, transient=transient, assumptions=assumptions,
         reason=reason, bound_sup=bound_sup, bound_conv=bound_conv,
         coefficients=co, w=iss["w"], law=~(clamped | qp_failed),
@@ -514,6 +519,8 @@ def _summary(c: Certificate, a: np.ndarray, b: np.ndarray,
         "holding_per_axis": [int(v) for v in c.holds.sum(axis=0)],
         "holding_with_model_residual": int(c.holds_model.all(axis=1).sum()),
         "clamped": int(c.clamped.sum()),
+        "angular_momentum_offset": int(np.sum(c.extension & 1 != 0)),
+        "generator_restarts": int(np.sum(c.extension & 2 != 0)),
         "qp_failed": int(c.qp_failed.sum()),
         "no_zmp": int(c.no_zmp.sum()),
         "transient": int(c.transient.sum()),
@@ -580,6 +587,15 @@ def pair_text(values: Any, scale: float = 1e3, fmt: str = ".2f") -> str:
                     for v in values)
 
 
+def _extension_text(s: Mapping[str, Any]) -> str:
+    """The ticks where an extension of the clamp acted, if any."""
+    parts = [f"{s[k]} {what}" for k, what in (
+        ("angular_momentum_offset", "with the angular-momentum offset"),
+        ("generator_restarts", "with the generator restarted"))
+        if s.get(k)]
+    return (", of which " + ", ".join(parts)) if parts else ""
+
+
 def verdict(cert: Certificate) -> str:
     """One line: the linear ISS bound against the measured, and (25)."""
     s = cert.summary
@@ -588,7 +604,8 @@ def verdict(cert: Certificate) -> str:
             f"within the bound {pair_text(i['ultimate_bound'])} mm (ratio "
             f"{pair_text(i['ratio_to_measured'], 1.0, '.2g')}) at "
             f"{i['contained']}/{i['ticks']} ticks where (18) acted "
-            f"({s['clamped']} clamped, {s['qp_failed']} QP failures); "
+            f"({s['clamped']} clamped, {s['qp_failed']} QP failures"
+            f"{_extension_text(s)}); "
             f"(25) holds at {s['holding']}/{s['ticks']} ticks")
 
 

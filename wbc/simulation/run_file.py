@@ -97,6 +97,9 @@ RUN_ARRAYS: dict[str, ArraySpec] = {
     "qp_status": ArraySpec(int, (), doc="0 when the QP solved"),
     "qp_iterations": ArraySpec(int, (), doc="QP iterations"),
     "tick_time": ArraySpec(float, (), doc="controller step time, in [s]"),
+    "zmp_extension": ArraySpec(int, (), doc="extension of the ZMP clamp "
+                               "that acted: bit 1 angular-momentum offset, "
+                               "bit 2 generator restart (anti-windup)"),
     "external_wrench": ArraySpec(float, (6,), doc="applied external "
                                  "wrench, world-aligned about the origin,"
                                  " mean over the tick, in [N] and [N.m]"),
@@ -611,6 +614,7 @@ class Recorder:
         a["qp_status"][i] = out.qp_status
         a["qp_iterations"][i] = out.qp_iterations
         a["tick_time"][i] = tick_time
+        a["zmp_extension"][i] = out.zmp_extension
         self.i += 1
 
     def trimmed(self) -> dict[str, np.ndarray]:

@@ -103,3 +103,4 @@ def test_velocity_commands_reach_their_speed_and_stop():
     drift = np.linalg.norm(com[last][-1, :2] - com[last][0, :2]) / 0.5
     assert drift < 0.01
     assert res.summary["replans"] >= 5
+    assert res.summary["step_adaptations"] == 0  # no false steps

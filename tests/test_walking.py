@@ -47,6 +47,8 @@ def check_walk(result, robot, final_tolerance=None):
     assert np.all(ft <= MU * f[..., 2] + 1e-9)
     # torques within the URDF limits
     assert np.all(np.abs(log["tau"]) <= robot.tau_max * (1 + 1e-9))
+    # no false steps: an unpushed walk never adapts its steps
+    assert s["step_adaptations"] == 0
     # every QP solved
     assert s["qp_failures"] == 0
     assert np.all(log["qp_status"] == 0)

@@ -137,7 +137,8 @@ class ControllerConfig:
             (down to ``min_swing_time``) when its foothold is beyond reach
             at ``recovery_single_support`` (swing speed-up).
         max_swing_speed: Largest average horizontal speed of an adapted
-            swing (distance left over time left), in [m/s]; 0: no limit.
+            swing (distance left over time left), in [m/s]; 0 (default):
+            no limit.
         generator_anti_windup: While the ZMP of (18) is clamped, restart
             the desired CoM generator (16) at the real CoM state every
             tick (see "Saturation" in ``docs/paper.md``).
@@ -179,8 +180,8 @@ class ControllerConfig:
     min_swing_time: float = setting(0.25, gt=0.0)
     recovery_single_support: float = setting(0.5, gt=0.0)
     recovery_double_support: float = setting(0.1, gt=0.0)
-    recovery_speed_up: bool = True
-    max_swing_speed: float = setting(1.5, ge=0.0)
+    recovery_speed_up: bool = False
+    max_swing_speed: float = setting(0.0, ge=0.0)
     generator_anti_windup: bool = False
     angular_momentum_recovery: bool = True
     angular_momentum_gain: float = setting(5.0, ge=0.0)

@@ -1,0 +1,229 @@
+"""Ablation of the push-recovery settings of the controller (issue 20).
+
+    python -m benchmarks.ablation [--plant pinocchio|mujoco] [--doc FILE]
+
+Each key push (0.05 s on the torso, ``torso_2_link``, as in IHMC's quick
+push recovery test; the impulse is the velocity change times the robot's
+mass) is tried with every push-recovery setting on, then with each one
+switched off, and with none: rows are configurations, columns pushes,
+cells ``survived`` or ``fell`` with the largest base tilt from the push
+on. The walking pushes are in walk (a) (10 steps of 0.25 m, 0.8 s swing,
+0.3 s double support) during step 3, the right foot swinging: "inward"
+is toward the stance (left) foot, +y; the standing pushes hit Talos
+standing (the campaigns' standing plan, pushed at 1 s).
+
+A trial is judged like a campaign trial (``wbc.app.campaign.trial``): no
+fall detected until 3 s after the push, and there a base tilt under
+15 deg and a base height of at least 80 % of its start. Prints a
+markdown table; ``--doc`` puts it in that file between the ablation
+markers (both engines' tables are kept, one per ``--plant``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from wbc.app.config import Push, WalkConfig
+from wbc.app.walk import build_walk
+from wbc.model.robot import RobotModel, load_robot
+from wbc.planning import gaits
+
+ROBOT = "talos_reduced"
+FRAME = "torso_2_link"
+DURATION = 0.05
+#: Survival: judged this long after the push, in [s].
+HORIZON = 3.0
+MAX_TILT_DEG = 15.0
+MIN_HEIGHT_RATIO = 0.8
+
+#: Step 3 of walk (a): the right foot swings from 3.2 to 4.0 s, then
+#: double support to 4.3 s. Directions in world degrees (0 = forward).
+SWING = (3.2, 4.0)
+TRANSFER = (4.0, 4.3)
+DIRECTIONS = {"forward": 0.0, "backward": 180.0, "inward": 90.0,
+              "outward": 270.0}
+
+
+@dataclass(frozen=True)
+class Case:
+    """One push: velocity change [m/s], direction name, phase."""
+
+    dv: float
+    direction: str
+    phase: str  # "standing", "swing 20 %", "swing 50 %", ... "transfer"
+
+    @property
+    def label(self) -> str:
+        """Column header."""
+        return f"{self.dv:g} m/s {self.direction}, {self.phase}"
+
+    def start(self) -> float:
+        """Push start, in [s]: the push is centred on its phase (like
+        the campaigns' mid single support push)."""
+        if self.phase == "standing":
+            return 1.0
+        if self.phase == "transfer":
+            return 0.5 * sum(TRANSFER) - 0.5 * DURATION
+        frac = float(self.phase.split()[1]) / 100.0
+        return SWING[0] + frac * (SWING[1] - SWING[0]) - 0.5 * DURATION
+
+
+CASES = (
+    Case(0.6, "backward", "standing"),
+    Case(0.6, "forward", "standing"),
+    Case(0.6, "backward", "swing 50 %"),
+    Case(0.5, "forward", "swing 50 %"),
+    Case(0.4, "outward", "swing 50 %"),
+    Case(0.3, "inward", "swing 80 %"),
+    Case(0.2, "inward", "swing 50 %"),
+    Case(0.3, "inward", "swing 50 %"),
+)
+
+#: name -> [controller] overrides over the defaults.
+CONFIGS: dict[str, dict[str, Any]] = {
+    "all on (defaults)": {},
+    "without angular-momentum recovery": {
+        "angular_momentum_recovery": False},
+    "without recovery-step speed-up": {"recovery_speed_up": False},
+    "without swing speed limit": {"max_swing_speed": 0.0},
+    "none of the three": {"angular_momentum_recovery": False,
+                          "recovery_speed_up": False,
+                          "max_swing_speed": 0.0},
+    "all on + generator anti-windup": {"generator_anti_windup": True},
+}
+
+
+@functools.lru_cache(maxsize=1)
+def _robot() -> RobotModel:
+    return load_robot(ROBOT)
+
+
+def _tilt_deg(q: np.ndarray) -> np.ndarray:
+    x, y = q[..., 3], q[..., 4]
+    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
+
+
+def trial(case: Case, controller: dict[str, Any], plant: str
+          ) -> dict[str, Any]:
+    """Run one push; its outcome, largest tilt [deg] and wall time [s]."""
+    robot = _robot()
+    mass = pin.computeTotalMass(robot.model)
+    t0 = case.start()
+    push = Push(t=t0, impulse=case.dv * mass,
+                direction_deg=DIRECTIONS[case.direction], duration=DURATION,
+                frame=FRAME)
+    if case.phase == "standing":
+        # the campaigns' standing plan: 6 s of double support first
+        plan = gaits.in_place_plan(robot, duration=6.0 + 2 * 1.1 + 1.0,
+                                   single_support=0.8, double_support=0.3,
+                                   initial_double_support=6.0)
+        config = WalkConfig(robot=ROBOT, plan=plan, pushes=(push,),
+                            controller=controller, plant=plant)
+    else:
+        config = WalkConfig(robot=ROBOT, gait="straight", steps=10,
+                            step_length=0.25, pushes=(push,),
+                            controller=controller, plant=plant)
+    walk = build_walk(config)
+    walk.duration = t0 + DURATION + HORIZON
+    rec = walk.recorder()
+    wall = time.perf_counter()
+    _, reason = walk.simulate(recorder=rec)
+    wall = time.perf_counter() - wall
+    log = rec.trimmed()
+    t, q = log["t"], log["q"]
+    tilt = _tilt_deg(q)
+    after = t >= t0
+    out = {"max_tilt": float(tilt[after].max()), "wall": wall,
+           "adaptations": walk.controller.adapter.adaptations,
+           "impulse": case.dv * mass}
+    height = q[-1, 2] / q[0, 2]
+    if reason:
+        out.update(survived=False, reason=reason)
+    elif tilt[-1] >= MAX_TILT_DEG:
+        out.update(survived=False, reason=f"tilt {tilt[-1]:.1f} deg at end")
+    elif height < MIN_HEIGHT_RATIO:
+        out.update(survived=False, reason=f"height {height:.0%} at end")
+    else:
+        out.update(survived=True, reason="")
+    return out
+
+
+def table(results: dict[tuple[str, Case], dict[str, Any]], plant: str
+          ) -> str:
+    """Markdown table of the results."""
+    lines = [f"Engine: {plant}. Cell: outcome, largest base tilt from the "
+             "push on.", "",
+             "| configuration | " + " | ".join(c.label for c in CASES)
+             + " |", "|---" * (len(CASES) + 1) + "|"]
+    for name in CONFIGS:
+        cells = []
+        for case in CASES:
+            r = results.get((name, case))
+            if r is None:
+                cells.append("-")
+                continue
+            word = "survived" if r["survived"] else "**fell**"
+            cells.append(f"{word}, {r['max_tilt']:.0f} deg")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    survived = {n: sum(bool(results.get((n, c), {}).get("survived"))
+                       for c in CASES) for n in CONFIGS}
+    lines += ["", "Survived per configuration: " + ", ".join(
+        f"{n} {k}/{len(CASES)}" for n, k in survived.items()) + "."]
+    return "\n".join(lines)
+
+
+START, END = "<!-- ablation:{}:start -->", "<!-- ablation:{}:end -->"
+
+
+def write_doc(doc: Path, text: str, plant: str) -> None:
+    """Put ``text`` in ``doc`` between the markers of ``plant``."""
+    start, end = START.format(plant), END.format(plant)
+    old = doc.read_text()
+    block = f"{start}\n{text}\n{end}"
+    if start in old and end in old:
+        new = old[:old.index(start)] + block + old[old.index(end)
+                                                   + len(end):]
+    else:
+        new = old.rstrip() + "\n\n" + block + "\n"
+    doc.write_text(new)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the ablation; print (and write) its table."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--plant", default="pinocchio",
+                    choices=("pinocchio", "mujoco"))
+    ap.add_argument("--doc", type=Path, default=None)
+    ap.add_argument("--configs", default="",
+                    help="comma-separated configuration names (default all)")
+    args = ap.parse_args(argv)
+    names = [n for n in CONFIGS
+             if not args.configs or n in args.configs.split(",")]
+    results: dict[tuple[str, Case], dict[str, Any]] = {}
+    for name in names:
+        for case in CASES:
+            r = trial(case, CONFIGS[name], args.plant)
+            results[(name, case)] = r
+            print(f"{name} | {case.label} | "
+                  f"{'survived' if r['survived'] else 'fell'} "
+                  f"{r['max_tilt']:.1f} deg {r['reason']} "
+                  f"({r['adaptations']} adaptations, {r['wall']:.0f} s)",
+                  file=sys.stderr, flush=True)
+    text = table(results, args.plant)
+    print(text)
+    if args.doc is not None:
+        write_doc(args.doc, text, args.plant)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

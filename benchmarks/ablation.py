@@ -4,11 +4,12 @@
 
 Each key push (0.05 s on the torso, ``torso_2_link``, as in IHMC's quick
 push recovery test; the impulse is the velocity change times the robot's
-mass) is tried with every push-recovery setting on, then with each one
-switched off, and with none: rows are configurations, columns pushes,
-cells ``survived`` or ``fell`` with the largest base tilt from the push
-on. The walking pushes are in walk (a) (10 steps of 0.25 m, 0.8 s swing,
-0.3 s double support) during step 3, the right foot swinging: "inward"
+mass) is tried with the defaults, with the one setting that is on by
+default switched off, and with each setting that is off by default
+switched on: rows are configurations, columns pushes, cells ``survived``
+or ``fell`` with the largest base tilt from the push on. The walking
+pushes are in walk (a) (10 steps of 0.25 m, 0.8 s swing, 0.3 s double
+support) during step 3, the right foot swinging: "inward"
 is toward the stance (left) foot, +y; the standing pushes hit Talos
 standing (the campaigns' standing plan, pushed at 1 s).
 
@@ -81,24 +82,18 @@ CASES = (
     Case(0.6, "backward", "standing"),
     Case(0.6, "forward", "standing"),
     Case(0.6, "backward", "swing 50 %"),
-    Case(0.5, "forward", "swing 50 %"),
     Case(0.4, "outward", "swing 50 %"),
     Case(0.3, "inward", "swing 80 %"),
-    Case(0.2, "inward", "swing 50 %"),
     Case(0.3, "inward", "swing 50 %"),
 )
 
 #: name -> [controller] overrides over the defaults.
 CONFIGS: dict[str, dict[str, Any]] = {
-    "all on (defaults)": {},
+    "defaults (angular-momentum recovery on)": {},
     "without angular-momentum recovery": {
         "angular_momentum_recovery": False},
-    "without recovery-step speed-up": {"recovery_speed_up": False},
-    "without swing speed limit": {"max_swing_speed": 0.0},
-    "none of the three": {"angular_momentum_recovery": False,
-                          "recovery_speed_up": False,
-                          "max_swing_speed": 0.0},
-    "all on + generator anti-windup": {"generator_anti_windup": True},
+    "defaults + recovery-step speed-up": {"recovery_speed_up": True},
+    "defaults + generator anti-windup": {"generator_anti_windup": True},
 }
 
 
@@ -164,7 +159,8 @@ def table(results: dict[tuple[str, Case], dict[str, Any]], plant: str
              "push on.", "",
              "| configuration | " + " | ".join(c.label for c in CASES)
              + " |", "|---" * (len(CASES) + 1) + "|"]
-    for name in CONFIGS:
+    names = [n for n in CONFIGS if any(k[0] == n for k in results)]
+    for name in names:
         cells = []
         for case in CASES:
             r = results.get((name, case))
@@ -175,7 +171,7 @@ def table(results: dict[tuple[str, Case], dict[str, Any]], plant: str
             cells.append(f"{word}, {r['max_tilt']:.0f} deg")
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     survived = {n: sum(bool(results.get((n, c), {}).get("survived"))
-                       for c in CASES) for n in CONFIGS}
+                       for c in CASES) for n in names}
     lines += ["", "Survived per configuration: " + ", ".join(
         f"{n} {k}/{len(CASES)}" for n, k in survived.items()) + "."]
     return "\n".join(lines)
@@ -204,10 +200,12 @@ def main(argv: list[str] | None = None) -> int:
                     choices=("pinocchio", "mujoco"))
     ap.add_argument("--doc", type=Path, default=None)
     ap.add_argument("--configs", default="",
-                    help="comma-separated configuration names (default all)")
+                    help="configuration numbers, comma-separated, from 1 "
+                    "(default: all)")
     args = ap.parse_args(argv)
-    names = [n for n in CONFIGS
-             if not args.configs or n in args.configs.split(",")]
+    names = list(CONFIGS)
+    if args.configs:
+        names = [names[int(k) - 1] for k in args.configs.split(",")]
     results: dict[tuple[str, Case], dict[str, Any]] = {}
     for name in names:
         for case in CASES:

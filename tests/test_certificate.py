@@ -98,6 +98,17 @@ def test_clamped_ticks_are_detected_and_counted(ref):
                           alpha=ALPHA)
     assert cert.clamped.sum() == 10
     assert cert.summary["in_assumptions"] == len(log.t) - 10
+    assert cert.summary["angular_momentum_offset"] == 0
+    # the run's record of the clamp's extensions is counted as it is
+    ext = np.zeros(len(log.t), int)
+    ext[100:104] = 1  # the angular-momentum offset moved u
+    ext[104:110] = 3  # ... and the generator (16) was restarted
+    a["zmp_extension"] = ext
+    cert = certify_arrays(a, omega2=W2, gamma=GAMMA, zeta=ZETA,
+                          alpha=ALPHA)
+    assert cert.summary["angular_momentum_offset"] == 10
+    assert cert.summary["generator_restarts"] == 6
+    assert "10 with the angular-momentum offset" in verdict(cert)
 
 
 def test_missing_arrays_are_refused():

@@ -14,6 +14,7 @@ import pytest
 
 from wbc.app.config import Push, WalkConfig
 from wbc.app.walk import build_walk
+from wbc.planning import gaits
 
 pytestmark = pytest.mark.slow
 
@@ -53,4 +54,25 @@ def test_angular_momentum_recovery_holds_an_inward_push(talos):
     assert not fell
     assert tilt.max() < 10.0
     # the extension acted: the clamp moved u at some ticks
+    assert walk.controller.angular_recovery_ticks > 0
+
+
+def test_angular_momentum_recovery_holds_a_standing_torso_push(talos):
+    """0.6 m/s (54 N s) backward at the torso, standing: the push pitches
+    the body; without the recovery the robot falls about 0.85 s later
+    despite its recovery step, with it the step holds."""
+    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
+                               double_support=0.3,
+                               initial_double_support=6.0)
+    push = Push(t=1.0, impulse=0.6 * pin.computeTotalMass(talos.model),
+                direction_deg=180.0, duration=0.05, frame=FRAME)
+
+    def config(controller):
+        return WalkConfig(plan=plan, pushes=(push,), controller=controller)
+
+    fell, _, _ = _push(config({"angular_momentum_recovery": False}), push.t)
+    assert fell
+    fell, _, walk = _push(config({}), push.t)
+    assert not fell
+    assert walk.controller.adapter.adaptations >= 1
     assert walk.controller.angular_recovery_ticks > 0

@@ -76,3 +76,31 @@ def test_angular_momentum_recovery_holds_a_standing_torso_push(talos):
     assert not fell
     assert walk.controller.adapter.adaptations >= 1
     assert walk.controller.angular_recovery_ticks > 0
+
+
+def test_anti_windup_holds_the_standing_torso_push_of_issue_20(talos):
+    """The issue's case: 30 N s backward at the torso over 0.1 s,
+    standing. The capture point stays inside the soles (no step is
+    triggered) while u is clamped at the heels; the generator (16) winds
+    up forward (its COG about 10 cm ahead of the real one 0.4 s later), the COG
+    task pulls the body that way and the base pitches over 30 deg. With
+    ``generator_anti_windup`` (an option, off by default) the generator
+    stays at the real COG, a recovery step comes and the tilt stays under
+    10 deg."""
+    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
+                               double_support=0.3,
+                               initial_double_support=6.0)
+    push = Push(t=1.0, impulse=30.0, direction_deg=180.0, duration=0.1,
+                frame=FRAME)
+
+    def config(controller):
+        return WalkConfig(plan=plan, pushes=(push,), controller=controller)
+
+    fell, _, walk = _push(config({}), push.t)
+    assert fell
+    assert walk.controller.adapter.adaptations == 0
+    fell, tilt, walk = _push(config({"generator_anti_windup": True}),
+                             push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    assert walk.controller.adapter.adaptations >= 1

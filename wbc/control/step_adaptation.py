@@ -236,14 +236,16 @@ class StepAdapter:
         rest = self._later_steps(plan, phase.t_end)
         target = phase.swing_to
         held = self._held(plan, feet[stance], e)
-        times = [remaining]
-        T = remaining
-        while T > cfg.min_swing_time + 1e-9:
-            T = max(cfg.min_swing_time, 0.7 * T)
-            times.append(T)
+        times = self._swing_times(remaining)
+
+        here = swing.at(t).transform.translation
+
         def build(T: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, T)
-            steps = [Footstep(side, _shifted(target, d), t + T - t_lift, ds)]
+            landing = _shifted(target, d)
+            if not self._swing_speed_ok(here, landing, T):
+                return None
+            steps = [Footstep(side, landing, t + T - t_lift, ds)]
             steps += [Footstep(s.side, _shifted(s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
@@ -272,18 +274,30 @@ class StepAdapter:
                        (min(max(first_t - t, 1e-3),
                             cfg.recovery_double_support),
                         cfg.recovery_single_support)]
+            if cfg.recovery_speed_up:  # then faster swings
+                wait = timings[1][0]
+                timings += [(wait, T) for T in
+                            self._swing_times(timings[1][1])[1:]]
 
             def build(k: int, scale: float) -> FootstepPlan | None:
                 wait, swing = timings[k]
                 d = scale * _grown(e, held, w, wait + swing)
-                steps = [Footstep(rest[0].side, _shifted(rest[0].target, d),
+                landing = _shifted(rest[0].target, d)
+                if not self._swing_speed_ok(
+                        ctl.anchor[rest[0].side].translation, landing, swing):
+                    return None
+                steps = [Footstep(rest[0].side, landing,
                                   swing, rest[0].double_support)]
                 steps += [Footstep(s.side, _shifted(s.target, d),
                                    s.single_support, s.double_support)
                           for s in rest[1:]]
                 return self._make(plan, feet, steps, t, wait)
 
-            return build(0, 1.0) or _largest_valid(lambda k: build(1, k))
+            for k in range(len(timings)):
+                new = build(k, 1.0)
+                if new is not None:
+                    return new
+            return _largest_valid(lambda k: build(len(timings) - 1, k))
         # standing: a recovery step by the foot on the error's side, the
         # other foot closing beside it, then the rest of the plan
         side = "left" if e[1] > 0.0 else "right"
@@ -293,8 +307,11 @@ class StepAdapter:
             rest = rest[1:]  # sides alternate: the other foot has stepped
         held = self._held(plan, feet[other], e)
 
-        def recovery(scale: float) -> FootstepPlan | None:
+        def recovery(t_ss: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, t_ds + t_ss)
+            if not self._swing_speed_ok(ctl.anchor[side].translation,
+                                        _shifted(feet[side], d), t_ss):
+                return None
             steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
                      Footstep(other, _shifted(feet[other], d), t_ss,
                               plan.double_support if rest else None)]
@@ -303,4 +320,36 @@ class StepAdapter:
                       for s in rest]
             return self._make(plan, feet, steps, t, t_ds)
 
-        return _largest_valid(recovery)
+        times = self._swing_times(t_ss) if cfg.recovery_speed_up \
+            else [t_ss]
+        for T in times:  # the whole shift, the slowest swing that has it
+            new = recovery(T, 1.0)
+            if new is not None:
+                return new
+        return _largest_valid(lambda k: recovery(times[-1], k))
+
+    def _swing_speed_ok(self, here: np.ndarray, landing: Foothold,
+                        duration: float) -> bool:
+        """Whether an adapted swing is slow enough.
+
+        From ``here`` (in [m], (3,)) to ``landing`` in ``duration`` s at
+        most ``max_swing_speed`` on average (horizontal distance).
+        """
+        limit = self.config.max_swing_speed
+        if limit <= 0.0:
+            return True
+        dist = math.hypot(landing.x - float(here[0]),
+                          landing.y - float(here[1]))
+        return dist <= limit * duration
+
+    def _swing_times(self, longest: float) -> list[float]:
+        """Swing durations tried, in [s] (swing speed-up).
+
+        ``longest``, then each 0.7 times the last, down to
+        ``min_swing_time``.
+        """
+        T, times = longest, [longest]
+        while T > self.config.min_swing_time + 1e-9:
+            T = max(self.config.min_swing_time, 0.7 * T)
+            times.append(T)
+        return times

@@ -1,0 +1,106 @@
+"""Push-recovery settings of the controller, in the contact plant (slow).
+
+Each setting of issue 20 kept on by default against a push that the robot
+does not survive without it: the same 0.05 s torso push (``torso_2_link``,
+IHMC's protocol) with the setting off falls, with the defaults it is
+survived (no fall until 3 s after the push, base tilt under 15 deg there).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wbc.app.config import Push, WalkConfig
+from wbc.app.walk import build_walk
+from wbc.planning import gaits
+
+pytestmark = pytest.mark.slow
+
+FRAME = "torso_2_link"
+
+
+def _tilt_deg(q: np.ndarray) -> np.ndarray:
+    x, y = q[:, 3], q[:, 4]
+    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
+
+
+def _push(config: WalkConfig, t0: float):
+    """Run until 3 s after the push at ``t0``: (fell, tilt at the end,
+    the walk)."""
+    walk = build_walk(config)
+    walk.duration = t0 + 3.05
+    rec = walk.recorder()
+    _, reason = walk.simulate(recorder=rec)
+    tilt = _tilt_deg(rec.trimmed()["q"])
+    return bool(reason) or tilt[-1] >= 15.0, tilt, walk
+
+
+def test_angular_momentum_recovery_holds_an_inward_push(talos):
+    """0.3 m/s (27 N s) toward the stance foot at 80 % of the swing of
+    step 3: the push on the torso also spins the body; without the
+    recovery the ZMP is spent on the COG alone, the body keeps rolling and
+    the robot falls; with it, the ZMP input is clamped so that the moment
+    damping the spin fits in the support, the tilt stays small."""
+    # centred at 80 % of the swing (3.2-4.0 s), like the campaigns' pushes
+    push = Push(t=3.815, impulse=0.3 * pin.computeTotalMass(talos.model),
+                direction_deg=90.0, duration=0.05, frame=FRAME)
+    off = WalkConfig(steps=6, pushes=(push,),
+                     controller={"angular_momentum_recovery": False})
+    fell, _, _ = _push(off, push.t)
+    assert fell
+    fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    # the extension acted: the clamp moved u at some ticks
+    assert walk.controller.angular_recovery_ticks > 0
+
+
+def test_angular_momentum_recovery_holds_a_standing_torso_push(talos):
+    """0.6 m/s (54 N s) backward at the torso, standing: the push pitches
+    the body; without the recovery the robot falls about 0.85 s later
+    despite its recovery step, with it the step holds."""
+    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
+                               double_support=0.3,
+                               initial_double_support=6.0)
+    push = Push(t=1.0, impulse=0.6 * pin.computeTotalMass(talos.model),
+                direction_deg=180.0, duration=0.05, frame=FRAME)
+
+    def config(controller):
+        return WalkConfig(plan=plan, pushes=(push,), controller=controller)
+
+    fell, _, _ = _push(config({"angular_momentum_recovery": False}), push.t)
+    assert fell
+    fell, _, walk = _push(config({}), push.t)
+    assert not fell
+    assert walk.controller.adapter.adaptations >= 1
+    assert walk.controller.angular_recovery_ticks > 0
+
+
+def test_anti_windup_holds_the_standing_torso_push_of_issue_20(talos):
+    """The issue's case: 30 N s backward at the torso over 0.1 s,
+    standing. The capture point stays inside the soles (no step is
+    triggered) while u is clamped at the heels; the generator (16) winds
+    up forward (its COG about 10 cm ahead of the real one 0.4 s later), the COG
+    task pulls the body that way and the base pitches over 30 deg. With
+    ``generator_anti_windup`` (an option, off by default) the generator
+    stays at the real COG, a recovery step comes and the tilt stays under
+    10 deg."""
+    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
+                               double_support=0.3,
+                               initial_double_support=6.0)
+    push = Push(t=1.0, impulse=30.0, direction_deg=180.0, duration=0.1,
+                frame=FRAME)
+
+    def config(controller):
+        return WalkConfig(plan=plan, pushes=(push,), controller=controller)
+
+    fell, _, walk = _push(config({}), push.t)
+    assert fell
+    assert walk.controller.adapter.adaptations == 0
+    fell, tilt, walk = _push(config({"generator_anti_windup": True}),
+                             push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    assert walk.controller.adapter.adaptations >= 1

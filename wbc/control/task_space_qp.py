@@ -77,6 +77,7 @@ from .settings import QpConfig
 from .tasks import (
     AngularMomentumTask,
     ComTask,
+    InertialTorqueTask,
     LoadShareTask,
     OrientationTask,
     PostureTask,
@@ -117,6 +118,29 @@ class QpSolution:
     status: int
     iterations: int
     solve_time: float
+
+
+def unloaded_joint_columns(model: pin.Model,
+                           sole_frame_ids: list[int]) -> np.ndarray:
+    """Velocity indices of the joints no contact wrench acts on.
+
+    The joints outside every path from the root to a sole frame (Talos:
+    torso, arms, head): their rows of the equation of motion have no
+    contact term.
+
+    Args:
+        model: The model (free-flyer root).
+        sole_frame_ids: Frame ids of the soles.
+
+    Returns:
+        Their velocity indices (>= 6), ascending. Shape (k,).
+    """
+    loaded: set[int] = set()
+    for fid in sole_frame_ids:
+        loaded.update(model.supports[model.frames[fid].parentJoint])
+    return np.array(sorted(
+        model.joints[j].idx_v for j in range(2, model.njoints)
+        if j not in loaded and model.joints[j].nv == 1), dtype=int)
 
 
 class TaskSpaceQp:
@@ -203,11 +227,17 @@ class TaskSpaceQp:
             contacts, min_norm_force_metric(desc.sole_corners_in_sole),
             cfg.w_force)
         self.load_share_task = LoadShareTask(contacts, cfg.w_load)
+        cols = unloaded_joint_columns(self.model, sole_fids)
+        self.inertial_torque_task = InertialTorqueTask(
+            cols, self.tau_max[cols - 6], cfg.w_inertial_torque)
         for task in (self.com_task, *self.sole_tasks.values(),
                      self.torso_task, self.base_task,
                      self.angular_momentum_task, self.posture_task,
-                     self.wrench_task, self.load_share_task):
-            self.core.add_task(task)
+                     self.wrench_task, self.load_share_task,
+                     self.inertial_torque_task):
+            if task is not self.inertial_torque_task or (
+                    len(cols) and cfg.w_inertial_torque > 0.0):
+                self.core.add_task(task)
 
         self.dynamics = FloatingBaseDynamics(contacts)
         self.torque_limits = TorqueLimits(contacts, self.tau_max)

@@ -37,9 +37,9 @@ from ..exceptions import InvalidConfig
 from . import _assembly as core
 from .tick import Tick
 
-__all__ = ["AngularMomentumTask", "ComTask", "FrameTask", "LoadShareTask",
-           "OrientationTask", "PostureTask", "SoleTask", "Task",
-           "WrenchRegularizationTask"]
+__all__ = ["AngularMomentumTask", "ComTask", "FrameTask",
+           "InertialTorqueTask", "LoadShareTask", "OrientationTask",
+           "PostureTask", "SoleTask", "Task", "WrenchRegularizationTask"]
 
 #: Task kinds: stacked acceleration rows, a block on the accelerations,
 #: a block on the wrenches.
@@ -370,3 +370,45 @@ class WrenchRegularizationTask(core.WrenchRegularizationTask):
         super().__init__(list(contacts),
                          _vector(metric, (6, 6), "corner-force metric"),
                          _gain(weight, "task weight"))
+
+
+class InertialTorqueTask(Task):
+    r"""Inertial torque of the joints no contact wrench acts on.
+
+    For a joint j outside every path from the base to a sole (Talos: the
+    torso, arms and head) the equation of motion has no contact term,
+    :math:`\tau_j = M_j \dot v + h_j`; the task penalises the inertial
+    part as a fraction of the joint's torque limit, :math:`e_j = M_j \dot
+    v / \tau_{max,j}` (target zero), so that moving a light arm fast costs
+    what its torque costs. The posture task alone weighs every joint's
+    acceleration alike, and the CoM and swing-foot tasks then use the
+    arms, whose limits are 5-15 times lower than the legs', as reaction
+    masses (docs/walking.md, "The arms' torques"). Gravity and velocity
+    terms :math:`h_j` are left out: the static arm torque is the posture's.
+
+    Args:
+        columns: Velocity indices of the joints (>= 6). Shape (k,).
+        tau_max: Their torque limits, in [N.m]. Shape (k,).
+        weight: Task weight (dimensionless, per squared fraction of the
+            limit).
+    """
+
+    def __init__(self, columns: npt.ArrayLike, tau_max: npt.ArrayLike,
+                 weight: float):
+        cols = np.asarray(columns, dtype=int).ravel()
+        limits = _vector(tau_max, (len(cols),), "torque limits")
+        if len(cols) and (cols.min() < 6 or not np.all(limits > 0.0)):
+            raise InvalidConfig(
+                f"Expected joint velocity indices >= 6 and torque limits "
+                f"> 0, got {cols.tolist()} and {limits.tolist()}")
+        super().__init__(len(cols), weight, "inertial_torque")
+        self.columns = cols
+        self._scale = (1.0 / limits)[:, None]
+
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
+        r""":math:`M_j / \tau_{max,j}` for the joints. Shape (k, nv)."""
+        return np.asarray(tick.M)[self.columns] * self._scale
+
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        """Zero: the task is a regularisation. Shape (k,)."""
+        return np.zeros(self.dim)

@@ -375,16 +375,19 @@ class WrenchRegularizationTask(core.WrenchRegularizationTask):
 class InertialTorqueTask(Task):
     r"""Inertial torque of the joints no contact wrench acts on.
 
-    For a joint j outside every path from the base to a sole (Talos: the
-    torso, arms and head) the equation of motion has no contact term,
-    :math:`\tau_j = M_j \dot v + h_j`; the task penalises the inertial
-    part as a fraction of the joint's torque limit, :math:`e_j = M_j \dot
-    v / \tau_{max,j}` (target zero), so that moving a light arm fast costs
-    what its torque costs. The posture task alone weighs every joint's
-    acceleration alike, and the CoM and swing-foot tasks then use the
-    arms, whose limits are 5-15 times lower than the legs', as reaction
-    masses (docs/walking.md, "The arms' torques"). Gravity and velocity
-    terms :math:`h_j` are left out: the static arm torque is the posture's.
+    For the joints J outside every path from the base to a sole (Talos:
+    the torso, arms and head) the equation of motion has no contact term.
+    The task penalises the torque their own accelerations take, as a
+    fraction of each joint's torque limit: :math:`e_j = M_{jJ} \dot
+    v_J / \tau_{max,j}` (target zero; :math:`M_{JJ}` is their block of
+    the mass matrix), so that moving a light arm fast costs what its
+    torque costs. The posture task alone weighs every joint's acceleration
+    alike, and the CoM and swing-foot tasks then use the arms, whose
+    limits are 5-15 times lower than the legs', as reaction masses
+    (docs/walking.md, "The arms' torques"). The base and leg columns are
+    left out (the arms follow the torso rigidly, not as pendulums), and
+    so are gravity and velocity terms (the static arm torque is the
+    posture's).
 
     Args:
         columns: Velocity indices of the joints (>= 6). Shape (k,).
@@ -406,8 +409,11 @@ class InertialTorqueTask(Task):
         self._scale = (1.0 / limits)[:, None]
 
     def compute_jacobian(self, tick: Tick) -> np.ndarray:
-        r""":math:`M_j / \tau_{max,j}` for the joints. Shape (k, nv)."""
-        return np.asarray(tick.M)[self.columns] * self._scale
+        r""":math:`M_{jJ} / \tau_{max,j}` in the joints' columns. (k, nv)."""
+        J = np.zeros((self.dim, tick.nv))
+        cols = self.columns
+        J[:, cols] = np.asarray(tick.M)[np.ix_(cols, cols)] * self._scale
+        return J
 
     def compute_error(self, tick: Tick) -> np.ndarray:
         """Zero: the task is a regularisation. Shape (k,)."""

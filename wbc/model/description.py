@@ -146,6 +146,11 @@ class WalkingLimits:
         single_support: Default swing duration, in [s] (None: 0.8).
         double_support: Default double-support duration between steps,
             in [s] (None: 0.3).
+        min_single_support: Fastest swing of the velocity mode's cadence
+            rule, in [s] (None: the default swing; see
+            :class:`~wbc.planning.velocity.Cadence`).
+        min_double_support: Fastest double support of that rule, in [s]
+            (None: the default double support).
         max_turn_per_step: Largest heading change between consecutive
             footholds of the turn gait when its steps are not given, in
             [rad] (None: 10 steps for any turn).
@@ -158,6 +163,8 @@ class WalkingLimits:
     step_length: float | None = setting(None, ge=0.0)
     single_support: float | None = setting(None, gt=0.0)
     double_support: float | None = setting(None, gt=0.0)
+    min_single_support: float | None = setting(None, gt=0.0)
+    min_double_support: float | None = setting(None, gt=0.0)
     max_turn_per_step: float | None = setting(None, gt=0.0, le=math.pi / 2)
 
 

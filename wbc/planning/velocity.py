@@ -43,7 +43,7 @@ from ..geometry import rotation_2d, wrap_angle
 from ..model.robot import RobotModel
 from ..schema import check_fields, setting
 from .footstep_plan import OTHER_SIDE, SIDES, Foothold, Footstep, FootstepPlan
-from .gaits import default_timing, initial_footholds
+from .gaits import default_step_length, default_timing, initial_footholds
 
 #: Side -> sign of its lateral offset in the walking frame.
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
@@ -129,6 +129,101 @@ def parse_command(text: str) -> tuple[float, VelocityCommand]:
             raise fail(f"{name} = {v:g}")
         values.append(v)
     return values[0], VelocityCommand(*values[1:])
+
+
+@dataclass(frozen=True)
+class Cadence:
+    """Step timing chosen for a commanded speed (the cadence rule).
+
+    The walk keeps the nominal timing while a step at it is at most
+    ``step_length`` long; faster, the step period shrinks so that steps
+    stay ``step_length`` long (the cadence rises with the speed), down to
+    the fastest timing; beyond, the steps lengthen, up to the reach that
+    :class:`VelocityLimits` allows at the fastest timing. With the step
+    speed ``d = max(|vx|, 2 |vy|)`` (the leading foot of a lateral walk
+    steps ``2 vy T``), the period is
+
+        ``T = clamp(step_length / d, T_fast, T_nominal)``
+
+    (``T_nominal`` when ``d = 0``; the yaw rate does not change it), and
+    single and double support move together from nominal to fastest in
+    proportion. ``min_*`` equal to the nominal ones: a fixed timing.
+
+    Attributes:
+        single_support: Nominal swing duration, in [s].
+        double_support: Nominal double support, in [s].
+        min_single_support: Fastest swing duration, in [s].
+        min_double_support: Fastest double support, in [s].
+        step_length: Longest step at which the cadence stays nominal and
+            step length kept while it rises, in [m].
+
+    Raises:
+        InvalidConfig: A value out of range, or a fastest timing slower
+            than the nominal one.
+    """
+
+    single_support: float = setting(gt=0.0)
+    double_support: float = setting(gt=0.0)
+    min_single_support: float = setting(gt=0.0)
+    min_double_support: float = setting(gt=0.0)
+    step_length: float = setting(gt=0.0)
+
+    def __post_init__(self) -> None:
+        """Check the fields and that the fastest timing is faster."""
+        check_fields(self, source="Cadence")
+        for name in ("single_support", "double_support"):
+            if getattr(self, "min_" + name) > getattr(self, name) + 1e-12:
+                raise InvalidConfig(
+                    f"Cadence min_{name}: expected at most the nominal "
+                    f"{getattr(self, name)} s, got "
+                    f"{getattr(self, 'min_' + name)} s", key="min_" + name)
+
+    @classmethod
+    def for_robot(cls, robot: RobotModel,
+                  single_support: float | None = None,
+                  double_support: float | None = None) -> Cadence:
+        """The cadence of a robot's ``[walking]`` table.
+
+        Nominal timing: the one given, else the robot's default
+        (:func:`~wbc.planning.gaits.default_timing`); fastest:
+        ``[walking] min_single_support`` and ``min_double_support`` when
+        no timing is given (a given timing is kept fixed; a robot without
+        them walks at its nominal timing); step length: the robot's
+        default step length (``[walking] step_length``, else 0.25 m).
+        """
+        ss, ds = default_timing(robot, single_support, double_support)
+        walking = robot.description.walking_limits
+        fixed = single_support is not None or double_support is not None
+        ss_min = ss if fixed or walking.min_single_support is None else \
+            min(ss, walking.min_single_support)
+        ds_min = ds if fixed or walking.min_double_support is None else \
+            min(ds, walking.min_double_support)
+        return cls(ss, ds, ss_min, ds_min, default_step_length(robot))
+
+    @property
+    def fixed(self) -> bool:
+        """Whether the timing never changes."""
+        return (self.min_single_support == self.single_support
+                and self.min_double_support == self.double_support)
+
+    def timing(self, command: VelocityCommand) -> tuple[float, float]:
+        """``(single_support, double_support)`` for a command, in [s].
+
+        Rounded to the millisecond (the control period), so that a plan's
+        phases fall on ticks.
+        """
+        nominal = self.single_support + self.double_support
+        fastest = self.min_single_support + self.min_double_support
+        speed = max(abs(command.vx), 2.0 * abs(command.vy))
+        period = nominal if speed == 0.0 else min(
+            max(self.step_length / speed, fastest), nominal)
+        share = 0.0 if nominal == fastest else \
+            (nominal - period) / (nominal - fastest)
+        ss = self.single_support - share * (self.single_support
+                                            - self.min_single_support)
+        ds = self.double_support - share * (self.double_support
+                                            - self.min_double_support)
+        return round(ss, 3), round(ds, 3)
 
 
 class ClampedCommand(NamedTuple):
@@ -263,6 +358,28 @@ class VelocityLimits:
                        backward=speeds["backward"],
                        lateral=speeds["lateral"],
                        yaw_rate=speeds["yaw_rate"])
+
+    def at_period(self, step_period: float) -> VelocityLimits:
+        """The same limits at another step period.
+
+        A plan's rules see only a step's displacement, ``T`` times the
+        command (:func:`_arc`), so every speed scales as ``1 / T``.
+
+        Args:
+            step_period: Single plus double support, in [s] (> 0).
+
+        Raises:
+            InvalidConfig: A period that is not a number > 0.
+        """
+        period = float(step_period)
+        if not (math.isfinite(period) and period > 0.0):
+            raise InvalidConfig(
+                f"VelocityLimits.at_period: expected a step period > 0 s, "
+                f"got {step_period!r}", key="step_period")
+        k = self.step_period / period
+        return replace(self, forward=k * self.forward,
+                       backward=k * self.backward, lateral=k * self.lateral,
+                       yaw_rate=k * self.yaw_rate, step_period=period)
 
     def clamp(self, command: VelocityCommand) -> ClampedCommand:
         """Clip a command into the limits.

@@ -11,6 +11,7 @@ from wbc.geometry import mean_heading, rotation_2d, wrap_angle
 from wbc.planning.footstep_plan import OTHER_SIDE, FootstepPlan
 from wbc.planning.gaits import initial_footholds
 from wbc.planning.velocity import (
+    Cadence,
     VelocityCommand,
     VelocityLimits,
     feet_at_rest,
@@ -391,3 +392,99 @@ def test_parse_command_errors(text, got):
     assert message.startswith(f"command {text!r}: expected T:VX,VY,WZ (T in "
                               f"s >= 0")
     assert message.endswith(got.rstrip("$"))
+
+
+# ----------------------------------------------------------------------
+# the cadence rule: a speed asked, a timing chosen
+def test_limits_at_another_period_are_those_derived_there(talos):
+    nominal = VelocityLimits.for_robot(talos, 0.8, 0.3)
+    fast = nominal.at_period(0.7)
+    derived = VelocityLimits.for_robot(talos, 0.6, 0.1)
+    for name in ("forward", "backward", "lateral", "yaw_rate"):
+        assert getattr(fast, name) == pytest.approx(getattr(derived, name),
+                                                    rel=1e-5)
+    assert fast.step_period == 0.7
+    with pytest.raises(InvalidConfig, match="step period > 0"):
+        nominal.at_period(0.0)
+
+
+def test_cadence_of_talos(talos):
+    cad = Cadence.for_robot(talos)
+    assert (cad.single_support, cad.double_support) == (0.8, 0.3)
+    assert (cad.min_single_support, cad.min_double_support) == (0.6, 0.1)
+    assert cad.step_length == 0.25
+    # a timing given is kept: no cadence rule
+    assert Cadence.for_robot(talos, 0.7, 0.2).fixed
+    assert Cadence.for_robot(talos, 0.7, 0.2).timing(
+        VelocityCommand(0.5, 0.0, 0.0)) == (0.7, 0.2)
+
+
+@pytest.mark.parametrize("axis", ["vx", "-vx", "vy"])
+def test_cadence_rises_with_speed_within_its_bounds(talos, axis):
+    """The period as a function of speed: nominal while a step is at most
+    step_length, then step_length / d (d = |vx| or 2 |vy|), then the
+    fastest; never outside [fastest, nominal]; single and double support
+    in proportion; the step of the chosen timing within reach."""
+    cad = Cadence.for_robot(talos)
+    nominal = VelocityLimits.for_robot(talos, 0.8, 0.3)
+    fastest = nominal.at_period(0.7)
+    top = fastest.lateral if axis == "vy" else (
+        fastest.backward if axis == "-vx" else fastest.forward)
+    periods = []
+    for speed in np.linspace(0.0, top, 41):
+        value = {"vx": (speed, 0, 0), "-vx": (-speed, 0, 0),
+                 "vy": (0, speed, 0)}[axis]
+        command = VelocityCommand(*value)
+        ss, ds = cad.timing(command, nominal)
+        period = ss + ds
+        d = speed * (2.0 if axis == "vy" else 1.0)
+        # the longest period at which the step is within reach
+        reach = 1.1 * min(1.0, top * 0.7 / 1.1 / max(speed, 1e-12))
+        expected = 1.1 if d == 0 else min(max(min(0.25 / d, reach), 0.7),
+                                          1.1)
+        assert period == pytest.approx(expected, abs=2e-3)
+        share = (1.1 - period) / 0.4
+        assert ss == pytest.approx(0.8 - 0.2 * share, abs=1e-3)
+        assert ds == pytest.approx(0.3 - 0.2 * share, abs=1e-3)
+        if 0.7 + 2e-3 < period < min(1.1, reach) - 2e-3:  # steps kept
+            # step_length long
+            assert d * period == pytest.approx(0.25, abs=1e-3)
+        # the command walks unclipped at its own timing: within reach
+        assert not nominal.at_period(period).clamp(command).clipped
+        periods.append(period)
+    assert all(b <= a + 1e-12 for a, b in zip(periods, periods[1:]))
+    assert periods[0] == 1.1 and periods[-1] == 0.7
+
+
+def test_cadence_lets_talos_walk_faster_than_at_the_default_timing(talos):
+    from wbc.control.velocity_follower import VelocityFollower
+
+    limits = VelocityLimits.for_robot(talos, 0.8, 0.3)
+    fixed = VelocityFollower(limits, 0.8, 0.3)
+    ruled = VelocityFollower(limits, 0.8, 0.3,
+                             cadence=Cadence.for_robot(talos))
+    # the default timing clips 0.35 m/s to its reach, the cadence does not
+    assert fixed.timed(VelocityCommand(0.35, 0, 0))[0].vx < 0.33
+    command, ss, ds = ruled.timed(VelocityCommand(0.35, 0, 0))
+    assert command.vx == 0.35 and ss + ds == pytest.approx(0.25 / 0.35,
+                                                           abs=2e-3)
+    command, ss, ds = ruled.timed(VelocityCommand(0.5, 0, 0))
+    assert command.vx == 0.5 and (ss, ds) == (0.6, 0.1)
+    # beyond the fastest timing's reach: clipped there
+    command, ss, ds = ruled.timed(VelocityCommand(2.0, 0, 0))
+    assert (ss, ds) == (0.6, 0.1)
+    assert command.vx == pytest.approx(limits.at_period(0.7).forward)
+    with pytest.raises(InvalidConfig, match="nominal timing"):
+        VelocityFollower(limits, 0.8, 0.3,
+                         cadence=Cadence.for_robot(talos, 0.7, 0.4))
+
+
+@pytest.mark.parametrize("kwargs, key", [
+    (dict(min_single_support=0.9), "min_single_support"),
+    (dict(step_length=0.0), "step_length")])
+def test_cadence_checks_its_values(kwargs, key):
+    base = dict(single_support=0.8, double_support=0.3,
+                min_single_support=0.6, min_double_support=0.1,
+                step_length=0.25)
+    with pytest.raises(InvalidConfig, match=key):
+        Cadence(**{**base, **kwargs})

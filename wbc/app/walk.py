@@ -30,7 +30,7 @@ from ..control.walking_controller import WalkingController
 from ..exceptions import InvalidConfig, WbcError
 from ..model.robot import RobotModel, load_robot
 from ..planning.footstep_plan import FootstepPlan
-from ..planning.velocity import VelocityLimits
+from ..planning.velocity import Cadence, VelocityLimits
 from ..simulation.footholds import taken_footholds
 from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
@@ -181,7 +181,10 @@ def velocity_follower(robot: RobotModel, config: WalkConfig
     ss, ds = default_timing(robot, config.single_support,
                             config.double_support)
     limits = VelocityLimits.for_robot(robot, ss, ds)
-    return VelocityFollower(limits, ss, ds, config.commands)
+    cadence = Cadence.for_robot(robot, config.single_support,
+                                config.double_support)
+    return VelocityFollower(limits, ss, ds, config.commands,
+                            cadence=cadence)
 
 
 def build_walk(config: WalkConfig | None = None, *,

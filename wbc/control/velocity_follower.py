@@ -30,7 +30,12 @@ from ..planning.footstep_plan import (
     Footstep,
     FootstepPlan,
 )
-from ..planning.velocity import VelocityCommand, VelocityLimits, next_footsteps
+from ..planning.velocity import (
+    Cadence,
+    VelocityCommand,
+    VelocityLimits,
+    next_footsteps,
+)
 from .replanning import Replan, WalkingState
 
 #: Steps planned ahead of the swing under way.
@@ -54,20 +59,39 @@ class VelocityFollower:
             ``single_support``: the limits' step period).
         schedule: ``(t, command)`` pairs, t in [s]: the command from t on.
         horizon_steps: Footsteps planned ahead.
+        cadence: The step timing rule (None: the timing given, fixed).
+            Its nominal timing must be the one given; each command then
+            walks at :meth:`~wbc.planning.velocity.Cadence.timing` of the
+            command clipped at the fastest timing's limits, and is
+            clipped again at its own timing's limits
+            (:meth:`~wbc.planning.velocity.VelocityLimits.at_period`).
 
     Raises:
-        InvalidConfig: A timing other than the limits', or a bad schedule.
+        InvalidConfig: A timing other than the limits' or the cadence's,
+            or a bad schedule.
     """
 
     def __init__(self, limits: VelocityLimits, single_support: float,
                  double_support: float,
                  schedule: Sequence[tuple[float, VelocityCommand]] = (),
-                 horizon_steps: int = HORIZON_STEPS):
+                 horizon_steps: int = HORIZON_STEPS,
+                 cadence: Cadence | None = None):
         if abs(single_support + double_support - limits.step_period) > 1e-9:
             raise InvalidConfig(
                 f"VelocityFollower: expected single + double support = the "
                 f"limits' step period {limits.step_period} s, got "
                 f"{single_support} + {double_support} s")
+        if cadence is not None and (
+                abs(cadence.single_support - single_support) > 1e-9
+                or abs(cadence.double_support - double_support) > 1e-9):
+            raise InvalidConfig(
+                f"VelocityFollower: expected the cadence's nominal timing "
+                f"{cadence.single_support} + {cadence.double_support} s, "
+                f"got {single_support} + {double_support} s")
+        #: The limits at the nominal timing.
+        self.nominal_limits = limits
+        self.cadence = cadence
+        #: The limits at the timing walked now.
         self.limits = limits
         self.single_support = float(single_support)
         self.double_support = float(double_support)
@@ -97,10 +121,40 @@ class VelocityFollower:
                 f"Expected a VelocityCommand, got {type(command).__name__}")
         self._pending = command
 
+    def timed(self, asked: VelocityCommand
+              ) -> tuple[VelocityCommand, float, float]:
+        """The command clipped and the timing it walks at.
+
+        Args:
+            asked: The command wanted.
+
+        Returns:
+            ``(command, single_support, double_support)``, in [s].
+        """
+        cad = self.cadence
+        if cad is None or cad.fixed:
+            return (self.nominal_limits.clamp(asked).command,
+                    self.single_support, self.double_support)
+        fastest = self.nominal_limits.at_period(
+            cad.min_single_support + cad.min_double_support)
+        command = fastest.clamp(asked).command
+        ss, ds = cad.timing(command, self.nominal_limits)
+        command = self._limits_at(ss + ds).clamp(command).command
+        return command, ss, ds
+
+    def _limits_at(self, period: float) -> VelocityLimits:
+        if abs(period - self.nominal_limits.step_period) <= 1e-12:
+            return self.nominal_limits
+        return self.nominal_limits.at_period(period)
+
     def _take(self, t: float, asked: VelocityCommand) -> bool:
-        given = self.limits.clamp(asked).command
-        changed = given != self.command
+        given, ss, ds = self.timed(asked)
+        changed = given != self.command or (ss, ds) != (
+            self.single_support, self.double_support)
         self.command = given
+        if (ss, ds) != (self.single_support, self.double_support):
+            self.single_support, self.double_support = ss, ds
+            self.limits = self._limits_at(ss + ds)
         self.history.append((t, asked, given))
         return changed
 

@@ -147,7 +147,11 @@ class Cadence:
 
     (``T_nominal`` when ``d = 0``; the yaw rate does not change it), and
     single and double support move together from nominal to fastest in
-    proportion. ``min_*`` equal to the nominal ones: a fixed timing.
+    proportion. Given the robot's :class:`VelocityLimits`, the period is
+    also at most the longest at which the command's steps are within the
+    plan's reach (``T_reach``, e.g. a lateral step of ``2 vy T`` beside the
+    nominal width): ``T = clamp(min(step_length / d, T_reach), T_fast,
+    T_nominal)``. ``min_*`` equal to the nominal ones: a fixed timing.
 
     Attributes:
         single_support: Nominal swing duration, in [s].
@@ -206,24 +210,44 @@ class Cadence:
         return (self.min_single_support == self.single_support
                 and self.min_double_support == self.double_support)
 
-    def timing(self, command: VelocityCommand) -> tuple[float, float]:
+    def timing(self, command: VelocityCommand,
+               limits: VelocityLimits | None = None) -> tuple[float, float]:
         """``(single_support, double_support)`` for a command, in [s].
 
-        Rounded to the millisecond (the control period), so that a plan's
-        phases fall on ticks.
+        Rounded down to the millisecond (the control period), so that a
+        plan's phases fall on ticks and the period stays within reach.
+
+        Args:
+            command: The command (clipped at the fastest timing's limits).
+            limits: The robot's limits at any timing (None: the reach is
+                not checked).
         """
         nominal = self.single_support + self.double_support
         fastest = self.min_single_support + self.min_double_support
         speed = max(abs(command.vx), 2.0 * abs(command.vy))
-        period = nominal if speed == 0.0 else min(
-            max(self.step_length / speed, fastest), nominal)
+        period = nominal if speed == 0.0 else self.step_length / speed
+        if limits is not None and period > fastest:
+            def within(p: float) -> bool:
+                return not limits.at_period(p).clamp(command).clipped
+            if not within(min(period, nominal)):
+                lo, hi = fastest, min(period, nominal)
+                for _ in range(30):
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (mid, hi) if within(mid) else (lo, mid)
+                period = lo
+        period = min(max(period, fastest), nominal)
         share = 0.0 if nominal == fastest else \
             (nominal - period) / (nominal - fastest)
         ss = self.single_support - share * (self.single_support
                                             - self.min_single_support)
         ds = self.double_support - share * (self.double_support
                                             - self.min_double_support)
-        return round(ss, 3), round(ds, 3)
+        return _floor_ms(ss), _floor_ms(ds)
+
+
+def _floor_ms(seconds: float) -> float:
+    """``seconds`` rounded down to the millisecond (1e-9 s tolerance)."""
+    return math.floor(seconds * 1e3 + 1e-6) / 1e3
 
 
 class ClampedCommand(NamedTuple):

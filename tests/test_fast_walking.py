@@ -1,0 +1,45 @@
+"""Talos walks at 0.5 m/s from a velocity command, on both plants.
+
+The velocity mode picks the step timing for the speed (the cadence rule,
+:class:`wbc.planning.velocity.Cadence`); the walk must meet the criteria of
+docs/walking.md (wbc.app.report CRITERIA: no fall, COM errors, slip, tilt,
+friction cones, ZMP margin >= 10 mm, torques <= 95 % of their limits), end
+without a limit warning, and cover the commanded speed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from wbc.app.config import WalkConfig
+from wbc.app.report import limit_warnings, missed_criteria
+from wbc.app.walk import run_walk
+from wbc.planning.velocity import VelocityCommand
+
+#: Command start and stop, in [s], and the speed asked, in [m/s].
+START, STOP, SPEED = 0.0, 6.0, 0.5
+#: Tolerance of the mean forward speed over whole steps, relative.
+SPEED_TOLERANCE = 0.05
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
+def test_talos_walks_at_half_a_metre_per_second(plant):
+    config = WalkConfig(gait="velocity", duration=9.0, plant=plant,
+                        commands=((START, VelocityCommand(SPEED, 0.0, 0.0)),
+                                  (STOP, VelocityCommand())))
+    res = run_walk(config)
+    assert not res.fell, res.fall_reason
+    assert missed_criteria(res) == []
+    assert limit_warnings(res, config.robot) == []
+    assert res.summary["zmp_margin_min"] >= 0.01
+    # the cadence chose the fastest timing: 0.6 s + 0.1 s, 0.35 m steps
+    steps = [ph for ph in res.plan.phases if ph.kind == "single"]
+    assert {round(ph.t_end - ph.t_start, 3) for ph in steps[1:-1]} == {0.6}
+    # the CoM's mean speed from the second to the last full step
+    t, com = res.log["t"], res.log["com"]
+    t0, t1 = steps[1].t_start, steps[-2].t_start
+    x = np.interp([t0, t1], t, com[:, 0])
+    assert (x[1] - x[0]) / (t1 - t0) == pytest.approx(SPEED,
+                                                      rel=SPEED_TOLERANCE)

@@ -34,12 +34,20 @@ def test_talos_walks_at_half_a_metre_per_second(plant):
     assert missed_criteria(res) == []
     assert limit_warnings(res, config.robot) == []
     assert res.summary["zmp_margin_min"] >= 0.01
-    # the cadence chose the fastest timing: 0.6 s + 0.1 s, 0.35 m steps
-    steps = [ph for ph in res.plan.phases if ph.kind == "single"]
-    assert {round(ph.t_end - ph.t_start, 3) for ph in steps[1:-1]} == {0.6}
-    # the CoM's mean speed from the second to the last full step
+    # the cadence chose the fastest timing: 0.6 s swings, 0.1 s double
+    # support (swings measured from the controller's contact states)
     t, com = res.log["t"], res.log["com"]
-    t0, t1 = steps[1].t_start, steps[-2].t_start
+    single = res.log["stance"].sum(axis=1) == 1
+    edges = np.flatnonzero(np.diff(single.astype(int)))
+    starts, ends = t[edges[::2] + 1], t[edges[1::2] + 1]
+    swings = ends - starts[:len(ends)]
+    assert len(swings) >= 8
+    assert np.median(swings) == pytest.approx(0.6, abs=0.02)
+    assert np.median(starts[1:len(ends)] - ends[:-1]) == pytest.approx(
+        0.1, abs=0.02)
+    # the CoM's mean speed over whole steps, from the second lift-off to
+    # the lift-off before the stop
+    t0, t1 = starts[1], starts[starts < STOP][-1]
     x = np.interp([t0, t1], t, com[:, 0])
     assert (x[1] - x[0]) / (t1 - t0) == pytest.approx(SPEED,
                                                       rel=SPEED_TOLERANCE)

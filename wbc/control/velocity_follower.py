@@ -64,7 +64,8 @@ class VelocityFollower:
             walks at :meth:`~wbc.planning.velocity.Cadence.timing` of the
             command clipped at the fastest timing's limits, and is
             clipped again at its own timing's limits
-            (:meth:`~wbc.planning.velocity.VelocityLimits.at_period`).
+            (:meth:`~wbc.planning.velocity.VelocityLimits.at_period`); a
+            zero command stops at the timing walked.
 
     Raises:
         InvalidConfig: A timing other than the limits' or the cadence's,
@@ -138,6 +139,8 @@ class VelocityFollower:
         fastest = self.nominal_limits.at_period(
             cad.min_single_support + cad.min_double_support)
         command = fastest.clamp(asked).command
+        if command.is_zero:  # stop at the timing walked
+            return command, self.single_support, self.double_support
         ss, ds = cad.timing(command, self.nominal_limits)
         command = self._limits_at(ss + ds).clamp(command).command
         return command, ss, ds

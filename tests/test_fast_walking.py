@@ -1,5 +1,7 @@
 """Talos walks at 0.5 m/s from a velocity command, on both plants.
 
+The walk of issue 20: ``wbc walk --gait velocity --command 0:0.5,0,0
+--command 10:0,0,0 --duration 14``.
 The velocity mode picks the step timing for the speed (the cadence rule,
 :class:`wbc.planning.velocity.Cadence`); the walk must meet the criteria of
 docs/walking.md (wbc.app.report CRITERIA: no fall, COM errors, slip, tilt,
@@ -18,7 +20,7 @@ from wbc.app.walk import run_walk
 from wbc.planning.velocity import VelocityCommand
 
 #: Command start and stop, in [s], and the speed asked, in [m/s].
-START, STOP, SPEED = 0.0, 6.0, 0.5
+START, STOP, SPEED = 0.0, 10.0, 0.5
 #: Tolerance of the mean forward speed over whole steps, relative.
 SPEED_TOLERANCE = 0.05
 
@@ -26,7 +28,7 @@ SPEED_TOLERANCE = 0.05
 @pytest.mark.slow
 @pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
 def test_talos_walks_at_half_a_metre_per_second(plant):
-    config = WalkConfig(gait="velocity", duration=9.0, plant=plant,
+    config = WalkConfig(gait="velocity", duration=14.0, plant=plant,
                         commands=((START, VelocityCommand(SPEED, 0.0, 0.0)),
                                   (STOP, VelocityCommand())))
     res = run_walk(config)

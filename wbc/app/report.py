@@ -167,12 +167,15 @@ def walking_report(out_dir: str | Path = "out/report",
         ]
         for k in walks:
             lines.append(f"![walk ({k})](img/walk_{k}_zmp_com.png)")
-        # keep the engine comparison (wbc report --engines)
+        # keep the engine comparison (wbc report --engines) and the notes
+        # on the velocity mode (written by hand)
         old = Path(doc).read_text() if Path(doc).is_file() else ""
-        kept = re.search(re.escape(_ENGINES_BEGIN) + ".*?"
-                         + re.escape(_ENGINES_END), old, re.S)
-        if kept:
-            lines += ["", kept.group(0)]
+        for begin, end in ((_ENGINES_BEGIN, _ENGINES_END),
+                           (_VELOCITY_BEGIN, _VELOCITY_END)):
+            kept = re.search(re.escape(begin) + ".*?" + re.escape(end), old,
+                             re.S)
+            if kept:
+                lines += ["", kept.group(0)]
         Path(doc).write_text("\n".join(lines) + "\n")
     return results
 
@@ -458,6 +461,9 @@ is built from the robot description alone (`wbc/simulation/mujoco_plant.py`):
 - **Pushes.** The push limits on both engines, and why they differ where
   they do: [engines.md](engines.md)."""
 
+#: docs/walking.md's notes on the velocity mode, kept by walking_report.
+_VELOCITY_BEGIN = "<!-- velocity mode -->"
+_VELOCITY_END = "<!-- end of velocity mode -->"
 _ENGINES_BEGIN = "<!-- wbc report --engines -->"
 _ENGINES_END = "<!-- end of wbc report --engines -->"
 

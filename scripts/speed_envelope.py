@@ -3,6 +3,8 @@
     python scripts/speed_envelope.py --robot talos_reduced
     python scripts/speed_envelope.py --robot g1 --axes forward,lateral
     python scripts/speed_envelope.py --plant mujoco --axes forward
+    python scripts/speed_envelope.py --robot g1 --axes turning \
+        --fractions 0.4,0.3,0.2
 
 For each axis (forward, backward, lateral to the left, turning left) the
 walk of issue 20 at a speed: the command from t = 0 s, a zero command at
@@ -11,9 +13,10 @@ walk of issue 20 at a speed: the command from t = 0 s, a zero command at
 limit at the fastest timing of the robot's cadence rule
 (:class:`~wbc.planning.velocity.Cadence`,
 :meth:`~wbc.planning.velocity.VelocityLimits.at_period`) down in steps of
-10 % of it; the first that walks with the criteria of docs/walking.md
-(``missed_criteria``) and no limit warning (``limit_warnings``) is the
-axis's figure. Prints one markdown row per walk tried and a summary.
+10 % of it (``--fractions``); the first that walks with the criteria of
+docs/walking.md (``missed_criteria``) and no limit warning
+(``limit_warnings``) is the axis's figure. Prints one markdown row per
+walk tried and a summary.
 """
 
 from __future__ import annotations
@@ -59,8 +62,8 @@ def main() -> None:
     parser.add_argument("--robot", default="talos_reduced")
     parser.add_argument("--plant", default="pinocchio")
     parser.add_argument("--axes", default=",".join(AXES))
-    parser.add_argument("--steps", type=int, default=6,
-                        help="speeds tried at most per axis")
+    parser.add_argument("--fractions", default="1,0.9,0.8,0.7,0.6,0.5",
+                        help="fractions of the limit tried, in this order")
     args = parser.parse_args()
     robot = load_robot(args.robot)
     ss, ds = default_timing(robot)
@@ -75,8 +78,8 @@ def main() -> None:
     found = {}
     for axis in args.axes.split(","):
         top = tops[axis]
-        for k in range(args.steps):
-            speed = math.floor(top * (1.0 - 0.1 * k) * 1000) / 1000
+        for fraction in map(float, args.fractions.split(",")):
+            speed = math.floor(top * fraction * 1000) / 1000
             command = VelocityCommand(*(speed * c for c in AXES[axis]))
             config = WalkConfig(robot=args.robot, gait="velocity",
                                 duration=DURATION, plant=args.plant,

@@ -22,6 +22,7 @@ from wbc.control.tasks import (
     AngularMomentumTask,
     ComTask,
     FrameTask,
+    InertialTorqueTask,
     LoadShareTask,
     OrientationTask,
     PostureTask,
@@ -117,14 +118,20 @@ def _wrench(qp, st):
     return qp.wrench_task
 
 
+def _inertial(qp, st):
+    return qp.inertial_torque_task
+
+
 CASES = {"com": _com, "sole": _sole, "torso": _torso, "base": _base,
          "hand": _hand, "angular_momentum": _momentum, "posture": _posture,
-         "load_share": _load_share, "wrench_regularization": _wrench}
+         "load_share": _load_share, "wrench_regularization": _wrench,
+         "inertial_torque": _inertial}
 # error of what: configuration (J = de/dq), velocity (J = de/dv) or the
 # wrenches (J = de/dw)
 ERROR_OF = {ComTask: "q", SoleTask: "q", OrientationTask: "q",
             FrameTask: "q", PostureTask: "q", AngularMomentumTask: "v",
-            LoadShareTask: "wrenches", WrenchRegularizationTask: "wrenches"}
+            LoadShareTask: "wrenches", WrenchRegularizationTask: "wrenches",
+            InertialTorqueTask: "dv"}
 
 
 def test_every_task_class_is_covered(talos, qp):
@@ -148,6 +155,15 @@ def test_jacobian_against_finite_differences(talos, qp, name):
     task = CASES[name](qp, st)
     J = task.compute_jacobian(st)
     kind = ERROR_OF[type(task)]
+    if kind == "dv":  # an acceleration-level quantity, M_JJ dv_J / tau_max
+        M = pin.crba(model, model.createData(), q)
+        M = np.triu(M) + np.triu(M, 1).T
+        cols = task.columns
+        expected = np.zeros((task.dim, model.nv))
+        expected[:, cols] = M[np.ix_(cols, cols)] / qp.tau_max[
+            cols - 6][:, None]
+        np.testing.assert_allclose(J, expected, atol=1e-10)
+        return
     if kind == "q":
         d = rng.normal(size=model.nv)
         e_plus = task.compute_error(_at(model, pin.integrate(
@@ -179,8 +195,8 @@ def test_drift_against_finite_differences(talos, qp, name):
     q, v = _state(talos)
     st = _at(model, q, v)
     task = CASES[name](qp, st)
-    if task.kind == core.WRENCHES:
-        return  # no motion term
+    if task.kind == core.WRENCHES or ERROR_OF[type(task)] == "dv":
+        return  # no motion term, or no velocity-level error
     drift = task.compute_drift(st)
     assert drift.shape == (task.dim,)
     a = rng.normal(size=model.nv)
@@ -286,3 +302,19 @@ def test_target_shapes_and_gains_are_checked(qp):
     with pytest.raises(InvalidConfig, match="CoM task needs a target"):
         ComTask(kp=1.0, kd=1.0, weight=1.0).compute_error(
             make_tick(qp.model))
+
+
+def test_inertial_torque_acts_on_the_joints_off_the_legs(talos, qp):
+    """Talos: the torso, arms and head, none of the leg joints (whose
+    torques carry the contact wrenches)."""
+    from wbc.control.task_space_qp import unloaded_joint_columns
+
+    model = qp.model
+    cols = unloaded_joint_columns(model, [talos.sole_frame_ids[s]
+                                          for s in ("left", "right")])
+    by_column = {model.joints[j].idx_v: model.names[j]
+                 for j in range(2, model.njoints)}
+    names = {by_column[c] for c in cols}
+    assert names == {n for n in by_column.values()
+                     if not n.startswith("leg")}
+    assert np.array_equal(qp.inertial_torque_task.columns, cols)

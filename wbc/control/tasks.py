@@ -37,9 +37,9 @@ from ..exceptions import InvalidConfig
 from . import _assembly as core
 from .tick import Tick
 
-__all__ = ["AngularMomentumTask", "ComTask", "FrameTask", "LoadShareTask",
-           "OrientationTask", "PostureTask", "SoleTask", "Task",
-           "WrenchRegularizationTask"]
+__all__ = ["AngularMomentumTask", "ComTask", "FrameTask",
+           "InertialTorqueTask", "LoadShareTask", "OrientationTask",
+           "PostureTask", "SoleTask", "Task", "WrenchRegularizationTask"]
 
 #: Task kinds: stacked acceleration rows, a block on the accelerations,
 #: a block on the wrenches.
@@ -370,3 +370,51 @@ class WrenchRegularizationTask(core.WrenchRegularizationTask):
         super().__init__(list(contacts),
                          _vector(metric, (6, 6), "corner-force metric"),
                          _gain(weight, "task weight"))
+
+
+class InertialTorqueTask(Task):
+    r"""Inertial torque of the joints no contact wrench acts on.
+
+    For the joints J outside every path from the base to a sole (Talos:
+    the torso, arms and head) the equation of motion has no contact term.
+    The task penalises the torque their own accelerations take, as a
+    fraction of each joint's torque limit: :math:`e_j = M_{jJ} \dot
+    v_J / \tau_{max,j}` (target zero; :math:`M_{JJ}` is their block of
+    the mass matrix), so that moving a light arm fast costs what its
+    torque costs. The posture task alone weighs every joint's acceleration
+    alike, and the CoM and swing-foot tasks then use the arms, whose
+    limits are 5-15 times lower than the legs', as reaction masses
+    (docs/walking.md, "The arms' torques"). The base and leg columns are
+    left out (the arms follow the torso rigidly, not as pendulums), and
+    so are gravity and velocity terms (the static arm torque is the
+    posture's).
+
+    Args:
+        columns: Velocity indices of the joints (>= 6). Shape (k,).
+        tau_max: Their torque limits, in [N.m]. Shape (k,).
+        weight: Task weight (dimensionless, per squared fraction of the
+            limit).
+    """
+
+    def __init__(self, columns: npt.ArrayLike, tau_max: npt.ArrayLike,
+                 weight: float):
+        cols = np.asarray(columns, dtype=int).ravel()
+        limits = _vector(tau_max, (len(cols),), "torque limits")
+        if len(cols) and (cols.min() < 6 or not np.all(limits > 0.0)):
+            raise InvalidConfig(
+                f"Expected joint velocity indices >= 6 and torque limits "
+                f"> 0, got {cols.tolist()} and {limits.tolist()}")
+        super().__init__(len(cols), weight, "inertial_torque")
+        self.columns = cols
+        self._scale = (1.0 / limits)[:, None]
+
+    def compute_jacobian(self, tick: Tick) -> np.ndarray:
+        r""":math:`M_{jJ} / \tau_{max,j}` in the joints' columns. (k, nv)."""
+        J = np.zeros((self.dim, tick.nv))
+        cols = self.columns
+        J[:, cols] = np.asarray(tick.M)[np.ix_(cols, cols)] * self._scale
+        return J
+
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        """Zero: the task is a regularisation. Shape (k,)."""
+        return np.zeros(self.dim)

@@ -44,6 +44,7 @@ from ..simulation.run_file import (
     run_folder,
     write_run,
 )
+from ..terrain import Terrain
 from .config import (
     FRAME_ALIASES,
     GAITS,
@@ -149,6 +150,12 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
     if config.plan is not None:
         return config.plan
     ss, ds = config.single_support, config.double_support
+    terrain = walk_terrain(config)
+    if config.gait == "straight" and not terrain.flat:
+        # the straight gait follows the terrain: each sole on one patch
+        return gaits.terrain_plan(robot, terrain,
+                                  step_length=config.step_length,
+                                  single_support=ss, double_support=ds)
     if config.gait == "straight":
         return gaits.straight_plan(robot, n_steps=_steps(config),
                                    step_length=config.step_length,
@@ -171,6 +178,12 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
                                                   config.step_length))
     raise InvalidConfig(
         f"Unknown gait '{config.gait}': expected one of {list(GAITS)}")
+
+
+def walk_terrain(config: WalkConfig) -> Terrain:
+    """The ground of a walk: its ``[terrain]`` table's, else the floor."""
+    table = getattr(config, "terrain", None)
+    return Terrain() if table is None else table.build()
 
 
 def velocity_follower(robot: RobotModel, config: WalkConfig
@@ -228,8 +241,10 @@ def build_walk(config: WalkConfig | None = None, *,
     check_run_size(n, robot.nq, robot.nv, n_points, max_run_bytes)
     ctrl_cfg = ControllerConfig.for_robot(robot,
                                          config.controller_overrides())
+    terrain = walk_terrain(config)
     controller = WalkingController(controller_robot or robot, plan, ctrl_cfg,
-                                   dt=config.control_dt)
+                                   dt=config.control_dt,
+                                   terrain=None if terrain.flat else terrain)
     if config.plan is None and config.gait == "velocity":
         controller.follow(velocity_follower(robot, config))
     plant = make_plant(config.plant, robot, dt=config.dt, mu=config.mu,

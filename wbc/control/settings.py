@@ -101,6 +101,9 @@ class ControllerConfig:
             :math:`\tau \dot c_l = c_d - c_l` instead of the desired CoM
             :math:`c_d`, the servo-lag model of ERRATA 8 (experiments).
         step_height: Swing-foot clearance, in [m].
+        terrain_com_lowering: How much lower the CoM walks on terrain
+            than at rest (a deeper crouch: the trailing leg reaches the
+            lower tread), in [m]; not used on the floor.
         touchdown_force: Normal force on the swing foot that confirms a
             touchdown, as a fraction of the robot's weight.
         early_touchdown_phase: Fraction of the swing after which an
@@ -145,6 +148,7 @@ class ControllerConfig:
                            "an offset of at most 0.2 m per axis"))
     com_servo_lag: float = setting(0.0, ge=0.0, le=1.0)
     step_height: float = setting(0.05, gt=0.0)
+    terrain_com_lowering: float = setting(0.0, ge=0.0, le=0.3)
     touchdown_force: float = setting(0.05, gt=0.0, le=1.0)
     early_touchdown_phase: float = setting(0.8, ge=0.0, le=1.0)
     max_touchdown_delay: float = setting(0.15, ge=0.0)

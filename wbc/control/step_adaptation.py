@@ -49,6 +49,8 @@ from ..planning.footstep_plan import (
     Footstep,
     FootstepPlan,
 )
+from ..planning.gaits import foothold_on
+from ..terrain import Terrain
 from .replanning import Replan, WalkingState
 from .settings import ControllerConfig
 
@@ -97,8 +99,27 @@ def _grown(e: np.ndarray, held: np.ndarray, w: float, T: float
     return (e - held) * math.exp(w * T) + held
 
 
-def _shifted(f: Foothold, d: np.ndarray) -> Foothold:
-    return Foothold(f.x + float(d[0]), f.y + float(d[1]), f.yaw)
+#: A shifted foothold that straddles a terrain edge: not finite, so the
+#: plan holding it is refused (InvalidFootstepPlan) like any other.
+_OFF_PATCH = Foothold(math.nan, math.nan)
+
+
+def _shifted(f: Foothold, d: np.ndarray,
+             terrain: Terrain | None = None,
+             sole: tuple[tuple[float, float], tuple[float, float]] | None
+             = None) -> Foothold:
+    """``f`` moved by ``d`` [m]; on terrain, placed on its patch.
+
+    With a terrain that is not flat the foothold takes the height and
+    inclination of the one patch carrying its whole sole
+    (:func:`~wbc.planning.gaits.foothold_on`, with its margin), or is
+    :data:`_OFF_PATCH` when the sole would straddle an edge.
+    """
+    x, y = f.x + float(d[0]), f.y + float(d[1])
+    if terrain is None or terrain.flat or sole is None:
+        return Foothold(x, y, f.yaw)
+    placed = foothold_on(terrain, x, y, f.yaw, *sole)
+    return _OFF_PATCH if placed is None else placed
 
 
 class StepAdapter:
@@ -106,6 +127,8 @@ class StepAdapter:
 
     Args:
         config: The controller's settings.
+        terrain: The ground; when not flat, adapted footholds stay on
+            its patches (no sole across an edge).
 
     Attributes:
         adaptations: Adapted plans returned so far.
@@ -113,8 +136,11 @@ class StepAdapter:
         last_error: Capture-point error of the last tick, in [m]. (2,).
     """
 
-    def __init__(self, config: ControllerConfig):
+    def __init__(self, config: ControllerConfig,
+                 terrain: Terrain | None = None):
         self.config = config
+        #: The ground the footholds are placed on (None: the floor).
+        self.terrain = terrain
         self.adaptations = 0
         self.refused = 0
         self.last_error = np.zeros(2)
@@ -182,9 +208,13 @@ class StepAdapter:
                                 plan.sole_corners(stance))
         return u * min(n, ANKLE_SHARE * room)
 
-    @staticmethod
-    def _anchor(ctl: WalkingState, side: str) -> Foothold:
-        return Foothold.of_pose(ctl.anchor[side])
+    def _anchor(self, ctl: WalkingState, side: str) -> Foothold:
+        on_terrain = self.terrain is not None and not self.terrain.flat
+        return Foothold.of_pose(ctl.anchor[side], inclined=on_terrain)
+
+    def _shift(self, plan: FootstepPlan, f: Foothold, d: np.ndarray
+               ) -> Foothold:
+        return _shifted(f, d, self.terrain, (plan.sole_x, plan.sole_y))
 
     @staticmethod
     def _later_steps(plan: FootstepPlan, after: float) -> list[Footstep]:
@@ -243,8 +273,9 @@ class StepAdapter:
             times.append(T)
         def build(T: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, T)
-            steps = [Footstep(side, _shifted(target, d), t + T - t_lift, ds)]
-            steps += [Footstep(s.side, _shifted(s.target, d),
+            steps = [Footstep(side, self._shift(plan, target, d),
+                              t + T - t_lift, ds)]
+            steps += [Footstep(s.side, self._shift(plan, s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
             return self._make(plan, feet, steps, t_lift, 0.0)
@@ -276,9 +307,10 @@ class StepAdapter:
             def build(k: int, scale: float) -> FootstepPlan | None:
                 wait, swing = timings[k]
                 d = scale * _grown(e, held, w, wait + swing)
-                steps = [Footstep(rest[0].side, _shifted(rest[0].target, d),
+                steps = [Footstep(rest[0].side,
+                                  self._shift(plan, rest[0].target, d),
                                   swing, rest[0].double_support)]
-                steps += [Footstep(s.side, _shifted(s.target, d),
+                steps += [Footstep(s.side, self._shift(plan, s.target, d),
                                    s.single_support, s.double_support)
                           for s in rest[1:]]
                 return self._make(plan, feet, steps, t, wait)
@@ -295,10 +327,11 @@ class StepAdapter:
 
         def recovery(scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, t_ds + t_ss)
-            steps = [Footstep(side, _shifted(feet[side], d), t_ss, t_ds),
-                     Footstep(other, _shifted(feet[other], d), t_ss,
+            steps = [Footstep(side, self._shift(plan, feet[side], d), t_ss,
+                              t_ds),
+                     Footstep(other, self._shift(plan, feet[other], d), t_ss,
                               plan.double_support if rest else None)]
-            steps += [Footstep(s.side, _shifted(s.target, d),
+            steps += [Footstep(s.side, self._shift(plan, s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
             return self._make(plan, feet, steps, t, t_ds)

@@ -38,14 +38,21 @@ from ..geometry import (
 from ..model.robot import SIDES, RobotModel
 from ..planning.com_reference import (
     BoundedComPlanner,
+    ComHeightReference,
     ComReference,
     ComSample,
 )
 from ..planning.dcm import OnlineComPlanner
 from ..planning.footstep_plan import Foothold, FootstepPlan
 from ..planning.lipm import omega2 as lipm_omega2
-from ..planning.swing_foot import RetargetedSwing, SwingFootTrajectory
+from ..planning.swing_foot import (
+    RetargetedSwing,
+    SwingFootTrajectory,
+    TerrainSwing,
+    swing_top,
+)
 from ..planning.zmp_reference import PlanZmpReference
+from ..terrain import Terrain
 from .replanning import Replan
 from .settings import ControllerConfig
 from .step_adaptation import StepAdapter
@@ -117,10 +124,18 @@ class WalkingController:
         plan: Timed footstep plan, starting at rest in double support.
         config: Controller settings.
         dt: Control period, in [s].
+        terrain: The ground walked on (None: the floor). On terrain, or
+            with footholds off the floor, the CoM height follows the
+            footholds
+            (:class:`~wbc.planning.com_reference.ComHeightReference`),
+            swings clear the terrain
+            (:class:`~wbc.planning.swing_foot.TerrainSwing`) and step
+            adaptation keeps the soles on its patches.
     """
 
     def __init__(self, robot: RobotModel, plan: FootstepPlan,
-                 config: ControllerConfig | None = None, dt: float = 1e-3):
+                 config: ControllerConfig | None = None, dt: float = 1e-3,
+                 terrain: Terrain | None = None):
         if not dt > 0:
             raise InvalidConfig(f"Expected a control period dt > 0, got {dt}")
         self.robot = robot
@@ -145,7 +160,10 @@ class WalkingController:
         self.replans: list[tuple[float, str, FootstepPlan]] = []
         #: Wall time of each replan, in [s].
         self.replan_times: list[float] = []
-        self.adapter = StepAdapter(self.config)
+        self.terrain = terrain
+        self.adapter = StepAdapter(self.config, terrain)
+        #: CoM height reference on terrain, None on the floor.
+        self.height_reference: ComHeightReference | None = None
         self.zmp_clamped = False
         # what depends on the contact state (see _contact_changed)
         self._polygon: np.ndarray | None = None
@@ -169,6 +187,16 @@ class WalkingController:
         dcom = data.vcom[0].copy()
         pin.updateFramePlacements(model, data)
         self.com_height = float(com[2])
+        self.height_reference = None
+        if self._on_terrain(self.plan):
+            level = 0.5 * (self.plan.left.z + self.plan.right.z)
+            self.height_reference = ComHeightReference(
+                self.plan, self.com_height - level,
+                self.config.terrain_com_lowering,
+                (self.plan.start_time, self.plan.initial_double_support))
+            # omega is kept constant: from the walking height above the
+            # support level (the vertical motion enters delta)
+            self.com_height = self.height_reference.walking_height
         # at rest the ZMP is under the CoM: the reference starts there
         # (displaced by initial_com_offset, an initial CoM error)
         start = com[:2] + np.asarray(self.config.initial_com_offset, float)
@@ -193,7 +221,8 @@ class WalkingController:
         # the lagged desired CoM of com_servo_lag (x, y), and its velocity
         self._com_lagged = start.copy()
         self._com_lagged_vel = dcom[:2].copy()
-        self.swing: SwingFootTrajectory | RetargetedSwing | None = None
+        self.swing: (SwingFootTrajectory | RetargetedSwing | TerrainSwing
+                     | None) = None
         self.swing_side: str | None = None
         self._last_swing_side: str | None = None
         self.swing_phase_index = -1
@@ -201,6 +230,36 @@ class WalkingController:
         self.last_tau = pin.rnea(model, data, q, v, np.zeros(model.nv))[6:]
         self._contact_changed()
         self._ready = True
+
+    def _on_terrain(self, plan: FootstepPlan) -> bool:
+        """Whether the walk leaves the floor (terrain or 3-D footholds)."""
+        if self.terrain is not None and not self.terrain.flat:
+            return True
+        return not (plan.left.flat and plan.right.flat
+                    and all(s.target.flat for s in plan.steps))
+
+    def _sole_grid(self) -> np.ndarray:
+        """Sole points (5 x 3 grid over the rectangle), sole frame (N, 3)."""
+        x0, x1 = self.robot.description.sole_x
+        y0, y1 = self.robot.description.sole_y
+        xs, ys = np.linspace(x0, x1, 5), np.linspace(y0, y1, 3)
+        return np.array([[x, y, 0.0] for x in xs for y in ys])
+
+    def _new_swing(self, start: pin.SE3, to: Foothold, frm: Foothold | None,
+                   duration: float, t: float
+                   ) -> SwingFootTrajectory | TerrainSwing:
+        """The swing of a lift-off at ``t`` from ``start`` to ``to``."""
+        cfg = self.config
+        if self.height_reference is None or (
+                to.flat and (frm is None or frm.flat)):
+            return SwingFootTrajectory(
+                [*start.translation, yaw_of(start.rotation)],
+                [to.x, to.y, 0.0, to.yaw], duration, cfg.step_height, t)
+        end = to.pose()
+        top = None
+        if self.terrain is not None and not self.terrain.flat:
+            top = swing_top(self.terrain, start, end, self._sole_grid())
+        return TerrainSwing(start, end, duration, cfg.step_height, t, top)
 
     # ------------------------------------------------------------------
     def replan(self, plan: FootstepPlan, t: float, *,
@@ -284,6 +343,10 @@ class WalkingController:
         self.com_reference = OnlineComPlanner(
             self.zmp_reference, self.omega2, t, c0, dc0,
             window=self.config.replan_window)
+        if self.height_reference is not None:
+            old = self.height_reference
+            self.height_reference = ComHeightReference(
+                plan, old.height, old.lowering, old.crouch)
         if self.swing_side is not None:
             to = cast(Foothold, phase.swing_to)
             swing = cast(SwingFootTrajectory, self.swing)
@@ -294,7 +357,7 @@ class WalkingController:
                      > 1e-9)
             if moved:
                 self.swing = RetargetedSwing(
-                    swing, t, [to.x, to.y, 0.0, to.yaw], phase.t_end)
+                    swing, t, [to.x, to.y, to.z, to.yaw], phase.t_end)
                 self.landing_deadline = (phase.t_end
                                          + self.config.max_touchdown_delay)
             self.swing_phase_index = index
@@ -413,11 +476,9 @@ class WalkingController:
             self._last_swing_side = side
             self.swing_phase_index = phase_index
             oMf = self.qp.frame_placement(self.robot.sole_frame_ids[side])
-            start = [*oMf.translation, yaw_of(oMf.rotation)]
-            to = cast(Foothold, phase.swing_to)
-            end = [to.x, to.y, 0.0, to.yaw]
-            self.swing = SwingFootTrajectory(
-                start, end, phase.t_end - t, cfg.step_height, t)
+            self.swing = self._new_swing(
+                oMf, cast(Foothold, phase.swing_to), phase.swing_from,
+                phase.t_end - t, t)
             self.landing_deadline = phase.t_end + cfg.max_touchdown_delay
             self._contact_changed()
         if self.swing_side is None:
@@ -517,7 +578,10 @@ class WalkingController:
                                 or out.u[1] != out.u_raw[1])
         # CoM task: the desired CoM generator in x, y, the height in z
         tgt = self._com_target
-        tgt[0, :2], tgt[0, 2] = out.c_des, self.com_height
+        h = self.com_height
+        if self.height_reference is not None:
+            h, tgt[1, 2], tgt[2, 2] = self.height_reference.at(t)
+        tgt[0, :2], tgt[0, 2] = out.c_des, h
         tgt[1, :2] = out.dc_des
         tgt[2, :2] = out.ddc_des
         if cfg.com_servo_lag > 0.0:
@@ -537,7 +601,6 @@ class WalkingController:
         # the whole QP stage: assembly, solve, and any fallback
         qp_time = time.perf_counter() - t_qp
         self.last_tau = tau
-        h = self.com_height
         return ControlOutput(
             tau=tau, com=com.copy(),
             com_ref=np.array([ref.c[0], ref.c[1], h]),

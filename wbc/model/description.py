@@ -149,6 +149,9 @@ class WalkingLimits:
         max_turn_per_step: Largest heading change between consecutive
             footholds of the turn gait when its steps are not given, in
             [rad] (None: 10 steps for any turn).
+        max_step_rise: Largest height gain of a footstep (stance to
+            target sole centre) on terrain, in [m].
+        max_step_drop: Largest height loss of a footstep, in [m].
     """
 
     max_step_length: float = setting(0.4, gt=0.0)
@@ -159,6 +162,8 @@ class WalkingLimits:
     single_support: float | None = setting(None, gt=0.0)
     double_support: float | None = setting(None, gt=0.0)
     max_turn_per_step: float | None = setting(None, gt=0.0, le=math.pi / 2)
+    max_step_rise: float = setting(0.2, gt=0.0)
+    max_step_drop: float = setting(0.2, gt=0.0)
 
 
 @dataclass(frozen=True)

@@ -433,3 +433,93 @@ class BoundedComPlanner(ComReference):
         """Reference at one time: one grid row, linearly interpolated."""
         r = self._grid.row(t)
         return ComSample(r[0:2], r[2:4], r[4:6], r[6:8])
+
+
+class ComHeightReference:
+    r"""CoM height reference on terrain: it follows the footholds.
+
+    The support level :math:`L` of a double-support phase is the mean
+    height of its two sole-frame origins. During each step (its swing
+    and the double support after it) the level moves from the previous
+    double support's to the next one's by a min-jerk (quintic) profile,
+    zero velocity and acceleration at both ends. The height target is
+
+    .. math:: z^{ref}(t) = h - d\,s_0(t) + L(t)
+
+    with :math:`h` the CoM height above the support level at rest and
+    :math:`d` a lowering (a deeper crouch on terrain) reached by a
+    min-jerk :math:`s_0` from 0 to 1 over ``crouch = (t0, T)``. The
+    height above the support level, :math:`h - d`, is constant while
+    walking: the LIPM's :math:`\omega_n^2 = g / (h - d)` is kept constant
+    and the CoM's vertical motion enters the residual :math:`\delta`.
+
+    Args:
+        plan: The footstep plan (a replan's too: levels are absolute).
+        height: CoM height above the support level at rest, in [m].
+        lowering: Crouch while walking, in [m] (>= 0).
+        crouch: ``(t0, T)``: start and duration of the crouch, in [s].
+    """
+
+    def __init__(self, plan, height: float, lowering: float = 0.0,
+                 crouch: tuple[float, float] = (0.0, 1.0)):
+        self.height = float(height)
+        self.lowering = float(lowering)
+        self.crouch = (float(crouch[0]), max(float(crouch[1]), 1e-3))
+        knots_t = [plan.start_time]
+        knots_l = [0.5 * (plan.left.z + plan.right.z)]
+        swings = []
+        for ph in plan.phases:
+            if ph.kind == "single":
+                swings.append(ph.t_start)
+            elif ph.step_index is not None:
+                f = ph.footholds
+                knots_t.append(ph.t_end)
+                knots_l.append(0.5 * (f["left"].z + f["right"].z))
+        # each step's transition: from its lift-off to the end of the
+        # double support after it
+        self._starts = np.array(swings[:len(knots_t) - 1], float)
+        self._ends = np.array(knots_t[1:], float)
+        self._from = np.array(knots_l[:-1], float)
+        self._to = np.array(knots_l[1:], float)
+        self._level0 = knots_l[0]
+
+    @property
+    def walking_height(self) -> float:
+        """CoM height above the support level while walking, in [m]."""
+        return self.height - self.lowering
+
+    def at(self, t: float) -> tuple[float, float, float]:
+        """Height, vertical velocity and acceleration at ``t`` [s].
+
+        Returns:
+            ``(z, dz, ddz)`` in [m], [m/s], [m/s^2].
+        """
+        z, dz, ddz = self.height, 0.0, 0.0
+        if self.lowering > 0.0:
+            t0, T = self.crouch
+            p, dp, ddp = _min_jerk((t - t0) / T)
+            z -= self.lowering * p
+            dz -= self.lowering * dp / T
+            ddz -= self.lowering * ddp / T ** 2
+        k = int(np.searchsorted(self._starts, t, side="right")) - 1
+        if k < 0:
+            return z + self._level0, dz, ddz
+        a, b = self._starts[k], self._ends[k]
+        l0, l1 = float(self._from[k]), float(self._to[k])
+        if t >= b or l1 == l0:
+            return z + l1, dz, ddz
+        T = b - a
+        p, dp, ddp = _min_jerk((t - a) / T)
+        return (z + l0 + p * (l1 - l0), dz + dp / T * (l1 - l0),
+                ddz + ddp / T ** 2 * (l1 - l0))
+
+
+def _min_jerk(s: float) -> tuple[float, float, float]:
+    """Quintic 0 -> 1 over s in [0, 1], held outside; derivatives in s."""
+    if s <= 0.0:
+        return 0.0, 0.0, 0.0
+    if s >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (10 * s**3 - 15 * s**4 + 6 * s**5,
+            30 * s**2 - 60 * s**3 + 30 * s**4,
+            60 * s - 180 * s**2 + 120 * s**3)

@@ -5,9 +5,14 @@ A :class:`FootstepPlan` starts with both feet on the ground at rest
 phase (the named foot swings to its target) followed by a double-support
 phase; the last step's double support lasts ``final_double_support``.
 
-Footholds are poses of the SOLE FRAMES on flat ground. The sole contact
-rectangle ``sole_x`` x ``sole_y`` is given in the sole frame; its centre is
-in general not the sole-frame origin.
+Footholds are poses of the SOLE FRAMES: on flat ground (x, y, yaw), on
+terrain with a height ``z`` and the sole's ``pitch`` and ``roll`` on an
+inclined surface (all 0 on the floor, where every flat-ground rule is
+unchanged). The sole contact rectangle ``sole_x`` x ``sole_y`` is given in
+the sole frame; its centre is in general not the sole-frame origin. Plans
+are checked in 3-D: the height change of each step within
+``max_step_rise`` / ``max_step_drop`` (the robot's ``[walking]`` limits)
+and the reach measured between sole centres with their heights.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ from ..geometry import (
     rectangle_corners,
     rotation_2d,
 )
+from ..model.description import WalkingLimits
 
 SIDES = ("left", "right")
 OTHER_SIDE = {"left": "right", "right": "left"}
@@ -33,17 +39,75 @@ OTHER_SIDE = {"left": "right", "right": "left"}
 
 @dataclass(frozen=True)
 class Foothold:
-    """Pose of a sole frame on flat ground.
+    """Pose of a sole frame: on flat ground, or on terrain.
+
+    The sole's rotation is ``Rz(yaw) Ry(pitch) Rx(roll)``; with ``z``,
+    ``pitch`` and ``roll`` 0 (the defaults) the foothold is on the floor.
 
     Attributes:
         x: Sole-frame origin abscissa in the world frame, in [m].
         y: Sole-frame origin ordinate in the world frame, in [m].
         yaw: Sole-frame heading about the world z axis, in [rad].
+        z: Sole-frame origin height in the world frame, in [m].
+        pitch: Sole inclination about its y axis, in [rad] (positive:
+            toes down, i.e. a sole on a surface rising along its x axis
+            has a negative pitch).
+        roll: Sole inclination about its x axis, in [rad].
     """
 
     x: float
     y: float
     yaw: float = 0.0
+    z: float = 0.0
+    pitch: float = 0.0
+    roll: float = 0.0
+
+    @property
+    def flat(self) -> bool:
+        """Whether the foothold is on the floor (z, pitch, roll all 0)."""
+        return self.z == 0.0 and self.pitch == 0.0 and self.roll == 0.0
+
+    @property
+    def position(self) -> np.ndarray:
+        """Sole-frame origin in the world frame, in [m]. Shape (3,)."""
+        return np.array([self.x, self.y, self.z])
+
+    def rotation(self) -> np.ndarray:
+        """Rotation from the sole frame to the world. Shape (3, 3)."""
+        cy, sy = math.cos(self.yaw), math.sin(self.yaw)
+        cp, sp = math.cos(self.pitch), math.sin(self.pitch)
+        cr, sr = math.cos(self.roll), math.sin(self.roll)
+        Rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+        Ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+        Rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+        return Rz @ Ry @ Rx
+
+    def pose(self) -> Any:
+        """The sole pose, ``pin.SE3``."""
+        import pinocchio as pin
+
+        return pin.SE3(self.rotation(), self.position)
+
+    def corners_3d(self, corners_in_sole: npt.ArrayLike) -> np.ndarray:
+        """Sole points given in the sole frame, in the world, in [m].
+
+        Args:
+            corners_in_sole: Points (x, y) or (x, y, z) in the sole frame,
+                in [m]. Shape (N, 2) or (N, 3).
+
+        Returns:
+            World points, in [m]. Shape (N, 3).
+        """
+        c = np.atleast_2d(np.asarray(corners_in_sole, float))
+        if c.shape[1] == 2:
+            c = np.hstack([c, np.zeros((len(c), 1))])
+        return c @ self.rotation().T + self.position
+
+    def with_height(self, z: float, pitch: float = 0.0,
+                    roll: float = 0.0) -> "Foothold":
+        """The same horizontal pose at height ``z`` [m], inclined."""
+        return Foothold(self.x, self.y, self.yaw, float(z), float(pitch),
+                        float(roll))
 
     @property
     def xy(self) -> np.ndarray:
@@ -81,19 +145,33 @@ class Foothold:
         return (p - self.xy) @ self.rotation2()
 
     @staticmethod
-    def of_pose(pose: Any) -> "Foothold":
+    def of_pose(pose: Any, inclined: bool = False) -> "Foothold":
         """The foothold of a sole pose (``pin.SE3``).
 
-        Its origin's x, y and the heading of its x axis on the ground.
+        Its origin's x, y and the heading of its x axis on the ground;
+        with ``inclined`` also its height, pitch and roll (a sole on
+        terrain).
         """
         R, p = pose.rotation, pose.translation
-        return Foothold(float(p[0]), float(p[1]),
-                        float(math.atan2(R[1, 0], R[0, 0])))
+        yaw = float(math.atan2(R[1, 0], R[0, 0]))
+        if not inclined:
+            return Foothold(float(p[0]), float(p[1]), yaw)
+        pitch = float(math.asin(max(-1.0, min(1.0, -R[2, 0]))))
+        roll = float(math.atan2(R[2, 1], R[2, 2]))
+        return Foothold(float(p[0]), float(p[1]), yaw, float(p[2]), pitch,
+                        roll)
 
     def to_dict(self) -> dict[str, float]:
-        """JSON-able dictionary ``{"x", "y", "yaw"}``."""
-        return {"x": float(self.x), "y": float(self.y),
-                "yaw": float(self.yaw)}
+        """JSON-able dictionary ``{"x", "y", "yaw"}``.
+
+        ``z``, ``pitch`` and ``roll`` are added when not 0.
+        """
+        d = {"x": float(self.x), "y": float(self.y),
+             "yaw": float(self.yaw)}
+        for k in ("z", "pitch", "roll"):
+            if getattr(self, k) != 0.0:
+                d[k] = float(getattr(self, k))
+        return d
 
     @staticmethod
     def from_dict(d: dict[str, Any]) -> "Foothold":
@@ -104,7 +182,10 @@ class Foothold:
         """
         try:
             return Foothold(float(d["x"]), float(d["y"]),
-                            float(d.get("yaw", 0.0)))
+                            float(d.get("yaw", 0.0)),
+                            float(d.get("z", 0.0)),
+                            float(d.get("pitch", 0.0)),
+                            float(d.get("roll", 0.0)))
         except (KeyError, TypeError, ValueError) as exc:
             raise InvalidFootstepPlan(
                 f"Expected a foothold {{'x', 'y', 'yaw'}} of numbers, got "
@@ -212,9 +293,15 @@ def _check_foothold(where: str, f: Any) -> Foothold:
     if not isinstance(f, Foothold):
         raise InvalidFootstepPlan(
             f"{where}: expected a Foothold, got {type(f).__name__}")
-    if not all(math.isfinite(v) for v in (f.x, f.y, f.yaw)):
+    if not all(math.isfinite(v)
+               for v in (f.x, f.y, f.yaw, f.z, f.pitch, f.roll)):
         raise InvalidFootstepPlan(
-            f"{where}: expected finite x, y, yaw, got {f}")
+            f"{where}: expected finite x, y, yaw, z, pitch, roll, got {f}")
+    if max(abs(f.pitch), abs(f.roll)) >= math.pi / 4:
+        raise InvalidFootstepPlan(
+            f"{where}: expected a sole inclination |pitch|, |roll| < 45 "
+            f"deg, got pitch {math.degrees(f.pitch):.1f} deg, roll "
+            f"{math.degrees(f.roll):.1f} deg")
     return f
 
 
@@ -234,7 +321,7 @@ def _step_dict(step: Footstep) -> dict[str, Any]:
 
 
 class FootstepPlan:
-    """Timed sequence of alternating footsteps on flat ground.
+    """Timed sequence of alternating footsteps, on the floor or terrain.
 
     Args:
         left: Initial left sole-frame pose.
@@ -254,6 +341,9 @@ class FootstepPlan:
             displacement (lift-off to landing) may reach twice this.
         min_foot_separation: Smallest lateral distance between the sole
             centres, each measured in the other sole's frame, in [m].
+        max_step_rise: Largest height gain of a step, stance to target
+            sole centre, in [m].
+        max_step_drop: Largest height loss of a step, in [m].
         start_time: Time at which the plan starts, in [s] (a plan made
             online, while walking, starts at the time it takes over).
             With ``initial_double_support = 0`` the plan starts with its
@@ -264,7 +354,8 @@ class FootstepPlan:
         InvalidFootstepPlan: Non-positive or NaN durations, unknown side,
             two consecutive steps by the same foot, soles overlapping or
             crossing (left sole not on the left of the right sole), feet
-            closer than ``min_foot_separation``, step beyond reach.
+            closer than ``min_foot_separation``, step beyond reach (with
+            the height change), a rise or a drop beyond its limit.
     """
 
     def __init__(
@@ -282,6 +373,8 @@ class FootstepPlan:
         max_step_length: float = 0.4,
         min_foot_separation: float = 0.0,
         start_time: float = 0.0,
+        max_step_rise: float = WalkingLimits.max_step_rise,
+        max_step_drop: float = WalkingLimits.max_step_drop,
     ):
         self.single_support = _check_duration(
             "single_support", single_support)
@@ -316,6 +409,13 @@ class FootstepPlan:
             raise InvalidFootstepPlan(
                 f"Expected min_foot_separation >= 0 m, got "
                 f"{min_foot_separation}")
+        self.max_step_rise = float(max_step_rise)
+        self.max_step_drop = float(max_step_drop)
+        for name in ("max_step_rise", "max_step_drop"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise InvalidFootstepPlan(
+                    f"Expected {name} > 0 m, got {v}")
         self._soles: dict[Foothold, tuple] = {}
         self._sole_centre_local = np.array([sum(self.sole_x) / 2,
                                             sum(self.sole_y) / 2])
@@ -357,14 +457,27 @@ class FootstepPlan:
             stance = feet[OTHER_SIDE[step.side]]
             c_target = self._sole(target)[0]
             d = c_target - self._sole(stance)[0]
-            reach = math.hypot(d[0], d[1])
+            dz = self._sole_z(target) - self._sole_z(stance)
+            reach = math.hypot(d[0], d[1], dz)
+            if dz > self.max_step_rise:
+                raise InvalidFootstepPlan(
+                    f"Step {i} ({step.side}): rise {dz:.3f} m from the "
+                    f"stance sole: expected <= {self.max_step_rise} m "
+                    f"(max_step_rise)")
+            if -dz > self.max_step_drop:
+                raise InvalidFootstepPlan(
+                    f"Step {i} ({step.side}): drop {-dz:.3f} m from the "
+                    f"stance sole: expected <= {self.max_step_drop} m "
+                    f"(max_step_drop)")
             if reach > self.max_step_length:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): stance-to-target distance "
                     f"{reach:.3f} m beyond reach: expected <= "
                     f"{self.max_step_length} m")
             d = c_target - self._sole(feet[step.side])[0]
-            swing = math.hypot(d[0], d[1])
+            swing = math.hypot(
+                d[0], d[1], self._sole_z(target)
+                - self._sole_z(feet[step.side]))
             if swing > 2.0 * self.max_step_length:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): swing displacement "
@@ -373,6 +486,12 @@ class FootstepPlan:
             feet = dict(feet)
             feet[step.side] = target
             self._check_pair(feet, f"Step {i} ({step.side})")
+
+    def _sole_z(self, foothold: Foothold) -> float:
+        """Height of a foothold's sole-rectangle centre, in [m]."""
+        if foothold.flat:
+            return 0.0
+        return float(foothold.corners_3d(self._sole_centre_local)[0, 2])
 
     def _check_pair(self, feet: dict[str, Foothold], where: str) -> None:
         key = (feet["left"], feet["right"], self.sole_x, self.sole_y,
@@ -481,7 +600,8 @@ class FootstepPlan:
             sole_x=self.sole_x, sole_y=self.sole_y,
             max_step_length=self.max_step_length,
             min_foot_separation=self.min_foot_separation,
-            start_time=start_time)
+            start_time=start_time, max_step_rise=self.max_step_rise,
+            max_step_drop=self.max_step_drop)
 
     @property
     def final_footholds(self) -> dict[str, Foothold]:
@@ -525,6 +645,15 @@ class FootstepPlan:
                                                  np.ndarray]:
         """Centre, corners and edge axes of a foothold's sole (cached)."""
         cached = self._soles.get(foothold)
+        if cached is None and not foothold.flat:
+            # an inclined sole: its horizontal projection
+            R3 = foothold.rotation()
+            centre = foothold.corners_3d(self._sole_centre_local)[0, :2]
+            corners = foothold.corners_3d(self._sole_corners_local)[:, :2]
+            axes = R3[:2, :2].T.copy()
+            axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+            cached = (centre, corners, axes)
+            self._soles[foothold] = cached
         if cached is None:
             c, s = math.cos(foothold.yaw), math.sin(foothold.yaw)
             R = np.array([[c, -s], [s, c]])
@@ -584,6 +713,8 @@ class FootstepPlan:
             "max_step_length": self.max_step_length,
             "min_foot_separation": self.min_foot_separation,
             "start_time": self.start_time,
+            "max_step_rise": self.max_step_rise,
+            "max_step_drop": self.max_step_drop,
         }
 
     @staticmethod
@@ -619,7 +750,11 @@ class FootstepPlan:
             sole_x=tuple(d["sole_x"]), sole_y=tuple(d["sole_y"]),
             max_step_length=d.get("max_step_length", 0.4),
             min_foot_separation=d.get("min_foot_separation", 0.0),
-            start_time=d.get("start_time", 0.0))
+            start_time=d.get("start_time", 0.0),
+            max_step_rise=d.get("max_step_rise",
+                                WalkingLimits.max_step_rise),
+            max_step_drop=d.get("max_step_drop",
+                                WalkingLimits.max_step_drop))
 
     def __repr__(self) -> str:
         return (f"FootstepPlan({len(self.steps)} steps, "

@@ -18,9 +18,10 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidConfig
-from ..geometry import rotation_2d
+from ..exceptions import InvalidConfig, InvalidFootstepPlan
+from ..geometry import rectangle_corners, rotation_2d
 from ..model.robot import RobotDescription, RobotModel
+from ..terrain import Terrain
 from .footstep_plan import Foothold, Footstep, FootstepPlan
 from .zmp_reference import PeriodicZmpReference
 
@@ -111,7 +112,9 @@ def _plan(robot: RobotModel, feet: dict[str, Foothold], steps: list,
         final_double_support=final_double_support,
         sole_x=desc.sole_x, sole_y=desc.sole_y,
         max_step_length=desc.walking.get("max_step_length", 0.4),
-        min_foot_separation=desc.walking.get("min_foot_separation", 0.0))
+        min_foot_separation=desc.walking.get("min_foot_separation", 0.0),
+        max_step_rise=desc.walking_limits.max_step_rise,
+        max_step_drop=desc.walking_limits.max_step_drop)
 
 
 def _check_count(n_steps: int, minimum: int = 1) -> int:
@@ -356,3 +359,177 @@ def paper_gait_plan(robot: RobotModel, n_steps: int = 10,
         double_support=double_support,
         initial_double_support=initial_double_support,
         final_double_support=final_double_support, first_side="right")
+
+
+#: Distance kept between a sole and the edges of the patch carrying it on
+#: terrain, in [m] (no sole across a step's edge).
+FOOTHOLD_MARGIN = 0.02
+#: Swing and double-support durations of a step that changes height,
+#: relative to the flat-ground ones.
+TERRAIN_SLOWDOWN = 1.5
+#: Distance walked on the floor past the terrain before stopping, in [m].
+_RUN_OUT = 0.4
+
+
+def foothold_on(terrain: Terrain, x: float, y: float, yaw: float,
+                sole_x: tuple[float, float], sole_y: tuple[float, float],
+                margin: float = FOOTHOLD_MARGIN) -> Foothold | None:
+    """The foothold of a sole-frame origin at (x, y) on the terrain.
+
+    Height, pitch and roll from the surface under the sole: the sole lies
+    on the plane of the one patch that carries all its corners, at least
+    ``margin`` [m] inside its edges.
+
+    Returns:
+        The foothold, or None when the sole would straddle an edge.
+    """
+    flat = Foothold(x, y, yaw)
+    corners = flat.point_to_world(rectangle_corners(sole_x, sole_y))
+    surface = terrain.patch_fits(corners, margin)
+    if surface is None:
+        return None
+    if surface.flat and surface.height == 0.0:
+        return flat
+    g = surface.slope_x
+    n = math.sqrt(1.0 + g * g)
+    pitch = math.atan(-g * math.cos(yaw))
+    roll = -math.asin(g * math.sin(yaw) / n)
+    f = Foothold(x, y, yaw, 0.0, pitch, roll)
+    # the sole plane through the surface: its corners on the surface
+    c3 = f.corners_3d(rectangle_corners(sole_x, sole_y))
+    z = float(np.mean(terrain.heights(c3[:, :2]) - c3[:, 2]))
+    return f.with_height(z, pitch, roll)
+
+
+def _fit_windows(terrain: Terrain, x0: float, x1: float, y: float,
+                 yaw: float, sole_x: tuple[float, float],
+                 sole_y: tuple[float, float], margin: float,
+                 resolution: float = 0.005) -> list[tuple[float, float]]:
+    """Intervals of sole-origin abscissae in [x0, x1] where a sole fits."""
+    xs = np.arange(x0, x1 + 1e-9, resolution)
+    ok = [foothold_on(terrain, float(x), y, yaw, sole_x, sole_y, margin)
+          is not None for x in xs]
+    out: list[tuple[float, float]] = []
+    start = None
+    for x, fits in zip(xs, ok):
+        if fits and start is None:
+            start = float(x)
+        if not fits and start is not None:
+            out.append((start, float(x) - resolution))
+            start = None
+    if start is not None:
+        out.append((start, float(xs[-1])))
+    return out
+
+
+def terrain_plan(robot: RobotModel, terrain: Terrain,
+                 step_length: float | None = None,
+                 single_support: float | None = None,
+                 double_support: float | None = None,
+                 initial_double_support: float = 1.0,
+                 final_double_support: float = 1.0,
+                 first_side: str = "right",
+                 margin: float = FOOTHOLD_MARGIN,
+                 slowdown: float = TERRAIN_SLOWDOWN,
+                 max_steps: int = 200) -> FootstepPlan:
+    """Walk straight ahead (+x) across the terrain, then stop on the floor.
+
+    Each step aims ``step_length`` ahead of the leading foot's sole
+    origin; where the sole would straddle an edge the target moves to
+    the nearest abscissa whose sole fits on one patch with ``margin``
+    (on stairs whose tread is about one step: one step per tread), with
+    its height and inclination from that patch (:func:`foothold_on`).
+    When no fitting place lies within reach ahead, the foot comes beside
+    the leading one. Steps that change height or land on an incline last
+    ``slowdown`` times the flat ones. The walk stops, feet side by side,
+    ``0.4 m`` past the terrain's far end.
+
+    Args:
+        robot: Loaded robot.
+        terrain: The ground (flat: the straight gait).
+        step_length: Preferred advance per step, in [m] (None: the
+            robot's default, :func:`default_step_length`).
+        single_support: Flat swing duration, in [s] (None: the robot's).
+        double_support: Flat double support, in [s] (None: the robot's).
+        initial_double_support: Standing time before the first step, in
+            [s].
+        final_double_support: Standing time after the last step, in [s].
+        first_side: Foot that moves first.
+        margin: Sole distance from the patch edges, in [m].
+        slowdown: Timing factor of steps on terrain (>= 1).
+        max_steps: Most steps before giving up, to bound the search.
+
+    Returns:
+        The validated plan.
+
+    Raises:
+        InvalidConfig: The terrain leaves no foothold within the robot's
+            reach, or a step beyond its limits (rise, drop, reach: the
+            message names the step).
+    """
+    if not slowdown >= 1.0:
+        raise InvalidConfig(f"Expected slowdown >= 1, got {slowdown}")
+    desc = robot.description
+    step_length = default_step_length(robot, step_length)
+    ss, ds = default_timing(robot, single_support, double_support)
+    feet = initial_footholds(robot)
+    yaw = {s: feet[s].yaw for s in feet}
+    sx, sy = desc.sole_x, desc.sole_y
+    reach = desc.walking.get("max_step_length", 0.4)
+    lateral = abs(feet["left"].y - feet["right"].y)
+    forward = math.sqrt(max(reach ** 2 - lateral ** 2, 0.0)) - 0.01
+    end = max((s.x_range[1] for s in terrain.surfaces), default=0.0)
+    x = {s: feet[s].x for s in feet}
+    cur = dict(feet)
+    steps: list[Footstep] = []
+    side = first_side
+    while len(steps) < max_steps:
+        other = "left" if side == "right" else "right"
+        lead = max(x[side], x[other])
+        if lead > end + _RUN_OUT:
+            break
+        wins = _fit_windows(terrain, lead - 0.05, lead + forward,
+                            feet[side].y, yaw[side], sx, sy, margin)
+        want = lead + step_length
+        best: float | None = None
+        for a, b in wins:
+            if b < lead + 0.02 and a > lead - 0.05:
+                continue
+            if b - a < 0.1:
+                cand = 0.5 * (a + b)  # a narrow tread: its middle
+            else:
+                cand = min(max(want, a), b)
+            if cand < lead + 0.02:
+                continue
+            if best is None or abs(cand - want) < abs(best - want):
+                best = cand
+        if best is None:
+            best = x[other]  # beside the leading foot
+        f = foothold_on(terrain, best, feet[side].y, yaw[side], sx, sy,
+                        margin)
+        if f is None:
+            raise InvalidConfig(
+                f"terrain: no foothold for the {side} foot at x = "
+                f"{best:.3f} m within reach ({forward:.2f} m ahead of "
+                f"x = {lead:.3f} m)", key="terrain")
+        slow = not (f.flat and cur[side].flat)
+        steps.append(Footstep(side, f, ss * slowdown if slow else None,
+                              ds * slowdown if slow else None))
+        x[side], cur[side] = best, f
+        side = other
+    else:
+        raise InvalidConfig(
+            f"terrain: more than {max_steps} steps to cross it",
+            key="terrain")
+    # close: the trailing foot beside the leading one
+    other = "left" if side == "right" else "right"
+    if abs(x[side] - x[other]) > 1e-9:
+        f = foothold_on(terrain, x[other], feet[side].y, yaw[side], sx, sy,
+                        margin)
+        assert f is not None  # beside a sole that fits, on the floor
+        steps.append(Footstep(side, f))
+    try:
+        return _plan(robot, feet, steps, ss, ds, initial_double_support,
+                     final_double_support)
+    except InvalidFootstepPlan as exc:
+        raise InvalidConfig(f"terrain: {exc}", key="terrain") from None

@@ -182,3 +182,125 @@ class RetargetedSwing:
             vel[:2], vel[2], vel[5] = v[:2], vz[0], v[2]
             acc[:2], acc[2], acc[5] = a[:2], az[0], a[2]
         return SoleTarget(pin.SE3(rotation_z(x[2]), pos), vel, acc)
+
+
+#: Part of a terrain swing at each end spent moving the sole straight up
+#: (lift-off) or down (touchdown) over its own footprint.
+LIFT_FRACTION = 0.25
+
+
+def _min_jerk_between(s: float, a: float, b: float
+                      ) -> tuple[float, float, float]:
+    """Min-jerk 0 -> 1 over ``s`` in [a, b]; derivatives in s."""
+    w = b - a
+    p, dp, ddp = _min_jerk((s - a) / w)
+    if not a < s < b:
+        dp = ddp = 0.0
+    return p, dp / w, ddp / w ** 2
+
+
+class TerrainSwing:
+    r"""Swing between two 3-D sole poses that clears the terrain.
+
+    The sole rises straight up over its lift-off footprint, moves across
+    at an apex height, then comes straight down onto its landing
+    footprint:
+
+    - horizontal position, and rotation (``R0 exp(p log(R0^T R1))``),
+      follow a min-jerk profile ``p`` over the middle of the swing,
+      :math:`s \in [a, 1 - a]` with :math:`a` = :data:`LIFT_FRACTION`;
+    - the height follows a min-jerk rise from ``z0`` to the apex
+      ``z_a`` over :math:`s \in [0, 1/2]` and a min-jerk descent to
+      ``z1`` over :math:`[1/2, 1]`. The apex is ``height`` above the
+      highest point the sole must pass: ``top`` (from the terrain under
+      the swept sole, :func:`swing_top`), else the higher foothold.
+
+    While the sole moves horizontally every corner stays at least
+    ``height / 2`` above the terrain (``0.5 height`` is the rise at
+    :math:`s = a`; tested against stairs and slopes). It has the
+    interface of :class:`SwingFootTrajectory` (``at``, ``start``, ``end``
+    as (x, y, z, yaw), ``t_start``, ``duration``, ``height``).
+
+    Args:
+        start: Lift-off sole pose, ``pin.SE3``.
+        end: Landing sole pose, ``pin.SE3``.
+        duration: Swing duration, in [s].
+        height: Clearance above ``top``, in [m].
+        t_start: Lift-off time, in [s].
+        top: Height the sole frame's origin must rise above so that the
+            sole clears the terrain between the footholds, in [m] (None:
+            the higher of the two footholds).
+    """
+
+    def __init__(self, start: pin.SE3, end: pin.SE3, duration: float,
+                 height: float, t_start: float, top: float | None = None):
+        self.R0 = start.rotation.copy()
+        self.R1 = end.rotation.copy()
+        self.p0 = start.translation.copy()
+        self.p1 = end.translation.copy()
+        yaw0 = float(np.arctan2(self.R0[1, 0], self.R0[0, 0]))
+        yaw1 = float(np.arctan2(self.R1[1, 0], self.R1[0, 0]))
+        self.start = np.array([*self.p0, yaw0])
+        self.end = np.array([*self.p1, yaw1])
+        self.w = pin.log3(self.R0.T @ self.R1)
+        self.w_world = self.R0 @ self.w
+        self.duration = float(duration)
+        self.height = float(height)
+        self.t_start = float(t_start)
+        base = max(self.p0[2], self.p1[2]) if top is None else max(
+            float(top), self.p0[2], self.p1[2])
+        self.apex = base + self.height
+
+    def at(self, t: float) -> SoleTarget:
+        """Target at time ``t`` in [s] (held at the ends outside)."""
+        T = self.duration
+        s = min(max((t - self.t_start) / T, 0.0), 1.0)
+        a = LIFT_FRACTION
+        p, dp, ddp = _min_jerk_between(s, a, 1.0 - a)
+        pos = self.p0 + p * (self.p1 - self.p0)
+        vel = np.zeros(6)
+        acc = np.zeros(6)
+        vel[:2] = dp / T * (self.p1 - self.p0)[:2]
+        acc[:2] = ddp / T ** 2 * (self.p1 - self.p0)[:2]
+        if s < 0.5:
+            z0, z1 = self.p0[2], self.apex
+            q, dq, ddq = _min_jerk_between(s, 0.0, 0.5)
+        else:
+            z0, z1 = self.apex, self.p1[2]
+            q, dq, ddq = _min_jerk_between(s, 0.5, 1.0)
+        pos[2] = z0 + q * (z1 - z0)
+        vel[2] = dq / T * (z1 - z0)
+        acc[2] = ddq / T ** 2 * (z1 - z0)
+        R = self.R0 @ pin.exp3(p * self.w)
+        vel[3:] = dp / T * self.w_world
+        acc[3:] = ddp / T ** 2 * self.w_world
+        return SoleTarget(pin.SE3(R, pos), vel, acc)
+
+
+def swing_top(terrain, start: pin.SE3, end: pin.SE3,
+              corners_in_sole: np.ndarray, samples: int = 41) -> float:
+    """Height the sole origin must clear between two poses, in [m].
+
+    The sole, carried along the straight line between the two poses
+    (rotation interpolated as :class:`TerrainSwing` does), has its
+    corners over the terrain; the result is the largest of
+    ``terrain height under a corner - corner height above the sole
+    origin`` along the way.
+
+    Args:
+        terrain: A :class:`~wbc.terrain.Terrain`.
+        start: Lift-off sole pose.
+        end: Landing sole pose.
+        corners_in_sole: Sole corners in the sole frame, (N, 3) in [m].
+        samples: Points along the path.
+    """
+    w = pin.log3(start.rotation.T @ end.rotation)
+    c = np.asarray(corners_in_sole, float)
+    top = -np.inf
+    for p in np.linspace(0.0, 1.0, samples):
+        R = start.rotation @ pin.exp3(p * w)
+        o = start.translation + p * (end.translation - start.translation)
+        pts = c @ R.T + o
+        rel = pts[:, 2] - o[2]
+        top = max(top, float(np.max(terrain.heights(pts[:, :2]) - rel)))
+    return top

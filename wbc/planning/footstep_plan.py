@@ -459,12 +459,12 @@ class FootstepPlan:
             d = c_target - self._sole(stance)[0]
             dz = self._sole_z(target) - self._sole_z(stance)
             reach = math.hypot(d[0], d[1], dz)
-            if dz > self.max_step_rise:
+            if dz > self.max_step_rise + 1e-9:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): rise {dz:.3f} m from the "
                     f"stance sole: expected <= {self.max_step_rise} m "
                     f"(max_step_rise)")
-            if -dz > self.max_step_drop:
+            if -dz > self.max_step_drop + 1e-9:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): drop {-dz:.3f} m from the "
                     f"stance sole: expected <= {self.max_step_drop} m "

@@ -21,7 +21,11 @@ import numpy as np
 import pinocchio as pin
 
 from ..planning.footstep_plan import FootstepPlan
-from ..planning.swing_foot import RetargetedSwing, SwingFootTrajectory
+from ..planning.swing_foot import (
+    RetargetedSwing,
+    SwingFootTrajectory,
+    TerrainSwing,
+)
 
 
 class WalkingState(Protocol):
@@ -48,7 +52,8 @@ class WalkingState(Protocol):
         """The swinging foot, None with both feet down."""
 
     @property
-    def swing(self) -> SwingFootTrajectory | RetargetedSwing | None:
+    def swing(self) -> (SwingFootTrajectory | RetargetedSwing | TerrainSwing
+                        | None):
         """The swing in flight (``t_start``, ``duration`` in [s])."""
 
     @property

@@ -49,7 +49,8 @@ from ..planning.swing_foot import (
     RetargetedSwing,
     SwingFootTrajectory,
     TerrainSwing,
-    swing_top,
+    sole_points,
+    terrain_swing,
 )
 from ..planning.zmp_reference import PlanZmpReference
 from ..terrain import Terrain
@@ -238,13 +239,6 @@ class WalkingController:
         return not (plan.left.flat and plan.right.flat
                     and all(s.target.flat for s in plan.steps))
 
-    def _sole_grid(self) -> np.ndarray:
-        """Sole points (5 x 3 grid over the rectangle), sole frame (N, 3)."""
-        x0, x1 = self.robot.description.sole_x
-        y0, y1 = self.robot.description.sole_y
-        xs, ys = np.linspace(x0, x1, 5), np.linspace(y0, y1, 3)
-        return np.array([[x, y, 0.0] for x in xs for y in ys])
-
     def _new_swing(self, start: pin.SE3, to: Foothold, frm: Foothold | None,
                    duration: float, t: float
                    ) -> SwingFootTrajectory | TerrainSwing:
@@ -256,10 +250,12 @@ class WalkingController:
                 [*start.translation, yaw_of(start.rotation)],
                 [to.x, to.y, 0.0, to.yaw], duration, cfg.step_height, t)
         end = to.pose()
-        top = None
-        if self.terrain is not None and not self.terrain.flat:
-            top = swing_top(self.terrain, start, end, self._sole_grid())
-        return TerrainSwing(start, end, duration, cfg.step_height, t, top)
+        if self.terrain is None or self.terrain.flat:
+            return TerrainSwing(start, end, duration, cfg.step_height, t)
+        desc = self.robot.description
+        return terrain_swing(self.terrain, start, end, duration,
+                             cfg.step_height, t,
+                             sole_points(desc.sole_x, desc.sole_y))
 
     # ------------------------------------------------------------------
     def replan(self, plan: FootstepPlan, t: float, *,

@@ -366,7 +366,10 @@ def paper_gait_plan(robot: RobotModel, n_steps: int = 10,
 FOOTHOLD_MARGIN = 0.02
 #: Swing and double-support durations of a step that changes height,
 #: relative to the flat-ground ones.
-TERRAIN_SLOWDOWN = 1.5
+TERRAIN_SLOWDOWN = 2.0
+#: Height change between the feet above which ``step_to`` brings the
+#: trailing foot onto the leading foot's tread, in [m].
+_STEP_TO_RISE = 0.02
 #: Distance walked on the floor past the terrain before stopping, in [m].
 _RUN_OUT = 0.4
 
@@ -431,14 +434,16 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
                  first_side: str = "right",
                  margin: float = FOOTHOLD_MARGIN,
                  slowdown: float = TERRAIN_SLOWDOWN,
+                 step_to: bool = True,
                  max_steps: int = 200) -> FootstepPlan:
     """Walk straight ahead (+x) across the terrain, then stop on the floor.
 
     Each step aims ``step_length`` ahead of the leading foot's sole
     origin; where the sole would straddle an edge the target moves to
     the nearest abscissa whose sole fits on one patch with ``margin``
-    (on stairs whose tread is about one step: one step per tread), with
-    its height and inclination from that patch (:func:`foothold_on`).
+    with its height and inclination from that patch
+    (:func:`foothold_on`); on stairs (``step_to``) the other foot then
+    comes beside it, both feet on every tread.
     When no fitting place lies within reach ahead, the foot comes beside
     the leading one. Steps that change height or land on an incline last
     ``slowdown`` times the flat ones. The walk stops, feet side by side,
@@ -457,6 +462,10 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
         first_side: Foot that moves first.
         margin: Sole distance from the patch edges, in [m].
         slowdown: Timing factor of steps on terrain (>= 1).
+        step_to: On stairs, bring the other foot onto each tread the
+            leading foot reaches (both feet on every tread: each swing
+            rises or drops one stair), else alternate (one foot per
+            tread: swings of two stairs).
         max_steps: Most steps before giving up, to bound the search.
 
     Returns:
@@ -516,6 +525,15 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
         steps.append(Footstep(side, f, ss * slowdown if slow else None,
                               ds * slowdown if slow else None))
         x[side], cur[side] = best, f
+        if (step_to and abs(f.z - cur[other].z) > _STEP_TO_RISE
+                and f.pitch == 0.0 and cur[other].pitch == 0.0):
+            # a stair: the other foot comes onto the same tread
+            g = foothold_on(terrain, best, feet[other].y, yaw[other], sx,
+                            sy, margin)
+            assert g is not None  # beside a sole that fits, same patch
+            steps.append(Footstep(other, g, ss * slowdown, ds * slowdown))
+            x[other], cur[other] = best, g
+            continue
         side = other
     else:
         raise InvalidConfig(

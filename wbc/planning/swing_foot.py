@@ -184,9 +184,14 @@ class RetargetedSwing:
         return SoleTarget(pin.SE3(rotation_z(x[2]), pos), vel, acc)
 
 
-#: Part of a terrain swing at each end spent moving the sole straight up
-#: (lift-off) or down (touchdown) over its own footprint.
-LIFT_FRACTION = 0.25
+#: Parts of a terrain swing at each end spent moving the sole straight up
+#: (lift-off) or down (touchdown) over its own footprint, tried in turn:
+#: the first that keeps the sole :data:`SWING_MARGIN` above the terrain.
+LIFT_FRACTIONS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.35)
+#: Clearance kept between every sole point and the terrain while the sole
+#: moves horizontally, in [m] (half of it over the sole's own lift-off and
+#: touchdown surfaces).
+SWING_MARGIN = 0.02
 
 
 def _min_jerk_between(s: float, a: float, b: float
@@ -208,16 +213,18 @@ class TerrainSwing:
 
     - horizontal position, and rotation (``R0 exp(p log(R0^T R1))``),
       follow a min-jerk profile ``p`` over the middle of the swing,
-      :math:`s \in [a, 1 - a]` with :math:`a` = :data:`LIFT_FRACTION`;
+      :math:`s \in [a, 1 - a]` with :math:`a` the ``lift`` fraction;
     - the height follows a min-jerk rise from ``z0`` to the apex
       ``z_a`` over :math:`s \in [0, 1/2]` and a min-jerk descent to
       ``z1`` over :math:`[1/2, 1]`. The apex is ``height`` above the
       highest point the sole must pass: ``top`` (from the terrain under
       the swept sole, :func:`swing_top`), else the higher foothold.
 
-    While the sole moves horizontally every corner stays at least
-    ``height / 2`` above the terrain (``0.5 height`` is the rise at
-    :math:`s = a`; tested against stairs and slopes). It has the
+    :func:`terrain_swing` picks the smallest lift fraction of
+    :data:`LIFT_FRACTIONS` that keeps every sole point at least
+    :data:`SWING_MARGIN` above the terrain while the sole moves
+    horizontally, away from its own lift-off and touchdown surfaces
+    (:func:`swing_clearance`). It has the
     interface of :class:`SwingFootTrajectory` (``at``, ``start``, ``end``
     as (x, y, z, yaw), ``t_start``, ``duration``, ``height``).
 
@@ -230,10 +237,14 @@ class TerrainSwing:
         top: Height the sole frame's origin must rise above so that the
             sole clears the terrain between the footholds, in [m] (None:
             the higher of the two footholds).
+        lift: Fraction ``a`` of the swing at each end without horizontal
+            motion (in (0, 0.5)).
     """
 
     def __init__(self, start: pin.SE3, end: pin.SE3, duration: float,
-                 height: float, t_start: float, top: float | None = None):
+                 height: float, t_start: float, top: float | None = None,
+                 lift: float = LIFT_FRACTIONS[0]):
+        self.lift = float(lift)
         self.R0 = start.rotation.copy()
         self.R1 = end.rotation.copy()
         self.p0 = start.translation.copy()
@@ -255,7 +266,7 @@ class TerrainSwing:
         """Target at time ``t`` in [s] (held at the ends outside)."""
         T = self.duration
         s = min(max((t - self.t_start) / T, 0.0), 1.0)
-        a = LIFT_FRACTION
+        a = self.lift
         p, dp, ddp = _min_jerk_between(s, a, 1.0 - a)
         pos = self.p0 + p * (self.p1 - self.p0)
         vel = np.zeros(6)
@@ -304,3 +315,110 @@ def swing_top(terrain, start: pin.SE3, end: pin.SE3,
         rel = pts[:, 2] - o[2]
         top = max(top, float(np.max(terrain.heights(pts[:, :2]) - rel)))
     return top
+
+
+def swing_clearance(swing: TerrainSwing, terrain, points_in_sole: np.ndarray,
+                    samples: int = 60) -> tuple[float, float]:
+    r"""Heights of the sole points above the terrain, in [m].
+
+    Over the part of the swing where the sole moves horizontally
+    (:math:`s \in [a, 1 - a]`; outside it the sole moves straight up or
+    down over its own footprint). A point over the patch the sole left
+    (first half) or lands on (second half) is over its own lift-off or
+    touchdown surface; every other point is away from them.
+
+    Args:
+        swing: The swing.
+        terrain: A :class:`~wbc.terrain.Terrain`.
+        points_in_sole: Sole points in the sole frame, (N, 3) in [m].
+        samples: Times sampled.
+
+    Returns:
+        ``(away, own)``: the smallest height of the points away from the
+        lift-off and touchdown surfaces (inf when none is), and of those
+        over them.
+    """
+    a = swing.lift
+    own = [terrain._index(swing.p0[None, :2])[0][0],
+           terrain._index(swing.p1[None, :2])[0][0]]
+    away, near = np.inf, np.inf
+    for s in np.linspace(a, 1.0 - a, samples):
+        M = swing.at(swing.t_start + s * swing.duration).transform
+        pts = points_in_sole @ M.rotation.T + M.translation
+        idx, h = terrain._index(pts[:, :2])
+        gap = pts[:, 2] - h
+        mine = idx == own[0 if s < 0.5 else 1]
+        if np.any(mine):
+            near = min(near, float(np.min(gap[mine])))
+        if np.any(~mine):
+            away = min(away, float(np.min(gap[~mine])))
+    return away, near
+
+
+def terrain_swing(terrain, start: pin.SE3, end: pin.SE3, duration: float,
+                  height: float, t_start: float,
+                  points_in_sole: np.ndarray) -> TerrainSwing:
+    """The terrain swing with the smallest lift fraction that clears.
+
+    Tries :data:`LIFT_FRACTIONS` in turn and returns the first swing
+    whose sole points stay :data:`SWING_MARGIN` above the terrain while
+    moving horizontally, away from its lift-off and touchdown surfaces
+    (half of it above those; :func:`swing_clearance`). The last one
+    tried when none does (:func:`check_swing_clearance` refuses such
+    plans).
+    """
+    top = swing_top(terrain, start, end, points_in_sole)
+    swing = None
+    for a in LIFT_FRACTIONS:
+        swing = TerrainSwing(start, end, duration, height, t_start, top, a)
+        away, own = swing_clearance(swing, terrain, points_in_sole)
+        if away >= SWING_MARGIN and own >= 0.5 * SWING_MARGIN:
+            break
+    assert swing is not None
+    return swing
+
+
+def sole_points(sole_x: tuple[float, float], sole_y: tuple[float, float]
+                ) -> np.ndarray:
+    """A 5 x 3 grid over the sole rectangle, sole frame, (15, 3) in [m]."""
+    xs, ys = np.linspace(*sole_x, 5), np.linspace(*sole_y, 3)
+    return np.array([[x, y, 0.0] for x in xs for y in ys])
+
+
+def check_swing_clearance(plan, terrain, height: float) -> list[float]:
+    """Check that every swing of a plan can clear the terrain.
+
+    Each step's :func:`terrain_swing` from its lift-off to its landing
+    foothold must keep the sole :data:`SWING_MARGIN` above the terrain
+    while it moves horizontally, away from the surfaces of its own
+    lift-off and touchdown (half of it above those).
+
+    Args:
+        plan: A :class:`~wbc.planning.footstep_plan.FootstepPlan`.
+        terrain: A :class:`~wbc.terrain.Terrain`.
+        height: Swing clearance above the highest point passed, in [m].
+
+    Returns:
+        Each step's clearance, in [m].
+
+    Raises:
+        InvalidFootstepPlan: A step whose swing does not clear (named).
+    """
+    from ..exceptions import InvalidFootstepPlan
+
+    pts = sole_points(plan.sole_x, plan.sole_y)
+    out = []
+    for ph in plan.phases:
+        if ph.kind != "single":
+            continue
+        a, b = ph.swing_from.pose(), ph.swing_to.pose()
+        sw = terrain_swing(terrain, a, b, ph.duration, height, 0.0, pts)
+        c, own = swing_clearance(sw, terrain, pts)
+        if c < SWING_MARGIN - 1e-9 or own < 0.5 * SWING_MARGIN - 1e-9:
+            raise InvalidFootstepPlan(
+                f"Step {ph.step_index} ({ph.swing_side}): the swing clears "
+                f"the terrain by {min(c, own):.3f} m: expected >= "
+                f"{SWING_MARGIN} m ({0.5 * SWING_MARGIN} m over its own "
+                f"lift-off and touchdown surfaces)")
+        out.append(c)
+    return out

@@ -492,6 +492,7 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
     cur = dict(feet)
     steps: list[Footstep] = []
     side = first_side
+    stuck = False
     while len(steps) < max_steps:
         other = "left" if side == "right" else "right"
         lead = max(x[side], x[other])
@@ -501,19 +502,33 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
                             feet[side].y, yaw[side], sx, sy, margin)
         want = lead + step_length
         best: float | None = None
+        stance = cur[other]
+        nearest: float | None = None  # the first place ahead, reachable or not
         for a, b in wins:
-            if b < lead + 0.02 and a > lead - 0.05:
-                continue
             if b - a < 0.1:
                 cand = 0.5 * (a + b)  # a narrow tread: its middle
             else:
                 cand = min(max(want, a), b)
             if cand < lead + 0.02:
                 continue
+            if nearest is None:
+                nearest = cand
+            g = foothold_on(terrain, cand, feet[side].y, yaw[side], sx, sy,
+                            margin)
+            if g is None or math.dist(
+                    (g.x, g.y, g.z), (stance.x, stance.y, stance.z)) \
+                    > reach - 0.005:
+                continue  # beyond reach with the height
             if best is None or abs(cand - want) < abs(best - want):
                 best = cand
+        stuck = False
         if best is None:
-            best = x[other]  # beside the leading foot
+            if abs(x[side] - x[other]) < 1e-9 and nearest is not None:
+                # side by side and nothing within reach ahead: the step
+                # there, refused by the plan's checks (naming the step)
+                best, stuck = nearest, True
+            else:
+                best = x[other]  # beside the leading foot
         f = foothold_on(terrain, best, feet[side].y, yaw[side], sx, sy,
                         margin)
         if f is None:
@@ -525,6 +540,8 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
         steps.append(Footstep(side, f, ss * slowdown if slow else None,
                               ds * slowdown if slow else None))
         x[side], cur[side] = best, f
+        if stuck:
+            break
         if (step_to and abs(f.z - cur[other].z) > _STEP_TO_RISE
                 and f.pitch == 0.0 and cur[other].pitch == 0.0):
             # a stair: the other foot comes onto the same tread
@@ -541,7 +558,7 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
             key="terrain")
     # close: the trailing foot beside the leading one
     other = "left" if side == "right" else "right"
-    if abs(x[side] - x[other]) > 1e-9:
+    if not stuck and abs(x[side] - x[other]) > 1e-9:
         f = foothold_on(terrain, x[other], feet[side].y, yaw[side], sx, sy,
                         margin)
         assert f is not None  # beside a sole that fits, on the floor

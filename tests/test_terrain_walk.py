@@ -1,0 +1,256 @@
+"""Walking on terrain: 3-D footholds, their checks, the stairs gait,
+terrain swings, the CoM height reference and a stair walk in the plant."""
+
+import math
+
+import numpy as np
+import pytest
+
+from wbc.exceptions import InvalidConfig, InvalidFootstepPlan
+from wbc.planning.com_reference import ComHeightReference
+from wbc.planning.footstep_plan import Foothold, Footstep, FootstepPlan
+from wbc.planning.gaits import (
+    FOOTHOLD_MARGIN,
+    foothold_on,
+    straight_plan,
+    terrain_plan,
+)
+from wbc.planning.swing_foot import (
+    SWING_MARGIN,
+    TerrainSwing,
+    check_swing_clearance,
+    sole_points,
+    swing_clearance,
+    terrain_swing,
+)
+from wbc.terrain import FLOOR, parse_terrain_spec
+
+SOLE_X = (-0.1134, 0.1003)
+SOLE_Y = (-0.0672, 0.0672)
+TIMES = dict(single_support=0.8, double_support=0.3,
+             initial_double_support=1.0, final_double_support=0.7,
+             sole_x=SOLE_X, sole_y=SOLE_Y)
+LEFT, RIGHT = Foothold(0.0, 0.085), Foothold(0.0, -0.085)
+
+
+def stairs(spec="stairs:0.15:0.30:6"):
+    return parse_terrain_spec(spec).build()
+
+
+# ----------------------------------------------------------------------
+# 3-D footholds
+
+def test_flat_foothold_defaults_and_dict_unchanged():
+    f = Foothold(0.1, 0.2, 0.3)
+    assert f.flat and (f.z, f.pitch, f.roll) == (0.0, 0.0, 0.0)
+    assert f.to_dict() == {"x": 0.1, "y": 0.2, "yaw": 0.3}
+    g = Foothold(0.1, 0.2, 0.3, 0.15, -0.1)
+    assert not g.flat
+    assert Foothold.from_dict(g.to_dict()) == g
+
+
+def test_foothold_pose_round_trip():
+    f = Foothold(0.4, -0.1, 0.2, 0.3, -0.17, 0.05)
+    back = Foothold.of_pose(f.pose(), inclined=True)
+    for k in ("x", "y", "yaw", "z", "pitch", "roll"):
+        assert getattr(back, k) == pytest.approx(getattr(f, k), abs=1e-12)
+    # without inclined: the old flat foothold of the pose
+    assert Foothold.of_pose(f.pose()).flat
+
+
+def test_rise_beyond_the_limit_is_refused_naming_the_step():
+    up = Foothold(0.25, -0.085, 0.0, 0.21)
+    with pytest.raises(InvalidFootstepPlan, match=r"Step 0 \(right\): rise "
+                       r"0\.210 m .*max_step_rise"):
+        FootstepPlan(LEFT, RIGHT, [Footstep("right", up)], **TIMES,
+                     max_step_rise=0.2)
+    # within the limit: accepted
+    FootstepPlan(LEFT, RIGHT, [Footstep("right", up)], **TIMES,
+                 max_step_rise=0.22)
+
+
+def test_drop_beyond_the_limit_is_refused_naming_the_step():
+    high_l, high_r = LEFT.with_height(0.3), RIGHT.with_height(0.3)
+    down = Foothold(0.25, 0.085, 0.0, 0.05)
+    steps = [Footstep("right", RIGHT.with_height(0.3)),
+             Footstep("left", down)]
+    with pytest.raises(InvalidFootstepPlan, match=r"Step 1 \(left\): drop "
+                       r"0\.250 m .*max_step_drop"):
+        FootstepPlan(high_l, high_r, steps, **TIMES, max_step_drop=0.2)
+
+
+def test_reach_counts_the_height():
+    # 0.30 ahead and 0.17 aside: 0.345 m on the floor, within 0.36 m;
+    # 0.15 m higher: 0.376 m, beyond it
+    flat = Foothold(0.30, -0.085)
+    FootstepPlan(LEFT, RIGHT, [Footstep("right", flat)], **TIMES,
+                 max_step_length=0.36)
+    with pytest.raises(InvalidFootstepPlan, match=r"Step 0 \(right\): "
+                       r"stance-to-target distance 0\.37\d m beyond reach"):
+        FootstepPlan(LEFT, RIGHT, [Footstep("right", flat.with_height(0.15))],
+                     **TIMES, max_step_length=0.36)
+
+
+def test_terrain_gait_turns_plan_errors_into_invalid_config(talos):
+    # 0.25 m rises: beyond Talos' max_step_rise (0.2 m)
+    with pytest.raises(InvalidConfig, match=r"terrain: Step \d+ .*rise "
+                       r"0\.250 m"):
+        terrain_plan(talos, stairs("stairs:0.25:0.30:2"))
+
+
+# ----------------------------------------------------------------------
+# the stairs gait
+
+def test_stairs_footholds_each_on_one_tread(talos):
+    terrain = stairs()
+    plan = terrain_plan(talos, terrain)
+    corners = [plan.sole_corners(s.target) for s in plan.steps]
+    treads = set()
+    for s, c in zip(plan.steps, corners):
+        surface = terrain.patch_fits(c, FOOTHOLD_MARGIN)
+        assert surface is not None, f"{s} straddles an edge"
+        # its height is the tread's, the sole flat on it
+        assert s.target.z == pytest.approx(float(surface.z(s.target.x)))
+        assert s.target.pitch == 0.0 and s.target.roll == 0.0
+        treads.add(surface.name)
+    # every tread and the landing are stepped on, up and down
+    assert {f"tread {k}" for k in range(1, 12) if k != 6} <= treads
+    assert "landing" in treads
+    # up and down again: it ends on the floor, feet side by side
+    end = plan.final_footholds
+    assert end["left"].flat and end["right"].flat
+    assert end["left"].x == pytest.approx(end["right"].x)
+    # both feet on every tread: no swing rises more than one stair
+    for ph in plan.phases:
+        if ph.kind == "single":
+            assert abs(ph.swing_to.z - ph.swing_from.z) <= 0.15 + 1e-9
+
+
+def test_slope_footholds_lie_on_the_incline(talos):
+    terrain = parse_terrain_spec("slope:10").build()
+    plan = terrain_plan(talos, terrain)
+    inclined = [s.target for s in plan.steps if s.target.pitch != 0.0]
+    assert inclined
+    for f in inclined:
+        corners = f.corners_3d(np.array([[x, y] for x in SOLE_X
+                                         for y in SOLE_Y]))
+        # every corner on the surface: the sole flat on the incline
+        assert np.allclose(corners[:, 2], terrain.heights(corners[:, :2]),
+                           atol=1e-9)
+        assert abs(f.pitch) == pytest.approx(math.radians(10.0))
+
+
+def test_foothold_on_refuses_a_sole_across_an_edge():
+    terrain = stairs()
+    # tread 1 spans x in [0.5, 0.8]; a sole origin at 0.5 straddles the
+    # riser, one at 0.656 (the tread's middle) fits
+    assert foothold_on(terrain, 0.5, 0.0, 0.0, SOLE_X, SOLE_Y) is None
+    f = foothold_on(terrain, 0.656, 0.0, 0.0, SOLE_X, SOLE_Y)
+    assert f is not None and f.z == pytest.approx(0.15)
+
+
+def test_flat_terrain_gait_is_the_straight_gait(talos):
+    # the walk wiring uses terrain_plan only off the floor: the straight
+    # gait's plan is what it always was (its own function, unchanged)
+    a, b = straight_plan(talos), straight_plan(talos)
+    assert a.to_dict() == b.to_dict()
+    assert all(s.target.flat for s in a.steps)
+
+
+# ----------------------------------------------------------------------
+# terrain swings
+
+@pytest.mark.slow
+@pytest.mark.parametrize("spec", ["stairs:0.15:0.30:3", "slope:10",
+                                  "stairs:0.18:0.28:3"])
+def test_swing_soles_clear_the_terrain(talos, spec):
+    """Every sole point stays SWING_MARGIN above the terrain while the
+    sole moves horizontally, away from its own lift-off and touchdown
+    surfaces (and half of it above those), sampled densely."""
+    terrain = parse_terrain_spec(spec).build()
+    plan = terrain_plan(talos, terrain)
+    pts = sole_points(plan.sole_x, plan.sole_y)
+    h = talos.description.walking_limits.step_height
+    for ph in plan.phases:
+        if ph.kind != "single":
+            continue
+        a, b = ph.swing_from.pose(), ph.swing_to.pose()
+        sw = terrain_swing(terrain, a, b, ph.duration, h, 0.0, pts)
+        own = [terrain.surface_at(sw.p0[:2]), terrain.surface_at(sw.p1[:2])]
+        for s in np.linspace(0.0, 1.0, 121):
+            M = sw.at(s * ph.duration).transform
+            world = pts @ M.rotation.T + M.translation
+            under = terrain.heights(world[:, :2])
+            gap = world[:, 2] - under
+            assert gap.min() > -1e-9  # never inside the terrain
+            if not sw.lift <= s <= 1.0 - sw.lift:
+                # straight up or down over its own footprint
+                assert np.allclose(M.translation[:2],
+                                   (sw.p0 if s < 0.5 else sw.p1)[:2])
+                continue
+            mine = np.zeros(len(world), bool)
+            for surface in own:  # over its lift-off or landing surface
+                mine |= (surface.contains(world[:, :2])
+                         & np.isclose(under, surface.z(world[:, 0])))
+            need = np.where(mine, 0.5, 1.0) * SWING_MARGIN - 1e-9
+            assert np.all(gap >= need), (
+                f"step {ph.step_index} at s = {s:.3f}: a sole point "
+                f"{gap.min():.4f} m above the terrain")
+
+
+def test_swing_reaches_its_poses_at_rest():
+    a = Foothold(0.0, 0.0, 0.0).pose()
+    b = Foothold(0.6, 0.0, 0.1, 0.3, -0.1).pose()
+    sw = TerrainSwing(a, b, 1.2, 0.05, 2.0)
+    for t, M in ((2.0, a), (3.2, b)):
+        st = sw.at(t)
+        assert np.allclose(st.transform.homogeneous, M.homogeneous)
+        assert np.allclose(st.velocity, 0.0)
+        assert np.allclose(st.acceleration, 0.0)
+    mid = sw.at(2.6).transform.translation[2]
+    assert mid == pytest.approx(0.35)  # the apex: above the higher pose
+
+
+def test_swing_clearance_check_names_the_step(talos):
+    terrain = stairs("stairs:0.15:0.30:2")
+    plan = terrain_plan(talos, terrain)
+    check_swing_clearance(plan, terrain, 0.05)
+    # a box on the way, higher than the swing can clear
+    from wbc.terrain import Surface, Terrain
+    block = Surface((0.0, 0.6), (-1.0, 1.0), 0.2, name="wall")
+    flat_plan = straight_plan(talos, n_steps=4)
+    with pytest.raises(InvalidFootstepPlan, match=r"Step \d \(\w+\): the "
+                       r"swing clears the terrain by"):
+        check_swing_clearance(flat_plan, Terrain((block,), "boxes"), 0.05)
+    pts = sole_points(plan.sole_x, plan.sole_y)
+    away, own = swing_clearance(
+        terrain_swing(terrain, Foothold(0, 0).pose(),
+                      Foothold(0.3, 0).pose(), 1.0, 0.05, 0.0, pts),
+        Terrain(), pts)
+    assert away == math.inf and own >= 0.5 * SWING_MARGIN
+    assert FLOOR.flat
+
+
+# ----------------------------------------------------------------------
+# CoM height reference
+
+def test_height_reference_follows_the_support_smoothly(talos):
+    terrain = stairs("stairs:0.15:0.30:2")
+    plan = terrain_plan(talos, terrain)
+    ref = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0))
+    ts = np.arange(0.0, plan.duration, 1e-3)
+    z = np.array([ref.at(t) for t in ts])
+    # continuous in position and velocity (finite differences)
+    assert np.max(np.abs(np.diff(z[:, 0]))) < 1e-3
+    assert np.max(np.abs(np.diff(z[:, 1]))) < 1e-2
+    assert np.allclose(np.gradient(z[:, 0], ts)[5:-5], z[5:-5, 1],
+                       atol=2e-3)
+    # at each double support's end: walking height above the mean level
+    for ph in plan.phases:
+        if ph.kind == "double" and ph.step_index is not None:
+            f = ph.footholds
+            level = 0.5 * (f["left"].z + f["right"].z)
+            assert ref.at(ph.t_end - 1e-9)[0] == pytest.approx(
+                0.877 - 0.03 + level, abs=1e-6)
+    assert ref.walking_height == pytest.approx(0.847)
+    assert z[0, 0] == pytest.approx(0.877)

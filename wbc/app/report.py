@@ -169,10 +169,12 @@ def walking_report(out_dir: str | Path = "out/report",
             lines.append(f"![walk ({k})](img/walk_{k}_zmp_com.png)")
         # keep the engine comparison (wbc report --engines)
         old = Path(doc).read_text() if Path(doc).is_file() else ""
-        kept = re.search(re.escape(_ENGINES_BEGIN) + ".*?"
-                         + re.escape(_ENGINES_END), old, re.S)
-        if kept:
-            lines += ["", kept.group(0)]
+        for begin, end in ((_ENGINES_BEGIN, _ENGINES_END),
+                           (TERRAIN_BEGIN, TERRAIN_END)):
+            kept = re.search(re.escape(begin) + ".*?" + re.escape(end),
+                             old, re.S)
+            if kept:
+                lines += ["", kept.group(0)]
         Path(doc).write_text("\n".join(lines) + "\n")
     return results
 
@@ -458,6 +460,9 @@ is built from the robot description alone (`wbc/simulation/mujoco_plant.py`):
 - **Pushes.** The push limits on both engines, and why they differ where
   they do: [engines.md](engines.md)."""
 
+#: docs/walking.md's terrain walks (kept by ``wbc report``).
+TERRAIN_BEGIN = "<!-- terrain walks -->"
+TERRAIN_END = "<!-- end of terrain walks -->"
 _ENGINES_BEGIN = "<!-- wbc report --engines -->"
 _ENGINES_END = "<!-- end of wbc report --engines -->"
 

@@ -439,10 +439,13 @@ class ComHeightReference:
     r"""CoM height reference on terrain: it follows the footholds.
 
     The support level :math:`L` of a double-support phase is the mean
-    height of its two sole-frame origins. During each step (its swing
-    and the double support after it) the level moves from the previous
-    double support's to the next one's by a min-jerk (quintic) profile,
-    zero velocity and acceleration at both ends. The height target is
+    height of its two sole-frame origins. During each step the level
+    moves from the previous double support's to the next one's by a
+    min-jerk (quintic) profile, zero velocity and acceleration at both
+    ends: a step down lowers it while the foot swings (lift-off to
+    touchdown: the stance leg bends as the swing leg reaches down), a
+    step up raises it from mid-swing to the end of the double support
+    after it (mostly with both feet down). The height target is
 
     .. math:: z^{ref}(t) = h - d\,s_0(t) + L(t)
 
@@ -465,23 +468,29 @@ class ComHeightReference:
         self.height = float(height)
         self.lowering = float(lowering)
         self.crouch = (float(crouch[0]), max(float(crouch[1]), 1e-3))
-        knots_t = [plan.start_time]
-        knots_l = [0.5 * (plan.left.z + plan.right.z)]
-        swings = []
+        level = 0.5 * (plan.left.z + plan.right.z)
+        self._level0 = level
+        starts, ends, froms, tos = [], [], [], []
+        swing = None
         for ph in plan.phases:
             if ph.kind == "single":
-                swings.append(ph.t_start)
-            elif ph.step_index is not None:
+                swing = ph
+            elif ph.step_index is not None and swing is not None:
                 f = ph.footholds
-                knots_t.append(ph.t_end)
-                knots_l.append(0.5 * (f["left"].z + f["right"].z))
-        # each step's transition: from its lift-off to the end of the
-        # double support after it
-        self._starts = np.array(swings[:len(knots_t) - 1], float)
-        self._ends = np.array(knots_t[1:], float)
-        self._from = np.array(knots_l[:-1], float)
-        self._to = np.array(knots_l[1:], float)
-        self._level0 = knots_l[0]
+                new = 0.5 * (f["left"].z + f["right"].z)
+                if new < level:  # down: while the foot swings down
+                    a, b = swing.t_start, swing.t_end
+                else:  # up: from mid-swing to the end of the support
+                    a, b = 0.5 * (swing.t_start + swing.t_end), ph.t_end
+                starts.append(a)
+                ends.append(b)
+                froms.append(level)
+                tos.append(new)
+                level = new
+        self._starts = np.array(starts, float)
+        self._ends = np.array(ends, float)
+        self._from = np.array(froms, float)
+        self._to = np.array(tos, float)
 
     @property
     def walking_height(self) -> float:

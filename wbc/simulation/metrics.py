@@ -11,6 +11,7 @@ from ..control.walking_controller import WalkingController
 from ..geometry import GRAVITY, signed_margin, support_polygon
 from ..model.robot import SIDES, RobotModel
 from ..planning.footstep_plan import FootstepPlan
+from ..terrain import Terrain
 from .plants import Plant
 
 
@@ -79,6 +80,13 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
     margins_a = np.array(margins) if margins else np.array([np.nan])
     qp_time = log["qp_time"]
     status = log["qp_status"]
+    terrain = getattr(plant, "terrain", None)
+    extra: dict[str, Any] = {}
+    if terrain is not None and not terrain.flat:
+        # on terrain: the cones about the surfaces' normals, and the
+        # margin in single support (the acceptance criterion)
+        extra = terrain_figures(log, terrain, mu, np.array(margins),
+                                loaded_feet[ok][loaded_feet[ok].any(1)])
     # the plan followed last (a replanned walk ends with its own)
     final_com_ref = controller.com_reference.sample(
         max(plan.duration, controller.plan.duration)).c
@@ -112,7 +120,39 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "tick_time_max": float(np.max(log["tick_time"])),
         "touchdown_delays": [float(x) for x in controller.touchdown_delays],
         "early_touchdowns": controller.early_touchdowns,
+        **extra,
     }
+
+
+def terrain_figures(log: dict[str, np.ndarray], terrain: Terrain, mu: float,
+                    margins: np.ndarray, loaded: np.ndarray
+                    ) -> dict[str, float]:
+    r"""Figures of a walk on terrain (added to its summary).
+
+    ``friction_cone_max_excess`` measured about each point's surface
+    normal (:meth:`~wbc.terrain.Terrain.contact`):
+    :math:`\max (|f_t| - \mu f_n)` in [N] with :math:`f_n = f \cdot n`,
+    :math:`f_t = f - f_n n`; ``zmp_margin_single_min``: the smallest ZMP
+    margin [m] while one foot alone carries the load.
+
+    Args:
+        log: The walk's log.
+        terrain: The ground.
+        mu: Friction coefficient.
+        margins: ZMP margin of each loaded tick, in [m]. Shape (M,).
+        loaded: Which feet carry load at those ticks. Shape (M, 2).
+    """
+    f = log["contact_forces"].reshape(-1, 3)
+    p = log["contact_points"].reshape(-1, 3)
+    _, n = terrain.contact(p)
+    fn = np.einsum("ij,ij->i", f, n)
+    ft = np.linalg.norm(f - fn[:, None] * n, axis=1)
+    touching = np.linalg.norm(f, axis=1) > 0.0
+    excess = float(np.max((ft - mu * fn)[touching], initial=-np.inf))
+    single = loaded.sum(axis=1) == 1 if len(loaded) else np.zeros(0, bool)
+    return {"friction_cone_max_excess": excess,
+            "zmp_margin_single_min": float(np.min(margins[single]))
+            if np.any(single) else float("nan")}
 
 
 #: Horizontal CoM speed below which a run ends at rest, in [m/s].

@@ -148,7 +148,7 @@ class ControllerConfig:
                            "an offset of at most 0.2 m per axis"))
     com_servo_lag: float = setting(0.0, ge=0.0, le=1.0)
     step_height: float = setting(0.05, gt=0.0)
-    terrain_com_lowering: float = setting(0.0, ge=0.0, le=0.3)
+    terrain_com_lowering: float = setting(0.05, ge=0.0, le=0.3)
     touchdown_force: float = setting(0.05, gt=0.0, le=1.0)
     early_touchdown_phase: float = setting(0.8, ge=0.0, le=1.0)
     max_touchdown_delay: float = setting(0.15, ge=0.0)

@@ -172,7 +172,7 @@ def _bad_copy(tmp_path, old, new):
      "max_step_drop, max_step_length, max_step_rise, "
      "max_turn_per_step, min_foot_separation, "
      "single_support, "
-     "step_height, step_length"),
+     "step_height, step_length, terrain_foot_separation"),
     ("step_height = 0.05", 'step_height = "x"',
      "[walking] step_height: expected a finite number > 0, got 'x' (str)"),
     ('torso = "torso_2_link"', "torso = 2",

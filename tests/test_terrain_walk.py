@@ -254,3 +254,63 @@ def test_height_reference_follows_the_support_smoothly(talos):
                 0.877 - 0.03 + level, abs=1e-6)
     assert ref.walking_height == pytest.approx(0.847)
     assert z[0, 0] == pytest.approx(0.877)
+
+
+# ----------------------------------------------------------------------
+# a stair walk in the plant
+
+@pytest.mark.slow
+def test_talos_steps_up_a_stair_in_the_plant(talos):
+    """Talos steps onto a 0.15 m stair, both feet, in the Pinocchio
+    contact plant: no fall, the soles on the tread, the criteria of
+    docs/walking.md and a single-support ZMP margin of 10 mm."""
+    import pinocchio as pin
+
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import run_walk
+    from wbc.terrain import TerrainConfig
+
+    table = TerrainConfig(kind="stairs", start=0.3, rise=0.15, count=1,
+                          landing=0.6, down=False)
+    terrain = table.build()
+    full = terrain_plan(talos, terrain, initial_double_support=0.5,
+                        final_double_support=0.5)
+    # up to both feet on the landing
+    k = next(i for i, s in enumerate(full.steps) if s.target.z > 0.0)
+    plan = full.continued(
+        {"left": full.left, "right": full.right}, full.steps[:k + 2],
+        start_time=0.0, initial_double_support=0.5)
+    assert {s.target.z for s in plan.steps[-2:]} == {0.15}
+    result = run_walk(WalkConfig(plan=plan, terrain=table, settle_time=0.5))
+    s = result.summary
+    assert not result.fell, result.fall_reason
+    assert s["max_sole_slip"] < 5e-3
+    assert s["friction_cone_max_excess"] < 1e-6
+    assert s["zmp_margin_single_min"] >= 0.010
+    assert s["tau_over_limit_max"] <= 1.0 + 1e-6
+    # the soles rest on the tread (its height, flat)
+    q = result.log["q"][-1]
+    data = talos.model.createData()
+    pin.framesForwardKinematics(talos.model, data, q)
+    for side, fid in talos.sole_frame_ids.items():
+        M = data.oMf[fid]
+        assert M.translation[2] == pytest.approx(0.15, abs=3e-3), side
+        assert M.rotation[2, 2] > math.cos(math.radians(1.0))
+
+
+def test_g1_stairs_with_its_terrain_foot_separation():
+    """G1's reach (0.30 m between sole centres) takes 0.25 m treads of
+    0.10 m rises only with its feet 0.13 m apart (its description's
+    terrain_foot_separation): each step within reach, with the height."""
+    from wbc.model.robot import load_robot
+
+    g1 = load_robot("g1")
+    plan = terrain_plan(g1, stairs("stairs:0.10:0.25:2"))
+    width = g1.description.walking_limits.terrain_foot_separation
+    assert width == pytest.approx(0.13)
+    for s in plan.steps:
+        side = 1.0 if s.side == "left" else -1.0
+        assert s.target.y * side > 0
+    ys = {round(s.target.y, 6) for s in plan.steps}
+    assert max(ys) - min(ys) == pytest.approx(width, abs=1e-6)
+    assert max(s.target.z for s in plan.steps) == pytest.approx(0.20)

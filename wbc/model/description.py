@@ -152,6 +152,9 @@ class WalkingLimits:
         max_step_rise: Largest height gain of a footstep (stance to
             target sole centre) on terrain, in [m].
         max_step_drop: Largest height loss of a footstep, in [m].
+        terrain_foot_separation: Lateral distance between the sole
+            centres of the terrain gait, in [m] (None: the reference
+            posture's); narrower feet reach farther treads.
     """
 
     max_step_length: float = setting(0.4, gt=0.0)
@@ -164,6 +167,7 @@ class WalkingLimits:
     max_turn_per_step: float | None = setting(None, gt=0.0, le=math.pi / 2)
     max_step_rise: float = setting(0.2, gt=0.0)
     max_step_drop: float = setting(0.2, gt=0.0)
+    terrain_foot_separation: float | None = setting(None, gt=0.0)
 
 
 @dataclass(frozen=True)

@@ -404,6 +404,13 @@ def foothold_on(terrain: Terrain, x: float, y: float, yaw: float,
     return f.with_height(z, pitch, roll)
 
 
+def _centre(f: Foothold, sole_x: tuple[float, float],
+            sole_y: tuple[float, float]) -> tuple[float, float, float]:
+    """A foothold's sole-rectangle centre in the world, in [m]."""
+    c = f.corners_3d([[sum(sole_x) / 2, sum(sole_y) / 2]])[0]
+    return float(c[0]), float(c[1]), float(c[2])
+
+
 def _fit_windows(terrain: Terrain, x0: float, x1: float, y: float,
                  yaw: float, sole_x: tuple[float, float],
                  sole_y: tuple[float, float], margin: float,
@@ -447,7 +454,9 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
     When no fitting place lies within reach ahead, the foot comes beside
     the leading one. Steps that change height or land on an incline last
     ``slowdown`` times the flat ones. The walk stops, feet side by side,
-    ``0.4 m`` past the terrain's far end.
+    ``0.4 m`` past the terrain's far end. The feet keep the reference
+    posture's lateral places, or ``[walking] terrain_foot_separation``
+    apart (from the first step on).
 
     Args:
         robot: Loaded robot.
@@ -481,7 +490,15 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
     desc = robot.description
     step_length = default_step_length(robot, step_length)
     ss, ds = default_timing(robot, single_support, double_support)
-    feet = initial_footholds(robot)
+    start = initial_footholds(robot)
+    feet = dict(start)
+    width = desc.walking_limits.terrain_foot_separation
+    if width is not None:
+        # the gait's lateral places: the feet's midline +- width / 2
+        mid = 0.5 * (start["left"].y + start["right"].y)
+        for s, sign in (("left", 1.0), ("right", -1.0)):
+            feet[s] = Foothold(start[s].x, mid + sign * 0.5 * width,
+                               start[s].yaw)
     yaw = {s: feet[s].yaw for s in feet}
     sx, sy = desc.sole_x, desc.sole_y
     reach = desc.walking.get("max_step_length", 0.4)
@@ -489,7 +506,7 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
     forward = math.sqrt(max(reach ** 2 - lateral ** 2, 0.0)) - 0.01
     end = max((s.x_range[1] for s in terrain.surfaces), default=0.0)
     x = {s: feet[s].x for s in feet}
-    cur = dict(feet)
+    cur = dict(start)
     steps: list[Footstep] = []
     side = first_side
     stuck = False
@@ -515,9 +532,8 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
                 nearest = cand
             g = foothold_on(terrain, cand, feet[side].y, yaw[side], sx, sy,
                             margin)
-            if g is None or math.dist(
-                    (g.x, g.y, g.z), (stance.x, stance.y, stance.z)) \
-                    > reach - 0.005:
+            if g is None or math.dist(_centre(g, sx, sy),
+                                      _centre(stance, sx, sy)) > reach:
                 continue  # beyond reach with the height
             if best is None or abs(cand - want) < abs(best - want):
                 best = cand
@@ -564,7 +580,7 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
         assert f is not None  # beside a sole that fits, on the floor
         steps.append(Footstep(side, f))
     try:
-        return _plan(robot, feet, steps, ss, ds, initial_double_support,
+        return _plan(robot, start, steps, ss, ds, initial_double_support,
                      final_double_support)
     except InvalidFootstepPlan as exc:
         raise InvalidConfig(f"terrain: {exc}", key="terrain") from None

@@ -26,6 +26,7 @@ down again after a landing. Lengths in [m], angles in [deg].
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -34,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .exceptions import InvalidConfig
-from .schema import parse, setting
+from .schema import check_fields, parse, setting
 
 __all__ = ["FLOOR", "KINDS", "BoxConfig", "Solid", "Surface", "Terrain",
            "TerrainConfig", "contact_frames", "parse_terrain_spec"]
@@ -174,17 +175,34 @@ class Terrain:
         """Whether the terrain is the bare floor."""
         return not self.surfaces
 
+    @functools.cached_property
+    def _table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Patch bounds (6, S) and normals of floor and patches (S + 1, 3).
+
+        Bounds rows: ``x0, x1, y0, y1, height, slope_x``.
+        """
+        bounds = np.array([[*s.x_range, *s.y_range, s.height, s.slope_x]
+                           for s in self.surfaces]).reshape(-1, 6).T
+        normals = np.array([s.normal for s in (FLOOR, *self.surfaces)])
+        return bounds, normals
+
     def _index(self, points_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Index into ``(FLOOR,) + surfaces`` and height under each point."""
+        """Index into ``(FLOOR,) + surfaces`` and height under each point.
+
+        The highest patch containing the point (the first of equals), else
+        the floor (index 0, height 0).
+        """
         p = np.atleast_2d(np.asarray(points_xy, float))
-        best = np.zeros(len(p), int)
-        z = np.zeros(len(p))
-        for k, s in enumerate(self.surfaces, start=1):
-            inside = s.contains(p)
-            zs = s.z(p[:, 0])
-            better = inside & ((best == 0) | (zs > z))
-            best[better] = k
-            z[better] = zs[better]
+        if not self.surfaces:
+            return np.zeros(len(p), int), np.zeros(len(p))
+        (x0, x1, y0, y1, h, g), _ = self._table
+        x, y = p[:, :1], p[:, 1:2]
+        inside = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        zs = np.where(inside, h + g * (x - x0), -np.inf)
+        k = np.argmax(zs, axis=1)
+        found = inside[np.arange(len(p)), k]
+        best = np.where(found, k + 1, 0)
+        z = np.where(found, zs[np.arange(len(p)), k], 0.0)
         return best, z
 
     def surface_at(self, point_xy: npt.ArrayLike) -> Surface:
@@ -203,8 +221,7 @@ class Terrain:
     def normals(self, points_xy: npt.ArrayLike) -> np.ndarray:
         """Unit upward normals under positions [m], (N, 2) -> (N, 3)."""
         idx, _ = self._index(np.asarray(points_xy, float)[..., :2])
-        table = np.array([s.normal for s in (FLOOR, *self.surfaces)])
-        return table[idx]
+        return self._table[1][idx]
 
     def contact(self, points: npt.ArrayLike
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -214,11 +231,13 @@ class Terrain:
         gap is its distance to the surface's plane along the surface's
         normal (``z - height`` on a flat patch), the normal the surface's.
         A point below the surface under it (inside that patch's solid) is
-        pushed out through the nearer of the top face and the exposed
-        side walls (a wall is exposed where the terrain beyond it is
-        lower than the point): a toe that has just crossed a riser gets
-        the riser's horizontal normal and a gap of minus its horizontal
-        depth, not the whole rise.
+        pushed out through the nearer of the top face (depth ``height -
+        z``) and the walls of the patch that rise above the terrain beyond
+        them (depth: the horizontal distance to the wall, plus how far the
+        point is below the terrain beyond): a toe that has just crossed a
+        riser gets the riser's horizontal normal and a gap of minus its
+        horizontal depth, not the whole rise; a point at the foot of the
+        riser, below the lower surface too, is on that lower surface.
 
         Args:
             points: World positions, in [m]. Shape (N, 3).
@@ -230,23 +249,42 @@ class Terrain:
         p = np.atleast_2d(np.asarray(points, float))
         idx, h = self._index(p[:, :2])
         patches = (FLOOR, *self.surfaces)
-        normal = np.array([patches[k].normal for k in idx])
+        normal = self._table[1][idx]
         gap = (p[:, 2] - h) * normal[:, 2]
-        for i in np.flatnonzero((gap < 0.0) & (idx > 0)):
+        inside = np.flatnonzero((gap < 0.0) & (idx > 0))
+        if len(inside):
+            # a wall can be nearer than the top only within the top's
+            # depth of the patch's edges
+            (x0, x1, y0, y1, _, _), _ = self._table
+            k = idx[inside] - 1
+            px, py = p[inside, 0], p[inside, 1]
+            edge = np.min([px - x0[k], x1[k] - px, py - y0[k], y1[k] - py],
+                          axis=0)
+            inside = inside[edge < h[inside] - p[inside, 2]]
+        for i in inside:
             s = patches[idx[i]]
             (x0, x1), (y0, y1) = s.x_range, s.y_range
             x, y, z = p[i]
             eps = 1e-9
-            sides = ((x - x0, (-1.0, 0.0), (x0 - eps, y)),
+            walls = ((x - x0, (-1.0, 0.0), (x0 - eps, y)),
                      (x1 - x, (1.0, 0.0), (x1 + eps, y)),
                      (y - y0, (0.0, -1.0), (x, y0 - eps)),
                      (y1 - y, (0.0, 1.0), (x, y1 + eps)))
-            best = -gap[i]
-            for depth, (nx, ny), beyond in sides:
-                if depth < best and self.height(beyond) < z:
+            best = h[i] - z
+            for depth, (nx, ny), beyond in walls:
+                below = self.surface_at(beyond)
+                h_below = float(below.z(beyond[0]))
+                if h_below >= float(s.z(beyond[0])):
+                    continue  # no wall: the terrain beyond is as high
+                depth += max(h_below - z, 0.0)
+                if depth < best:
                     best = depth
-                    gap[i] = -depth
-                    normal[i] = (nx, ny, 0.0)
+                    if z >= h_below:  # through the wall
+                        gap[i] = -(depth)
+                        normal[i] = (nx, ny, 0.0)
+                    else:  # at the wall's foot: on the surface beyond
+                        normal[i] = below.normal
+                        gap[i] = (z - h_below) * below.normal[2]
         return gap, normal
 
     def patch_fits(self, corners_xy: npt.ArrayLike,
@@ -272,6 +310,19 @@ class Terrain:
             if near:
                 return None
         return s
+
+    @classmethod
+    def from_description(cls, description: dict[str, Any] | None
+                         ) -> Terrain:
+        """The terrain :meth:`describe` wrote (None: the flat floor)."""
+        if not description:
+            return cls()
+        return cls(tuple(Surface(
+            (float(s["x_range"][0]), float(s["x_range"][1])),
+            (float(s["y_range"][0]), float(s["y_range"][1])),
+            float(s["height"]), float(s.get("slope_x", 0.0)),
+            str(s.get("name", ""))) for s in description["surfaces"]),
+            str(description.get("kind", "flat")))
 
     def describe(self) -> dict[str, Any]:
         """JSON-ready description (``run.json``): kind and patches."""
@@ -321,6 +372,10 @@ class TerrainConfig:
     down: bool = setting(True)
     width: float = setting(2 * _HALF_WIDTH, gt=0.0)
     boxes: list[BoxConfig] = setting(default_factory=list)
+
+    def __post_init__(self) -> None:
+        """Check the fields as a parsed table (boxes may be tables)."""
+        check_fields(self, source="TerrainConfig", table="terrain")
 
     def build(self) -> Terrain:
         """The terrain this table describes."""
@@ -381,11 +436,16 @@ def contact_frames(normals: npt.ArrayLike) -> np.ndarray:
         Rotations, shape (N, 3, 3); column 2 is the normal.
     """
     n = np.atleast_2d(np.asarray(normals, float))
-    ref = np.where(np.abs(n[:, 1:2]) < 0.9, [[0.0, 1.0, 0.0]],
-                   [[1.0, 0.0, 0.0]])
-    t1 = np.cross(ref, n)
-    t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
-    t2 = np.cross(n, t1)
+    nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+    zero = np.zeros(len(n))
+    # t1 = e_y x n, or e_x x n for a normal near +-y
+    side = np.abs(ny) >= 0.9
+    t1 = np.where(side[:, None], np.stack([zero, -nz, ny], axis=1),
+                  np.stack([nz, zero, -nx], axis=1))
+    t1 /= np.sqrt(np.sum(t1 * t1, axis=1, keepdims=True))
+    a, b, c = t1[:, 0], t1[:, 1], t1[:, 2]
+    t2 = np.stack([ny * c - nz * b, nz * a - nx * c, nx * b - ny * a],
+                  axis=1)
     return np.stack([t1, t2, n], axis=2)
 
 

@@ -619,6 +619,9 @@ class ContactPlant(PlantState):
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
         self._normal_forces = np.zeros(self.n_points)
+        # contact frames of the last normals (reused while they hold)
+        self._frame_normals = np.zeros((self.n_points, 3))
+        self._frames = np.zeros((self.n_points, 3, 3))
         self._impulses = np.zeros((self.n_points, 3))
         self._points = np.zeros((self.n_points, 3))
         self._jac = np.zeros((3 * self.n_points, self._model.nv))
@@ -673,10 +676,16 @@ class ContactPlant(PlantState):
         else:
             gap, normals = self.terrain.contact(
                 points - [0.0, 0.0, self.ground_height])
-            frames = contact_frames(normals)
-            # the points' velocities in their contact frames [t1, t2, n]
-            jac = np.matmul(frames.transpose(0, 2, 1), self._jac3).reshape(
-                3 * self.n_points, model.nv)
+            if not np.all(normals[:, 2] == 1.0):  # else all frames are I
+                if not np.array_equal(normals, self._frame_normals):
+                    self._frame_normals = normals
+                    self._frames = contact_frames(normals)
+                frames = self._frames
+                # the points' velocities in their contact frames
+                # [t1, t2, n]
+                jac = np.matmul(frames.transpose(0, 2, 1),
+                                self._jac3).reshape(3 * self.n_points,
+                                                    model.nv)
         vz = jac[2::3] @ v
         mask = gap + dt * np.minimum(vz, 0.0) < self.contact_margin
         forces = np.zeros((self.n_points, 3))

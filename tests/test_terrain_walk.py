@@ -314,3 +314,24 @@ def test_g1_stairs_with_its_terrain_foot_separation():
     ys = {round(s.target.y, 6) for s in plan.steps}
     assert max(ys) - min(ys) == pytest.approx(width, abs=1e-6)
     assert max(s.target.z for s in plan.steps) == pytest.approx(0.20)
+
+
+def test_step_adaptation_keeps_soles_on_the_patches():
+    """An adapted foothold on terrain takes its patch's height, and one
+    that would straddle an edge is refused (the plan holding it fails)."""
+    from wbc.control.step_adaptation import _OFF_PATCH, _shifted
+
+    terrain = stairs()
+    f = Foothold(0.656, -0.085, 0.0, 0.15)  # tread 1's middle
+    moved = _shifted(f, np.array([0.02, 0.01]), terrain, (SOLE_X, SOLE_Y))
+    assert moved.z == pytest.approx(0.15)
+    assert (moved.x, moved.y) == pytest.approx((0.676, -0.075))
+    up = _shifted(f, np.array([0.30, 0.0]), terrain, (SOLE_X, SOLE_Y))
+    assert up.z == pytest.approx(0.30)  # onto tread 2
+    across = _shifted(f, np.array([0.12, 0.0]), terrain, (SOLE_X, SOLE_Y))
+    assert across is _OFF_PATCH
+    with pytest.raises(InvalidFootstepPlan):
+        FootstepPlan(LEFT, RIGHT, [Footstep("right", across)], **TIMES)
+    # on the floor: the old flat shift
+    flat = _shifted(Foothold(0.1, 0.2, 0.3), np.array([0.1, 0.0]))
+    assert flat == Foothold(0.2, 0.2, 0.3)

@@ -274,14 +274,14 @@ def test_talos_steps_up_a_stair_in_the_plant(talos):
                           landing=0.6, down=False)
     terrain = table.build()
     full = terrain_plan(talos, terrain, initial_double_support=0.5,
-                        final_double_support=0.5)
+                        final_double_support=0.3)
     # up to both feet on the landing
     k = next(i for i, s in enumerate(full.steps) if s.target.z > 0.0)
     plan = full.continued(
         {"left": full.left, "right": full.right}, full.steps[:k + 2],
         start_time=0.0, initial_double_support=0.5)
     assert {s.target.z for s in plan.steps[-2:]} == {0.15}
-    result = run_walk(WalkConfig(plan=plan, terrain=table, settle_time=0.5))
+    result = run_walk(WalkConfig(plan=plan, terrain=table, settle_time=0.2))
     s = result.summary
     assert not result.fell, result.fall_reason
     assert s["max_sole_slip"] < 5e-3

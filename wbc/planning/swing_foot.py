@@ -339,15 +339,17 @@ def swing_clearance(swing: TerrainSwing, terrain, points_in_sole: np.ndarray,
         over them.
     """
     a = swing.lift
-    own = [terrain._index(swing.p0[None, :2])[0][0],
-           terrain._index(swing.p1[None, :2])[0][0]]
+    own = [terrain.surface_at(swing.p0[:2]), terrain.surface_at(swing.p1[:2])]
     away, near = np.inf, np.inf
     for s in np.linspace(a, 1.0 - a, samples):
         M = swing.at(swing.t_start + s * swing.duration).transform
         pts = points_in_sole @ M.rotation.T + M.translation
-        idx, h = terrain._index(pts[:, :2])
+        h = terrain.heights(pts[:, :2])
         gap = pts[:, 2] - h
-        mine = idx == own[0 if s < 0.5 else 1]
+        surface = own[0 if s < 0.5 else 1]
+        # over that surface: inside its rectangle and at its height
+        mine = surface.contains(pts[:, :2]) & np.isclose(
+            h, surface.z(pts[:, 0]), atol=1e-9)
         if np.any(mine):
             near = min(near, float(np.min(gap[mine])))
         if np.any(~mine):

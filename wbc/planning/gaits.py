@@ -515,7 +515,9 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
         lead = max(x[side], x[other])
         if lead > end + _RUN_OUT:
             break
-        wins = _fit_windows(terrain, lead - 0.05, lead + forward,
+        # windows scanned past the reach (a window cut by the scan's end
+        # is not a narrow tread); the reach is checked below
+        wins = _fit_windows(terrain, lead - 0.05, lead + forward + 0.5,
                             feet[side].y, yaw[side], sx, sy, margin)
         want = lead + step_length
         best: float | None = None

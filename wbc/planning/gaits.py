@@ -525,20 +525,24 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
         nearest: float | None = None  # the first place ahead, reachable or not
         for a, b in wins:
             if b - a < 0.1:
-                cand = 0.5 * (a + b)  # a narrow tread: its middle
+                first = 0.5 * (a + b)  # a narrow tread: its middle
             else:
-                cand = min(max(want, a), b)
-            if cand < lead + 0.02:
-                continue
-            if nearest is None:
-                nearest = cand
-            g = foothold_on(terrain, cand, feet[side].y, yaw[side], sx, sy,
-                            margin)
-            if g is None or math.dist(_centre(g, sx, sy),
-                                      _centre(stance, sx, sy)) > reach:
-                continue  # beyond reach with the height
-            if best is None or abs(cand - want) < abs(best - want):
-                best = cand
+                first = min(max(want, a), b)
+            # the preferred place, else the nearest one within reach
+            for cand in (first, *np.arange(a, b + 1e-9, 0.005)):
+                cand = float(cand)
+                if cand < lead + 0.02:
+                    continue
+                if nearest is None:
+                    nearest = cand
+                g = foothold_on(terrain, cand, feet[side].y, yaw[side], sx,
+                                sy, margin)
+                if g is None or math.dist(_centre(g, sx, sy),
+                                          _centre(stance, sx, sy)) > reach:
+                    continue  # beyond reach with the height
+                if best is None or abs(cand - want) < abs(best - want):
+                    best = cand
+                break
         stuck = False
         if best is None:
             if abs(x[side] - x[other]) < 1e-9 and nearest is not None:

@@ -171,7 +171,8 @@ def walking_report(out_dir: str | Path = "out/report",
         # on the velocity mode (written by hand)
         old = Path(doc).read_text() if Path(doc).is_file() else ""
         for begin, end in ((_ENGINES_BEGIN, _ENGINES_END),
-                           (_VELOCITY_BEGIN, _VELOCITY_END)):
+                           (_VELOCITY_BEGIN, _VELOCITY_END),
+                           (TERRAIN_BEGIN, TERRAIN_END)):
             kept = re.search(re.escape(begin) + ".*?" + re.escape(end), old,
                              re.S)
             if kept:
@@ -464,6 +465,9 @@ is built from the robot description alone (`wbc/simulation/mujoco_plant.py`):
 #: docs/walking.md's notes on the velocity mode, kept by walking_report.
 _VELOCITY_BEGIN = "<!-- velocity mode -->"
 _VELOCITY_END = "<!-- end of velocity mode -->"
+#: docs/walking.md's terrain walks (kept by ``wbc report``).
+TERRAIN_BEGIN = "<!-- terrain walks -->"
+TERRAIN_END = "<!-- end of terrain walks -->"
 _ENGINES_BEGIN = "<!-- wbc report --engines -->"
 _ENGINES_END = "<!-- end of wbc report --engines -->"
 

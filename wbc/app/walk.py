@@ -45,6 +45,7 @@ from ..simulation.run_file import (
     write_run,
 )
 from ..simulation.stance import start_state
+from ..terrain import Terrain
 from .config import (
     FRAME_ALIASES,
     GAITS,
@@ -150,6 +151,12 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
     if config.plan is not None:
         return config.plan
     ss, ds = config.single_support, config.double_support
+    terrain = walk_terrain(config)
+    if config.gait == "straight" and not terrain.flat:
+        # the straight gait follows the terrain: each sole on one patch
+        return gaits.terrain_plan(robot, terrain,
+                                  step_length=config.step_length,
+                                  single_support=ss, double_support=ds)
     if config.gait == "straight":
         return gaits.straight_plan(robot, n_steps=_steps(config),
                                    step_length=config.step_length,
@@ -172,6 +179,11 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
                                                   config.step_length))
     raise InvalidConfig(
         f"Unknown gait '{config.gait}': expected one of {list(GAITS)}")
+
+
+def walk_terrain(config: WalkConfig) -> Terrain:
+    """The ground of a walk: its ``[terrain]`` table's (default flat)."""
+    return config.terrain.build()
 
 
 def velocity_follower(robot: RobotModel, config: WalkConfig
@@ -232,11 +244,12 @@ def build_walk(config: WalkConfig | None = None, *,
     check_run_size(n, robot.nq, robot.nv, n_points, max_run_bytes)
     ctrl_cfg = ControllerConfig.for_robot(robot,
                                          config.controller_overrides())
+    terrain = walk_terrain(config)
     controller = WalkingController(controller_robot or robot, plan, ctrl_cfg,
-                                   dt=config.control_dt)
+                                   dt=config.control_dt,
+                                   terrain=None if terrain.flat else terrain)
     if config.plan is None and config.gait == "velocity":
         controller.follow(velocity_follower(robot, config))
-    terrain = config.terrain.build()
     plant = make_plant(config.plant, robot, dt=config.dt, mu=config.mu,
                        points_per_foot=points_per_foot,
                        armature=ctrl_cfg.armature, terrain=terrain)

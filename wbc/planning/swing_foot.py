@@ -182,3 +182,245 @@ class RetargetedSwing:
             vel[:2], vel[2], vel[5] = v[:2], vz[0], v[2]
             acc[:2], acc[2], acc[5] = a[:2], az[0], a[2]
         return SoleTarget(pin.SE3(rotation_z(x[2]), pos), vel, acc)
+
+
+#: Parts of a terrain swing at each end spent moving the sole straight up
+#: (lift-off) or down (touchdown) over its own footprint, tried in turn:
+#: the first that keeps the sole :data:`SWING_MARGIN` above the terrain.
+LIFT_FRACTIONS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.35)
+#: Clearance kept between every sole point and the terrain while the sole
+#: moves horizontally, in [m] (half of it over the sole's own lift-off and
+#: touchdown surfaces).
+SWING_MARGIN = 0.02
+
+
+def _min_jerk_between(s: float, a: float, b: float
+                      ) -> tuple[float, float, float]:
+    """Min-jerk 0 -> 1 over ``s`` in [a, b]; derivatives in s."""
+    w = b - a
+    p, dp, ddp = _min_jerk((s - a) / w)
+    if not a < s < b:
+        dp = ddp = 0.0
+    return p, dp / w, ddp / w ** 2
+
+
+class TerrainSwing:
+    r"""Swing between two 3-D sole poses that clears the terrain.
+
+    The sole rises straight up over its lift-off footprint, moves across
+    at an apex height, then comes straight down onto its landing
+    footprint:
+
+    - horizontal position, and rotation (``R0 exp(p log(R0^T R1))``),
+      follow a min-jerk profile ``p`` over the middle of the swing,
+      :math:`s \in [a, 1 - a]` with :math:`a` the ``lift`` fraction;
+    - the height follows a min-jerk rise from ``z0`` to the apex
+      ``z_a`` over :math:`s \in [0, 1/2]` and a min-jerk descent to
+      ``z1`` over :math:`[1/2, 1]`. The apex is ``height`` above the
+      highest point the sole must pass: ``top`` (from the terrain under
+      the swept sole, :func:`swing_top`), else the higher foothold.
+
+    :func:`terrain_swing` picks the smallest lift fraction of
+    :data:`LIFT_FRACTIONS` that keeps every sole point at least
+    :data:`SWING_MARGIN` above the terrain while the sole moves
+    horizontally, away from its own lift-off and touchdown surfaces
+    (:func:`swing_clearance`). It has the
+    interface of :class:`SwingFootTrajectory` (``at``, ``start``, ``end``
+    as (x, y, z, yaw), ``t_start``, ``duration``, ``height``).
+
+    Args:
+        start: Lift-off sole pose, ``pin.SE3``.
+        end: Landing sole pose, ``pin.SE3``.
+        duration: Swing duration, in [s].
+        height: Clearance above ``top``, in [m].
+        t_start: Lift-off time, in [s].
+        top: Height the sole frame's origin must rise above so that the
+            sole clears the terrain between the footholds, in [m] (None:
+            the higher of the two footholds).
+        lift: Fraction ``a`` of the swing at each end without horizontal
+            motion (in (0, 0.5)).
+    """
+
+    def __init__(self, start: pin.SE3, end: pin.SE3, duration: float,
+                 height: float, t_start: float, top: float | None = None,
+                 lift: float = LIFT_FRACTIONS[0]):
+        self.lift = float(lift)
+        self.R0 = start.rotation.copy()
+        self.R1 = end.rotation.copy()
+        self.p0 = start.translation.copy()
+        self.p1 = end.translation.copy()
+        yaw0 = float(np.arctan2(self.R0[1, 0], self.R0[0, 0]))
+        yaw1 = float(np.arctan2(self.R1[1, 0], self.R1[0, 0]))
+        self.start = np.array([*self.p0, yaw0])
+        self.end = np.array([*self.p1, yaw1])
+        self.w = pin.log3(self.R0.T @ self.R1)
+        self.w_world = self.R0 @ self.w
+        self.duration = float(duration)
+        self.height = float(height)
+        self.t_start = float(t_start)
+        base = max(self.p0[2], self.p1[2]) if top is None else max(
+            float(top), self.p0[2], self.p1[2])
+        self.apex = base + self.height
+
+    def at(self, t: float) -> SoleTarget:
+        """Target at time ``t`` in [s] (held at the ends outside)."""
+        T = self.duration
+        s = min(max((t - self.t_start) / T, 0.0), 1.0)
+        a = self.lift
+        p, dp, ddp = _min_jerk_between(s, a, 1.0 - a)
+        pos = self.p0 + p * (self.p1 - self.p0)
+        vel = np.zeros(6)
+        acc = np.zeros(6)
+        vel[:2] = dp / T * (self.p1 - self.p0)[:2]
+        acc[:2] = ddp / T ** 2 * (self.p1 - self.p0)[:2]
+        if s < 0.5:
+            z0, z1 = self.p0[2], self.apex
+            q, dq, ddq = _min_jerk_between(s, 0.0, 0.5)
+        else:
+            z0, z1 = self.apex, self.p1[2]
+            q, dq, ddq = _min_jerk_between(s, 0.5, 1.0)
+        pos[2] = z0 + q * (z1 - z0)
+        vel[2] = dq / T * (z1 - z0)
+        acc[2] = ddq / T ** 2 * (z1 - z0)
+        R = self.R0 @ pin.exp3(p * self.w)
+        vel[3:] = dp / T * self.w_world
+        acc[3:] = ddp / T ** 2 * self.w_world
+        return SoleTarget(pin.SE3(R, pos), vel, acc)
+
+
+def swing_top(terrain, start: pin.SE3, end: pin.SE3,
+              corners_in_sole: np.ndarray, samples: int = 41) -> float:
+    """Height the sole origin must clear between two poses, in [m].
+
+    The sole, carried along the straight line between the two poses
+    (rotation interpolated as :class:`TerrainSwing` does), has its
+    corners over the terrain; the result is the largest of
+    ``terrain height under a corner - corner height above the sole
+    origin`` along the way.
+
+    Args:
+        terrain: A :class:`~wbc.terrain.Terrain`.
+        start: Lift-off sole pose.
+        end: Landing sole pose.
+        corners_in_sole: Sole corners in the sole frame, (N, 3) in [m].
+        samples: Points along the path.
+    """
+    w = pin.log3(start.rotation.T @ end.rotation)
+    c = np.asarray(corners_in_sole, float)
+    top = -np.inf
+    for p in np.linspace(0.0, 1.0, samples):
+        R = start.rotation @ pin.exp3(p * w)
+        o = start.translation + p * (end.translation - start.translation)
+        pts = c @ R.T + o
+        rel = pts[:, 2] - o[2]
+        top = max(top, float(np.max(terrain.heights(pts[:, :2]) - rel)))
+    return top
+
+
+def swing_clearance(swing: TerrainSwing, terrain, points_in_sole: np.ndarray,
+                    samples: int = 60) -> tuple[float, float]:
+    r"""Heights of the sole points above the terrain, in [m].
+
+    Over the part of the swing where the sole moves horizontally
+    (:math:`s \in [a, 1 - a]`; outside it the sole moves straight up or
+    down over its own footprint). A point over the patch the sole left
+    (first half) or lands on (second half) is over its own lift-off or
+    touchdown surface; every other point is away from them.
+
+    Args:
+        swing: The swing.
+        terrain: A :class:`~wbc.terrain.Terrain`.
+        points_in_sole: Sole points in the sole frame, (N, 3) in [m].
+        samples: Times sampled.
+
+    Returns:
+        ``(away, own)``: the smallest height of the points away from the
+        lift-off and touchdown surfaces (inf when none is), and of those
+        over them.
+    """
+    a = swing.lift
+    own = [terrain.surface_at(swing.p0[:2]), terrain.surface_at(swing.p1[:2])]
+    away, near = np.inf, np.inf
+    for s in np.linspace(a, 1.0 - a, samples):
+        M = swing.at(swing.t_start + s * swing.duration).transform
+        pts = points_in_sole @ M.rotation.T + M.translation
+        h = terrain.heights(pts[:, :2])
+        gap = pts[:, 2] - h
+        surface = own[0 if s < 0.5 else 1]
+        # over that surface: inside its rectangle and at its height
+        mine = surface.contains(pts[:, :2]) & np.isclose(
+            h, surface.z(pts[:, 0]), atol=1e-9)
+        if np.any(mine):
+            near = min(near, float(np.min(gap[mine])))
+        if np.any(~mine):
+            away = min(away, float(np.min(gap[~mine])))
+    return away, near
+
+
+def terrain_swing(terrain, start: pin.SE3, end: pin.SE3, duration: float,
+                  height: float, t_start: float,
+                  points_in_sole: np.ndarray) -> TerrainSwing:
+    """The terrain swing with the smallest lift fraction that clears.
+
+    Tries :data:`LIFT_FRACTIONS` in turn and returns the first swing
+    whose sole points stay :data:`SWING_MARGIN` above the terrain while
+    moving horizontally, away from its lift-off and touchdown surfaces
+    (half of it above those; :func:`swing_clearance`). The last one
+    tried when none does (:func:`check_swing_clearance` refuses such
+    plans).
+    """
+    top = swing_top(terrain, start, end, points_in_sole)
+    swing = None
+    for a in LIFT_FRACTIONS:
+        swing = TerrainSwing(start, end, duration, height, t_start, top, a)
+        away, own = swing_clearance(swing, terrain, points_in_sole)
+        if away >= SWING_MARGIN and own >= 0.5 * SWING_MARGIN:
+            break
+    assert swing is not None
+    return swing
+
+
+def sole_points(sole_x: tuple[float, float], sole_y: tuple[float, float]
+                ) -> np.ndarray:
+    """A 5 x 3 grid over the sole rectangle, sole frame, (15, 3) in [m]."""
+    xs, ys = np.linspace(*sole_x, 5), np.linspace(*sole_y, 3)
+    return np.array([[x, y, 0.0] for x in xs for y in ys])
+
+
+def check_swing_clearance(plan, terrain, height: float) -> list[float]:
+    """Check that every swing of a plan can clear the terrain.
+
+    Each step's :func:`terrain_swing` from its lift-off to its landing
+    foothold must keep the sole :data:`SWING_MARGIN` above the terrain
+    while it moves horizontally, away from the surfaces of its own
+    lift-off and touchdown (half of it above those).
+
+    Args:
+        plan: A :class:`~wbc.planning.footstep_plan.FootstepPlan`.
+        terrain: A :class:`~wbc.terrain.Terrain`.
+        height: Swing clearance above the highest point passed, in [m].
+
+    Returns:
+        Each step's clearance, in [m].
+
+    Raises:
+        InvalidFootstepPlan: A step whose swing does not clear (named).
+    """
+    from ..exceptions import InvalidFootstepPlan
+
+    pts = sole_points(plan.sole_x, plan.sole_y)
+    out = []
+    for ph in plan.phases:
+        if ph.kind != "single":
+            continue
+        a, b = ph.swing_from.pose(), ph.swing_to.pose()
+        sw = terrain_swing(terrain, a, b, ph.duration, height, 0.0, pts)
+        c, own = swing_clearance(sw, terrain, pts)
+        if c < SWING_MARGIN - 1e-9 or own < 0.5 * SWING_MARGIN - 1e-9:
+            raise InvalidFootstepPlan(
+                f"Step {ph.step_index} ({ph.swing_side}): the swing clears "
+                f"the terrain by {min(c, own):.3f} m: expected >= "
+                f"{SWING_MARGIN} m ({0.5 * SWING_MARGIN} m over its own "
+                f"lift-off and touchdown surfaces)")
+        out.append(c)
+    return out

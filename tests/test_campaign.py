@@ -357,8 +357,11 @@ def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
     trials = c.grid_trials()
     assert c.swept() == ["mu", "engine"] and len(trials) == 4
     assert len({trial_id(t) for t in trials}) == 4
-    # the default engine leaves the ids of older campaigns unchanged
-    old = {k: v for k, v in trials[0].items() if k != "engine"}
+    # the default engine (and the keys added later, at their defaults)
+    # leave the ids of older campaigns unchanged
+    later = ("engine", "push_swing_fraction", "push_direction",
+             "push_stance_foot")
+    old = {k: v for k, v in trials[0].items() if k not in later}
     assert trials[0]["engine"] == "pinocchio"
     text = json.dumps(old, sort_keys=True, separators=(",", ":"))
     assert trial_id(trials[0]) == hashlib.sha256(

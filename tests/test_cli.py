@@ -246,8 +246,10 @@ def _declared_defaults():
         "noise_q", "noise_v", "noise_seed", "torque_delay")}
     push = {name: (PushSpec, name) for name in (
         "robot", "phase", "point", "directions", "duration", "resolution",
-        "min_impulse", "max_impulse", "horizon")}
+        "min_impulse", "max_impulse", "horizon", "protocol",
+        "world_directions", "delta_v_step", "max_delta_v", "scan_beyond")}
     push.update(out=(run_push, "out_dir"), scheduler=(run_push, "scheduler"),
+                doc=(run_push, "doc"),
                 workers=(run_push, "workers"), plant=(PushSpec, "engine"))
     return {
         "walk": walk,

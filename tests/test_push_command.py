@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import wbc.app.push
+import wbc.app.push_ihmc
 import wbc.simulation.plants
 from wbc.app.campaign.spec import group_id
 from wbc.app.campaign.trial import _plan, push_start, run_trial
@@ -79,7 +80,9 @@ def test_the_cli_offers_the_phases_and_points_of_the_spec():
                if a.choices}
     assert choices == {"phase": tuple(wbc.app.push.PHASES),
                        "point": wbc.app.push.POINTS,
-                       "plant": wbc.simulation.plants.ENGINES}
+                       "plant": wbc.simulation.plants.ENGINES,
+                       "protocol": wbc.app.push.PROTOCOLS,
+                       "ihmc_phase": tuple(wbc.app.push_ihmc.PHASES)}
 
 
 def test_the_python_api_checks_the_same_way():

@@ -474,6 +474,7 @@ def _campaign(args: argparse.Namespace) -> int:
 
 
 def _push_limits(args: argparse.Namespace) -> int:
+    from . import push_ihmc
     from .push import PushSpec, run_push, text_table
 
     spec = PushSpec(
@@ -481,9 +482,29 @@ def _push_limits(args: argparse.Namespace) -> int:
         directions=args.directions, duration=args.duration,
         resolution=args.resolution, min_impulse=args.min_impulse,
         max_impulse=args.max_impulse, horizon=args.horizon,
-        scan=args.scan, engine=args.plant)
+        scan=args.scan, engine=args.plant, protocol=args.protocol,
+        ihmc_phases=tuple(args.ihmc_phase) if args.ihmc_phase
+        else PushSpec.ihmc_phases,
+        world_directions=args.world_directions,
+        delta_v_step=args.delta_v_step, max_delta_v=args.max_delta_v,
+        scan_beyond=args.scan_beyond)
+    if args.doc is not None and not spec.ihmc:
+        raise InvalidConfig("wbc push --doc: expected --protocol ihmc "
+                            "(the map of the wbc protocol is in push.md)")
     result = run_push(spec, args.out, scheduler=args.scheduler,
-                      workers=args.workers)
+                      workers=args.workers, doc=args.doc)
+    if spec.ihmc:
+        print(f"IHMC-protocol push map of {spec.robot} on {spec.engine} "
+              f"({push_ihmc.DURATION:g} s pushes on {spec.frame()}, mass "
+              f"{result.run.frame['robot_mass'].dropna().iloc[0]:.2f} kg; "
+              f"{sum(len(d['trials']) for d in result.limits)} trials, "
+              f"{result.run.ran} run now):")
+        print(push_ihmc.text_table(result.limits))
+        print("\n".join(push_ihmc.summary(result.limits)))
+        print(f"results in {args.out}/ (push.json, push.md, "
+              "results.parquet)" + (f"; map in {args.doc}" if args.doc
+                                    else ""))
+        return 0
     print(f"push limits of {spec.robot}, {spec.phase}, {spec.point} "
           f"({spec.duration:g} s pushes, {spec.min_impulse:g}-"
           f"{spec.max_impulse:g} N s at {spec.resolution:g} N s; "
@@ -833,8 +854,8 @@ def _add_push(sub: Any, only: str | None) -> None:
     if pu is None:
         return
 
-    from . import push
-    from .push import PHASES, POINTS, PushSpec, run_push
+    from . import push, push_ihmc
+    from .push import PHASES, POINTS, PROTOCOLS, PushSpec, run_push
 
     pu.description = (
         "The largest push survived per direction (evenly spaced from 0 "
@@ -881,6 +902,39 @@ def _add_push(sub: Any, only: str | None) -> None:
          "long after the push, in s (default %(default)g)")
     spec("--plant", "engine", choices=ENGINES,
          help="plant engine (default: %(default)s)")
+    spec("--protocol", "protocol", choices=PROTOCOLS,
+         help="wbc: the options above, in N s; ihmc: IHMC's quick push "
+         f"recovery protocol: {push_ihmc.DURATION:g} s pushes on the origin "
+         "of the description's torso frame (IHMC pushes Atlas's chest 0.3 "
+         "m above its joint), sized in velocity change delta_v = impulse "
+         "/ the model's mass (both printed and stored), starting at 20, "
+         f"50, 80 %% of the swing of step {push.PUSH_STEP} of walk (a) "
+         "(swing-20, swing-50, swing-80), centred on the double support "
+         "before it (transfer) and standing; directions forward, "
+         "backward, outward (away from the stance foot of that step) and "
+         "inward (toward it), printed with their world degrees and the "
+         "stance foot; each an increasing scan of the delta_v grid "
+         "(survival is not monotonic), the largest base tilt after the "
+         "push recorded (default: %(default)s)")
+    pu.add_argument("--ihmc-phase", action="append", default=[],
+                    choices=tuple(push_ihmc.PHASES),
+                    help="IHMC protocol: a phase to measure (repeatable; "
+                    "default: all five)")
+    spec("--world-directions", "world_directions", type=_workers,
+         help="IHMC protocol: world directions besides the relative ones, "
+         "evenly spaced from 0 deg (default %(default)s)")
+    spec("--delta-v-step", "delta_v_step", type=_positive,
+         help="IHMC protocol: delta_v grid step and first point in m/s "
+         "(default %(default)g)")
+    spec("--max-delta-v", "max_delta_v", type=_positive,
+         help="IHMC protocol: last delta_v of the grid in m/s (default "
+         "%(default)g)")
+    spec("--scan-beyond", "scan_beyond", type=_workers,
+         help="IHMC protocol: grid points tried past the first fall "
+         "(default %(default)s)")
+    _option(pu, "--doc", run_push, "doc", metavar="MD",
+            help="IHMC protocol: (re)write this engine's map section in "
+            "this Markdown file (e.g. docs/robustness.md)")
     spec("--scan", "scan", action="store_true",
          help="try every impulse of the grid instead of bisecting "
          "(survival is not monotonic in the impulse: the table lists the "

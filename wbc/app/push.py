@@ -1,5 +1,10 @@
 """``wbc push``: push-recovery limits by bisection on the impulse.
 
+Two protocols: ``wbc`` (below) and ``ihmc``
+(:mod:`~wbc.app.push_ihmc`: 0.05 s torso pushes sized in velocity
+change, at 20, 50, 80 % of swing, mid transfer and standing, directions
+relative to the stance foot, scanned on a grid).
+
 :class:`PushSpec` says what to measure: a robot, a phase (standing, mid
 single support of step 3, just after the touchdown of step 3), a push
 point (pelvis or the description's torso frame), a number of directions
@@ -39,8 +44,9 @@ import pandas as pd
 from ..exceptions import InvalidConfig
 from ..schema import check_fields, parse, setting
 from ..simulation.plants import ENGINES
+from . import push_ihmc
 from .campaign.bisection import Grid
-from .campaign.report import push_limits, write_push_map
+from .campaign.report import KEPT_MARKER, push_limits, write_push_map
 from .campaign.runner import CampaignRun, dask_client, run_campaign
 from .campaign.spec import Campaign, CampaignFile, expand, group_id, is_number
 from .config import push_frame
@@ -51,6 +57,9 @@ PHASES = {"standing": "standing", "mid-single": "mid_single_support",
           "after-touchdown": "after_touchdown"}
 #: Push points: the base frame (pelvis) or the description's torso frame.
 POINTS = ("pelvis", "torso")
+#: Protocols: ``wbc`` (one phase, N world directions, impulses in N s)
+#: or ``ihmc`` (:mod:`~wbc.app.push_ihmc`).
+PROTOCOLS = ("wbc", "ihmc")
 
 #: Steps of walk (a), as ``wbc walk`` by default.
 WALK_STEPS = DEFAULT_STEPS
@@ -105,6 +114,20 @@ class PushSpec:
             survival is not monotonic in the impulse, and a scan shows
             the impulses survived above the first that fell.
         engine: Plant engine, ``pinocchio`` or ``mujoco``.
+        protocol: ``wbc`` (the fields above) or ``ihmc``
+            (:mod:`~wbc.app.push_ihmc`: phase, point, directions,
+            duration and the impulse grid are the protocol's; the fields
+            below apply).
+        ihmc_phases: The IHMC protocol's phases measured, among
+            :data:`~wbc.app.push_ihmc.PHASES`.
+        world_directions: IHMC protocol: number of world directions
+            (evenly spaced from 0 deg) measured besides the four relative
+            to the stance foot.
+        delta_v_step: IHMC protocol: velocity-change grid step and first
+            point, in [m/s].
+        max_delta_v: IHMC protocol: last grid point, in [m/s].
+        scan_beyond: IHMC protocol: grid points tried past the first
+            fall (survival is not monotonic).
     """
 
     robot: str = "talos_reduced"
@@ -118,6 +141,16 @@ class PushSpec:
     horizon: float = 2.0
     scan: bool = False
     engine: str = setting("pinocchio", choices=ENGINES)
+    protocol: str = setting("wbc", choices=PROTOCOLS)
+    ihmc_phases: tuple[str, ...] = setting(
+        tuple(push_ihmc.PHASES), check=(
+            lambda v: bool(v) and set(v) <= set(push_ihmc.PHASES)
+            and len(set(v)) == len(v),
+            f"distinct phases among {list(push_ihmc.PHASES)}"))
+    world_directions: int = setting(0, ge=0)
+    delta_v_step: float = setting(0.1, gt=0.0)
+    max_delta_v: float = setting(0.9, gt=0.0)
+    scan_beyond: int = setting(1, ge=0)
 
     def __post_init__(self) -> None:
         """Check phase, point, directions and the impulse range.
@@ -133,6 +166,37 @@ class PushSpec:
                 f"wbc push --max-impulse: expected at least --min-impulse "
                 f"+ --resolution = {low + res:g} N s, got {high:g}",
                 key="max_impulse")
+        if self.max_delta_v < self.delta_v_step:
+            raise InvalidConfig(
+                f"wbc push --max-delta-v: expected at least --delta-v-step "
+                f"= {self.delta_v_step:g} m/s, got {self.max_delta_v:g}",
+                key="max_delta_v")
+
+    @property
+    def ihmc(self) -> bool:
+        """Whether this is the IHMC protocol."""
+        return self.protocol == "ihmc"
+
+    @property
+    def delta_v(self) -> tuple[float, ...]:
+        """IHMC protocol: the velocity-change grid, in [m/s]."""
+        n = int(math.floor(self.max_delta_v / self.delta_v_step + 1e-9))
+        return tuple(round(self.delta_v_step * k, 9)
+                     for k in range(1, n + 1))
+
+    def frame(self) -> str:
+        """The frame pushed (the IHMC protocol: the torso frame)."""
+        from ..model.robot import find_description
+
+        point = push_ihmc.POINT if self.ihmc else self.point
+        return find_description(self.robot).base_frame \
+            if point == "pelvis" else push_frame(
+                find_description(self.robot), point)
+
+    @staticmethod
+    def step() -> int:
+        """The pushed step of the walking phases."""
+        return PUSH_STEP
 
     @property
     def directions_deg(self) -> tuple[float, ...]:
@@ -147,6 +211,8 @@ class PushSpec:
 
     def command(self) -> str:
         """The ``wbc push`` command line that measures this spec."""
+        if self.ihmc:
+            return self._ihmc_command()
         return (f"wbc push --robot {self.robot} --phase {self.phase} "
                 f"--point {self.point} --directions {self.directions} "
                 f"--duration {self.duration:g} --resolution "
@@ -156,8 +222,25 @@ class PushSpec:
                 + (f" --plant {self.engine}" if self.engine != ENGINES[0]
                    else ""))
 
+    def _ihmc_command(self) -> str:
+        default = PushSpec()
+        parts = [f"wbc push --protocol ihmc --robot {self.robot}"]
+        if self.ihmc_phases != default.ihmc_phases:
+            parts += [f"--ihmc-phase {p}" for p in self.ihmc_phases]
+        if self.world_directions:
+            parts.append(f"--world-directions {self.world_directions}")
+        parts.append(f"--delta-v-step {self.delta_v_step:g} --max-delta-v "
+                     f"{self.max_delta_v:g} --scan-beyond "
+                     f"{self.scan_beyond} --horizon {self.horizon:g}")
+        if self.engine != ENGINES[0]:
+            parts.append(f"--plant {self.engine}")
+        return " ".join(parts)
+
     def campaign(self) -> Campaign:
         """The bisection campaign: one bisection per direction.
+
+        The IHMC protocol: one increasing scan of the ``delta_v`` grid per
+        phase and direction.
 
         Raises:
             UnknownRobot: No description of :attr:`robot`.
@@ -194,7 +277,24 @@ class PushSpec:
                 else push_frame(desc, self.point),
                 "step": PUSH_STEP, "standing_time": STANDING_PUSH_TIME,
                 "touchdown_delay": TOUCHDOWN_DELAY}}
-        if self.scan:
+        if self.ihmc:
+            push = table["push"]
+            chosen = [push_ihmc.PHASES[p] for p in self.ihmc_phases]
+            push.update(
+                phases=[ph for ph in ("swing", "transfer", "standing")
+                        if any(c[0] == ph for c in chosen)],
+                swing_fractions=[f for ph, f in chosen if ph == "swing"]
+                or [0.5],
+                directions=list(push_ihmc.DIRECTIONS),
+                directions_deg=[round(360.0 * k / self.world_directions, 9)
+                                for k in range(self.world_directions)],
+                duration=push_ihmc.DURATION,
+                frame=push_frame(desc, push_ihmc.POINT),
+                delta_v=list(self.delta_v), scan_beyond=self.scan_beyond)
+            table["walk"]["standing_time"] = max(
+                STANDING_TIME, STANDING_PUSH_TIME + push_ihmc.DURATION
+                + self.horizon + 1.0)
+        elif self.scan:
             grid = self.grid
             table["push"]["impulses"] = [grid.impulse(k)
                                          for k in range(grid.size)]
@@ -259,7 +359,8 @@ def _client(scheduler: str | None, workers: int | None,
 
 def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
              scheduler: str | None = None, workers: int | None = None,
-             log: Callable[[str], None] | None = None) -> PushResult:
+             log: Callable[[str], None] | None = None,
+             doc: str | Path | None = None) -> PushResult:
     """Measure the push limits of ``spec``; write them in ``out_dir``.
 
     Args:
@@ -271,6 +372,8 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
         workers: Workers of the embedded cluster (default: one per core;
             0: the trials run in this process, one at a time).
         log: Where progress lines go; default stdout.
+        doc: IHMC protocol: a Markdown file (e.g. docs/robustness.md)
+            whose section of this engine's map is (re)written.
 
     Returns:
         The limits, the engine's run and the files written.
@@ -285,8 +388,12 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
     campaign = spec.campaign()  # checked before any cluster starts
     say = log or (lambda text: print(text, flush=True))
     out = Path(out_dir)
+    if spec.ihmc:
+        _say_ihmc(spec, campaign, say)
     with _client(scheduler, workers, say) as client:
         run = run_campaign(campaign, out, client=client, log=say)
+    if spec.ihmc:
+        return _ihmc_result(spec, campaign, run, out, doc)
     frame = _own_rows(spec, campaign, run.frame)
     limits = _limits(spec, campaign, frame)
     paths = [out / name for name in OUTPUT_FILES]
@@ -299,6 +406,43 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
         "fell": _nan(d["failed_at"])} for d in limits])
     write_push_map(table, paths[2], spec.max_impulse, point=spec.point)
     return PushResult(spec, limits, run, paths)
+
+
+def _say_ihmc(spec: PushSpec, campaign: Campaign,
+              say: Callable[[str], None]) -> None:
+    """The protocol's units, push point and stance feet, before running."""
+    grid = ", ".join(f"{dv:g}" for dv in spec.delta_v)
+    say(f"push: IHMC protocol, robot mass {campaign.mass:.2f} kg (model): "
+        f"delta_v {grid} m/s = impulses "
+        + ", ".join(f"{i:.1f}" for i in campaign.impulses)
+        + f" N s, {push_ihmc.DURATION:g} s on the origin of "
+        f"{spec.frame()} (the torso frame)")
+    seen = set()
+    for g in campaign.groups:
+        key = (push_ihmc.protocol_phase(g), g["push_stance_foot"])
+        if g["push_direction"] and key not in seen:
+            seen.add(key)
+            dirs = ", ".join(
+                f"{h['push_direction']} = {h['push_direction_deg']:g} deg"
+                for h in campaign.groups
+                if push_ihmc.protocol_phase(h) == key[0]
+                and h["push_direction"])
+            say(f"push: {key[0]}: stance foot {key[1]}: {dirs}")
+
+
+def _ihmc_result(spec: PushSpec, campaign: Campaign, run: CampaignRun,
+                 out: Path, doc: str | Path | None) -> PushResult:
+    """Limits of the IHMC protocol; ``push.json``, ``push.md``, doc."""
+    lims = push_ihmc.limits(campaign, run.frame, TRIAL_KEYS)
+    paths = [out / "push.json", out / "push.md"]
+    _write_json(paths[0], spec, campaign, lims, run)
+    text = push_ihmc.markdown(spec, lims, campaign.mass)
+    paths[1].write_text(text)
+    if doc is not None:
+        paths.append(push_ihmc.write_doc_section(
+            doc, push_ihmc.markdown(spec, lims, campaign.mass, "##"),
+            spec.engine, KEPT_MARKER))
+    return PushResult(spec, lims, run, paths)
 
 
 def _own_rows(spec: PushSpec, campaign: Campaign,
@@ -398,12 +542,17 @@ def _write_json(path: Path, spec: PushSpec, campaign: Campaign,
     doc = {
         "wbc_version": version(), "command": spec.command(),
         "spec": asdict(spec), "directions_deg": list(spec.directions_deg),
-        "trial_spec": base,
+        "trial_spec": base, "robot_mass": campaign.mass,
+        "delta_v_grid": list(spec.delta_v) if spec.ihmc else [],
+        "impulse_grid": list(campaign.impulses),
         "survival": (
             f"no fall detected to the end of the walk (at least "
             f"{spec.horizon:g} s after the push ends), then base tilt < "
             f"{MAX_TILT_DEG:g} deg and base height >= "
-            f"{MIN_HEIGHT_RATIO:.0%} of its start"),
+            f"{MIN_HEIGHT_RATIO:.0%} of its start"
+            + (f"; the largest base tilt after the push is recorded "
+               f"(target < {push_ihmc.MAX_TILT_DEG:g} deg)" if spec.ihmc
+               else "")),
         "limits": limits,
         "run": {"trials": sum(len(d["trials"]) for d in limits),
                 "ran_now": run.ran, "n_workers": run.n_workers,

@@ -110,3 +110,23 @@ def limit(grid: Grid, outcomes: dict[int, bool]
 def max_trials(grid: Grid) -> int:
     """Most trials one bisection takes (the first round has two)."""
     return 2 + max(0, math.ceil(math.log2(max(grid.size - 1, 1))))
+
+
+def scan_next(size: int, outcomes: dict[int, bool], beyond: int
+              ) -> list[int]:
+    """Next index of an increasing scan of a grid (empty: done).
+
+    Every index is tried in increasing order until ``beyond`` indices
+    above the first that fell have been tried (or the grid ends): all
+    the points below the first fall are known, and the ones above it
+    show survival that is not monotonic.
+
+    Args:
+        size: Number of grid points.
+        outcomes: Index -> survived, of the points tried.
+        beyond: Points to try above the first fall (>= 0).
+    """
+    failed = [k for k, ok in outcomes.items() if not ok]
+    stop = size if not failed else min(size, min(failed) + beyond + 1)
+    todo = [k for k in range(stop) if k not in outcomes]
+    return todo[:1]

@@ -29,7 +29,7 @@ from typing import Any, Callable, Iterator
 import pandas as pd
 
 from ...exceptions import WbcError
-from .bisection import Grid, max_trials, next_indices
+from .bisection import Grid, max_trials, next_indices, scan_next
 from .spec import Campaign, group_id, trial_id
 from .store import RESULTS_FILE, ResultStore
 from .trial import OUTCOME_KEYS, run_trial
@@ -157,43 +157,61 @@ def _lost(exc: BaseException) -> dict[str, Any]:
 
 
 class _Plan:
-    """Which trials to run next, from the results known so far."""
+    """Which trials to run next, from the results known so far.
+
+    Bisections and increasing scans (a grid with ``scan_beyond`` >= 0)
+    run in rounds: each result decides its group's next impulse.
+    """
 
     def __init__(self, campaign: Campaign, store: ResultStore):
         self.campaign, self.store = campaign, store
         b = campaign.bisection
         self.grid = Grid(b.low, b.high, b.resolution) if b else None
+        self.beyond = campaign.scan_beyond
+        self.rounds = self.grid is not None or self.beyond >= 0
         self.groups = {group_id(g): g for g in campaign.groups}
 
+    def _index(self, impulse: float) -> int | None:
+        if self.grid is not None:
+            return self.grid.index_of(impulse)
+        for k, i in enumerate(self.campaign.impulses):
+            if abs(i - impulse) < 1e-7:
+                return k
+        return None
+
+    def _impulse(self, k: int) -> float:
+        return self.grid.impulse(k) if self.grid is not None \
+            else self.campaign.impulses[k]
+
     def outcomes(self, gid: str) -> dict[int, bool]:
-        assert self.grid is not None
         out = {}
         for row in self.store.rows.values():
             if row["group_id"] == gid:
-                k = self.grid.index_of(float(row["push_impulse"]))
+                k = self._index(float(row["push_impulse"]))
                 if k is not None:
                     out[k] = bool(row["survived"])
         return out
 
     def next_for(self, gid: str) -> list[dict[str, Any]]:
-        """Next trials of one bisection group (none when done)."""
-        assert self.grid is not None
+        """Next trials of one group that runs in rounds (none when done)."""
         g = self.groups[gid]
-        return [dict(g, push_impulse=self.grid.impulse(k))
-                for k in next_indices(self.grid, self.outcomes(gid))]
+        known = self.outcomes(gid)
+        todo = next_indices(self.grid, known) if self.grid is not None \
+            else scan_next(len(self.campaign.impulses), known, self.beyond)
+        return [dict(g, push_impulse=self._impulse(k)) for k in todo]
 
     def first(self) -> list[dict[str, Any]]:
         """Trials to run first (those not in the table)."""
-        if self.grid is None:
+        if not self.rounds:
             return [s for s in self.campaign.grid_trials()
                     if trial_id(s) not in self.store]
         return [s for gid in self.groups for s in self.next_for(gid)]
 
     def total(self) -> tuple[int, bool]:
-        """Trials of the campaign (an upper bound for bisections)."""
-        if self.grid is None:
-            return len(self.campaign.grid_trials()), False
-        return len(self.groups) * max_trials(self.grid), True
+        """Trials of the campaign (an upper bound for rounds)."""
+        if self.grid is not None:
+            return len(self.groups) * max_trials(self.grid), True
+        return len(self.campaign.grid_trials()), self.rounds
 
 
 def run_campaign(campaign: Campaign, out_dir: str | Path, *,
@@ -283,7 +301,7 @@ def _drive(client: Any, campaign: Campaign, plan: _Plan,
             progress.update(row["outcome"])
             if on_result is not None:
                 on_result(row)
-            if plan.grid is not None:
+            if plan.rounds:
                 for nxt in plan.next_for(row["group_id"]):
                     key = f"wbc-trial-{trial_id(nxt)}"
                     if key not in pending:

@@ -28,8 +28,15 @@ from ...exceptions import InvalidConfig
 from ...schema import load_toml, parse, setting
 from ...simulation.plants import ENGINES
 
-PHASES = ("standing", "mid_single_support", "after_touchdown")
+PHASES = ("standing", "mid_single_support", "after_touchdown", "swing",
+          "transfer")
 SCENARIOS = ("standing", "walk")
+#: Push directions named relative to the stance foot of the pushed step:
+#: the angle from the stance sole's heading, in [deg], for a left stance
+#: foot (outward = away from the stance foot, inward = toward it; a right
+#: stance foot mirrors them, see :func:`relative_direction_deg`).
+RELATIVE_DIRECTIONS = {"forward": 0.0, "backward": 180.0, "outward": -90.0,
+                       "inward": 90.0}
 
 
 def _increasing(values: list[float]) -> bool:
@@ -115,11 +122,30 @@ class PushTable:
     Attributes:
         phases: Among ``standing`` (push at ``standing_time``),
             ``mid_single_support`` (centred on the middle of the swing of
-            step ``step``) and ``after_touchdown`` (``touchdown_delay``
-            after the planned touchdown of step ``step``).
-        directions_deg: Push directions, in [deg] (0 = forward, 90 =
-            left).
+            step ``step``), ``after_touchdown`` (``touchdown_delay``
+            after the planned touchdown of step ``step``), ``swing``
+            (starting at each of ``swing_fractions`` of the swing of step
+            ``step``) and ``transfer`` (centred on the middle of the
+            double support before step ``step``).
+        directions_deg: Push directions in the world, in [deg] (0 =
+            forward, 90 = left); default ``[0]`` unless ``directions``
+            is given.
+        directions: Push directions named relative to the stance foot
+            of step ``step`` (the foot that carries the robot during or
+            after the push; standing: of the plan's first step), among
+            ``forward``, ``backward``, ``outward`` (away from the stance
+            foot) and ``inward`` (toward it), resolved to world degrees
+            from the plan.
+        swing_fractions: Push starts of the ``swing`` phase, as
+            fractions of the swing duration (0 = lift-off, 1 =
+            touchdown).
         impulses: A grid of impulses, in [N.s] (instead of a bisection).
+        delta_v: A grid of velocity changes, in [m/s]: impulses = delta_v
+            x the robot's model mass (instead of ``impulses``).
+        scan_beyond: With a grid: -1 tries every point; n >= 0 tries
+            them in increasing order and stops n points above the first
+            that fell (the points below it are all tried, those above it
+            show survival that is not monotonic).
         bisection: The bisection on the impulse (instead of a grid).
         duration: How long each push is held, in [s].
         frame: Frame pushed; empty: the base (pelvis).
@@ -132,10 +158,19 @@ class PushTable:
     phases: list[str] = setting(check=(
         lambda v: bool(v) and set(v) <= set(PHASES) and len(set(v)) ==
         len(v), f"a non-empty list of distinct phases among {PHASES}"))
-    directions_deg: list[float] = setting(
-        default_factory=lambda: [0.0],
-        check=(lambda v: bool(v), "a non-empty list of numbers"))
+    directions_deg: list[float] = setting(default_factory=list)
+    directions: list[str] = setting(default_factory=list, check=(
+        lambda v: set(v) <= set(RELATIVE_DIRECTIONS) and len(set(v)) ==
+        len(v), f"a list of distinct names among "
+        f"{list(RELATIVE_DIRECTIONS)}"))
+    swing_fractions: list[float] = setting(
+        default_factory=lambda: [0.5], check=(
+            lambda v: bool(v) and all(0.0 <= f < 1.0 for f in v)
+            and len(set(v)) == len(v),
+            "a non-empty list of distinct fractions in [0, 1)"))
     impulses: list[float] = setting(default_factory=list, ge=0.0)
+    delta_v: list[float] = setting(default_factory=list, ge=0.0)
+    scan_beyond: int = setting(-1, ge=-1)
     bisection: BisectionTable | None = None
     duration: float = setting(0.1, gt=0.0)
     frame: str = ""
@@ -221,7 +256,13 @@ SPEC_KEYS: dict[str, Any] = {
     "push_frame": "", "push_step": 3, "push_time": 1.0,
     "touchdown_delay": 0.05, "horizon": 2.0, "max_tilt_deg": 15.0,
     "min_height_ratio": 0.8, "engine": "pinocchio",
+    "push_swing_fraction": 0.5, "push_direction": "",
+    "push_stance_foot": "",
 }
+#: Keys left out of a trial's id at these values: added after campaigns
+#: had stored results, whose trials keep their ids.
+LATER_KEYS = {"engine": "pinocchio", "push_swing_fraction": 0.5,
+              "push_direction": "", "push_stance_foot": ""}
 
 
 @dataclass(frozen=True)
@@ -234,17 +275,27 @@ class Campaign:
         groups: Trial specifications without their impulse, one per
             bisection (for a bisection campaign), else complete specs.
         impulses: The impulse grid (empty: bisection or no push).
+        mass: The robot's model mass, in [kg] (impulse / mass is the
+            velocity change of a push).
     """
 
     file: CampaignFile
     source: str
     groups: tuple[dict[str, Any], ...]
     impulses: tuple[float, ...]
+    mass: float = math.nan
 
     @property
     def name(self) -> str:
         """Campaign name."""
         return self.file.campaign.name
+
+    @property
+    def scan_beyond(self) -> int:
+        """Points tried above a grid's first fall (-1: the whole grid)."""
+        push = self.file.push
+        return push.scan_beyond if push is not None and self.impulses \
+            else -1
 
     @property
     def bisection(self) -> BisectionTable | None:
@@ -274,12 +325,13 @@ class Campaign:
 def trial_id(spec: dict[str, Any]) -> str:
     """Stable id of a trial: a hash of its canonical JSON.
 
-    The default engine (``pinocchio``) is left out of the hash, so the
-    trials of campaigns written before the engine was a key keep their
-    ids (and their stored results).
+    The keys of :data:`LATER_KEYS` at their value there (the default
+    engine ``pinocchio``, ...) are left out of the hash, so the trials
+    of campaigns written before those keys existed keep their ids (and
+    their stored results).
     """
-    if spec.get("engine") == ENGINES[0]:
-        spec = {k: v for k, v in spec.items() if k != "engine"}
+    spec = {k: v for k, v in spec.items()
+            if not (k in LATER_KEYS and v == LATER_KEYS[k])}
     text = json.dumps(spec, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -324,17 +376,34 @@ def expand(parsed: CampaignFile, source: str = "") -> Campaign:
                 min_height_ratio=walk.min_height_ratio, engine=walk.engine)
     impulses: tuple[float, ...] = ()
     pushes: list[dict[str, Any]] = [{}]
+    robot: Any = None
+    if push is not None and (push.delta_v or push.directions):
+        from .trial import _nominal_robot
+
+        robot = _nominal_robot(parsed.campaign.robot)
+    mass = robot.mass if robot is not None else math.nan
     if push is not None:
-        impulses = _check_impulses(push, source)
+        impulses = _check_impulses(push, source, mass)
         if push.frame:
             _check_frame(parsed.campaign.robot, push.frame, source)
-        pushes = [{"push_phase": ph, "push_direction_deg": d,
+        directions: list[Any] = list(push.directions_deg) + list(
+            push.directions)
+        if not directions:
+            directions = [0.0]
+        pushes = [{"push_phase": ph,
                    "scenario": "standing" if ph == "standing" else "walk",
                    "push_duration": push.duration,
                    "push_frame": push.frame, "push_step": push.step,
                    "push_time": push.standing_time,
-                   "touchdown_delay": push.touchdown_delay}
-                  for ph in push.phases for d in push.directions_deg]
+                   "touchdown_delay": push.touchdown_delay,
+                   "push_swing_fraction": f,
+                   "push_direction": d if isinstance(d, str) else "",
+                   "push_direction_deg": 0.0 if isinstance(d, str)
+                   else float(d)}
+                  for ph in push.phases
+                  for f in (push.swing_fractions if ph == "swing"
+                            else [LATER_KEYS["push_swing_fraction"]])
+                  for d in directions]
     axes = [(k, getattr(sweep, k)) for k in SWEEP_KEYS
             if getattr(sweep, k)]
     names = [k for k, _ in axes]
@@ -344,12 +413,59 @@ def expand(parsed: CampaignFile, source: str = "") -> Campaign:
             for p in pushes:
                 spec = dict(base, seed=seed, **dict(zip(names, values)))
                 spec.update(p)
+                if spec["push_direction"]:
+                    _resolve_direction(robot, spec, source)
                 groups.append(spec)
     if len({trial_id(g) for g in groups}) != len(groups):
         raise InvalidConfig(f"{source} [sweep]: a value is repeated "
                             "(two trials would be the same)",
                             file=source, table="sweep")
-    return Campaign(parsed, source, tuple(groups), impulses)
+    return Campaign(parsed, source, tuple(groups), impulses, mass)
+
+
+def relative_direction_deg(name: str, stance_foot: str,
+                           heading_deg: float) -> float:
+    """World direction of a push named relative to a stance foot.
+
+    Args:
+        name: A key of :data:`RELATIVE_DIRECTIONS`.
+        stance_foot: ``left`` or ``right``.
+        heading_deg: The stance sole's heading in the world, in [deg].
+
+    Returns:
+        The world direction in [0, 360), in [deg] (0 = +x, 90 = +y):
+        for a left stance foot inward is to the left of its heading,
+        outward to the right; mirrored for a right stance foot.
+    """
+    rel = RELATIVE_DIRECTIONS[name]
+    if stance_foot == "right":
+        rel = -rel
+    return round((heading_deg + rel) % 360.0, 9)
+
+
+def _resolve_direction(robot: Any, spec: dict[str, Any],
+                       source: str) -> None:
+    """Set a relative push's stance foot and world direction (in place).
+
+    The stance foot is that of step ``push_step`` (the foot on the
+    ground in its swing, the foot the double support before it shifts
+    onto); standing, that of the plan's first step.
+    """
+    from .trial import _plan
+
+    plan = _plan(robot, spec)
+    swings = [ph for ph in plan.phases if ph.kind == "single"]
+    k = 1 if spec["push_phase"] == "standing" else spec["push_step"]
+    if not 1 <= k <= len(swings):
+        raise InvalidConfig(f"{source} [push] step: expected at most "
+                            f"{len(swings)} (the plan's steps), got {k}",
+                            file=source, table="push", key="step")
+    swing = swings[k - 1]
+    (stance,) = swing.support
+    heading = math.degrees(swing.footholds[stance].yaw)
+    spec["push_stance_foot"] = stance
+    spec["push_direction_deg"] = relative_direction_deg(
+        spec["push_direction"], stance, heading)
 
 
 def _check_frame(robot: str, frame: str, source: str) -> None:
@@ -365,13 +481,25 @@ def _check_frame(robot: str, frame: str, source: str) -> None:
                             ""), file=source, table="push", key="frame")
 
 
-def _check_impulses(push: PushTable, source: str) -> tuple[float, ...]:
-    if (push.bisection is None) == (not push.impulses):
+def _check_impulses(push: PushTable, source: str,
+                    mass: float) -> tuple[float, ...]:
+    given = [name for name, v in (("impulses", push.impulses),
+                                  ("delta_v", push.delta_v),
+                                  ("[push.bisection]", push.bisection))
+             if v]
+    if len(given) != 1:
         raise InvalidConfig(
-            f"{source} [push]: expected either impulses or a "
+            f"{source} [push]: expected one of impulses, delta_v or a "
             "[push.bisection] table, got "
-            f"{'both' if push.bisection else 'neither'}",
+            f"{' and '.join(given) if given else 'none'}",
             file=source, table="push")
+    if push.delta_v:
+        if not _increasing(push.delta_v):
+            raise InvalidConfig(
+                f"{source} [push] delta_v: expected increasing values, "
+                f"got {push.delta_v!r}", file=source, table="push",
+                key="delta_v")
+        return tuple(round(dv * mass, 9) for dv in push.delta_v)
     b = push.bisection
     if b is not None:
         if not b.high > b.low or b.resolution > b.high - b.low:

@@ -42,7 +42,8 @@ OUTCOME_KEYS = (
     "com_final_error", "zmp_rms_distance", "zmp_margin_min",
     "zmp_margin_median", "max_sole_slip", "qp_failures",
     "qp_cold_restarts", "qp_iterations_median", "qp_iterations_p99",
-    "qp_time_median", "qp_time_p99")
+    "qp_time_median", "qp_time_p99", "push_delta_v", "robot_mass",
+    "max_tilt_after_push_deg")
 
 #: Figures that depend on the machine's timing, not on the spec.
 TIMING_KEYS = ("qp_time_median", "qp_time_p99", "wall_time", "worker")
@@ -102,6 +103,12 @@ def _plan(robot: RobotModel, spec: dict[str, Any]) -> FootstepPlan:
 def push_start(plan: FootstepPlan, spec: dict[str, Any]) -> float:
     """Start time of the trial's push, in [s].
 
+    ``standing``: ``push_time``; ``mid_single_support`` and ``transfer``:
+    the push centred on the middle of the swing of step ``push_step`` or
+    of the double support before it; ``swing``: at ``push_swing_fraction``
+    of that swing; ``after_touchdown``: ``touchdown_delay`` after its
+    planned touchdown.
+
     Raises:
         ValueError: The plan has no step ``push_step``.
     """
@@ -116,6 +123,17 @@ def push_start(plan: FootstepPlan, spec: dict[str, Any]) -> float:
     swing = swings[k - 1]
     if phase == "mid_single_support":
         mid = 0.5 * (swing.t_start + swing.t_end)
+        return mid - 0.5 * spec["push_duration"]
+    if phase == "swing":
+        return swing.t_start + spec["push_swing_fraction"] * (
+            swing.t_end - swing.t_start)
+    if phase == "transfer":
+        i = plan.phases.index(swing)
+        before = plan.phases[i - 1] if i > 0 else swing
+        if before.kind != "double":
+            raise ValueError(f"push_step {k}: no double support before "
+                             "its swing")
+        mid = 0.5 * (before.t_start + before.t_end)
         return mid - 0.5 * spec["push_duration"]
     return swing.t_end + spec["touchdown_delay"]
 
@@ -209,6 +227,13 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
             out["simulated_time"] = float(log["t"][-1])
     q = log["q"][-1]
     out["final_tilt_deg"] = _tilt_deg(q)
+    out["robot_mass"] = nominal.mass
+    if pushes:
+        out["push_delta_v"] = spec["push_impulse"] / nominal.mass
+        after = np.asarray(log["t"]) >= pushes[0].t
+        if after.any():
+            out["max_tilt_after_push_deg"] = max(
+                _tilt_deg(qk) for qk in np.asarray(log["q"])[after])
     out["final_height_ratio"] = float(q[2] / log["q"][0][2])
     summary = summarize(log, plant_robot, plan, walk.plant,
                         walk.controller, spec["mu"])

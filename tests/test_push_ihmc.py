@@ -1,0 +1,227 @@
+"""``wbc push --protocol ihmc``: the push in velocity change, its phases
+and directions against the walk's plan, and a small scanned map."""
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from wbc.app import push_ihmc
+from wbc.app.campaign.bisection import scan_next
+from wbc.app.campaign.spec import load_campaign, relative_direction_deg
+from wbc.app.campaign.trial import _plan, push_start
+from wbc.app.push import TRIAL_KEYS, PushSpec
+from wbc.exceptions import InvalidConfig
+from wbc.simulation.plant import StandingPd
+from wbc.simulation.plants import ENGINES, make_plant
+
+
+def _group(campaign, phase, direction="forward"):
+    return next(g for g in campaign.groups
+                if push_ihmc.protocol_phase(g) == phase
+                and g["push_direction"] == direction)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_the_protocol_push_changes_the_com_velocity_by_delta_v(talos,
+                                                               engine):
+    # the protocol's push (0.05 s on the torso frame, impulse = delta_v x
+    # model mass) on Talos floating without gravity, 1 m above the floor,
+    # its posture held by a joint PD (internal torques): the CoM
+    # velocity changes by delta_v along the push, nothing across it
+    spec = PushSpec(protocol="ihmc")
+    campaign = spec.campaign()
+    g = _group(campaign, "swing-50", "outward")
+    impulse = campaign.impulses[4]
+    assert impulse == pytest.approx(0.5 * talos.mass)
+    assert g["push_frame"] == talos.description.torso_frame
+    assert g["push_duration"] == 0.05
+    a = math.radians(g["push_direction_deg"])
+    force = impulse / g["push_duration"] * np.array(
+        [math.cos(a), math.sin(a), 0.0])
+    plant = make_plant(engine, talos, gravity=[0.0, 0.0, 0.0])
+    q, v = talos.reference_state()
+    q[2] += 1.0
+    plant.reset(q, v)
+    ctrl = StandingPd(talos, plant.model, q, kp=1000.0, kd=40.0)
+    plant.add_external_wrench(g["push_frame"], np.r_[force, np.zeros(3)],
+                              0.01, g["push_duration"])
+    data = plant.model.createData()
+    h0 = pin.computeCentroidalMomentum(plant.model, data, plant.q,
+                                       plant.v).linear.copy()
+    applied = np.zeros(3)
+    for _ in range(100):
+        plant.step(ctrl(plant.q, plant.v))
+        applied += plant.external_wrench[:3] * plant.dt
+    h1 = pin.computeCentroidalMomentum(plant.model, data, plant.q,
+                                       plant.v).linear.copy()
+    np.testing.assert_allclose(applied, force * 0.05, rtol=1e-12)
+    dv = (h1 - h0) / talos.mass
+    # delta_v 0.5 m/s outward = to the right (-y) of the left stance foot;
+    # what is left is the integrators' O(dt) error on a moving robot
+    # (measured: 3.6e-4 m/s on the Pinocchio plant, 3e-5 on MuJoCo's)
+    np.testing.assert_allclose(dv, [0.0, -0.5, 0.0], atol=1e-3)
+
+
+def test_the_phases_land_at_their_fraction_of_the_swing(talos):
+    campaign = PushSpec(protocol="ihmc").campaign()
+    for phase, (kind, fraction) in push_ihmc.PHASES.items():
+        g = dict(_group(campaign, phase), push_impulse=9.0)
+        plan = _plan(talos, g)
+        t0 = push_start(plan, g)
+        t1 = t0 + g["push_duration"]
+        if kind == "standing":
+            assert t0 == 1.0
+            assert plan.phase_at(t0).kind == plan.phase_at(t1).kind == \
+                "double"
+            continue
+        swings = [p for p in plan.phases if p.kind == "single"]
+        third = swings[2]
+        assert third.swing_side == "right"
+        if kind == "swing":
+            # the push starts at the fraction of the swing, ends in it
+            assert (t0 - third.t_start) / third.duration == \
+                pytest.approx(fraction, abs=1e-12)
+            assert plan.phase_at(t0) is third
+            assert plan.phase_at(t1 - 1e-9) is third
+        else:
+            before = plan.phases[plan.phases.index(third) - 1]
+            assert before.kind == "double"
+            assert 0.5 * (t0 + t1) == pytest.approx(
+                0.5 * (before.t_start + before.t_end))
+            assert plan.phase_at(t0) is before
+            assert plan.phase_at(t1 - 1e-9) is before
+
+
+def _toml(tmp_path, step, extra=""):
+    path = tmp_path / f"c{step}.toml"
+    path.write_text(f"""
+[campaign]
+name = "ihmc"
+[walk]
+steps = 4
+[push]
+phases = ["swing", "transfer"]
+directions = ["forward", "backward", "outward", "inward"]
+swing_fractions = [0.5]
+duration = 0.05
+frame = "torso_2_link"
+step = {step}
+delta_v = [0.1, 0.2]
+{extra}
+""")
+    return load_campaign(path)
+
+
+@pytest.mark.parametrize("step, stance", [(3, "left"), (2, "right")])
+def test_inward_points_to_the_stance_foot(talos, tmp_path, step, stance):
+    campaign = _toml(tmp_path, step)
+    for g in campaign.groups:
+        assert g["push_stance_foot"] == stance
+        plan = _plan(talos, g)
+        swing = [p for p in plan.phases if p.kind == "single"][step - 1]
+        assert swing.support == (stance,)
+        foot = swing.footholds[stance]
+        other = swing.swing_from.xy
+        # the stance sole's left axis, and the side the stance foot is
+        # on, seen from the swing foot
+        left = np.array([-math.sin(foot.yaw), math.cos(foot.yaw)])
+        ahead = np.array([math.cos(foot.yaw), math.sin(foot.yaw)])
+        toward = math.copysign(1.0, float(left @ (foot.xy - other))) * left
+        a = math.radians(g["push_direction_deg"])
+        u = np.array([math.cos(a), math.sin(a)])
+        expected = {"inward": toward, "outward": -toward,
+                    "forward": ahead, "backward": -ahead}
+        np.testing.assert_allclose(u, expected[g["push_direction"]],
+                                   atol=1e-9)
+        # a left stance foot is at +y of the right one
+        assert toward[1] == (1.0 if stance == "left" else -1.0)
+    # the closed form, with a turned stance foot
+    assert relative_direction_deg("inward", "left", 30.0) == 120.0
+    assert relative_direction_deg("inward", "right", 30.0) == 300.0
+    assert relative_direction_deg("outward", "right", 0.0) == 90.0
+    assert relative_direction_deg("backward", "right", 30.0) == 210.0
+    # the impulses are delta_v x the model's mass
+    assert campaign.impulses == pytest.approx(
+        (0.1 * talos.mass, 0.2 * talos.mass))
+
+
+def test_bad_protocol_inputs(tmp_path):
+    _toml(tmp_path, 3)  # valid
+    text = (tmp_path / "c3.toml").read_text()
+    (tmp_path / "bad.toml").write_text(text.replace('"inward"]',
+                                                    '"sideways"]'))
+    with pytest.raises(InvalidConfig, match=r"\[push\] directions: "):
+        load_campaign(tmp_path / "bad.toml")
+    (tmp_path / "two.toml").write_text(text + "impulses = [1.0]\n")
+    with pytest.raises(InvalidConfig, match="expected one of impulses, "
+                       "delta_v or a \\[push.bisection\\] table, got "
+                       "impulses and delta_v"):
+        load_campaign(tmp_path / "two.toml")
+    with pytest.raises(InvalidConfig, match="ihmc_phases"):
+        PushSpec(protocol="ihmc", ihmc_phases=("swing-30",))
+    with pytest.raises(InvalidConfig, match="--max-delta-v"):
+        PushSpec(protocol="ihmc", max_delta_v=0.05)
+
+
+def test_the_scan_tries_every_point_below_the_first_fall():
+    # survived at 0-1, fell at 2, then 3 and 4 with beyond = 2
+    assert scan_next(6, {}, 2) == [0]
+    assert scan_next(6, {0: True, 1: True}, 2) == [2]
+    assert scan_next(6, {0: True, 1: True, 2: False}, 2) == [3]
+    assert scan_next(6, {0: True, 1: True, 2: False, 3: True}, 2) == [4]
+    assert scan_next(6, {0: True, 1: True, 2: False, 3: True, 4: False},
+                     2) == []
+    assert scan_next(3, {0: True, 1: True, 2: True}, 0) == []
+
+
+@pytest.mark.slow  # three trials of a 4-step walk, about 40 s
+def test_a_small_map_on_a_short_walk(tmp_path):
+    from wbc.app.campaign.runner import run_campaign
+    from wbc.app.push import _client
+
+    path = tmp_path / "map.toml"
+    path.write_text("""
+[campaign]
+name = "ihmc_small"
+[walk]
+steps = 4
+[push]
+phases = ["swing"]
+directions = ["outward"]
+swing_fractions = [0.5]
+duration = 0.05
+frame = "torso_2_link"
+step = 2
+delta_v = [0.1, 0.2, 2.0]
+scan_beyond = 0
+""")
+    campaign = load_campaign(path)
+    (g,) = campaign.groups
+    # step 2 swings the left foot: outward from the right stance foot is
+    # to the left
+    assert (g["push_stance_foot"], g["push_direction_deg"]) == ("right",
+                                                               90.0)
+    with _client(None, 0, lambda _: None) as client:
+        run = run_campaign(campaign, tmp_path / "out", client=client,
+                           log=lambda _: None)
+    frame = run.frame.sort_values("push_impulse")
+    assert len(frame) == 3
+    np.testing.assert_allclose(frame["push_delta_v"], [0.1, 0.2, 2.0],
+                               rtol=1e-12)
+    np.testing.assert_allclose(frame["push_impulse"] / frame["robot_mass"],
+                               [0.1, 0.2, 2.0], rtol=1e-12)
+    # a 0.1 and 0.2 m/s push is walked through, upright; 2 m/s (180 N s
+    # in 0.05 s) is not
+    assert list(frame["survived"]) == [True, True, False]
+    tilt = frame["max_tilt_after_push_deg"].to_numpy()
+    assert (tilt[:2] < push_ihmc.MAX_TILT_DEG).all()
+    assert (tilt[:2] >= frame["final_tilt_deg"].to_numpy()[:2] - 1e-9).all()
+    assert frame["reason"].iloc[2] and tilt[2] > tilt[:2].max()
+    (d,) = push_ihmc.limits(campaign, run.frame, TRIAL_KEYS)
+    assert (d["survived_up_to"], d["failed_at"]) == (0.2, 2.0)
+    assert d["done"] and not d["survived_above"] and not d["tilted"]
+    assert d["max_tilt_deg"] == pytest.approx(tilt[:2].max())
+    assert d["target"] == push_ihmc.TARGETS["outward"]
+    assert "(target 0.6)" in push_ihmc.cell(d)

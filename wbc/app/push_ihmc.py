@@ -1,0 +1,322 @@
+"""``wbc push --protocol ihmc``: push maps in velocity change per phase.
+
+The protocol of IHMC's quick push recovery test
+(``AvatarQuickPushRecoveryWalkingTest``): a horizontal world-frame push
+held :data:`DURATION` (0.05 s) on the torso, sized by the velocity change
+it gives the whole robot, ``delta_v = impulse / m`` with ``m`` the robot's
+model mass (:attr:`~wbc.model.robot.RobotModel.mass`), at :data:`PHASES`:
+starting at 20, 50 and 80 % of the swing of step 3 of walk (a), centred
+on the middle of the double support before it (transfer), and standing.
+Directions are named relative to the stance foot of the pushed step
+(forward, backward, outward = away from the stance foot, inward = toward
+it; the left foot for step 3, whose swing is the right foot's), resolved
+to world degrees from the plan
+(:func:`~wbc.app.campaign.spec.relative_direction_deg`).
+
+wbc pushes the origin of the description's torso frame (Talos:
+``torso_2_link``, at the torso's yaw joint, about 0.1 m above the
+pelvis); IHMC pushes Atlas's chest 0.3 m above its joint.
+
+Survival is not monotonic in the impulse, so each map is a scan of a
+``delta_v`` grid in increasing order, continued ``scan_beyond`` points
+past the first fall (:func:`~wbc.app.campaign.bisection.scan_next`): the
+limit is the largest ``delta_v`` below which every grid point was
+survived, and survived points above the first fall are flagged. The
+survival criterion is ``wbc push``'s; the largest base tilt after the
+push is recorded per trial, against IHMC's 10 deg target.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .campaign.spec import RELATIVE_DIRECTIONS, Campaign, group_id
+
+#: Push duration, in [s].
+DURATION = 0.05
+#: Push point: the description's torso frame.
+POINT = "torso"
+#: Protocol phases -> (campaign phase, swing fraction of the push start).
+PHASES = {"swing-20": ("swing", 0.2), "swing-50": ("swing", 0.5),
+          "swing-80": ("swing", 0.8), "transfer": ("transfer", 0.5),
+          "standing": ("standing", 0.5)}
+PHASE_TITLES = {"swing-20": "20 % of swing", "swing-50": "50 % of swing",
+                "swing-80": "80 % of swing",
+                "transfer": "mid transfer (double support)",
+                "standing": "standing"}
+#: Directions relative to the stance foot.
+DIRECTIONS = tuple(RELATIVE_DIRECTIONS)
+#: IHMC's targets (Atlas), in [m/s], walking, per direction.
+TARGETS = {"forward": 0.8, "backward": 0.8, "outward": 0.6, "inward": 0.3}
+#: IHMC's target standing, in every direction, in [m/s].
+STANDING_TARGET = 0.8
+#: Largest base tilt of a survived push, in [deg] (issue 20's target).
+MAX_TILT_DEG = 10.0
+
+
+def protocol_phase(row: dict[str, Any]) -> str:
+    """The protocol phase name of a trial row or spec."""
+    phase = row["push_phase"]
+    if phase == "swing":
+        return f"swing-{round(100 * float(row['push_swing_fraction']))}"
+    return str(phase)
+
+
+def direction_name(row: dict[str, Any]) -> str:
+    """A trial's direction: its relative name, or its world degrees."""
+    return str(row["push_direction"]) or \
+        f"{float(row['push_direction_deg']):g} deg"
+
+
+def target(phase: str, direction: str) -> float | None:
+    """IHMC's target for a phase and direction, in [m/s] (None: none)."""
+    if direction not in TARGETS:
+        return STANDING_TARGET if phase == "standing" else None
+    return STANDING_TARGET if phase == "standing" else TARGETS[direction]
+
+
+def limits(campaign: Campaign, frame: pd.DataFrame,
+           trial_keys: tuple[str, ...]) -> list[dict[str, Any]]:
+    """Per phase and direction: the scan's limit in [m/s] and [N s].
+
+    Returns:
+        One dict per group: ``phase``, ``direction``, ``direction_deg``
+        (world), ``stance_foot``, ``survived_up_to`` (largest delta_v
+        below which every grid point was survived, None: the lowest
+        fell), ``failed_at`` (the first that fell, None: none), both in
+        [m/s] with ``*_impulse`` in [N s], ``survived_above`` (delta_v
+        survived above the first fall), ``max_tilt_deg`` (largest base
+        tilt after the push over the survived trials up to the limit),
+        ``tilted`` (delta_v survived up to the limit with a tilt >=
+        :data:`MAX_TILT_DEG`), ``target``, ``done``, ``failure_reason``
+        and ``trials``.
+    """
+    mass = campaign.mass
+    grid = campaign.impulses
+    out = []
+    for g in campaign.groups:
+        rows = frame[frame["group_id"] == group_id(g)] if len(frame) \
+            else frame
+        rows = rows[rows["push_impulse"].map(
+            lambda i: any(abs(float(i) - x) < 1e-7 for x in grid))] \
+            if len(rows) else rows
+        records = sorted(rows.to_dict("records"),
+                         key=lambda r: float(r["push_impulse"]))
+        ok: dict[str, Any] | None = None
+        failed: dict[str, Any] | None = None
+        above: list[float] = []
+        tilts: list[float] = []
+        tilted: list[float] = []
+        for k, row in enumerate(records):
+            dv = float(row["push_impulse"]) / mass
+            if failed is None:
+                if abs(float(row["push_impulse"]) - grid[k]) > 1e-7:
+                    break  # a hole in the scan: the limit ends below it
+                if row["survived"]:
+                    ok = row
+                    tilt = _finite(row.get("max_tilt_after_push_deg"))
+                    if tilt is not None:
+                        tilts.append(tilt)
+                        if tilt >= MAX_TILT_DEG:
+                            tilted.append(round(dv, 6))
+                else:
+                    failed = row
+            elif row["survived"]:
+                above.append(round(dv, 6))
+        phase, name = protocol_phase(g), direction_name(g)
+        last = grid[-1] if grid else math.nan
+        beyond = campaign.scan_beyond
+        tried = {round(float(r["push_impulse"]), 6) for r in records}
+        if failed is None:
+            done = len(tried) >= len(grid)
+        else:
+            k = next(i for i, x in enumerate(grid)
+                     if abs(x - float(failed["push_impulse"])) < 1e-7)
+            stop = len(grid) if beyond < 0 else min(len(grid),
+                                                    k + beyond + 1)
+            done = all(round(x, 6) in tried for x in grid[:stop])
+        out.append({
+            "phase": phase, "direction": name,
+            "direction_deg": float(g["push_direction_deg"]),
+            "stance_foot": str(g["push_stance_foot"]),
+            "survived_up_to": None if ok is None
+            else round(float(ok["push_impulse"]) / mass, 6),
+            "survived_up_to_impulse": None if ok is None
+            else float(ok["push_impulse"]),
+            "failed_at": None if failed is None
+            else round(float(failed["push_impulse"]) / mass, 6),
+            "failed_at_impulse": None if failed is None
+            else float(failed["push_impulse"]),
+            "highest": round(last / mass, 6),
+            "survived_above": above,
+            "max_tilt_deg": max(tilts) if tilts else None,
+            "tilted": tilted, "target": target(phase, name),
+            "done": done,
+            "failure_reason": "" if failed is None
+            else str(failed["reason"]),
+            "trials": [{k: _json(r.get(k)) for k in trial_keys
+                        + ("push_delta_v", "max_tilt_after_push_deg")}
+                       for r in records]})
+    return out
+
+
+def _finite(x: Any) -> float | None:
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def _json(x: Any) -> Any:
+    if hasattr(x, "item"):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def cell(d: dict[str, Any]) -> str:
+    """One limit as table text: delta_v, impulse, tilt, flags."""
+    ok = d["survived_up_to"]
+    if ok is None:
+        text = f"< {d['failed_at']:g} m/s" if d["failed_at"] is not None \
+            else "-"
+    elif d["failed_at"] is None:
+        text = (f">= {ok:g} m/s ({d['survived_up_to_impulse']:.0f} N s)")
+    else:
+        text = f"{ok:g} m/s ({d['survived_up_to_impulse']:.0f} N s)"
+    if d["max_tilt_deg"] is not None:
+        text += f", tilt {d['max_tilt_deg']:.0f} deg"
+    t = d["target"]
+    if t is not None:
+        met = ok is not None and ok >= t - 1e-9 and not d["tilted"]
+        text += " ok" if met else f" (target {t:g})"
+    if d["tilted"]:
+        text += (" [tilt >= " + f"{MAX_TILT_DEG:g} deg at "
+                 + ", ".join(f"{v:g}" for v in d["tilted"]) + "]")
+    if d["survived_above"]:
+        text += (" [non-monotonic: survived "
+                 + ", ".join(f"{v:g}" for v in d["survived_above"]) + "]")
+    if not d["done"]:
+        text += " (unfinished)"
+    return text
+
+
+def table(lims: list[dict[str, Any]]) -> list[str]:
+    """The map as a Markdown table: phases x directions."""
+    phases = [p for p in PHASES if any(d["phase"] == p for d in lims)]
+    dirs: list[str] = []
+    for d in lims:
+        if d["direction"] not in dirs:
+            dirs.append(d["direction"])
+    heads = []
+    for name in dirs:
+        degs = {(d["stance_foot"], d["direction_deg"]) for d in lims
+                if d["direction"] == name}
+        if name in TARGETS and len(degs) == 1:
+            (foot, deg), = degs
+            heads.append(f"{name} ({deg:g} deg)")
+        else:
+            heads.append(name)
+    lines = ["| phase | stance foot | " + " | ".join(heads) + " |",
+             "|---|---|" + "---|" * len(dirs)]
+    for p in phases:
+        row = {d["direction"]: d for d in lims if d["phase"] == p}
+        feet = sorted({d["stance_foot"] for d in row.values()} - {""})
+        cells = [PHASE_TITLES[p], ", ".join(feet) or "-"]
+        cells += [cell(row[n]) if n in row else "" for n in dirs]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def summary(lims: list[dict[str, Any]]) -> list[str]:
+    """Targets met, tilts over the target, non-monotonic points."""
+    with_target = [d for d in lims if d["target"] is not None]
+    met = [d for d in with_target if d["survived_up_to"] is not None
+           and d["survived_up_to"] >= d["target"] - 1e-9
+           and not d["tilted"]]
+    tilts = [d["max_tilt_deg"] for d in lims
+             if d["max_tilt_deg"] is not None]
+    odd = [d for d in lims if d["survived_above"]]
+    lines = [f"IHMC targets met (limit >= target, every survived push up "
+             f"to it tilted < {MAX_TILT_DEG:g} deg): {len(met)} of "
+             f"{len(with_target)}."]
+    if tilts:
+        lines.append(f"Largest base tilt after a push survived below the "
+                     f"limit: {max(tilts):.1f} deg.")
+    if odd:
+        lines.append("Non-monotonic (survived above the first fall): " +
+                     "; ".join(f"{PHASE_TITLES[d['phase']]} "
+                               f"{d['direction']} at "
+                               + ", ".join(f"{v:g}"
+                                           for v in d["survived_above"])
+                               + " m/s" for d in odd) + ".")
+    return lines
+
+
+def markdown(spec: Any, lims: list[dict[str, Any]], mass: float,
+             level: str = "#") -> str:
+    """The IHMC-protocol map of one engine as Markdown."""
+    lines = [
+        f"{level} IHMC-protocol push map of {spec.robot}, {spec.engine} "
+        "plant", "",
+        f"`{spec.command()}`: a horizontal world-frame push of "
+        f"{DURATION:g} s on the origin of the torso frame "
+        f"(`{spec.frame()}`), delta_v = impulse / {mass:.2f} kg (the "
+        f"model's mass) on a grid of {spec.delta_v_step:g} m/s up to "
+        f"{spec.max_delta_v:g} m/s, tried in increasing order and "
+        f"{spec.scan_beyond} point(s) past the first fall. Phases of step "
+        f"{spec.step()} of walk (a): the push starts at 20, 50, 80 % of its "
+        "swing, or is centred on the double support before it (transfer); "
+        "standing: at 1 s of an in-place plan. Directions relative to the "
+        "stance foot of that step (standing: of the plan's first step): "
+        "outward = away from it, inward = toward it, world degrees beside "
+        "(0 = +x forward, 90 = left). A cell is the largest delta_v below "
+        "which every grid point was survived (its impulse), the largest "
+        "base tilt after the push up to it, and IHMC's target (Atlas: "
+        "forward / backward 0.8 m/s, outward 0.6, inward 0.3, standing 0.8 "
+        "everywhere; base tilt < 10 deg) when missed.", ""]
+    lines += table(lims) + [""] + summary(lims)
+    return "\n".join(lines) + "\n"
+
+
+def text_table(lims: list[dict[str, Any]]) -> str:
+    """The map for the terminal: one line per phase and direction."""
+    lines = [f"{'phase':<9} {'direction':<9} {'world':>7} {'stance':<6} "
+             "limit"]
+    for d in lims:
+        foot = d["stance_foot"] or "-"
+        lines.append(f"{d['phase']:<9} {d['direction']:<9} "
+                     f"{d['direction_deg']:>3g} deg {foot:<6} {cell(d)}")
+    return "\n".join(lines)
+
+
+def write_doc_section(doc: str | Path, text: str, engine: str,
+                      keep_after: str) -> Path:
+    """Put one engine's map in ``doc`` between its own markers.
+
+    The section replaces an earlier one of the same engine, or goes
+    right after the line ``keep_after`` (the marker after which other
+    commands' sections are kept), or at the end.
+    """
+    doc = Path(doc)
+    start = f"<!-- push-ihmc:{engine}:start -->"
+    end = f"<!-- push-ihmc:{engine}:end -->"
+    block = f"{start}\n{text.rstrip()}\n{end}\n"
+    old = doc.read_text() if doc.is_file() else ""
+    if start in old and end in old:
+        a, b = old.index(start), old.index(end) + len(end)
+        new = old[:a] + block.rstrip("\n") + old[b:]
+    elif keep_after in old:
+        i = old.index(keep_after) + len(keep_after)
+        new = old[:i] + "\n\n" + block + old[i:]
+    else:
+        new = old + ("\n" if old else "") + block
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(new)
+    return doc

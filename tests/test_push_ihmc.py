@@ -11,7 +11,7 @@ from wbc.app import push_ihmc
 from wbc.app.campaign.bisection import scan_next
 from wbc.app.campaign.spec import load_campaign, relative_direction_deg
 from wbc.app.campaign.trial import _plan, push_start
-from wbc.app.push import TRIAL_KEYS, PushSpec
+from wbc.app.push import PushSpec
 from wbc.exceptions import InvalidConfig
 from wbc.simulation.plant import StandingPd
 from wbc.simulation.plants import ENGINES, make_plant
@@ -176,7 +176,7 @@ def test_the_scan_tries_every_point_below_the_first_fall():
     assert scan_next(3, {0: True, 1: True, 2: True}, 0) == []
 
 
-@pytest.mark.slow  # three trials of a 4-step walk, about 40 s
+@pytest.mark.slow  # three trials of a 3-step walk, about 40 s
 def test_a_small_map_on_a_short_walk(tmp_path):
     from wbc.app.campaign.runner import run_campaign
     from wbc.app.push import _client
@@ -186,7 +186,7 @@ def test_a_small_map_on_a_short_walk(tmp_path):
 [campaign]
 name = "ihmc_small"
 [walk]
-steps = 4
+steps = 3
 [push]
 phases = ["swing"]
 directions = ["outward"]
@@ -219,9 +219,27 @@ scan_beyond = 0
     assert (tilt[:2] < push_ihmc.MAX_TILT_DEG).all()
     assert (tilt[:2] >= frame["final_tilt_deg"].to_numpy()[:2] - 1e-9).all()
     assert frame["reason"].iloc[2] and tilt[2] > tilt[:2].max()
-    (d,) = push_ihmc.limits(campaign, run.frame, TRIAL_KEYS)
+    (d,) = push_ihmc.limits(campaign, run.frame)
     assert (d["survived_up_to"], d["failed_at"]) == (0.2, 2.0)
     assert d["done"] and not d["survived_above"] and not d["tilted"]
     assert d["max_tilt_deg"] == pytest.approx(tilt[:2].max())
     assert d["target"] == push_ihmc.TARGETS["outward"]
     assert "(target 0.6)" in push_ihmc.cell(d)
+
+
+@pytest.mark.slow  # builds 80 walk plans, about 15 s
+def test_the_campaign_file_holds_the_trials_of_the_command():
+    # `wbc campaign campaigns/push_ihmc.toml` and `wbc push --protocol
+    # ihmc --plant ENGINE` run the same trials (same ids, same results)
+    from wbc.app.campaign.spec import trial_id
+
+    campaign = load_campaign("campaigns/push_ihmc.toml")
+    ids = {trial_id(dict(g, push_impulse=i)) for g in campaign.groups
+           for i in campaign.impulses}
+    command = set()
+    for engine in ENGINES:
+        c = PushSpec(protocol="ihmc", engine=engine).campaign()
+        assert c.impulses == campaign.impulses
+        command |= {trial_id(dict(g, push_impulse=i)) for g in c.groups
+                    for i in c.impulses}
+    assert ids == command and len(ids) == 2 * 20 * 9

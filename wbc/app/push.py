@@ -433,14 +433,17 @@ def _say_ihmc(spec: PushSpec, campaign: Campaign,
 def _ihmc_result(spec: PushSpec, campaign: Campaign, run: CampaignRun,
                  out: Path, doc: str | Path | None) -> PushResult:
     """Limits of the IHMC protocol; ``push.json``, ``push.md``, doc."""
-    lims = push_ihmc.limits(campaign, run.frame, TRIAL_KEYS)
+    lims = push_ihmc.limits(campaign, run.frame)
     paths = [out / "push.json", out / "push.md"]
     _write_json(paths[0], spec, campaign, lims, run)
     text = push_ihmc.markdown(spec, lims, campaign.mass)
     paths[1].write_text(text)
     if doc is not None:
+        command = f"{spec.command()} --out {out.as_posix()} --doc " \
+            f"{Path(doc).as_posix()}"
         paths.append(push_ihmc.write_doc_section(
-            doc, push_ihmc.markdown(spec, lims, campaign.mass, "##"),
+            doc, push_ihmc.markdown(spec, lims, campaign.mass, "##",
+                                    command),
             spec.engine, KEPT_MARKER))
     return PushResult(spec, lims, run, paths)
 

@@ -29,6 +29,7 @@ push is recorded per trial, against IHMC's 10 deg target.
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -56,6 +57,11 @@ TARGETS = {"forward": 0.8, "backward": 0.8, "outward": 0.6, "inward": 0.3}
 STANDING_TARGET = 0.8
 #: Largest base tilt of a survived push, in [deg] (issue 20's target).
 MAX_TILT_DEG = 10.0
+#: Columns of a trial kept in ``push.json``.
+TRIAL_KEYS = ("trial_id", "push_impulse", "push_delta_v", "outcome",
+              "survived", "reason", "push_start", "fall_time",
+              "simulated_time", "max_tilt_after_push_deg",
+              "final_tilt_deg", "final_height_ratio", "wall_time")
 
 
 def protocol_phase(row: dict[str, Any]) -> str:
@@ -79,12 +85,12 @@ def target(phase: str, direction: str) -> float | None:
     return STANDING_TARGET if phase == "standing" else TARGETS[direction]
 
 
-def limits(campaign: Campaign, frame: pd.DataFrame,
-           trial_keys: tuple[str, ...]) -> list[dict[str, Any]]:
+def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
     """Per phase and direction: the scan's limit in [m/s] and [N s].
 
     Returns:
-        One dict per group: ``phase``, ``direction``, ``direction_deg``
+        One dict per group: ``engine``, ``phase``, ``direction``,
+        ``direction_deg``
         (world), ``stance_foot``, ``survived_up_to`` (largest delta_v
         below which every grid point was survived, None: the lowest
         fell), ``failed_at`` (the first that fell, None: none), both in
@@ -140,7 +146,7 @@ def limits(campaign: Campaign, frame: pd.DataFrame,
                                                     k + beyond + 1)
             done = all(round(x, 6) in tried for x in grid[:stop])
         out.append({
-            "phase": phase, "direction": name,
+            "engine": str(g["engine"]), "phase": phase, "direction": name,
             "direction_deg": float(g["push_direction_deg"]),
             "stance_foot": str(g["push_stance_foot"]),
             "survived_up_to": None if ok is None
@@ -158,8 +164,7 @@ def limits(campaign: Campaign, frame: pd.DataFrame,
             "done": done,
             "failure_reason": "" if failed is None
             else str(failed["reason"]),
-            "trials": [{k: _json(r.get(k)) for k in trial_keys
-                        + ("push_delta_v", "max_tilt_after_push_deg")}
+            "trials": [{k: _json(r.get(k)) for k in TRIAL_KEYS}
                        for r in records]})
     return out
 
@@ -260,12 +265,20 @@ def summary(lims: list[dict[str, Any]]) -> list[str]:
 
 
 def markdown(spec: Any, lims: list[dict[str, Any]], mass: float,
-             level: str = "#") -> str:
-    """The IHMC-protocol map of one engine as Markdown."""
+             level: str = "#", command: str = "") -> str:
+    """The IHMC-protocol map of one engine as Markdown.
+
+    Args:
+        spec: The :class:`~wbc.app.push.PushSpec`.
+        lims: Its :func:`limits`.
+        mass: The robot's model mass, in [kg].
+        level: Heading level.
+        command: The command that wrote it (default: the spec's).
+    """
     lines = [
         f"{level} IHMC-protocol push map of {spec.robot}, {spec.engine} "
         "plant", "",
-        f"`{spec.command()}`: a horizontal world-frame push of "
+        f"`{command or spec.command()}`: a horizontal world-frame push of "
         f"{DURATION:g} s on the origin of the torso frame "
         f"(`{spec.frame()}`), delta_v = impulse / {mass:.2f} kg (the "
         f"model's mass) on a grid of {spec.delta_v_step:g} m/s up to "
@@ -300,18 +313,23 @@ def write_doc_section(doc: str | Path, text: str, engine: str,
                       keep_after: str) -> Path:
     """Put one engine's map in ``doc`` between its own markers.
 
-    The section replaces an earlier one of the same engine, or goes
-    right after the line ``keep_after`` (the marker after which other
-    commands' sections are kept), or at the end.
+    The section replaces an earlier one of the same engine, or follows
+    the other engines' sections, or goes right after the line
+    ``keep_after`` (the marker after which other commands' sections are
+    kept), or at the end.
     """
     doc = Path(doc)
     start = f"<!-- push-ihmc:{engine}:start -->"
     end = f"<!-- push-ihmc:{engine}:end -->"
     block = f"{start}\n{text.rstrip()}\n{end}\n"
     old = doc.read_text() if doc.is_file() else ""
+    others = list(re.finditer(r"<!-- push-ihmc:\w+:end -->", old))
     if start in old and end in old:
         a, b = old.index(start), old.index(end) + len(end)
         new = old[:a] + block.rstrip("\n") + old[b:]
+    elif others:  # after the other engines' sections
+        i = others[-1].end()
+        new = old[:i] + "\n\n" + block.rstrip("\n") + old[i:]
     elif keep_after in old:
         i = old.index(keep_after) + len(keep_after)
         new = old[:i] + "\n\n" + block + old[i:]

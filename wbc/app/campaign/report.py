@@ -48,9 +48,16 @@ FORMAT = [
     "push), `max_tilt_deg`, "
     "`min_height_ratio`;",
     "- `[push]` `phases` (`standing`, `mid_single_support`, "
-    "`after_touchdown` of step `step`), `directions_deg`, `duration`, "
-    "`frame` (empty: the pelvis), and either `impulses` (a grid) or "
-    "`[push.bisection]` `low`, `high`, `resolution`;",
+    "`after_touchdown` of step `step`, `swing` at each of "
+    "`swing_fractions` of its swing, `transfer`: the double support "
+    "before it), `directions_deg` (world) and `directions` (`forward`, "
+    "`backward`, `outward`, `inward`: relative to the stance foot of "
+    "step `step`), `duration`, "
+    "`frame` (empty: the pelvis), and one of `impulses` (a grid in N s), "
+    "`delta_v` (a grid in m/s, times the model's mass) or "
+    "`[push.bisection]` `low`, `high`, `resolution`; a grid with "
+    "`scan_beyond = n` runs in increasing order and stops n points past "
+    "the first fall;",
     "- `[sweep]` one list per swept parameter (`gamma`, `zeta`, `mu`, "
     "`mass_scale`, `torso_com_offset`, `noise_q`, `noise_v`, "
     "`torque_delay`, `step_length`, `single_support`, `engine`) and "
@@ -346,17 +353,40 @@ def _campaign_section(campaign: Campaign, frame: pd.DataFrame,
     for p in write_campaign_plots(campaign, frame, img,
                                   f"robustness_{c.name}"):
         lines += [f"![{c.name}](img/{p.name})", ""]
+    push = campaign.file.push
     if campaign.bisection is not None:
         limits = push_limits(campaign, frame)
         if len(limits):
             lines += _limits_table(limits, _robot_mass(c.robot))
             lines += _fall_delays(frame)
+    elif push is not None and (push.delta_v or push.directions):
+        lines += _delta_v_tables(campaign, frame)
     elif len(frame):
         lines += [sweep_table(campaign, frame), ""]
     lines += ["<details><summary>campaign file</summary>", "",
               "```toml", src.read_text().strip() if src.is_file() else
               json.dumps(campaign.file, default=str), "```", "",
               "</details>", ""]
+    return lines
+
+
+def _delta_v_tables(campaign: Campaign, frame: pd.DataFrame) -> list[str]:
+    """A scanned push map in velocity change, one table per engine.
+
+    The tables of ``wbc push --protocol ihmc``
+    (:func:`wbc.app.push_ihmc.table`).
+    """
+    from .. import push_ihmc
+
+    lims = push_ihmc.limits(campaign, frame)
+    lines = [f"Largest velocity change delta_v = impulse / "
+             f"{campaign.mass:.2f} kg below which every grid point was "
+             "survived, per phase and direction (see `wbc push --help`, "
+             "`--protocol ihmc`):", ""]
+    for engine in sorted({d["engine"] for d in lims}):
+        mine = [d for d in lims if d["engine"] == engine]
+        lines += [f"{engine}:", ""] + push_ihmc.table(mine) + [""]
+        lines += push_ihmc.summary(mine) + [""]
     return lines
 
 

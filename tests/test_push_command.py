@@ -58,6 +58,14 @@ def nothing_runs(monkeypatch):
      r"wbc push: --workers is for the embedded cluster, not with "
      r"--scheduler"),
     (["--bogus"], r"unrecognized arguments: --bogus.*"),
+    (["--protocol", "nasa"], r"argument --protocol: invalid choice: "
+     r"'nasa'.*"),
+    (["--protocol", "ihmc", "--ihmc-phase", "swing-30"],
+     r"argument --ihmc-phase: invalid choice: 'swing-30'.*"),
+    (["--protocol", "ihmc", "--max-delta-v", "0.05"],
+     r"wbc push --max-delta-v: expected at least --delta-v-step = 0.1 "
+     r"m/s, got 0.05"),
+    (["--doc", "x.md"], r"wbc push --doc: expected --protocol ihmc .*"),
 ])
 def test_bad_arguments_are_one_line_and_exit_2(capsys, nothing_runs,
                                                tmp_path, argv, message):

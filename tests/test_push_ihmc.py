@@ -243,3 +243,37 @@ def test_the_campaign_file_holds_the_trials_of_the_command():
         command |= {trial_id(dict(g, push_impulse=i)) for g in c.groups
                     for i in c.impulses}
     assert ids == command and len(ids) == 2 * 20 * 9
+
+
+def test_the_map_reports_the_first_fall_and_what_was_survived_above():
+    import pandas as pd
+
+    from wbc.app.campaign.spec import group_id
+
+    spec = PushSpec(protocol="ihmc", ihmc_phases=("swing-50",),
+                    max_delta_v=0.5)
+    campaign = spec.campaign()
+    g = _group(campaign, "swing-50", "inward")
+    # survived 0.1 (tilt 4 deg) and 0.2 (tilt 12 deg), fell at 0.3,
+    # survived 0.4: one point past the first fall, as scanned
+    rows = [dict(g, group_id=group_id(g), push_impulse=i, survived=ok,
+                 outcome="survived" if ok else "fell",
+                 reason="" if ok else "fell at t = 4 s", trial_id=str(i),
+                 max_tilt_after_push_deg=tilt)
+            for i, ok, tilt in zip(campaign.impulses[:4],
+                                   (True, True, False, True),
+                                   (4.0, 12.0, 30.0, 8.0))]
+    lims = push_ihmc.limits(campaign, pd.DataFrame(rows))
+    (d,) = [x for x in lims if x["direction"] == "inward"]
+    assert (d["survived_up_to"], d["failed_at"]) == (0.2, 0.3)
+    assert d["survived_up_to_impulse"] == pytest.approx(0.2 * campaign.mass)
+    assert d["survived_above"] == [0.4] and d["done"]
+    assert d["max_tilt_deg"] == 12.0 and d["tilted"] == [0.2]
+    assert (d["stance_foot"], d["direction_deg"]) == ("left", 90.0)
+    text = push_ihmc.cell(d)
+    assert text.startswith("0.2 m/s (18 N s), tilt 12 deg (target 0.3)")
+    assert "[non-monotonic: survived 0.4]" in text
+    # the directions not run are unfinished, with no limit
+    others = [x for x in lims if x["direction"] != "inward"]
+    assert all(not x["done"] and x["survived_up_to"] is None
+               for x in others)

@@ -221,7 +221,8 @@ scan_beyond = 0
     assert frame["reason"].iloc[2] and tilt[2] > tilt[:2].max()
     (d,) = push_ihmc.limits(campaign, run.frame)
     assert (d["survived_up_to"], d["failed_at"]) == (0.2, 2.0)
-    assert d["done"] and not d["survived_above"] and not d["tilted"]
+    assert d["done"] and not d["survived_above"]
+    assert d["tilted"] == [] and d["upright_up_to"] == 0.2
     assert d["max_tilt_deg"] == pytest.approx(tilt[:2].max())
     assert d["target"] == push_ihmc.TARGETS["outward"]
     assert "(target 0.6)" in push_ihmc.cell(d)
@@ -269,9 +270,11 @@ def test_the_map_reports_the_first_fall_and_what_was_survived_above():
     assert d["survived_up_to_impulse"] == pytest.approx(0.2 * campaign.mass)
     assert d["survived_above"] == [0.4] and d["done"]
     assert d["max_tilt_deg"] == 12.0 and d["tilted"] == [0.2]
+    assert d["upright_up_to"] == 0.1
     assert (d["stance_foot"], d["direction_deg"]) == ("left", 90.0)
     text = push_ihmc.cell(d)
-    assert text.startswith("0.2 m/s (18 N s), tilt 12 deg (target 0.3)")
+    assert text.startswith("0.2 m/s (18 N s), tilt 12 deg; tilt < 10 deg "
+                           "up to 0.1 (target 0.3)")
     assert "[non-monotonic: survived 0.4]" in text
     # the directions not run are unfinished, with no limit
     others = [x for x in lims if x["direction"] != "inward"]

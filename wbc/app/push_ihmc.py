@@ -98,8 +98,9 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
         survived above the first fall), ``max_tilt_deg`` (largest base
         tilt after the push over the survived trials up to the limit),
         ``tilted`` (delta_v survived up to the limit with a tilt >=
-        :data:`MAX_TILT_DEG`), ``target``, ``done``, ``failure_reason``
-        and ``trials``.
+        :data:`MAX_TILT_DEG`), ``upright_up_to`` (largest delta_v below
+        which every grid point was survived with a tilt under it),
+        ``target``, ``done``, ``failure_reason`` and ``trials``.
     """
     mass = campaign.mass
     grid = campaign.impulses
@@ -117,6 +118,7 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
         above: list[float] = []
         tilts: list[float] = []
         tilted: list[float] = []
+        upright: float | None = None
         for k, row in enumerate(records):
             dv = float(row["push_impulse"]) / mass
             if failed is None:
@@ -129,6 +131,8 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
                         tilts.append(tilt)
                         if tilt >= MAX_TILT_DEG:
                             tilted.append(round(dv, 6))
+                    if not tilted and tilt is not None:
+                        upright = round(dv, 6)
                 else:
                     failed = row
             elif row["survived"]:
@@ -160,7 +164,8 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
             "highest": round(last / mass, 6),
             "survived_above": above,
             "max_tilt_deg": max(tilts) if tilts else None,
-            "tilted": tilted, "target": target(phase, name),
+            "tilted": tilted, "upright_up_to": upright,
+            "target": target(phase, name),
             "done": done,
             "failure_reason": "" if failed is None
             else str(failed["reason"]),
@@ -197,13 +202,14 @@ def cell(d: dict[str, Any]) -> str:
         text = f"{ok:g} m/s ({d['survived_up_to_impulse']:.0f} N s)"
     if d["max_tilt_deg"] is not None:
         text += f", tilt {d['max_tilt_deg']:.0f} deg"
+    if d["tilted"]:
+        up = d["upright_up_to"]
+        text += (f"; tilt < {MAX_TILT_DEG:g} deg up to "
+                 + (f"{up:g}" if up is not None else "none"))
     t = d["target"]
     if t is not None:
         met = ok is not None and ok >= t - 1e-9 and not d["tilted"]
         text += " ok" if met else f" (target {t:g})"
-    if d["tilted"]:
-        text += (" [tilt >= " + f"{MAX_TILT_DEG:g} deg at "
-                 + ", ".join(f"{v:g}" for v in d["tilted"]) + "]")
     if d["survived_above"]:
         text += (" [non-monotonic: survived "
                  + ", ".join(f"{v:g}" for v in d["survived_above"]) + "]")
@@ -236,6 +242,10 @@ def table(lims: list[dict[str, Any]]) -> list[str]:
         cells = [PHASE_TITLES[p], ", ".join(feet) or "-"]
         cells += [cell(row[n]) if n in row else "" for n in dirs]
         lines.append("| " + " | ".join(cells) + " |")
+    targets = [f"{TARGETS[n]:g} / {STANDING_TARGET:g}" if n in TARGETS
+               else f"- / {STANDING_TARGET:g}" for n in dirs]
+    lines.append("| IHMC target (Atlas), walking / standing [m/s] | | "
+                 + " | ".join(targets) + " |")
     return lines
 
 
@@ -291,7 +301,9 @@ def markdown(spec: Any, lims: list[dict[str, Any]], mass: float,
         "outward = away from it, inward = toward it, world degrees beside "
         "(0 = +x forward, 90 = left). A cell is the largest delta_v below "
         "which every grid point was survived (its impulse), the largest "
-        "base tilt after the push up to it, and IHMC's target (Atlas: "
+        "base tilt after the push up to it (and, when over 10 deg, the "
+        "largest delta_v up to which every push left it under 10 deg), "
+        "and IHMC's target (Atlas: "
         "forward / backward 0.8 m/s, outward 0.6, inward 0.3, standing 0.8 "
         "everywhere; base tilt < 10 deg) when missed.", ""]
     lines += table(lims) + [""] + summary(lims)

@@ -13,9 +13,10 @@ it; the left foot for step 3, whose swing is the right foot's), resolved
 to world degrees from the plan
 (:func:`~wbc.app.campaign.spec.relative_direction_deg`).
 
-wbc pushes the origin of the description's torso frame (Talos:
-``torso_2_link``, at the torso's yaw joint, about 0.1 m above the
-pelvis); IHMC pushes Atlas's chest 0.3 m above its joint.
+wbc pushes the origin of the description's torso frame (Talos reduced:
+``torso_2_link``, at the torso's second joint, 0.07 m above the pelvis
+origin and 0.21 m above the CoM in the reference posture); IHMC pushes
+Atlas's chest 0.3 m above its joint.
 
 Survival is not monotonic in the impulse, so each map is a scan of a
 ``delta_v`` grid in increasing order, continued ``scan_beyond`` points

@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 import wbc.app.push
+import wbc.app.push_ihmc
 import wbc.simulation.plants
 from wbc.app.campaign.spec import group_id
 from wbc.app.campaign.trial import _plan, push_start, run_trial
@@ -57,6 +58,14 @@ def nothing_runs(monkeypatch):
      r"wbc push: --workers is for the embedded cluster, not with "
      r"--scheduler"),
     (["--bogus"], r"unrecognized arguments: --bogus.*"),
+    (["--protocol", "nasa"], r"argument --protocol: invalid choice: "
+     r"'nasa'.*"),
+    (["--protocol", "ihmc", "--ihmc-phase", "swing-30"],
+     r"argument --ihmc-phase: invalid choice: 'swing-30'.*"),
+    (["--protocol", "ihmc", "--max-delta-v", "0.05"],
+     r"wbc push --max-delta-v: expected at least --delta-v-step = 0.1 "
+     r"m/s, got 0.05"),
+    (["--doc", "x.md"], r"wbc push --doc: expected --protocol ihmc .*"),
 ])
 def test_bad_arguments_are_one_line_and_exit_2(capsys, nothing_runs,
                                                tmp_path, argv, message):
@@ -79,7 +88,9 @@ def test_the_cli_offers_the_phases_and_points_of_the_spec():
                if a.choices}
     assert choices == {"phase": tuple(wbc.app.push.PHASES),
                        "point": wbc.app.push.POINTS,
-                       "plant": wbc.simulation.plants.ENGINES}
+                       "plant": wbc.simulation.plants.ENGINES,
+                       "protocol": wbc.app.push.PROTOCOLS,
+                       "ihmc_phase": tuple(wbc.app.push_ihmc.PHASES)}
 
 
 def test_the_python_api_checks_the_same_way():

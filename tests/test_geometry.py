@@ -119,3 +119,15 @@ def test_rotation_taking():
     R = rotation_taking([0, 1, 0], [0, -1, 0])  # antiparallel
     np.testing.assert_allclose(R @ [0, 1, 0], [0, -1, 0], atol=1e-12)
 
+
+
+def test_tilt_of_a_quaternion_is_accurate_near_zero():
+    import pinocchio as pin
+
+    from wbc.geometry import tilt_of_quaternion
+
+    for angle in (1e-9, 1e-5, 0.3, 2.0, math.pi - 1e-3):
+        axis = np.array([0.6, -0.8, 0.0])
+        R = pin.AngleAxis(angle, axis).toRotationMatrix() @ rotation_z(0.7)
+        q = pin.Quaternion(R).coeffs()
+        assert tilt_of_quaternion(q) == pytest.approx(angle, rel=1e-9)

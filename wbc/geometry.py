@@ -43,6 +43,17 @@ def yaw_of(rotation: np.ndarray) -> float:
     return math.atan2(R[1, 0], R[0, 0])
 
 
+def tilt_of_quaternion(q_xyzw: npt.ArrayLike) -> float:
+    """Angle between a body's z axis and the world's, in [rad].
+
+    ``2 atan2(|(x, y)|, |(z, w)|)`` of the unit quaternion (Pinocchio's
+    x, y, z, w order): equal to ``acos(R[2, 2])`` but accurate near 0,
+    where the arccosine loses half the digits.
+    """
+    x, y, z, w = (float(c) for c in np.asarray(q_xyzw, float)[:4])
+    return 2.0 * math.atan2(math.hypot(x, y), math.hypot(z, w))
+
+
 def wrap_angle(angle: float) -> float:
     """Angle wrapped to [-pi, pi), in [rad]."""
     return (angle + math.pi) % (2.0 * math.pi) - math.pi

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..control.walking_controller import WalkingController
 from ..exceptions import InvalidConfig
+from ..geometry import tilt_of_quaternion
 from .plants import Plant
 from .run_file import Recorder
 
@@ -43,10 +44,7 @@ class FallDetector:
         if q[2] < self.ratio * self.h0:
             return (f"base height {q[2]:.3f} m below "
                     f"{self.ratio:.0%} of its start {self.h0:.3f} m")
-        # R[2, 2] of the base orientation, from its unit quaternion
-        x, y = q[3], q[4]
-        r22 = 1.0 - 2.0 * (x * x + y * y)
-        tilt = math.acos(min(1.0, max(-1.0, r22)))
+        tilt = tilt_of_quaternion(q[3:7])
         if tilt > self.max_tilt:
             return (f"base tilt {math.degrees(tilt):.1f} deg over "
                     f"{math.degrees(self.max_tilt):.0f} deg")

@@ -27,6 +27,7 @@ import pinocchio as pin
 
 from ...control.settings import ControllerConfig
 from ...exceptions import InvalidGains
+from ...geometry import tilt_of_quaternion
 from ...model.robot import RobotModel, load_robot
 from ...planning import gaits
 from ...planning.footstep_plan import FootstepPlan
@@ -139,9 +140,7 @@ def push_start(plan: FootstepPlan, spec: dict[str, Any]) -> float:
 
 
 def _tilt_deg(q: np.ndarray) -> float:
-    x, y = q[3], q[4]
-    r22 = 1.0 - 2.0 * (x * x + y * y)
-    return math.degrees(math.acos(min(1.0, max(-1.0, r22))))
+    return math.degrees(tilt_of_quaternion(q[3:7]))
 
 
 def run_trial(spec: dict[str, Any]) -> dict[str, Any]:

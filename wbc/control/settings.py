@@ -44,7 +44,7 @@ class QpConfig:
     w_angular_momentum: float = setting(0.1, ge=0.0)
     w_force: float = setting(1e-4, ge=0.0)
     w_load: float = setting(1e-2, ge=0.0)
-    w_inertial_torque: float = setting(10.0, ge=0.0)
+    w_inertial_torque: float = setting(30.0, ge=0.0)
     kp_com: float = setting(100.0, ge=0.0)
     kd_com: float = setting(20.0, ge=0.0)
     kp_swing: float = setting(900.0, ge=0.0)

@@ -59,8 +59,11 @@ def check_walk(result, robot, final_tolerance=None):
     return s
 
 
-def test_short_walk_two_steps(talos, recorded_walk):
-    result = recorded_walk  # 2 steps, 0.5 s of settling
+def test_short_walk_two_steps(talos):
+    # 2 steps and 1 s of settling: the inertial-torque task slows the arms'
+    # posture loop, and 0.5 s after the last touchdown their shoulder rolls
+    # still swing at 0.065 rad/s (0.020 after 1 s)
+    result = run_walk(WalkConfig(gait="straight", steps=2, settle_time=1.0))
     check_walk(result, talos, final_tolerance=0.05)
     log = result.log
     # the robot moved forward by the plan's final foothold advance

@@ -17,7 +17,7 @@ from wbc.app.campaign.bisection import Grid, limit, max_trials, next_indices
 from wbc.app.campaign.runner import run_campaign
 from wbc.app.campaign.spec import load_campaign, trial_id
 from wbc.app.campaign.store import RESULTS_FILE
-from wbc.app.campaign.trial import TIMING_KEYS, run_trial
+from wbc.app.campaign.trial import SOLVER_KEYS, TIMING_KEYS, run_trial
 from wbc.app.cli import main
 from wbc.exceptions import InvalidConfig
 
@@ -63,7 +63,8 @@ def _children():
 
 
 def _comparable(frame):
-    cols = [c for c in frame.columns if c not in TIMING_KEYS]
+    cols = [c for c in frame.columns
+            if c not in TIMING_KEYS + SOLVER_KEYS]
     return frame[cols].sort_values("trial_id").reset_index(drop=True)
 
 
@@ -73,8 +74,16 @@ def _assert_same(a, b):
     a, b = _comparable(a), _comparable(b)
     assert list(a["trial_id"]) == list(b["trial_id"])
     assert list(a["outcome"]) == list(b["outcome"])
-    pd.testing.assert_frame_equal(a, b, check_exact=False, rtol=1e-6,
-                                  atol=1e-9, check_dtype=False)
+    # tilts in degrees near zero (0.0026 deg in the tiny campaign) carry the
+    # round-off grown over a walk in absolute terms (4e-9 deg = 7e-11 rad
+    # between processes): compared to 1e-7 deg, the rest to 1e-6 relative
+    tilts = [c for c in a.columns if "tilt" in c]
+    for c in tilts:
+        np.testing.assert_allclose(a[c].astype(float), b[c].astype(float),
+                                   rtol=1e-6, atol=1e-7, err_msg=c)
+    pd.testing.assert_frame_equal(a.drop(columns=tilts),
+                                  b.drop(columns=tilts), check_exact=False,
+                                  rtol=1e-6, atol=1e-9, check_dtype=False)
 
 
 def _check_tiny(frame):
@@ -116,7 +125,7 @@ def test_trial_is_a_pure_function_of_its_spec(tiny, local_run):
     here = run_trial(spec)
     row = local_run[0].frame.set_index("trial_id").loc[trial_id(spec)]
     for key, value in here.items():
-        if key in TIMING_KEYS:
+        if key in TIMING_KEYS + SOLVER_KEYS:
             continue
         if isinstance(value, float):
             np.testing.assert_allclose(row[key], value, rtol=1e-6,

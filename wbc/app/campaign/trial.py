@@ -48,6 +48,12 @@ OUTCOME_KEYS = (
 
 #: Figures that depend on the machine's timing, not on the spec.
 TIMING_KEYS = ("qp_time_median", "qp_time_p99", "wall_time", "worker")
+#: ProxQP's counters: whether a solve needs a cold restart, and its
+#: iterations, are decided by residuals against thresholds, so the round-off
+#: that differs between processes (memory alignment) can change them by one
+#: while every physical figure agrees to 1e-6.
+SOLVER_KEYS = ("qp_cold_restarts", "qp_iterations_median",
+               "qp_iterations_p99")
 
 
 @functools.lru_cache(maxsize=4)

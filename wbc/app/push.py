@@ -50,6 +50,7 @@ from .campaign.report import KEPT_MARKER, push_limits, write_push_map
 from .campaign.runner import CampaignRun, dask_client, run_campaign
 from .campaign.spec import Campaign, CampaignFile, expand, group_id, is_number
 from .config import push_frame
+from .push_ihmc import json_value
 from .walk import DEFAULT_STEPS
 
 #: Command-line phase names -> the campaign engine's phases.
@@ -500,7 +501,7 @@ def _scan_limits(spec: PushSpec, campaign: Campaign,
             "done": len(records) == grid.size,
             "failure_reason": "" if failed is None
             else str(failed["reason"]),
-            "trials": [{k: _json(row[k]) for k in TRIAL_KEYS}
+            "trials": [{k: json_value(row[k]) for k in TRIAL_KEYS}
                        for row in records]})
     return sorted(out, key=lambda d: d["direction_deg"])
 
@@ -514,23 +515,14 @@ def _limits(spec: PushSpec, campaign: Campaign,
     for r in push_limits(campaign, frame).itertuples():
         rows = frame[frame["group_id"] == r.group_id].sort_values(
             "push_impulse")
-        trials = [{k: _json(row[k]) for k in TRIAL_KEYS}
+        trials = [{k: json_value(row[k]) for k in TRIAL_KEYS}
                   for row in rows.to_dict("records")]
         out.append({"direction_deg": float(r.push_direction_deg),
-                    "survived_up_to": _json(r.survived),
-                    "failed_at": _json(r.fell), "limit": r.limit,
+                    "survived_up_to": json_value(r.survived),
+                    "failed_at": json_value(r.fell), "limit": r.limit,
                     "done": bool(r.done), "failure_reason": r.reason,
                     "trials": trials})
     return sorted(out, key=lambda d: d["direction_deg"])
-
-
-def _json(x: Any) -> Any:
-    """A table cell as JSON: NaN is None, numpy scalars are Python's."""
-    if hasattr(x, "item"):
-        x = x.item()
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
 
 
 def _nan(x: float | None) -> float:

@@ -170,7 +170,7 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
             "done": done,
             "failure_reason": "" if failed is None
             else str(failed["reason"]),
-            "trials": [{k: _json(r.get(k)) for k in TRIAL_KEYS}
+            "trials": [{k: json_value(r.get(k)) for k in TRIAL_KEYS}
                        for r in records]})
     return out
 
@@ -183,7 +183,8 @@ def _finite(x: Any) -> float | None:
     return v if math.isfinite(v) else None
 
 
-def _json(x: Any) -> Any:
+def json_value(x: Any) -> Any:
+    """A table cell as JSON: NaN is None, numpy scalars are Python's."""
     if hasattr(x, "item"):
         x = x.item()
     if isinstance(x, float) and not math.isfinite(x):

@@ -90,11 +90,10 @@ def test_talos_on_a_10_degree_slope_holds_with_friction_slips_without(
     q = q0.copy()
     q[0] += 1.5  # feet in the middle of the incline
     q = stance_on_terrain(talos, q, t)
-    # MuJoCo's soft friction creeps at its default impratio 1 (2.3 mm/s
-    # here, see docs/engines.md); 10 stiffens it to 0.24 mm/s
-    options = {"impratio": 10.0} if engine == "mujoco" else {}
-    plant = make_plant(engine, talos, mu=mu, terrain=t, armature=0.1,
-                       **options)
+    # MuJoCo's soft friction creeps at its own impratio 1 (2.3 mm/s
+    # here, see docs/engines.md); the plant's default 10 stiffens it to
+    # 0.24 mm/s
+    plant = make_plant(engine, talos, mu=mu, terrain=t, armature=0.1)
     plant.reset(q, np.zeros(talos.nv))
     ctrl = StandingPd(talos, plant.model, q)
     start = np.array([s.translation for s in _soles(talos, q)])

@@ -343,9 +343,9 @@ class MujocoPlant(PlantState):
         impratio: MuJoCo's ratio of frictional to normal constraint
             impedance (``opt.impratio``, >= 1). MuJoCo's soft friction
             lets a loaded foot creep under a tangential force (Talos
-            standing on a 10 degree slope at ``mu`` 0.8: 2.3 mm/s at 1);
-            a larger ratio stiffens the friction (see docs/engines.md,
-            "Terrain in the plants").
+            standing on a 10 degree slope at ``mu`` 0.8: 2.3 mm/s at 1,
+            0.24 mm/s at the default 10); a larger ratio stiffens the
+            friction (see docs/engines.md, "Terrain in the plants").
 
     Attributes:
         mj_model: The compiled ``mujoco.MjModel``.
@@ -378,7 +378,7 @@ class MujocoPlant(PlantState):
         joint_dynamics: bool = True,
         joint_limits: bool = True,
         terrain: Terrain | None = None,
-        impratio: float = 1.0,
+        impratio: float = 10.0,
     ):
         mujoco = _mujoco()
         self._mj = mujoco

@@ -44,6 +44,7 @@ Different (see ``FORMULATION_DIFFERENCES``)
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -509,7 +510,10 @@ def compare_with_wbc(robot: RobotModel, q: np.ndarray, v: np.ndarray,
     acc = np.zeros(3) if com_acceleration is None else np.asarray(
         com_acceleration, float)
     ctrl = ControllerConfig.for_robot(robot)
-    ours = TaskSpaceQp(robot, ctrl.qp, armature=ctrl.armature)
+    # TSID's SE3 task has one weight for its six rows: ours the same
+    qp_cfg = dataclasses.replace(ctrl.qp,
+                                 w_swing_orientation=ctrl.qp.w_swing)
+    ours = TaskSpaceQp(robot, qp_cfg, armature=ctrl.armature)
     tt = TsidTalos(robot, solver=solver)
     anchors = tt._sole_poses(q)
     stance = {"left": mode != "single_right", "right": mode != "single_left"}

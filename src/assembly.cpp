@@ -396,7 +396,8 @@ class ComTask : public MotionTask {
 
 // A frame's pose, on the rows of `mask` (0..2 position, 3..5 rotation):
 // e = [p - p_t, R log3(R_t^T R)] (world-aligned);
-// ref = a_t - kp e - kd (nu - nu_t).
+// ref = a_t - kp e - kd (nu - nu_t). The position rows weigh `weight`,
+// the rotation rows `orientation_weight` (< 0: `weight` too).
 class FrameTask : public MotionTask {
  public:
   FrameTask(int frame_id, const std::vector<int>& mask, double kp, double kd,
@@ -438,7 +439,22 @@ class FrameTask : public MotionTask {
     error6(t, e);
     for (int i = 0; i < dim_; ++i) out[i] = e[rows_[i]];
   }
+  void write(Tick& t, RRef J, VRef r) override {
+    compute(t, J, drift_, r);
+    r -= drift_;
+    const double sp = std::sqrt(weight_);
+    const double so = std::sqrt(orientation_weight());
+    for (int i = 0; i < dim_; ++i) {
+      const double sw = rows_[i] < 3 ? sp : so;
+      r[i] *= sw;
+      J.row(i) *= sw;
+    }
+  }
+  double orientation_weight() const {
+    return orientation_weight_ < 0.0 ? weight_ : orientation_weight_;
+  }
   int frame_id_;
+  double orientation_weight_ = -1.0;
   std::vector<int> rows_;
   Mat3 rotation_ = Mat3::Identity();
   Vec3 translation_ = Vec3::Zero();
@@ -1159,6 +1175,12 @@ PYBIND11_MODULE(_assembly, m) {
            py::arg("weight"), py::arg("name"), py::arg("needs_target"))
       .def_property_readonly("frame_id", [](const FrameTask& t) { return t.frame_id_; })
       .def_property_readonly("mask", [](const FrameTask& t) { return t.rows_; })
+      .def_property(
+          "orientation_weight",
+          [](const FrameTask& t) { return t.orientation_weight(); },
+          [](FrameTask& t, double w) {
+            t.orientation_weight_ = gain(w, "orientation weight"); },
+          "Weight of the rotation rows (default: the task's weight)")
       .def_property_readonly("has_target", [](const FrameTask& t) { return t.has_target_; })
       .def_property_readonly("rotation", [](const FrameTask& t) { return t.rotation_; })
       .def_property_readonly("translation", [](const FrameTask& t) { return t.translation_; })

@@ -126,6 +126,13 @@ def reference_problem(qp):
             drift = task.compute_drift(qp.tick)
             ref = task.compute_reference(qp.tick)
         r = ref - drift
+        if isinstance(task, core.FrameTask):  # rotation rows: their weight
+            w = np.where(np.asarray(task.mask) < 3, w,
+                         task.orientation_weight)[:, None]
+            H[:nv, :nv] += J.T @ (w * J)
+            g[:nv] -= J.T @ (w[:, 0] * r)
+            g_scale[:nv] += np.abs(J).T @ (w[:, 0] * np.abs(r))
+            continue
         H[:nv, :nv] += w * J.T @ J
         g[:nv] -= w * J.T @ r
         g_scale[:nv] += w * np.abs(J).T @ np.abs(r)

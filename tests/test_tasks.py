@@ -16,6 +16,7 @@ import pytest
 
 from wbc.control import _assembly as core
 from wbc.control import tasks as tasks_module
+from wbc.control.settings import QpConfig
 from wbc.control.task_space_qp import TaskSpaceQp
 from wbc.control.tasks import (
     POSITION,
@@ -258,14 +259,16 @@ def test_objective_matches_what_the_qp_adds(talos, qp, name):
     q, v = _state(talos)
     st = _at(qp.model, q, v)
     task = CASES[name](qp, st)
-    w = task.weight
     J = task.compute_jacobian(st)
+    w = np.full(len(J), task.weight)
+    if isinstance(task, FrameTask):  # its rotation rows: their own weight
+        w[np.asarray(task.mask) >= 3] = task.orientation_weight
     k = qp.nv if task.kind != core.WRENCHES else 12
     if task.kind == core.WRENCHES:
-        H_ref, g_ref = w * J.T @ J, np.zeros(k)
+        H_ref, g_ref = J.T @ (w[:, None] * J), np.zeros(k)
     else:
         r = task.compute_reference(st) - task.compute_drift(st)
-        H_ref, g_ref = w * J.T @ J, -w * (J.T @ r)
+        H_ref, g_ref = J.T @ (w[:, None] * J), -(J.T @ (w * r))
     if task.kind == core.ROWS:
         Jw, rw = np.zeros((task.dim, k)), np.zeros(task.dim)
         task.write(st, Jw, rw)
@@ -277,6 +280,35 @@ def test_objective_matches_what_the_qp_adds(talos, qp, name):
     np.testing.assert_allclose(H, H_ref, rtol=1e-10, atol=1e-12 * scale)
     np.testing.assert_allclose(g, g_ref, rtol=1e-10,
                                atol=1e-12 * max(1.0, np.abs(g_ref).max()))
+
+
+def test_swing_sole_rotation_rows_have_their_own_weight(talos, qp):
+    """The sole task's rotation rows weigh w_swing_orientation (default:
+    w_swing, as its position rows): what the task writes into the QP is
+    J^T W J and -J^T W (a* - drift) with those row weights; a negative
+    weight is refused."""
+    for task in qp.sole_tasks.values():  # the default: one weight
+        assert task.orientation_weight == task.weight == qp.config.w_swing
+    assert qp.torso_task.orientation_weight == qp.torso_task.weight
+    light = TaskSpaceQp(talos, QpConfig(w_swing_orientation=3.0))
+    q, v = _state(talos)
+    st = _at(light.model, q, v)
+    task = _sole(light, st)
+    assert (task.weight, task.orientation_weight) == (1e4, 3.0)
+    J = task.compute_jacobian(st)
+    r = task.compute_reference(st) - task.compute_drift(st)
+    w = np.array([1e4] * 3 + [3.0] * 3)
+    Jw, rw = np.zeros((6, light.nv)), np.zeros(6)
+    task.write(st, Jw, rw)
+    np.testing.assert_allclose(Jw.T @ Jw, J.T @ (w[:, None] * J),
+                               rtol=1e-10, atol=1e-8)
+    np.testing.assert_allclose(Jw.T @ rw, J.T @ (w * r), rtol=1e-10,
+                               atol=1e-8)
+    fid = qp.sole_tasks["left"].frame_id
+    plain = SoleTask(fid, 1.0, 1.0, 7.0)
+    assert plain.orientation_weight == 7.0
+    with pytest.raises(InvalidConfig, match="orientation weight"):
+        SoleTask(fid, 1.0, 1.0, 7.0, "left", -1.0)
 
 
 def test_target_shapes_and_gains_are_checked(qp):

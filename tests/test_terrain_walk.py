@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from wbc.control.settings import ControllerConfig
 from wbc.exceptions import InvalidConfig, InvalidFootstepPlan
 from wbc.planning.com_reference import ComHeightReference
 from wbc.planning.footstep_plan import Foothold, Footstep, FootstepPlan
@@ -161,21 +162,26 @@ def test_flat_terrain_gait_is_the_straight_gait(talos):
 # terrain swings
 
 @pytest.mark.slow
+@pytest.mark.parametrize("heel_off", [0.0, ControllerConfig().swing_heel_off])
 @pytest.mark.parametrize("spec", ["stairs:0.15:0.30:3", "slope:10",
                                   "stairs:0.18:0.28:3"])
-def test_swing_soles_clear_the_terrain(talos, spec):
+def test_swing_soles_clear_the_terrain(talos, spec, heel_off):
     """Every sole point stays SWING_MARGIN above the terrain while the
     sole moves horizontally, away from its own lift-off and touchdown
-    surfaces (and half of it above those), sampled densely."""
+    surfaces (and half of it above those), sampled densely; with the
+    heel-off too (the toe edge then rises straight up over its own
+    footprint)."""
     terrain = parse_terrain_spec(spec).build()
     plan = terrain_plan(talos, terrain)
     pts = sole_points(plan.sole_x, plan.sole_y)
     h = talos.description.walking_limits.step_height
+    toe = np.array([plan.sole_x[1], 0.0, 0.0])
     for ph in plan.phases:
         if ph.kind != "single":
             continue
         a, b = ph.swing_from.pose(), ph.swing_to.pose()
-        sw = terrain_swing(terrain, a, b, ph.duration, h, 0.0, pts)
+        sw = terrain_swing(terrain, a, b, ph.duration, h, 0.0, pts,
+                           heel_off, toe[0])
         own = [terrain.surface_at(sw.p0[:2]), terrain.surface_at(sw.p1[:2])]
         for s in np.linspace(0.0, 1.0, 121):
             M = sw.at(s * ph.duration).transform
@@ -185,8 +191,8 @@ def test_swing_soles_clear_the_terrain(talos, spec):
             assert gap.min() > -1e-9  # never inside the terrain
             if not sw.lift <= s <= 1.0 - sw.lift:
                 # straight up or down over its own footprint
-                assert np.allclose(M.translation[:2],
-                                   (sw.p0 if s < 0.5 else sw.p1)[:2])
+                end = a if s < 0.5 else b
+                assert np.allclose((M.act(toe))[:2], end.act(toe)[:2])
                 continue
             mine = np.zeros(len(world), bool)
             for surface in own:  # over its lift-off or landing surface
@@ -196,6 +202,42 @@ def test_swing_soles_clear_the_terrain(talos, spec):
             assert np.all(gap >= need), (
                 f"step {ph.step_index} at s = {s:.3f}: a sole point "
                 f"{gap.min():.4f} m above the terrain")
+
+
+def test_heel_off_swing_velocity_and_acceleration_are_its_derivatives():
+    """The heel-off swing's twist and classical acceleration (world-
+    aligned) are the finite differences of its poses; the sole pitches
+    toe-down by heel_off at the end of the lift, about its toe edge, and
+    is back on the straight swing's rotation before it comes down."""
+    import pinocchio as pin
+
+    R0 = pin.rpy.rpyToMatrix(0.0, 0.1, 0.3)
+    R1 = pin.rpy.rpyToMatrix(0.05, -0.2, 0.5)
+    a, b = pin.SE3(R0, np.array([0.1, 0.2, 0.3])), \
+        pin.SE3(R1, np.array([0.4, 0.1, 0.15]))
+    sw = TerrainSwing(a, b, 1.6, 0.05, 0.0, None, 0.2, 0.3, 0.1)
+    flat = TerrainSwing(a, b, 1.6, 0.05, 0.0, None, 0.2)
+    h = 1e-5
+    for t in np.linspace(0.01, 1.59, 41):
+        m, c, p = sw.at(t - h), sw.at(t), sw.at(t + h)
+        M0, M1, M2 = m.transform, c.transform, p.transform
+        v = (M2.translation - M0.translation) / (2 * h)
+        acc = (M2.translation - 2 * M1.translation + M0.translation) / h**2
+        w = M1.rotation @ pin.log3(M0.rotation.T @ M2.rotation) / (2 * h)
+        dw = (p.velocity[3:] - m.velocity[3:]) / (2 * h)
+        np.testing.assert_allclose(c.velocity[:3], v, atol=1e-7)
+        np.testing.assert_allclose(c.velocity[3:], w, atol=1e-7)
+        np.testing.assert_allclose(c.acceleration[:3], acc, atol=1e-4)
+        np.testing.assert_allclose(c.acceleration[3:], dw, atol=1e-6)
+    toe = np.array([0.1, 0.0, 0.0])
+    lifted, straight = sw.at(0.2 * 1.6).transform, \
+        flat.at(0.2 * 1.6).transform
+    tilt = pin.log3(straight.rotation.T @ lifted.rotation)
+    np.testing.assert_allclose(tilt, [0.0, 0.3, 0.0], atol=1e-12)
+    np.testing.assert_allclose(lifted.act(toe), straight.act(toe),
+                               atol=1e-12)
+    for t in (0.8 * 1.6, 0.9 * 1.6, 1.6):
+        assert sw.at(t).transform.isApprox(flat.at(t).transform, 1e-12)
 
 
 def test_swing_reaches_its_poses_at_rest():
@@ -254,6 +296,46 @@ def test_height_reference_follows_the_support_smoothly(talos):
                 0.877 - 0.03 + level, abs=1e-6)
     assert ref.walking_height == pytest.approx(0.847)
     assert z[0, 0] == pytest.approx(0.877)
+
+
+def test_height_reference_dips_on_a_step_down(talos):
+    """With step_down_dip 1 a step down brings the level to the lower
+    sole at touchdown and back to the mean by the end of the double
+    support; steps up and level steps are what they were without it."""
+    plan = terrain_plan(talos, stairs("stairs:0.15:0.30:2"))
+    plain = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0))
+    dip = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0), 1.0)
+    ts = np.arange(0.0, plan.duration, 1e-3)
+    z = np.array([dip.at(t) for t in ts])
+    assert np.max(np.abs(np.diff(z[:, 0]))) < 1e-3  # continuous
+    assert np.allclose(np.gradient(z[:, 0], ts)[5:-5], z[5:-5, 1],
+                       atol=2e-3)
+    assert np.allclose(np.gradient(z[:, 1], ts)[5:-5], z[5:-5, 2],
+                       atol=5e-2)
+    swing, downs = None, 0
+    for ph in plan.phases:
+        if ph.kind == "single":
+            swing = ph
+            continue
+        if ph.step_index is None or swing is None:
+            continue
+        f = ph.footholds
+        mean = 0.5 * (f["left"].z + f["right"].z)
+        low = min(f["left"].z, f["right"].z)
+        before = 0.5 * (swing.swing_from.z
+                        + (f["left"].z if swing.swing_side == "right"
+                           else f["right"].z))
+        at_touchdown = dip.at(ph.t_start)[0] - (0.877 - 0.03)
+        if mean < before - 1e-9:  # a step down
+            downs += 1
+            assert at_touchdown == pytest.approx(low, abs=1e-9)
+        else:
+            assert dip.at(ph.t_start)[0] == plain.at(ph.t_start)[0]
+        assert dip.at(ph.t_end - 1e-9)[0] == pytest.approx(
+            0.877 - 0.03 + mean, abs=1e-6)
+    # onto tread 1 and onto the floor, each by the leading then the
+    # trailing foot (whose dip is nil: both soles at one height)
+    assert downs == 4
 
 
 # ----------------------------------------------------------------------
@@ -335,3 +417,38 @@ def test_step_adaptation_keeps_soles_on_the_patches():
     # on the floor: the old flat shift
     flat = _shifted(Foothold(0.1, 0.2, 0.3), np.array([0.1, 0.0]))
     assert flat == Foothold(0.2, 0.2, 0.3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["pinocchio", "mujoco"])
+def test_talos_steps_down_a_stair_without_saturating_its_arms(talos,
+                                                              engine):
+    """Up a 0.15 m stair, across the landing and down again, on both
+    plants: the criteria of docs/walking.md (torque <= 95 % of every
+    limit among them) and a 10 mm single-support margin. On the
+    Pinocchio plant, without the step-down dip and the heel-off (the
+    controller before them) the arms reach their torque limits on the
+    way down: the stretched reaching leg and the trailing ankle at its
+    limit left the QP the arms to move."""
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import run_walk
+    from wbc.terrain import TerrainConfig
+
+    table = TerrainConfig(kind="stairs", start=0.3, rise=0.15, count=1,
+                          landing=0.6)
+
+    def walk(**controller):
+        result = run_walk(WalkConfig(terrain=table, plant=engine,
+                                     settle_time=0.3,
+                                     controller=controller))
+        assert not result.fell, result.fall_reason
+        return result.summary
+
+    s = walk()
+    assert s["max_sole_slip"] < 5e-3
+    assert s["friction_cone_max_excess"] < 1e-6
+    assert s["zmp_margin_single_min"] >= 0.010
+    assert s["tau_over_limit_max"] <= 0.95
+    if engine == "pinocchio":
+        before = walk(terrain_step_down_dip=0.0, swing_heel_off=0.0)
+        assert before["tau_over_limit_max"] > 0.99

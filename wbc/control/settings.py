@@ -33,11 +33,14 @@ class QpConfig:
     [1/s]); weights are dimensionless relative weights; all finite and
     >= 0. ``mu`` is the friction coefficient used by the controller,
     horizons are in [s], ``eps_abs`` is ProxQP's absolute tolerance and
-    ``max_iter`` its iteration limit.
+    ``max_iter`` its iteration limit. ``w_swing_orientation`` weighs the
+    swing sole task's rotation rows (None: ``w_swing``, like its position
+    rows).
     """
 
     w_com: float = setting(1e4, ge=0.0)
     w_swing: float = setting(1e4, ge=0.0)
+    w_swing_orientation: float | None = setting(None, ge=0.0)
     w_torso: float = setting(50.0, ge=0.0)
     w_base: float = setting(50.0, ge=0.0)
     w_posture: float = setting(0.1, ge=0.0)
@@ -105,6 +108,17 @@ class ControllerConfig:
         terrain_com_lowering: How much lower the CoM walks on terrain
             than at rest (a deeper crouch: the trailing leg reaches the
             lower tread), in [m]; not used on the floor.
+        swing_heel_off: Heel-off of the terrain swings, in [rad]: the
+            sole pitches toe-down about its toe edge while
+            it lifts and flattens again before it comes down
+            (:class:`~wbc.planning.swing_foot.TerrainSwing`), so that the
+            trailing ankle does not bend to its limit; not used on the
+            floor.
+        terrain_step_down_dip: How far the CoM dips on a step down, as a
+            fraction of the support level's height above the lower sole
+            (1: the level reaches the lower sole at touchdown, then
+            returns over the double support; see
+            :class:`~wbc.planning.com_reference.ComHeightReference`).
         touchdown_force: Normal force on the swing foot that confirms a
             touchdown, as a fraction of the robot's weight.
         early_touchdown_phase: Fraction of the swing after which an
@@ -170,6 +184,8 @@ class ControllerConfig:
     com_servo_lag: float = setting(0.0, ge=0.0, le=1.0)
     step_height: float = setting(0.05, gt=0.0)
     terrain_com_lowering: float = setting(0.05, ge=0.0, le=0.3)
+    terrain_step_down_dip: float = setting(1.0, ge=0.0, le=1.0)
+    swing_heel_off: float = setting(0.25, ge=0.0, le=0.6)
     touchdown_force: float = setting(0.05, gt=0.0, le=1.0)
     early_touchdown_phase: float = setting(0.8, ge=0.0, le=1.0)
     max_touchdown_delay: float = setting(0.15, ge=0.0)

@@ -210,7 +210,8 @@ class TaskSpaceQp:
 
         self.com_task = ComTask(cfg.kp_com, cfg.kd_com, cfg.w_com)
         self.sole_tasks = {
-            s: SoleTask(fid, cfg.kp_swing, cfg.kd_swing, cfg.w_swing, s)
+            s: SoleTask(fid, cfg.kp_swing, cfg.kd_swing, cfg.w_swing, s,
+                        cfg.w_swing_orientation)
             for s, fid in zip(SIDES, sole_fids)}
         self.torso_task = OrientationTask(
             robot.frame_id(desc.torso_frame), cfg.kp_torso, cfg.kd_torso,

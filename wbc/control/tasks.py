@@ -224,19 +224,25 @@ class SoleTask(FrameTask):
     """6D pose of a sole (the swing foot).
 
     A :class:`FrameTask` on all six rows, active while the sole's
-    contact is removed.
+    contact is removed. Its rotation rows weigh ``orientation_weight``
+    (``[controller.qp] w_swing_orientation``; by default the position
+    rows' weight).
 
     Args:
         frame_id: Pinocchio id of the sole frame.
         kp: Proportional gain, in [1/s^2].
         kd: Derivative gain, in [1/s].
-        weight: Task weight.
+        weight: Weight of the position rows.
         name: Name used in messages (the side).
+        orientation_weight: Weight of the rotation rows (None: weight).
     """
 
     def __init__(self, frame_id: int, kp: float, kd: float, weight: float,
-                 name: str = "sole"):
+                 name: str = "sole", orientation_weight: float | None = None):
         super().__init__(frame_id, kp, kd, weight, POSE, name, True)
+        if orientation_weight is not None:
+            self.orientation_weight = _gain(orientation_weight,
+                                            "orientation weight")
 
     def set_target(self, transform_sole_to_world: pin.SE3,
                    velocity: npt.ArrayLike = (0.0,) * 6,

@@ -203,7 +203,8 @@ class WalkingController:
             self.height_reference = ComHeightReference(
                 self.plan, self.com_height - level,
                 self.config.terrain_com_lowering,
-                (self.plan.start_time, self.plan.initial_double_support))
+                (self.plan.start_time, self.plan.initial_double_support),
+                self.config.terrain_step_down_dip)
             # omega is kept constant: from the walking height above the
             # support level (the vertical motion enters delta)
             self.com_height = self.height_reference.walking_height
@@ -260,12 +261,16 @@ class WalkingController:
                 [*start.translation, yaw_of(start.rotation)],
                 [to.x, to.y, 0.0, to.yaw], duration, cfg.step_height, t)
         end = to.pose()
-        if self.terrain is None or self.terrain.flat:
-            return TerrainSwing(start, end, duration, cfg.step_height, t)
         desc = self.robot.description
+        toe = float(desc.sole_x[1])
+        heel_off = cfg.swing_heel_off  # docs/walking.md, "Heel-off"
+        if self.terrain is None or self.terrain.flat:
+            return TerrainSwing(start, end, duration, cfg.step_height, t,
+                                heel_off=heel_off, toe=toe)
         return terrain_swing(self.terrain, start, end, duration,
                              cfg.step_height, t,
-                             sole_points(desc.sole_x, desc.sole_y))
+                             sole_points(desc.sole_x, desc.sole_y),
+                             heel_off, toe)
 
     # ------------------------------------------------------------------
     def replan(self, plan: FootstepPlan, t: float, *,
@@ -352,7 +357,8 @@ class WalkingController:
         if self.height_reference is not None:
             old = self.height_reference
             self.height_reference = ComHeightReference(
-                plan, old.height, old.lowering, old.crouch)
+                plan, old.height, old.lowering, old.crouch,
+                old.step_down_dip)
         if self.swing_side is not None:
             to = cast(Foothold, phase.swing_to)
             swing = cast(SwingFootTrajectory, self.swing)

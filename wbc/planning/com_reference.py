@@ -456,21 +456,34 @@ class ComHeightReference:
     walking: the LIPM's :math:`\omega_n^2 = g / (h - d)` is kept constant
     and the CoM's vertical motion enters the residual :math:`\delta`.
 
+    A step down also dips the CoM: by :math:`k (L_{new} - z_{low})`, with
+    :math:`z_{low}` the lower sole after the step and :math:`k` =
+    ``step_down_dip``, reached by a min-jerk over the swing (at
+    touchdown the level is the lower sole's, for k = 1: the reaching leg
+    is not stretched) and undone by one over the double support after
+    it (the trailing ankle, on the higher tread, is not bent to its
+    limit when the next swing starts).
+
     Args:
         plan: The footstep plan (a replan's too: levels are absolute).
         height: CoM height above the support level at rest, in [m].
         lowering: Crouch while walking, in [m] (>= 0).
         crouch: ``(t0, T)``: start and duration of the crouch, in [s].
+        step_down_dip: k, the dip of a step down as a fraction of the
+            support level's height above the lower sole (>= 0).
     """
 
     def __init__(self, plan, height: float, lowering: float = 0.0,
-                 crouch: tuple[float, float] = (0.0, 1.0)):
+                 crouch: tuple[float, float] = (0.0, 1.0),
+                 step_down_dip: float = 0.0):
         self.height = float(height)
         self.lowering = float(lowering)
+        self.step_down_dip = float(step_down_dip)
         self.crouch = (float(crouch[0]), max(float(crouch[1]), 1e-3))
         level = 0.5 * (plan.left.z + plan.right.z)
         self._level0 = level
         starts, ends, froms, tos = [], [], [], []
+        self._dips: list[tuple[float, float, float, float]] = []
         swing = None
         for ph in plan.phases:
             if ph.kind == "single":
@@ -480,6 +493,10 @@ class ComHeightReference:
                 new = 0.5 * (f["left"].z + f["right"].z)
                 if new < level:  # down: while the foot swings down
                     a, b = swing.t_start, swing.t_end
+                    depth = self.step_down_dip * (
+                        new - min(f["left"].z, f["right"].z))
+                    if depth > 0.0:
+                        self._dips.append((a, b, ph.t_end, depth))
                 else:  # up: from mid-swing to the end of the support
                     a, b = 0.5 * (swing.t_start + swing.t_end), ph.t_end
                 starts.append(a)
@@ -510,6 +527,17 @@ class ComHeightReference:
             z -= self.lowering * p
             dz -= self.lowering * dp / T
             ddz -= self.lowering * ddp / T ** 2
+        for a, m, b, depth in self._dips:
+            if a < t < b:
+                if t <= m:
+                    p, dp, ddp = _min_jerk((t - a) / (m - a))
+                    T = m - a
+                else:
+                    p, dp, ddp = _min_jerk((t - m) / (b - m))
+                    p, dp, ddp, T = 1.0 - p, -dp, -ddp, b - m
+                z -= depth * p
+                dz -= depth * dp / T
+                ddz -= depth * ddp / T ** 2
         k = int(np.searchsorted(self._starts, t, side="right")) - 1
         if k < 0:
             return z + self._level0, dz, ddz

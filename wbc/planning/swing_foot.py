@@ -239,12 +239,18 @@ class TerrainSwing:
             the higher of the two footholds).
         lift: Fraction ``a`` of the swing at each end without horizontal
             motion (in (0, 0.5)).
+        heel_off: Largest heel-off angle, in [rad] (0: none).
+        toe: Abscissa of the toe edge in the sole frame, in [m] (the
+            heel-off's hinge).
     """
 
     def __init__(self, start: pin.SE3, end: pin.SE3, duration: float,
                  height: float, t_start: float, top: float | None = None,
-                 lift: float = LIFT_FRACTIONS[0]):
+                 lift: float = LIFT_FRACTIONS[0], heel_off: float = 0.0,
+                 toe: float = 0.0):
         self.lift = float(lift)
+        self.heel_off = float(heel_off)
+        self.toe = float(toe)
         self.R0 = start.rotation.copy()
         self.R1 = end.rotation.copy()
         self.p0 = start.translation.copy()
@@ -285,7 +291,45 @@ class TerrainSwing:
         R = self.R0 @ pin.exp3(p * self.w)
         vel[3:] = dp / T * self.w_world
         acc[3:] = ddp / T ** 2 * self.w_world
+        if self.heel_off > 0.0 and s < 1.0 - self.lift:
+            R, pos = self._heel_off(s, R, pos, vel, acc)
         return SoleTarget(pin.SE3(R, pos), vel, acc)
+
+    def _heel_off(self, s: float, Rb: np.ndarray, pb: np.ndarray,
+                  vel: np.ndarray, acc: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+        r"""Pitch the sole toe-down about its toe edge (heel up).
+
+        :math:`\theta(s)` rises by a min-jerk to ``heel_off`` over the lift
+        :math:`[0, a]` and returns to 0 over :math:`[a, 1 - a]` (the sole is
+        flat again before it comes straight down); the pose is
+        :math:`R = R_b R_y(\theta)`, :math:`p = p_b + R_b u`, with
+        :math:`u = t - R_y(\theta) t` for the toe point t = (toe, 0, 0):
+        the toe follows the straight swing. ``vel`` and ``acc`` (the
+        straight swing's, world-aligned, classical) are updated in place.
+        """
+        T, a = self.duration, self.lift
+        if s <= a:
+            q, dq, ddq = _min_jerk_between(s, 0.0, a)
+        else:
+            q, dq, ddq = _min_jerk_between(s, a, 1.0 - a)
+            q, dq, ddq = 1.0 - q, -dq, -ddq
+        th = self.heel_off * q
+        dth, ddth = self.heel_off * dq / T, self.heel_off * ddq / T ** 2
+        c, sn, x = np.cos(th), np.sin(th), self.toe
+        u = np.array([x * (1.0 - c), 0.0, x * sn])
+        du = np.array([x * sn, 0.0, x * c])  # du/dtheta
+        ddu = np.array([x * c, 0.0, -x * sn])
+        w, al = vel[3:].copy(), acc[3:].copy()
+        ru, rdu, rddu, ey = Rb @ u, Rb @ du, Rb @ ddu, Rb[:, 1]
+        vel[:3] += np.cross(w, ru) + rdu * dth
+        acc[:3] += (np.cross(al, ru) + np.cross(w, np.cross(w, ru))
+                    + 2.0 * np.cross(w, rdu * dth) + rddu * dth ** 2
+                    + rdu * ddth)
+        vel[3:] += ey * dth
+        acc[3:] += np.cross(w, ey * dth) + ey * ddth
+        Ry = np.array([[c, 0.0, sn], [0.0, 1.0, 0.0], [-sn, 0.0, c]])
+        return Rb @ Ry, pb + ru
 
 
 def swing_top(terrain, start: pin.SE3, end: pin.SE3,
@@ -359,7 +403,8 @@ def swing_clearance(swing: TerrainSwing, terrain, points_in_sole: np.ndarray,
 
 def terrain_swing(terrain, start: pin.SE3, end: pin.SE3, duration: float,
                   height: float, t_start: float,
-                  points_in_sole: np.ndarray) -> TerrainSwing:
+                  points_in_sole: np.ndarray, heel_off: float = 0.0,
+                  toe: float = 0.0) -> TerrainSwing:
     """The terrain swing with the smallest lift fraction that clears.
 
     Tries :data:`LIFT_FRACTIONS` in turn and returns the first swing
@@ -372,7 +417,8 @@ def terrain_swing(terrain, start: pin.SE3, end: pin.SE3, duration: float,
     top = swing_top(terrain, start, end, points_in_sole)
     swing = None
     for a in LIFT_FRACTIONS:
-        swing = TerrainSwing(start, end, duration, height, t_start, top, a)
+        swing = TerrainSwing(start, end, duration, height, t_start, top, a,
+                             heel_off, toe)
         away, own = swing_clearance(swing, terrain, points_in_sole)
         if away >= SWING_MARGIN and own >= 0.5 * SWING_MARGIN:
             break

@@ -452,3 +452,23 @@ def test_talos_steps_down_a_stair_without_saturating_its_arms(talos,
     if engine == "pinocchio":
         before = walk(terrain_step_down_dip=0.0, swing_heel_off=0.0)
         assert before["tau_over_limit_max"] > 0.99
+
+
+@pytest.mark.slow
+def test_g1_walks_up_and_down_stairs_with_its_description():
+    """G1 up two 0.10 m stairs (0.25 m treads) and down, with the crouch
+    and heel-off of its description's [controller] table: the criteria
+    of docs/walking.md and a 10 mm single-support margin."""
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import run_walk
+
+    result = run_walk(WalkConfig(robot="g1",
+                                 terrain=parse_terrain_spec(
+                                     "stairs:0.10:0.25:2"),
+                                 settle_time=0.3))
+    s = result.summary
+    assert not result.fell, result.fall_reason
+    assert s["max_sole_slip"] < 5e-3
+    assert s["friction_cone_max_excess"] < 1e-6
+    assert s["zmp_margin_single_min"] >= 0.010
+    assert s["tau_over_limit_max"] <= 0.95

@@ -3,6 +3,7 @@ import math
 
 import numpy as np
 import pytest
+from plan_constants import SOLE_X, SOLE_Y, TIMES
 
 from wbc.exceptions import InvalidFootstepPlan
 from wbc.geometry import point_in_polygon
@@ -11,11 +12,6 @@ from wbc.planning.footstep_plan import (
     Footstep,
     FootstepPlan,
 )
-
-SOLE_X = (-0.1134, 0.1003)
-SOLE_Y = (-0.0672, 0.0672)
-TIMES = dict(single_support=0.8, double_support=0.3,
-             initial_double_support=1.0, final_double_support=0.7)
 
 
 def make(steps, left=Foothold(0.0, 0.085), right=Foothold(0.0, -0.085),

@@ -5,6 +5,8 @@ import math
 
 import numpy as np
 import pytest
+from plan_constants import SOLE_X, SOLE_Y
+from plan_constants import TIMES as PLAN_TIMES
 
 from wbc.control.settings import ControllerConfig
 from wbc.exceptions import InvalidConfig, InvalidFootstepPlan
@@ -26,11 +28,7 @@ from wbc.planning.swing_foot import (
 )
 from wbc.terrain import FLOOR, parse_terrain_spec
 
-SOLE_X = (-0.1134, 0.1003)
-SOLE_Y = (-0.0672, 0.0672)
-TIMES = dict(single_support=0.8, double_support=0.3,
-             initial_double_support=1.0, final_double_support=0.7,
-             sole_x=SOLE_X, sole_y=SOLE_Y)
+TIMES = dict(PLAN_TIMES, sole_x=SOLE_X, sole_y=SOLE_Y)
 LEFT, RIGHT = Foothold(0.0, 0.085), Foothold(0.0, -0.085)
 
 

@@ -262,15 +262,14 @@ class WalkingController:
                 [to.x, to.y, 0.0, to.yaw], duration, cfg.step_height, t)
         end = to.pose()
         desc = self.robot.description
-        toe = float(desc.sole_x[1])
-        heel_off = cfg.swing_heel_off  # docs/walking.md, "Heel-off"
+        toe = float(desc.sole_x[1])  # the heel-off's hinge
         if self.terrain is None or self.terrain.flat:
             return TerrainSwing(start, end, duration, cfg.step_height, t,
-                                heel_off=heel_off, toe=toe)
+                                heel_off=cfg.swing_heel_off, toe=toe)
         return terrain_swing(self.terrain, start, end, duration,
                              cfg.step_height, t,
                              sole_points(desc.sole_x, desc.sole_y),
-                             heel_off, toe)
+                             cfg.swing_heel_off, toe)
 
     # ------------------------------------------------------------------
     def replan(self, plan: FootstepPlan, t: float, *,

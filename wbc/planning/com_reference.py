@@ -26,6 +26,7 @@ the paper's :math:`\delta = p^{ref} - (c - \ddot{c}/\omega_n^2)` (14).
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import NamedTuple
 
@@ -504,6 +505,7 @@ class ComHeightReference:
                 froms.append(level)
                 tos.append(new)
                 level = new
+        self._dip_starts = [d[0] for d in self._dips]
         self._starts = np.array(starts, float)
         self._ends = np.array(ends, float)
         self._from = np.array(froms, float)
@@ -527,17 +529,19 @@ class ComHeightReference:
             z -= self.lowering * p
             dz -= self.lowering * dp / T
             ddz -= self.lowering * ddp / T ** 2
-        for a, m, b, depth in self._dips:
-            if a < t < b:
-                if t <= m:
-                    p, dp, ddp = _min_jerk((t - a) / (m - a))
-                    T = m - a
-                else:
-                    p, dp, ddp = _min_jerk((t - m) / (b - m))
-                    p, dp, ddp, T = 1.0 - p, -dp, -ddp, b - m
-                z -= depth * p
-                dz -= depth * dp / T
-                ddz -= depth * ddp / T ** 2
+        # the dips follow one another (a swing and its double support)
+        j = bisect.bisect_right(self._dip_starts, t) - 1
+        if j >= 0 and t < self._dips[j][2]:
+            a, m, b, depth = self._dips[j]
+            if t <= m:
+                p, dp, ddp = _min_jerk((t - a) / (m - a))
+                T = m - a
+            else:
+                p, dp, ddp = _min_jerk((t - m) / (b - m))
+                p, dp, ddp, T = 1.0 - p, -dp, -ddp, b - m
+            z -= depth * p
+            dz -= depth * dp / T
+            ddz -= depth * ddp / T ** 2
         k = int(np.searchsorted(self._starts, t, side="right")) - 1
         if k < 0:
             return z + self._level0, dz, ddz

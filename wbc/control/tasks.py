@@ -240,9 +240,8 @@ class SoleTask(FrameTask):
     def __init__(self, frame_id: int, kp: float, kd: float, weight: float,
                  name: str = "sole", orientation_weight: float | None = None):
         super().__init__(frame_id, kp, kd, weight, POSE, name, True)
-        if orientation_weight is not None:
-            self.orientation_weight = _gain(orientation_weight,
-                                            "orientation weight")
+        if orientation_weight is not None:  # checked by the core
+            self.orientation_weight = float(orientation_weight)
 
     def set_target(self, transform_sole_to_world: pin.SE3,
                    velocity: npt.ArrayLike = (0.0,) * 6,

@@ -412,13 +412,20 @@ class InertialTorqueTask(Task):
         super().__init__(len(cols), weight, "inertial_torque")
         self.columns = cols
         self._scale = (1.0 / limits)[:, None]
+        self._block = np.ix_(cols, cols)
 
     def compute_jacobian(self, tick: Tick) -> np.ndarray:
         r""":math:`M_{jJ} / \tau_{max,j}` in the joints' columns. (k, nv)."""
         J = np.zeros((self.dim, tick.nv))
-        cols = self.columns
-        J[:, cols] = np.asarray(tick.M)[np.ix_(cols, cols)] * self._scale
+        J[:, self.columns] = np.asarray(tick.M)[self._block] * self._scale
         return J
+
+    def write(self, tick: Tick, J: np.ndarray, r: np.ndarray) -> None:
+        """:meth:`Task.write` of this Jacobian, in place (each tick)."""
+        J.fill(0.0)
+        J[:, self.columns] = np.asarray(tick.M)[self._block] * (
+            self._scale * math.sqrt(self.weight))
+        r.fill(0.0)
 
     def compute_error(self, tick: Tick) -> np.ndarray:
         """Zero: the task is a regularisation. Shape (k,)."""

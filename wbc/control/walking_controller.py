@@ -41,6 +41,7 @@ from ..planning.com_reference import (
     ComHeightReference,
     ComReference,
     ComSample,
+    support_level,
 )
 from ..planning.dcm import OnlineComPlanner
 from ..planning.footstep_plan import Foothold, FootstepPlan
@@ -199,9 +200,10 @@ class WalkingController:
         self.com_height = float(com[2])
         self.height_reference = None
         if self._on_terrain(self.plan):
-            level = 0.5 * (self.plan.left.z + self.plan.right.z)
             self.height_reference = ComHeightReference(
-                self.plan, self.com_height - level,
+                self.plan,
+                self.com_height - support_level(self.plan.left,
+                                                self.plan.right),
                 self.config.terrain_com_lowering,
                 (self.plan.start_time, self.plan.initial_double_support),
                 self.config.terrain_step_down_dip)

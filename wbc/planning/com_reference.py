@@ -436,6 +436,11 @@ class BoundedComPlanner(ComReference):
         return ComSample(r[0:2], r[2:4], r[4:6], r[6:8])
 
 
+def support_level(left, right) -> float:
+    """Support level of two footholds: their mean height, in [m]."""
+    return 0.5 * (left.z + right.z)
+
+
 class ComHeightReference:
     r"""CoM height reference on terrain: it follows the footholds.
 
@@ -481,7 +486,7 @@ class ComHeightReference:
         self.lowering = float(lowering)
         self.step_down_dip = float(step_down_dip)
         self.crouch = (float(crouch[0]), max(float(crouch[1]), 1e-3))
-        level = 0.5 * (plan.left.z + plan.right.z)
+        level = support_level(plan.left, plan.right)
         self._level0 = level
         starts, ends, froms, tos = [], [], [], []
         self._dips: list[tuple[float, float, float, float]] = []
@@ -491,7 +496,7 @@ class ComHeightReference:
                 swing = ph
             elif ph.step_index is not None and swing is not None:
                 f = ph.footholds
-                new = 0.5 * (f["left"].z + f["right"].z)
+                new = support_level(f["left"], f["right"])
                 if new < level:  # down: while the foot swings down
                     a, b = swing.t_start, swing.t_end
                     depth = self.step_down_dip * (

@@ -104,3 +104,30 @@ def test_anti_windup_holds_the_standing_torso_push_of_issue_20(talos):
     assert not fell
     assert tilt.max() < 10.0
     assert walk.controller.adapter.adaptations >= 1
+
+
+def test_timing_lag_catches_an_inward_push_early_in_the_swing(talos):
+    """0.3 m/s (27 N s) toward the stance foot at 20 % of the swing of
+    step 3: the capture point leaves the stance sole's outer edge, the
+    swing foot may not come closer, so the adapter lands it sooner. A
+    sooner touchdown at the planned foothold is a step too long for the
+    time taken: without the timing lag the body, left behind the next
+    footholds, falls backward 1.2 s after the push; with it the footholds
+    come back by the reference capture point's travel skipped, the left
+    foot steps outward next and the robot walks on with the base tilted
+    under 10 deg."""
+    # centred at 20 % of the swing (3.2-4.0 s), like the campaigns' pushes
+    push = Push(t=3.335, impulse=0.3 * pin.computeTotalMass(talos.model),
+                direction_deg=90.0, duration=0.05, frame=FRAME)
+    off = WalkConfig(steps=6, pushes=(push,),
+                     controller={"adaptation_timing_lag": False})
+    fell, _, _ = _push(off, push.t)
+    assert fell
+    fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    ctl = walk.controller
+    assert ctl.adapter.adaptations >= 1
+    # the left (stance) foot stepped outward: the walk goes on more than
+    # 5 cm to the left of its planned line (feet at y = +-0.085 m)
+    assert ctl.anchor["left"].translation[1] > 0.085 + 0.05

@@ -20,6 +20,7 @@ from typing import Mapping, Protocol
 import numpy as np
 import pinocchio as pin
 
+from ..planning.com_reference import ComReference
 from ..planning.footstep_plan import FootstepPlan
 from ..planning.swing_foot import (
     RetargetedSwing,
@@ -38,6 +39,10 @@ class WalkingState(Protocol):
     @property
     def plan(self) -> FootstepPlan:
         """The plan followed."""
+
+    @property
+    def com_reference(self) -> ComReference:
+        """The CoM reference of the plan followed (sampled at any time)."""
 
     @property
     def omega2(self) -> float:

@@ -157,6 +157,14 @@ class ControllerConfig:
         max_swing_speed: Largest average horizontal speed of an adapted
             swing (distance left over time left), in [m/s]; 0 (default):
             no limit.
+        adaptation_timing_lag: An adapted foothold that is reached
+            sooner (or later) than planned moves back by the reference
+            capture point's travel over the time skipped (never back
+            along the error), and when the whole shift is refused, the
+            shift across the error is kept whole while the one along it
+            is cut (see :mod:`~wbc.control.step_adaptation`). Off: the
+            plan's footholds move by the grown error alone, and a refused
+            shift is cut as a whole.
         generator_anti_windup: While the ZMP of (18) is clamped, restart
             the desired CoM generator (16) at the real CoM state every
             tick (see "Saturation" in ``docs/paper.md``).
@@ -203,6 +211,7 @@ class ControllerConfig:
     recovery_double_support: float = setting(0.1, gt=0.0)
     recovery_speed_up: bool = False
     max_swing_speed: float = setting(0.0, ge=0.0)
+    adaptation_timing_lag: bool = True
     generator_anti_windup: bool = False
     angular_momentum_recovery: bool = True
     angular_momentum_gain: float = setting(5.0, ge=0.0)

@@ -84,6 +84,52 @@ def _largest_valid(build: Callable[[float], FootstepPlan | None]
     return best
 
 
+def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
+            grown: Callable[[int], np.ndarray],
+            lag: Callable[[int], np.ndarray] | None, e: np.ndarray,
+            timings: int) -> FootstepPlan | None:
+    """The first plan that passes, for the shifts tried in this order.
+
+    ``plan_for(i, d)`` is the plan with footholds shifted by ``d`` [m] at
+    timing ``i`` (the preferred first), or None when refused; ``grown(i)``
+    is the capture-point error at that timing's touchdown and ``lag(i)``
+    the timing lag (:func:`_timing_lag`). Tried: the whole shift
+    ``grown - lag`` at each timing; at each timing the whole error with
+    the largest share of the lag that passes (down to none); at the last
+    timing the shift across the error whole and the largest share of it
+    along the error; then the largest share of the whole shift, with the
+    lag and then without it. None when none passes.
+
+    Without ``lag`` (``adaptation_timing_lag`` off): the whole error at
+    each timing, then the largest share of it at the last timing.
+    """
+    if lag is None:
+        for i in range(timings):
+            plan = plan_for(i, grown(i))
+            if plan is not None:
+                return plan
+        return _largest_valid(lambda k: plan_for(timings - 1,
+                                                 k * grown(timings - 1)))
+    for i in range(timings):
+        plan = plan_for(i, grown(i) - lag(i))
+        if plan is not None:
+            return plan
+    for i in range(timings):
+        g, k_lag = grown(i), lag(i)
+        plan = (_largest_valid(lambda k: plan_for(i, g - k * k_lag))
+                or plan_for(i, g))
+        if plan is not None:
+            return plan
+    last = timings - 1
+    d = grown(last) - lag(last)
+    n = math.hypot(e[0], e[1])
+    u = e / n if n > 0.0 else np.zeros(2)
+    along = float(d @ u) * u
+    return (_largest_valid(lambda k: plan_for(last, d - (1.0 - k) * along))
+            or _largest_valid(lambda k: plan_for(last, k * d))
+            or _largest_valid(lambda k: plan_for(last, k * grown(last))))
+
+
 #: Share of the stance sole's room (centre to edge, along the error) that
 #: the ankle is counted on to hold while the foot swings.
 ANKLE_SHARE = 0.7
@@ -97,6 +143,45 @@ def _grown(e: np.ndarray, held: np.ndarray, w: float, T: float
     :math:`e(T) = (e - u) e^{\omega_n T} + u`.
     """
     return (e - held) * math.exp(w * T) + held
+
+
+def _timing_lag(ctl: WalkingState, w: float, t_planned: float,
+                e: np.ndarray) -> Callable[[float], np.ndarray]:
+    r"""The reference's capture-point travel a sooner touchdown skips.
+
+    A foothold of the plan suits its planned touchdown time
+    :math:`t_p`: the reference capture point :math:`\xi^{ref}(t_p)` is
+    where the plan puts it then. A foot that lands at :math:`t_l < t_p`
+    meets the capture point :math:`\xi^{ref}(t_p) - \xi^{ref}(t_l)`
+    short of that, so its foothold moves back by as much (the rest of
+    the plan with it, at its own timing).
+
+    Along the error ``e`` the foothold is never moved back (only further
+    along it): the shift along the error rests on the ankle's share of
+    the stance sole (ANKLE_SHARE), which a pushed robot may not have, and
+    a step too far along the push is caught by the next one, a step too
+    short is not.
+
+    Returns:
+        ``lag(t_l)``, in [m], shape (2,): zero at ``t_planned``.
+    """
+    ref = ctl.com_reference
+    planned = ref.sample(t_planned)
+    xi_p = planned.c + planned.dc / w
+    n = math.hypot(e[0], e[1])
+    along = e / n if n > 0.0 else np.zeros(2)
+
+    def lag(t_land: float) -> np.ndarray:
+        if abs(t_land - t_planned) < 1e-9:
+            return np.zeros(2)
+        s = ref.sample(t_land)
+        out = xi_p - (s.c + s.dc / w)
+        k = float(out @ along)
+        if k > 0.0:
+            out = out - k * along
+        return out
+
+    return lag
 
 
 #: A shifted foothold that straddles a terrain edge: not finite, so the
@@ -269,9 +354,11 @@ class StepAdapter:
         times = self._swing_times(remaining)
 
         here = swing.at(t).transform.translation
+        lag = (_timing_lag(ctl, w, t + remaining, e)
+               if cfg.adaptation_timing_lag else None)
 
-        def build(T: float, scale: float) -> FootstepPlan | None:
-            d = scale * _grown(e, held, w, T)
+        def build(i: int, d: np.ndarray) -> FootstepPlan | None:
+            T = times[i]
             landing = self._shift(plan, target, d)
             if not self._swing_speed_ok(here, landing, T):
                 return None
@@ -281,11 +368,10 @@ class StepAdapter:
                       for s in rest]
             return self._make(plan, feet, steps, t_lift, 0.0)
 
-        for T in times:  # the whole shift, landing as late as possible
-            new = build(T, 1.0)
-            if new is not None:
-                return new
-        return _largest_valid(lambda k: build(times[-1], k))
+        # the whole shift, landing as late as possible
+        return _search(build, lambda i: _grown(e, held, w, times[i]),
+                       None if lag is None else lambda i: lag(t + times[i]),
+                       e, len(times))
 
     def _in_double_support(self, ctl: WalkingState, t: float,
                            e: np.ndarray, w: float) -> FootstepPlan | None:
@@ -309,9 +395,11 @@ class StepAdapter:
                 timings += [(wait, T) for T in
                             self._swing_times(timings[1][1])[1:]]
 
-            def build(k: int, scale: float) -> FootstepPlan | None:
-                wait, swing = timings[k]
-                d = scale * _grown(e, held, w, wait + swing)
+            lag = (_timing_lag(ctl, w, first_t + own_swing, e)
+                   if cfg.adaptation_timing_lag else None)
+
+            def build(i: int, d: np.ndarray) -> FootstepPlan | None:
+                wait, swing = timings[i]
                 landing = self._shift(plan, rest[0].target, d)
                 if not self._swing_speed_ok(
                         ctl.anchor[rest[0].side].translation, landing, swing):
@@ -323,11 +411,10 @@ class StepAdapter:
                           for s in rest[1:]]
                 return self._make(plan, feet, steps, t, wait)
 
-            for k in range(len(timings)):
-                new = build(k, 1.0)
-                if new is not None:
-                    return new
-            return _largest_valid(lambda k: build(len(timings) - 1, k))
+            return _search(
+                build, lambda i: _grown(e, held, w, sum(timings[i])),
+                None if lag is None else lambda i: lag(t + sum(timings[i])),
+                e, len(timings))
         # standing: a recovery step by the foot on the error's side, the
         # other foot closing beside it, then the rest of the plan
         side = "left" if e[1] > 0.0 else "right"

@@ -229,21 +229,22 @@ def load_robot(name: str,
     """
     desc = find_description(name)
     urdf, share = urdf_location(desc)
-    model, collision, visual = pin.buildModelsFromUrdf(
-        str(urdf), str(share), pin.JointModelFreeFlyer())
+    model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    collision = pin.buildGeomFromUrdf(model, str(urdf),
+                                      pin.GeometryType.COLLISION,
+                                      package_dirs=[str(share)])
     q_ref = _reference_posture(desc, model, share)
+    full, full_q_ref = model, q_ref
+    ids: list[int] = []
     if locked_joints:
-        ids = []
         for jn in locked_joints:
             if not model.existJointName(jn):
                 raise InvalidRobotDescription(
                     f"Robot '{name}': cannot lock unknown joint '{jn}'; "
                     f"joints are {_joint_names(model)}")
             ids.append(model.getJointId(jn))
-        full = model
-        models = pin.buildReducedModel(
-            model, [collision, visual], ids, q_ref)
-        model, (collision, visual) = models[0], models[1]
+        model, collision = pin.buildReducedModel(model, collision, ids,
+                                                 q_ref)
         ref = pin.neutral(model)
         # carry over the reference posture of the remaining joints
         for j in range(1, model.njoints):
@@ -253,9 +254,20 @@ def load_robot(name: str,
         q_ref = ref
     _set_sole_frames(desc, model)
     _set_limits(desc, model)
+
+    def visual_loader() -> pin.GeometryModel:
+        """The meshes, read when a view first needs them."""
+        visual = pin.buildGeomFromUrdf(full, str(urdf),
+                                       pin.GeometryType.VISUAL,
+                                       package_dirs=[str(share)])
+        if ids:
+            visual = pin.buildReducedModel(full, visual, ids,
+                                           full_q_ref)[1]
+        return visual
+
     robot = RobotModel(
         description=desc, model=model, collision_model=collision,
-        visual_model=visual, q_ref=q_ref, sole_frame_ids={})
+        visual_loader=visual_loader, q_ref=q_ref, sole_frame_ids={})
     for side in SIDES:
         robot.sole_frame_ids[side] = robot.frame_id(desc.soles[side].frame)
     robot.frame_id(desc.base_frame)

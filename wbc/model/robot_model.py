@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -21,7 +22,8 @@ class RobotModel:
             ``effortLimit`` and ``velocityLimit`` include the
             description's ``[actuators]`` limits.
         collision_model: Collision geometries.
-        visual_model: Visual geometries (meshes).
+        visual_loader: Builds the visual geometries (the meshes, read on
+            first use of :attr:`visual_model`: only the views need them).
         q_ref: Reference posture (e.g. half-sitting), shape (nq,).
         sole_frame_ids: Frame id per side.
     """
@@ -29,9 +31,18 @@ class RobotModel:
     description: RobotDescription
     model: pin.Model
     collision_model: pin.GeometryModel
-    visual_model: pin.GeometryModel
+    visual_loader: Callable[[], pin.GeometryModel] = field(repr=False)
     q_ref: np.ndarray
     sole_frame_ids: dict[str, int]
+    _visual: pin.GeometryModel | None = field(default=None, init=False,
+                                              repr=False)
+
+    @property
+    def visual_model(self) -> pin.GeometryModel:
+        """Visual geometries (meshes), built on first use and kept."""
+        if self._visual is None:
+            self._visual = self.visual_loader()
+        return self._visual
 
     @property
     def name(self) -> str:

@@ -85,6 +85,7 @@ CASES = (
     Case(0.4, "outward", "swing 50 %"),
     Case(0.3, "inward", "swing 80 %"),
     Case(0.3, "inward", "swing 50 %"),
+    Case(0.3, "inward", "swing 20 %"),
 )
 
 #: name -> [controller] overrides over the defaults.
@@ -92,6 +93,7 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "defaults (angular-momentum recovery on)": {},
     "without angular-momentum recovery": {
         "angular_momentum_recovery": False},
+    "without the adaptation's timing lag": {"adaptation_timing_lag": False},
     "defaults + recovery-step speed-up": {"recovery_speed_up": True},
     "defaults + generator anti-windup": {"generator_anti_windup": True},
 }

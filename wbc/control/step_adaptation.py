@@ -23,6 +23,15 @@ the footholds:
   by :math:`d = e\,e^{\omega_n T}` over ``recovery_single_support``, the
   other foot closes beside it, and the rest of the plan follows, shifted.
 
+A foothold suits its planned touchdown time. When the adapted foot lands
+at :math:`t_l` instead of the planned :math:`t_p` (a shortened swing, a
+sooner recovery step) its foothold also moves by
+:math:`-(\xi^{ref}(t_p) - \xi^{ref}(t_l))`, the reference capture point's
+travel over the time skipped (``adaptation_timing_lag``; never back
+along the error, where the ankle's share is a guess). When the whole
+shift is refused, the shift across the error is kept whole and the one
+along it cut before the whole is (:func:`_search`).
+
 The adapter reads the controller through
 :class:`~wbc.control.replanning.WalkingState` and returns the new plan as
 a :class:`~wbc.control.replanning.Replan` request, which the controller

@@ -125,8 +125,9 @@ def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
             return plan
     for i in range(timings):
         g, k_lag = grown(i), lag(i)
-        plan = (_largest_valid(lambda k: plan_for(i, g - k * k_lag))
-                or plan_for(i, g))
+        plan = _largest_valid(lambda k: plan_for(i, g - k * k_lag))
+        if plan is None:
+            plan = plan_for(i, g)
         if plan is not None:
             return plan
     last = timings - 1
@@ -134,9 +135,13 @@ def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
     n = math.hypot(e[0], e[1])
     u = e / n if n > 0.0 else np.zeros(2)
     along = float(d @ u) * u
-    return (_largest_valid(lambda k: plan_for(last, d - (1.0 - k) * along))
-            or _largest_valid(lambda k: plan_for(last, k * d))
-            or _largest_valid(lambda k: plan_for(last, k * grown(last))))
+    for cut in (lambda k: d - (1.0 - k) * along,   # along the error only
+                lambda k: k * d,                   # the whole shift
+                lambda k: k * grown(last)):        # without the lag
+        plan = _largest_valid(lambda k: plan_for(last, cut(k)))
+        if plan is not None:
+            return plan
+    return None
 
 
 #: Share of the stance sole's room (centre to edge, along the error) that

@@ -1,0 +1,88 @@
+"""The step adapter's timing lag and its order of fallbacks (quick).
+
+A foothold reached sooner than planned moves back by the reference capture
+point's travel over the time skipped, never back along the error; when the
+whole shift is refused the part across the error stays whole and the part
+along it is cut (``wbc.control.step_adaptation``).
+"""
+
+from __future__ import annotations
+
+import math
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from wbc.control.step_adaptation import _search, _timing_lag
+from wbc.planning import gaits
+from wbc.planning.com_reference import BoundedComPlanner
+from wbc.planning.zmp_reference import PlanZmpReference
+
+OMEGA2 = 9.81 / 0.87
+W = math.sqrt(OMEGA2)
+
+
+@pytest.fixture(scope="module")
+def walking(talos):
+    """A controller-like state whose CoM reference is walk (a)'s."""
+    plan = gaits.straight_plan(talos, n_steps=6, step_length=0.25)
+    ref = BoundedComPlanner(PlanZmpReference(plan), OMEGA2, plan.duration)
+    return SimpleNamespace(com_reference=ref)
+
+
+def _xi(ref, t):
+    s = ref.sample(t)
+    return s.c + s.dc / W
+
+
+def test_the_lag_is_the_reference_capture_points_travel(walking):
+    """Across the error the lag is xi_ref(t_p) - xi_ref(t_l), zero at the
+    planned time; along the error it never moves the foot back."""
+    ref = walking.com_reference
+    t_p, t_l = 4.0, 3.6   # a swing of step 3 landing 0.4 s early
+    across = _timing_lag(walking, W, t_p, np.array([0.0, 0.05]))
+    np.testing.assert_array_equal(across(t_p), [0.0, 0.0])
+    travel = _xi(ref, t_p) - _xi(ref, t_l)
+    assert travel[0] > 0.05  # walking forward: the capture point moves on
+    lag = across(t_l)
+    # the error is along +y: x whole; y only where it moves the foot on
+    assert lag[0] == pytest.approx(travel[0], abs=1e-12)
+    assert lag[1] == pytest.approx(min(travel[1], 0.0), abs=1e-12)
+    # a forward error: the forward travel is not taken off the shift
+    along = _timing_lag(walking, W, t_p, np.array([0.05, 0.0]))
+    assert along(t_l)[0] == 0.0
+    assert along(t_l)[1] == pytest.approx(travel[1], abs=1e-12)
+
+
+def test_a_refused_shift_keeps_its_part_across_the_error():
+    """Only |d_y| <= 0.02 m passes (say, the feet's separation): of a
+    shift (-0.1, 0.05) for an error along +y, x stays whole and y is cut
+    to the largest share that passes (bisection, 5 rounds)."""
+    grown = np.array([0.0, 0.05])
+    lag = np.array([0.1, 0.0])
+
+    def plan_for(i, d):
+        return d.copy() if abs(d[1]) <= 0.02 + 1e-12 else None
+
+    d = _search(plan_for, lambda i: grown, lambda i: lag, grown, 2)
+    assert d[0] == pytest.approx(-0.1)
+    assert 0.02 - 0.05 / 32 <= d[1] <= 0.02
+    # without the lag (adaptation_timing_lag off): the whole shift is cut
+    d = _search(plan_for, lambda i: grown, None, grown, 2)
+    assert d[0] == 0.0 and 0.02 - 0.05 / 32 <= d[1] <= 0.02
+
+
+def test_the_whole_shift_at_the_preferred_timing_comes_first():
+    """Every timing gets the whole shift (error and lag) before any is
+    cut; the first timing that passes wins."""
+    tried = []
+
+    def plan_for(i, d):
+        tried.append(i)
+        return (i, d.copy()) if i == 1 else None
+
+    i, d = _search(plan_for, lambda i: np.array([0.1 * (i + 1), 0.0]),
+                   lambda i: np.array([0.0, 0.01]), np.array([1.0, 0.0]), 3)
+    assert tried == [0, 1] and i == 1
+    np.testing.assert_allclose(d, [0.2, -0.01])

@@ -29,8 +29,9 @@ sooner recovery step) its foothold also moves by
 :math:`-(\xi^{ref}(t_p) - \xi^{ref}(t_l))`, the reference capture point's
 travel over the time skipped (``adaptation_timing_lag``; never back
 along the error, where the ankle's share is a guess). When the whole
-shift is refused, the shift across the error is kept whole and the one
-along it cut before the whole is (:func:`_search`).
+shift is refused, the nearest of three cuts that passes is taken: the
+part along the error cut, the whole cut, the whole without the lag cut
+(:func:`_search`).
 
 The adapter reads the controller through
 :class:`~wbc.control.replanning.WalkingState` and returns the new plan as
@@ -105,9 +106,9 @@ def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
     the timing lag (:func:`_timing_lag`). Tried: the whole shift
     ``grown - lag`` at each timing; at each timing the whole error with
     the largest share of the lag that passes (down to none); at the last
-    timing the shift across the error whole and the largest share of it
-    along the error; then the largest share of the whole shift, with the
-    lag and then without it. None when none passes.
+    timing, of three cuts each at the largest share that passes (the
+    shift along the error only, the whole shift, the whole shift without
+    the lag), the one nearest the whole shift. None when none passes.
 
     Without ``lag`` (``adaptation_timing_lag`` off): the whole error at
     each timing, then the largest share of it at the last timing.
@@ -135,13 +136,24 @@ def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
     n = math.hypot(e[0], e[1])
     u = e / n if n > 0.0 else np.zeros(2)
     along = float(d @ u) * u
+    best, best_gap = None, math.inf
     for cut in (lambda k: d - (1.0 - k) * along,   # along the error only
                 lambda k: k * d,                   # the whole shift
                 lambda k: k * grown(last)):        # without the lag
-        plan = _largest_valid(lambda k: plan_for(last, cut(k)))
-        if plan is not None:
+        kept: list[float] = []
+
+        def tried(k: float, cut=cut, kept=kept) -> FootstepPlan | None:
+            plan = plan_for(last, cut(k))
+            if plan is not None:
+                kept.append(k)
             return plan
-    return None
+
+        plan = _largest_valid(tried)
+        if plan is not None:
+            gap = float(np.linalg.norm(cut(max(kept)) - d))
+            if gap < best_gap:
+                best, best_gap = plan, gap
+    return best
 
 
 #: Share of the stance sole's room (centre to edge, along the error) that

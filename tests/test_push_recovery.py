@@ -3,7 +3,8 @@
 Each setting of issue 20 kept on by default against a push that the robot
 does not survive without it: the same 0.05 s torso push (``torso_2_link``,
 IHMC's protocol) with the setting off falls, with the defaults it is
-survived (no fall until 3 s after the push, base tilt under 15 deg there).
+survived (no fall until 3 s after the push, base tilt under 15 deg there);
+and the angular-momentum recovery against the base tilt it removes.
 """
 
 from __future__ import annotations
@@ -37,19 +38,22 @@ def _push(config: WalkConfig, t0: float):
     return bool(reason) or tilt[-1] >= 15.0, tilt, walk
 
 
-def test_angular_momentum_recovery_holds_an_inward_push(talos):
+def test_angular_momentum_recovery_keeps_an_inward_push_upright(talos):
     """0.3 m/s (27 N s) toward the stance foot at 80 % of the swing of
-    step 3: the push on the torso also spins the body; without the
-    recovery the ZMP is spent on the COG alone, the body keeps rolling and
-    the robot falls; with it, the ZMP input is clamped so that the moment
-    damping the spin fits in the support, the tilt stays small."""
+    step 3: the push on the torso also spins the body. Without the
+    recovery the ZMP is spent on the COG alone and the body keeps rolling:
+    since the adapter's timing lag the steps still catch it, but the base
+    tilts past 15 deg; with it, the ZMP input is clamped so that the
+    moment damping the spin fits in the support, and the tilt stays under
+    10 deg (7.9 against 19.3 deg when measured)."""
     # centred at 80 % of the swing (3.2-4.0 s), like the campaigns' pushes
     push = Push(t=3.815, impulse=0.3 * pin.computeTotalMass(talos.model),
                 direction_deg=90.0, duration=0.05, frame=FRAME)
     off = WalkConfig(steps=6, pushes=(push,),
                      controller={"angular_momentum_recovery": False})
-    fell, _, _ = _push(off, push.t)
-    assert fell
+    fell, tilt_off, _ = _push(off, push.t)
+    assert not fell
+    assert tilt_off.max() > 15.0
     fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
     assert not fell
     assert tilt.max() < 10.0
@@ -57,22 +61,18 @@ def test_angular_momentum_recovery_holds_an_inward_push(talos):
     assert walk.controller.angular_recovery_ticks > 0
 
 
-def test_angular_momentum_recovery_holds_a_standing_torso_push(talos):
-    """0.6 m/s (54 N s) backward at the torso, standing: the push pitches
-    the body; without the recovery the robot falls about 0.85 s later
-    despite its recovery step, with it the step holds."""
-    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
-                               double_support=0.3,
-                               initial_double_support=6.0)
-    push = Push(t=1.0, impulse=0.6 * pin.computeTotalMass(talos.model),
-                direction_deg=180.0, duration=0.05, frame=FRAME)
-
-    def config(controller):
-        return WalkConfig(plan=plan, pushes=(push,), controller=controller)
-
-    fell, _, _ = _push(config({"angular_momentum_recovery": False}), push.t)
+def test_angular_momentum_recovery_holds_a_forward_push_early_in_the_swing(
+        talos):
+    """0.6 m/s (54 N s) forward at 20 % of the swing of step 3: the push
+    pitches the body forward; without the recovery the robot falls despite
+    its adapted steps, with it the steps hold."""
+    push = Push(t=3.335, impulse=0.6 * pin.computeTotalMass(talos.model),
+                direction_deg=0.0, duration=0.05, frame=FRAME)
+    off = WalkConfig(steps=6, pushes=(push,),
+                     controller={"angular_momentum_recovery": False})
+    fell, _, _ = _push(off, push.t)
     assert fell
-    fell, _, walk = _push(config({}), push.t)
+    fell, _, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
     assert not fell
     assert walk.controller.adapter.adaptations >= 1
     assert walk.controller.angular_recovery_ticks > 0

@@ -4,7 +4,10 @@ Each setting of issue 20 kept on by default against a push that the robot
 does not survive without it: the same 0.05 s torso push (``torso_2_link``,
 IHMC's protocol) with the setting off falls, with the defaults it is
 survived (no fall until 3 s after the push, base tilt under 15 deg there);
-and the angular-momentum recovery against the base tilt it removes.
+the angular-momentum and orientation recoveries against the base tilt they
+remove. The angular-momentum recovery is tested with the orientation
+recovery off (``orientation_recovery_weight = 0``), each on its own: with
+both on, the orientation recovery alone holds the pushes below.
 """
 
 from __future__ import annotations
@@ -20,6 +23,9 @@ from wbc.planning import gaits
 pytestmark = pytest.mark.slow
 
 FRAME = "torso_2_link"
+#: The orientation recovery off: the torso and base tasks at their
+#: ``[controller.qp]`` weights on every tick.
+NO_ORIENTATION = {"orientation_recovery_weight": 0.0}
 
 
 def _tilt_deg(q: np.ndarray) -> np.ndarray:
@@ -50,11 +56,13 @@ def test_angular_momentum_recovery_keeps_an_inward_push_upright(talos):
     push = Push(t=3.815, impulse=0.3 * pin.computeTotalMass(talos.model),
                 direction_deg=90.0, duration=0.05, frame=FRAME)
     off = WalkConfig(steps=6, pushes=(push,),
-                     controller={"angular_momentum_recovery": False})
+                     controller={"angular_momentum_recovery": False,
+                                 **NO_ORIENTATION})
     fell, tilt_off, _ = _push(off, push.t)
     assert not fell
     assert tilt_off.max() > 15.0
-    fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
+    on = WalkConfig(steps=6, pushes=(push,), controller=NO_ORIENTATION)
+    fell, tilt, walk = _push(on, push.t)
     assert not fell
     assert tilt.max() < 10.0
     # the extension acted: the clamp moved u at some ticks
@@ -69,24 +77,20 @@ def test_angular_momentum_recovery_holds_a_forward_push_early_in_the_swing(
     push = Push(t=3.335, impulse=0.6 * pin.computeTotalMass(talos.model),
                 direction_deg=0.0, duration=0.05, frame=FRAME)
     off = WalkConfig(steps=6, pushes=(push,),
-                     controller={"angular_momentum_recovery": False})
+                     controller={"angular_momentum_recovery": False,
+                                 **NO_ORIENTATION})
     fell, _, _ = _push(off, push.t)
     assert fell
-    fell, _, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
+    on = WalkConfig(steps=6, pushes=(push,), controller=NO_ORIENTATION)
+    fell, _, walk = _push(on, push.t)
     assert not fell
     assert walk.controller.adapter.adaptations >= 1
     assert walk.controller.angular_recovery_ticks > 0
 
 
-def test_anti_windup_holds_the_standing_torso_push_of_issue_20(talos):
-    """The issue's case: 30 N s backward at the torso over 0.1 s,
-    standing. The capture point stays inside the soles (no step is
-    triggered) while u is clamped at the heels; the generator (16) winds
-    up forward (its COG about 10 cm ahead of the real one 0.4 s later), the COG
-    task pulls the body that way and the base pitches over 30 deg. With
-    ``generator_anti_windup`` (an option, off by default) the generator
-    stays at the real COG, a recovery step comes and the tilt stays under
-    10 deg."""
+def _standing_torso_push(talos):
+    """The issue's standing case: 30 N s backward at the torso over 0.1 s
+    at 1 s; ``config(controller)`` and the push."""
     plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
                                double_support=0.3,
                                initial_double_support=6.0)
@@ -96,11 +100,60 @@ def test_anti_windup_holds_the_standing_torso_push_of_issue_20(talos):
     def config(controller):
         return WalkConfig(plan=plan, pushes=(push,), controller=controller)
 
-    fell, _, walk = _push(config({}), push.t)
+    return config, push
+
+
+def test_orientation_recovery_holds_the_standing_torso_push_of_issue_20(
+        talos):
+    """The issue's case, 30 N s backward at the torso, standing. Without
+    the orientation recovery the capture point stays inside the soles (no
+    step is triggered) while u is clamped at the heels; the generator (16)
+    winds up forward (its COG about 10 cm ahead of the real one 0.4 s
+    later), the COG task, weighted 200 times the torso's, pulls the body
+    that way and the base pitches over 30 deg. With it (the default) the
+    torso and base tasks weigh 10 times more while the capture point is
+    in the support: the body is held upright, the COG goes back with the
+    push, a recovery step comes and the tilt stays under 10 deg (6.8 deg
+    when measured)."""
+    config, push = _standing_torso_push(talos)
+    fell, _, walk = _push(config(NO_ORIENTATION), push.t)
     assert fell
     assert walk.controller.adapter.adaptations == 0
-    fell, tilt, walk = _push(config({"generator_anti_windup": True}),
-                             push.t)
+    fell, tilt, walk = _push(config({}), push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    assert walk.controller.adapter.adaptations >= 1
+
+
+def test_orientation_recovery_keeps_an_inward_push_in_transfer_upright(
+        talos):
+    """0.3 m/s (27 N s) toward the stance foot in the double support after
+    step 3: both survive, but without the orientation recovery the QP
+    spends the torso and base tasks on the COG and the base rolls past
+    10 deg (14.7 deg when measured); with it, under 10 deg (3.8)."""
+    # centred on the double support after the swing of step 3 (4.0-4.3 s)
+    push = Push(t=4.125, impulse=0.3 * pin.computeTotalMass(talos.model),
+                direction_deg=90.0, duration=0.05, frame=FRAME)
+    off = WalkConfig(steps=6, pushes=(push,), controller=NO_ORIENTATION)
+    fell, tilt_off, _ = _push(off, push.t)
+    assert not fell
+    assert tilt_off.max() > 10.0
+    fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    assert walk.controller.adapter.adaptations >= 1
+
+
+def test_anti_windup_holds_the_standing_torso_push_of_issue_20(talos):
+    """The same standing case with the orientation recovery off: with
+    ``generator_anti_windup`` (an option, off by default) the generator
+    stays at the real COG instead, a recovery step comes and the tilt
+    stays under 10 deg."""
+    config, push = _standing_torso_push(talos)
+    fell, _, _ = _push(config(NO_ORIENTATION), push.t)
+    assert fell
+    fell, tilt, walk = _push(
+        config({"generator_anti_windup": True, **NO_ORIENTATION}), push.t)
     assert not fell
     assert tilt.max() < 10.0
     assert walk.controller.adapter.adaptations >= 1

@@ -179,6 +179,12 @@ class ControllerConfig:
             angular momentum left alone, in [kg m^2/s].
         angular_momentum_max_offset: Largest ZMP offset of that moment,
             in [m].
+        orientation_recovery_weight: Weight of the torso and base
+            orientation tasks on ticks where the measured capture point
+            is inside the support polygon (torso orientation recovery);
+            outside it they keep their ``[controller.qp]`` weights,
+            which leave the QP the hip strategy. 0: off (the ``qp``
+            weights on every tick). Dimensionless.
     """
 
     gamma: float = setting(10.0, gt=0.0)
@@ -217,6 +223,7 @@ class ControllerConfig:
     angular_momentum_gain: float = setting(5.0, ge=0.0)
     angular_momentum_deadband: float = setting(5.0, ge=0.0)
     angular_momentum_max_offset: float = setting(0.05, ge=0.0)
+    orientation_recovery_weight: float = setting(500.0, ge=0.0)
 
     def __post_init__(self) -> None:
         """Check types and ranges (see :func:`wbc.schema.check_fields`)."""

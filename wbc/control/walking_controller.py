@@ -32,6 +32,7 @@ from ..geometry import (
     GRAVITY,
     mean_heading,
     rotation_z,
+    signed_margin,
     support_polygon,
     yaw_of,
 )
@@ -176,6 +177,9 @@ class WalkingController:
         self.zmp_offset = np.zeros(2)
         #: Ticks where that offset changed the clamped ZMP input.
         self.angular_recovery_ticks = 0
+        #: Whether the torso and base tasks had the orientation recovery's
+        #: weight this tick (the measured capture point in the support).
+        self.orientation_recovering = False
         # what depends on the contact state (see _contact_changed)
         self._polygon: np.ndarray | None = None
         self._torso_rotation: np.ndarray | None = None
@@ -610,6 +614,8 @@ class WalkingController:
             self._lag_com_target(tgt, out.c_des, out.dc_des)
         self.qp.com_task.set_target(tgt[0], tgt[1], tgt[2])
         self._torso_target()
+        if cfg.orientation_recovery_weight > 0.0:
+            self._orientation_weights(com, dcom)
         swing_target = self._swing_targets(t)
         if self.swing_side is None:
             self.qp.load_share_task.set_target(self._load_share(ref.p_ref))
@@ -664,6 +670,26 @@ class WalkingController:
             o *= cfg.angular_momentum_max_offset / m
         self.zmp_offset = o
         return o
+
+    def _orientation_weights(self, com: np.ndarray, dcom: np.ndarray
+                             ) -> None:
+        r"""Torso orientation recovery: the torso and base task weights.
+
+        ``orientation_recovery_weight`` while the measured capture point
+        :math:`\xi = c + \dot c / \omega_n` is inside the support polygon
+        (the steps and the ankle can hold the COG: the body is turned back
+        upright), the ``[controller.qp]`` weights while it is outside (the
+        QP may pitch and roll the body to move the centroidal moment pivot
+        beyond the soles: the hip strategy). Sets
+        :attr:`orientation_recovering`.
+        """
+        xi = com[:2] + dcom[:2] / math.sqrt(self.omega2)
+        inside = signed_margin(xi, self.support_polygon()) > 0.0
+        self.orientation_recovering = inside
+        qp = self.config.qp
+        w = self.config.orientation_recovery_weight
+        self.qp.torso_task.weight = w if inside else qp.w_torso
+        self.qp.base_task.weight = w if inside else qp.w_base
 
     def _lag_com_target(self, tgt: np.ndarray, c_des: np.ndarray,
                         dc_des: np.ndarray) -> None:

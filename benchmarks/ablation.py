@@ -86,13 +86,16 @@ CASES = (
     Case(0.3, "inward", "swing 80 %"),
     Case(0.3, "inward", "swing 50 %"),
     Case(0.3, "inward", "swing 20 %"),
+    Case(0.6, "forward", "swing 20 %"),
+    Case(0.3, "inward", "transfer"),
 )
 
 #: name -> [controller] overrides over the defaults.
 CONFIGS: dict[str, dict[str, Any]] = {
-    "defaults (angular-momentum recovery on)": {},
+    "defaults": {},
     "without angular-momentum recovery": {
         "angular_momentum_recovery": False},
+    "without the orientation recovery": {"orientation_recovery_weight": 0.0},
     "without the adaptation's timing lag": {"adaptation_timing_lag": False},
     "defaults + recovery-step speed-up": {"recovery_speed_up": True},
     "defaults + generator anti-windup": {"generator_anti_windup": True},

@@ -60,6 +60,7 @@ from ..planning.footstep_plan import (
     FootstepPlan,
 )
 from ..planning.gaits import foothold_on
+from ..planning.lipm import capture_point
 from ..terrain import Terrain
 from .replanning import Replan, WalkingState
 from .settings import ControllerConfig
@@ -92,6 +93,12 @@ def _largest_valid(build: Callable[[float], FootstepPlan | None]
         else:
             lo, best = mid, plan
     return best
+
+
+def _direction(e: np.ndarray) -> np.ndarray:
+    """Unit vector along the error ``e`` (zero for a zero error). (2,)."""
+    n = math.hypot(e[0], e[1])
+    return e / n if n > 0.0 else np.zeros(2)
 
 
 def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
@@ -133,8 +140,7 @@ def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
             return plan
     last = timings - 1
     d = grown(last) - lag(last)
-    n = math.hypot(e[0], e[1])
-    u = e / n if n > 0.0 else np.zeros(2)
+    u = _direction(e)
     along = float(d @ u) * u
     best, best_gap = None, math.inf
     for cut in (lambda k: d - (1.0 - k) * along,   # along the error only
@@ -193,15 +199,14 @@ def _timing_lag(ctl: WalkingState, w: float, t_planned: float,
     """
     ref = ctl.com_reference
     planned = ref.sample(t_planned)
-    xi_p = planned.c + planned.dc / w
-    n = math.hypot(e[0], e[1])
-    along = e / n if n > 0.0 else np.zeros(2)
+    xi_p = capture_point(planned.c, planned.dc, w)
+    along = _direction(e)
 
     def lag(t_land: float) -> np.ndarray:
         if abs(t_land - t_planned) < 1e-9:
             return np.zeros(2)
         s = ref.sample(t_land)
-        out = xi_p - (s.c + s.dc / w)
+        out = xi_p - capture_point(s.c, s.dc, w)
         k = float(out @ along)
         if k > 0.0:
             out = out - k * along
@@ -277,7 +282,8 @@ class StepAdapter:
         """
         cfg = self.config
         w = math.sqrt(ctl.omega2)
-        e = (com[:2] + dcom[:2] / w) - (ref.c + ref.dc / w)
+        e = (capture_point(com[:2], dcom[:2], w)
+             - capture_point(ref.c, ref.dc, w))
         self.last_error = e
         n = math.hypot(e[0], e[1])
         if n < cfg.adaptation_min_error or t < self._quiet_until:

@@ -46,6 +46,7 @@ from ..planning.com_reference import (
 )
 from ..planning.dcm import OnlineComPlanner
 from ..planning.footstep_plan import Foothold, FootstepPlan
+from ..planning.lipm import capture_point
 from ..planning.lipm import omega2 as lipm_omega2
 from ..planning.swing_foot import (
     RetargetedSwing,
@@ -683,7 +684,7 @@ class WalkingController:
         beyond the soles: the hip strategy). Sets
         :attr:`orientation_recovering`.
         """
-        xi = com[:2] + dcom[:2] / math.sqrt(self.omega2)
+        xi = capture_point(com[:2], dcom[:2], math.sqrt(self.omega2))
         inside = signed_margin(xi, self.support_polygon()) > 0.0
         self.orientation_recovering = inside
         qp = self.config.qp

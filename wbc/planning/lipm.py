@@ -36,6 +36,22 @@ def omega2(com_height: float, g: float = GRAVITY) -> float:
     return g / com_height
 
 
+def capture_point(c: np.ndarray, dc: np.ndarray, omega: float
+                  ) -> np.ndarray:
+    r"""Capture point (divergent component of motion) of a LIPM.
+
+    Args:
+        c: Horizontal CoM position, in [m]. Shape (2,) or (N, 2).
+        dc: Horizontal CoM velocity, in [m/s]. Same shape as ``c``.
+        omega: :math:`\omega_n > 0`, in [1/s].
+
+    Returns:
+        :math:`\xi = c + \dot c / \omega_n`, in [m], same shape (a new
+        array; no checks: it runs every control tick).
+    """
+    return c + dc / omega
+
+
 def zmp_from_com(c: npt.ArrayLike, ddc: npt.ArrayLike,
                  omega2: float) -> np.ndarray:
     r"""ZMP of a LIPM from its horizontal CoM position and acceleration.

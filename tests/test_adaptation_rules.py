@@ -86,3 +86,40 @@ def test_the_whole_shift_at_the_preferred_timing_comes_first():
                    lambda i: np.array([0.0, 0.01]), np.array([1.0, 0.0]), 3)
     assert tried == [0, 1] and i == 1
     np.testing.assert_allclose(d, [0.2, -0.01])
+
+
+def test_an_adapted_step_may_reach_the_robots_recovery_reach(talos):
+    """A plan is walked within ``max_step_length`` (0.4 m for Talos); a
+    step the adapter moves is validated against the robot's
+    ``max_recovery_step_length`` (0.55 m) instead, or against the plan's
+    reach with ``recovery_reach`` off."""
+    from wbc.control.settings import ControllerConfig
+    from wbc.control.step_adaptation import StepAdapter
+    from wbc.planning.footstep_plan import Foothold, Footstep
+
+    limits = talos.description.walking_limits
+    assert (limits.max_step_length, limits.max_recovery_step_length) == (
+        0.4, 0.55)
+    plan = gaits.in_place_plan(talos, duration=4.0)
+    feet = plan.final_footholds
+    left = feet["left"]
+    # the right foot steps 0.45 m forward of the left (sole centres
+    # 0.17 m apart sideways: a 0.48 m step)
+    landing = Foothold(left.x + 0.45, feet["right"].y, left.yaw)
+    steps = [Footstep("right", landing, 0.5, 0.1)]
+    d = plan.sole_center(landing) - plan.sole_center(left)
+    assert limits.max_step_length < math.hypot(*d) \
+        < limits.max_recovery_step_length
+    cfg = ControllerConfig.for_robot(talos)
+    adapter = StepAdapter(cfg, None, limits.max_recovery_step_length)
+    new = adapter._make(plan, feet, steps, 10.0, 0.1)
+    assert new is not None
+    assert new.max_step_length == limits.max_recovery_step_length
+    off = StepAdapter(cfg.updated({"recovery_reach": False}), None,
+                      limits.max_recovery_step_length)
+    assert off.reach is None
+    assert off._make(plan, feet, steps, 10.0, 0.1) is None
+    # a reach below the plan's never narrows it
+    assert StepAdapter(cfg, None, 0.3)._make(
+        plan, feet, [Footstep("right", feet["right"], 0.5, 0.1)], 10.0,
+        0.1).max_step_length == plan.max_step_length

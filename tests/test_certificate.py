@@ -103,12 +103,15 @@ def test_clamped_ticks_are_detected_and_counted(ref):
     ext = np.zeros(len(log.t), int)
     ext[100:104] = 1  # the angular-momentum offset moved u
     ext[104:110] = 3  # ... and the generator (16) was restarted
+    ext[107:110] |= 4  # ... and its state bounded
     a["zmp_extension"] = ext
     cert = certify_arrays(a, omega2=W2, gamma=GAMMA, zeta=ZETA,
                           alpha=ALPHA)
     assert cert.summary["angular_momentum_offset"] == 10
     assert cert.summary["generator_restarts"] == 6
+    assert cert.summary["generator_bounded"] == 3
     assert "10 with the angular-momentum offset" in verdict(cert)
+    assert "3 with the generator bounded" in verdict(cert)
 
 
 def test_missing_arrays_are_refused():

@@ -100,7 +100,8 @@ def test_missing_config_file(tmp_path, capsys, built):
     ("max_step_length", "max_step_lenght",
      "[walking] max_step_lenght: unknown key (did you mean "
      "'max_step_length'?); allowed: com_height, double_support, "
-     "max_step_drop, max_step_length, max_step_rise, "
+     "max_recovery_step_length, max_step_drop, max_step_length, "
+     "max_step_rise, "
      "max_turn_per_step, min_double_support, "
      "min_foot_separation, min_single_support, single_support, "
      "step_height, step_length, terrain_foot_separation"),

@@ -5,9 +5,11 @@ does not survive without it: the same 0.05 s torso push (``torso_2_link``,
 IHMC's protocol) with the setting off falls, with the defaults it is
 survived (no fall until 3 s after the push, base tilt under 15 deg there);
 the angular-momentum and orientation recoveries against the base tilt they
-remove. The angular-momentum recovery is tested with the orientation
-recovery off (``orientation_recovery_weight = 0``), each on its own: with
-both on, the orientation recovery alone holds the pushes below.
+remove. The settings that came before the generator bound
+(``generator_bound``) are tested with it off, and the angular-momentum
+recovery also with the orientation recovery off
+(``orientation_recovery_weight = 0``), each on its own: with the later
+ones on, they alone hold the pushes below.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import pytest
 from wbc.app.config import Push, WalkConfig
 from wbc.app.walk import build_walk
 from wbc.planning import gaits
+from wbc.planning.footstep_plan import OTHER_SIDE
 
 pytestmark = pytest.mark.slow
 
@@ -26,6 +29,8 @@ FRAME = "torso_2_link"
 #: The orientation recovery off: the torso and base tasks at their
 #: ``[controller.qp]`` weights on every tick.
 NO_ORIENTATION = {"orientation_recovery_weight": 0.0}
+#: The generator bound off: (16) runs from its own state on clamped ticks.
+NO_BOUND = {"generator_bound": False}
 
 
 def _tilt_deg(q: np.ndarray) -> np.ndarray:
@@ -57,11 +62,12 @@ def test_angular_momentum_recovery_keeps_an_inward_push_upright(talos):
                 direction_deg=90.0, duration=0.05, frame=FRAME)
     off = WalkConfig(steps=6, pushes=(push,),
                      controller={"angular_momentum_recovery": False,
-                                 **NO_ORIENTATION})
+                                 **NO_ORIENTATION, **NO_BOUND})
     fell, tilt_off, _ = _push(off, push.t)
     assert not fell
     assert tilt_off.max() > 15.0
-    on = WalkConfig(steps=6, pushes=(push,), controller=NO_ORIENTATION)
+    on = WalkConfig(steps=6, pushes=(push,),
+                    controller={**NO_ORIENTATION, **NO_BOUND})
     fell, tilt, walk = _push(on, push.t)
     assert not fell
     assert tilt.max() < 10.0
@@ -78,10 +84,11 @@ def test_angular_momentum_recovery_holds_a_forward_push_early_in_the_swing(
                 direction_deg=0.0, duration=0.05, frame=FRAME)
     off = WalkConfig(steps=6, pushes=(push,),
                      controller={"angular_momentum_recovery": False,
-                                 **NO_ORIENTATION})
+                                 **NO_ORIENTATION, **NO_BOUND})
     fell, _, _ = _push(off, push.t)
     assert fell
-    on = WalkConfig(steps=6, pushes=(push,), controller=NO_ORIENTATION)
+    on = WalkConfig(steps=6, pushes=(push,),
+                    controller={**NO_ORIENTATION, **NO_BOUND})
     fell, _, walk = _push(on, push.t)
     assert not fell
     assert walk.controller.adapter.adaptations >= 1
@@ -116,10 +123,10 @@ def test_orientation_recovery_holds_the_standing_torso_push_of_issue_20(
     push, a recovery step comes and the tilt stays under 10 deg (6.8 deg
     when measured)."""
     config, push = _standing_torso_push(talos)
-    fell, _, walk = _push(config(NO_ORIENTATION), push.t)
+    fell, _, walk = _push(config({**NO_ORIENTATION, **NO_BOUND}), push.t)
     assert fell
     assert walk.controller.adapter.adaptations == 0
-    fell, tilt, walk = _push(config({}), push.t)
+    fell, tilt, walk = _push(config(NO_BOUND), push.t)
     assert not fell
     assert tilt.max() < 10.0
     assert walk.controller.adapter.adaptations >= 1
@@ -134,11 +141,13 @@ def test_orientation_recovery_keeps_an_inward_push_in_transfer_upright(
     # centred on the double support after the swing of step 3 (4.0-4.3 s)
     push = Push(t=4.125, impulse=0.3 * pin.computeTotalMass(talos.model),
                 direction_deg=90.0, duration=0.05, frame=FRAME)
-    off = WalkConfig(steps=6, pushes=(push,), controller=NO_ORIENTATION)
+    off = WalkConfig(steps=6, pushes=(push,),
+                     controller={**NO_ORIENTATION, **NO_BOUND})
     fell, tilt_off, _ = _push(off, push.t)
     assert not fell
     assert tilt_off.max() > 10.0
-    fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
+    fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,),
+                                        controller=NO_BOUND), push.t)
     assert not fell
     assert tilt.max() < 10.0
     assert walk.controller.adapter.adaptations >= 1
@@ -150,10 +159,11 @@ def test_anti_windup_holds_the_standing_torso_push_of_issue_20(talos):
     stays at the real COG instead, a recovery step comes and the tilt
     stays under 10 deg."""
     config, push = _standing_torso_push(talos)
-    fell, _, _ = _push(config(NO_ORIENTATION), push.t)
+    fell, _, _ = _push(config({**NO_ORIENTATION, **NO_BOUND}), push.t)
     assert fell
     fell, tilt, walk = _push(
-        config({"generator_anti_windup": True, **NO_ORIENTATION}), push.t)
+        config({"generator_anti_windup": True, **NO_ORIENTATION,
+                **NO_BOUND}), push.t)
     assert not fell
     assert tilt.max() < 10.0
     assert walk.controller.adapter.adaptations >= 1
@@ -184,3 +194,84 @@ def test_timing_lag_catches_an_inward_push_early_in_the_swing(talos):
     # the left (stance) foot stepped outward: the walk goes on more than
     # 5 cm to the left of its planned line (feet at y = +-0.085 m)
     assert ctl.anchor["left"].translation[1] > 0.085 + 0.05
+
+
+def test_generator_bound_absorbs_a_small_backward_push_at_mid_swing(talos):
+    """0.2 m/s (18 N s) backward at mid swing of step 3: u is clamped at
+    the stance heel for 0.25 s while the reference walks on. Without the
+    bound the generator (16) runs ahead (its COG 9 cm ahead of the real
+    one, past the reference, when the clamp lets go), the COG task pulls
+    the body after it through the heel, the base pitches forward past
+    15 deg and the robot falls over its next steps. With it (the default)
+    the generator stays between the real and the reference COG: the ankle
+    alone absorbs the push, no step is adapted and the tilt stays under
+    10 deg (4.3 deg when measured)."""
+    # centred at mid swing (3.2-4.0 s), like the campaigns' pushes
+    push = Push(t=3.575, impulse=0.2 * pin.computeTotalMass(talos.model),
+                direction_deg=180.0, duration=0.05, frame=FRAME)
+    off = WalkConfig(steps=6, pushes=(push,),
+                     controller={"generator_bound": False})
+    fell, tilt_off, _ = _push(off, push.t)
+    assert fell or tilt_off.max() > 15.0
+    fell, tilt, walk = _push(WalkConfig(steps=6, pushes=(push,)), push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    assert walk.controller.adapter.adaptations == 0
+    assert walk.controller.zmp_controller.bound_generator
+
+
+def _longest_step(plan) -> float:
+    """Largest distance between stance and target sole centres of a
+    plan's steps, in [m]."""
+    out = 0.0
+    for ph in plan.phases:
+        if ph.kind == "single":
+            stance = ph.footholds[OTHER_SIDE[ph.swing_side]]
+            d = plan.sole_center(ph.swing_to) - plan.sole_center(stance)
+            out = max(out, float(np.hypot(d[0], d[1])))
+    return out
+
+
+def test_recovery_reach_catches_an_outward_standing_push(talos):
+    """0.6 m/s (54 N s) to the right (outward of the plan's first stance
+    foot) at the torso, standing: the right foot must step about half a
+    metre. Held to the plan's reach (``max_step_length`` 0.4 m,
+    ``recovery_reach`` off) the step lands short and the robot falls;
+    with the whole leg (``max_recovery_step_length`` 0.55 m of Talos,
+    the default) the step reaches beyond 0.4 m and the robot stands with
+    the base tilted under 10 deg (6.5 deg when measured)."""
+    limits = talos.description.walking_limits
+    assert limits.max_recovery_step_length > limits.max_step_length
+    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
+                               double_support=0.3,
+                               initial_double_support=6.0)
+    push = Push(t=1.0, impulse=0.6 * pin.computeTotalMass(talos.model),
+                direction_deg=270.0, duration=0.05, frame=FRAME)
+    off = WalkConfig(plan=plan, pushes=(push,),
+                     controller={"recovery_reach": False})
+    fell, _, walk = _push(off, push.t)
+    assert fell
+    assert _longest_step(walk.controller.plan) <= limits.max_step_length
+    fell, tilt, walk = _push(WalkConfig(plan=plan, pushes=(push,)), push.t)
+    assert not fell
+    assert tilt.max() < 10.0
+    ctl = walk.controller
+    assert ctl.adapter.adaptations >= 1
+    assert (limits.max_step_length < _longest_step(ctl.plan)
+            <= limits.max_recovery_step_length + 1e-9)
+
+
+def test_generator_bound_alone_holds_the_standing_torso_push_of_issue_20(
+        talos):
+    """The issue's standing case with the orientation recovery off: the
+    wound-up generator is what tips the body over (see the orientation
+    recovery's test); with the bound it stays between the real and the
+    reference COG, and the ankles hold the push without a step (base tilt
+    12.7 deg at most when measured, against a fall at 30 deg)."""
+    config, push = _standing_torso_push(talos)
+    fell, _, _ = _push(config({**NO_ORIENTATION, **NO_BOUND}), push.t)
+    assert fell
+    fell, tilt, walk = _push(config(NO_ORIENTATION), push.t)
+    assert not fell
+    assert tilt.max() < 15.0
+    assert walk.controller.adapter.adaptations == 0

@@ -93,6 +93,19 @@ def test_malformed_description(tmp_path):
                        match=r"bad.toml \[soles\]: missing table "
                        r"\[soles.left\]"):
         parse_description(bad)
+    # a recovery reach shorter than the plan's reach
+    bad.write_text(text.replace("max_recovery_step_length = 0.55",
+                                "max_recovery_step_length = 0.3"))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"bad.toml \[walking\] max_recovery_step_length:"
+                       r" expected a recovery reach of at least "
+                       r"max_step_length \(0.4 m\), got 0.3 m"):
+        parse_description(bad)
+    bad.write_text(text.replace("max_recovery_step_length = 0.55",
+                                'max_recovery_step_length = "far"'))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"\[walking\] max_recovery_step_length"):
+        parse_description(bad)
 
 
 @pytest.mark.parametrize("name", known_robots())

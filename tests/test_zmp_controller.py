@@ -146,3 +146,41 @@ def test_anti_windup_restarts_the_generator_only_when_clamped():
             np.testing.assert_allclose(out.ddc_des, W2 * (c - out.u))
         else:
             np.testing.assert_array_equal(out.c_des, [0.0, 0.0])
+
+
+def test_bounded_generator_stays_between_the_com_and_the_reference():
+    # clamped tick: a generator wound up past the reference (x) and
+    # behind the real CoM (y) is put back between the two, per axis
+    ctrl = IndirectZmpController(W2, clamp_to_support=True,
+                                 bound_generator=True)
+    c, dc = np.array([0.0, 0.05]), np.array([-0.2, 0.1])
+    ref, dref = np.array([0.3, 0.0]), np.array([0.25, 0.0])
+    ctrl.reset([0.4, -0.02], [0.5, -0.1])
+    out = ctrl.step(c, dc, ref, ref, dref, SQUARE)
+    assert not np.array_equal(out.u, out.u_raw)  # u is clamped
+    assert ctrl.generator_bounded
+    np.testing.assert_allclose(out.c_des, [0.3, 0.0])    # at the reference
+    np.testing.assert_allclose(out.dc_des, [0.25, 0.0])
+    np.testing.assert_allclose(out.ddc_des, W2 * (out.c_des - out.u))
+    # a state already between them is left alone, even when clamped
+    ctrl.reset([0.1, 0.02], [0.0, 0.05])
+    out = ctrl.step(c, dc, ref, ref, dref, SQUARE)
+    assert not ctrl.generator_bounded
+    np.testing.assert_allclose(out.c_des, [0.1, 0.02])
+    np.testing.assert_allclose(out.dc_des, [0.0, 0.05])
+
+
+def test_bounded_generator_leaves_unclamped_ticks_to_the_law():
+    # u inside the support: (16)-(18) exactly, the bound does nothing,
+    # tick after tick, against the same controller without it
+    runs = []
+    for bound in (False, True):
+        ctrl = IndirectZmpController(W2, clamp_to_support=True,
+                                     bound_generator=bound)
+        ctrl.reset([0.03, 0.0], [0.0, 0.0])  # generator off the real CoM
+        outs = [ctrl.step([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0],
+                          [0.0, 0.0], SQUARE) for _ in range(50)]
+        assert not ctrl.generator_bounded
+        assert all(np.array_equal(o.u, o.u_raw) for o in outs)
+        runs.append(np.array([o.c_des for o in outs]))
+    np.testing.assert_array_equal(runs[0], runs[1])

@@ -154,6 +154,9 @@ class ControllerConfig:
         recovery_speed_up: A recovery step from standing swings faster
             (down to ``min_swing_time``) when its foothold is beyond reach
             at ``recovery_single_support`` (swing speed-up).
+        recovery_reach: A step the adapter moves may reach the robot's
+            ``[walking] max_recovery_step_length`` (the whole leg);
+            off: the plan's ``max_step_length``, like a planned step.
         max_swing_speed: Largest average horizontal speed of an adapted
             swing (distance left over time left), in [m/s]; 0 (default):
             no limit.
@@ -168,6 +171,10 @@ class ControllerConfig:
         generator_anti_windup: While the ZMP of (18) is clamped, restart
             the desired CoM generator (16) at the real CoM state every
             tick (see "Saturation" in ``docs/paper.md``).
+        generator_bound: While the ZMP of (18) is clamped, keep the
+            desired CoM generator's state (16) between the real CoM's
+            and the reference's, axis by axis, position and velocity
+            (see "Saturation" in ``docs/paper.md``).
         angular_momentum_recovery: Damp the measured centroidal angular
             momentum through the contact moment: while its horizontal
             part exceeds ``angular_momentum_deadband``, the ZMP input of
@@ -216,9 +223,11 @@ class ControllerConfig:
     recovery_single_support: float = setting(0.5, gt=0.0)
     recovery_double_support: float = setting(0.1, gt=0.0)
     recovery_speed_up: bool = False
+    recovery_reach: bool = True
     max_swing_speed: float = setting(0.0, ge=0.0)
     adaptation_timing_lag: bool = True
     generator_anti_windup: bool = False
+    generator_bound: bool = True
     angular_momentum_recovery: bool = True
     angular_momentum_gain: float = setting(5.0, ge=0.0)
     angular_momentum_deadband: float = setting(5.0, ge=0.0)

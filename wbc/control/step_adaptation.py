@@ -23,6 +23,10 @@ the footholds:
   by :math:`d = e\,e^{\omega_n T}` over ``recovery_single_support``, the
   other foot closes beside it, and the rest of the plan follows, shifted.
 
+An adapted step may reach the robot's ``max_recovery_step_length``
+(``recovery_reach``, on by default): a plan's nominal reach
+(``max_step_length``) leaves the leg room that a push can use.
+
 A foothold suits its planned touchdown time. When the adapted foot lands
 at :math:`t_l` instead of the planned :math:`t_p` (a shortened swing, a
 sooner recovery step) its foothold also moves by
@@ -245,6 +249,8 @@ class StepAdapter:
         config: The controller's settings.
         terrain: The ground; when not flat, adapted footholds stay on
             its patches (no sole across an edge).
+        reach: The robot's ``max_recovery_step_length``, in [m] (None:
+            the plan's reach); used when ``recovery_reach`` is on.
 
     Attributes:
         adaptations: Adapted plans returned so far.
@@ -253,8 +259,11 @@ class StepAdapter:
     """
 
     def __init__(self, config: ControllerConfig,
-                 terrain: Terrain | None = None):
+                 terrain: Terrain | None = None,
+                 reach: float | None = None):
         self.config = config
+        #: Reach of an adapted step, in [m] (None: the plan's).
+        self.reach = reach if config.recovery_reach else None
         #: The ground the footholds are placed on (None: the floor).
         self.terrain = terrain
         self.adaptations = 0
@@ -350,13 +359,16 @@ class StepAdapter:
                                     ph.duration, ds))
         return out
 
-    @staticmethod
-    def _make(plan: FootstepPlan, feet: dict[str, Foothold],
+    def _make(self, plan: FootstepPlan, feet: dict[str, Foothold],
               steps: list[Footstep], start: float, initial: float
               ) -> FootstepPlan | None:
+        """The adapted plan, validated with the recovery reach."""
+        reach = (None if self.reach is None
+                 else max(self.reach, plan.max_step_length))
         try:
             return plan.continued(feet, steps, start_time=start,
-                                  initial_double_support=initial)
+                                  initial_double_support=initial,
+                                  max_step_length=reach)
         except InvalidFootstepPlan:
             return None
 

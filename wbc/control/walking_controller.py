@@ -97,8 +97,9 @@ class ControlOutput:
         zmp_raw: ZMP of the law (18) before clamping, in [m]. (2,).
         zmp_extension: Which extension of the clamp acted this tick:
             bit 1 the angular-momentum offset moved ``u``, bit 2 the
-            generator (16) was restarted (anti-windup); 0: the clamp
-            alone (or nothing).
+            generator (16) was restarted (anti-windup), bit 4 its state
+            was bounded (``generator_bound``); 0: the clamp alone (or
+            nothing).
     """
 
     tau: np.ndarray
@@ -170,7 +171,9 @@ class WalkingController:
         #: Wall time of each replan, in [s].
         self.replan_times: list[float] = []
         self.terrain = terrain
-        self.adapter = StepAdapter(self.config, terrain)
+        self.adapter = StepAdapter(
+            self.config, terrain,
+            robot.description.walking_limits.max_recovery_step_length)
         #: CoM height reference on terrain, None on the floor.
         self.height_reference: ComHeightReference | None = None
         self.zmp_clamped = False
@@ -228,7 +231,8 @@ class WalkingController:
             self.omega2, gamma=cfg.gamma, zeta=cfg.zeta, alpha=cfg.alpha,
             dt=self.dt, check_gain_condition=cfg.check_gain_condition,
             clamp_to_support=cfg.clamp_zmp_to_support,
-            anti_windup=cfg.generator_anti_windup)
+            anti_windup=cfg.generator_anti_windup,
+            bound_generator=cfg.generator_bound)
         self.zmp_controller.reset(start.copy(), dcom[:2].copy())
         self.stance = {s: True for s in SIDES}
         self.anchor = {s: data.oMf[self.robot.sole_frame_ids[s]].copy()
@@ -600,6 +604,8 @@ class WalkingController:
             extension |= 1
         if self.zmp_controller.windup_reset:
             extension |= 2
+        if self.zmp_controller.generator_bounded:
+            extension |= 4
         #: Whether the ZMP of (18) was clamped to the support this tick.
         self.zmp_clamped = bool(out.u[0] != out.u_raw[0]
                                 or out.u[1] != out.u_raw[1])

@@ -31,6 +31,11 @@ is a bounded-input system whose state may leave any region of attraction:
 large errors (e.g. the paper's 0.9 m start, ERRATA 9) are then not
 guaranteed to be recovered; recovery needs the error to re-enter the
 region where ``u`` is unsaturated before the divergent component grows.
+With ``bound_generator`` the generator's state is kept, on clamped ticks
+only, between the real CoM's and the reference's (axis by axis, position
+and velocity): while a push holds the real CoM back, (16) cannot run past
+the reference, and the CoM task does not pull the body after it once the
+clamp is released (the overshoot of a wound-up generator).
 """
 
 from __future__ import annotations
@@ -140,6 +145,10 @@ class IndirectZmpController:
             generator (16) at the real CoM state before advancing it (see
             the module docstring); the law is unchanged on unclamped
             ticks.
+        bound_generator: On a tick where ``u`` is clamped, keep the
+            generator's state between the real CoM's and the
+            reference's, axis by axis (position and velocity), before
+            advancing it; unchanged on unclamped ticks.
 
     Raises:
         InvalidGains: Gains outside (19) (message with gamma_min and the
@@ -149,7 +158,8 @@ class IndirectZmpController:
     def __init__(self, omega2: float, gamma: float = 10.0,
                  zeta: float = 0.707, alpha: float = 1.0,
                  dt: float = 1e-3, *, check_gain_condition: bool = True,
-                 clamp_to_support: bool = False, anti_windup: bool = False):
+                 clamp_to_support: bool = False, anti_windup: bool = False,
+                 bound_generator: bool = False):
         for name, v in (("omega2", omega2), ("gamma", gamma),
                         ("zeta", zeta), ("dt", dt)):
             if not (math.isfinite(v) and v > 0):
@@ -162,6 +172,10 @@ class IndirectZmpController:
         self.anti_windup = bool(anti_windup)
         #: Whether the last :meth:`step` restarted the generator.
         self.windup_reset = False
+        self.bound_generator = bool(bound_generator)
+        #: Whether the last :meth:`step` moved the generator's state into
+        #: its bound (``bound_generator``).
+        self.generator_bounded = False
         if check_gain_condition:
             gmin = gamma_min(self.omega2, self.zeta, self.alpha)
             if not self.gamma > gmin:
@@ -284,11 +298,20 @@ class IndirectZmpController:
                 if not (self._halfplanes @ p >= self._offsets).all():
                     u = project_to_polygon(p, self._poly_array) - zmp_offset
         c_des, dc_des = self._c, self._dc
-        self.windup_reset = False
+        self.windup_reset = self.generator_bounded = False
         if self.anti_windup and u is not u_raw:
             # clamped: the generator restarts at the real CoM (anti-windup)
             c_des, dc_des = c.copy(), dc.copy()
             self.windup_reset = True
+        elif self.bound_generator and u is not u_raw:
+            # clamped: the generator stays between the real CoM and the
+            # reference (it neither runs past it nor away from the CoM)
+            c_b = np.clip(c_des, np.minimum(c, c_ref), np.maximum(c, c_ref))
+            dc_b = np.clip(dc_des, np.minimum(dc, dc_ref),
+                           np.maximum(dc, dc_ref))
+            if (c_b != c_des).any() or (dc_b != dc_des).any():
+                c_des, dc_des = c_b, dc_b
+                self.generator_bounded = True
         ddc_des = self.omega2 * (c_des - u)
         x = c_des - u
         self._c = u + x * self._ch + dc_des * (self._sh / self.omega)

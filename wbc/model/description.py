@@ -134,6 +134,11 @@ class WalkingLimits:
 
     Attributes:
         max_step_length: Reach limit of a footstep plan, in [m].
+        max_recovery_step_length: Reach of a step the step adapter
+            moves (a recovery step), in [m], at least
+            ``max_step_length`` (None: ``max_step_length``): a plan is
+            walked within its nominal reach, a push is caught with the
+            whole leg.
         min_foot_separation: Lateral distance between sole centres, in
             [m].
         step_height: Swing-foot clearance, in [m] (None: the
@@ -163,6 +168,7 @@ class WalkingLimits:
     """
 
     max_step_length: float = setting(0.4, gt=0.0)
+    max_recovery_step_length: float | None = setting(None, gt=0.0)
     min_foot_separation: float = setting(0.0, ge=0.0)
     step_height: float | None = setting(None, gt=0.0)
     com_height: float | None = setting(None, gt=0.0)
@@ -458,6 +464,13 @@ def parse_description(path: Path) -> RobotDescription:
             "reference_posture) or a [posture] table (joint name -> "
             "angle in rad), got "
             + ("both" if has_srdf else "neither"))
+    w = f.walking
+    if (w.max_recovery_step_length is not None
+            and w.max_recovery_step_length < w.max_step_length):
+        description_error(
+            path, "walking", "max_recovery_step_length",
+            f"expected a recovery reach of at least max_step_length "
+            f"({w.max_step_length} m), got {w.max_recovery_step_length} m")
     posture = _check_angles(path, "posture", f.posture, positive=False)
     for table in ("torque_limits", "velocity_limits"):
         _check_angles(path, f"actuators.{table}",

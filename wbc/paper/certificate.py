@@ -521,6 +521,7 @@ def _summary(c: Certificate, a: np.ndarray, b: np.ndarray,
         "clamped": int(c.clamped.sum()),
         "angular_momentum_offset": int(np.sum(c.extension & 1 != 0)),
         "generator_restarts": int(np.sum(c.extension & 2 != 0)),
+        "generator_bounded": int(np.sum(c.extension & 4 != 0)),
         "qp_failed": int(c.qp_failed.sum()),
         "no_zmp": int(c.no_zmp.sum()),
         "transient": int(c.transient.sum()),
@@ -591,7 +592,8 @@ def _extension_text(s: Mapping[str, Any]) -> str:
     """The ticks where an extension of the clamp acted, if any."""
     parts = [f"{s[k]} {what}" for k, what in (
         ("angular_momentum_offset", "with the angular-momentum offset"),
-        ("generator_restarts", "with the generator restarted"))
+        ("generator_restarts", "with the generator restarted"),
+        ("generator_bounded", "with the generator bounded"))
         if s.get(k)]
     return (", of which " + ", ".join(parts)) if parts else ""
 

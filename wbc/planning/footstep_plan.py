@@ -578,11 +578,14 @@ class FootstepPlan:
                   *, start_time: float, initial_double_support: float,
                   single_support: float | None = None,
                   double_support: float | None = None,
-                  final_double_support: float | None = None
+                  final_double_support: float | None = None,
+                  max_step_length: float | None = None
                   ) -> "FootstepPlan":
         """A new plan with this plan's soles and limits (a replan).
 
-        Timing not given is this plan's.
+        Timing not given is this plan's; ``max_step_length`` [m], when
+        given, replaces this plan's reach (a recovery step's, see
+        :mod:`~wbc.control.step_adaptation`).
 
         Raises:
             InvalidFootstepPlan: The new plan is invalid.
@@ -598,7 +601,8 @@ class FootstepPlan:
                                   if final_double_support is None
                                   else final_double_support),
             sole_x=self.sole_x, sole_y=self.sole_y,
-            max_step_length=self.max_step_length,
+            max_step_length=(self.max_step_length if max_step_length is None
+                             else max_step_length),
             min_foot_separation=self.min_foot_separation,
             start_time=start_time, max_step_rise=self.max_step_rise,
             max_step_drop=self.max_step_drop)

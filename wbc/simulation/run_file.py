@@ -100,7 +100,8 @@ RUN_ARRAYS: dict[str, ArraySpec] = {
     "tick_time": ArraySpec(float, (), doc="controller step time, in [s]"),
     "zmp_extension": ArraySpec(int, (), doc="extension of the ZMP clamp "
                                "that acted: bit 1 angular-momentum offset, "
-                               "bit 2 generator restart (anti-windup)"),
+                               "bit 2 generator restart (anti-windup), "
+                               "bit 4 generator bounded"),
     "external_wrench": ArraySpec(float, (6,), doc="applied external "
                                  "wrench, world-aligned about the origin,"
                                  " mean over the tick, in [N] and [N.m]"),

@@ -88,6 +88,8 @@ CASES = (
     Case(0.3, "inward", "swing 20 %"),
     Case(0.6, "forward", "swing 20 %"),
     Case(0.3, "inward", "transfer"),
+    Case(0.2, "backward", "swing 50 %"),
+    Case(0.6, "outward", "standing"),
 )
 
 #: name -> [controller] overrides over the defaults.
@@ -97,6 +99,8 @@ CONFIGS: dict[str, dict[str, Any]] = {
         "angular_momentum_recovery": False},
     "without the orientation recovery": {"orientation_recovery_weight": 0.0},
     "without the adaptation's timing lag": {"adaptation_timing_lag": False},
+    "without the recovery reach": {"recovery_reach": False},
+    "without the generator bound": {"generator_bound": False},
     "defaults + recovery-step speed-up": {"recovery_speed_up": True},
     "defaults + generator anti-windup": {"generator_anti_windup": True},
 }

@@ -29,13 +29,15 @@ def _landings(plan):
 
 
 def test_push_in_single_support_is_recovered_by_a_step():
-    """30 N s forward at mid single support of step 3: without step
-    adaptation the robot falls (backward, about 1.2 s later: the ankle and
-    the feedback (18) stop the push, the COM swings back behind the next
-    planned foothold); with it, a foothold moves (within the plan's
-    limits: every adapted plan is a validated FootstepPlan), the walk goes
-    on and ends at rest, forces inside their cones."""
-    push = (Push(t=3.55, impulse=30.0, direction_deg=0.0),)
+    """55 N s forward at mid single support of step 3: without step
+    adaptation the robot falls; with it, a foothold moves (within the
+    plan's limits: every adapted plan is a validated FootstepPlan), the
+    walk goes on and ends at rest, forces inside their cones. (30 N s, the
+    push of this test before the generator bound, is now held without a
+    step: the robot used to fall backward about 1.2 s later, the COM
+    swinging back behind the next planned foothold after the wound-up
+    generator (16); 45 N s too, measured.)"""
+    push = (Push(t=3.55, impulse=55.0, direction_deg=0.0),)
     ahead = _walk(WalkConfig(steps=6, pushes=push,
                              controller={"step_adaptation": False}))
     assert ahead.fell
@@ -63,12 +65,14 @@ def test_push_in_single_support_is_recovered_by_a_step():
 
 
 def test_recovery_step_from_standing(talos):
-    """30 N s forward while standing: the ankle alone falls (about 29 N s
-    is an inverted pendulum's limit on Talos's feet); a recovery step
+    """35 N s forward while standing: the ankle alone falls (the capture
+    point moves dv / omega_n = 0.116 m, 0.094 m of sole lie ahead of the
+    COM; 30 N s, an inverted pendulum's limit without the hip, is held by
+    the ankle and the hip since the generator bound); a recovery step
     catches the robot, which then stands upright."""
     plan = gaits.in_place_plan(talos, duration=9.2,
                                initial_double_support=6.0)
-    push = (Push(t=1.0, impulse=30.0, direction_deg=0.0),)
+    push = (Push(t=1.0, impulse=35.0, direction_deg=0.0),)
     base = dict(plan=plan, pushes=push, settle_time=0.0)
     without = _walk(WalkConfig(**base, controller={"step_adaptation":
                                                    False}))

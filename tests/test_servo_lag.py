@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from wbc.app.config import WalkConfig
-from wbc.app.experiments import _stand, growth_rate
+from wbc.app.experiments import LAW_ONLY, _stand, growth_rate
 from wbc.app.walk import build_walk
 from wbc.control.zmp_controller import max_servo_lag
 from wbc.geometry import GRAVITY
@@ -37,9 +37,12 @@ def test_standing_error_decays_below_the_lag_limit_and_grows_above(
     tau_max = max_servo_lag(GRAVITY / 0.877, 10.0, 0.707)
     assert 0.10 < tau_max < 0.16
     errors = {}
+    # the law (16)-(18) and its clamp alone (the push recovery's
+    # extensions of the clamp and the orientation recovery off)
     for tau in (0.10, 0.16):
         _, cert, _ = _stand(tmp_path / f"lag_{tau}", {
-            "com_servo_lag": tau, "initial_com_offset": (0.01, 0.01)})
+            "com_servo_lag": tau, "initial_com_offset": (0.01, 0.01),
+            **LAW_ONLY})
         errors[tau] = (cert.t, np.abs(cert.e_c).max(axis=1))
     t, e = errors[0.10]
     # below the limit the 10 mm initial error decays and the robot stands
@@ -50,3 +53,11 @@ def test_standing_error_decays_below_the_lag_limit_and_grows_above(
     t, e = errors[0.16]
     assert e.max() > 0.05
     assert e[t > t[-1] - 1.0].max() > 5 * e[t < 1.0].max()
+    # with the defaults the generator bound acts on the clamped ticks of
+    # the growing oscillation and the same lag stays within its start
+    _, cert, _ = _stand(tmp_path / "lag_bound", {
+        "com_servo_lag": 0.16, "initial_com_offset": (0.01, 0.01)})
+    t, e = cert.t, np.abs(cert.e_c).max(axis=1)
+    assert t[-1] > 7.9
+    assert e.max() < 0.0101
+    assert cert.summary["generator_bounded"] > 0

@@ -33,6 +33,12 @@ STAND = 3.0  # standing time before the steps, in [s]
 LAGS_STANDING = (0.08, 0.10, 0.12, 0.13, 0.14, 0.16)
 LAGS_WALKING = (0.02, 0.05, 0.08, 0.10, 0.12)
 LAG_OFFSET = (0.01, 0.01)  # initial CoM error of the standing runs, in [m]
+#: The lag runs measure the law (16)-(18) and its clamp alone: the push
+#: recovery's extensions that act on clamped ticks (the generator bound,
+#: the angular-momentum offset) or on the QP's weights (the orientation
+#: recovery) off.
+LAW_ONLY = {"generator_bound": False, "angular_momentum_recovery": False,
+            "orientation_recovery_weight": 0.0}
 STEPS = 4
 
 
@@ -112,23 +118,30 @@ def growth_rate(t: np.ndarray, e: np.ndarray, windows: tuple = (
 def _true_lag(out: Path, reuse: bool) -> list[dict]:
     """Runs with a first-order lag in the CoM servo, standing and walking."""
     rows = []
-    for tau in LAGS_STANDING:
-        d = out / f"lag_stand_{tau:g}"
+    # the law alone at every lag, then the longest standing lag with the
+    # controller's defaults
+    runs = [(tau, "standing", LAW_ONLY) for tau in LAGS_STANDING]
+    runs.append((max(LAGS_STANDING), "standing, defaults", {}))
+    for tau, case, extra in runs:
+        d = out / (f"lag_stand_{tau:g}" + ("_bound" if not extra else ""))
         res, cert, status = _stand(
-            d, {"com_servo_lag": tau, "initial_com_offset": LAG_OFFSET},
-            reuse=reuse)
-        row: dict[str, Any] = {"tau": tau, "case": "standing",
-                               "status": status}
+            d, {"com_servo_lag": tau, "initial_com_offset": LAG_OFFSET,
+                **extra}, reuse=reuse)
+        row: dict[str, Any] = {"tau": tau, "case": case, "status": status}
         if cert is not None:
             e = np.abs(cert.e_c).max(axis=1)
             row["rate"] = growth_rate(cert.t, e)
             row["max_e_c"] = float(e.max())
             row.update(cert.summary)
         rows.append(row)
-    for tau in LAGS_WALKING:
-        d = out / f"lag_walk_{tau:g}"
-        res, cert, status = _walk(d, {"com_servo_lag": tau}, reuse=reuse)
-        row = {"tau": tau, "case": "walk (a)", "status": status}
+    walks = [(tau, "walk (a)", LAW_ONLY) for tau in LAGS_WALKING]
+    walks += [(tau, "walk (a), defaults", {}) for tau in LAGS_WALKING
+              if tau >= 0.08]
+    for tau, case, extra in walks:
+        d = out / (f"lag_walk_{tau:g}" + ("_defaults" if not extra else ""))
+        res, cert, status = _walk(d, {"com_servo_lag": tau, **extra},
+                                  reuse=reuse)
+        row = {"tau": tau, "case": case, "status": status}
         if res:
             row["zmp_margin"] = res["zmp_margin_min"]
         if cert is not None:
@@ -484,7 +497,14 @@ def _true_lag_section(rows: list[dict], w2: float, gamma: float,
          f"double support from an initial CoM error of "
          f"{LAG_OFFSET[0] * 1e3:g} mm per axis; the growth rate is that of "
          f"the envelope of |e_c| between 2-4 s and 6-8 s (negative: it "
-         f"decays). Walking: walk (a), {STEPS} steps.", ""]
+         f"decays). Walking: walk (a), {STEPS} steps. These runs switch "
+         f"off the push recovery's extensions of the clamp and the "
+         f"orientation recovery (`generator_bound = false`, "
+         f"`angular_momentum_recovery = false`, "
+         f"`orientation_recovery_weight = 0`, see \"Three extensions of "
+         f"the clamp\" above): they measure the law (16)-(18) and its clamp "
+         f"alone; the rows marked \"defaults\" run with the controller's "
+         f"defaults.", ""]
     table = []
     for r in rows:
         rate = r.get("rate", float("nan"))

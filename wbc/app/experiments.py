@@ -123,7 +123,7 @@ def _true_lag(out: Path, reuse: bool) -> list[dict]:
     runs = [(tau, "standing", LAW_ONLY) for tau in LAGS_STANDING]
     runs.append((max(LAGS_STANDING), "standing, defaults", {}))
     for tau, case, extra in runs:
-        d = out / (f"lag_stand_{tau:g}" + ("_bound" if not extra else ""))
+        d = out / (f"lag_stand_{tau:g}" + ("_defaults" if not extra else ""))
         res, cert, status = _stand(
             d, {"com_servo_lag": tau, "initial_com_offset": LAG_OFFSET,
                 **extra}, reuse=reuse)

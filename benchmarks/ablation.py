@@ -35,6 +35,7 @@ import pinocchio as pin
 
 from wbc.app.config import Push, WalkConfig
 from wbc.app.walk import build_walk
+from wbc.geometry import tilt_of_quaternion
 from wbc.model.robot import RobotModel, load_robot
 from wbc.planning import gaits
 
@@ -112,8 +113,8 @@ def _robot() -> RobotModel:
 
 
 def _tilt_deg(q: np.ndarray) -> np.ndarray:
-    x, y = q[..., 3], q[..., 4]
-    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
+    """Base tilt of each configuration of ``q`` (N, nq), in [deg]."""
+    return np.degrees(tilt_of_quaternion(q[:, 3:7]))
 
 
 def trial(case: Case, controller: dict[str, Any], plant: str

@@ -126,8 +126,15 @@ def test_tilt_of_a_quaternion_is_accurate_near_zero():
 
     from wbc.geometry import tilt_of_quaternion
 
-    for angle in (1e-9, 1e-5, 0.3, 2.0, math.pi - 1e-3):
+    angles = (1e-9, 1e-5, 0.3, 2.0, math.pi - 1e-3)
+    qs = []
+    for angle in angles:
         axis = np.array([0.6, -0.8, 0.0])
         R = pin.AngleAxis(angle, axis).toRotationMatrix() @ rotation_z(0.7)
         q = pin.Quaternion(R).coeffs()
         assert tilt_of_quaternion(q) == pytest.approx(angle, rel=1e-9)
+        qs.append(q)
+    # many at once (e.g. a run's base orientations), each the same
+    many = tilt_of_quaternion(np.array(qs))
+    assert many.shape == (len(angles),)
+    np.testing.assert_allclose(many, angles, rtol=1e-9)

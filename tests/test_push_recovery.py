@@ -20,6 +20,7 @@ import pytest
 
 from wbc.app.config import Push, WalkConfig
 from wbc.app.walk import build_walk
+from wbc.geometry import tilt_of_quaternion
 from wbc.planning import gaits
 from wbc.planning.footstep_plan import OTHER_SIDE
 
@@ -34,8 +35,7 @@ NO_BOUND = {"generator_bound": False}
 
 
 def _tilt_deg(q: np.ndarray) -> np.ndarray:
-    x, y = q[:, 3], q[:, 4]
-    return np.degrees(np.arccos(np.clip(1 - 2 * (x * x + y * y), -1, 1)))
+    return np.degrees(tilt_of_quaternion(q[:, 3:7]))
 
 
 def _push(config: WalkConfig, t0: float):

@@ -9,7 +9,7 @@ roll-pitch-yaw helpers.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -43,15 +43,23 @@ def yaw_of(rotation: np.ndarray) -> float:
     return math.atan2(R[1, 0], R[0, 0])
 
 
-def tilt_of_quaternion(q_xyzw: npt.ArrayLike) -> float:
+def tilt_of_quaternion(q_xyzw: npt.ArrayLike) -> Any:
     """Angle between a body's z axis and the world's, in [rad].
 
     ``2 atan2(|(x, y)|, |(z, w)|)`` of the unit quaternion (Pinocchio's
     x, y, z, w order): equal to ``acos(R[2, 2])`` but accurate near 0,
     where the arccosine loses half the digits.
+
+    Args:
+        q_xyzw: One quaternion, shape (4,), or many, shape (N, 4).
+
+    Returns:
+        A float for one quaternion, an array of shape (N,) for many.
     """
-    x, y, z, w = (float(c) for c in np.asarray(q_xyzw, float)[:4])
-    return 2.0 * math.atan2(math.hypot(x, y), math.hypot(z, w))
+    a = np.asarray(q_xyzw, float)
+    tilt = 2.0 * np.arctan2(np.hypot(a[..., 0], a[..., 1]),
+                            np.hypot(a[..., 2], a[..., 3]))
+    return float(tilt) if tilt.ndim == 0 else tilt
 
 
 def wrap_angle(angle: float) -> float:

@@ -690,7 +690,7 @@ class WalkingController:
         beyond the soles: the hip strategy). Sets
         :attr:`orientation_recovering`.
         """
-        xi = capture_point(com[:2], dcom[:2], math.sqrt(self.omega2))
+        xi = capture_point(com[:2], dcom[:2], self.zmp_controller.omega)
         inside = signed_margin(xi, self.support_polygon()) > 0.0
         self.orientation_recovering = inside
         qp = self.config.qp

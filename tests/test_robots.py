@@ -1,10 +1,13 @@
 """Every robot description is complete and its model loads."""
 
+import math
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from wbc.exceptions import InvalidRobotDescription, UnknownRobot
+from wbc.model.reach import recovery_reach, straight_leg_reach
 from wbc.model.robot import (
     SIDES,
     find_description,
@@ -117,6 +120,61 @@ def test_nominal_com_height_matches_the_model(name, loaded):
     com = pin.centerOfMass(robot.model, data, q)
     assert robot.description.walking_limits.com_height == pytest.approx(
         com[2], abs=2e-3)
+
+
+def test_straight_leg_reach_is_where_straight_legs_put_the_ankles(loaded):
+    """The rule of wbc.model.reach against forward kinematics: Talos with
+    both knees and ankles straight and the hips pitched by +-asin(r / l),
+    the hips at their reference height, has its ankles at the reference
+    ankle height and 2 r apart along x; with the lateral distance, the
+    straight-leg reach; the declared recovery reach is 90 % of it."""
+    robot = loaded("talos_reduced")
+    model, q_ref = robot.model, robot.q_ref
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, q_ref)
+    hip = {s: model.getJointId(f"leg_{s}_3_joint") for s in ("left", "right")}
+    ankle = {s: model.getJointId(f"leg_{s}_5_joint")
+             for s in ("left", "right")}
+    h = float(data.oMi[hip["left"]].translation[2]
+              - data.oMi[ankle["left"]].translation[2])
+    q0 = pin.neutral(model)
+    pin.framesForwardKinematics(model, data, q0)
+    length = float(np.linalg.norm(data.oMi[hip["left"]].translation
+                                  - data.oMi[ankle["left"]].translation))
+    theta = math.asin(math.sqrt(length ** 2 - h ** 2) / length)
+    q = q0.copy()
+    for side, sign in (("left", -1.0), ("right", 1.0)):  # left forward
+        q[model.idx_qs[hip[side]]] = sign * theta
+    pin.framesForwardKinematics(model, data, q)
+    a = {s: data.oMi[ankle[s]].translation for s in ("left", "right")}
+    for s in ("left", "right"):  # both ankles h below the hips
+        assert float(data.oMi[hip[s]].translation[2] - a[s][2]) \
+            == pytest.approx(h, abs=1e-9)
+    r = 0.5 * float(a["left"][0] - a["right"][0])
+    assert r == pytest.approx(math.sqrt(length ** 2 - h ** 2), abs=1e-9)
+    pin.framesForwardKinematics(model, data, q_ref)
+    soles = [data.oMf[i].translation for i in robot.sole_frame_ids.values()]
+    w = abs(float(soles[0][1] - soles[1][1]))
+    reach = straight_leg_reach(model, q_ref, robot.sole_frame_ids)
+    assert reach == pytest.approx(math.hypot(2 * r, w), abs=1e-9)
+    assert reach == pytest.approx(0.610, abs=1e-3)
+    assert (robot.description.walking_limits.max_recovery_step_length
+            == recovery_reach(model, q_ref, robot.sole_frame_ids) == 0.55)
+
+
+def test_a_recovery_reach_beyond_the_legs_is_refused_at_load(
+        tmp_path, monkeypatch):
+    """0.7 m for Talos, whose straight legs reach 0.61 m: one error naming
+    file, table and key, before anything runs."""
+    text = find_description("talos_reduced").path.read_text()
+    (tmp_path / "long_legs.toml").write_text(text.replace(
+        "max_recovery_step_length = 0.55", "max_recovery_step_length = 0.7"))
+    monkeypatch.setenv("WBC_ROBOTS_PATH", str(tmp_path))
+    with pytest.raises(InvalidRobotDescription,
+                       match=r"long_legs.toml \[walking\] "
+                       r"max_recovery_step_length: expected at most the "
+                       r"legs' straight-leg reach 0.610 m .*got 0.7 m"):
+        load_robot("long_legs")
 
 
 def test_missing_package_names_it(tmp_path, monkeypatch):

@@ -173,8 +173,12 @@ def test_walking_defaults_and_gains_follow_their_rules(urdf, tmp_path):
     assert re.search(r"step_length = [0-9.]+    # 0\.25 L", text)
     assert re.search(r"single_support = [0-9.]+    # 2\.5 / omega", text)
     assert "gamma_min of (19)" in text
+    assert re.search(r"max_recovery_step_length = [0-9.]+    # 90 % of the "
+                     r"straight-leg reach", text)
     desc = find_description_at(made.path)
     assert desc.walking_limits.single_support == w.single_support
+    assert desc.walking_limits.max_recovery_step_length == max(
+        w.max_step_length, round(0.9 * w.straight_leg_reach, 2))
 
 
 def find_description_at(path):
@@ -272,6 +276,9 @@ def test_shipped_robots_regenerated_match_their_descriptions(name,
                                    atol=2e-3)
     assert a.com_height == pytest.approx(desc.walking_limits.com_height,
                                          abs=0.02)
+    if desc.walking_limits.max_recovery_step_length is not None:  # Talos
+        assert made.defaults.max_recovery_step_length == pytest.approx(
+            desc.walking_limits.max_recovery_step_length, abs=0.02)
 
 
 @pytest.mark.slow

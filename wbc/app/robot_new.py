@@ -16,6 +16,9 @@ the standing posture):
   (rounded to 0.05 s): a swing of 2.5 LIPM time constants;
 - step length :math:`0.25 L`, reach :math:`0.5 L` (rounded down to 5 cm),
   step height :math:`0.06 L` (to 1 cm);
+- recovery reach (``max_recovery_step_length``, the longest step after a
+  push): 90 % of the straight-leg reach of the standing posture
+  (:func:`wbc.model.reach.recovery_reach`), at least the plan's reach;
 - least foot separation: the sole's width plus 2 cm (the feet never
   touch), at most 0.8 of the standing one (to 1 cm);
 - gains: zeta 0.707, alpha 1, gamma the controller's default 10 1/s when
@@ -44,6 +47,7 @@ from ..geometry import GRAVITY
 from ..model.description import SIDES
 from ..model.generate import BipedAnalysis, analyze_urdf
 from ..model.loading import package_root
+from ..model.reach import recovery_reach, straight_leg_reach
 
 #: Ratio of the gain gamma to gamma_min of (19) kept at least.
 GAMMA_MARGIN = 1.5
@@ -78,6 +82,10 @@ class WalkingDefaults:
         omega: LIPM natural frequency, in [1/s].
         step_length: Default step length, in [m].
         max_step_length: Reach of a footstep plan, in [m].
+        max_recovery_step_length: Reach of a step adapted to a push, in
+            [m].
+        straight_leg_reach: The straight-leg reach it is a share of, in
+            [m].
         step_height: Swing-foot clearance, in [m].
         single_support: Swing duration, in [s].
         double_support: Double support between steps, in [s].
@@ -90,6 +98,8 @@ class WalkingDefaults:
     omega: float
     step_length: float
     max_step_length: float
+    max_recovery_step_length: float
+    straight_leg_reach: float
     step_height: float
     single_support: float
     double_support: float
@@ -129,9 +139,16 @@ def walking_defaults(analysis: BipedAnalysis) -> WalkingDefaults:
     sep = sole_separation(analysis)
     width = max(f.rectangle[3] - f.rectangle[2]
                 for f in analysis.feet.values())
+    model, q = analysis.model, analysis.posture
+    assert q is not None
+    soles = {s: model.getFrameId(f.sole_frame)
+             for s, f in analysis.feet.items()}
+    reach = max(0.05, _round(0.5 * L, 0.05, "down"))
     return WalkingDefaults(
         omega=omega, step_length=_round(0.25 * L, 0.01),
-        max_step_length=max(0.05, _round(0.5 * L, 0.05, "down")),
+        max_step_length=reach,
+        max_recovery_step_length=max(reach, recovery_reach(model, q, soles)),
+        straight_leg_reach=straight_leg_reach(model, q, soles),
         step_height=max(0.01, _round(0.06 * L, 0.01)),
         single_support=ss, double_support=max(0.1, _round(0.4 * ss, 0.05)),
         min_foot_separation=_round(min(width + 0.02, 0.8 * sep), 0.01),
@@ -287,6 +304,9 @@ def description_text(analysis: BipedAnalysis, name: str,
         f"step_length = {_num(w.step_length)}    # 0.25 L, to 1 cm",
         f"max_step_length = {_num(w.max_step_length)}    # 0.5 L, rounded "
         "down to 5 cm",
+        f"max_recovery_step_length = {_num(w.max_recovery_step_length)}    "
+        f"# 90 % of the straight-leg reach {w.straight_leg_reach:.3f} m "
+        "(wbc.model.reach), at least max_step_length",
         f"step_height = {_num(w.step_height)}    # 0.06 L, to 1 cm",
         f"single_support = {_num(w.single_support)}    # 2.5 / omega, to "
         "0.05 s",

@@ -22,6 +22,7 @@ import pinocchio as pin
 from ..exceptions import InvalidRobotDescription, RobotDataMissing
 from .checks import check_simulable
 from .description import SIDES, RobotDescription, description_error
+from .reach import RECOVERY_SHARE, recovery_reach, straight_leg_reach
 from .registry import find_description
 from .robot_model import RobotModel
 
@@ -272,5 +273,28 @@ def load_robot(name: str,
         robot.sole_frame_ids[side] = robot.frame_id(desc.soles[side].frame)
     robot.frame_id(desc.base_frame)
     robot.frame_id(desc.torso_frame)
+    _check_recovery_reach(robot)
     check_simulable(robot)
     return robot
+
+
+def _check_recovery_reach(robot: RobotModel) -> None:
+    """A declared recovery reach within the legs' straight-leg reach.
+
+    Raises:
+        InvalidRobotDescription: ``[walking] max_recovery_step_length``
+            beyond :func:`~wbc.model.reach.straight_leg_reach`.
+    """
+    desc = robot.description
+    declared = desc.walking_limits.max_recovery_step_length
+    if declared is None:
+        return
+    reach = straight_leg_reach(robot.model, robot.q_ref,
+                               robot.sole_frame_ids)
+    if declared > reach:
+        description_error(
+            desc.path, "walking", "max_recovery_step_length",
+            f"expected at most the legs' straight-leg reach {reach:.3f} m "
+            f"(recovery reach {RECOVERY_SHARE:.0%} of it: "
+            f"{recovery_reach(robot.model, robot.q_ref, robot.sole_frame_ids)}"
+            f" m; wbc.model.reach), got {declared} m")

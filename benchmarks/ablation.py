@@ -91,6 +91,7 @@ CASES = (
     Case(0.3, "inward", "transfer"),
     Case(0.2, "backward", "swing 50 %"),
     Case(0.6, "outward", "standing"),
+    Case(0.5, "forward", "standing"),
 )
 
 #: name -> [controller] overrides over the defaults.
@@ -102,6 +103,7 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "without the adaptation's timing lag": {"adaptation_timing_lag": False},
     "without the recovery reach": {"recovery_reach": False},
     "without the generator bound": {"generator_bound": False},
+    "without the measured growth": {"adaptation_measured_growth": False},
     "defaults + recovery-step speed-up": {"recovery_speed_up": True},
     "defaults + generator anti-windup": {"generator_anti_windup": True},
 }

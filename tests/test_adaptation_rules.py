@@ -123,3 +123,38 @@ def test_an_adapted_step_may_reach_the_robots_recovery_reach(talos):
     assert StepAdapter(cfg, None, 0.3)._make(
         plan, feet, [Footstep("right", feet["right"], 0.5, 0.1)], 10.0,
         0.1).max_step_length == plan.max_step_length
+
+
+def test_the_measured_growth_cuts_the_ankles_share_to_what_it_holds():
+    """The error of a clamped loop grows as de/dt = omega (e - u): the
+    adapter's rate, low-passed over one plan, gives back the offset u the
+    ankle holds; the share counted on is cut to it (never raised above
+    the model's, never below 0) and forgotten when the plan changes."""
+    from wbc.control.settings import ControllerConfig
+    from wbc.control.step_adaptation import GROWTH_TIME, StepAdapter
+
+    w, dt = 3.4, 1e-3
+    adapter = StepAdapter(ControllerConfig())
+    plan_a, plan_b = object(), object()
+    u_true = np.array([-0.02, 0.0])  # the ankle holds 2 cm of it
+    e = np.array([-0.05, 0.0])
+    for k in range(int(5 * GROWTH_TIME / dt)):  # e(t) of that loop
+        adapter._track_rate(plan_a, k * dt, e)
+        e = u_true + (e - u_true) * math.exp(w * dt)
+    model = np.array([-0.06, 0.0])  # 70 % of the heel's room
+    held = adapter._measured_held(model, e, w)
+    # the low-pass filter lags an exponential: its rate is omega (e - u)
+    # / (1 + omega GROWTH_TIME) (the finite difference adds half a tick)
+    lagged = e - (e - u_true) / (1.0 + w * GROWTH_TIME)
+    np.testing.assert_allclose(held, lagged, atol=3e-4)
+    assert abs(held[0] - u_true[0]) < 0.1 * abs(e[0] - u_true[0])
+    # never more than the model's share
+    small = np.array([-0.01, 0.0])
+    np.testing.assert_allclose(adapter._measured_held(small, e, w), small)
+    # an error growing faster than with no ankle at all: nothing held
+    adapter.error_rate = 2.0 * w * e
+    np.testing.assert_allclose(adapter._measured_held(model, e, w), 0.0)
+    # a new plan restarts the reference and the rate
+    adapter._track_rate(plan_b, 1.0, e)
+    assert adapter.error_rate is None
+    np.testing.assert_allclose(adapter._measured_held(model, e, w), model)

@@ -275,3 +275,32 @@ def test_generator_bound_alone_holds_the_standing_torso_push_of_issue_20(
     assert not fell
     assert tilt.max() < 15.0
     assert walk.controller.adapter.adaptations == 0
+
+
+def test_measured_growth_catches_the_standing_forward_push_it_underrated(
+        talos):
+    """0.5 m/s (45 N s) forward at the torso over 0.05 s, standing (the
+    IHMC map's standing forward cell, which fell at 0.5 and survived 0.6).
+    With the model's ankle share alone the recovery swing is moved five
+    times while it flies (the error outgrows each prediction), its last
+    retarget whips the leg, the stance hip and the arms reach their torque
+    limits, the measured ZMP leaves the toe and the robot falls. Counting
+    on what the error's growth shows the ankle holds
+    (``adaptation_measured_growth``, the default) the first retarget in
+    flight already asks for the whole step and takes a shorter swing: the
+    foot lands 0.48 m ahead at 1.48 s (without it: chased from 0.34 to
+    0.48 m, landing at 1.62 s), 3 adaptations instead of 10, survived
+    with 11.9 deg of tilt (when measured)."""
+    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
+                               double_support=0.3,
+                               initial_double_support=6.0)
+    push = Push(t=1.0, impulse=0.5 * pin.computeTotalMass(talos.model),
+                direction_deg=0.0, duration=0.05, frame=FRAME)
+    off = WalkConfig(plan=plan, pushes=(push,),
+                     controller={"adaptation_measured_growth": False})
+    fell, _, _ = _push(off, push.t)
+    assert fell
+    fell, tilt, walk = _push(WalkConfig(plan=plan, pushes=(push,)), push.t)
+    assert not fell
+    assert walk.controller.adapter.adaptations > 0
+    assert walk.controller.config.adaptation_measured_growth

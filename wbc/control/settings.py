@@ -168,6 +168,13 @@ class ControllerConfig:
             is cut (see :mod:`~wbc.control.step_adaptation`). Off: the
             plan's footholds move by the grown error alone, and a refused
             shift is cut as a whole.
+        adaptation_measured_growth: In single support, the stance
+            ankle's share in an adapted step's prediction (what the sole
+            holds of the error: ``ANKLE_SHARE`` of its room) is cut to
+            what the error's measured growth shows it holds,
+            :math:`(e - \dot e / \omega_n) \cdot e / |e|` (the error
+            rate low-passed over ``GROWTH_TIME``, restarted with each
+            plan), never more than the model's share.
         generator_anti_windup: While the ZMP of (18) is clamped, restart
             the desired CoM generator (16) at the real CoM state every
             tick (see "Saturation" in ``docs/paper.md``).
@@ -226,6 +233,7 @@ class ControllerConfig:
     recovery_reach: bool = True
     max_swing_speed: float = setting(0.0, ge=0.0)
     adaptation_timing_lag: bool = True
+    adaptation_measured_growth: bool = True
     generator_anti_windup: bool = False
     generator_bound: bool = True
     angular_momentum_recovery: bool = True

@@ -23,6 +23,16 @@ the footholds:
   by :math:`d = e\,e^{\omega_n T}` over ``recovery_single_support``, the
   other foot closes beside it, and the rest of the plan follows, shifted.
 
+The error's growth over the remaining swing counts on the stance ankle
+holding ``ANKLE_SHARE`` of its sole's room; with
+``adaptation_measured_growth`` (on by default) that share is cut to what
+the error's own measured growth shows the ankle holds:
+:math:`\dot e = \omega_n (e - u)` gives :math:`u = e - \dot e /
+\omega_n` along the error (the rate low-passed over ``GROWTH_TIME`` and
+restarted with each plan). A pushed robot's ankle often holds less than
+its sole's room (torque limits, the hip strategy): the step then asks for
+the whole shift early, and lands sooner when it is beyond reach late.
+
 An adapted step may reach the robot's ``max_recovery_step_length``
 (``recovery_reach``, on by default): a plan's nominal reach
 (``max_step_length``) leaves the leg room that a push can use.
@@ -169,6 +179,9 @@ def _search(plan_for: Callable[[int, np.ndarray], FootstepPlan | None],
 #: Share of the stance sole's room (centre to edge, along the error) that
 #: the ankle is counted on to hold while the foot swings.
 ANKLE_SHARE = 0.7
+#: Time constant of the low-pass filter on the error's rate, in [s]
+#: (``adaptation_measured_growth``).
+GROWTH_TIME = 0.02
 
 
 def _grown(e: np.ndarray, held: np.ndarray, w: float, T: float
@@ -270,6 +283,11 @@ class StepAdapter:
         self.refused = 0
         self.last_error = np.zeros(2)
         self._quiet_until = -math.inf
+        #: Low-passed rate of the error, in [m/s] (2,); None until two
+        #: ticks of one plan were seen (a new plan restarts the
+        #: reference, and the error with it).
+        self.error_rate: np.ndarray | None = None
+        self._last: tuple[float, np.ndarray, FootstepPlan] | None = None
 
     # ------------------------------------------------------------------
     def check(self, ctl: WalkingState, t: float, com: np.ndarray,
@@ -294,6 +312,8 @@ class StepAdapter:
         e = (capture_point(com[:2], dcom[:2], w)
              - capture_point(ref.c, ref.dc, w))
         self.last_error = e
+        if cfg.adaptation_measured_growth:
+            self._track_rate(ctl.plan, t, e)
         n = math.hypot(e[0], e[1])
         if n < cfg.adaptation_min_error or t < self._quiet_until:
             return None
@@ -310,6 +330,37 @@ class StepAdapter:
         self.adaptations += 1
         return Replan(plan, "step adaptation",
                       com_state=(com[:2].copy(), dcom[:2].copy()))
+
+    def _track_rate(self, plan: FootstepPlan, t: float, e: np.ndarray
+                    ) -> None:
+        """Low-pass the error's rate over one plan (GROWTH_TIME)."""
+        last = self._last
+        self._last = (t, e.copy(), plan)
+        if last is None or last[2] is not plan or t <= last[0]:
+            self.error_rate = None
+            return
+        dt = t - last[0]
+        rate = (e - last[1]) / dt
+        if self.error_rate is None:
+            self.error_rate = rate
+        else:
+            k = min(1.0, dt / GROWTH_TIME)
+            self.error_rate = self.error_rate + k * (rate - self.error_rate)
+
+    def _measured_held(self, held: np.ndarray, e: np.ndarray, w: float
+                       ) -> np.ndarray:
+        r"""``held`` cut to what the error's rate shows, in [m]. (2,).
+
+        :math:`\dot e = \omega_n (e - u)`: the offset held is
+        :math:`u = e - \dot e / \omega_n`; along ``e`` at most
+        ``held``'s length, at least 0.
+        """
+        n = math.hypot(e[0], e[1])
+        if self.error_rate is None or n == 0.0 or w <= 0.0:
+            return held
+        u = e / n
+        shown = float((e - self.error_rate / w) @ u)
+        return u * min(float(held @ u), max(shown, 0.0))
 
     # ------------------------------------------------------------------
     def adapted_plan(self, ctl: WalkingState, t: float, e: np.ndarray,
@@ -395,6 +446,8 @@ class StepAdapter:
         rest = self._later_steps(plan, phase.t_end)
         target = phase.swing_to
         held = self._held(plan, feet[stance], e)
+        if cfg.adaptation_measured_growth:
+            held = self._measured_held(held, e, w)
         times = self._swing_times(remaining)
 
         here = swing.at(t).transform.translation

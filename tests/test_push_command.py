@@ -266,13 +266,14 @@ def test_a_small_push_run_writes_consistent_files(tmp_path, capsys):
 
 @pytest.mark.slow  # one 6 s walk
 def test_a_push_is_judged_to_the_end_of_the_walk():
-    # 90 N s (1 m/s) backward at mid single support of step 3 with a
+    # 120 N s (1.3 m/s) backward at mid single support of step 3 with a
     # horizon of 0.05 s: the robot falls, later than the horizon after the
-    # push; judging at the horizon would have called it survived
+    # push; judging at the horizon would have called it survived (90 N s
+    # fell until the step adapter's measured growth, and is survived now)
     g = next(g for g in PushSpec(phase="mid-single").campaign().groups
              if g["push_direction_deg"] == 180.0)
     g = dict(g, horizon=0.05)
-    out = run_trial(dict(g, push_impulse=90.0))
+    out = run_trial(dict(g, push_impulse=120.0))
     assert out["outcome"] == "fell", out["reason"]
     assert out["fall_time"] > out["push_start"] + g["push_duration"] \
         + g["horizon"]

@@ -32,6 +32,8 @@ FRAME = "torso_2_link"
 NO_ORIENTATION = {"orientation_recovery_weight": 0.0}
 #: The generator bound off: (16) runs from its own state on clamped ticks.
 NO_BOUND = {"generator_bound": False}
+#: The step adapter's measured growth off (the controller before it).
+NO_GROWTH = {"adaptation_measured_growth": False}
 
 
 def _tilt_deg(q: np.ndarray) -> np.ndarray:
@@ -79,16 +81,17 @@ def test_angular_momentum_recovery_holds_a_forward_push_early_in_the_swing(
         talos):
     """0.6 m/s (54 N s) forward at 20 % of the swing of step 3: the push
     pitches the body forward; without the recovery the robot falls despite
-    its adapted steps, with it the steps hold."""
+    its adapted steps, with it the steps hold (the later settings off: the
+    measured growth alone now holds this push)."""
     push = Push(t=3.335, impulse=0.6 * pin.computeTotalMass(talos.model),
                 direction_deg=0.0, duration=0.05, frame=FRAME)
     off = WalkConfig(steps=6, pushes=(push,),
                      controller={"angular_momentum_recovery": False,
-                                 **NO_ORIENTATION, **NO_BOUND})
+                                 **NO_ORIENTATION, **NO_BOUND, **NO_GROWTH})
     fell, _, _ = _push(off, push.t)
     assert fell
     on = WalkConfig(steps=6, pushes=(push,),
-                    controller={**NO_ORIENTATION, **NO_BOUND})
+                    controller={**NO_ORIENTATION, **NO_BOUND, **NO_GROWTH})
     fell, _, walk = _push(on, push.t)
     assert not fell
     assert walk.controller.adapter.adaptations >= 1

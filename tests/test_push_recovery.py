@@ -98,12 +98,23 @@ def test_angular_momentum_recovery_holds_a_forward_push_early_in_the_swing(
     assert walk.controller.angular_recovery_ticks > 0
 
 
+def _standing_plan(talos):
+    """The campaigns' standing plan: 6 s of double support, then steps."""
+    return gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
+                               double_support=0.3,
+                               initial_double_support=6.0)
+
+
+def _ihmc_push(talos, t: float, delta_v: float, direction_deg: float):
+    """IHMC's push: 0.05 s on the torso, ``delta_v`` [m/s] times the mass."""
+    return Push(t=t, impulse=delta_v * pin.computeTotalMass(talos.model),
+                direction_deg=direction_deg, duration=0.05, frame=FRAME)
+
+
 def _standing_torso_push(talos):
     """The issue's standing case: 30 N s backward at the torso over 0.1 s
     at 1 s; ``config(controller)`` and the push."""
-    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
-                               double_support=0.3,
-                               initial_double_support=6.0)
+    plan = _standing_plan(talos)
     push = Push(t=1.0, impulse=30.0, direction_deg=180.0, duration=0.1,
                 frame=FRAME)
 
@@ -245,11 +256,8 @@ def test_recovery_reach_catches_an_outward_standing_push(talos):
     the base tilted under 10 deg (6.5 deg when measured)."""
     limits = talos.description.walking_limits
     assert limits.max_recovery_step_length > limits.max_step_length
-    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
-                               double_support=0.3,
-                               initial_double_support=6.0)
-    push = Push(t=1.0, impulse=0.6 * pin.computeTotalMass(talos.model),
-                direction_deg=270.0, duration=0.05, frame=FRAME)
+    plan = _standing_plan(talos)
+    push = _ihmc_push(talos, 1.0, 0.6, 270.0)
     off = WalkConfig(plan=plan, pushes=(push,),
                      controller={"recovery_reach": False})
     fell, _, walk = _push(off, push.t)
@@ -294,11 +302,8 @@ def test_measured_growth_catches_the_standing_forward_push_it_underrated(
     foot lands 0.48 m ahead at 1.48 s (without it: chased from 0.34 to
     0.48 m, landing at 1.62 s), 3 adaptations instead of 10, survived
     with 11.9 deg of tilt (when measured)."""
-    plan = gaits.in_place_plan(talos, duration=9.2, single_support=0.8,
-                               double_support=0.3,
-                               initial_double_support=6.0)
-    push = Push(t=1.0, impulse=0.5 * pin.computeTotalMass(talos.model),
-                direction_deg=0.0, duration=0.05, frame=FRAME)
+    plan = _standing_plan(talos)
+    push = _ihmc_push(talos, 1.0, 0.5, 0.0)
     off = WalkConfig(plan=plan, pushes=(push,),
                      controller={"adaptation_measured_growth": False})
     fell, _, _ = _push(off, push.t)

@@ -159,7 +159,7 @@ def test_straight_leg_reach_is_where_straight_legs_put_the_ankles(loaded):
     assert reach == pytest.approx(math.hypot(2 * r, w), abs=1e-9)
     assert reach == pytest.approx(0.610, abs=1e-3)
     assert (robot.description.walking_limits.max_recovery_step_length
-            == recovery_reach(model, q_ref, robot.sole_frame_ids) == 0.55)
+            == recovery_reach(reach) == 0.55)
 
 
 def test_a_recovery_reach_beyond_the_legs_is_refused_at_load(

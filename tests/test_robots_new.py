@@ -17,6 +17,7 @@ from wbc.app.robot_new import new_robot
 from wbc.exceptions import InvalidRobotDescription, NotABiped
 from wbc.model.generate import COM_HEIGHT_FRACTION, analyze_urdf
 from wbc.model.loading import package_share_dir
+from wbc.model.reach import recovery_reach
 from wbc.model.robot import check_simulable, find_description, load_robot
 
 FOOT = (0.22, 0.10, 0.03)      # foot box size, in m
@@ -178,7 +179,9 @@ def test_walking_defaults_and_gains_follow_their_rules(urdf, tmp_path):
     desc = find_description_at(made.path)
     assert desc.walking_limits.single_support == w.single_support
     assert desc.walking_limits.max_recovery_step_length == max(
-        w.max_step_length, round(0.9 * w.straight_leg_reach, 2))
+        w.max_step_length, recovery_reach(w.straight_leg_reach))
+    assert recovery_reach(w.straight_leg_reach) == round(
+        0.9 * w.straight_leg_reach, 2)
 
 
 def find_description_at(path):

@@ -144,11 +144,12 @@ def walking_defaults(analysis: BipedAnalysis) -> WalkingDefaults:
     soles = {s: model.getFrameId(f.sole_frame)
              for s, f in analysis.feet.items()}
     reach = max(0.05, _round(0.5 * L, 0.05, "down"))
+    straight = straight_leg_reach(model, q, soles)
     return WalkingDefaults(
         omega=omega, step_length=_round(0.25 * L, 0.01),
         max_step_length=reach,
-        max_recovery_step_length=max(reach, recovery_reach(model, q, soles)),
-        straight_leg_reach=straight_leg_reach(model, q, soles),
+        max_recovery_step_length=max(reach, recovery_reach(straight)),
+        straight_leg_reach=straight,
         step_height=max(0.01, _round(0.06 * L, 0.01)),
         single_support=ss, double_support=max(0.1, _round(0.4 * ss, 0.05)),
         min_foot_separation=_round(min(width + 0.02, 0.8 * sep), 0.01),

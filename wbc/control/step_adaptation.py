@@ -335,7 +335,7 @@ class StepAdapter:
                     ) -> None:
         """Low-pass the error's rate over one plan (GROWTH_TIME)."""
         last = self._last
-        self._last = (t, e.copy(), plan)
+        self._last = (t, e, plan)  # e: a new array each tick (check)
         if last is None or last[2] is not plan or t <= last[0]:
             self.error_rate = None
             return

@@ -296,5 +296,4 @@ def _check_recovery_reach(robot: RobotModel) -> None:
             desc.path, "walking", "max_recovery_step_length",
             f"expected at most the legs' straight-leg reach {reach:.3f} m "
             f"(recovery reach {RECOVERY_SHARE:.0%} of it: "
-            f"{recovery_reach(robot.model, robot.q_ref, robot.sole_frame_ids)}"
-            f" m; wbc.model.reach), got {declared} m")
+            f"{recovery_reach(reach)} m; wbc.model.reach), got {declared} m")

@@ -77,8 +77,6 @@ def straight_leg_reach(model: pin.Model, q: np.ndarray,
     return math.hypot(2.0 * r, w)
 
 
-def recovery_reach(model: pin.Model, q: np.ndarray,
-                   sole_frames: Mapping[str, int]) -> float:
-    """:data:`RECOVERY_SHARE` of the straight-leg reach, in [m] (0.01)."""
-    return round(RECOVERY_SHARE
-                 * straight_leg_reach(model, q, sole_frames), 2)
+def recovery_reach(straight: float) -> float:
+    """:data:`RECOVERY_SHARE` of a straight-leg reach, to 0.01 m, in [m]."""
+    return round(RECOVERY_SHARE * straight, 2)

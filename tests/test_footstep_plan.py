@@ -97,22 +97,30 @@ def test_roundtrip_json():
 def test_overlapping_feet():
     steps = [Footstep("right", Foothold(0.0, 0.02))]
     with pytest.raises(InvalidFootstepPlan, match="Step 0 .*overlap.*"
-                       "expected disjoint"):
+                       "expected disjoint") as exc:
         make(steps)
+    assert exc.value.rule == "overlap"
 
 
 def test_crossing_feet():
     steps = [Footstep("right", Foothold(0.0, 0.3))]
     with pytest.raises(InvalidFootstepPlan, match="cross: expected the left "
-                       "sole on the left"):
+                       "sole on the left") as exc:
         make(steps, max_step_length=1.0)
+    assert exc.value.rule == "crossing"
 
 
 def test_feet_too_close():
     steps = [Footstep("right", Foothold(0.0, -0.05))]
     with pytest.raises(InvalidFootstepPlan, match=r"expected a lateral "
-                       r"distance between sole centres >= 0.14 m, got 0.135"):
+                       r"distance between sole centres >= 0.14 m, got 0.135"
+                       ) as exc:
         make(steps, min_foot_separation=0.14)
+    assert exc.value.rule == "separation"
+    # the pair checks are cached: the cached outcome keeps its rule
+    with pytest.raises(InvalidFootstepPlan) as again:
+        make(steps, min_foot_separation=0.14)
+    assert again.value.rule == "separation"
 
 
 @pytest.mark.parametrize("name,value", [
@@ -127,8 +135,9 @@ def test_bad_durations(name, value):
 def test_nan_foothold():
     steps = [Footstep("right", Foothold(float("nan"), -0.085))]
     with pytest.raises(InvalidFootstepPlan, match="Step 0 target: expected "
-                       "finite x, y, yaw"):
+                       "finite x, y, yaw") as exc:
         make(steps)
+    assert exc.value.rule == ""  # malformed, not a placement rule
 
 
 def test_unknown_side_and_same_foot_twice():
@@ -145,5 +154,7 @@ def test_unknown_side_and_same_foot_twice():
 def test_beyond_reach():
     steps = [Footstep("right", Foothold(0.5, -0.085))]
     with pytest.raises(InvalidFootstepPlan, match=r"stance-to-target "
-                       r"distance 0.528 m beyond reach: expected <= 0.4 m"):
+                       r"distance 0.528 m beyond reach: expected <= 0.4 m"
+                       ) as exc:
         make(steps)
+    assert exc.value.rule == "reach"

@@ -43,7 +43,18 @@ class NotABiped(WbcError):
 
 
 class InvalidFootstepPlan(WbcError):
-    """A footstep plan is malformed: times, overlap, crossing or reach."""
+    """A footstep plan is malformed: times, overlap, crossing or reach.
+
+    Attributes:
+        rule: The placement rule a step broke (``"reach"``,
+            ``"swing_length"``, ``"rise"``, ``"drop"``, ``"overlap"``,
+            ``"crossing"``, ``"separation"``), or empty for a malformed
+            plan (types, times).
+    """
+
+    def __init__(self, message: str, *, rule: str = ""):
+        super().__init__(message)
+        self.rule = rule
 
 
 class InvalidGains(InvalidConfig):

@@ -305,9 +305,10 @@ def _check_foothold(where: str, f: Any) -> Foothold:
     return f
 
 
-#: Outcome of the pair checks by (left, right, sole_x, sole_y, separation):
-#: a replanned walk checks the same pairs again and again.
-_PAIR_ERRORS: dict[tuple, str] = {}
+#: Outcome of the pair checks by (left, right, sole_x, sole_y, separation),
+#: as (rule, message): a replanned walk checks the same pairs again and
+#: again.
+_PAIR_ERRORS: dict[tuple, tuple[str, str]] = {}
 _PAIR_CACHE_SIZE = 4096
 
 
@@ -463,17 +464,17 @@ class FootstepPlan:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): rise {dz:.3f} m from the "
                     f"stance sole: expected <= {self.max_step_rise} m "
-                    f"(max_step_rise)")
+                    f"(max_step_rise)", rule="rise")
             if -dz > self.max_step_drop + 1e-9:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): drop {-dz:.3f} m from the "
                     f"stance sole: expected <= {self.max_step_drop} m "
-                    f"(max_step_drop)")
+                    f"(max_step_drop)", rule="drop")
             if reach > self.max_step_length:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): stance-to-target distance "
                     f"{reach:.3f} m beyond reach: expected <= "
-                    f"{self.max_step_length} m")
+                    f"{self.max_step_length} m", rule="reach")
             d = c_target - self._sole(feet[step.side])[0]
             swing = math.hypot(
                 d[0], d[1], self._sole_z(target)
@@ -482,7 +483,8 @@ class FootstepPlan:
                 raise InvalidFootstepPlan(
                     f"Step {i} ({step.side}): swing displacement "
                     f"{swing:.3f} m too long: expected <= "
-                    f"{2.0 * self.max_step_length} m (2 max_step_length)")
+                    f"{2.0 * self.max_step_length} m (2 max_step_length)",
+                    rule="swing_length")
             feet = dict(feet)
             feet[step.side] = target
             self._check_pair(feet, f"Step {i} ({step.side})")
@@ -502,14 +504,19 @@ class FootstepPlan:
             if len(_PAIR_ERRORS) >= _PAIR_CACHE_SIZE:
                 _PAIR_ERRORS.clear()
             _PAIR_ERRORS[key] = error
-        if error:
-            raise InvalidFootstepPlan(f"{where}: {error}")
+        if error[0]:
+            raise InvalidFootstepPlan(f"{where}: {error[1]}", rule=error[0])
 
-    def _pair_error(self, left: Foothold, right: Foothold) -> str:
-        """Why two footholds cannot stand together, or ``""``."""
+    def _pair_error(self, left: Foothold, right: Foothold
+                    ) -> tuple[str, str]:
+        """Why two footholds cannot stand together: (rule, message).
+
+        ``("", "")`` when they can.
+        """
         depth = self._penetration(left, right)
         if depth > 0.0:
-            return (f"the soles overlap by {depth:.4f} m: expected "
+            return ("overlap",
+                    f"the soles overlap by {depth:.4f} m: expected "
                     f"disjoint sole rectangles (left {left}, right {right})")
         cl, _, axl = self._sole(left)
         cr, _, axr = self._sole(right)
@@ -517,17 +524,19 @@ class FootstepPlan:
         y_left_in_right = float(axr[1] @ (cl - cr))
         y_right_in_left = float(axl[1] @ (cr - cl))
         if y_left_in_right <= 0.0 or y_right_in_left >= 0.0:
-            return ("the feet cross: expected the left sole on the left of "
+            return ("crossing",
+                    "the feet cross: expected the left sole on the left of "
                     f"the right sole, got the left sole centre at y = "
                     f"{y_left_in_right:.3f} m in the right sole frame and "
                     f"the right sole centre at y = {y_right_in_left:.3f} m "
                     f"in the left sole frame")
         separation = min(y_left_in_right, -y_right_in_left)
         if separation < self.min_foot_separation:
-            return (f"feet too close: expected a lateral distance between "
+            return ("separation",
+                    f"feet too close: expected a lateral distance between "
                     f"sole centres >= {self.min_foot_separation} m, got "
                     f"{separation:.4f} m")
-        return ""
+        return ("", "")
 
     # ------------------------------------------------------------------
     # timeline

@@ -112,17 +112,18 @@ def test_an_adapted_step_may_reach_the_robots_recovery_reach(talos):
         < limits.max_recovery_step_length
     cfg = ControllerConfig.for_robot(talos)
     adapter = StepAdapter(cfg, None, limits.max_recovery_step_length)
-    new = adapter._make(plan, feet, steps, 10.0, 0.1)
-    assert new is not None
+    new, rule = adapter._make(plan, feet, steps, 10.0, 0.1)
+    assert new is not None and rule == ""
     assert new.max_step_length == limits.max_recovery_step_length
     off = StepAdapter(cfg.updated({"recovery_reach": False}), None,
                       limits.max_recovery_step_length)
     assert off.reach is None
-    assert off._make(plan, feet, steps, 10.0, 0.1) is None
+    assert off._make(plan, feet, steps, 10.0, 0.1) == (None, "reach")
     # a reach below the plan's never narrows it
-    assert StepAdapter(cfg, None, 0.3)._make(
-        plan, feet, [Footstep("right", feet["right"], 0.5, 0.1)], 10.0,
-        0.1).max_step_length == plan.max_step_length
+    narrow, _ = StepAdapter(cfg, None, 0.3)._make(
+        plan, feet, [Footstep("right", feet["right"], 0.5, 0.1)], 10.0, 0.1)
+    assert narrow is not None
+    assert narrow.max_step_length == plan.max_step_length
 
 
 def test_the_measured_growth_cuts_the_ankles_share_to_what_it_holds():

@@ -263,12 +263,25 @@ def test_recovery_reach_catches_an_outward_standing_push(talos):
     fell, _, walk = _push(off, push.t)
     assert fell
     assert _longest_step(walk.controller.plan) <= limits.max_step_length
+    # the adapter's record says what bounded it: the recovery step asked
+    # for more than the plan's reach, and the reach rule cut it there
+    short = walk.controller.adapter.records[0]
+    assert short.kind == "recovery step" and short.adapted
+    assert short.refused_by == "reach"
+    assert short.taken <= limits.max_step_length < short.asked
     fell, tilt, walk = _push(WalkConfig(plan=plan, pushes=(push,)), push.t)
     assert not fell
     assert tilt.max() < 10.0
     ctl = walk.controller
     assert ctl.adapter.adaptations >= 1
     assert (limits.max_step_length < _longest_step(ctl.plan)
+            <= limits.max_recovery_step_length + 1e-9)
+    # the same trigger (same state until then) asks the same step; the
+    # whole leg takes more of it
+    first = ctl.adapter.records[0]
+    assert (first.t, first.kind) == (short.t, short.kind)
+    assert first.asked == pytest.approx(short.asked, abs=1e-6)
+    assert (limits.max_step_length < first.taken
             <= limits.max_recovery_step_length + 1e-9)
 
 

@@ -59,6 +59,7 @@ goes on with the rest of its plan (translated by the shift).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -232,6 +233,46 @@ def _timing_lag(ctl: WalkingState, w: float, t_planned: float,
     return lag
 
 
+@dataclass(frozen=True)
+class Adaptation:
+    """One trigger of the step adapter: the step it asked for, and got.
+
+    Step lengths are horizontal distances from the stance sole's centre
+    to the landing sole's centre, in [m].
+
+    Attributes:
+        t: Time of the trigger, in [s].
+        kind: ``"swing"`` (the foot in flight), ``"next step"`` or
+            ``"recovery step"`` (both from double support).
+        swing_time: Time from the trigger to the touchdown of the step
+            taken (refused: of the last timing tried), in [s]; from
+            double support the weight shift is not counted.
+        shortest: Whether that is the shortest swing allowed
+            (``min_swing_time``).
+        adapted: Whether a plan was found (else the plan is kept).
+        asked: Step length of the whole shift at that timing, in [m].
+        taken: Step length of the plan taken, or (refused) of the step the
+            plan keeps, in [m] (NaN: none, a robot standing).
+        refused_by: The rule that refused the whole shift at that timing
+            (:attr:`~wbc.exceptions.InvalidFootstepPlan.rule`,
+            ``"max_swing_speed"`` or ``"terrain"``), empty when it passed.
+    """
+
+    t: float
+    kind: str
+    swing_time: float
+    shortest: bool
+    adapted: bool
+    asked: float
+    taken: float
+    refused_by: str
+
+    @property
+    def cut(self) -> float:
+        """Step length asked but not taken, in [m]."""
+        return self.asked - (0.0 if math.isnan(self.taken) else self.taken)
+
+
 #: A shifted foothold that straddles a terrain edge: not finite, so the
 #: plan holding it is refused (InvalidFootstepPlan) like any other.
 _OFF_PATCH = Foothold(math.nan, math.nan)
@@ -268,6 +309,8 @@ class StepAdapter:
     Attributes:
         adaptations: Adapted plans returned so far.
         refused: Triggers for which no valid plan was found.
+        records: One :class:`Adaptation` per trigger that tried a plan
+            (adapted or refused), in time order.
         last_error: Capture-point error of the last tick, in [m]. (2,).
     """
 
@@ -281,7 +324,12 @@ class StepAdapter:
         self.terrain = terrain
         self.adaptations = 0
         self.refused = 0
+        self.records: list[Adaptation] = []
         self.last_error = np.zeros(2)
+        #: The plans tried by the trigger under way: (timing key,
+        #: landing, plan or None, rule that refused it).
+        self._attempts: list[tuple[float, Foothold,
+                                   FootstepPlan | None, str]] = []
         self._quiet_until = -math.inf
         #: Low-passed rate of the error, in [m/s] (2,); None until two
         #: ticks of one plan were seen (a new plan restarts the
@@ -365,10 +413,60 @@ class StepAdapter:
     # ------------------------------------------------------------------
     def adapted_plan(self, ctl: WalkingState, t: float, e: np.ndarray,
                      w: float) -> FootstepPlan | None:
-        """A plan whose footholds capture the error ``e`` (or None)."""
+        """A plan whose footholds capture the error ``e`` (or None).
+
+        The trigger is added to :attr:`records`.
+        """
+        self._attempts = []
         if ctl.swing_side is not None:
             return self._in_swing(ctl, t, e, w)
         return self._in_double_support(ctl, t, e, w)
+
+    def _try(self, key: float, plan: FootstepPlan, landing: Foothold,
+             feet: dict[str, Foothold], steps: list[Footstep], start: float,
+             initial: float, fast_enough: bool = True
+             ) -> FootstepPlan | None:
+        """:meth:`_make`, noted among the trigger's attempts."""
+        new, rule = None, "max_swing_speed"
+        if fast_enough:
+            new, rule = self._make(plan, feet, steps, start, initial)
+        if rule == "" and new is None:
+            rule = "terrain"  # a foothold off its patch (_OFF_PATCH)
+        self._attempts.append((key, landing, new, rule))
+        return new
+
+    def _record(self, t: float, kind: str, plan: FootstepPlan,
+                stance: Foothold, kept: Foothold | None,
+                result: FootstepPlan | None,
+                swing_time: Callable[[float], float]
+                ) -> FootstepPlan | None:
+        """Add the trigger under way to :attr:`records`; ``result``.
+
+        ``kept`` is the landing the plan keeps when refused (None: none).
+        """
+        attempts = self._attempts
+        if not attempts:
+            return result
+        whole: dict[float, tuple[Foothold, str]] = {}
+        for key, landing, _, rule in attempts:
+            whole.setdefault(key, (landing, rule))
+        key, taken = attempts[-1][0], kept
+        for k, landing, new, _ in attempts:
+            if result is not None and new is result:
+                key, taken = k, landing
+        centre = plan.sole_center(stance)
+
+        def length(f: Foothold | None) -> float:
+            if f is None or not math.isfinite(f.x):
+                return math.nan
+            return float(np.linalg.norm(plan.sole_center(f) - centre))
+
+        T = swing_time(key)
+        self.records.append(Adaptation(
+            t, kind, T, T <= self.config.min_swing_time + 1e-9,
+            result is not None, length(whole[key][0]), length(taken),
+            whole[key][1]))
+        return result
 
     @staticmethod
     def _held(plan: FootstepPlan, stance: Foothold, e: np.ndarray
@@ -412,16 +510,20 @@ class StepAdapter:
 
     def _make(self, plan: FootstepPlan, feet: dict[str, Foothold],
               steps: list[Footstep], start: float, initial: float
-              ) -> FootstepPlan | None:
-        """The adapted plan, validated with the recovery reach."""
+              ) -> tuple[FootstepPlan | None, str]:
+        """The adapted plan, validated with the recovery reach.
+
+        Returns:
+            The plan and ``""``, or None and the rule that refused it.
+        """
         reach = (None if self.reach is None
                  else max(self.reach, plan.max_step_length))
         try:
             return plan.continued(feet, steps, start_time=start,
                                   initial_double_support=initial,
-                                  max_step_length=reach)
-        except InvalidFootstepPlan:
-            return None
+                                  max_step_length=reach), ""
+        except InvalidFootstepPlan as exc:
+            return None, exc.rule
 
     def _in_swing(self, ctl: WalkingState, t: float, e: np.ndarray,
                   w: float) -> FootstepPlan | None:
@@ -457,18 +559,20 @@ class StepAdapter:
         def build(i: int, d: np.ndarray) -> FootstepPlan | None:
             T = times[i]
             landing = self._shift(plan, target, d)
-            if not self._swing_speed_ok(here, landing, T):
-                return None
             steps = [Footstep(side, landing, t + T - t_lift, ds)]
             steps += [Footstep(s.side, self._shift(plan, s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
-            return self._make(plan, feet, steps, t_lift, 0.0)
+            return self._try(i, plan, landing, feet, steps, t_lift, 0.0,
+                             self._swing_speed_ok(here, landing, T))
 
         # the whole shift, landing as late as possible
-        return _search(build, lambda i: _grown(e, held, w, times[i]),
-                       None if lag is None else lambda i: lag(t + times[i]),
-                       e, len(times))
+        return self._record(
+            t, "swing", plan, feet[stance], target,
+            _search(build, lambda i: _grown(e, held, w, times[i]),
+                    None if lag is None else lambda i: lag(t + times[i]),
+                    e, len(times)),
+            lambda i: times[int(i)])
 
     def _in_double_support(self, ctl: WalkingState, t: float,
                            e: np.ndarray, w: float) -> FootstepPlan | None:
@@ -498,20 +602,24 @@ class StepAdapter:
             def build(i: int, d: np.ndarray) -> FootstepPlan | None:
                 wait, swing = timings[i]
                 landing = self._shift(plan, rest[0].target, d)
-                if not self._swing_speed_ok(
-                        ctl.anchor[rest[0].side].translation, landing, swing):
-                    return None
                 steps = [Footstep(rest[0].side, landing,
                                   swing, rest[0].double_support)]
                 steps += [Footstep(s.side, self._shift(plan, s.target, d),
                                    s.single_support, s.double_support)
                           for s in rest[1:]]
-                return self._make(plan, feet, steps, t, wait)
+                return self._try(i, plan, landing, feet, steps, t, wait,
+                                 self._swing_speed_ok(
+                                     ctl.anchor[rest[0].side].translation,
+                                     landing, swing))
 
-            return _search(
-                build, lambda i: _grown(e, held, w, sum(timings[i])),
-                None if lag is None else lambda i: lag(t + sum(timings[i])),
-                e, len(timings))
+            return self._record(
+                t, "next step", plan, feet[OTHER_SIDE[rest[0].side]],
+                rest[0].target,
+                _search(build, lambda i: _grown(e, held, w, sum(timings[i])),
+                        None if lag is None
+                        else lambda i: lag(t + sum(timings[i])),
+                        e, len(timings)),
+                lambda i: timings[int(i)][1])
         # standing: a recovery step by the foot on the error's side, the
         # other foot closing beside it, then the rest of the plan
         side = "left" if e[1] > 0.0 else "right"
@@ -524,24 +632,30 @@ class StepAdapter:
         def recovery(t_ss: float, scale: float) -> FootstepPlan | None:
             d = scale * _grown(e, held, w, t_ds + t_ss)
             landing = self._shift(plan, feet[side], d)
-            if not self._swing_speed_ok(ctl.anchor[side].translation,
-                                        landing, t_ss):
-                return None
             steps = [Footstep(side, landing, t_ss, t_ds),
                      Footstep(other, self._shift(plan, feet[other], d), t_ss,
                               plan.double_support if rest else None)]
             steps += [Footstep(s.side, self._shift(plan, s.target, d),
                                s.single_support, s.double_support)
                       for s in rest]
-            return self._make(plan, feet, steps, t, t_ds)
+            return self._try(t_ss, plan, landing, feet, steps, t, t_ds,
+                             self._swing_speed_ok(
+                                 ctl.anchor[side].translation, landing,
+                                 t_ss))
 
         times = self._swing_times(t_ss) if cfg.recovery_speed_up \
             else [t_ss]
-        for T in times:  # the whole shift, the slowest swing that has it
-            new = recovery(T, 1.0)
-            if new is not None:
-                return new
-        return _largest_valid(lambda k: recovery(times[-1], k))
+
+        def first() -> FootstepPlan | None:
+            for T in times:  # the whole shift, the slowest swing with it
+                new = recovery(T, 1.0)
+                if new is not None:
+                    return new
+            return _largest_valid(lambda k: recovery(times[-1], k))
+
+        return self._record(t, "recovery step", plan, feet[other], None,
+                            first(),
+                            lambda T: T)
 
     def _swing_speed_ok(self, here: np.ndarray, landing: Foothold,
                         duration: float) -> bool:

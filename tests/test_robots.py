@@ -384,3 +384,28 @@ def test_walking_defaults_reach_the_plans(loaded):
     talos_plan = straight_plan(loaded("talos_reduced"), n_steps=2)
     assert (talos_plan.single_support, talos_plan.double_support) == \
         (0.8, 0.3)
+
+
+@pytest.mark.parametrize("name", ["talos_reduced", "g1", "romeo_reduced"])
+def test_the_leg_joints_are_those_that_move_a_sole(name, loaded):
+    """A joint is a leg joint exactly when turning it moves a sole frame
+    (forward kinematics, each actuated joint turned 0.1 rad alone)."""
+    robot = loaded(name)
+    model, data = robot.model, robot.model.createData()
+    q0 = robot.q_ref.copy()
+
+    def soles(q):
+        pin.framesForwardKinematics(model, data, q)
+        return np.concatenate([data.oMf[i].translation
+                               for i in robot.sole_frame_ids.values()])
+
+    base = soles(q0)
+    moved = []
+    for j in range(2, model.njoints):  # the actuated joints (after the base)
+        q = q0.copy()
+        q[model.joints[j].idx_q] += 0.1
+        moved.append(np.abs(soles(q) - base).max() > 1e-6)
+    legs = robot.leg_joints
+    assert legs.shape == (robot.n_actuated,) == (len(robot.joint_names),)
+    assert list(legs) == moved
+    assert 0 < legs.sum() < robot.n_actuated

@@ -16,18 +16,17 @@ from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from ..exceptions import InvalidConfig
 from ..model.robot import find_description, known_robots, load_robot
 from ..planning import gaits
 from ..planning.velocity import VelocityCommand
+from ..simulation.metrics import AT_LIMIT_RATIO, joints_at_limit
 from .walk import WalkConfig, WalkResult, run_walk
 
 #: ZMP margin under which a finished walk gets a warning line, in [m].
 WARN_ZMP_MARGIN = 5e-3
 #: Fraction of a torque or velocity limit that counts as reaching it.
-WARN_LIMIT_RATIO = 0.99
+WARN_LIMIT_RATIO = AT_LIMIT_RATIO
 
 WALKS = {
     "a": ("10 steps straight ahead, 0.25 m steps",
@@ -215,22 +214,18 @@ def limit_warnings(result: WalkResult, robot: str) -> list[str]:
     if tau is None or v is None or not len(tau):
         return out
     model = load_robot(robot)
-    names = list(model.model.names)[2:]
+    names = model.joint_names
     if len(tau):
-        ratio = np.max(np.abs(tau), axis=0) / np.maximum(model.tau_max,
-                                                         1e-9)
-        hit = [names[i] for i in np.flatnonzero(
-            ratio >= WARN_LIMIT_RATIO) if i < len(names)]
+        hit, peak = joints_at_limit(tau, model.tau_max, names,
+                                    WARN_LIMIT_RATIO)
         if hit:
-            out.append(f"torque limit reached ({ratio.max():.0%}) by "
+            out.append(f"torque limit reached ({peak:.0%}) by "
                        f"{', '.join(hit)}")
     if len(v):
-        ratio = np.max(np.abs(v[:, 6:]), axis=0) / np.maximum(
-            model.velocity_max, 1e-9)
-        hit = [names[i] for i in np.flatnonzero(
-            ratio >= WARN_LIMIT_RATIO) if i < len(names)]
+        hit, peak = joints_at_limit(v[:, 6:], model.velocity_max, names,
+                                    WARN_LIMIT_RATIO)
         if hit:
-            out.append(f"velocity limit reached ({ratio.max():.0%}) by "
+            out.append(f"velocity limit reached ({peak:.0%}) by "
                        f"{', '.join(hit)}")
     return out
 

@@ -78,6 +78,27 @@ class RobotModel:
         return np.asarray(self.model.effortLimit[6:], dtype=float).copy()
 
     @property
+    def joint_names(self) -> list[str]:
+        """Actuated joint names, in the order of :attr:`tau_max`."""
+        return list(self.model.names)[2:]
+
+    @property
+    def leg_joints(self) -> np.ndarray:
+        """Which actuated joints carry a sole. Shape (nv - 6,), bool.
+
+        A joint carries a sole when it lies on the chain from the base to
+        a sole frame.
+        """
+        out = np.zeros(self.n_actuated, dtype=bool)
+        for fid in self.sole_frame_ids.values():
+            for j in self.model.supports[self.model.frames[fid].parentJoint]:
+                idx = self.model.joints[j].idx_v - 6
+                nv = self.model.joints[j].nv
+                if idx >= 0:
+                    out[idx:idx + nv] = True
+        return out
+
+    @property
     def velocity_max(self) -> np.ndarray:
         """Joint velocity limits, in [rad/s]. Shape (nv - 6,)."""
         return np.asarray(self.model.velocityLimit[6:], dtype=float).copy()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -13,6 +14,92 @@ from ..model.robot import SIDES, RobotModel
 from ..planning.footstep_plan import FootstepPlan
 from ..terrain import Terrain
 from .plants import Plant
+
+#: Fraction of a torque or velocity limit that counts as reaching it.
+AT_LIMIT_RATIO = 0.99
+
+
+def joints_at_limit(values: np.ndarray, limits: np.ndarray,
+                    names: list[str], ratio: float = AT_LIMIT_RATIO
+                    ) -> tuple[list[str], float]:
+    """Joints whose ``|values|`` reach ``ratio`` of their ``limits``.
+
+    Args:
+        values: Joint torques or velocities over ticks. Shape (n, nj).
+        limits: Their limits (same unit). Shape (nj,).
+        names: Joint names. Length nj.
+        ratio: Share of the limit that counts as reaching it.
+
+    Returns:
+        The joints that reach it on some tick (in joint order), and the
+        largest ``|value| / limit`` (0 for no tick).
+    """
+    values = np.abs(np.asarray(values, dtype=float))
+    if values.size == 0:
+        return [], 0.0
+    peak = np.max(values, axis=0) / np.maximum(limits, 1e-9)
+    return ([names[i] for i in np.flatnonzero(peak >= ratio)
+             if i < len(names)], float(peak.max()))
+
+
+#: Time after a push over which joints at their torque limit are counted,
+#: in [s]: the ankle's and the hip's answer, before the steps (and any
+#: fall, whose own collapse saturates every joint).
+PUSH_RESPONSE_TIME = 0.3
+
+
+def push_limits(log: dict[str, np.ndarray], robot: RobotModel,
+                controller: WalkingController, t_push: float,
+                duration: float) -> dict[str, Any]:
+    """What bounded the answer to a push at ``t_push`` [s]: steps, torques.
+
+    From the step adapter's :attr:`~wbc.control.step_adaptation.
+    StepAdapter.records` after the push, and the torques logged while it
+    acts (``duration`` [s]) and :data:`PUSH_RESPONSE_TIME` after.
+
+    Returns:
+        ``adaptations_refused`` (triggers with no valid plan);
+        ``first_step_swing`` (the swing time of the first adapted step, in
+        [s], NaN: none) and ``first_step_shortest`` (whether it is the
+        shortest allowed, ``min_swing_time``); of the first adapted step
+        whose whole shift no timing allowed: ``step_cut_time`` (after the
+        push start, in [s]; NaN: none), ``step_cut_asked`` (the step length
+        the whole shift asked, in [m]), ``step_cut`` (the length asked but
+        not taken, in [m]) and ``step_cut_rule`` (the rule that refused it:
+        ``reach``, ``crossing``, ``separation``, ...; empty: none);
+        ``torque_limited_legs`` (the leg joints, those carrying a sole,
+        at :data:`AT_LIMIT_RATIO` of their torque limit in the response
+        window, comma-separated), ``torque_limited_legs_share`` (the
+        share of its ticks with one there) and ``torque_limited_upper``
+        (the other joints there: torso, arms, head).
+    """
+    records = [r for r in controller.adapter.records if r.t >= t_push]
+    taken = [r for r in records if r.adapted]
+    cut = next((r for r in records if r.refused_by and r.cut > 1e-3),
+               None)
+    t = np.asarray(log["t"])
+    window = (t >= t_push) & (t <= t_push + duration + PUSH_RESPONSE_TIME)
+    tau = np.abs(np.asarray(log["tau"])[window]) if len(t) else np.zeros(
+        (0, robot.n_actuated))
+    at = tau >= AT_LIMIT_RATIO * robot.tau_max
+    names = robot.joint_names
+    legs = robot.leg_joints
+    hit = at.any(axis=0)
+    return {
+        "adaptations_refused": len(records) - len(taken),
+        "first_step_swing": taken[0].swing_time if taken else math.nan,
+        "first_step_shortest": bool(taken and taken[0].shortest),
+        "step_cut_time": math.nan if cut is None else cut.t - t_push,
+        "step_cut_asked": math.nan if cut is None else cut.asked,
+        "step_cut": math.nan if cut is None else cut.cut,
+        "step_cut_rule": "" if cut is None else cut.refused_by,
+        "torque_limited_legs": ", ".join(
+            names[i] for i in np.flatnonzero(hit & legs)),
+        "torque_limited_legs_share": float(np.mean(
+            at[:, legs].any(axis=1))) if len(at) else 0.0,
+        "torque_limited_upper": ", ".join(
+            names[i] for i in np.flatnonzero(hit & ~legs)),
+    }
 
 
 def summarize(log: dict[str, np.ndarray], robot: RobotModel,

@@ -32,7 +32,7 @@ from ...exceptions import WbcError
 from .bisection import Grid, max_trials, next_indices, scan_next
 from .spec import Campaign, group_id, trial_id
 from .store import RESULTS_FILE, ResultStore
-from .trial import OUTCOME_KEYS, run_trial
+from .trial import empty_outcome, run_trial
 
 
 @dataclass
@@ -148,11 +148,8 @@ def _row(campaign: Campaign, spec: dict[str, Any],
 
 def _lost(exc: BaseException) -> dict[str, Any]:
     """The outcome of a trial whose task failed outside the trial."""
-    out: dict[str, Any] = dict.fromkeys(OUTCOME_KEYS, math.nan)
-    out.update(outcome="error", survived=False,
-               reason=f"{type(exc).__name__}: {exc}"[:500],
-               gains_satisfy_19=True, qp_failures=-1, qp_cold_restarts=-1,
-               wall_time=math.nan, worker="")
+    out = empty_outcome(f"{type(exc).__name__}: {exc}"[:500])
+    out.update(wall_time=math.nan, worker="")
     return out
 
 

@@ -31,7 +31,7 @@ from ...geometry import tilt_of_quaternion
 from ...model.robot import RobotModel, load_robot
 from ...planning import gaits
 from ...planning.footstep_plan import FootstepPlan
-from ...simulation.metrics import summarize
+from ...simulation.metrics import push_limits, summarize
 from ..config import Push, WalkConfig
 from ..walk import build_walk
 
@@ -44,7 +44,25 @@ OUTCOME_KEYS = (
     "zmp_margin_median", "max_sole_slip", "qp_failures",
     "qp_cold_restarts", "qp_iterations_median", "qp_iterations_p99",
     "qp_time_median", "qp_time_p99", "push_delta_v", "robot_mass",
-    "max_tilt_after_push_deg")
+    "max_tilt_after_push_deg", "step_adaptations", "adaptations_refused",
+    "first_step_swing", "first_step_shortest", "step_cut_time",
+    "step_cut_asked", "step_cut", "step_cut_rule", "torque_limited_legs",
+    "torque_limited_legs_share", "torque_limited_upper")
+#: Outcome columns holding text (the others are numbers or flags).
+TEXT_KEYS = ("outcome", "reason", "step_cut_rule", "torque_limited_legs",
+             "torque_limited_upper")
+
+
+def empty_outcome(reason: str = "") -> dict[str, Any]:
+    """The outcome of a trial that produced none: an ``error``.
+
+    Numbers NaN (the counters -1), text empty, ``reason`` as given.
+    """
+    out: dict[str, Any] = dict.fromkeys(OUTCOME_KEYS, math.nan)
+    out.update(dict.fromkeys(TEXT_KEYS, ""))
+    out.update(outcome="error", survived=False, reason=reason,
+               gains_satisfy_19=True, qp_failures=-1, qp_cold_restarts=-1)
+    return out
 
 #: Figures that depend on the machine's timing, not on the spec.
 TIMING_KEYS = ("qp_time_median", "qp_time_p99", "wall_time", "worker")
@@ -166,9 +184,7 @@ def run_trial(spec: dict[str, Any]) -> dict[str, Any]:
     from threadpoolctl import threadpool_limits
 
     wall0 = time.perf_counter()
-    out: dict[str, Any] = dict.fromkeys(OUTCOME_KEYS, math.nan)
-    out.update(outcome="error", survived=False, reason="",
-               gains_satisfy_19=True, qp_failures=-1, qp_cold_restarts=-1)
+    out = empty_outcome()
     try:
         # one thread for OpenMP and BLAS, whatever the process's
         # defaults: the same floating-point sums in every process
@@ -239,6 +255,8 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
         if after.any():
             out["max_tilt_after_push_deg"] = max(
                 _tilt_deg(qk) for qk in np.asarray(log["q"])[after])
+        out.update(push_limits(log, plant_robot, walk.controller,
+                               pushes[0].t, pushes[0].duration))
     out["final_height_ratio"] = float(q[2] / log["q"][0][2])
     summary = summarize(log, plant_robot, plan, walk.plant,
                         walk.controller, spec["mu"])

@@ -13,6 +13,7 @@ from wbc.app.campaign.spec import load_campaign, relative_direction_deg
 from wbc.app.campaign.trial import _plan, push_start
 from wbc.app.push import PushSpec
 from wbc.exceptions import InvalidConfig
+from wbc.model.robot import load_robot
 from wbc.simulation.plant import StandingPd
 from wbc.simulation.plants import ENGINES, make_plant
 
@@ -226,6 +227,19 @@ scan_beyond = 0
     assert d["max_tilt_deg"] == pytest.approx(tilt[:2].max())
     assert d["target"] == push_ihmc.TARGETS["outward"]
     assert "(target 0.6)" in push_ihmc.cell(d)
+    # what bounded the fall: the step 2 m/s asks for is beyond the
+    # robot's recovery reach, and the reach rule refused the rest
+    reach = load_robot("talos_reduced").description.walking_limits\
+        .max_recovery_step_length
+    fall = d["first_fall"]
+    assert fall["step_cut_rule"] == "reach"
+    assert fall["step_cut_asked"] > reach > fall["step_cut_asked"] \
+        - fall["step_cut"]
+    assert fall["torque_limited_legs"]
+    # 0.1 m/s: the ankle holds it (no step); 0.2 m/s: a step, whole
+    assert math.isnan(frame["first_step_swing"].iloc[0])
+    assert frame["first_step_swing"].iloc[1] > 0.0
+    assert np.isnan(frame["step_cut"].iloc[:2]).all()
 
 
 @pytest.mark.slow  # builds 80 walk plans, about 15 s
@@ -280,3 +294,95 @@ def test_the_map_reports_the_first_fall_and_what_was_survived_above():
     others = [x for x in lims if x["direction"] != "inward"]
     assert all(not x["done"] and x["survived_up_to"] is None
                for x in others)
+
+
+def test_the_push_response_is_read_from_the_adapter_and_the_window(talos):
+    """``push_limits``: steps from the adapter's records after the push;
+    torques from the push's start to PUSH_RESPONSE_TIME after its end,
+    leg joints apart from the rest (a fall's own collapse, later, is not
+    counted)."""
+    from types import SimpleNamespace
+
+    from wbc.control.step_adaptation import Adaptation
+    from wbc.simulation.metrics import PUSH_RESPONSE_TIME, push_limits
+
+    names = talos.joint_names
+    knee = names.index("leg_left_4_joint")
+    elbow = names.index("arm_right_4_joint")
+    hip = names.index("leg_right_1_joint")
+    t = np.round(np.arange(0.0, 3.0, 0.001), 6)
+    tau = np.zeros((len(t), talos.n_actuated))
+    t0, duration = 1.0, 0.05
+    end = t0 + duration + PUSH_RESPONSE_TIME
+    tau[(t >= 1.1) & (t < 1.2), knee] = talos.tau_max[knee]   # in
+    tau[(t >= 1.1) & (t < 1.3), elbow] = -talos.tau_max[elbow]  # in
+    tau[t > end + 0.01, hip] = talos.tau_max[hip]  # after: the collapse
+    tau[t < t0 - 0.01, hip] = talos.tau_max[hip]   # before the push
+    records = [
+        Adaptation(0.5, "swing", 0.3, False, True, 0.3, 0.3, ""),  # before
+        Adaptation(1.02, "swing", 0.4, False, True, 0.45, 0.45, ""),
+        Adaptation(1.07, "swing", 0.25, True, True, 0.7, 0.55, "reach"),
+        Adaptation(1.12, "swing", 0.2, True, False, 0.9, 0.55, "reach"),
+    ]
+    ctl = SimpleNamespace(adapter=SimpleNamespace(records=records))
+    out = push_limits({"t": t, "tau": tau}, talos, ctl, t0, duration)
+    assert out["torque_limited_legs"] == "leg_left_4_joint"
+    assert out["torque_limited_upper"] == "arm_right_4_joint"
+    window = (t >= t0) & (t <= end)
+    assert out["torque_limited_legs_share"] == pytest.approx(
+        np.count_nonzero((t >= 1.1) & (t < 1.2)) / np.count_nonzero(window))
+    assert out["adaptations_refused"] == 1
+    assert (out["first_step_swing"], out["first_step_shortest"]) == (0.4,
+                                                                      False)
+    # the first step whose whole shift was refused, not the largest cut
+    assert out["step_cut_time"] == pytest.approx(0.07)
+    assert (out["step_cut_asked"], out["step_cut_rule"]) == (0.7, "reach")
+    assert out["step_cut"] == pytest.approx(0.15)
+    text = push_ihmc.response(out)
+    assert text == ("first step in 0.40 s; a 0.70 m step asked 0.07 s after "
+                    "the push start, 0.15 m of it refused by the recovery "
+                    "reach; leg torque at the limit "
+                    f"{out['torque_limited_legs_share']:.0%} of the "
+                    "response (leg_left_4); 1 upper-body joints at theirs")
+    # no adapted step, nothing at a limit
+    none = push_limits({"t": t, "tau": np.zeros_like(tau)}, talos,
+                       SimpleNamespace(adapter=SimpleNamespace(records=[])),
+                       t0, duration)
+    assert math.isnan(none["first_step_swing"]) and none["step_cut_rule"] == ""
+    assert push_ihmc.response(none) == ("no step adapted; no leg joint at "
+                                        "its torque limit")
+
+
+def test_each_missed_cell_says_what_bounded_its_first_fall():
+    import pandas as pd
+
+    from wbc.app.campaign.spec import group_id
+
+    spec = PushSpec(protocol="ihmc", ihmc_phases=("swing-50",),
+                    max_delta_v=0.5)
+    campaign = spec.campaign()
+    g = _group(campaign, "swing-50", "inward")
+    response = dict(adaptations_refused=0, first_step_swing=0.25,
+                    first_step_shortest=True, step_cut_time=0.06,
+                    step_cut_asked=0.33, step_cut=0.2,
+                    step_cut_rule="crossing", torque_limited_legs="",
+                    torque_limited_legs_share=0.0, torque_limited_upper="")
+    rows = [dict(g, group_id=group_id(g), push_impulse=i, survived=ok,
+                 outcome="survived" if ok else "fell", push_start=3.5,
+                 fall_time=math.nan if ok else 4.3, trial_id=str(i),
+                 reason="" if ok else "fell", max_tilt_after_push_deg=4.0)
+            for i, ok in zip(campaign.impulses[:3], (True, True, False))]
+    frame = pd.DataFrame(rows)
+    # a store from before the response was recorded: no causes, no guess
+    assert push_ihmc.limit_causes(push_ihmc.limits(campaign, frame)) == []
+    frame = pd.DataFrame([dict(r, **response) for r in rows])
+    causes = push_ihmc.limit_causes(push_ihmc.limits(campaign, frame))
+    assert causes == [
+        "- 50 % of swing, inward: fell at 0.3 m/s (0.80 s after the push "
+        "start): first step in 0.25 s (the shortest swing); a 0.33 m step "
+        "asked 0.06 s after the push start, 0.20 m of it refused by no "
+        "crossing; no leg joint at its torque limit.",
+        "First falls of the missed cells: 1; a step cut by no crossing in 1; "
+        "the first "
+        "step at the shortest swing in 1; no step adapted in 0; a leg joint "
+        "at its torque limit in 0."]

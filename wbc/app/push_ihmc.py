@@ -36,6 +36,7 @@ from typing import Any
 
 import pandas as pd
 
+from ..simulation.metrics import PUSH_RESPONSE_TIME
 from .campaign.spec import RELATIVE_DIRECTIONS, Campaign, group_id
 
 #: Push duration, in [s].
@@ -62,7 +63,19 @@ MAX_TILT_DEG = 10.0
 TRIAL_KEYS = ("trial_id", "push_impulse", "push_delta_v", "outcome",
               "survived", "reason", "push_start", "fall_time",
               "simulated_time", "max_tilt_after_push_deg",
-              "final_tilt_deg", "final_height_ratio", "wall_time")
+              "final_tilt_deg", "final_height_ratio", "step_adaptations",
+              "adaptations_refused", "first_step_swing",
+              "first_step_shortest", "step_cut_time", "step_cut_asked",
+              "step_cut", "step_cut_rule", "torque_limited_legs",
+              "torque_limited_legs_share", "torque_limited_upper",
+              "wall_time")
+#: Step rules by name in the limits' text.
+RULE_NAMES = {"reach": "the recovery reach", "crossing": "no crossing",
+              "separation": "the feet's separation",
+              "overlap": "the soles' overlap", "swing_length": "swing length",
+              "max_swing_speed": "the swing speed limit",
+              "terrain": "the terrain", "rise": "step rise",
+              "drop": "step drop"}
 
 
 def protocol_phase(row: dict[str, Any]) -> str:
@@ -101,7 +114,10 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
         ``tilted`` (delta_v survived up to the limit with a tilt >=
         :data:`MAX_TILT_DEG`), ``upright_up_to`` (largest delta_v below
         which every grid point was survived with a tilt under it),
-        ``target``, ``done``, ``failure_reason`` and ``trials``.
+        ``target``, ``done``, ``failure_reason``, ``first_fall`` (that
+        trial's row, None: none), ``first_tilted`` (the first survived
+        trial up to the limit tilted >= :data:`MAX_TILT_DEG`, None: none)
+        and ``trials``.
     """
     mass = campaign.mass
     grid = campaign.impulses
@@ -120,6 +136,7 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
         tilts: list[float] = []
         tilted: list[float] = []
         upright: float | None = None
+        first_tilted: dict[str, Any] | None = None
         for k, row in enumerate(records):
             dv = float(row["push_impulse"]) / mass
             if failed is None:
@@ -132,6 +149,7 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
                         tilts.append(tilt)
                         if tilt >= MAX_TILT_DEG:
                             tilted.append(round(dv, 6))
+                            first_tilted = first_tilted or row
                     if not tilted and tilt is not None:
                         upright = round(dv, 6)
                 else:
@@ -170,6 +188,10 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
             "done": done,
             "failure_reason": "" if failed is None
             else str(failed["reason"]),
+            "first_fall": None if failed is None
+            else {k: json_value(failed.get(k)) for k in TRIAL_KEYS},
+            "first_tilted": None if first_tilted is None
+            else {k: json_value(first_tilted.get(k)) for k in TRIAL_KEYS},
             "trials": [{k: json_value(r.get(k)) for k in TRIAL_KEYS}
                        for r in records]})
     return out
@@ -276,6 +298,95 @@ def summary(lims: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
+def response(row: dict[str, Any]) -> str:
+    """What bounded one trial's answer to its push, as text.
+
+    Its first adapted step (swing time, the shortest allowed or not), the
+    first step whose whole shift no timing allowed (the length asked, how
+    much of it was cut and by which rule), and the leg joints at their
+    torque limit while the push acts and just after
+    (:func:`~wbc.simulation.metrics.push_limits`).
+    """
+    parts = []
+    swing = _finite(row.get("first_step_swing"))
+    if swing is None:
+        parts.append("no step adapted")
+    else:
+        parts.append(f"first step in {swing:.2f} s"
+                     + (" (the shortest swing)"
+                        if row.get("first_step_shortest") else ""))
+    cut = _finite(row.get("step_cut"))
+    if cut is not None:
+        rule = str(row.get("step_cut_rule") or "")
+        parts.append(
+            f"a {row['step_cut_asked']:.2f} m step asked "
+            f"{row['step_cut_time']:.2f} s after the push start, "
+            f"{cut:.2f} m of it refused by {RULE_NAMES.get(rule, rule)}")
+    legs = str(row.get("torque_limited_legs") or "")
+    share = _finite(row.get("torque_limited_legs_share")) or 0.0
+    if legs:
+        parts.append(f"leg torque at the limit {share:.0%} of the response "
+                     f"({legs.replace('_joint', '')})")
+    else:
+        parts.append("no leg joint at its torque limit")
+    upper = str(row.get("torque_limited_upper") or "")
+    if upper:
+        parts.append(f"{len(upper.split(', '))} upper-body joints at theirs")
+    return "; ".join(parts)
+
+
+def _recorded(row: dict[str, Any] | None) -> bool:
+    """Whether a trial row holds its push response (push_limits)."""
+    return row is not None and row.get("torque_limited_legs_share") \
+        is not None
+
+
+def limit_causes(lims: list[dict[str, Any]]) -> list[str]:
+    """Per cell whose target is missed, what bounded its first fall.
+
+    And, for a cell whose limit meets the target but not the tilt, its
+    first tilted push. A tally of the first falls' causes ends the list.
+    """
+    lines: list[str] = []
+    falls: list[dict[str, Any]] = []
+    for d in lims:
+        t = d["target"]
+        ok = d["survived_up_to"]
+        met = ok is not None and t is not None and ok >= t - 1e-9
+        where = f"{PHASE_TITLES[d['phase']]}, {d['direction']}"
+        if not (_recorded(d["first_fall"]) or _recorded(d["first_tilted"])):
+            continue  # a store from before the response was recorded
+        if d["first_fall"] is not None and not met:
+            row = d["first_fall"]
+            falls.append(row)
+            lines.append(f"- {where}: fell at {d['failed_at']:g} m/s "
+                         f"({row['fall_time'] - row['push_start']:.2f} s "
+                         f"after the push start): {response(row)}.")
+        elif met and d["first_tilted"] is not None:
+            row = d["first_tilted"]
+            lines.append(f"- {where}: tilted "
+                         f"{row['max_tilt_after_push_deg']:.0f} deg at "
+                         f"{row['push_delta_v']:.1f} m/s: "
+                         f"{response(row)}.")
+    if falls:
+        n = len(falls)
+        by_rule: dict[str, int] = {}
+        for r in falls:
+            if _finite(r.get("step_cut")) is not None:
+                rule = str(r.get("step_cut_rule") or "")
+                by_rule[rule] = by_rule.get(rule, 0) + 1
+        legs = sum(bool(r.get("torque_limited_legs")) for r in falls)
+        short = sum(bool(r.get("first_step_shortest")) for r in falls)
+        none = sum(_finite(r.get("first_step_swing")) is None for r in falls)
+        lines.append(
+            f"First falls of the missed cells: {n}; a step cut by "
+            + (", ".join(f"{RULE_NAMES.get(k, k)} in {v}"
+                         for k, v in sorted(by_rule.items())) or "no rule")
+            + f"; the first step at the shortest swing in {short}; no step "
+            f"adapted in {none}; a leg joint at its torque limit in {legs}.")
+    return lines
+
+
 def markdown(spec: Any, lims: list[dict[str, Any]], mass: float,
              level: str = "#", command: str = "") -> str:
     """The IHMC-protocol map of one engine as Markdown.
@@ -309,6 +420,13 @@ def markdown(spec: Any, lims: list[dict[str, Any]], mass: float,
         "forward / backward 0.8 m/s, outward 0.6, inward 0.3, standing 0.8 "
         "everywhere; base tilt < 10 deg) when missed.", ""]
     lines += table(lims) + [""] + summary(lims)
+    causes = limit_causes(lims)
+    if causes:
+        lines += ["", "What bounded each missed cell (the first fall; for a "
+                  "cell short only of the tilt, its first push tilted "
+                  f"over {MAX_TILT_DEG:g} deg), from the step adapter's "
+                  "record and the torques logged while the push acts and "
+                  f"{PUSH_RESPONSE_TIME:g} s after:", ""] + causes
     return "\n".join(lines) + "\n"
 
 

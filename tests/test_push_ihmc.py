@@ -381,7 +381,7 @@ def test_each_missed_cell_says_what_bounded_its_first_fall():
         "- 50 % of swing, inward: fell at 0.3 m/s (0.80 s after the push "
         "start): first step in 0.25 s (the shortest swing); a 0.33 m step "
         "asked 0.06 s after the push start, 0.20 m of it refused by no "
-        "crossing; no leg joint at its torque limit.",
+        "crossing; no leg joint at its torque limit.", "",
         "First falls of the missed cells: 1; a step cut by no crossing in 1; "
         "the first "
         "step at the shortest swing in 1; no step adapted in 0; a leg joint "

@@ -378,6 +378,7 @@ def limit_causes(lims: list[dict[str, Any]]) -> list[str]:
         legs = sum(bool(r.get("torque_limited_legs")) for r in falls)
         short = sum(bool(r.get("first_step_shortest")) for r in falls)
         none = sum(_finite(r.get("first_step_swing")) is None for r in falls)
+        lines.append("")
         lines.append(
             f"First falls of the missed cells: {n}; a step cut by "
             + (", ".join(f"{RULE_NAMES.get(k, k)} in {v}"

@@ -297,14 +297,14 @@ def test_the_map_reports_the_first_fall_and_what_was_survived_above():
 
 
 def test_the_push_response_is_read_from_the_adapter_and_the_window(talos):
-    """``push_limits``: steps from the adapter's records after the push;
+    """``push_response``: steps from the adapter's records after the push;
     torques from the push's start to PUSH_RESPONSE_TIME after its end,
     leg joints apart from the rest (a fall's own collapse, later, is not
     counted)."""
     from types import SimpleNamespace
 
     from wbc.control.step_adaptation import Adaptation
-    from wbc.simulation.metrics import PUSH_RESPONSE_TIME, push_limits
+    from wbc.simulation.metrics import PUSH_RESPONSE_TIME, push_response
 
     names = talos.joint_names
     knee = names.index("leg_left_4_joint")
@@ -325,7 +325,7 @@ def test_the_push_response_is_read_from_the_adapter_and_the_window(talos):
         Adaptation(1.12, "swing", 0.2, True, False, 0.9, 0.55, "reach"),
     ]
     ctl = SimpleNamespace(adapter=SimpleNamespace(records=records))
-    out = push_limits({"t": t, "tau": tau}, talos, ctl, t0, duration)
+    out = push_response({"t": t, "tau": tau}, talos, ctl, t0, duration)
     assert out["torque_limited_legs"] == "leg_left_4_joint"
     assert out["torque_limited_upper"] == "arm_right_4_joint"
     window = (t >= t0) & (t <= end)
@@ -345,7 +345,7 @@ def test_the_push_response_is_read_from_the_adapter_and_the_window(talos):
                     f"{out['torque_limited_legs_share']:.0%} of the "
                     "response (leg_left_4); 1 upper-body joints at theirs")
     # no adapted step, nothing at a limit
-    none = push_limits({"t": t, "tau": np.zeros_like(tau)}, talos,
+    none = push_response({"t": t, "tau": np.zeros_like(tau)}, talos,
                        SimpleNamespace(adapter=SimpleNamespace(records=[])),
                        t0, duration)
     assert math.isnan(none["first_step_swing"]) and none["step_cut_rule"] == ""

@@ -43,10 +43,12 @@ import pandas as pd
 
 from ..exceptions import InvalidConfig
 from ..schema import check_fields, parse, setting
+from ..simulation.metrics import RESPONSE_KEYS
 from ..simulation.plants import ENGINES
 from . import push_ihmc
 from .campaign.bisection import Grid
 from .campaign.report import KEPT_MARKER, push_limits, write_push_map
+from .campaign.response import recorded, response
 from .campaign.runner import CampaignRun, dask_client, run_campaign
 from .campaign.spec import Campaign, CampaignFile, expand, group_id, is_number
 from .config import push_frame
@@ -83,7 +85,8 @@ OUTPUT_FILES = ("push.json", "push.md", "push_polar.png")
 #: Columns of a trial kept in ``push.json``.
 TRIAL_KEYS = ("trial_id", "push_impulse", "outcome", "survived", "reason",
               "push_start", "fall_time", "simulated_time",
-              "final_tilt_deg", "final_height_ratio", "wall_time")
+              "final_tilt_deg", "final_height_ratio") + RESPONSE_KEYS + (
+                  "wall_time",)
 
 
 @dataclass(frozen=True)
@@ -501,7 +504,9 @@ def _scan_limits(spec: PushSpec, campaign: Campaign,
             "done": len(records) == grid.size,
             "failure_reason": "" if failed is None
             else str(failed["reason"]),
-            "trials": [{k: json_value(row[k]) for k in TRIAL_KEYS}
+            "failure_response": "" if failed is None
+            or not recorded(failed) else response(failed),
+            "trials": [{k: json_value(row.get(k)) for k in TRIAL_KEYS}
                        for row in records]})
     return sorted(out, key=lambda d: d["direction_deg"])
 
@@ -515,13 +520,13 @@ def _limits(spec: PushSpec, campaign: Campaign,
     for r in push_limits(campaign, frame).itertuples():
         rows = frame[frame["group_id"] == r.group_id].sort_values(
             "push_impulse")
-        trials = [{k: json_value(row[k]) for k in TRIAL_KEYS}
+        trials = [{k: json_value(row.get(k)) for k in TRIAL_KEYS}
                   for row in rows.to_dict("records")]
         out.append({"direction_deg": float(r.push_direction_deg),
                     "survived_up_to": json_value(r.survived),
                     "failed_at": json_value(r.fell), "limit": r.limit,
                     "done": bool(r.done), "failure_reason": r.reason,
-                    "trials": trials})
+                    "failure_response": r.response, "trials": trials})
     return sorted(out, key=lambda d: d["direction_deg"])
 
 
@@ -590,9 +595,10 @@ def markdown(spec: PushSpec, limits: list[dict[str, Any]]) -> str:
         f"{MIN_HEIGHT_RATIO:.0%}. Direction 0 deg = "
         "forward (+x), 90 deg = left.", "",
         "| direction [deg] | survived up to [N s] | failed at [N s] | "
-        "failure reason |", "|---|---|---|---|"]
+        "failure reason | what bounded it |", "|---|---|---|---|---|"]
     for d in limits:
-        cells = (f"{d['direction_deg']:g}",) + _cells(spec, d)
+        cells = (f"{d['direction_deg']:g}",) + _cells(spec, d) + (
+            d.get("failure_response") or "-",)
         lines.append("| " + " | ".join(c.replace("|", "\\|")
                                        for c in cells) + " |")
     return "\n".join(lines) + "\n"

@@ -36,7 +36,8 @@ from typing import Any
 
 import pandas as pd
 
-from ..simulation.metrics import PUSH_RESPONSE_TIME
+from ..simulation.metrics import PUSH_RESPONSE_TIME, RESPONSE_KEYS
+from .campaign.response import cause_tally, recorded, response
 from .campaign.spec import RELATIVE_DIRECTIONS, Campaign, group_id
 
 #: Push duration, in [s].
@@ -64,20 +65,7 @@ TRIAL_KEYS = ("trial_id", "push_impulse", "push_delta_v", "outcome",
               "survived", "reason", "push_start", "fall_time",
               "simulated_time", "max_tilt_after_push_deg",
               "final_tilt_deg", "final_height_ratio", "step_adaptations",
-              "adaptations_refused", "first_step_swing",
-              "first_step_shortest", "step_cut_time", "step_cut_asked",
-              "step_cut", "step_cut_rule", "torque_limited_legs",
-              "torque_limited_legs_share", "torque_limited_upper",
-              "wall_time")
-#: Step rules by name in the limits' text.
-RULE_NAMES = {"reach": "the recovery reach", "crossing": "no crossing",
-              "separation": "the feet's separation",
-              "overlap": "the soles' overlap", "swing_length": "swing length",
-              "max_swing_speed": "the swing speed limit",
-              "terrain": "the terrain", "rise": "step rise",
-              "drop": "step drop"}
-
-
+              ) + RESPONSE_KEYS + ("wall_time",)
 def protocol_phase(row: dict[str, Any]) -> str:
     """The protocol phase name of a trial row or spec."""
     phase = row["push_phase"]
@@ -298,49 +286,6 @@ def summary(lims: list[dict[str, Any]]) -> list[str]:
     return lines
 
 
-def response(row: dict[str, Any]) -> str:
-    """What bounded one trial's answer to its push, as text.
-
-    Its first adapted step (swing time, the shortest allowed or not), the
-    first step whose whole shift no timing allowed (the length asked, how
-    much of it was cut and by which rule), and the leg joints at their
-    torque limit while the push acts and just after
-    (:func:`~wbc.simulation.metrics.push_limits`).
-    """
-    parts = []
-    swing = _finite(row.get("first_step_swing"))
-    if swing is None:
-        parts.append("no step adapted")
-    else:
-        parts.append(f"first step in {swing:.2f} s"
-                     + (" (the shortest swing)"
-                        if row.get("first_step_shortest") else ""))
-    cut = _finite(row.get("step_cut"))
-    if cut is not None:
-        rule = str(row.get("step_cut_rule") or "")
-        parts.append(
-            f"a {row['step_cut_asked']:.2f} m step asked "
-            f"{row['step_cut_time']:.2f} s after the push start, "
-            f"{cut:.2f} m of it refused by {RULE_NAMES.get(rule, rule)}")
-    legs = str(row.get("torque_limited_legs") or "")
-    share = _finite(row.get("torque_limited_legs_share")) or 0.0
-    if legs:
-        parts.append(f"leg torque at the limit {share:.0%} of the response "
-                     f"({legs.replace('_joint', '')})")
-    else:
-        parts.append("no leg joint at its torque limit")
-    upper = str(row.get("torque_limited_upper") or "")
-    if upper:
-        parts.append(f"{len(upper.split(', '))} upper-body joints at theirs")
-    return "; ".join(parts)
-
-
-def _recorded(row: dict[str, Any] | None) -> bool:
-    """Whether a trial row holds its push response (push_limits)."""
-    return row is not None and row.get("torque_limited_legs_share") \
-        is not None
-
-
 def limit_causes(lims: list[dict[str, Any]]) -> list[str]:
     """Per cell whose target is missed, what bounded its first fall.
 
@@ -354,7 +299,7 @@ def limit_causes(lims: list[dict[str, Any]]) -> list[str]:
         ok = d["survived_up_to"]
         met = ok is not None and t is not None and ok >= t - 1e-9
         where = f"{PHASE_TITLES[d['phase']]}, {d['direction']}"
-        if not (_recorded(d["first_fall"]) or _recorded(d["first_tilted"])):
+        if not (recorded(d["first_fall"]) or recorded(d["first_tilted"])):
             continue  # a store from before the response was recorded
         if d["first_fall"] is not None and not met:
             row = d["first_fall"]
@@ -369,22 +314,8 @@ def limit_causes(lims: list[dict[str, Any]]) -> list[str]:
                          f"{row['push_delta_v']:.1f} m/s: "
                          f"{response(row)}.")
     if falls:
-        n = len(falls)
-        by_rule: dict[str, int] = {}
-        for r in falls:
-            if _finite(r.get("step_cut")) is not None:
-                rule = str(r.get("step_cut_rule") or "")
-                by_rule[rule] = by_rule.get(rule, 0) + 1
-        legs = sum(bool(r.get("torque_limited_legs")) for r in falls)
-        short = sum(bool(r.get("first_step_shortest")) for r in falls)
-        none = sum(_finite(r.get("first_step_swing")) is None for r in falls)
-        lines.append("")
-        lines.append(
-            f"First falls of the missed cells: {n}; a step cut by "
-            + (", ".join(f"{RULE_NAMES.get(k, k)} in {v}"
-                         for k, v in sorted(by_rule.items())) or "no rule")
-            + f"; the first step at the shortest swing in {short}; no step "
-            f"adapted in {none}; a leg joint at its torque limit in {legs}.")
+        lines += ["", "First falls of the missed cells: " + cause_tally(falls)
+                  + "."]
     return lines
 
 

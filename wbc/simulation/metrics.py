@@ -48,9 +48,16 @@ def joints_at_limit(values: np.ndarray, limits: np.ndarray,
 PUSH_RESPONSE_TIME = 0.3
 
 
-def push_limits(log: dict[str, np.ndarray], robot: RobotModel,
-                controller: WalkingController, t_push: float,
-                duration: float) -> dict[str, Any]:
+#: The columns :func:`push_response` returns, in order.
+RESPONSE_KEYS = ("adaptations_refused", "first_step_swing",
+                 "first_step_shortest", "step_cut_time", "step_cut_asked",
+                 "step_cut", "step_cut_rule", "torque_limited_legs",
+                 "torque_limited_legs_share", "torque_limited_upper")
+
+
+def push_response(log: dict[str, np.ndarray], robot: RobotModel,
+                  controller: WalkingController, t_push: float,
+                  duration: float) -> dict[str, Any]:
     """What bounded the answer to a push at ``t_push`` [s]: steps, torques.
 
     From the step adapter's :attr:`~wbc.control.step_adaptation.

@@ -18,7 +18,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ...simulation.metrics import PUSH_RESPONSE_TIME
 from .bisection import Grid, limit
+from .response import cause_tally, recorded, response
 from .scale import project_push_map
 from .spec import PHASES, Campaign
 
@@ -84,8 +86,9 @@ def push_limits(campaign: Campaign, frame: pd.DataFrame) -> pd.DataFrame:
         Columns ``push_phase``, ``push_direction_deg``, ``survived``
         (largest impulse survived, NaN if none), ``fell`` (smallest that
         fell, NaN if none), ``limit`` (text), ``trials``, ``done`` (the
-        bisection finished), the swept parameters, ``reasons`` (of the
-        falls nearest the limit).
+        bisection finished), the swept parameters, ``reason`` (of the
+        smallest impulse that fell) and ``response`` (what bounded it,
+        :func:`response`; empty when the store does not hold it).
     """
     from .bisection import next_indices
 
@@ -108,7 +111,11 @@ def push_limits(campaign: Campaign, frame: pd.DataFrame) -> pd.DataFrame:
                "survived": ok_i, "fell": bad_i, "limit": text,
                "trials": len(g),
                "done": not next_indices(grid, outcomes),
-               "reason": str(fell["reason"].iloc[0]) if len(fell) else ""}
+               "reason": str(fell["reason"].iloc[0]) if len(fell) else "",
+               "response": ""}
+        if len(fell) and recorded(fell.iloc[0].to_dict()):
+            row["response"] = response(fell.iloc[0].to_dict())
+            row["response_row"] = fell.iloc[0].to_dict()
         for key in campaign.swept():
             row[key] = first[key]
         rows.append(row)
@@ -438,6 +445,14 @@ def _limits_table(limits: pd.DataFrame, mass: float) -> list[str]:
         lines += ["", "Outcome of the smallest impulse that failed, per "
                   "bisection: " + ", ".join(
                       f"{k} ({n})" for k, n in kinds.items()) + "."]
+    if "response_row" in limits:
+        rows = [r for r in limits["response_row"] if isinstance(r, dict)]
+        if rows:
+            lines += ["", "What bounded the smallest impulse that failed "
+                      "(the step adapter's record, the torques while the "
+                      f"push acts and {PUSH_RESPONSE_TIME:g} s after), per "
+                      "bisection: "
+                      + cause_tally(rows) + "."]
     return lines + [""]
 
 

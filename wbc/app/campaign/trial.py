@@ -31,7 +31,7 @@ from ...geometry import tilt_of_quaternion
 from ...model.robot import RobotModel, load_robot
 from ...planning import gaits
 from ...planning.footstep_plan import FootstepPlan
-from ...simulation.metrics import push_limits, summarize
+from ...simulation.metrics import RESPONSE_KEYS, push_response, summarize
 from ..config import Push, WalkConfig
 from ..walk import build_walk
 
@@ -44,10 +44,7 @@ OUTCOME_KEYS = (
     "zmp_margin_median", "max_sole_slip", "qp_failures",
     "qp_cold_restarts", "qp_iterations_median", "qp_iterations_p99",
     "qp_time_median", "qp_time_p99", "push_delta_v", "robot_mass",
-    "max_tilt_after_push_deg", "step_adaptations", "adaptations_refused",
-    "first_step_swing", "first_step_shortest", "step_cut_time",
-    "step_cut_asked", "step_cut", "step_cut_rule", "torque_limited_legs",
-    "torque_limited_legs_share", "torque_limited_upper")
+    "max_tilt_after_push_deg", "step_adaptations") + RESPONSE_KEYS
 #: Outcome columns holding text (the others are numbers or flags).
 TEXT_KEYS = ("outcome", "reason", "step_cut_rule", "torque_limited_legs",
              "torque_limited_upper")
@@ -255,7 +252,7 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
         if after.any():
             out["max_tilt_after_push_deg"] = max(
                 _tilt_deg(qk) for qk in np.asarray(log["q"])[after])
-        out.update(push_limits(log, plant_robot, walk.controller,
+        out.update(push_response(log, plant_robot, walk.controller,
                                pushes[0].t, pushes[0].duration))
     out["final_height_ratio"] = float(q[2] / log["q"][0][2])
     summary = summarize(log, plant_robot, plan, walk.plant,

@@ -37,7 +37,12 @@ from typing import Any
 import pandas as pd
 
 from ..simulation.metrics import PUSH_RESPONSE_TIME, RESPONSE_KEYS
-from .campaign.response import cause_tally, recorded, response
+from .campaign.response import (
+    cause_tally,
+    finite_or_none,
+    recorded,
+    response,
+)
 from .campaign.spec import RELATIVE_DIRECTIONS, Campaign, group_id
 
 #: Push duration, in [s].
@@ -132,7 +137,7 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
                     break  # a hole in the scan: the limit ends below it
                 if row["survived"]:
                     ok = row
-                    tilt = _finite(row.get("max_tilt_after_push_deg"))
+                    tilt = finite_or_none(row.get("max_tilt_after_push_deg"))
                     if tilt is not None:
                         tilts.append(tilt)
                         if tilt >= MAX_TILT_DEG:
@@ -183,14 +188,6 @@ def limits(campaign: Campaign, frame: pd.DataFrame) -> list[dict[str, Any]]:
             "trials": [{k: json_value(r.get(k)) for k in TRIAL_KEYS}
                        for r in records]})
     return out
-
-
-def _finite(x: Any) -> float | None:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def json_value(x: Any) -> Any:

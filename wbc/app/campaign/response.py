@@ -29,14 +29,14 @@ def response(row: dict[str, Any]) -> str:
     (:func:`~wbc.simulation.metrics.push_response`).
     """
     parts = []
-    swing = _finite_or_none(row.get("first_step_swing"))
+    swing = finite_or_none(row.get("first_step_swing"))
     if swing is None:
         parts.append("no step adapted")
     else:
         parts.append(f"first step in {swing:.2f} s"
                      + (" (the shortest swing)"
                         if row.get("first_step_shortest") else ""))
-    cut = _finite_or_none(row.get("step_cut"))
+    cut = finite_or_none(row.get("step_cut"))
     if cut is not None:
         rule = str(row.get("step_cut_rule") or "")
         parts.append(
@@ -44,7 +44,7 @@ def response(row: dict[str, Any]) -> str:
             f"{row['step_cut_time']:.2f} s after the push start, "
             f"{cut:.2f} m of it refused by {RULE_NAMES.get(rule, rule)}")
     legs = str(row.get("torque_limited_legs") or "")
-    share = _finite_or_none(row.get("torque_limited_legs_share")) or 0.0
+    share = finite_or_none(row.get("torque_limited_legs_share")) or 0.0
     if legs:
         parts.append(f"leg torque at the limit {share:.0%} of the response "
                      f"({legs.replace('_joint', '')})")
@@ -72,12 +72,12 @@ def cause_tally(rows: list[dict[str, Any]]) -> str:
     """
     by_rule: dict[str, int] = {}
     for r in rows:
-        if _finite_or_none(r.get("step_cut")) is not None:
+        if finite_or_none(r.get("step_cut")) is not None:
             rule = str(r.get("step_cut_rule") or "")
             by_rule[rule] = by_rule.get(rule, 0) + 1
     legs = sum(bool(r.get("torque_limited_legs")) for r in rows)
     short = sum(bool(r.get("first_step_shortest")) for r in rows)
-    none = sum(_finite_or_none(r.get("first_step_swing")) is None
+    none = sum(finite_or_none(r.get("first_step_swing")) is None
                for r in rows)
     return (f"{len(rows)}; a step cut by "
             + (", ".join(f"{RULE_NAMES.get(k, k)} in {v}"
@@ -86,7 +86,8 @@ def cause_tally(rows: list[dict[str, Any]]) -> str:
             f"adapted in {none}; a leg joint at its torque limit in {legs}")
 
 
-def _finite_or_none(x: Any) -> float | None:
+def finite_or_none(x: Any) -> float | None:
+    """``x`` as a finite float, or None (NaN, None, not a number)."""
     try:
         v = float(x)
     except (TypeError, ValueError):

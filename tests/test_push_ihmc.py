@@ -386,3 +386,23 @@ def test_each_missed_cell_says_what_bounded_its_first_fall():
         "the first "
         "step at the shortest swing in 1; no step adapted in 0; a leg joint "
         "at its torque limit in 0."]
+
+
+def test_one_rule_for_a_joint_at_its_limit():
+    """``at_limit`` per tick and ``joints_at_limit`` (the walk's warnings)
+    agree: |value| >= 99 % of the limit, either sign."""
+    from wbc.simulation.metrics import (
+        AT_LIMIT_RATIO,
+        at_limit,
+        joints_at_limit,
+    )
+
+    limits = np.array([10.0, 20.0, 5.0])
+    values = np.array([[9.9, 0.0, -4.9], [-9.0, -19.8, 0.0]])
+    at = at_limit(values, limits)
+    assert at.tolist() == [[True, False, False], [False, True, False]]
+    names, peak = joints_at_limit(values, limits, ["a", "b", "c"])
+    assert names == ["a", "b"] and peak == pytest.approx(0.99)
+    assert AT_LIMIT_RATIO == 0.99
+    assert joints_at_limit(np.zeros((0, 3)), limits, ["a", "b", "c"]) == (
+        [], 0.0)

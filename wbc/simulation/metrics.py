@@ -19,6 +19,22 @@ from .plants import Plant
 AT_LIMIT_RATIO = 0.99
 
 
+def at_limit(values: np.ndarray, limits: np.ndarray,
+             ratio: float = AT_LIMIT_RATIO) -> np.ndarray:
+    """Whether each ``|value|`` reaches ``ratio`` of its limit, per tick.
+
+    Args:
+        values: Joint torques or velocities over ticks. Shape (n, nj).
+        limits: Their limits (same unit). Shape (nj,).
+        ratio: Share of the limit that counts as reaching it.
+
+    Returns:
+        Shape (n, nj), bool.
+    """
+    return np.abs(np.asarray(values, dtype=float)) >= ratio * np.maximum(
+        limits, 1e-9)
+
+
 def joints_at_limit(values: np.ndarray, limits: np.ndarray,
                     names: list[str], ratio: float = AT_LIMIT_RATIO
                     ) -> tuple[list[str], float]:
@@ -34,12 +50,13 @@ def joints_at_limit(values: np.ndarray, limits: np.ndarray,
         The joints that reach it on some tick (in joint order), and the
         largest ``|value| / limit`` (0 for no tick).
     """
-    values = np.abs(np.asarray(values, dtype=float))
+    values = np.asarray(values, dtype=float)
     if values.size == 0:
         return [], 0.0
-    peak = np.max(values, axis=0) / np.maximum(limits, 1e-9)
-    return ([names[i] for i in np.flatnonzero(peak >= ratio)
-             if i < len(names)], float(peak.max()))
+    hit = at_limit(values, limits, ratio).any(axis=0)
+    peak = np.max(np.abs(values), axis=0) / np.maximum(limits, 1e-9)
+    return ([names[i] for i in np.flatnonzero(hit) if i < len(names)],
+            float(peak.max()))
 
 
 #: Time after a push over which joints at their torque limit are counted,
@@ -86,9 +103,9 @@ def push_response(log: dict[str, np.ndarray], robot: RobotModel,
                None)
     t = np.asarray(log["t"])
     window = (t >= t_push) & (t <= t_push + duration + PUSH_RESPONSE_TIME)
-    tau = np.abs(np.asarray(log["tau"])[window]) if len(t) else np.zeros(
+    tau = np.asarray(log["tau"])[window] if len(t) else np.zeros(
         (0, robot.n_actuated))
-    at = tau >= AT_LIMIT_RATIO * robot.tau_max
+    at = at_limit(tau, robot.tau_max)
     names = robot.joint_names
     legs = robot.leg_joints
     hit = at.any(axis=0)

@@ -111,6 +111,15 @@ def _ihmc_push(talos, t: float, delta_v: float, direction_deg: float):
                 direction_deg=direction_deg, duration=0.05, frame=FRAME)
 
 
+def _standing_ihmc_push(talos, delta_v: float, direction_deg: float,
+                        controller: dict | None = None):
+    """IHMC's push at 1 s of the standing plan: ``_push``'s (fell, tilt,
+    walk), with ``controller`` settings (None: the defaults)."""
+    push = _ihmc_push(talos, 1.0, delta_v, direction_deg)
+    return _push(WalkConfig(plan=_standing_plan(talos), pushes=(push,),
+                            controller=controller or {}), push.t)
+
+
 def _standing_torso_push(talos):
     """The issue's standing case: 30 N s backward at the torso over 0.1 s
     at 1 s; ``config(controller)`` and the push."""
@@ -256,11 +265,8 @@ def test_recovery_reach_catches_an_outward_standing_push(talos):
     the base tilted under 10 deg (6.5 deg when measured)."""
     limits = talos.description.walking_limits
     assert limits.max_recovery_step_length > limits.max_step_length
-    plan = _standing_plan(talos)
-    push = _ihmc_push(talos, 1.0, 0.6, 270.0)
-    off = WalkConfig(plan=plan, pushes=(push,),
-                     controller={"recovery_reach": False})
-    fell, _, walk = _push(off, push.t)
+    fell, _, walk = _standing_ihmc_push(talos, 0.6, 270.0,
+                                        {"recovery_reach": False})
     assert fell
     assert _longest_step(walk.controller.plan) <= limits.max_step_length
     # the adapter's record says what bounded it: the recovery step asked
@@ -269,7 +275,7 @@ def test_recovery_reach_catches_an_outward_standing_push(talos):
     assert short.kind == "recovery step" and short.adapted
     assert short.refused_by == "reach"
     assert short.taken <= limits.max_step_length < short.asked
-    fell, tilt, walk = _push(WalkConfig(plan=plan, pushes=(push,)), push.t)
+    fell, tilt, walk = _standing_ihmc_push(talos, 0.6, 270.0)
     assert not fell
     assert tilt.max() < 10.0
     ctl = walk.controller
@@ -315,13 +321,10 @@ def test_measured_growth_catches_the_standing_forward_push_it_underrated(
     foot lands 0.48 m ahead at 1.48 s (without it: chased from 0.34 to
     0.48 m, landing at 1.62 s), 3 adaptations instead of 10, survived
     with 11.9 deg of tilt (when measured)."""
-    plan = _standing_plan(talos)
-    push = _ihmc_push(talos, 1.0, 0.5, 0.0)
-    off = WalkConfig(plan=plan, pushes=(push,),
-                     controller={"adaptation_measured_growth": False})
-    fell, _, _ = _push(off, push.t)
+    fell, _, _ = _standing_ihmc_push(talos, 0.5, 0.0,
+                                     {"adaptation_measured_growth": False})
     assert fell
-    fell, tilt, walk = _push(WalkConfig(plan=plan, pushes=(push,)), push.t)
+    fell, tilt, walk = _standing_ihmc_push(talos, 0.5, 0.0)
     assert not fell
     assert walk.controller.adapter.adaptations > 0
     assert walk.controller.config.adaptation_measured_growth

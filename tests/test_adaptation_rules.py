@@ -118,7 +118,7 @@ def test_an_adapted_step_may_reach_the_robots_recovery_reach(talos):
     assert new.max_step_length == limits.max_recovery_step_length
     off = StepAdapter(dataclasses.replace(cfg, recovery_reach=False), None,
                       limits.max_recovery_step_length)
-    assert off.reach is None
+    assert off._reach is None
     assert off._make(plan, feet, steps, 10.0, 0.1) == (None, "reach")
     # a reach below the plan's never narrows it
     narrow, _ = StepAdapter(cfg, None, 0.3)._make(
@@ -154,9 +154,9 @@ def test_the_measured_growth_cuts_the_ankles_share_to_what_it_holds():
     small = np.array([-0.01, 0.0])
     np.testing.assert_allclose(adapter._measured_held(small, e, w), small)
     # an error growing faster than with no ankle at all: nothing held
-    adapter.error_rate = 2.0 * w * e
+    adapter._error_rate = 2.0 * w * e
     np.testing.assert_allclose(adapter._measured_held(model, e, w), 0.0)
     # a new plan restarts the reference and the rate
     adapter._track_rate(plan_b, 1.0, e)
-    assert adapter.error_rate is None
+    assert adapter._error_rate is None
     np.testing.assert_allclose(adapter._measured_held(model, e, w), model)

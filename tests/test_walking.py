@@ -418,9 +418,6 @@ def test_the_controller_and_its_parts_keep_their_state_private(talos):
         names = getattr(part, "__dict__", {}) or {
             n: None for n in getattr(part, "__slots__", ())}
         public = [n for n in names if not n.startswith("_")]
-        if part is ctrl._adapter:  # its search's own settings and state
-            public = [n for n in public if n not in (
-                "config", "reach", "terrain", "last_error", "error_rate")]
         assert public == [], type(part).__name__
     for name in ("robot", "config", "qp", "tasks", "state", "centroidal",
                  "omega2", "weight"):

@@ -287,7 +287,6 @@ class PushSpec:
             InvalidConfig: A robot description without that torso frame.
         """
         from ..model.robot import find_description
-        from ..planning import gaits
 
         desc = find_description(self.robot)
         table: dict[str, dict[str, Any]] = {
@@ -296,11 +295,9 @@ class PushSpec:
                 "description": f"{self.command()} (wbc {version()})"},
             "walk": {
                 "steps": WALK_STEPS,
-                "step_length": desc.default("step_length", gaits.STEP_LENGTH),
-                "single_support": desc.default("single_support",
-                                               gaits.SINGLE_SUPPORT),
-                "double_support": desc.default("double_support",
-                                               gaits.DOUBLE_SUPPORT),
+                "step_length": desc.walking_limits.step_length,
+                "single_support": desc.walking_limits.single_support,
+                "double_support": desc.walking_limits.double_support,
                 # the robot stands through the push and the horizon
                 "standing_time": max(STANDING_TIME, STANDING_PUSH_TIME
                                      + self.duration + self.horizon

@@ -273,9 +273,9 @@ def robot_walks(name: str) -> dict[str, tuple[str, WalkConfig]]:
         Letter -> (title, configuration).
     """
     desc = find_description(name)
-    length = desc.default("step_length", gaits.STEP_LENGTH)
-    ss = desc.default("single_support", gaits.SINGLE_SUPPORT)
-    ds = desc.default("double_support", gaits.DOUBLE_SUPPORT)
+    length = desc.walking_limits.step_length
+    ss = desc.walking_limits.single_support
+    ds = desc.walking_limits.double_support
     pace = f"{ss:g} s + {ds:g} s per step"
     return {
         "a": (f"10 steps straight ahead, {length:g} m steps, {pace} "

@@ -175,11 +175,11 @@ def check_robot(name: str, *, steps: int = CHECK_STEPS,
     walk = run_walk(config, out_dir, plots=out_dir is not None,
                     replay=False)
     desc = find_description(name)
-    timing = (desc.default("step_length", 0.25) if step_length is None
+    timing = (desc.walking_limits.step_length if step_length is None
               else step_length,
-              desc.default("single_support", 0.8) if single_support is None
+              desc.walking_limits.single_support if single_support is None
               else single_support,
-              desc.default("double_support", 0.3) if double_support is None
+              desc.walking_limits.double_support if double_support is None
               else double_support)
     names = list(robot.model.names)[2:]
     joint, _ = _peak_joint(walk, names, robot.tau_max)
@@ -286,9 +286,9 @@ def walk_ladder(name: str, steps: int = CHECK_STEPS,
         The rungs tried, the description's first.
     """
     desc = find_description(name)
-    length = desc.default("step_length", 0.25)
-    ss = desc.default("single_support", 0.8)
-    ds = desc.default("double_support", 0.3)
+    length = desc.walking_limits.step_length
+    ss = desc.walking_limits.single_support
+    ds = desc.walking_limits.double_support
     # the plan's reach holds the stance-to-target distance, lateral
     # separation included: the longest step that the reach allows
     feet = initial_footholds(load_robot(name))

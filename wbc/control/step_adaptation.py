@@ -294,23 +294,19 @@ class StepAdapter:
             its patches (no sole across an edge).
         reach: The robot's ``max_recovery_step_length``, in [m] (None:
             the plan's reach); used when ``recovery_reach`` is on.
-
-    Attributes:
-        last_error: Capture-point error of the last tick, in [m]. (2,).
     """
 
     def __init__(self, config: StepAdaptationConfig,
                  terrain: Terrain | None = None,
                  reach: float | None = None):
-        self.config = config
+        self._config = config
         #: Reach of an adapted step, in [m] (None: the plan's).
-        self.reach = reach if config.recovery_reach else None
+        self._reach = reach if config.recovery_reach else None
         #: The ground the footholds are placed on (None: the floor).
-        self.terrain = terrain
+        self._terrain = terrain
         self._adaptations = 0
         self._refused = 0
         self._records: list[Adaptation] = []
-        self.last_error = np.zeros(2)
         #: The plans tried by the trigger under way: (timing key,
         #: landing, plan or None, rule that refused it).
         self._attempts: list[tuple[float, Foothold,
@@ -319,7 +315,7 @@ class StepAdapter:
         #: Low-passed rate of the error, in [m/s] (2,); None until two
         #: ticks of one plan were seen (a new plan restarts the
         #: reference, and the error with it).
-        self.error_rate: np.ndarray | None = None
+        self._error_rate: np.ndarray | None = None
         self._last: tuple[float, np.ndarray, FootstepPlan] | None = None
 
     @property
@@ -355,11 +351,10 @@ class StepAdapter:
             can absorb the error (or no valid plan was found: counted in
             :attr:`refused`).
         """
-        cfg = self.config
+        cfg = self._config
         w = math.sqrt(ctl.omega2)
         e = (capture_point(com[:2], dcom[:2], w)
              - capture_point(ref.c, ref.dc, w))
-        self.last_error = e
         if cfg.measured_growth:
             self._track_rate(ctl.plan, t, e)
         n = math.hypot(e[0], e[1])
@@ -385,15 +380,15 @@ class StepAdapter:
         last = self._last
         self._last = (t, e, plan)  # e: a new array each tick (check)
         if last is None or last[2] is not plan or t <= last[0]:
-            self.error_rate = None
+            self._error_rate = None
             return
         dt = t - last[0]
         rate = (e - last[1]) / dt
-        if self.error_rate is None:
-            self.error_rate = rate
+        if self._error_rate is None:
+            self._error_rate = rate
         else:
             k = min(1.0, dt / GROWTH_TIME)
-            self.error_rate = self.error_rate + k * (rate - self.error_rate)
+            self._error_rate = self._error_rate + k * (rate - self._error_rate)
 
     def _measured_held(self, held: np.ndarray, e: np.ndarray, w: float
                        ) -> np.ndarray:
@@ -404,10 +399,10 @@ class StepAdapter:
         ``held``'s length, at least 0.
         """
         n = math.hypot(e[0], e[1])
-        if self.error_rate is None or n == 0.0 or w <= 0.0:
+        if self._error_rate is None or n == 0.0 or w <= 0.0:
             return held
         u = e / n
-        shown = float((e - self.error_rate / w) @ u)
+        shown = float((e - self._error_rate / w) @ u)
         return u * min(float(held @ u), max(shown, 0.0))
 
     # ------------------------------------------------------------------
@@ -463,7 +458,7 @@ class StepAdapter:
 
         T = swing_time(key)
         self._records.append(Adaptation(
-            t, kind, T, T <= self.config.min_swing_time + 1e-9,
+            t, kind, T, T <= self._config.min_swing_time + 1e-9,
             result is not None, length(whole[key][0]), length(taken),
             whole[key][1]))
         return result
@@ -484,12 +479,12 @@ class StepAdapter:
         return u * min(n, ANKLE_SHARE * room)
 
     def _anchor(self, ctl: WalkingState, side: str) -> Foothold:
-        on_terrain = self.terrain is not None and not self.terrain.flat
+        on_terrain = self._terrain is not None and not self._terrain.flat
         return Foothold.of_pose(ctl.anchor[side], inclined=on_terrain)
 
     def _shift(self, plan: FootstepPlan, f: Foothold, d: np.ndarray
                ) -> Foothold:
-        return _shifted(f, d, self.terrain, (plan.sole_x, plan.sole_y))
+        return _shifted(f, d, self._terrain, (plan.sole_x, plan.sole_y))
 
     @staticmethod
     def _later_steps(plan: FootstepPlan, after: float) -> list[Footstep]:
@@ -520,8 +515,8 @@ class StepAdapter:
         Returns:
             The plan and ``""``, or None and the rule that refused it.
         """
-        reach = (None if self.reach is None
-                 else max(self.reach, plan.max_step_length))
+        reach = (None if self._reach is None
+                 else max(self._reach, plan.max_step_length))
         broken = plan.refusal(feet, steps, max_step_length=reach)
         if broken is not None:
             return None, broken.rule
@@ -531,7 +526,7 @@ class StepAdapter:
 
     def _in_swing(self, ctl: WalkingState, t: float, e: np.ndarray,
                   w: float) -> FootstepPlan | None:
-        cfg = self.config
+        cfg = self._config
         plan = ctl.plan
         index = plan.phase_index_at(t)
         phase = plan.phases[index]
@@ -580,7 +575,7 @@ class StepAdapter:
 
     def _in_double_support(self, ctl: WalkingState, t: float,
                            e: np.ndarray, w: float) -> FootstepPlan | None:
-        cfg = self.config
+        cfg = self._config
         plan = ctl.plan
         feet = {s: self._anchor(ctl, s) for s in SIDES}
         rest = self._later_steps(plan, t)
@@ -668,7 +663,7 @@ class StepAdapter:
         From ``here`` (in [m], (3,)) to ``landing`` in ``duration`` s at
         most ``max_swing_speed`` on average (horizontal distance).
         """
-        limit = self.config.max_swing_speed
+        limit = self._config.max_swing_speed
         if limit <= 0.0:
             return True
         dist = math.hypot(landing.x - float(here[0]),
@@ -682,7 +677,7 @@ class StepAdapter:
         ``min_swing_time``.
         """
         T, times = longest, [longest]
-        while T > self.config.min_swing_time + 1e-9:
-            T = max(self.config.min_swing_time, 0.7 * T)
+        while T > self._config.min_swing_time + 1e-9:
+            T = max(self._config.min_swing_time, 0.7 * T)
             times.append(T)
         return times

@@ -316,16 +316,6 @@ class RobotDescription:
         """
         return self.path.parent / self.srdf_file if self.srdf_file else None
 
-    def default(self, key: str, fallback: float) -> float:
-        """A ``[walking]`` value, or ``fallback`` when it is not set.
-
-        Args:
-            key: A key of :class:`WalkingLimits`.
-            fallback: The value used when the description sets none.
-        """
-        value = getattr(self.walking_limits, key)
-        return float(fallback if value is None else value)
-
 
 def description_error(path: Path, table: str, key: str, message: str
                       ) -> NoReturn:

@@ -272,6 +272,67 @@ def test_the_name_checker_sees_missing_modules_and_names():
         "control/tasks.py", "wbc/geometry.py"]
 
 
+# -- the module table of docs/architecture.md ---------------------------
+
+
+def table_modules(text: str) -> tuple[set[str], list[str]]:
+    """The modules a module table names, and its malformed rows.
+
+    A row's first cell holds back-quoted paths relative to ``wbc/``
+    (``control/tasks.py``), a later name in the same cell taking the
+    folder of the one before it (``model/checks.py``, ``soles.py``).
+    """
+    named: set[str] = set()
+    bad = []
+    for row in text.splitlines():
+        if not row.startswith("| `"):
+            continue
+        cells = row.split("|")
+        items = re.findall(r"`([^`]+)`", cells[1])
+        folder = ""
+        for item in items:
+            if "/" in item:
+                folder = item.rsplit("/", 1)[0] + "/"
+                named.add(item)
+            else:
+                named.add(folder + item)
+        if not items:
+            bad.append(row)
+    return named, bad
+
+
+def _tree_modules() -> set[str]:
+    """Every public module of ``wbc/``: each ``.py`` but ``__init__`` and
+    private (``_``) files, relative to ``wbc/``."""
+    return {p.relative_to(ROOT).as_posix() for p in ROOT.rglob("*.py")
+            if not p.name.startswith("_")}
+
+
+def test_the_module_table_names_every_module_and_only_modules():
+    """docs/architecture.md's "What each module owns" holds a row for
+    every module of ``wbc/``, and every module it names exists."""
+    text = (REPO / "docs" / "architecture.md").read_text()
+    section = text.split("## What each module owns", 1)[1].split("\n## ")[0]
+    named, bad = table_modules(section)
+    tree = _tree_modules()
+    assert not bad, f"rows naming no module: {bad}"
+    assert not tree - named, (
+        f"modules of wbc/ missing from the table: {sorted(tree - named)}")
+    assert not named - tree, (
+        f"modules in the table that wbc/ does not have: "
+        f"{sorted(named - tree)}")
+
+
+def test_the_table_reader_sees_grouped_rows_and_packages():
+    named, bad = table_modules(
+        "| `model/checks.py`, `soles.py` | x |\n"
+        "| `app/campaign/spec.py` | files (`spec`) |\n"
+        "| `geometry.py` | y |\n| `` | z |")
+    assert named == {"model/checks.py", "model/soles.py",
+                     "app/campaign/spec.py", "geometry.py"}
+    assert bad == ["| `` | z |"]
+
+
 # -- private attributes ------------------------------------------------
 
 

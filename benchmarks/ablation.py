@@ -200,11 +200,20 @@ def table(results: dict[tuple[str, Case], dict[str, Any]], plant: str
 START, END = "<!-- ablation:{}:start -->", "<!-- ablation:{}:end -->"
 
 
-def write_doc(doc: Path, text: str, plant: str) -> None:
-    """Put ``text`` in ``doc`` between the markers of ``plant``."""
+def command(doc: Path, plant: str, configs: str) -> str:
+    """The command that writes ``plant``'s table into ``doc``."""
+    return ("python -m benchmarks.ablation --plant " + plant
+            + (f" --configs {configs}" if configs else "")
+            + f" --doc {doc.as_posix()}")
+
+
+def write_doc(doc: Path, text: str, plant: str, configs: str = "") -> None:
+    """Put ``text`` in ``doc`` between the markers of ``plant``, under
+    the command that wrote it."""
     start, end = START.format(plant), END.format(plant)
     old = doc.read_text() if doc.is_file() else ""
-    block = f"{start}\n{text}\n{end}"
+    block = (f"{start}\n*Written by `{command(doc, plant, configs)}`.*"
+             f"\n\n{text}\n{end}")
     if start in old and end in old:
         new = old[:old.index(start)] + block + old[old.index(end)
                                                    + len(end):]
@@ -246,7 +255,7 @@ def _main(args: argparse.Namespace) -> int:
     text = table(results, args.plant)
     print(text)
     if args.doc is not None:
-        write_doc(args.doc, text, args.plant)
+        write_doc(args.doc, text, args.plant, args.configs)
     return 0
 
 

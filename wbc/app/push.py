@@ -44,7 +44,7 @@ from ..schema import check_fields, parse, setting
 from ..simulation.metrics import RESPONSE_KEYS
 from ..simulation.plants import ENGINES
 from ..simulation.run_file import json_text
-from . import push_ihmc
+from . import push_ihmc, push_summary
 from .campaign.bisection import Grid
 from .campaign.report import (
     GENERATED_MARKER,
@@ -415,6 +415,8 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
     if doc is not None:
         claim_doc(doc, (KEPT_MARKER, "<!-- push-ihmc:", GENERATED_MARKER),
                   "wbc push")
+        push_summary.check_data_path(
+            push_summary.data_path(doc, spec.robot, spec.engine))
     say = log or (lambda text: print(text, flush=True))
     if spec.ihmc:
         _say_ihmc(spec, campaign, say)
@@ -479,7 +481,12 @@ def _ihmc_result(spec: PushSpec, campaign: Campaign, run: CampaignRun,
         paths.append(push_ihmc.write_doc_section(
             doc, push_ihmc.markdown(spec, lims, campaign.mass, "##",
                                     command),
-            spec.engine, KEPT_MARKER))
+            spec.robot, spec.engine, KEPT_MARKER))
+        data = push_summary.data_path(doc, spec.robot, spec.engine)
+        data.parent.mkdir(parents=True, exist_ok=True)
+        data.write_text(paths[0].read_text())
+        paths.append(data)
+        push_summary.write_summary(doc)
     return PushResult(spec, lims, run, paths)
 
 

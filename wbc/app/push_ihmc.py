@@ -370,21 +370,21 @@ def text_table(lims: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def write_doc_section(doc: str | Path, text: str, engine: str,
+def write_doc_section(doc: str | Path, text: str, robot: str, engine: str,
                       keep_after: str) -> Path:
-    """Put one engine's map in ``doc`` between its own markers.
+    """Put one robot's map on one engine in ``doc`` between its markers.
 
-    The section replaces an earlier one of the same engine, or follows
-    the other engines' sections, or goes right after the line
+    The section replaces an earlier one of the same robot and engine, or
+    follows the other maps' sections, or goes right after the line
     ``keep_after`` (the marker after which other commands' sections are
     kept), or at the end.
     """
     doc = Path(doc)
-    start = f"<!-- push-ihmc:{engine}:start -->"
-    end = f"<!-- push-ihmc:{engine}:end -->"
+    start = f"<!-- push-ihmc:{robot}:{engine}:start -->"
+    end = f"<!-- push-ihmc:{robot}:{engine}:end -->"
     block = f"{start}\n{text.rstrip()}\n{end}\n"
     old = doc.read_text() if doc.is_file() else ""
-    others = list(re.finditer(r"<!-- push-ihmc:\w+:end -->", old))
+    others = list(re.finditer(r"<!-- push-ihmc:[\w:]+:end -->", old))
     if start in old and end in old:
         a, b = old.index(start), old.index(end) + len(end)
         new = old[:a] + block.rstrip("\n") + old[b:]

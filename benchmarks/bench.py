@@ -48,7 +48,10 @@ loop:
    alone beside it.
 
 Writes ``DIR/bench.json`` (flat keys; times in [s]), ``DIR/tables.md``,
-``DIR/scaling.png``, ``DIR/profile.txt`` and prints a table. Timings move
+``DIR/scaling.png``, ``DIR/profile.txt`` and prints a table; with
+``--doc MD`` also the section of ``MD`` between :data:`DOC_START` and
+:data:`DOC_END` (the tables, the speed targets, the machine) and
+``img/scaling.png`` beside it. Timings move
 +-25 % between runs on shared machines: compare only within one run; no
 test ever asserts a timing.
 """
@@ -63,6 +66,7 @@ import math
 import os
 import platform
 import pstats
+import shutil
 import subprocess
 import sys
 import time
@@ -77,7 +81,7 @@ from wbc.app import walk as app_walk
 from wbc.app.cli import run_guarded, single_threaded_openmp
 from wbc.app.cli_options import Parser, at_least
 from wbc.app.config import WalkConfig
-from wbc.app.outputs import claim_output
+from wbc.app.outputs import claim_doc, claim_output
 from wbc.control.biped_tasks import BipedTasks
 from wbc.control.task_space_qp import TaskSpaceQp
 from wbc.control.timing import TickTimes
@@ -948,11 +952,12 @@ def run_bench(out_dir: str | Path, steps: int = 10,
               replan: bool = True, engines: bool = True,
               solver_repeats: int = 20,
               say: Callable[[str], None] = print,
-              force: bool = False) -> dict[str, Any]:
+              force: bool = False,
+              doc: str | Path | None = None) -> dict[str, Any]:
     """Run the benchmark and write ``bench.json`` and friends.
 
-    ``out_dir`` is claimed before anything runs
-    (:func:`wbc.app.outputs.claim_output`).
+    ``out_dir`` (and ``doc``) are claimed before anything runs
+    (:func:`wbc.app.outputs.claim_output`, :func:`~wbc.app.outputs.claim_doc`).
 
     Args:
         out_dir: Output folder (new, empty, or an earlier benchmark's
@@ -971,15 +976,116 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         solver_repeats: Cold solves per problem and solver.
         say: Progress printer.
         force: Replace an earlier benchmark's output in ``out_dir``.
+        doc: A Markdown file (``docs/performance.md``) whose section
+            between :data:`DOC_START` and :data:`DOC_END` is rewritten
+            with the tables, the targets and the machine.
 
     Returns:
         The flat dict written to ``bench.json`` (times in [s]).
     """
+    if doc is not None:
+        claim_doc(doc, (DOC_START,), "wbc bench",
+                  figures=("scaling.png",) if scaling else ())
     claimed = claim_output(out_dir, "bench", force=force)
     with claimed.open() as out:
-        return _run_bench(out, steps, duration, tsid, scaling, solvers,
-                          profile, scaling_steps, replan, engines,
-                          solver_repeats, say)
+        res = _run_bench(out, steps, duration, tsid, scaling, solvers,
+                         profile, scaling_steps, replan, engines,
+                         solver_repeats, say)
+        if doc is not None:
+            tables = (out / "tables.md").read_text()
+            figure = ""
+            if (out / "scaling.png").is_file():
+                img = Path(doc).parent / "img"
+                img.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(out / "scaling.png", img / "scaling.png")
+                figure = "img/scaling.png"
+            command = f"wbc bench --out {Path(out_dir).as_posix()} " \
+                f"--doc {Path(doc).as_posix()}"
+            write_doc(doc, doc_section(res, tables, command, figure))
+        return res
+
+
+#: The markers of the section of ``--doc`` the benchmark owns.
+DOC_START, DOC_END = "<!-- bench:start -->", "<!-- bench:end -->"
+
+#: The speed targets: (label, bench.json key, bound, "<=" or ">=").
+TARGETS = (
+    ("tick median, double support <= 0.3 ms",
+     "tick_total_unwrapped_double_median", 3e-4, "<="),
+    ("tick median, single support <= 0.3 ms",
+     "tick_total_unwrapped_single_median", 3e-4, "<="),
+    ("tick p99, double support <= 0.6 ms",
+     "tick_total_unwrapped_double_p99", 6e-4, "<="),
+    ("tick p99, single support <= 0.6 ms",
+     "tick_total_unwrapped_single_p99", 6e-4, "<="),
+    ("walk (a) >= 2x real time (Pinocchio plant)",
+     "walk_a_real_time_factor", 2.0, ">="),
+    ("walk (a) >= 2.5x real time (MuJoCo plant)",
+     "engines_mujoco_real_time_factor", 2.5, ">="),
+    ("replan median <= 0.5 ms", "replan_total_median", 5e-4, "<="),
+    ("replan max <= 2 ms", "replan_total_max", 2e-3, "<="),
+)
+
+
+def targets_table(res: dict[str, Any]) -> list[str]:
+    """The speed targets against this run (those it measured)."""
+    lines = ["| target | this run | met |", "|---|---|---|"]
+    for label, key, bound, op in TARGETS:
+        value = res.get(key)
+        if value is None or not math.isfinite(value):
+            continue
+        met = value <= bound if op == "<=" else value >= bound
+        shown = f"{value:.2f}x" if op == ">=" else f"{_ms(value)} ms"
+        lines.append(f"| {label} | {shown} | {'yes' if met else '**no**'} |")
+    return lines if len(lines) > 2 else []
+
+
+def doc_section(res: dict[str, Any], tables: str, command: str,
+                figure: str = "") -> str:
+    """The benchmark's section of ``--doc``, markers included.
+
+    ``figure``: the scaling plot's path relative to the doc, or empty.
+    """
+    versions = ", ".join(
+        f"{k[len('version_'):]} {v}" for k, v in sorted(res.items())
+        if k.startswith("version_"))
+    modified = " (wbc/ modified)" if res.get("git_wbc_modified") else ""
+    lines = [
+        DOC_START, "## Measured", "",
+        f"*Written by `{command}` (about a minute and a half on 2 idle "
+        "cores); do not edit by hand.*", "",
+        f"Commit `{res.get('git_commit', 'unknown')}`{modified}; "
+        f"{res.get('cpu_model', '')}, {res.get('cpu_cores', 0)} cores, "
+        f"load average {res.get('load_average_1min', float('nan')):.1f} "
+        f"at the start; {res.get('machine', '')}, Python "
+        f"{res.get('python', '')}; {versions}. One run: compare figures "
+        "within it only.", ""]
+    targets = targets_table(res)
+    if targets:
+        lines += targets + [""]
+    lines += [tables.rstrip()]
+    if figure:
+        lines += ["", f"![scaling]({figure})", "",
+                  "Scaling: 2-step walks at each robot size, number of "
+                  "contact points per sole and control period (1 ms plant "
+                  "substeps)."]
+    lines += [DOC_END]
+    return "\n".join(lines)
+
+
+def write_doc(doc: str | Path, block: str) -> Path:
+    """Put ``block`` (markers included) in ``doc`` in place of the
+    earlier one, or at its end."""
+    doc = Path(doc)
+    old = doc.read_text() if doc.is_file() else ""
+    if DOC_START in old and DOC_END in old:
+        new = old[:old.index(DOC_START)] + block + old[
+            old.index(DOC_END) + len(DOC_END):]
+    else:
+        new = (old.rstrip() + "\n\n" if old else "") + block + "\n"
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(new)
+    return doc
 
 
 def _run_bench(out: Path, steps: int, duration: float | None, tsid: bool,
@@ -1097,6 +1203,10 @@ def build_parser(parser: argparse.ArgumentParser | None = None
     p.add_argument("--out", default="out/bench",
                    help="output folder, new or empty (default: "
                    "%(default)s)")
+    p.add_argument("--doc", default=None, metavar="MD",
+                   help="also write the tables, the targets and the "
+                   "machine into this Markdown file's benchmark section "
+                   "(docs/performance.md)")
     p.add_argument("--force", action="store_true",
                    help="replace an earlier benchmark's output in --out "
                    "(only the files it wrote there)")
@@ -1136,7 +1246,8 @@ def run_from_args(args: argparse.Namespace) -> int:
                     replan=not args.no_replan,
                     engines=not args.no_engines,
                     scaling_steps=args.scaling_steps,
-                    solver_repeats=args.solver_repeats, force=args.force)
+                    solver_repeats=args.solver_repeats, force=args.force,
+                    doc=args.doc)
     return 1 if res["walk_a_fell"] else 0
 
 

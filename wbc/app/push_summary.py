@@ -96,8 +96,11 @@ def _met(lims: list[dict[str, Any]]) -> str:
 
 
 def _command(maps: list[dict[str, Any]], robot: str, engine: str) -> str:
-    """The command that measures ``robot`` on ``engine`` on the grid of
-    the first stored map (the protocol's defaults when none is)."""
+    """The command that measures ``robot`` on ``engine``.
+
+    On the grid of the first stored map (the protocol's defaults when
+    none is).
+    """
     words = str(maps[0]["command"]).split() if maps else COMMAND.split()
     out, skip = [], False
     for w in words:
@@ -184,8 +187,10 @@ def write_summary(doc: str | Path) -> Path:
 
 
 def kept_summary(old: str) -> str:
-    """The summary section of an old doc, markers included, or ``""``
-    (for the writer that rewrites the rest of the doc's top)."""
+    """The summary section of an old doc, markers included, or ``""``.
+
+    For the writer that rewrites the rest of the doc's top.
+    """
     if START in old and END in old:
         return old[old.index(START):old.index(END) + len(END)]
     return ""

@@ -19,10 +19,10 @@ import numpy as np
 import pandas as pd
 
 from ...simulation.metrics import PUSH_RESPONSE_TIME
+from ..push_summary import kept_summary
 from .bisection import Grid, limit
 from .response import cause_tally, recorded, response
 from .scale import project_push_map
-from ..push_summary import kept_summary
 from .spec import PHASES, Campaign
 
 #: Push-recovery target: the impulse to survive in every direction, in

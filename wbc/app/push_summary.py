@@ -56,29 +56,42 @@ def check_data_path(path: Path) -> None:
 
 
 def load_maps(doc: str | Path) -> list[dict[str, Any]]:
-    """The stored maps beside ``doc``, sorted by robot and engine."""
+    """The stored maps beside ``doc``, by robot and engine.
+
+    The robots of :data:`ROBOTS` first, in its order.
+    """
     folder = Path(doc).parent / DATA
     maps = [json.loads(p.read_text())
             for p in sorted(folder.glob("push_ihmc_*.json"))]
-    order = {e: i for i, e in enumerate(ENGINES)}
-    return sorted((m for m in maps if str(m.get("command", "")).startswith(
-        COMMAND)), key=lambda m: (m["spec"]["robot"],
-                                  order.get(m["spec"]["engine"], 99)))
+    robots = {r: i for i, r in enumerate(ROBOTS)}
+    engines = {e: i for i, e in enumerate(ENGINES)}
+    return sorted(
+        (m for m in maps if str(m.get("command", "")).startswith(COMMAND)),
+        key=lambda m: (robots.get(m["spec"]["robot"], len(robots)),
+                       m["spec"]["robot"],
+                       engines.get(m["spec"]["engine"], len(engines))))
 
 
-def _span(values: list[float | None]) -> str:
-    if any(v is None for v in values) or not values:
-        lo = "< 0.1" if values else "-"
-        known = [v for v in values if v is not None]
-        return lo if not known else f"{lo}-{max(known):g}"
-    lo, hi = min(values), max(values)
-    return f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
+def _span(cells: list[dict[str, Any]]) -> str:
+    """The limits of some cells: one value, or lowest-highest [m/s].
+
+    A cell whose first grid point fell counts as below that point.
+    """
+    def value(d: dict[str, Any]) -> tuple[float, str]:
+        if d["survived_up_to"] is not None:
+            return d["survived_up_to"], f"{d['survived_up_to']:g}"
+        below = d["failed_at"]
+        return 0.0, f"< {below:g}" if below is not None else "-"
+
+    shown = sorted((value(d) for d in cells), key=lambda v: v[0])
+    lo, hi = shown[0][1], shown[-1][1]
+    return lo if lo == hi else f"{lo}-{hi}"
 
 
 def _cell(lims: list[dict[str, Any]], direction: str) -> str:
     own = [d for d in lims if d["direction"] == direction]
-    stand = [d["survived_up_to"] for d in own if d["phase"] == "standing"]
-    walk = [d["survived_up_to"] for d in own if d["phase"] != "standing"]
+    stand = [d for d in own if d["phase"] == "standing"]
+    walk = [d for d in own if d["phase"] != "standing"]
     parts = []
     if stand:
         parts.append(f"{_span(stand)} standing")

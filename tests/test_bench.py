@@ -25,9 +25,12 @@ def bench(tmp_path_factory):
     out = tmp_path_factory.mktemp("bench")
     # 2 steps, cut at 1.3 s: 1000 ticks of double support and 300 of
     # single support (the first swing starts at 1.0 s)
+    doc = out.parent / f"{out.name}_performance.md"
+    doc.write_text("# Performance\n\nText.\n\n<!-- bench:start -->\nold"
+                   "\n<!-- bench:end -->\n\nAfter.\n")
     res = run_bench(out, steps=2, duration=1.3, tsid=False, scaling=False,
                     solvers=False, profile=False, replan=False,
-                    say=lambda s: None)
+                    say=lambda s: None, doc=doc)
     return out, res
 
 
@@ -84,6 +87,43 @@ def test_tables_written(bench):
     out, _ = bench
     text = (out / "tables.md").read_text()
     assert "QP solve" in text and "real-time factor" in text
+
+
+@pytest.mark.slow
+def test_the_doc_section_is_the_run_s_tables_under_its_command(bench):
+    """--doc rewrites only the bench's section: this run's tables, the
+    targets it measured against this run's figures, the command."""
+    out, res = bench
+    from benchmarks.bench import DOC_END, DOC_START, TARGETS
+
+    doc = out.parent / f"{out.name}_performance.md"
+    text = doc.read_text()
+    assert text.startswith("# Performance\n\nText.\n\n" + DOC_START)
+    assert text.rstrip().endswith(DOC_END + "\n\nAfter.")
+    section = text[text.index(DOC_START):text.index(DOC_END)]
+    assert "old" not in section
+    assert f"`wbc bench --out {out.as_posix()} --doc {doc.as_posix()}`" \
+        in section
+    assert (out / "tables.md").read_text().strip() in section
+    for label, key, bound, op in TARGETS:
+        if key in res:
+            met = res[key] <= bound if op == "<=" else res[key] >= bound
+            assert f"| {label} |" in section
+            assert (f"| {'yes' if met else '**no**'} |" in
+                    next(r for r in section.splitlines()
+                         if r.startswith(f"| {label} |")))
+
+
+def test_a_doc_the_bench_did_not_write_is_refused_before_it_runs(
+        tmp_path):
+    from wbc.exceptions import InvalidConfig
+
+    doc = tmp_path / "notes.md"
+    doc.write_text("# Notes\n")
+    with pytest.raises(InvalidConfig, match=r"not a file wbc bench wrote"):
+        run_bench(tmp_path / "out", steps=2, doc=doc, say=lambda s: None)
+    assert not (tmp_path / "out").exists()
+    assert doc.read_text() == "# Notes\n"
 
 
 def test_missing_tsid_is_skipped_with_the_build_command(monkeypatch,

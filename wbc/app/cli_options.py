@@ -531,8 +531,10 @@ def _add_push(sub: Any, only: str | None) -> None:
          help="IHMC protocol: grid points tried past the first fall "
          "(default %(default)s)")
     _option(pu, "--doc", run_push, "doc", metavar="MD",
-            help="IHMC protocol: (re)write this engine's map section in "
-            "this Markdown file (e.g. docs/robustness.md)")
+            help="IHMC protocol: (re)write this robot's and engine's map "
+            "section in this Markdown file (e.g. docs/robustness.md), store "
+            "the map in data/ beside it and rewrite the file's summary "
+            "from every stored map")
     spec("--scan", "scan", action="store_true",
          help="try every impulse of the grid instead of bisecting "
          "(survival is not monotonic in the impulse: the table lists the "

@@ -396,7 +396,11 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
             0: the trials run in this process, one at a time).
         log: Where progress lines go; default stdout.
         doc: IHMC protocol: a Markdown file (e.g. docs/robustness.md)
-            whose section of this engine's map is (re)written.
+            whose section of this robot's map on this engine is
+            (re)written; the map (``push.json``) is stored beside it
+            (:func:`~wbc.app.push_summary.data_path`) and the summary
+            rewritten from every stored map
+            (:func:`~wbc.app.push_summary.write_summary`).
 
     Returns:
         The limits, the engine's run and the files written.

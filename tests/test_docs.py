@@ -165,3 +165,25 @@ def test_a_stored_map_is_replaced_only_if_it_is_one(tmp_path):
                        r"push_ihmc_talos_reduced_pinocchio.json: expected "
                        r"a map wbc push --protocol ihmc stored there"):
         push_summary.check_data_path(path)
+
+
+def test_each_robot_and_engine_has_its_own_map_section(tmp_path):
+    """A map of another robot on the same engine gets its own section;
+    re-writing a map replaces only its own."""
+    from wbc.app.push_ihmc import write_doc_section
+
+    doc = tmp_path / "r.md"
+    doc.write_text(f"# R\n\n{KEPT_MARKER}\n\nafter\n")
+    write_doc_section(doc, "talos map", "talos_reduced", "pinocchio",
+                      KEPT_MARKER)
+    write_doc_section(doc, "g1 map", "g1", "pinocchio", KEPT_MARKER)
+    write_doc_section(doc, "talos map 2", "talos_reduced", "pinocchio",
+                      KEPT_MARKER)
+    sections, bad = owned_sections(doc.read_text())
+    assert not bad
+    assert sections == {
+        "push-ihmc:talos_reduced:pinocchio":
+            "<!-- push-ihmc:talos_reduced:pinocchio:start -->\ntalos map 2\n",
+        "push-ihmc:g1:pinocchio":
+            "<!-- push-ihmc:g1:pinocchio:start -->\ng1 map\n"}
+    assert doc.read_text().rstrip().endswith("after")

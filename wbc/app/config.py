@@ -315,8 +315,9 @@ class WalkConfig:
 
         Raises:
             InvalidConfig: Commands with another gait (or a custom plan),
-                times not strictly increasing, or a time at or after the
-                walk's ``duration``.
+                times not strictly increasing, a time at or after the
+                walk's ``duration``, or on a terrain a lateral, turning or
+                backward command.
         """
         if not self.commands:
             return
@@ -339,6 +340,17 @@ class WalkConfig:
                 f"WalkConfig commands: expected every command before the "
                 f"walk's duration {self.stepping_duration:g} s, got one at "
                 f"{times[-1]:g} s (raise the duration)", key="commands")
+        if self.terrain.kind != "flat":
+            # the velocity gait's footholds are placed along the terrain
+            # (+x), as the straight gait's (planning.velocity)
+            for t, c in self.commands:
+                if c.vy != 0.0 or c.wz != 0.0 or c.vx < 0.0:
+                    raise InvalidConfig(
+                        f"WalkConfig commands: on a terrain the velocity "
+                        f"gait walks forward along it: expected "
+                        f"T:VX,0,0 with VX >= 0, got "
+                        f"'{t:g}:{c.vx:g},{c.vy:g},{c.wz:g}'",
+                        key="commands")
 
     def _check_gait_options(self) -> None:
         """Each option the gait uses, and none it would ignore.
@@ -384,14 +396,12 @@ class WalkConfig:
                 f"WalkConfig turn_angle: only the turn gait turns by an "
                 f"angle, got {math.degrees(self.turn_angle):g} deg with "
                 f"{what}", key="turn_angle")
-        # the velocity gait on a terrain is planned elsewhere (its
-        # footholds on the terrain): left as it is here
         if terrain and self.plan is None and self.gait in (
                 "turn", "in-place", "paper"):
             raise InvalidConfig(
                 f"WalkConfig terrain: the {self.gait} gait walks on flat "
-                f"ground only (the straight gait follows a terrain), got "
-                f"{self.terrain.kind}", key="terrain")
+                f"ground only (the straight and velocity gaits follow a "
+                f"terrain), got {self.terrain.kind}", key="terrain")
 
     def check_reach(self, robot: Any, controller: ControllerConfig) -> None:
         """The ranges that need the robot's model, before anything runs.

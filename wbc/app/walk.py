@@ -192,6 +192,12 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
                                    duration=config.stepping_duration,
                                    timing=timing)
     if config.gait == "velocity":
+        if not terrain.flat:
+            # a terrain the straight gait cannot cross (a tread too short
+            # or out of reach, a rise beyond the robot's): refused here,
+            # with the straight gait's line
+            _check_tread(robot, config)
+            gaits.terrain_plan(robot, terrain, timing=timing)
         # standing until the commands replan it (VelocityFollower)
         return gaits.standing_plan(robot, duration=config.stepping_duration)
     if config.gait == "paper":
@@ -279,7 +285,7 @@ def velocity_follower(robot: RobotModel, config: WalkConfig
     cadence = Cadence.for_robot(robot, config.single_support,
                                 config.double_support)
     return VelocityFollower(limits, ss, ds, config.commands,
-                            cadence=cadence)
+                            cadence=cadence, terrain=walk_terrain(config))
 
 
 def build_walk(config: WalkConfig | None = None, *,

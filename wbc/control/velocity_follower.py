@@ -15,6 +15,13 @@ then a final double support at rest. The controller's
 into references (the analytic bounded CoM reference on that horizon), so
 a walk whose commands stop coming ends at rest on its last footholds. A
 zero command brings the feet side by side and stops.
+
+On a terrain the footsteps are placed on it
+(:func:`~wbc.planning.velocity.footsteps_ahead`), each step that leaves or
+lands off the floor timed as the straight terrain walk times it
+(:func:`~wbc.planning.gaits.terrain_step_timing`, from the nominal
+timing); where no foothold ahead passes the placement rules the walk
+stops at the last safe one and :attr:`VelocityFollower.held` says why.
 """
 
 from __future__ import annotations
@@ -31,12 +38,14 @@ from ..planning.footstep_plan import (
     Footstep,
     FootstepPlan,
 )
+from ..planning.gaits import terrain_step_timing
 from ..planning.velocity import (
     Cadence,
     VelocityCommand,
     VelocityLimits,
-    next_footsteps,
+    footsteps_ahead,
 )
+from ..terrain import Terrain
 from .replanning import Replan, WalkingState
 
 #: Steps planned ahead of the swing under way.
@@ -67,6 +76,8 @@ class VelocityFollower:
             clipped again at its own timing's limits
             (:meth:`~wbc.planning.velocity.VelocityLimits.at_period`); a
             zero command stops at the timing walked.
+        terrain: The ground (None or flat: the floor): footsteps on it,
+            forward commands only.
 
     Raises:
         InvalidConfig: A timing other than the limits' or the cadence's,
@@ -77,7 +88,8 @@ class VelocityFollower:
                  double_support: float,
                  schedule: Sequence[tuple[float, VelocityCommand]] = (),
                  horizon_steps: int = HORIZON_STEPS,
-                 cadence: Cadence | None = None):
+                 cadence: Cadence | None = None,
+                 terrain: Terrain | None = None):
         if abs(single_support + double_support - limits.step_period) > 1e-9:
             raise InvalidConfig(
                 f"VelocityFollower: expected single + double support = the "
@@ -97,6 +109,12 @@ class VelocityFollower:
         self.limits = limits
         self.single_support = float(single_support)
         self.double_support = float(double_support)
+        #: The nominal timing, in [s] (terrain steps: slowed from it).
+        self.nominal_timing = (self.single_support, self.double_support)
+        self.terrain = None if terrain is None or terrain.flat else terrain
+        #: Why the walk stopped short of the command on the terrain
+        #: (``(t, why)`` of the first time), or None.
+        self.held: tuple[float, str] | None = None
         self.horizon_steps = int(horizon_steps)
         items = sorted(((float(t), c) for t, c in schedule),
                        key=lambda x: x[0])
@@ -214,9 +232,12 @@ class VelocityFollower:
             stance = OTHER_SIDE[side]
             target = phase.swing_to
             feet = {stance: phase.footholds[stance], side: target}
-            steps = next_footsteps(feet, stance, self.command,
-                                   self.horizon_steps, *args)
+            steps = self._next(feet, stance, args, t)
             ds_after = self.double_support if steps else None
+            if steps and self.terrain is not None:
+                ds_after = terrain_step_timing(
+                    phase.swing_from, target,
+                    *self.nominal_timing)[1] or ds_after
             first = Footstep(side, target, phase.t_end - swing.t_start,
                              ds_after)
             start_feet = {stance: phase.footholds[stance],
@@ -232,8 +253,7 @@ class VelocityFollower:
             ph.kind == "single" and ph.t_end > t for ph in plan.phases)
         last = ctl.last_swing_side
         next_side = None if at_rest or last is None else OTHER_SIDE[last]
-        steps = next_footsteps(feet, next_side, self.command,
-                               self.horizon_steps, *args)
+        steps = self._next(feet, next_side, args, t)
         if not steps and at_rest:
             return None  # standing still and told to: nothing to change
         start = t
@@ -244,7 +264,50 @@ class VelocityFollower:
         else:  # the double support under way, as it was planned
             start, wait = phase.t_start, max(phase.t_end - phase.t_start,
                                              1e-3)
+        if self.terrain is not None and not at_rest:
+            # the step just landed kept in the plan: the height reference
+            # rises (or dips) through its double support without a jump
+            k = plan.phase_index_at(t)
+            swing = phase if phase.kind == "single" or k == 0 else \
+                plan.phases[k - 1]
+            side = swing.swing_side
+            if swing.kind == "single" and side is not None and \
+                    swing.swing_to == feet[side] and swing.swing_from \
+                    is not None and swing.footholds.get(
+                        OTHER_SIDE[side]) == feet[OTHER_SIDE[side]]:
+                if phase.kind == "single":
+                    wait = terrain_step_timing(
+                        swing.swing_from, swing.swing_to,
+                        *self.nominal_timing)[1] or self.double_support
+                first = Footstep(side, swing.swing_to,
+                                 swing.t_end - swing.t_start,
+                                 wait if steps else None)
+                start_feet = {OTHER_SIDE[side]: feet[OTHER_SIDE[side]],
+                              side: swing.swing_from}
+                return self._make(plan, start_feet, [first, *steps],
+                                  swing.t_start, 0.0)
         return self._make(plan, feet, steps, start, wait)
+
+    def _next(self, feet: dict[str, Foothold], next_side: str | None,
+              args: tuple, t: float) -> list[Footstep]:
+        """The next footsteps of the command; on terrain, timed for it."""
+        found = footsteps_ahead(feet, next_side, self.command,
+                                self.horizon_steps, *args,
+                                terrain=self.terrain)
+        if self.terrain is None:
+            return found.steps
+        if found.held and self.held is None and len(found.steps) == 0:
+            self.held = (t, found.held)
+        before = dict(feet)
+        steps = []
+        for k, step in enumerate(found.steps):
+            ss, ds = terrain_step_timing(before[step.side], step.target,
+                                         *self.nominal_timing)
+            last = k == len(found.steps) - 1  # then the final one
+            steps.append(Footstep(step.side, step.target, ss,
+                                  None if last else ds))
+            before[step.side] = step.target
+        return steps
 
     @staticmethod
     def _planned_feet(ctl: WalkingState, t: float

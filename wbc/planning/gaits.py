@@ -461,6 +461,97 @@ def _fit_windows(terrain: Terrain, x0: float, x1: float, y: float,
     return out
 
 
+def steps_to(moved: Foothold, other: Foothold) -> bool:
+    """Whether ``other`` comes onto the tread ``moved`` reached.
+
+    A stair: both soles flat, their heights more than
+    :data:`_STEP_TO_RISE` apart (both feet on every tread, each swing
+    rises or drops one stair).
+    """
+    return (abs(moved.z - other.z) > _STEP_TO_RISE and moved.pitch == 0.0
+            and other.pitch == 0.0)
+
+
+def terrain_step_timing(lift_off: Foothold, target: Foothold, ss: float,
+                        ds: float, slowdown: float = TERRAIN_SLOWDOWN
+                        ) -> tuple[float | None, float | None]:
+    """A terrain step's swing and double support after it, in [s].
+
+    ``slowdown`` times the flat ``ss`` and ``ds`` when the step leaves or
+    lands on a sole that is not flat on the floor, else ``(None, None)``
+    (the plan's flat timing).
+    """
+    if lift_off.flat and target.flat:
+        return None, None
+    return ss * slowdown, ds * slowdown
+
+
+def reach_ahead(reach: float, lateral: float) -> float:
+    """Reach along x of a sole ``lateral`` [m] beside the stance, in [m].
+
+    ``sqrt(reach^2 - lateral^2)`` less 1 cm.
+    """
+    return math.sqrt(max(reach ** 2 - lateral ** 2, 0.0)) - 0.01
+
+
+def place_ahead(terrain: Terrain, lead: float, want: float, y: float,
+                yaw: float, stance: Foothold,
+                sole: tuple[tuple[float, float], tuple[float, float]],
+                reach: float, forward: float,
+                margin: float = FOOTHOLD_MARGIN
+                ) -> tuple[float | None, float | None]:
+    """Where a sole lands ahead (+x) on the terrain: the terrain walks' rule.
+
+    The sole origin's abscissa nearest ``want`` among those where the sole
+    fits on one patch (:func:`foothold_on`) at least 2 cm ahead of
+    ``lead`` and within ``reach`` of the stance sole (centres, with the
+    height); on a narrow tread (a window shorter than 0.1 m) its middle.
+    Windows are scanned up to ``forward + 0.5`` m ahead (a window cut by
+    the scan's end is not a narrow tread).
+
+    Args:
+        terrain: The ground.
+        lead: Abscissa of the leading sole origin, in [m].
+        want: Preferred abscissa, in [m].
+        y: Ordinate of the sole origin, in [m].
+        yaw: Heading of the sole, in [rad].
+        stance: The foot on the ground.
+        sole: ``(sole_x, sole_y)``, the sole rectangle, in [m].
+        reach: Largest distance between sole centres, in [m].
+        forward: Reach along x, in [m].
+        margin: Sole distance from the patch edges, in [m].
+
+    Returns:
+        ``(best, nearest)``: the abscissa chosen (None: no place within
+        reach) and the first place ahead, reachable or not (None: none).
+    """
+    sx, sy = sole
+    wins = _fit_windows(terrain, lead - 0.05, lead + forward + 0.5, y, yaw,
+                        sx, sy, margin)
+    best: float | None = None
+    nearest: float | None = None  # the first place ahead, reachable or not
+    for a, b in wins:
+        if b - a < 0.1:
+            first = 0.5 * (a + b)  # a narrow tread: its middle
+        else:
+            first = min(max(want, a), b)
+        # the preferred place, else the nearest one within reach
+        for cand in (first, *np.arange(a, b + 1e-9, 0.005)):
+            cand = float(cand)
+            if cand < lead + 0.02:
+                continue
+            if nearest is None:
+                nearest = cand
+            g = foothold_on(terrain, cand, y, yaw, sx, sy, margin)
+            if g is None or math.dist(_centre(g, sx, sy),
+                                      _centre(stance, sx, sy)) > reach:
+                continue  # beyond reach with the height
+            if best is None or abs(cand - want) < abs(best - want):
+                best = cand
+            break
+    return best, nearest
+
+
 def terrain_plan(robot: RobotModel, terrain: Terrain,
                  step_length: float | None = None,
                  timing: Timing = Timing(),
@@ -525,8 +616,7 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
     yaw = {s: feet[s].yaw for s in feet}
     sx, sy = desc.sole_x, desc.sole_y
     reach = desc.walking_limits.max_step_length
-    lateral = abs(feet["left"].y - feet["right"].y)
-    forward = math.sqrt(max(reach ** 2 - lateral ** 2, 0.0)) - 0.01
+    forward = reach_ahead(reach, abs(feet["left"].y - feet["right"].y))
     end = max((s.x_range[1] for s in terrain.surfaces), default=0.0)
     x = {s: feet[s].x for s in feet}
     cur = dict(start)
@@ -540,32 +630,9 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
             break
         # windows scanned past the reach (a window cut by the scan's end
         # is not a narrow tread); the reach is checked below
-        wins = _fit_windows(terrain, lead - 0.05, lead + forward + 0.5,
-                            feet[side].y, yaw[side], sx, sy, margin)
-        want = lead + step_length
-        best: float | None = None
-        stance = cur[other]
-        nearest: float | None = None  # the first place ahead, reachable or not
-        for a, b in wins:
-            if b - a < 0.1:
-                first = 0.5 * (a + b)  # a narrow tread: its middle
-            else:
-                first = min(max(want, a), b)
-            # the preferred place, else the nearest one within reach
-            for cand in (first, *np.arange(a, b + 1e-9, 0.005)):
-                cand = float(cand)
-                if cand < lead + 0.02:
-                    continue
-                if nearest is None:
-                    nearest = cand
-                g = foothold_on(terrain, cand, feet[side].y, yaw[side], sx,
-                                sy, margin)
-                if g is None or math.dist(_centre(g, sx, sy),
-                                          _centre(stance, sx, sy)) > reach:
-                    continue  # beyond reach with the height
-                if best is None or abs(cand - want) < abs(best - want):
-                    best = cand
-                break
+        best, nearest = place_ahead(terrain, lead, lead + step_length,
+                                    feet[side].y, yaw[side], cur[other],
+                                    (sx, sy), reach, forward, margin)
         stuck = False
         if best is None:
             if abs(x[side] - x[other]) < 1e-9 and nearest is not None:
@@ -581,14 +648,12 @@ def terrain_plan(robot: RobotModel, terrain: Terrain,
                 f"terrain: no foothold for the {side} foot at x = "
                 f"{best:.3f} m within reach ({forward:.2f} m ahead of "
                 f"x = {lead:.3f} m)", key="terrain")
-        slow = not (f.flat and cur[side].flat)
-        steps.append(Footstep(side, f, ss * slowdown if slow else None,
-                              ds * slowdown if slow else None))
+        steps.append(Footstep(side, f, *terrain_step_timing(
+            cur[side], f, ss, ds, slowdown)))
         x[side], cur[side] = best, f
         if stuck:
             break
-        if (step_to and abs(f.z - cur[other].z) > _STEP_TO_RISE
-                and f.pitch == 0.0 and cur[other].pitch == 0.0):
+        if step_to and steps_to(f, cur[other]):
             # a stair: the other foot comes onto the same tread
             g = foothold_on(terrain, best, feet[other].y, yaw[other], sx,
                             sy, margin)

@@ -41,9 +41,25 @@ from ..exceptions import InvalidConfig
 from ..geometry import rotation_2d, wrap_angle
 from ..model.robot import SIDES, RobotModel, WalkingLimits
 from ..schema import check_fields, setting
+from ..terrain import Terrain
 from .footstep_plan import OTHER_SIDE, Foothold, Footstep, steps_broken
-from .gaits import default_step_length, default_timing, initial_footholds
-from .placement import PlacementLimits, Soles, largest_accepted
+from .gaits import (
+    FOOTHOLD_MARGIN,
+    default_step_length,
+    default_timing,
+    foothold_on,
+    initial_footholds,
+    place_ahead,
+    reach_ahead,
+    steps_to,
+)
+from .placement import (
+    PlacementLimits,
+    Soles,
+    largest_accepted,
+    pair_broken,
+    step_broken,
+)
 
 #: Side -> sign of its lateral offset in the walking frame.
 SIDE_SIGN = {"left": 1.0, "right": -1.0}
@@ -288,6 +304,10 @@ class VelocityLimits:
             centres, in [m] (the plan's).
         max_turn_per_step: Largest heading change between consecutive
             footholds, in [rad] (None: only the soles limit it).
+        max_step_rise: Largest height gain of a step on terrain, in [m]
+            (the plan's).
+        max_step_drop: Largest height loss of a step on terrain, in [m]
+            (the plan's).
 
     Raises:
         InvalidConfig: A value out of range, or feet at nominal width that
@@ -307,6 +327,8 @@ class VelocityLimits:
     min_foot_separation: float = setting(0.0, ge=0.0)
     max_turn_per_step: float | None = setting(None, gt=0.0,
                                               le=math.pi / 2)
+    max_step_rise: float = setting(WalkingLimits.max_step_rise, gt=0.0)
+    max_step_drop: float = setting(WalkingLimits.max_step_drop, gt=0.0)
 
     def __post_init__(self) -> None:
         """Check the fields and the standing feet."""
@@ -359,7 +381,9 @@ class VelocityLimits:
                     sole_x=desc.sole_x, sole_y=desc.sole_y,
                     max_step_length=reach,
                     min_foot_separation=walking.min_foot_separation,
-                    max_turn_per_step=walking.max_turn_per_step)
+                    max_turn_per_step=walking.max_turn_per_step,
+                    max_step_rise=walking.max_step_rise,
+                    max_step_drop=walking.max_step_drop)
 
         def largest(hi: float, vx: float, vy: float, wz: float) -> float:
             return _largest(lambda s: probe._feasible(
@@ -437,6 +461,13 @@ class VelocityLimits:
         """Whether a plan accepts the steps of ``command``."""
         return not _plan_error(self, command)
 
+    @property
+    def placement(self) -> PlacementLimits:
+        """The placement rules' limits (reach, separation, rise, drop)."""
+        return PlacementLimits(self.max_step_length,
+                               self.min_foot_separation,
+                               self.max_step_rise, self.max_step_drop)
+
 
 def _plan_error(limits: VelocityLimits, command: VelocityCommand) -> str:
     """Why a plan refuses the steps of ``command``, or ``""``.
@@ -467,8 +498,7 @@ def _plan_error(limits: VelocityLimits, command: VelocityCommand) -> str:
         Soles((x0 - m, x1 + m), (y0 - m, y1 + m)),
         PlacementLimits(limits.max_step_length - m,
                         limits.min_foot_separation + m,
-                        WalkingLimits.max_step_rise,
-                        WalkingLimits.max_step_drop),
+                        limits.max_step_rise, limits.max_step_drop),
         Foothold(0.0, w / 2), Foothold(0.0, -w / 2), steps)
     return "" if broken is None else broken.message
 
@@ -571,17 +601,56 @@ def first_side(command: VelocityCommand) -> str:
     return "right"
 
 
+class Footsteps(NamedTuple):
+    """The next footsteps of a command and why they stop short.
+
+    Attributes:
+        steps: The footsteps.
+        held: Why the steps stop before the number asked, on terrain (no
+            foothold the placement rules accept ahead), ``""`` when they
+            do not (or when a zero command brings the feet to rest).
+    """
+
+    steps: list[Footstep]
+    held: str
+
+
 def next_footsteps(feet: dict[str, Foothold], next_side: str | None,
                    command: VelocityCommand, n_steps: int,
                    step_period: float, nominal_width: float,
                    limits: VelocityLimits, sole_x: tuple[float, float],
-                   sole_y: tuple[float, float]) -> list[Footstep]:
+                   sole_y: tuple[float, float],
+                   terrain: Terrain | None = None) -> list[Footstep]:
+    """The next footsteps of a velocity command (module doc).
+
+    :func:`footsteps_ahead`'s steps (same arguments).
+    """
+    return footsteps_ahead(feet, next_side, command, n_steps, step_period,
+                           nominal_width, limits, sole_x, sole_y,
+                           terrain).steps
+
+
+def footsteps_ahead(feet: dict[str, Foothold], next_side: str | None,
+                    command: VelocityCommand, n_steps: int,
+                    step_period: float, nominal_width: float,
+                    limits: VelocityLimits, sole_x: tuple[float, float],
+                    sole_y: tuple[float, float],
+                    terrain: Terrain | None = None) -> Footsteps:
     """The next footsteps of a velocity command (module doc).
 
     The command is first clipped with ``limits.clamp``; the steps then
     form, after the feet given, a sequence that a
     :class:`~wbc.planning.footstep_plan.FootstepPlan` with the limits'
     reach, foot separation and soles accepts.
+
+    On a terrain (not flat) each landing is placed by the terrain walks'
+    rules (:func:`_on_terrain`): the sole on one patch, at its height and
+    inclination, the step lengthened or shortened to the nearest place
+    within reach (:func:`~wbc.planning.gaits.place_ahead`), both feet on
+    every stair (:func:`~wbc.planning.gaits.steps_to`), each step within
+    the placement rules (rise, drop, reach, swing); where none is, the
+    steps stop (:attr:`Footsteps.held` says why). The terrain walks go
+    along +x: only a forward command (``vy = wz = 0``) is placed on it.
 
     Args:
         feet: Side -> foothold: where each foot stands, or lands at the
@@ -598,13 +667,16 @@ def next_footsteps(feet: dict[str, Foothold], next_side: str | None,
         limits: The limits, e.g. :meth:`VelocityLimits.for_robot`.
         sole_x: Sole rectangle's x range, in [m]: the limits'.
         sole_y: Sole rectangle's y range, in [m]: the limits'.
+        terrain: The ground (None or flat: the floor).
 
     Returns:
-        The footsteps, sides alternating from ``next_side``.
+        The footsteps, sides alternating from ``next_side``, and why they
+        stop short.
 
     Raises:
         InvalidConfig: A wrong argument, or a period, width or sole other
-            than those the limits were derived for.
+            than those the limits were derived for; on a terrain, a
+            command with a lateral or yaw velocity.
     """
     if not isinstance(limits, VelocityLimits):
         raise InvalidConfig(
@@ -633,17 +705,85 @@ def next_footsteps(feet: dict[str, Foothold], next_side: str | None,
         raise InvalidConfig(
             f"next_footsteps next_side: expected 'left', 'right' or None, "
             f"got {next_side!r}", key="next_side")
+    on_terrain = terrain is not None and not terrain.flat
+    if on_terrain and (command.vy != 0.0 or command.wz != 0.0):
+        raise InvalidConfig(
+            f"next_footsteps command: on a terrain the velocity gait walks "
+            f"forward only (vy = wz = 0), got vy = {command.vy:g} m/s, "
+            f"wz = {command.wz:g} rad/s", key="command")
     command = limits.clamp(command).command
     side = first_side(command) if next_side is None else next_side
     feet = dict(feet)
     steps: list[Footstep] = []
     w = limits.nominal_width
+    soles = Soles(limits.sole_x, limits.sole_y)
+    held = ""
     for _ in range(int(n_steps)):
         if command.is_zero and feet_at_rest(feet, w):
             break
-        target = _landing(walking_frame(feet, side, w), side, command,
-                          limits.step_period, w)
+        frame = walking_frame(feet, side, w)
+        if on_terrain:
+            assert terrain is not None
+            target, held = _on_terrain(terrain, feet, side, frame, command,
+                                       limits, soles)
+            if target is None:
+                break
+        else:
+            target = _landing(frame, side, command, limits.step_period, w)
         steps.append(Footstep(side, target))
         feet[side] = target
         side = OTHER_SIDE[side]
-    return steps
+    return Footsteps(steps, held)
+
+
+def _on_terrain(terrain: Terrain, feet: dict[str, Foothold], side: str,
+                frame: Foothold, command: VelocityCommand,
+                limits: VelocityLimits, soles: Soles
+                ) -> tuple[Foothold | None, str]:
+    """Where the ``side`` foot lands on a terrain, or why nowhere.
+
+    The terrain walks' rules (:func:`~wbc.planning.gaits.terrain_plan`):
+    onto the stance foot's tread when it has just reached another height
+    (:func:`~wbc.planning.gaits.steps_to`) or the command is zero (beside
+    it, as on the floor), else the place nearest the command's landing
+    (:func:`~wbc.planning.gaits.place_ahead`), else beside the stance
+    foot; side by side with no place within reach ahead, nowhere. The
+    landing must pass the placement rules (rise, drop, reach, swing; the
+    soles' overlap, crossing, separation).
+
+    Returns:
+        ``(foothold, "")``, or ``(None, why)``.
+    """
+    stance, lift = feet[OTHER_SIDE[side]], feet[side]
+    w, sole = limits.nominal_width, (limits.sole_x, limits.sole_y)
+    beside = _landing(frame, side, VelocityCommand(), limits.step_period, w)
+    x = beside.x
+    if not command.is_zero and not steps_to(stance, lift):
+        nominal = _landing(frame, side, command, limits.step_period, w)
+        lead = max(stance.x, lift.x)
+        best, nearest = place_ahead(
+            terrain, lead, nominal.x, nominal.y, nominal.yaw, stance, sole,
+            limits.max_step_length,
+            reach_ahead(limits.max_step_length, w), FOOTHOLD_MARGIN)
+        if best is not None:
+            x = best
+        elif abs(lift.x - stance.x) < 1e-9:
+            ahead = "no place ahead" if nearest is None else \
+                f"the next place, x = {nearest:.3f} m, beyond reach"
+            return None, (
+                f"no foothold for the {side} foot within reach "
+                f"({limits.max_step_length:g} m) ahead of x = {lead:.3f} m "
+                f"on the {terrain.surface_at(stance.xy).name or 'floor'}: "
+                f"{ahead}")
+    target = foothold_on(terrain, x, beside.y, beside.yaw, *sole,
+                         FOOTHOLD_MARGIN)
+    if target is None:
+        return None, (f"the {side} foot at x = {x:.3f} m would straddle an "
+                      f"edge of the terrain")
+    left, right = (target, stance) if side == "left" else (stance, target)
+    broken = step_broken(soles, limits.placement, stance, lift, target) \
+        or pair_broken(soles, limits.placement, left, right)
+    if broken is not None:
+        return None, (f"the {side} foot's step to x = {x:.3f} m, z = "
+                      f"{target.z:.3f} m: {broken.message}")
+    return target, ""

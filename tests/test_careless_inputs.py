@@ -261,13 +261,26 @@ def test_an_earlier_output_needs_force_and_keeps_the_users_files(
      "terrain needs; leave it unset, got 2"),
     (["walk", "--gait", "turn", "--terrain", "stairs:0.15:0.30:6"],
      "--terrain: the turn gait walks on flat ground only (the straight "
-     "gait follows a terrain), got stairs"),
+     "and velocity gaits follow a terrain), got stairs"),
     (["walk", "--gait", "in-place", "--terrain", "slope:10"],
      "--terrain: the in-place gait walks on flat ground only (the straight "
-     "gait follows a terrain), got slope"),
+     "and velocity gaits follow a terrain), got slope"),
     (["walk", "--gait", "paper", "--terrain", "stairs:0.15:0.30:6"],
      "--terrain: the paper gait walks on flat ground only (the straight "
-     "gait follows a terrain), got stairs"),
+     "and velocity gaits follow a terrain), got stairs"),
+    (["walk", "--gait", "velocity", "--terrain", "stairs:0.15:0.30:6",
+      "--command", "0:0.3,0.1,0"],
+     "--command: on a terrain the velocity gait walks forward along it: "
+     "expected T:VX,0,0 with VX >= 0, got '0:0.3,0.1,0'"),
+    (["walk", "--gait", "velocity", "--terrain", "slope:10", "--command",
+      "0:0.3,0,0", "--command", "5:0,0,0.2"],
+     "--command: on a terrain the velocity gait walks forward along it: "
+     "expected T:VX,0,0 with VX >= 0, got '5:0,0,0.2'"),
+    (["walk", "--gait", "velocity", "--terrain", "stairs:0.12:0.25:4",
+      "--command", "0:0.3,0,0"],
+     "--terrain: a 0.25 m tread is shorter than talos_reduced's 0.214 m "
+     "sole plus the planner's 0.02 m margin at each edge: expected a tread "
+     "of at least 0.254 m"),
     (["walk", "--duration", "30"],
      "--duration: the straight gait lasts as long as its steps (a duration "
      "is for the in-place and velocity gaits), got 30 s"),

@@ -222,8 +222,9 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    "each edge: at least 0.254 m for Talos) or "
                    "slope:DEGREES[:LENGTH] (default: [terrain] of "
                    "--config, else flat); the straight gait follows it "
-                   "(with as many steps as it needs), the turn, in-place "
-                   "and paper gaits refuse it")
+                   "(with as many steps as it needs) and the velocity gait "
+                   "places its footholds on it (forward commands only), "
+                   "the turn, in-place and paper gaits refuse it")
     w.add_argument("--config", default=None,
                    help="TOML file with a [controller] table of overrides "
                    "and a [plant] table (engine)")
@@ -239,7 +240,8 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    help="velocity command of --gait velocity from T s on: "
                    "forward VX and lateral VY in m/s, yaw rate WZ in "
                    "rad/s, clipped to the robot's limits; repeatable "
-                   "(the walk lasts --duration s)")
+                   "(the walk lasts --duration s); on a --terrain forward "
+                   "only (T:VX,0,0)")
     config("--noise-q", "noise_q",
            help="std of Gaussian noise on the measured joint positions in "
            "rad (default %(default)g)")

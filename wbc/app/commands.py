@@ -151,6 +151,9 @@ def walk(args: argparse.Namespace) -> int:
         print("WARNING: walk finished without a fall, but "
               + "; ".join(warnings) if warnings
               else "walk finished without a fall, at rest")
+    if "velocity_held" in s:
+        print(f"  the velocity command stopped at the last safe foothold "
+              f"{s['velocity_held']}")
     print(f"  COM RMS error x/y: {_num(s['com_rms_error_x'] * 1e3, 1)} / "
           f"{_num(s['com_rms_error_y'] * 1e3, 1)} mm; final COM error "
           f"{_num(s['com_final_error'] * 1e3, 3)} mm")

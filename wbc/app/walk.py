@@ -491,6 +491,11 @@ def run_walk(config: WalkConfig | None = None,
         if stop is None:
             raise
         summary = {"error": f"no summary of the stopped run: {exc}"}
+    follower = controller.follower
+    if follower is not None and follower.held is not None:
+        # the terrain stopped the command: at the last safe foothold
+        summary["velocity_held"] = (f"at t = {follower.held[0]:.3f} s: "
+                                    f"{follower.held[1]}")
     summary["wall_time"] = wall
     summary["real_time_factor"] = \
         summary.get("duration_simulated", 0.0) / wall \

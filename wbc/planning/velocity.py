@@ -749,7 +749,8 @@ def _on_terrain(terrain: Terrain, feet: dict[str, Foothold], side: str,
     (:func:`~wbc.planning.gaits.place_ahead`), else beside the stance
     foot; side by side with no place within reach ahead, nowhere. The
     landing must pass the placement rules (rise, drop, reach, swing; the
-    soles' overlap, crossing, separation).
+    soles' overlap, crossing, separation): a place ahead that breaks one
+    gives the step beside the stance foot, then (side by side) nowhere.
 
     Returns:
         ``(foothold, "")``, or ``(None, why)``.
@@ -757,8 +758,10 @@ def _on_terrain(terrain: Terrain, feet: dict[str, Foothold], side: str,
     stance, lift = feet[OTHER_SIDE[side]], feet[side]
     w, sole = limits.nominal_width, (limits.sole_x, limits.sole_y)
     beside = _landing(frame, side, VelocityCommand(), limits.step_period, w)
-    x = beside.x
-    if not command.is_zero and not steps_to(stance, lift):
+    side_by_side = abs(lift.x - stance.x) < 1e-9
+    ahead = not command.is_zero and not steps_to(stance, lift)
+    tries = [] if ahead and side_by_side else [beside.x]
+    if ahead:
         nominal = _landing(frame, side, command, limits.step_period, w)
         lead = max(stance.x, lift.x)
         best, nearest = place_ahead(
@@ -766,24 +769,30 @@ def _on_terrain(terrain: Terrain, feet: dict[str, Foothold], side: str,
             limits.max_step_length,
             reach_ahead(limits.max_step_length, w), FOOTHOLD_MARGIN)
         if best is not None:
-            x = best
-        elif abs(lift.x - stance.x) < 1e-9:
-            ahead = "no place ahead" if nearest is None else \
+            tries.insert(0, best)
+        elif side_by_side:
+            where = "no place ahead" if nearest is None else \
                 f"the next place, x = {nearest:.3f} m, beyond reach"
             return None, (
                 f"no foothold for the {side} foot within reach "
                 f"({limits.max_step_length:g} m) ahead of x = {lead:.3f} m "
                 f"on the {terrain.surface_at(stance.xy).name or 'floor'}: "
-                f"{ahead}")
-    target = foothold_on(terrain, x, beside.y, beside.yaw, *sole,
-                         FOOTHOLD_MARGIN)
-    if target is None:
-        return None, (f"the {side} foot at x = {x:.3f} m would straddle an "
-                      f"edge of the terrain")
-    left, right = (target, stance) if side == "left" else (stance, target)
-    broken = step_broken(soles, limits.placement, stance, lift, target) \
-        or pair_broken(soles, limits.placement, left, right)
-    if broken is not None:
-        return None, (f"the {side} foot's step to x = {x:.3f} m, z = "
-                      f"{target.z:.3f} m: {broken.message}")
-    return target, ""
+                f"{where}")
+    why = ""
+    for x in tries:  # the place ahead, else beside the stance foot
+        target = foothold_on(terrain, x, beside.y, beside.yaw, *sole,
+                             FOOTHOLD_MARGIN)
+        if target is None:
+            why = (f"the {side} foot at x = {x:.3f} m would straddle an "
+                   f"edge of the terrain")
+            continue
+        left, right = (target, stance) if side == "left" else \
+            (stance, target)
+        broken = step_broken(soles, limits.placement, stance, lift,
+                             target) or pair_broken(soles, limits.placement,
+                                                    left, right)
+        if broken is None:
+            return target, ""
+        why = (f"the {side} foot's step to x = {x:.3f} m, z = "
+               f"{target.z:.3f} m: {broken.message}")
+    return None, why

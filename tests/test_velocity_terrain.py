@@ -165,7 +165,7 @@ def test_talos_walks_up_the_stairs_from_a_velocity_command(talos):
     result = run_walk(WalkConfig(
         gait="velocity", terrain=parse_terrain_spec("stairs:0.15:0.30:6"),
         commands=((0.0, FORWARD), (26.0, VelocityCommand())),
-        duration=29.0, settle_time=0.5))
+        duration=30.0))
     s = _judge(result)
     assert s["tau_over_limit_max"] <= 1.0 + 1e-6
     assert s["com_final_speed"] < 0.05
@@ -183,7 +183,7 @@ def test_talos_walks_up_the_slope_from_a_velocity_command(talos):
     result = run_walk(WalkConfig(
         gait="velocity", terrain=parse_terrain_spec("slope:10"),
         commands=((0.0, FORWARD), (16.0, VelocityCommand())),
-        duration=19.0, settle_time=0.5))
+        duration=19.0))
     s = _judge(result)
     assert s["tau_over_limit_max"] <= 1.0 + 1e-6
     top = math.tan(math.radians(10.0)) * 1.5

@@ -198,6 +198,11 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
             # with the straight gait's line
             _check_tread(robot, config)
             gaits.terrain_plan(robot, terrain, timing=timing)
+            # the CoM height reference crouches over the standing plan's
+            # initial double support: as long as the terrain walk's
+            return gaits.standing_plan(
+                robot, duration=config.stepping_duration,
+                initial=timing.initial_double_support)
         # standing until the commands replan it (VelocityFollower)
         return gaits.standing_plan(robot, duration=config.stepping_duration)
     if config.gait == "paper":

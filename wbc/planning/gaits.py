@@ -321,17 +321,24 @@ def in_place_plan(robot: RobotModel, duration: float = 20.0,
     return _plan(robot, feet, steps, timing)
 
 
-def standing_plan(robot: RobotModel, duration: float = 20.0
-                  ) -> FootstepPlan:
+def standing_plan(robot: RobotModel, duration: float = 20.0,
+                  initial: float | None = None) -> FootstepPlan:
     """Stand still on the reference footholds for ``duration`` seconds.
 
     No step: the start of a walk from velocity commands.
+
+    Args:
+        robot: Loaded robot.
+        duration: How long, in [s].
+        initial: Its initial double support, in [s] (on terrain the CoM
+            height reference crouches over it); None: half the duration.
     """
     if not (math.isfinite(duration) and duration > 0):
         raise InvalidConfig(f"Expected duration > 0 s, got {duration}")
+    first = duration / 2 if initial is None else min(initial, duration / 2)
     return _plan(robot, initial_footholds(robot), [],
-                 Timing(initial_double_support=duration / 2,
-                        final_double_support=duration / 2))
+                 Timing(initial_double_support=first,
+                        final_double_support=duration - first))
 
 
 def paper_gait_parameters(robot: RobotModel, step_length: float = 0.3,

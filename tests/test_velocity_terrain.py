@@ -167,7 +167,7 @@ def test_talos_walks_up_the_stairs_from_a_velocity_command(talos):
         commands=((0.0, FORWARD), (26.0, VelocityCommand())),
         duration=30.0))
     s = _judge(result)
-    assert s["tau_over_limit_max"] <= 1.0 + 1e-6
+    assert s["tau_over_limit_max"] <= 0.95
     assert s["com_final_speed"] < 0.05
     heights = _sole_heights(talos, result.log["q"][-1])
     for side, z in heights.items():
@@ -185,7 +185,7 @@ def test_talos_walks_up_the_slope_from_a_velocity_command(talos):
         commands=((0.0, FORWARD), (16.0, VelocityCommand())),
         duration=19.0))
     s = _judge(result)
-    assert s["tau_over_limit_max"] <= 1.0 + 1e-6
+    assert s["tau_over_limit_max"] <= 0.95
     top = math.tan(math.radians(10.0)) * 1.5
     heights = _sole_heights(talos, result.log["q"][-1])
     assert min(heights.values()) > 0.5 * top

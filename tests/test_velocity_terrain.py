@@ -118,6 +118,36 @@ def test_a_rise_beyond_the_limit_holds_at_the_last_safe_foothold(talos):
     assert last["left"].x == pytest.approx(last["right"].x)
 
 
+def test_the_follower_holds_at_rest_and_says_why(talos):
+    """Standing right before a 0.25 m block (its edge 3 cm ahead of the
+    toes: no step on the floor fits, the block's top beyond reach with
+    its height), a forward command gives no step:
+    the follower asks for no plan and records when and why it held."""
+    from wbc.control.settings import ControllerConfig
+    from wbc.control.velocity_follower import VelocityFollower
+    from wbc.control.walking_controller import WalkingController
+    from wbc.planning.gaits import standing_plan
+
+    block = Terrain((Surface((0.12, 1.5), (-1.0, 1.0), 0.25,
+                             name="block"),), "boxes")
+    ctl = WalkingController(talos, standing_plan(talos, duration=3.0),
+                            ControllerConfig.for_robot(talos),
+                            terrain=block)
+    q, v = talos.reference_state()
+    forces = np.zeros((8, 3))
+    forces[:, 2] = ctl.weight / 8
+    ctl.reset(q, v)
+    ctl.step(0.0, q, v, forces)
+    limits = VelocityLimits.for_robot(talos, 0.8, 0.3)
+    follower = VelocityFollower(limits, 0.8, 0.3, terrain=block)
+    follower.set_command(FORWARD)
+    assert follower.check(ctl.state, 0.001) is None
+    t, why = follower.held
+    assert t == 0.001
+    assert why.startswith("no foothold for the right foot within reach "
+                          "(0.4 m) ahead of x = -0.009 m on the floor")
+
+
 def test_a_lateral_or_turning_command_on_a_terrain_is_refused(talos):
     terrain = parse_terrain_spec("stairs:0.15:0.30:6").build()
     with pytest.raises(InvalidConfig, match="forward only"):

@@ -268,32 +268,33 @@ class VelocityFollower:
             # the step just landed kept in the plan: the height reference
             # rises (or dips) through its double support without a jump
             k = plan.phase_index_at(t)
-            swing = phase if phase.kind == "single" or k == 0 else \
+            landed = phase if phase.kind == "single" or k == 0 else \
                 plan.phases[k - 1]
-            side = swing.swing_side
-            if swing.kind == "single" and side is not None and \
-                    swing.swing_to == feet[side] and swing.swing_from \
-                    is not None and swing.footholds.get(
-                        OTHER_SIDE[side]) == feet[OTHER_SIDE[side]]:
+            moved = landed.swing_side
+            if landed.kind == "single" and moved is not None and \
+                    landed.swing_to == feet[moved] and landed.swing_from \
+                    is not None and landed.footholds.get(
+                        OTHER_SIDE[moved]) == feet[OTHER_SIDE[moved]]:
                 if phase.kind == "single":
                     wait = terrain_step_timing(
-                        swing.swing_from, swing.swing_to,
+                        landed.swing_from, landed.swing_to,
                         *self.nominal_timing)[1] or self.double_support
-                first = Footstep(side, swing.swing_to,
-                                 swing.t_end - swing.t_start,
+                first = Footstep(moved, landed.swing_to,
+                                 landed.t_end - landed.t_start,
                                  wait if steps else None)
-                start_feet = {OTHER_SIDE[side]: feet[OTHER_SIDE[side]],
-                              side: swing.swing_from}
+                start_feet = {OTHER_SIDE[moved]: feet[OTHER_SIDE[moved]],
+                              moved: landed.swing_from}
                 return self._make(plan, start_feet, [first, *steps],
-                                  swing.t_start, 0.0)
+                                  landed.t_start, 0.0)
         return self._make(plan, feet, steps, start, wait)
 
     def _next(self, feet: dict[str, Foothold], next_side: str | None,
-              args: tuple, t: float) -> list[Footstep]:
+              args: tuple[float, float, VelocityLimits,
+                          tuple[float, float], tuple[float, float]],
+              t: float) -> list[Footstep]:
         """The next footsteps of the command; on terrain, timed for it."""
         found = footsteps_ahead(feet, next_side, self.command,
-                                self.horizon_steps, *args,
-                                terrain=self.terrain)
+                                self.horizon_steps, *args, self.terrain)
         if self.terrain is None:
             return found.steps
         if found.held and self.held is None and len(found.steps) == 0:

@@ -22,6 +22,11 @@ usual walking-frame rule:
   cross; the frame moves ``vy T`` per step on average.
 - A zero command brings the swinging foot beside the stance foot (one
   step), then gives no more steps: the robot stops to rest.
+- On a terrain (:func:`footsteps_ahead`) each landing is then placed by
+  the straight terrain walk's rules of :mod:`~wbc.planning.gaits` (the
+  sole on one patch, at its height and inclination, the step lengthened
+  or shortened to fit, both feet on every stair), within the placement
+  rules, or the steps stop there; forward commands only.
 
 :class:`VelocityLimits` derives the largest speeds for which these steps
 are accepted by a :class:`~wbc.planning.footstep_plan.FootstepPlan` with

@@ -192,6 +192,17 @@ def build_plan(robot: RobotModel, config: WalkConfig) -> FootstepPlan:
                                    duration=config.stepping_duration,
                                    timing=timing)
     if config.gait == "velocity":
+        if not terrain.flat:
+            # a terrain the straight gait cannot cross (a tread too short
+            # or out of reach, a rise beyond the robot's): refused here,
+            # with the straight gait's line
+            _check_tread(robot, config)
+            gaits.terrain_plan(robot, terrain, timing=timing)
+            # the CoM height reference crouches over the standing plan's
+            # initial double support: as long as the terrain walk's
+            return gaits.standing_plan(
+                robot, duration=config.stepping_duration,
+                initial=timing.initial_double_support)
         # standing until the commands replan it (VelocityFollower)
         return gaits.standing_plan(robot, duration=config.stepping_duration)
     if config.gait == "paper":
@@ -279,7 +290,7 @@ def velocity_follower(robot: RobotModel, config: WalkConfig
     cadence = Cadence.for_robot(robot, config.single_support,
                                 config.double_support)
     return VelocityFollower(limits, ss, ds, config.commands,
-                            cadence=cadence)
+                            cadence=cadence, terrain=walk_terrain(config))
 
 
 def build_walk(config: WalkConfig | None = None, *,
@@ -485,6 +496,11 @@ def run_walk(config: WalkConfig | None = None,
         if stop is None:
             raise
         summary = {"error": f"no summary of the stopped run: {exc}"}
+    follower = controller.follower
+    if follower is not None and follower.held is not None:
+        # the terrain stopped the command: at the last safe foothold
+        summary["velocity_held"] = (f"at t = {follower.held[0]:.3f} s: "
+                                    f"{follower.held[1]}")
     summary["wall_time"] = wall
     summary["real_time_factor"] = \
         summary.get("duration_simulated", 0.0) / wall \

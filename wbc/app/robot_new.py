@@ -45,7 +45,7 @@ from ..control.zmp_controller import gamma_min
 from ..exceptions import InvalidConfig
 from ..geometry import GRAVITY
 from ..model.description import SIDES
-from ..model.generate import BipedAnalysis, analyze_urdf
+from ..model.generate import BipedAnalysis, analyze_urdf, imu_frame
 from ..model.loading import package_root
 from ..model.reach import recovery_reach, straight_leg_reach
 from .outputs import claim_description, keep_backup, stamped
@@ -354,6 +354,25 @@ def description_text(analysis: BipedAnalysis, name: str,
                       f"URDF: the model's smallest ({unit})",
                       f"[actuators.{table}]"]
             lines += [f"{_q(k)} = {_num(v)}" for k, v in values.items()]
+    lines += [
+        "",
+        "# Sensors (wbc/model/sensor_specs.py): an IMU at the base (a frame",
+        "# named *imu* on the base if the URDF has one), figures of a",
+        "# consumer MEMS IMU class (Bosch BMI088 datasheet noise densities;",
+        "# bias walks representative), encoder positions exact, velocities",
+        "# differenced, no foot F/T sensor: replace them with your robot's",
+        "# datasheet values",
+        "[sensors.imu]",
+        f"frame = {_q(imu_frame(model, a.base_frame))}",
+        "gyro_noise = 2.4e-4    # [rad/s/sqrt(Hz)]",
+        "gyro_bias_walk = 2.0e-5    # [rad/s^2/sqrt(Hz)]",
+        "accel_noise = 1.7e-3    # [m/s^2/sqrt(Hz)]",
+        "accel_bias_walk = 1.0e-4    # [m/s^3/sqrt(Hz)]",
+        "",
+        "[sensors.encoders]",
+        "resolution = 0.0    # [rad]",
+        "velocity = \"difference\"",
+    ]
     notes = [f for f in a.findings if f.kind in ("mimic", "continuous")]
     if notes:
         lines += ["", "# Model checks (nothing set for these):"]

@@ -3,17 +3,53 @@
 The controller reads the measured state ``(q, v)`` and the measured
 contact forces at the sole corners; each is checked here once per tick
 (shapes, finiteness) so that a bad measurement is refused with what was
-expected before any torque is computed.
+expected before any torque is computed. :class:`SensorReadings` is
+what the robot's sensors give (the estimator turns it into a state).
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidState
+
+
+class SensorReadings(NamedTuple):
+    """What the robot's sensors give at a tick, with their time stamps.
+
+    Made by the simulation's sensor models
+    (:class:`wbc.simulation.sensors.SensorModel`) and read by the state
+    estimator; no plant state in it.
+
+    Attributes:
+        t_imu: Time the IMU sample was taken, in [s].
+        gyro: Angular velocity of the IMU frame in its own axes, the mean
+            over the sample period ending at ``t_imu``, in [rad/s]. (3,).
+        accel: Specific force (acceleration minus gravity) of the IMU
+            frame in its own axes, mean over the same period, in [m/s^2].
+            Shape (3,).
+        t_joints: Time the encoders were sampled, in [s].
+        q_joints: Joint positions, in [rad]. Shape (nq - 7,).
+        v_joints: Joint velocities, in [rad/s]. Shape (nv - 6,).
+        t_wrench: Time the force/torque sensors were sampled, in [s]
+            (NaN: the robot has none).
+        wrenches: Per foot (left, right) the ground's wrench on the foot
+            in the sensor's frame about its origin, ``[fx, fy, fz, tx,
+            ty, tz]`` in [N] and [N.m]; shape (2, 6), or None.
+    """
+
+    t_imu: float
+    gyro: np.ndarray
+    accel: np.ndarray
+    t_joints: float
+    q_joints: np.ndarray
+    v_joints: np.ndarray
+    t_wrench: float = math.nan
+    wrenches: np.ndarray | None = None
 
 
 def check_state(model: pin.Model, q: np.ndarray, v: np.ndarray) -> None:
@@ -58,4 +94,4 @@ def check_forces(forces: np.ndarray) -> None:
             "Expected finite measured contact forces, got NaN or inf")
 
 
-__all__ = ["check_forces", "check_state"]
+__all__ = ["SensorReadings", "check_forces", "check_state"]

@@ -3,8 +3,9 @@
 A description names the URDF (and SRDF) inside an installed package
 (example-robot-data), the reference posture (an SRDF configuration or a
 ``[posture]`` table), the sole frames (the URDF's, or defined by a parent
-frame and a placement), the sole contact rectangles, walking defaults and
-actuator settings. :class:`DescriptionFile` is the schema of the file,
+frame and a placement), the sole contact rectangles, walking defaults,
+actuator settings and the sensors (``[sensors]``,
+:mod:`wbc.model.sensor_specs`). :class:`DescriptionFile` is the schema of the file,
 checked table by table by :mod:`wbc.schema`; :func:`parse_description`
 reads one file into a :class:`RobotDescription`.
 """
@@ -20,6 +21,7 @@ import numpy as np
 
 from ..exceptions import InvalidRobotDescription
 from ..schema import load_toml, parse, setting
+from .sensor_specs import SensorsTable
 
 SIDES = ("left", "right")
 
@@ -220,6 +222,7 @@ class DescriptionFile:
     posture: dict[str, Any] = setting(default_factory=dict)
     walking: WalkingLimits = setting(default_factory=WalkingLimits)
     actuators: ActuatorsTable = setting(default_factory=ActuatorsTable)
+    sensors: SensorsTable | None = None
     controller: dict[str, Any] = setting(default_factory=dict)
 
 
@@ -259,6 +262,8 @@ class RobotDescription:
             the feet have their own rectangles (e.g. mirror-image feet):
             :func:`load_robot` then moves each sole frame by its offset,
             so that one rectangle describes both feet.
+        sensors: ``[sensors]``, typed (None: the description names no
+            sensor).
     """
 
     name: str
@@ -282,6 +287,7 @@ class RobotDescription:
     urdf_file: str = ""
     posture: dict[str, float] = field(default_factory=dict)
     sole_offsets: dict[str, np.ndarray] = field(default_factory=dict)
+    sensors: SensorsTable | None = None
 
     @property
     def sole_corners_in_sole(self) -> np.ndarray:
@@ -496,4 +502,5 @@ def parse_description(path: Path) -> RobotDescription:
         urdf_file=src.urdf_file,
         posture=posture,
         sole_offsets=offsets,
+        sensors=f.sensors,
     )

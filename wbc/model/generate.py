@@ -644,3 +644,18 @@ def analyze_urdf(urdf: Path, share: Path, srdf: Path | None = None,
     check_model(analysis, analysis.rest)
     standing_posture(analysis, fraction)
     return analysis
+
+
+def imu_frame(model: pin.Model, base_frame: str) -> str:
+    """The frame of the robot's IMU: the first frame named ``*imu*`` that
+    moves with the floating base (the base frame when there is none).
+
+    Args:
+        model: Pinocchio model (free flyer).
+        base_frame: Floating-base frame name.
+    """
+    base_joint = model.frames[model.getFrameId(base_frame)].parentJoint
+    for frame in model.frames:
+        if "imu" in frame.name.lower() and frame.parentJoint == base_joint:
+            return frame.name
+    return base_frame

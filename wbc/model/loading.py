@@ -273,9 +273,27 @@ def load_robot(name: str,
         robot.sole_frame_ids[side] = robot.frame_id(desc.soles[side].frame)
     robot.frame_id(desc.base_frame)
     robot.frame_id(desc.torso_frame)
+    _check_sensor_frames(robot)
     _check_recovery_reach(robot)
     check_simulable(robot)
     return robot
+
+
+def _check_sensor_frames(robot: RobotModel) -> None:
+    """Every frame ``[sensors]`` names exists in the model.
+
+    Raises:
+        InvalidRobotDescription: A sensor frame the model lacks.
+    """
+    desc = robot.description
+    if desc.sensors is None:
+        return
+    for where, frame in desc.sensors.frames().items():
+        if not robot.model.existFrame(frame):
+            table, key = where.split(" ")
+            description_error(
+                desc.path, table, key,
+                f"expected a frame of the model, got {frame!r}")
 
 
 def _check_recovery_reach(robot: RobotModel) -> None:

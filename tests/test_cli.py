@@ -114,7 +114,7 @@ def test_missing_config_file(tmp_path, capsys, built):
     ("[actuators]", "[actuator]",
      "[actuator]: unknown table (did you mean [actuators]?); allowed: "
      "description, name, [actuators], [controller], [frames], "
-     "[posture], [sole_rectangle], [soles], [source], [walking]"),
+     "[posture], [sensors], [sole_rectangle], [soles], [source], [walking]"),
     ("[actuators]", "[controller]\ngama = 3.0\n\n[actuators]",
      "[controller] gama: unknown key (did you mean 'gamma'?); allowed: "),
 ])

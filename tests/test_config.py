@@ -170,7 +170,7 @@ def _bad_copy(tmp_path, old, new):
     ("[actuators]", "[actuator]",
      "[actuator]: unknown table (did you mean [actuators]?); allowed: "
      "description, name, [actuators], [controller], [frames], "
-     "[posture], [sole_rectangle], [soles], [source], [walking]"),
+     "[posture], [sensors], [sole_rectangle], [soles], [source], [walking]"),
     ("max_step_length", "max_step_lenght",
      "[walking] max_step_lenght: unknown key (did you mean "
      "'max_step_length'?); allowed: com_height, double_support, "
@@ -233,11 +233,12 @@ def test_every_moved_key_is_refused_with_its_new_place(old):
     assert getattr(getattr(cfg, sub), new) == given
 
 
-def test_the_sub_tables_are_the_recovery_strategies_and_the_adapter():
+def test_the_sub_tables_are_the_strategies_the_adapter_the_estimator():
     tables = {f.name for f in dataclasses.fields(ControllerConfig)
               if dataclasses.is_dataclass(f.default_factory)}
     assert tables == {"qp", "angular_momentum", "orientation_recovery",
-                      "servo_lag", "qp_recovery", "step_adaptation"}
+                      "servo_lag", "qp_recovery", "step_adaptation",
+                      "estimator"}
     assert not set(MOVED) & {f.name for f in dataclasses.fields(
         ControllerConfig) if f.name not in tables}
 

@@ -23,7 +23,7 @@ class SensorReadings(NamedTuple):
 
     Made by the simulation's sensor models
     (:class:`wbc.simulation.sensors.SensorModel`) and read by the state
-    estimator; no plant state in it.
+    estimator (:mod:`wbc.control.estimator`); no plant state in it.
 
     Attributes:
         t_imu: Time the IMU sample was taken, in [s].

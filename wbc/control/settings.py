@@ -277,6 +277,55 @@ def _refuse_moved(table: Mapping[str, Any], source: str,
 
 
 @dataclass(frozen=True)
+class EstimatorConfig:
+    """The state estimator's settings (``[controller.estimator]``).
+
+    The sensors' own noise comes from the description's ``[sensors]``;
+    these are the filter's models of what the sensors do not say
+    (:class:`~wbc.control.estimator.StateEstimator`).
+
+    Attributes:
+        contact_noise: White noise density of a stance sole's velocity
+            (the contact's slip model), in [m/s/sqrt(Hz)].
+        kinematic_noise: Standard deviation of a sole's position from
+            the encoders (link lengths, joint flexibility), in [m].
+        initial_position: Standard deviation of the start position, [m].
+        initial_velocity: Of the start velocity, in [m/s].
+        initial_tilt: Of the start roll and pitch, in [rad].
+        initial_yaw: Of the start yaw, in [rad].
+        initial_gyro_bias: Of the gyroscope's start bias, in [rad/s].
+        initial_accel_bias: Of the accelerometer's start bias, [m/s^2].
+        contact_force: Normal force on an ankle sensor above which its
+            foot is in contact, as a fraction of the robot's weight.
+        contact_height: Without foot force sensors: a swing sole within
+            this height above its landing surface is in contact, in [m].
+        slip_speed: A stance sole whose kinematic velocity (the IMU's
+            velocity predicted were the sole still, against the filter's)
+            disagrees by more than this is not trusted, in [m/s].
+        slip_gate: A stance sole's innovation beyond this Mahalanobis
+            distance squared (chi-square, 3 degrees of freedom) is not
+            trusted.
+    """
+
+    contact_noise: float = setting(0.01, gt=0.0)
+    kinematic_noise: float = setting(0.003, gt=0.0)
+    initial_position: float = setting(1e-3, gt=0.0)
+    initial_velocity: float = setting(1e-2, gt=0.0)
+    initial_tilt: float = setting(1e-2, gt=0.0)
+    initial_yaw: float = setting(1e-3, gt=0.0)
+    initial_gyro_bias: float = setting(1e-2, gt=0.0)
+    initial_accel_bias: float = setting(0.1, gt=0.0)
+    contact_force: float = setting(0.1, gt=0.0, le=1.0)
+    contact_height: float = setting(0.005, gt=0.0)
+    slip_speed: float = setting(0.15, gt=0.0)
+    slip_gate: float = setting(16.27, gt=0.0)
+
+    def __post_init__(self) -> None:
+        """Check types and ranges (see :func:`wbc.schema.check_fields`)."""
+        check_fields(self, table="controller.estimator")
+
+
+@dataclass(frozen=True)
 class ControllerConfig:
     r"""Settings of the walking controller (``[controller]``).
 
@@ -334,6 +383,8 @@ class ControllerConfig:
         servo_lag: A lag put into the CoM servo (experiments).
         qp_recovery: What a failed QP leads to.
         step_adaptation: The step adapter.
+        estimator: The state estimator (used when the state is
+            estimated from the sensors).
     """
 
     gamma: float = setting(10.0, gt=0.0)
@@ -367,6 +418,7 @@ class ControllerConfig:
         default_factory=QpRecoveryConfig)
     step_adaptation: StepAdaptationConfig = setting(
         default_factory=StepAdaptationConfig)
+    estimator: EstimatorConfig = setting(default_factory=EstimatorConfig)
 
     def __post_init__(self) -> None:
         """Check types and ranges (see :func:`wbc.schema.check_fields`)."""
@@ -479,6 +531,7 @@ class ControllerConfig:
                 file=source, table="controller", key="gamma")
 
 
-__all__ = ["AngularMomentumConfig", "ControllerConfig", "GAIN_KEYS",
+__all__ = ["AngularMomentumConfig", "ControllerConfig", "EstimatorConfig",
+           "GAIN_KEYS",
            "MOVED", "OrientationRecoveryConfig", "QP_BACKENDS", "QpConfig",
            "QpRecoveryConfig", "ServoLagConfig", "StepAdaptationConfig"]

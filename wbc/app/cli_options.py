@@ -158,6 +158,7 @@ def _add_walk(sub: Any, only: str | None) -> None:
         return
 
     from ..planning import gaits
+    from ..simulation.loop import STATE_SOURCES
     from .config import DEFAULT_DURATION, DEFAULT_TURN_ANGLE, WalkConfig
 
     def config(flag: str, name: str, help: str, **kw: Any) -> None:
@@ -216,6 +217,11 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    help="plant engine: pinocchio (wbc's contact plant) or "
                    "mujoco (default: [plant] engine of --config, else "
                    f"{declared_default(WalkConfig, 'plant')})")
+    w.add_argument("--state", default=None, choices=STATE_SOURCES,
+                   help="what the controller measures: true (the plant's "
+                   "state) or estimated (the robot's sensors through the "
+                   "state estimator) (default: [state] source of --config, "
+                   f"else {declared_default(WalkConfig, 'state')})")
     w.add_argument("--terrain", default=None, metavar="SPEC",
                    help="ground: flat, stairs:RISE:TREAD:COUNT (e.g. "
                    "stairs:0.15:0.30:6; a tread holds a sole and 2 cm at "

@@ -31,6 +31,7 @@ def walk_config(args: argparse.Namespace) -> Any:
     from .config import (
         WalkConfig,
         load_config_engine,
+        load_config_state,
         load_config_file,
         load_config_terrain,
     )
@@ -44,6 +45,10 @@ def walk_config(args: argparse.Namespace) -> Any:
     engine = args.plant or (load_config_engine(args.config)
                             if args.config else None) \
         or declared_default(WalkConfig, "plant")
+    # --state, else the file's [state] source, else WalkConfig's default
+    state = args.state or (load_config_state(args.config)
+                           if args.config else None) \
+        or declared_default(WalkConfig, "state")
     turn = None if args.turn_angle is None else math.radians(
         args.turn_angle)
     try:
@@ -61,7 +66,8 @@ def walk_config(args: argparse.Namespace) -> Any:
             noise_q=args.noise_q,
             noise_v=args.noise_v, noise_seed=args.noise_seed,
             torque_delay=args.torque_delay, plant=engine,
-            terrain=terrain if terrain is not None else TerrainConfig())
+            terrain=terrain if terrain is not None else TerrainConfig(),
+            state=state)
     except InvalidConfig as exc:
         raise named_options(exc, args) from None
 

@@ -21,6 +21,7 @@ from ..planning.footstep_plan import FootstepPlan
 from ..planning.gaits import MIN_STEPS
 from ..planning.velocity import VelocityCommand
 from ..schema import check_fields, load_toml, parse, setting
+from ..simulation.loop import STATE_SOURCES
 from ..simulation.plants import ENGINES
 from ..terrain import TerrainConfig
 
@@ -51,6 +52,18 @@ class PlantTable:
 
 
 @dataclass(frozen=True)
+class StateTable:
+    """``[state]`` of a ``--config`` file: what the controller measures.
+
+    Attributes:
+        source: ``true`` (the plant's state) or ``estimated`` (the
+            robot's sensors through the state estimator).
+    """
+
+    source: str = setting("true", choices=STATE_SOURCES)
+
+
+@dataclass(frozen=True)
 class ConfigFile:
     """Schema of the ``wbc walk --config`` file.
 
@@ -62,6 +75,7 @@ class ConfigFile:
     controller: dict[str, Any] = setting(default_factory=dict)
     plant: PlantTable | None = None
     terrain: TerrainConfig | None = None
+    state: StateTable | None = None
 
 
 #: Push points named by their role, accepted by every command: the key of
@@ -191,6 +205,16 @@ def load_config_engine(path: str | Path) -> str | None:
     return parsed.plant.engine if parsed.plant is not None else None
 
 
+def load_config_state(path: str | Path) -> str | None:
+    """The ``[state] source`` of a ``--config`` file, None when unset.
+
+    Raises:
+        InvalidConfig: As :func:`load_config_file`.
+    """
+    parsed = parse(ConfigFile, load_toml(path), source=str(path))
+    return parsed.state.source if parsed.state is not None else None
+
+
 @dataclass
 class WalkConfig:
     """What to walk and how to simulate it.
@@ -251,6 +275,9 @@ class WalkConfig:
         terrain: The ground the robot walks on, a ``[terrain]`` table
             (default flat; both plants simulate it). The straight gait
             follows it; the turn, in-place and paper gaits refuse one.
+        state: What the controller measures: ``true`` (the plant's
+            state) or ``estimated`` (the robot's ``[sensors]`` through
+            :class:`~wbc.control.estimator.StateEstimator`).
     """
 
     robot: str = "talos_reduced"
@@ -277,6 +304,7 @@ class WalkConfig:
     torque_delay: int = setting(0, ge=0)
     plant: str = setting("pinocchio", choices=ENGINES)
     terrain: TerrainConfig = setting(default_factory=TerrainConfig)
+    state: str = setting("true", choices=STATE_SOURCES)
 
     def __post_init__(self) -> None:
         """Check every field, the robot's tables and the gains (19).

@@ -25,6 +25,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from ..control.estimator import StateEstimator
+from ..control.sensed_controller import SensedController
 from ..control.settings import ControllerConfig
 from ..control.velocity_follower import VelocityFollower
 from ..control.walking_controller import WalkingController
@@ -33,10 +35,12 @@ from ..model.robot import RobotModel, load_robot
 from ..planning.footstep_plan import FootstepPlan
 from ..planning.gaits import Timing
 from ..planning.velocity import Cadence, VelocityLimits
+from ..simulation.estimation import estimate_errors
 from ..simulation.footholds import taken_footholds
 from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
 from ..simulation.plants import Plant, make_plant
+from ..simulation.sensors import SensorModel
 from ..simulation.run_file import (
     RecordedRun,
     Recorder,
@@ -119,7 +123,8 @@ class Walk:
         """An empty recorder sized for the run."""
         return Recorder(self.n_ticks, self.robot.nq, self.robot.nv,
                         self.plant.contact_points.shape[0],
-                        self.max_run_bytes)
+                        self.max_run_bytes,
+                        estimated=self.config.state == "estimated")
 
     def simulate(self, *, progress: bool = False,
                  on_tick: Callable | None = None,
@@ -147,14 +152,32 @@ class Walk:
                 f"walk until t = {until:g} s: expected at most its duration "
                 f"{self.duration:g} s (a walk's duration is fixed when it "
                 "is built: lengthen it with settle_time)")
-        return simulate(self.controller, self.plant,
+        controller, sensors = self._state_source()
+        return simulate(controller, self.plant,
                         self.duration if until is None else until,
                         control_dt=config.control_dt,
                         progress=progress, on_tick=on_tick,
                         recorder=recorder,
                         noise=StateNoise(config.noise_q, config.noise_v,
                                          config.noise_seed),
-                        torque_delay=config.torque_delay)
+                        torque_delay=config.torque_delay,
+                        sensors=sensors)
+
+    def _state_source(self) -> tuple[Any, SensorModel | None]:
+        """The controller the loop steps and the sensors it reads: the
+        walking controller on the true state, or (``state =
+        "estimated"``) on the robot's sensors through the estimator
+        (seeded by ``noise_seed``)."""
+        config = self.config
+        if config.state != "estimated":
+            return self.controller, None
+        gravity = np.asarray(self.plant.common.gravity)
+        sensors = SensorModel(self.robot, config.control_dt,
+                              seed=config.noise_seed, gravity=gravity)
+        estimator = StateEstimator(self.robot,
+                                   self.controller_config.estimator,
+                                   self.robot.description.sensors, gravity)
+        return SensedController(self.controller, estimator), sensors
 
 
 def _steps(config: WalkConfig) -> int:
@@ -485,6 +508,10 @@ def run_walk(config: WalkConfig | None = None,
         if stop is None:
             raise
         summary = {"error": f"no summary of the stopped run: {exc}"}
+    if "q_est" in log and len(log["t"]):
+        # the estimate against the truth (judgements stay on the truth)
+        summary["estimate"] = estimate_errors(log["q"], log["v"],
+                                              log["q_est"], log["v_est"])
     summary["wall_time"] = wall
     summary["real_time_factor"] = \
         summary.get("duration_simulated", 0.0) / wall \
@@ -551,6 +578,7 @@ def _run_meta(walk: Walk, result: WalkResult, stop_reason: str,
         "plant": walk.plant.settings(),
         "terrain": walk.plant.terrain.describe(),
         "gait": config.gait if config.plan is None else "custom",
+        "state_source": config.state,
         "status": result.status, "stop_reason": stop_reason,
         "stop_time": stop_time, "ticks": len(result.log["t"]),
         "fell": result.fell, "fall_reason": result.fall_reason,

@@ -64,6 +64,12 @@ def _skew(x: np.ndarray) -> np.ndarray:
                      [-x[1], x[0], 0.0]])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a x b`` of 3-vectors (numpy.cross's overhead is a tick's)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _left_jacobian(phi: np.ndarray) -> np.ndarray:
     """The left Jacobian of SO(3) at ``phi``."""
     theta = float(np.linalg.norm(phi))
@@ -275,7 +281,7 @@ class LegKinematics:
             self.h[side] = h
             # d/dt of R_imu^T (p_sole - p_imu), the base still
             self.hdot[side] = imu.rotation.T @ (v_sole - v_imu) \
-                - np.cross(w, h)
+                - _cross(w, h)
 
     def frame_in_imu(self, frame: int) -> pin.SE3:
         """A frame's placement in the IMU frame (after :meth:`update`)."""
@@ -447,7 +453,7 @@ class StateEstimator:
                 continue
             h = kin.h[side]
             # the IMU's velocity were this sole still, against the filter's
-            v_still = -(np.cross(w_world, x.rotation @ h)
+            v_still = -(_cross(w_world, x.rotation @ h)
                         + x.rotation @ kin.hdot[side])
             slipping = float(np.linalg.norm(v_still - x.velocity)) \
                 > c.slip_speed

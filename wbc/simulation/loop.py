@@ -8,10 +8,17 @@ at a time, records every tick with a
 (:class:`FallDetector`). When the controller or the plant raises, the
 ticks recorded so far stay in the recorder passed in.
 
-What the controller measures is made in one place, :func:`_measurement`
-(today the plant's state, with optional noise on the joints, and its
-contact forces: a :class:`Measurement`); the loop hands it to
-:meth:`Controller.step` and records the plant's true state beside it.
+What the controller measures is made in one place: with the state
+source ``true``, :func:`_measurement` (the plant's state, with optional
+noise on the joints, and its contact forces: a :class:`Measurement`)
+handed to :meth:`Controller.step`; with ``estimated`` (``sensors``
+given), the robot's sensor models
+(:class:`~wbc.simulation.sensors.SensorModel`) read the plant and only
+their :class:`~wbc.control.measurement.SensorReadings` reach the
+controller (a :class:`SensedController`, e.g.
+:class:`~wbc.control.sensed_controller.SensedController`, which
+estimates its state from them). Either way the recorder keeps the
+plant's true state, and the estimate beside it.
 """
 
 from __future__ import annotations
@@ -23,12 +30,18 @@ from typing import Callable, NamedTuple, Protocol
 
 import numpy as np
 
+from ..control.measurement import SensorReadings
 from ..control.outputs import ControlOutput
 from ..control.timing import TickTimer
 from ..exceptions import InvalidConfig
 from ..geometry import tilt_of_quaternion
 from .plants import Plant
 from .run_file import Recorder
+from .sensors import SensorModel
+
+#: Where the controller's state comes from, the first the default:
+#: the plant's (``true``) or the sensors' through the estimator.
+STATE_SOURCES = ("true", "estimated")
 
 
 class Controller(Protocol):
@@ -47,6 +60,21 @@ class Controller(Protocol):
 
     def time_with(self, timer: TickTimer | None) -> None:
         """Time the parts of each tick with ``timer`` (None: untimed)."""
+
+
+class SensedController(Protocol):
+    """What the loop needs of a controller on sensor readings alone."""
+
+    estimate: object  # the last estimate: q, v, contact, trusted
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Start from the walk's known start state."""
+
+    def step(self, t: float, readings: SensorReadings) -> ControlOutput:
+        """One tick on the readings; the torques."""
+
+    def time_with(self, timer: TickTimer | None) -> None:
+        """Time the parts of each tick with ``timer``."""
 
 
 class Measurement(NamedTuple):
@@ -138,7 +166,7 @@ def control_ticks(duration: float, control_dt: float,
     return int(round(duration / control_dt)) + 1, sub
 
 
-def simulate(controller: Controller, plant: Plant,
+def simulate(controller: Controller | SensedController, plant: Plant,
              duration: float, *, control_dt: float | None = None,
              progress: bool = False,
              on_tick: Callable[[int, dict[str, np.ndarray]], None]
@@ -147,6 +175,7 @@ def simulate(controller: Controller, plant: Plant,
              noise: StateNoise | None = None,
              torque_delay: int = 0,
              timer: TickTimer | None = None,
+             sensors: SensorModel | None = None,
              ) -> tuple[dict[str, np.ndarray], str]:
     """Run the closed loop from the plant's current state.
 
@@ -175,6 +204,10 @@ def simulate(controller: Controller, plant: Plant,
             given to the controller for the run, and charged by the loop
             with ``reset`` (before the first tick) and ``plant_step``
             (the tick's plant steps); default untimed.
+        sensors: The robot's sensors on the plant: the state source is
+            then ``estimated`` and ``controller`` a
+            :class:`SensedController` given only their readings (no
+            ``noise``); None: the controller measures the plant's state.
 
     Returns:
         ``(log, fall_reason)``: the per-tick log and an empty string, or
@@ -192,8 +225,13 @@ def simulate(controller: Controller, plant: Plant,
     n, sub = control_ticks(duration, control_dt, dt)
     robot = plant.robot
     n_points = plant.contact_points.shape[0]
+    if sensors is not None and noise is not None and noise.active():
+        raise InvalidConfig(
+            "Expected state noise or sensors, not both: the sensors' noise "
+            "is their [sensors] table's")
     if recorder is None:
-        recorder = Recorder(n, robot.nq, robot.nv, n_points)
+        recorder = Recorder(n, robot.nq, robot.nv, n_points,
+                            estimated=sensors is not None)
     else:
         got = (recorder.capacity, recorder.arrays["q"].shape[1],
                recorder.arrays["contact_points"].shape[1])
@@ -212,6 +250,8 @@ def simulate(controller: Controller, plant: Plant,
         controller.time_with(timer)
     t0 = time.perf_counter()
     controller.reset(q, v)
+    if sensors is not None:
+        sensors.reset(q, v)
     if timer is not None:
         timer.record("reset", time.perf_counter() - t0)
     measure = _measurement(noise, robot.nq, robot.nv)
@@ -227,12 +267,20 @@ def simulate(controller: Controller, plant: Plant,
         for i in range(n):
             t = i * control_dt
             t0 = time.perf_counter()
-            m = measure(q, v, forces)
-            out = controller.step(t, m.q, m.v, m.contact_forces)
+            if sensors is None:
+                m = measure(q, v, forces)
+                out = controller.step(t, m.q, m.v, m.contact_forces)
+            else:
+                readings = sensors.read(t, q, v, plant.contact_points,
+                                        forces)
+                out = controller.step(t, readings)
             tick = time.perf_counter() - t0
             points = plant.contact_points
             rec.add(t, q, v, out, points, forces, plant.measured_zmp(),
                     tick)
+            if sensors is not None:
+                est = controller.estimate
+                rec.add_estimate(est.q, est.v, est.contact, est.trusted)
             if on_tick is not None:
                 on_tick(i, rec.arrays)
             if not delayed:  # before the first delayed torques arrive

@@ -48,6 +48,8 @@ class ArraySpec(NamedTuple):
             shape itself, e.g. ``tau_max``).
         required: Whether every run must hold it.
         doc: What it is, with its unit.
+        estimate: Recorded only when the controller runs on the
+            estimated state (the truth's arrays stay beside it).
     """
 
     dtype: type
@@ -55,6 +57,7 @@ class ArraySpec(NamedTuple):
     per_tick: bool = True
     required: bool = False
     doc: str = ""
+    estimate: bool = False
 
 
 #: The arrays of ``run.npz``. ``Recorder`` records the per-tick ones.
@@ -106,6 +109,14 @@ RUN_ARRAYS: dict[str, ArraySpec] = {
                                  " mean over the tick, in [N] and [N.m]"),
     "tau_max": ArraySpec(float, ("nj",), per_tick=False,
                          doc="torque limits, in [N.m]"),
+    "q_est": ArraySpec(float, ("nq",), estimate=True,
+                       doc="estimated configuration the controller used"),
+    "v_est": ArraySpec(float, ("nv",), estimate=True,
+                       doc="estimated velocity, in [m/s] and [rad/s]"),
+    "contact_est": ArraySpec(float, (len(SIDES),), estimate=True,
+                             doc="estimated contact per side (0 or 1)"),
+    "trusted_est": ArraySpec(float, (len(SIDES),), estimate=True,
+                             doc="stance soles the estimator trusted"),
 }
 
 #: Arrays every run must hold, with their trailing shapes.
@@ -149,6 +160,9 @@ RUN_JSON_KEYS: dict[str, tuple[tuple[type, ...], bool, str]] = {
     "omega2": ((float, int), False, "LIPM omega^2, in [1/s^2]"),
     "com_height": ((float, int), False, "CoM height target, in [m]"),
     "summary": ((dict,), False, "summary figures (metrics.summarize)"),
+    "state_source": ((str,), False,
+                     "what the controller measured: 'true' (the plant's "
+                     "state) or 'estimated' (sensors and estimator)"),
 }
 
 #: Default cap of a run's in-memory log, in [bytes]; the environment
@@ -177,18 +191,21 @@ def _shape(spec: ArraySpec, sizes: Mapping[str, int]) -> tuple[int, ...]:
     return tuple(sizes[d] if isinstance(d, str) else d for d in spec.shape)
 
 
-def tick_bytes(nq: int, nv: int, n_points: int) -> int:
+def tick_bytes(nq: int, nv: int, n_points: int,
+               estimated: bool = False) -> int:
     """Memory the recorder takes per tick, in [bytes].
 
     Args:
         nq: Configuration size.
         nv: Velocity size.
         n_points: Contact points (both soles).
+        estimated: With the estimate's arrays.
     """
     sizes = _sizes(nq, nv, n_points)
     return sum(np.dtype(s.dtype).itemsize
                * math.prod(_shape(s, sizes))
-               for s in RUN_ARRAYS.values() if s.per_tick)
+               for s in RUN_ARRAYS.values()
+               if s.per_tick and (estimated or not s.estimate))
 
 
 def max_run_bytes() -> int:
@@ -215,7 +232,8 @@ def _gib(n: float) -> str:
 
 
 def check_run_size(n_ticks: int, nq: int, nv: int, n_points: int,
-                   max_bytes: int | None = None) -> int:
+                   max_bytes: int | None = None,
+                   estimated: bool = False) -> int:
     """Refuse a run whose log would not fit the memory cap.
 
     Args:
@@ -224,6 +242,7 @@ def check_run_size(n_ticks: int, nq: int, nv: int, n_points: int,
         nv: Velocity size.
         n_points: Contact points (both soles).
         max_bytes: Cap, in [bytes]; default :func:`max_run_bytes`.
+        estimated: With the estimate's arrays.
 
     Returns:
         The log's estimated size, in [bytes].
@@ -232,7 +251,7 @@ def check_run_size(n_ticks: int, nq: int, nv: int, n_points: int,
         InvalidConfig: The log would exceed the cap.
     """
     cap = max_run_bytes() if max_bytes is None else int(max_bytes)
-    per_tick = tick_bytes(nq, nv, n_points)
+    per_tick = tick_bytes(nq, nv, n_points, estimated)
     size = n_ticks * per_tick
     if size > cap:
         raise InvalidConfig(
@@ -531,6 +550,7 @@ class Recorder:
         P: Contact points (both soles).
         max_bytes: Cap on the log, in [bytes]; default
             :func:`max_run_bytes`.
+        estimated: Also hold the estimate's arrays (``q_est``, ...).
 
     Raises:
         InvalidConfig: The log would exceed the cap (checked before any
@@ -538,13 +558,14 @@ class Recorder:
     """
 
     def __init__(self, n: int, nq: int, nv: int, P: int,
-                 max_bytes: int | None = None):
-        check_run_size(n, nq, nv, P, max_bytes)
+                 max_bytes: int | None = None, estimated: bool = False):
+        check_run_size(n, nq, nv, P, max_bytes, estimated)
         self.i = 0
         sizes = _sizes(nq, nv, P)
         self.arrays: dict[str, np.ndarray] = {
             k: np.zeros((n,) + _shape(s, sizes), dtype=s.dtype)
-            for k, s in RUN_ARRAYS.items() if s.per_tick}
+            for k, s in RUN_ARRAYS.items()
+            if s.per_tick and (estimated or not s.estimate)}
 
     @property
     def capacity(self) -> int:
@@ -582,6 +603,15 @@ class Recorder:
         a["tick_time"][i] = tick_time
         a["zmp_extension"][i] = out.zmp_extension
         self.i += 1
+
+    def add_estimate(self, q: np.ndarray, v: np.ndarray,
+                     contact: np.ndarray, trusted: np.ndarray) -> None:
+        """Record the estimate of the tick last added."""
+        a, i = self.arrays, self.i - 1
+        a["q_est"][i] = q
+        a["v_est"][i] = v
+        a["contact_est"][i] = contact
+        a["trusted_est"][i] = trusted
 
     def trimmed(self) -> dict[str, np.ndarray]:
         """Arrays cut to the ticks recorded."""

@@ -232,7 +232,9 @@ class SensorModel:
             pose = d.oMf[frame]
             f = forces[k * n:(k + 1) * n]
             arm = points[k * n:(k + 1) * n] - pose.translation
-            force, torque = f.sum(axis=0), np.cross(arm, f).sum(axis=0)
+            force = f.sum(axis=0)
+            torque = (arm[:, [1, 2, 0]] * f[:, [2, 0, 1]]
+                      - arm[:, [2, 0, 1]] * f[:, [1, 2, 0]]).sum(axis=0)
             out[k, :3] = pose.rotation.T @ force + ft.force_offset
             out[k, 3:] = pose.rotation.T @ torque + ft.torque_offset
         out[:, :3] += ft.force_noise * self._rng.standard_normal((2, 3))

@@ -1,0 +1,76 @@
+"""The walking controller on sensor readings alone.
+
+:class:`SensedController` takes the robot's
+:class:`~wbc.control.measurement.SensorReadings` (IMU, encoders, ankle
+force/torque sensors, with their time stamps) and nothing else: the
+:class:`~wbc.control.estimator.StateEstimator` turns them into the state
+and the per-foot contact forces the
+:class:`~wbc.control.walking_controller.WalkingController` controls with.
+Without ankle sensors the estimator's contacts come from the controller's
+own gait state (the plan's stance, and the swing sole's landing height).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.description import SIDES
+from .estimator import Estimate, StateEstimator
+from .measurement import SensorReadings
+from .outputs import ControlOutput
+from .timing import TickTimer
+from .walking_controller import WalkingController
+
+
+class SensedController:
+    """A walking controller fed by a state estimator.
+
+    Args:
+        controller: The walking controller.
+        estimator: The state estimator of the same robot.
+    """
+
+    def __init__(self, controller: WalkingController,
+                 estimator: StateEstimator):
+        self.controller = controller
+        self.estimator = estimator
+        self.estimate: Estimate | None = None
+
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Start from the walk's known start state ``q``, ``v``."""
+        self.estimator.reset(q, v)
+        self.controller.reset(q, v)
+        self.estimate = None
+
+    def _planned(self) -> dict[str, tuple[bool, float]]:
+        """Per side: in the plan's stance, and the height of the surface
+        it stands on or lands on, in [m]."""
+        state = self.controller.state
+        out = {}
+        swing = state.swing
+        for side in SIDES:
+            if state.stance[side] or swing is None:
+                out[side] = (True, float(state.anchor[side].translation[2]))
+            else:
+                out[side] = (False, float(swing.end[2]))
+        return out
+
+    def step(self, t: float, readings: SensorReadings) -> ControlOutput:
+        """One tick on the readings: estimate, then control.
+
+        Args:
+            t: Time since the start of the plan, in [s].
+            readings: The tick's sensor readings.
+        """
+        planned = (None if readings.wrenches is not None
+                   else self._planned())
+        est = self.estimator.update(readings, planned)
+        self.estimate = est
+        return self.controller.step(t, est.q, est.v, est.foot_forces)
+
+    def time_with(self, timer: TickTimer | None) -> None:
+        """Time the controller's ticks with ``timer`` (None: untimed)."""
+        self.controller.time_with(timer)
+
+
+__all__ = ["SensedController"]

@@ -273,7 +273,8 @@ def _declared_defaults():
         # defaults that exist only on the command line, or None: not
         # given, the callee's own default applies
         "walk": {"out": "out/walk", "control_dt": None, "config": None,
-                 "speed": None, "plant": None, "terrain": None},
+                 "speed": None, "plant": None, "terrain": None,
+                 "state": None},
         "paper": {"out": "out/paper"},
         "report": {"doc": None, "walks": None, "robot": None},
         "certify": {"run_dir": None, "out": None},

@@ -190,3 +190,54 @@ def test_a_slipping_stance_foot_is_not_believed(loaded):
     est2, e2, _ = _run(robot, spec, 1.0, config=trusting, states=states)
     assert e2.trusted.all()
     assert np.linalg.norm(est2.ekf.x.velocity) > 0.05
+
+
+def _start_error(cfg, rng):
+    """A start error drawn from the filter's start covariance, and the
+    sensors' turn-on biases it implies (the estimate starts at zero)."""
+    from wbc.control.estimator import CONTACT, N_ERR, ROT
+
+    xi = np.zeros(N_ERR)
+    xi[ROT] = rng.normal(0.0, [cfg.initial_tilt, cfg.initial_tilt,
+                               cfg.initial_yaw])
+    xi[VEL] = rng.normal(0.0, cfg.initial_velocity, 3)
+    xi[POS] = rng.normal(0.0, cfg.initial_position, 3)
+    for sl in CONTACT.values():
+        xi[sl] = xi[POS]  # the soles anchored where the base is believed
+    gyro = rng.normal(0.0, cfg.initial_gyro_bias, 3)
+    accel = rng.normal(0.0, cfg.initial_accel_bias, 3)
+    xi[BG], xi[BA] = -gyro, -accel
+    return xi, gyro, accel
+
+
+@pytest.mark.slow
+def test_the_filter_is_consistent_over_a_recorded_walk(recorded_walk,
+                                                       loaded):
+    """NEES of the IMU frame's rotation, velocity and position (9 degrees
+    of freedom) over a recorded 2-step walk, averaged over runs whose
+    start errors and turn-on biases are drawn from the filter's start
+    covariance: inside the 95 % chi-square region (Bar-Shalom, Li,
+    Kirubarajan 2001, 5.4.2) on at least 90 % of the ticks, and on
+    average."""
+    from scipy.stats import chi2
+
+    from wbc.simulation.estimation import nees, replay
+
+    robot = loaded("talos_reduced")
+    log = recorded_walk.log
+    cfg = EstimatorConfig()
+    spec = robot.description.sensors
+    runs = 2
+    total = 0.0
+    for seed in range(runs):
+        xi, gyro, accel = _start_error(cfg, np.random.default_rng(seed))
+        biased = dataclasses.replace(spec, imu=dataclasses.replace(
+            spec.imu, gyro_bias=tuple(gyro), accel_bias=tuple(accel)))
+        out = replay(robot, log, seed=seed, sensors=biased, config=cfg,
+                     start_error=xi)
+        total = total + nees(out["imu_error"], out["imu_cov"])
+    mean = total / runs
+    low, high = (chi2.ppf(p, 9 * runs) / runs for p in (0.025, 0.975))
+    inside = np.mean((mean > low) & (mean < high))
+    assert inside >= 0.9
+    assert low < mean.mean() < high

@@ -42,8 +42,10 @@ def small_run(n=5):
 def test_the_recorded_walk_is_read_back_as_recorded(recorded_walk):
     run = load_run(recorded_walk.run_dir)
     log = recorded_walk.log
-    assert sorted(run.arrays) == sorted(RUN_ARRAYS)
-    for name in RUN_ARRAYS:
+    # a walk on the true state records no estimate
+    recorded = sorted(k for k, s in RUN_ARRAYS.items() if not s.estimate)
+    assert sorted(run.arrays) == recorded
+    for name in recorded:
         np.testing.assert_array_equal(run[name], log[name])
         assert run[name].dtype == np.dtype(RUN_ARRAYS[name].dtype), name
     assert run.meta["ticks"] == len(run.t) == len(log["t"])
@@ -172,11 +174,13 @@ def test_a_failed_write_leaves_no_partial_file(tmp_path, monkeypatch,
 
 
 def test_tick_bytes_is_what_the_recorder_takes():
-    rec = Recorder(10, NQ, NV, P)
-    assert sum(a.nbytes for a in rec.arrays.values()) == \
-        10 * tick_bytes(NQ, NV, P)
-    assert sorted(rec.arrays) == sorted(
-        k for k, s in RUN_ARRAYS.items() if s.per_tick)
+    for estimated in (False, True):
+        rec = Recorder(10, NQ, NV, P, estimated=estimated)
+        assert sum(a.nbytes for a in rec.arrays.values()) == \
+            10 * tick_bytes(NQ, NV, P, estimated)
+        assert sorted(rec.arrays) == sorted(
+            k for k, s in RUN_ARRAYS.items()
+            if s.per_tick and (estimated or not s.estimate))
 
 
 def test_a_log_over_the_cap_is_refused_before_allocating(monkeypatch):

@@ -219,6 +219,11 @@ class InvariantEkf:
         self.P = IKH @ P @ IKH.T + K @ N @ K.T
         self._apply(delta)
 
+    def perturb(self, error: np.ndarray) -> None:
+        """Put the error ``(xi, b_est - b)`` (21,) into the mean (e.g. a
+        start drawn from the covariance)."""
+        self._apply(-np.asarray(error, dtype=float))
+
     def _apply(self, delta: np.ndarray) -> None:
         """The true state is ``exp(-xi) X``: the mean moved by the
         estimated error ``delta`` (21,)."""

@@ -29,7 +29,9 @@ from .sensors import SensorModel
 def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
            seed: int = 0, sensors: SensorsTable | None = None,
            config: EstimatorConfig | None = None,
-           surface_height: float = 0.0) -> dict[str, np.ndarray]:
+           surface_height: float = 0.0,
+           start_error: np.ndarray | None = None
+           ) -> dict[str, np.ndarray]:
     """The estimator along a recorded run (see the module).
 
     Args:
@@ -42,6 +44,8 @@ def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
         config: The filter's settings (None: the defaults).
         surface_height: Height of the surface the soles land on, in [m]
             (flat runs).
+        start_error: The estimator's error at the start, ``(xi, b_est -
+            b)`` (21,) (None: it starts at the truth, biases zero).
 
     Returns:
         ``q``, ``v`` (the estimate), ``contact``, ``trusted`` (per foot),
@@ -57,6 +61,8 @@ def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
     q, v = arrays["q"], arrays["v"]
     model.reset(q[0], v[0])
     est.reset(q[0], v[0])
+    if start_error is not None:
+        est.ekf.perturb(np.asarray(start_error, dtype=float))
     n = len(t)
     out = {"q": np.zeros_like(q), "v": np.zeros_like(v),
            "contact": np.zeros((n, 2)), "trusted": np.zeros((n, 2)),

@@ -1,0 +1,114 @@
+"""What the controller measures: the plant's state, or sensors alone.
+
+With the state source ``estimated`` the loop hands the controller the
+robot's sensor readings and nothing of the plant's state: no base
+position, no base velocity, no per-corner forces.
+"""
+
+import dataclasses
+import inspect
+
+import numpy as np
+import pytest
+
+from wbc.app.config import WalkConfig, load_config_state
+from wbc.control.measurement import SensorReadings
+from wbc.control.outputs import ControlOutput
+from wbc.control.sensed_controller import SensedController
+from wbc.exceptions import InvalidConfig
+from wbc.simulation.loop import StateNoise, simulate
+from wbc.simulation.plants import make_plant
+from wbc.simulation.run_file import Recorder
+from wbc.simulation.sensors import SensorModel
+
+
+def test_sensor_readings_hold_no_base_state_nor_corner_forces():
+    fields = set(SensorReadings._fields)
+    assert fields == {"t_imu", "gyro", "accel", "t_joints", "q_joints",
+                      "v_joints", "t_wrench", "wrenches"}
+    params = list(inspect.signature(SensedController.step).parameters)
+    assert params == ["self", "t", "readings"]
+
+
+class _Recording:
+    """A controller on readings that records what it was given."""
+
+    def __init__(self, nj):
+        self.given, self.nj = [], nj
+        self.estimate = None
+
+    def reset(self, q, v):
+        pass
+
+    def step(self, t, *args):
+        self.given.append(args)
+        self.estimate = _Estimate(self.nj)
+        return _output(self.nj)
+
+    def time_with(self, timer):
+        pass
+
+
+class _Estimate:
+    def __init__(self, nj):
+        self.q = np.zeros(nj + 7)
+        self.v = np.zeros(nj + 6)
+        self.contact = np.ones(2)
+        self.trusted = np.ones(2)
+
+
+def _output(nj):
+    two = ("zmp_ref", "zmp_cmd", "zmp_raw", "com_ref_vel", "com_ref_acc",
+           "com_des_vel", "com_des_acc")
+    values = {f.name: np.zeros(2 if f.name in two else 3)
+              for f in dataclasses.fields(ControlOutput)}
+    values.update(tau=np.zeros(nj), stance={"left": True, "right": True},
+                  qp_time=0.0, qp_status=0, qp_iterations=0,
+                  zmp_extension=0)
+    return ControlOutput(**values)
+
+
+@pytest.mark.parametrize("engine", ["pinocchio", "mujoco"])
+def test_the_controller_is_given_the_sensors_readings_alone(talos, engine):
+    plant = make_plant(engine, talos)
+    sensors = SensorModel(talos, plant.dt, spec=talos.description.sensors)
+    ctrl = _Recording(talos.nv - 6)
+    log, _ = simulate(ctrl, plant, 0.004, sensors=sensors)
+    assert len(ctrl.given) == 5
+    for args, q, v in zip(ctrl.given, log["q"], log["v"]):
+        assert len(args) == 1 and isinstance(args[0], SensorReadings)
+        arrays = [np.ravel(a) for a in args[0] if isinstance(a, np.ndarray)]
+        for truth in (q[:7], v[:6], log["contact_forces"][0].ravel()):
+            assert not any(a.shape == truth.shape and np.allclose(a, truth)
+                           for a in arrays)
+    # the recorder keeps the truth and the estimate side by side
+    assert {"q", "v", "q_est", "v_est", "contact_est"} <= set(log)
+
+
+def test_the_true_state_records_no_estimate(talos):
+    rec = Recorder(3, talos.nq, talos.nv, 8)
+    assert "q_est" not in rec.arrays
+    assert "q_est" in Recorder(3, talos.nq, talos.nv, 8,
+                               estimated=True).arrays
+
+
+def test_state_noise_and_sensors_are_refused_together(talos):
+    plant = make_plant("pinocchio", talos)
+    sensors = SensorModel(talos, plant.dt)
+    with pytest.raises(InvalidConfig, match="state noise or sensors"):
+        simulate(_Recording(talos.nv - 6), plant, 0.002, sensors=sensors,
+                 noise=StateNoise(q_std=0.01))
+
+
+def test_the_state_source_is_a_setting(tmp_path):
+    assert WalkConfig().state == "true"
+    assert dataclasses.replace(WalkConfig(), state="estimated").state \
+        == "estimated"
+    with pytest.raises(InvalidConfig, match="state"):
+        WalkConfig(state="guessed")
+    path = tmp_path / "c.toml"
+    path.write_text('[state]\nsource = "estimated"\n')
+    assert load_config_state(path) == "estimated"
+    path.write_text('[state]\nsource = "guessed"\n')
+    with pytest.raises(InvalidConfig, match=r"\[state\].*source"):
+        load_config_state(path)

@@ -163,6 +163,15 @@ def walk(args: argparse.Namespace) -> int:
     print(f"  ZMP RMS distance to reference: "
           f"{_num(s['zmp_rms_distance'] * 1e3, 1)} mm; min margin "
           f"{_num(s['zmp_margin_min'] * 1e3, 1)} mm")
+    if "estimate" in s:
+        e = s["estimate"]
+        print(f"  state estimate against the truth over "
+              f"{_num(e['distance'], 2)} m: drift x/y "
+              f"{_num(e['drift_x'], 3)} / {_num(e['drift_y'], 3)} % of the "
+              f"distance, z {_num(e['drift_z'] * 1e3, 1)} mm, yaw "
+              f"{_num(e['yaw_drift'], 2)} deg; velocity RMS error "
+              f"{_num(e['velocity_rms'] * 1e3, 1)} mm/s; tilt error max "
+              f"{_num(e['tilt_error'], 3)} deg")
     if result.fell:
         print("  ISS certificate: none for a run that fell (the proof "
               "assumes the contacts hold)")

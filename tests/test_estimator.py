@@ -241,3 +241,32 @@ def test_the_filter_is_consistent_over_a_recorded_walk(recorded_walk,
     inside = np.mean((mean > low) & (mean < high))
     assert inside >= 0.9
     assert low < mean.mean() < high
+
+
+def test_without_foot_sensors_contact_is_the_plan_and_the_sole_height(
+        loaded):
+    """G1 standing, its right sole planned in swing: in contact when its
+    landing surface is the floor it stands on, not when the plan lands it
+    5 cm higher; a drift of the whole estimate changes neither."""
+    from wbc.control.estimator import N_ERR
+
+    robot = loaded("g1")
+    spec = robot.description.sensors
+    q, v, points, forces = _standing(robot)
+    sensors = SensorModel(robot, DT, spec=spec)
+    est = StateEstimator(robot, sensors=spec)
+    sensors.reset(q, v)
+    est.reset(q, v)
+    r = sensors.read(0.0, q, v, points, forces)
+    height = est.config.contact_height
+    for drift in (0.0, 10 * height):
+        error = np.zeros(N_ERR)
+        error[POS] = [0.0, 0.0, drift]  # the estimate and its anchors
+        for sl in (slice(9, 12), slice(12, 15)):
+            error[sl] = error[POS]
+        est.ekf.perturb(error)
+        floor = est.update(r, {"left": (True, 0.0), "right": (False, 0.0)})
+        assert floor.contact.tolist() == [1.0, 1.0]
+        step = est.update(r, {"left": (True, 0.0),
+                              "right": (False, 5 * height)})
+        assert step.contact.tolist() == [1.0, 0.0]

@@ -22,7 +22,9 @@ leaves it at its lift-off. Contact is detected from the ankle
 force/torque sensors where the robot has them (normal force above
 ``contact_force`` of the weight), otherwise from the plan and the
 kinematics (planned stance, or a swing sole within ``contact_height``
-of the surface it lands on). A stance sole is not trusted (no update,
+of the surface it lands on, placed by the plan's rise above the stance
+sole's estimated contact point: in the estimate's own frame, so that a
+drift of the estimate does not move it). A stance sole is not trusted (no update,
 re-anchored when trusted again) when its kinematic velocity disagrees
 with the filter's by more than ``slip_speed`` or its innovation lies
 outside the ``slip_gate`` of its chi-square distribution: a slipping
@@ -395,8 +397,9 @@ class StateEstimator:
         Args:
             readings: The sensors (the ankle sensors when there are some).
             planned: Without ankle sensors: per side, whether the plan
-                has it in stance and the height of the surface it stands
-                or lands on, in [m] (None: both in stance).
+                has it in stance and, if not, the height of the surface
+                it lands on above the other (stance) sole's, in [m]
+                (None: both in stance).
         """
         if self._ft is not None and readings.wrenches is not None:
             limit = self.config.contact_force * self.weight
@@ -408,12 +411,19 @@ class StateEstimator:
         if planned is None:
             return {s: True for s in SIDES}
         ekf = self._ekf
+        x = ekf.x
         out = {}
-        for side in SIDES:
-            stance, height = planned[side]
-            z = float((ekf.x.position + ekf.x.rotation
-                       @ self.kin.h[side])[2])
-            out[side] = stance or z - height <= self.config.contact_height
+        for side, other in zip(SIDES, SIDES[::-1]):
+            stance, rise = planned[side]
+            if stance:
+                out[side] = True
+                continue
+            # the landing surface in the estimate's frame: the stance
+            # sole's contact point, raised by the plan's rise
+            ground = (x.contacts[other][2] if ekf.in_contact[other]
+                      else 0.0) + rise
+            z = float((x.position + x.rotation @ self.kin.h[side])[2])
+            out[side] = abs(z - ground) <= self.config.contact_height
         return out
 
     @property

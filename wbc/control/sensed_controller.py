@@ -44,15 +44,16 @@ class SensedController:
 
     def _planned(self) -> dict[str, tuple[bool, float]]:
         """Per side: in the plan's stance, and the height of the surface
-        it stands on or lands on, in [m]."""
+        it lands on above the other sole's, in [m] (0 in stance)."""
         state = self.controller.state
         out = {}
         swing = state.swing
-        for side in SIDES:
+        for side, other in zip(SIDES, SIDES[::-1]):
             if state.stance[side] or swing is None:
-                out[side] = (True, float(state.anchor[side].translation[2]))
+                out[side] = (True, 0.0)
             else:
-                out[side] = (False, float(swing.end[2]))
+                out[side] = (False, float(
+                    swing.end[2] - state.anchor[other].translation[2]))
         return out
 
     def step(self, t: float, readings: SensorReadings) -> ControlOutput:

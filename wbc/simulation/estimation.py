@@ -29,7 +29,6 @@ from .sensors import SensorModel
 def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
            seed: int = 0, sensors: SensorsTable | None = None,
            config: EstimatorConfig | None = None,
-           surface_height: float = 0.0,
            start_error: np.ndarray | None = None
            ) -> dict[str, np.ndarray]:
     """The estimator along a recorded run (see the module).
@@ -38,12 +37,10 @@ def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
         robot: The run's robot.
         arrays: The run's ``t``, ``q``, ``v``, ``contact_points``,
             ``contact_forces`` and ``stance`` (the plan's, used by a
-            robot without ankle sensors).
+            robot without ankle sensors; a run on the floor).
         seed: The sensors' noise seed.
         sensors: The sensors (None: the description's).
         config: The filter's settings (None: the defaults).
-        surface_height: Height of the surface the soles land on, in [m]
-            (flat runs).
         start_error: The estimator's error at the start, ``(xi, b_est -
             b)`` (21,) (None: it starts at the truth, biases zero).
 
@@ -76,8 +73,9 @@ def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
                        arrays["contact_forces"][i])
         planned = None
         if stance is not None:
-            planned = {"left": (bool(stance[i, 0]), surface_height),
-                       "right": (bool(stance[i, 1]), surface_height)}
+            # on the floor: every sole lands at the stance sole's height
+            planned = {"left": (bool(stance[i, 0]), 0.0),
+                       "right": (bool(stance[i, 1]), 0.0)}
         e = est.update(r, planned)
         out["q"][i], out["v"][i] = e.q, e.v
         out["contact"][i], out["trusted"][i] = e.contact, e.trusted

@@ -362,7 +362,7 @@ def test_config_file(tmp_path):
     path.write_text("[controler]\ngamma = 12\n")
     with pytest.raises(InvalidConfig, match="^" + re.escape(
             f"{path} [controler]: unknown table (did you mean "
-            f"[controller]?); allowed: [controller], [plant], "
+            f"[controller]?); allowed: [controller], [plant], [state], "
             f"[terrain]") + "$"):
         load_config_file(path)
     with pytest.raises(InvalidConfig, match=re.escape(

@@ -31,6 +31,7 @@ def walk_config(args: argparse.Namespace) -> Any:
     from .config import (
         WalkConfig,
         load_config_engine,
+        load_config_state,
         load_config_file,
         load_config_terrain,
     )
@@ -44,6 +45,10 @@ def walk_config(args: argparse.Namespace) -> Any:
     engine = args.plant or (load_config_engine(args.config)
                             if args.config else None) \
         or declared_default(WalkConfig, "plant")
+    # --state, else the file's [state] source, else WalkConfig's default
+    state = args.state or (load_config_state(args.config)
+                           if args.config else None) \
+        or declared_default(WalkConfig, "state")
     turn = None if args.turn_angle is None else math.radians(
         args.turn_angle)
     try:
@@ -61,7 +66,8 @@ def walk_config(args: argparse.Namespace) -> Any:
             noise_q=args.noise_q,
             noise_v=args.noise_v, noise_seed=args.noise_seed,
             torque_delay=args.torque_delay, plant=engine,
-            terrain=terrain if terrain is not None else TerrainConfig())
+            terrain=terrain if terrain is not None else TerrainConfig(),
+            state=state)
     except InvalidConfig as exc:
         raise named_options(exc, args) from None
 
@@ -160,6 +166,15 @@ def walk(args: argparse.Namespace) -> int:
     print(f"  ZMP RMS distance to reference: "
           f"{_num(s['zmp_rms_distance'] * 1e3, 1)} mm; min margin "
           f"{_num(s['zmp_margin_min'] * 1e3, 1)} mm")
+    if "estimate" in s:
+        e = s["estimate"]
+        print(f"  state estimate against the truth over "
+              f"{_num(e['distance'], 2)} m: drift x/y "
+              f"{_num(e['drift_x'], 3)} / {_num(e['drift_y'], 3)} % of the "
+              f"distance, z {_num(e['drift_z'] * 1e3, 1)} mm, yaw "
+              f"{_num(e['yaw_drift'], 2)} deg; velocity RMS error "
+              f"{_num(e['velocity_rms'] * 1e3, 1)} mm/s; tilt error max "
+              f"{_num(e['tilt_error'], 3)} deg")
     if result.fell:
         print("  ISS certificate: none for a run that fell (the proof "
               "assumes the contacts hold)")

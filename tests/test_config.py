@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from wbc.app.config import WalkConfig, load_config_engine, load_config_file
+from wbc.app.config import WalkConfig, read_config_file
 from wbc.control.settings import (
     MOVED,
     ControllerConfig,
@@ -357,29 +357,30 @@ def test_walk_config_known_robots():
 def test_config_file(tmp_path):
     path = tmp_path / "my.toml"
     path.write_text("[controller]\ngamma = 12\n[controller.qp]\nmu = 0.5\n")
-    assert load_config_file(path) == {"gamma": 12, "qp": {"mu": 0.5}}
+    assert read_config_file(path).controller == {"gamma": 12,
+                                                 "qp": {"mu": 0.5}}
     path.write_text("[controler]\ngamma = 12\n")
     with pytest.raises(InvalidConfig, match="^" + re.escape(
             f"{path} [controler]: unknown table (did you mean "
             f"[controller]?); allowed: [controller], [plant], "
             f"[terrain]") + "$"):
-        load_config_file(path)
+        read_config_file(path)
     with pytest.raises(InvalidConfig, match=re.escape(
             f"{tmp_path / 'none.toml'}: no such file")):
-        load_config_file(tmp_path / "none.toml")
+        read_config_file(tmp_path / "none.toml")
 
 
 def test_config_file_plant_engine(tmp_path):
     path = tmp_path / "plant.toml"
     path.write_text("[plant]\nengine = 'mujoco'\n")
-    assert load_config_engine(path) == "mujoco"
-    assert load_config_file(path) == {}
+    assert read_config_file(path).plant.engine == "mujoco"
+    assert read_config_file(path).controller == {}
     path.write_text("[controller]\ngamma = 12\n")
-    assert load_config_engine(path) is None
+    assert read_config_file(path).plant is None
     path.write_text("[plant]\nengine = 'bullet'\n")
     with pytest.raises(InvalidConfig, match=re.escape(
             f"{path} [plant] engine")):
-        load_config_engine(path)
+        read_config_file(path)
     assert WalkConfig(plant="mujoco").plant == "mujoco"
     with pytest.raises(InvalidConfig, match="plant"):
         WalkConfig(plant="bullet")
@@ -405,3 +406,41 @@ def test_declared_default_of_a_field_and_of_a_parameter():
     for owner, name in ((Table, "c"), (Table, "d"), (f, "x"), (f, "w")):
         with pytest.raises(TypeError, match=f"no .*'{name}' with a default"):
             declared_default(owner, name)
+
+
+def test_config_file_and_controller_table_parsed_once(tmp_path, monkeypatch,
+                                                      talos):
+    """``wbc walk --config``: the file read and parsed once, its
+    ``[controller]`` table parsed once into the walk's typed settings."""
+    import wbc.app.config
+    import wbc.control.settings
+    from wbc.app.cli import build_parser
+    from wbc.app.commands import walk_config
+    from wbc.app.walk import build_walk
+
+    path = tmp_path / "my.toml"
+    path.write_text("[controller]\ngamma = 12\n[controller.qp]\nmu = 0.5\n"
+                    "[plant]\nengine = 'pinocchio'\n")
+    reads, parses = [], []
+    load_toml, parse = wbc.app.config.load_toml, wbc.control.settings.parse
+
+    def counted_load(p, *args, **kwargs):
+        reads.append(str(p))
+        return load_toml(p, *args, **kwargs)
+
+    def counted_parse(cls, values, **kwargs):
+        if kwargs.get("source") == str(path):
+            parses.append(kwargs.get("table"))
+        return parse(cls, values, **kwargs)
+
+    monkeypatch.setattr(wbc.app.config, "load_toml", counted_load)
+    monkeypatch.setattr(wbc.control.settings, "parse", counted_parse)
+    args = build_parser().parse_args(
+        ["walk", "--config", str(path), "--steps", "2"])
+    config = walk_config(args)
+    walk = build_walk(config, robot=talos)
+    assert reads == [str(path)]
+    assert parses == ["controller"]
+    assert walk.controller_config is config.controller_config()
+    assert (walk.controller_config.gamma,
+            walk.controller_config.qp.mu) == (12.0, 0.5)

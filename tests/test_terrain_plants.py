@@ -174,7 +174,7 @@ def test_mujoco_terrain_heights_equal_the_terrain(talos, spec):
 
 def test_walk_config_passes_the_terrain_to_the_plant(tmp_path):
     from wbc.app.cli import main
-    from wbc.app.config import WalkConfig, load_config_terrain
+    from wbc.app.config import WalkConfig, read_config_file
     from wbc.app.walk import build_walk
 
     cfg = WalkConfig(terrain=parse_terrain_spec("stairs:0.1:0.3:2"))
@@ -184,10 +184,10 @@ def test_walk_config_passes_the_terrain_to_the_plant(tmp_path):
     assert WalkConfig().terrain.build().flat
     f = tmp_path / "w.toml"
     f.write_text('[terrain]\nkind = "slope"\nangle = 5.0\n')
-    assert load_config_terrain(f).angle == 5.0
+    assert read_config_file(f).terrain.angle == 5.0
     f.write_text('[terrain]\nkind = "slope"\nangle = 60.0\n')
     with pytest.raises(InvalidConfig, match="w.toml.*terrain.*angle"):
-        load_config_terrain(f)
+        read_config_file(f)
     assert main(["walk", "--terrain", "stairs:0.1", "--out",
                  str(tmp_path / "o")]) == 2
 

@@ -28,21 +28,16 @@ def walk_config(args: argparse.Namespace) -> Any:
     names the option as typed (:func:`named_options`).
     """
     from ..terrain import TerrainConfig, parse_terrain_spec
-    from .config import (
-        WalkConfig,
-        load_config_engine,
-        load_config_file,
-        load_config_terrain,
-    )
+    from .config import ConfigFile, WalkConfig, read_config_file
 
-    overrides = load_config_file(args.config) if args.config else {}
+    # the --config file read and parsed once
+    file = read_config_file(args.config) if args.config else ConfigFile()
     # --terrain, else the file's [terrain] table, else flat
     terrain = parse_terrain_spec(args.terrain) \
-        if args.terrain is not None else (
-            load_config_terrain(args.config) if args.config else None)
+        if args.terrain is not None else file.terrain
     # --plant, else the file's [plant] engine, else WalkConfig's default
-    engine = args.plant or (load_config_engine(args.config)
-                            if args.config else None) \
+    engine = args.plant or (file.plant.engine if file.plant is not None
+                            else None) \
         or declared_default(WalkConfig, "plant")
     turn = None if args.turn_angle is None else math.radians(
         args.turn_angle)
@@ -56,7 +51,7 @@ def walk_config(args: argparse.Namespace) -> Any:
             step_height=args.step_height,
             turn_angle=turn, duration=args.duration,
             dt=args.dt, control_dt=args.control_dt or args.dt, mu=args.mu,
-            controller=overrides, config_file=args.config or "",
+            controller=file.controller, config_file=args.config or "",
             pushes=tuple(args.push), commands=tuple(args.command),
             noise_q=args.noise_q,
             noise_v=args.noise_v, noise_seed=args.noise_seed,

@@ -3,8 +3,10 @@
 :class:`WalkConfig` checks itself when built (types, ranges, gait, control
 period, controller overrides, and the gain condition (19) on the robot's
 nominal CoM height), so the Python API and ``wbc walk`` fail the same way
-before any model is built. :func:`load_config_file` reads the ``--config``
-file of ``wbc walk``.
+before any model is built; the ``[controller]`` overrides are resolved
+there, once, into the typed :class:`ControllerConfig` the walk carries
+(:meth:`WalkConfig.controller_config`). :func:`read_config_file` reads the
+``--config`` file of ``wbc walk``.
 """
 
 from __future__ import annotations
@@ -151,47 +153,26 @@ class Push:
             raise InvalidConfig(f"push {text!r}: {exc}") from None
 
 
-def load_config_file(path: str | Path) -> dict[str, Any]:
-    """Read the ``[controller]`` overrides of a ``--config`` file.
+def read_config_file(path: str | Path) -> ConfigFile:
+    """Read and parse a ``--config`` file, once.
+
+    Its ``[plant]`` and ``[terrain]`` tables are parsed into their types;
+    its ``[controller]`` table is kept as given: the overrides of the
+    robot's own settings, resolved (and checked) once by
+    :class:`WalkConfig` over the robot description's table.
 
     Args:
         path: The TOML file.
 
-    Returns:
-        The ``[controller]`` table, checked against
-        :class:`ControllerConfig` (keys, types, ranges).
-
     Raises:
-        InvalidConfig: Missing file, invalid TOML, a table other than
-            ``[controller]``, an unknown key or a wrong value (the message
-            names the file, table and key).
+        InvalidConfig: Missing file, invalid TOML, an unknown table, or a
+            wrong value in ``[plant]`` or ``[terrain]`` (the message names
+            the file, table and key).
     """
-    source = str(path)
-    table = parse(ConfigFile, load_toml(path), source=source).controller
-    ControllerConfig().updated(table, source=source)
-    return table
+    return parse(ConfigFile, load_toml(path), source=str(path))
 
 
-def load_config_terrain(path: str | Path) -> TerrainConfig | None:
-    """The ``[terrain]`` table of a ``--config`` file, None when absent.
-
-    Raises:
-        InvalidConfig: As :func:`load_config_file`.
-    """
-    return parse(ConfigFile, load_toml(path), source=str(path)).terrain
-
-
-def load_config_engine(path: str | Path) -> str | None:
-    """The ``[plant] engine`` of a ``--config`` file, None when unset.
-
-    Raises:
-        InvalidConfig: As :func:`load_config_file`.
-    """
-    parsed = parse(ConfigFile, load_toml(path), source=str(path))
-    return parsed.plant.engine if parsed.plant is not None else None
-
-
-@dataclass
+@dataclass(frozen=True)
 class WalkConfig:
     """What to walk and how to simulate it.
 
@@ -308,7 +289,8 @@ class WalkConfig:
                 f"WalkConfig control_dt: expected a multiple of dt = "
                 f"{self.dt:g} s, got {self.control_dt:g} s",
                 key="control_dt")
-        self.controller_config()
+        object.__setattr__(self, "_controller_config",
+                           self._resolve_controller())
 
     def _check_commands(self) -> None:
         """Velocity commands: only for the velocity gait, in time order.
@@ -448,6 +430,13 @@ class WalkConfig:
         return self.config_file or "WalkConfig.controller"
 
     def controller_config(self) -> ControllerConfig:
+        """The controller settings of this walk, resolved when it was built.
+
+        See :meth:`_resolve_controller`.
+        """
+        return self._controller_config  # type: ignore[attr-defined]
+
+    def _resolve_controller(self) -> ControllerConfig:
         """The controller settings of this walk, gains checked.
 
         The robot description's settings updated by :attr:`controller`

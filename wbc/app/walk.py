@@ -324,8 +324,7 @@ def build_walk(config: WalkConfig | None = None, *,
     duration = plan.duration + config.settle_time
     n, _ = control_ticks(duration, config.control_dt, config.dt)
     check_run_size(n, robot.nq, robot.nv, n_points, max_run_bytes)
-    ctrl_cfg = ControllerConfig.for_robot(robot,
-                                         config.controller_overrides())
+    ctrl_cfg = config.controller_config()  # resolved once, by the config
     config.check_reach(robot, ctrl_cfg)
     terrain = walk_terrain(config)
     controller = WalkingController(controller_robot or robot, plan, ctrl_cfg,

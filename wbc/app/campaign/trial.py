@@ -25,7 +25,6 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ...control.settings import ControllerConfig
 from ...exceptions import InvalidGains
 from ...geometry import tilt_of_quaternion
 from ...model.robot import RobotModel, load_robot
@@ -225,11 +224,7 @@ def trial_walk(spec: dict[str, Any], out: dict[str, Any] | None = None
         if spec[key] is not None:
             controller[key] = spec[key]
     if controller:
-        cfg = ControllerConfig.for_robot(nominal, controller)
-        try:
-            cfg.check_gains(nominal.description.walking_limits.com_height)
-        except InvalidGains:
-            out["gains_satisfy_19"] = False
+        # judged, not refused: a trial may run gains outside (19)
         controller["check_gain_condition"] = False
     pushes: tuple[Push, ...] = ()
     settle = 1.0  # after the plan
@@ -251,6 +246,14 @@ def trial_walk(spec: dict[str, Any], out: dict[str, Any] | None = None
         noise_v=spec["noise_v"], noise_seed=spec["seed"],
         torque_delay=spec["torque_delay"],
         plant=spec.get("engine", "pinocchio"))
+    if controller:
+        checked = dataclasses.replace(config.controller_config(),
+                                      check_gain_condition=True)
+        try:
+            checked.check_gains(
+                nominal.description.walking_limits.com_height)
+        except InvalidGains:
+            out["gains_satisfy_19"] = False
     return build_walk(config, robot=plant_robot,
                       controller_robot=nominal), pushes
 

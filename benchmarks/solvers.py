@@ -276,7 +276,8 @@ def sample_problems(robot: Any = None) -> list[dict[str, np.ndarray]]:
 
     robot = robot or load_robot("talos_reduced")
     ctrl = ControllerConfig.for_robot(robot)
-    qp = TaskSpaceQp(robot, ctrl.qp, armature=ctrl.armature)
+    qp = TaskSpaceQp(robot, ctrl.qp, dt=1e-3, armature=ctrl.armature,
+                     backend=ctrl.qp_backend)
     tasks = BipedTasks(qp)
     rng = np.random.default_rng(42)
     q0, v0 = robot.reference_state()

@@ -514,7 +514,8 @@ def compare_with_wbc(robot: RobotModel, q: np.ndarray, v: np.ndarray,
     # TSID's SE3 task has one weight for its six rows: ours the same
     qp_cfg = dataclasses.replace(ctrl.qp,
                                  w_swing_orientation=ctrl.qp.w_swing)
-    ours = TaskSpaceQp(robot, qp_cfg, armature=ctrl.armature)
+    ours = TaskSpaceQp(robot, qp_cfg, dt=1e-3, armature=ctrl.armature,
+                       backend=ctrl.qp_backend)
     tasks = BipedTasks(ours)
     tt = TsidTalos(robot, solver=solver)
     anchors = tt._sole_poses(q)

@@ -28,7 +28,8 @@ W = math.sqrt(OMEGA2)
 def walking(talos):
     """A controller-like state whose CoM reference is walk (a)'s."""
     plan = gaits.straight_plan(talos, n_steps=6, step_length=0.25)
-    ref = BoundedComPlanner(PlanZmpReference(plan), OMEGA2, plan.duration)
+    ref = BoundedComPlanner(PlanZmpReference(plan), OMEGA2, plan.duration,
+                            1e-3)
     return SimpleNamespace(com_reference=ref)
 
 

@@ -19,7 +19,8 @@ from wbc.model.robot import SIDES
 
 @pytest.fixture()
 def qp(talos):
-    return TaskSpaceQp(talos)
+    return TaskSpaceQp(talos, QpConfig(), dt=1e-3, armature=0.0,
+                       backend="proxqp")
 
 
 def test_the_qp_has_no_task_of_its_own_and_the_set_adds_them_in_order(
@@ -39,7 +40,9 @@ def test_the_qp_has_no_task_of_its_own_and_the_set_adds_them_in_order(
 
 
 def test_without_unloaded_joints_weight_no_inertial_torque_task(talos):
-    tasks = BipedTasks(TaskSpaceQp(talos, QpConfig(w_inertial_torque=0.0)))
+    tasks = BipedTasks(TaskSpaceQp(
+        talos, QpConfig(w_inertial_torque=0.0), dt=1e-3, armature=0.0,
+        backend="proxqp"))
     assert tasks.inertial_torque not in tasks._qp.tasks
 
 

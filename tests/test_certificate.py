@@ -40,7 +40,7 @@ def _arrays(log):
 
 @pytest.fixture(scope="module")
 def ref():
-    return FourierComReference(0.3, 0.3, 1.0, W2, 12)
+    return FourierComReference(0.3, 0.3, 1.0, W2, 12, 1e-3)
 
 
 @pytest.mark.parametrize("tracking,kw", [

@@ -26,7 +26,7 @@ def trapezoid(y, x):
 
 
 def test_fourier_coefficients_match_numerical_projection():
-    ref = FourierComReference(A, B, T0, W2, n=12)
+    ref = FourierComReference(A, B, T0, W2, n=12, dt=1e-3)
     t = np.linspace(0.0, 2 * T0, 400001)
     # p'_x: staircase minus the ramp, periodic with period T0 (ERRATA 3)
     p_prime_x = ref.zmp(t)[:, 0] - B / T0 * (t - T0 / 2)
@@ -45,7 +45,7 @@ def test_fourier_coefficients_match_numerical_projection():
 
 
 def test_fourier_closed_form_derivatives_and_symmetry():
-    ref = FourierComReference(A, B, T0, W2, n=12)
+    ref = FourierComReference(A, B, T0, W2, n=12, dt=1e-3)
     t = np.linspace(0.05, 4.95, 200)
     h = 1e-4
     c, dc, ddc = ref.evaluate(t)
@@ -63,7 +63,7 @@ def test_fourier_delta_rms_decreases_with_n_but_not_its_sup():
     far = np.abs(t - np.round(t)) > 0.1
     rms, sup, sup_far = [], [], []
     for n in (2, 4, 6, 12, 24, 48):
-        d = FourierComReference(A, B, T0, W2, n).residual(t)
+        d = FourierComReference(A, B, T0, W2, n, 1e-3).residual(t)
         rms.append(np.sqrt((d ** 2).mean(axis=0)))
         sup.append(np.abs(d).max(axis=0))
         sup_far.append(np.abs(d[far]).max(axis=0))
@@ -75,7 +75,7 @@ def test_fourier_delta_rms_decreases_with_n_but_not_its_sup():
 
 
 def test_fourier_zmp_of_com_is_p_ref_up_to_delta():
-    ref = FourierComReference(A, B, T0, W2, n=12)
+    ref = FourierComReference(A, B, T0, W2, n=12, dt=1e-3)
     t = np.linspace(0, 10, 10001)
     c, _, ddc = ref.evaluate(t)
     np.testing.assert_allclose(c - ddc / W2 + ref.residual(t), ref.zmp(t),
@@ -93,7 +93,7 @@ def test_exact_solution_solves_the_lipm_but_diverges():
     c10 = exact.evaluate(np.array([10.0]))[0][0]
     # dominated by the first cosh: |c_y(10)| ~ A cosh(10 w) / 2...
     assert abs(c10[1]) > 1e12
-    fourier = FourierComReference(A, B, T0, W2, 12)
+    fourier = FourierComReference(A, B, T0, W2, 12, 1e-3)
     cf = fourier.evaluate(np.linspace(0, 10, 1001))[0]
     assert np.abs(cf[:, 1]).max() < A
     # growth rate of the exact solution is omega_n
@@ -139,7 +139,7 @@ def planner():
         Foothold(0.0, 0.085), Foothold(0.0, -0.085), steps,
         single_support=0.8, double_support=0.3, initial_double_support=1.0,
         final_double_support=1.0, sole_x=SOLE_X, sole_y=SOLE_Y)
-    return BoundedComPlanner(PlanZmpReference(plan), 9.81 / 0.88)
+    return BoundedComPlanner(PlanZmpReference(plan), 9.81 / 0.88, None, 1e-3)
 
 
 def test_bounded_planner_rests_over_the_feet(planner):
@@ -221,6 +221,6 @@ def test_bounded_planner_sample_reads_its_table(planner, monkeypatch):
 
 def test_bad_arguments():
     with pytest.raises(InvalidConfig, match="Expected an integer n >= 1"):
-        FourierComReference(A, B, T0, W2, n=0)
+        FourierComReference(A, B, T0, W2, n=0, dt=1e-3)
     with pytest.raises(InvalidConfig, match="Expected omega2 > 0"):
-        FourierComReference(A, B, T0, -1.0)
+        FourierComReference(A, B, T0, -1.0, 12, 1e-3)

@@ -16,6 +16,7 @@ from wbc.app.campaign.trial import TIMING_KEYS, run_trial
 from wbc.app.config import WalkConfig
 from wbc.app.walk import build_walk, run_walk
 from wbc.control.qp_backends import ProxQpBackend, QpProblem
+from wbc.control.settings import QpConfig
 
 #: Arrays and summary figures that measure the machine's time, not the walk.
 TIMED = ("qp_time", "tick_time", "wall_time", "real_time_factor")
@@ -82,7 +83,8 @@ def test_fresh_solvers_give_the_same_solution():
     for k in range(24):
         # odd-sized blocks between solvers move the next one's buffers
         held.append(bytearray(16 * k + 8))
-        backend = ProxQpBackend(*problem.sizes)
+        backend = ProxQpBackend(*problem.sizes, eps_abs=QpConfig().eps_abs,
+                                max_iter=QpConfig().max_iter)
         held.append(backend)
         solutions.append(backend.solve(problem).x.copy())
     assert not any(np.isnan(x).any() for x in solutions)

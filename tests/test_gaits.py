@@ -119,7 +119,7 @@ def test_paper_gait_uses_talos_feet(robot, plans):
 def test_planned_com_zmp_stays_in_support(robot, plans):
     w2 = omega2(0.88)
     for plan in plans.values():
-        planner = BoundedComPlanner(PlanZmpReference(plan), w2)
+        planner = BoundedComPlanner(PlanZmpReference(plan), w2, None, 1e-3)
         t = np.linspace(0, plan.duration, 1500)
         c, _, ddc = planner.evaluate(t)
         p = c - ddc / w2

@@ -57,7 +57,7 @@ def _tick(talos, controller, base_velocity):
         talos, duration=4.0, timing=gaits.Timing(initial_double_support=3.0))
     config = ControllerConfig.for_robot(talos).updated(
         {"step_adaptation": {"enabled": False}, **controller})
-    ctl = WalkingController(talos, plan, config)
+    ctl = WalkingController(talos, plan, config, 1e-3)
     q, v = talos.reference_state()
     ctl.reset(q, v)
     v = v.copy()

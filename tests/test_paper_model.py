@@ -16,7 +16,7 @@ W2, GAMMA, ZETA = 10.0, 10.0, 0.707
 
 @pytest.fixture(scope="module")
 def ref():
-    return FourierComReference(0.3, 0.3, 1.0, W2, 12)
+    return FourierComReference(0.3, 0.3, 1.0, W2, 12, 1e-3)
 
 
 @pytest.fixture(scope="module")

@@ -185,7 +185,7 @@ def test_no_planning_module_keeps_a_process_wide_cache(talos):
     for _ in range(2):
         plan = gaits.straight_plan(talos, 6)
         OnlineComPlanner(PlanZmpReference(plan), 9.81 / 0.87, 2.0,
-                         [0.0, 0.0], [0.1, 0.0])
+                         [0.0, 0.0], [0.1, 0.0], window=0.4)
         limits = velocity.VelocityLimits.for_robot(talos)
         limits.clamp(velocity.VelocityCommand(0.4, 0.1, 0.2))
         velocity.Cadence.for_robot(talos).timing(

@@ -67,10 +67,10 @@ def test_online_reference_agrees_with_the_bounded_planner(plan):
     support, whose end correction the bounded planner has and which reaches
     back about 1 s (exp(-omega t)): they agree until 1 s before it."""
     z = PlanZmpReference(plan)
-    bounded = BoundedComPlanner(z, OMEGA2, plan.duration)
+    bounded = BoundedComPlanner(z, OMEGA2, plan.duration, 1e-3)
     for t0 in (1.7, 3.0):
         s = bounded.sample(t0)
-        ref = OnlineComPlanner(z, OMEGA2, t0, s.c, s.dc)
+        ref = OnlineComPlanner(z, OMEGA2, t0, s.c, s.dc, window=0.4)
         assert np.abs(ref.lam).max() < 1e-4  # the end correction, again
         # the end correction reaches back like exp(-omega (T_f - t))
         ts = np.arange(t0, plan.duration - plan.final_double_support - 1.0,
@@ -83,9 +83,10 @@ def test_online_reference_agrees_with_the_bounded_planner(plan):
 def test_online_reference_refuses_bad_input(plan):
     z = PlanZmpReference(plan)
     with pytest.raises(InvalidConfig, match="switch time"):
-        OnlineComPlanner(z, OMEGA2, plan.duration + 1.0, [0, 0], [0, 0])
+        OnlineComPlanner(z, OMEGA2, plan.duration + 1.0, [0, 0], [0, 0],
+                         window=0.4)
     with pytest.raises(InvalidConfig, match="finite CoM state"):
-        OnlineComPlanner(z, OMEGA2, 1.0, [np.nan, 0], [0, 0])
+        OnlineComPlanner(z, OMEGA2, 1.0, [np.nan, 0], [0, 0], window=0.4)
     with pytest.raises(InvalidConfig, match="window"):
         OnlineComPlanner(z, OMEGA2, 1.0, [0, 0], [0, 0], window=0.0)
 
@@ -162,7 +163,7 @@ def _controller(talos, plan):
     q, v = talos.reference_state()
     config = ControllerConfig.for_robot(talos).updated(
         {"step_adaptation": {"enabled": False}})
-    ctl = WalkingController(talos, plan, config)
+    ctl = WalkingController(talos, plan, config, 1e-3)
     forces = np.zeros((8, 3))
     forces[:, 2] = ctl.weight / 8
     ctl.reset(q, v)

@@ -278,7 +278,7 @@ def test_swing_clearance_check_names_the_step(talos):
 def test_height_reference_follows_the_support_smoothly(talos):
     terrain = stairs("stairs:0.15:0.30:2")
     plan = terrain_plan(talos, terrain)
-    ref = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0))
+    ref = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0), 0.0)
     ts = np.arange(0.0, plan.duration, 1e-3)
     z = np.array([ref.at(t) for t in ts])
     # continuous in position and velocity (finite differences)
@@ -302,7 +302,7 @@ def test_height_reference_dips_on_a_step_down(talos):
     sole at touchdown and back to the mean by the end of the double
     support; steps up and level steps are what they were without it."""
     plan = terrain_plan(talos, stairs("stairs:0.15:0.30:2"))
-    plain = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0))
+    plain = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0), 0.0)
     dip = ComHeightReference(plan, 0.877, 0.03, (0.0, 1.0), 1.0)
     ts = np.arange(0.0, plan.duration, 1e-3)
     z = np.array([dip.at(t) for t in ts])

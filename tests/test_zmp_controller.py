@@ -14,29 +14,40 @@ from wbc.geometry import point_in_polygon, project_to_polygon
 W2 = 10.0
 
 
+def _zmp(omega2, gamma=10.0, zeta=0.707, alpha=1.0, dt=1e-3, *,
+         check_gain_condition=True, clamp_to_support=False,
+         anti_windup=False, bound_generator=False):
+    """The controller with the paper's gains unless given."""
+    return IndirectZmpController(
+        omega2, gamma, zeta, alpha, dt,
+        check_gain_condition=check_gain_condition,
+        clamp_to_support=clamp_to_support, anti_windup=anti_windup,
+        bound_generator=bound_generator)
+
+
 def test_gamma_min_of_the_paper():
     # (19) with alpha = 1, zeta = 0.707: sqrt(10 / (3 zeta^2 - 1)) ~ sqrt(20)
     g = gamma_min(W2, 0.707, 1.0)
     assert g == pytest.approx(math.sqrt(W2 / (3 * 0.707 ** 2 - 1)))
     assert g == pytest.approx(math.sqrt(20.0), rel=1e-3)
-    assert IndirectZmpController(W2, 5.0).gamma_min == g  # 5 is inside (19)
+    assert _zmp(W2, 5.0).gamma_min == g  # 5 is inside (19)
 
 
 def test_gains_outside_19_are_rejected():
     with pytest.raises(InvalidGains, match=r"expected gamma > gamma_min = "
                        r"4.4742 1/s and 0.5774 < zeta <= 1"):
-        IndirectZmpController(W2, gamma=4.0)
+        _zmp(W2, gamma=4.0)
     with pytest.raises(InvalidGains, match=r"Expected 0.5774 < zeta <= 1"):
-        IndirectZmpController(W2, gamma=10.0, zeta=0.5)
+        _zmp(W2, gamma=10.0, zeta=0.5)
     with pytest.raises(InvalidGains, match=r"Expected 0 < alpha < sqrt\(3\)"):
-        IndirectZmpController(W2, gamma=10.0, alpha=2.0)
+        _zmp(W2, gamma=10.0, alpha=2.0)
     # explicit opt-out: (19) is only sufficient
-    ctrl = IndirectZmpController(W2, gamma=4.0, check_gain_condition=False)
+    ctrl = _zmp(W2, gamma=4.0, check_gain_condition=False)
     assert ctrl.gamma == 4.0
 
 
 def test_bad_state_is_rejected():
-    ctrl = IndirectZmpController(W2)
+    ctrl = _zmp(W2)
     z = np.zeros(2)
     with pytest.raises(InvalidState, match=r"Expected finite c, got"):
         ctrl.step([np.nan, 0.0], z, z, z, z)
@@ -48,7 +59,7 @@ def test_bad_state_is_rejected():
 
 
 def test_generator_is_the_exact_lipm_for_constant_input():
-    ctrl = IndirectZmpController(W2, dt=1e-3)
+    ctrl = _zmp(W2, dt=1e-3)
     ctrl.reset([0.1, -0.2], [0.3, 0.0])
     # zero errors (c = c_ref, dc = dc_ref) make u = p_ref constant
     w = math.sqrt(W2)
@@ -67,7 +78,7 @@ def test_generator_is_the_exact_lipm_for_constant_input():
 def test_ideal_closed_loop_matches_second_order_error_dynamics():
     # static reference (delta = 0): e'' + 2 zeta gamma e' + gamma^2 e = 0
     gamma, zeta, dt = 10.0, 0.707, 1e-3
-    ctrl = IndirectZmpController(W2, gamma, zeta, dt=dt)
+    ctrl = _zmp(W2, gamma, zeta, dt=dt)
     c_ref = np.array([0.0, 0.0])
     c_init = np.array([0.05, -0.03])
     c = c_init.copy()
@@ -89,7 +100,7 @@ def test_ideal_closed_loop_matches_second_order_error_dynamics():
 
 def test_clamp_to_support():
     square = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
-    ctrl = IndirectZmpController(W2, clamp_to_support=True)
+    ctrl = _zmp(W2, clamp_to_support=True)
     ctrl.reset([0.5, 0.0], [0.0, 0.0])
     out = ctrl.step([0.5, 0.0], [0, 0], [0, 0], [0, 0], [0, 0], square)
     assert not point_in_polygon(out.u_raw, square)
@@ -104,7 +115,7 @@ def test_clamp_to_support():
 def test_max_servo_lag():
     assert max_servo_lag(W2, 10.0, 0.707) == pytest.approx(
         2 * 0.707 * 10 / 110)
-    assert IndirectZmpController(W2).max_servo_lag == pytest.approx(0.12854,
+    assert _zmp(W2).max_servo_lag == pytest.approx(0.12854,
                                                                     rel=1e-4)
 
 
@@ -113,7 +124,7 @@ SQUARE = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
 
 def test_zmp_offset_clamps_u_plus_offset_into_the_support():
     # a moment's ZMP offset o: u is clamped so that u + o is in the polygon
-    ctrl = IndirectZmpController(W2, clamp_to_support=True)
+    ctrl = _zmp(W2, clamp_to_support=True)
     ctrl.reset([0.0, 0.0], [0.0, 0.0])
     o = np.array([0.0, 0.04])
     out = ctrl.step([0.0, -0.2], [0, 0], [0, 0], [0, 0], [0, 0], SQUARE, o)
@@ -131,7 +142,7 @@ def test_anti_windup_restarts_the_generator_only_when_clamped():
     c = np.array([0.05, 0.0])
     dc = np.array([0.3, 0.0])
     for clamped_state in (True, False):
-        ctrl = IndirectZmpController(W2, clamp_to_support=True,
+        ctrl = _zmp(W2, clamp_to_support=True,
                                      anti_windup=True)
         ctrl.reset([0.0, 0.0], [0.0, 0.0])
         # a far reference clamps u; a near one does not
@@ -151,7 +162,7 @@ def test_anti_windup_restarts_the_generator_only_when_clamped():
 def test_bounded_generator_stays_between_the_com_and_the_reference():
     # clamped tick: a generator wound up past the reference (x) and
     # behind the real CoM (y) is put back between the two, per axis
-    ctrl = IndirectZmpController(W2, clamp_to_support=True,
+    ctrl = _zmp(W2, clamp_to_support=True,
                                  bound_generator=True)
     c, dc = np.array([0.0, 0.05]), np.array([-0.2, 0.1])
     ref, dref = np.array([0.3, 0.0]), np.array([0.25, 0.0])
@@ -175,7 +186,7 @@ def test_bounded_generator_leaves_unclamped_ticks_to_the_law():
     # tick after tick, against the same controller without it
     runs = []
     for bound in (False, True):
-        ctrl = IndirectZmpController(W2, clamp_to_support=True,
+        ctrl = _zmp(W2, clamp_to_support=True,
                                      bound_generator=bound)
         ctrl.reset([0.03, 0.0], [0.0, 0.0])  # generator off the real CoM
         outs = [ctrl.step([0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0],

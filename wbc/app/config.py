@@ -22,7 +22,8 @@ from ..model.robot import find_description
 from ..planning.footstep_plan import FootstepPlan
 from ..planning.gaits import MIN_STEPS
 from ..planning.velocity import VelocityCommand
-from ..schema import check_fields, load_toml, parse, setting
+from ..schema import check_fields, declared_default, load_toml, parse, setting
+from ..simulation.plant_base import PlantSettings
 from ..simulation.plants import ENGINES
 from ..terrain import TerrainConfig
 
@@ -210,10 +211,12 @@ class WalkConfig:
         commands: ``(t, VelocityCommand)`` pairs of the velocity gait:
             the command from t in [s] on (before the first: standing).
         plan: A custom footstep plan (overrides gait).
-        dt: Plant time step, in [s].
+        dt: Plant time step, in [s] (default the plants' own,
+            :class:`~wbc.simulation.plant_base.PlantSettings`).
         control_dt: Control period, in [s]; a multiple of ``dt``
-            (plant substeps).
-        mu: Ground friction coefficient of the plant.
+            (plant substeps; default the plant's time step).
+        mu: Ground friction coefficient of the plant (default the
+            plants' own; a walk needs friction: > 0).
         settle_time: Time simulated at rest after the plan ends, in [s].
         controller: Controller setting overrides, a ``[controller]``
             table (see :class:`~wbc.control.settings.ControllerConfig`).
@@ -244,9 +247,10 @@ class WalkConfig:
     turn_angle: float | None = None
     duration: float | None = setting(None, gt=0.0)
     plan: FootstepPlan | None = None
-    dt: float = setting(1e-3, gt=0.0)
-    control_dt: float = setting(1e-3, gt=0.0)
-    mu: float = setting(0.8, gt=0.0)
+    dt: float = setting(declared_default(PlantSettings, "dt"), gt=0.0)
+    control_dt: float = setting(declared_default(PlantSettings, "dt"),
+                                gt=0.0)
+    mu: float = setting(declared_default(PlantSettings, "mu"), gt=0.0)
     settle_time: float = setting(1.0, ge=0.0)
     controller: dict[str, Any] = setting(default_factory=dict)
     config_file: str = ""

@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..control.settings import ControllerConfig
 from ..control.zmp_controller import gamma_min, max_servo_lag
 from ..exceptions import WbcError
 from ..model.robot import load_robot
@@ -309,7 +310,8 @@ def _experiments(out: Path, doc: Path, reuse: bool) -> dict[str, Any]:
     img.mkdir(parents=True, exist_ok=True)
     # walk (a) on defaults: the certificate figure
     _, cert_a, _ = _walk(out / "walk_a", {}, reuse=reuse)
-    base_gamma, base_zeta = 10.0, 0.707
+    defaults = ControllerConfig()
+    base_gamma, base_zeta = defaults.gamma, defaults.zeta
     if cert_a is not None:
         from ..paper.certificate import plot_certificate
         plot_certificate(cert_a, img / "wholebody_certificate.png")
@@ -441,9 +443,12 @@ def _section(cert_a: Certificate | None, init: list[dict],
                        "(25) holds", "|e_c| in the linear bound",
                        "max |e_c| / max bound [mm]"])
     L += ["", "![initial errors](img/wholebody_initial_errors.png)", ""]
+    defaults = ControllerConfig()
     L += ["### Gains on walk (a)", "",
-          f"gamma_min of (19) for zeta 0.707, alpha 1: "
-          f"{gamma_min(w2, 0.707, 1.0):.2f} 1/s; the last row is outside "
+          f"gamma_min of (19) for zeta {defaults.zeta:g}, alpha "
+          f"{defaults.alpha:g}: "
+          f"{gamma_min(w2, defaults.zeta, defaults.alpha):.2f} 1/s; the "
+          "last row is outside "
           "(19) (`check_gain_condition = false`).", ""]
     rows = []
     for r in gains:

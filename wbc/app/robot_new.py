@@ -159,9 +159,10 @@ def walking_defaults(analysis: BipedAnalysis) -> WalkingDefaults:
 
 def gains(com_height: float) -> tuple[float, float, float, float]:
     """``(gamma, zeta, alpha, gamma_min)`` for a COM height in [m]."""
-    zeta, alpha = 0.707, 1.0
+    defaults = ControllerConfig()
+    zeta, alpha = defaults.zeta, defaults.alpha
     gmin = gamma_min(GRAVITY / com_height, zeta, alpha)
-    gamma = ControllerConfig().gamma
+    gamma = defaults.gamma
     if gamma < GAMMA_MARGIN * gmin:
         gamma = _round(GAMMA_MARGIN * gmin, 0.5, "up")
     return gamma, zeta, alpha, gmin

@@ -125,9 +125,6 @@ class CentroidalPlan:
 
         Returns:
             The start of the references and the generator, in [m]. (2,).
-
-        Raises:
-            InvalidGains: Gains outside (19) (unless opted out).
         """
         cfg, plan = self._config, self._plan
         self._com_height = float(com[2])
@@ -152,7 +149,9 @@ class CentroidalPlan:
             self._zmp_reference, self._omega2, plan.duration, dt=self._dt)
         self._zmp_controller = IndirectZmpController(
             self._omega2, gamma=cfg.gamma, zeta=cfg.zeta, alpha=cfg.alpha,
-            dt=self._dt, check_gain_condition=cfg.check_gain_condition,
+            dt=self._dt,
+            # (19) is checked once, when the walking controller is built
+            check_gain_condition=False,
             clamp_to_support=cfg.clamp_zmp_to_support,
             anti_windup=cfg.generator_anti_windup,
             bound_generator=cfg.generator_bound)

@@ -217,8 +217,8 @@ class ProxQpBackend:
 
     name = "proxqp"
 
-    def __init__(self, n: int, n_eq: int, n_in: int, eps_abs: float = 1e-6,
-                 max_iter: int = 200):
+    def __init__(self, n: int, n_eq: int, n_in: int, *, eps_abs: float,
+                 max_iter: int):
         self.qp = core.ProxQp(n, n_eq, n_in, eps_abs, max_iter, MAX_ITER_IN)
         self._initialized = False
         self.cold_restarts = 0
@@ -339,8 +339,8 @@ class DaqpBackend:
 BACKENDS = ("proxqp", "daqp")
 
 
-def make_backend(name: str, n: int, n_eq: int, n_in: int,
-                 eps_abs: float = 1e-6, max_iter: int = 200) -> QpBackend:
+def make_backend(name: str, n: int, n_eq: int, n_in: int, *,
+                 eps_abs: float, max_iter: int) -> QpBackend:
     """The backend called ``name`` for a problem of the given sizes.
 
     Args:

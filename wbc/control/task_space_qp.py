@@ -39,7 +39,9 @@ accelerations and the joint-limit bounds relaxed into the objective).
 
 Example::
 
-    qp = TaskSpaceQp(robot)
+    cfg = ControllerConfig.for_robot(robot)
+    qp = TaskSpaceQp(robot, cfg.qp, dt=control_dt, armature=cfg.armature,
+                     backend=cfg.qp_backend)
     tasks = BipedTasks(qp)
     qp.update_state(q, v)
     tasks.land("left", transform_left_sole_to_world)
@@ -152,7 +154,7 @@ class TaskSpaceQp:
         dt: Control period, in [s] (kept for the callers' use).
         armature: Joint armature (reflected rotor inertia) in [kg m^2],
             shape (nv - 6,) or scalar, added to the controller's model.
-        backend: ``"proxqp"`` (default) or ``"daqp"``.
+        backend: ``"proxqp"`` or ``"daqp"``.
 
     Raises:
         InvalidConfig: Unknown backend, daqp missing for ``"daqp"``, or a
@@ -161,15 +163,14 @@ class TaskSpaceQp:
 
     BACKENDS = BACKENDS
 
-    def __init__(self, robot: RobotModel, config: QpConfig | None = None,
-                 dt: float = 1e-3, armature: Any = 0.0,
-                 backend: str = "proxqp"):
+    def __init__(self, robot: RobotModel, config: QpConfig, *, dt: float,
+                 armature: Any, backend: str):
         if backend not in BACKENDS:
             raise InvalidConfig(
                 f"Unknown QP backend '{backend}': expected one of "
                 f"{list(BACKENDS)}")
         self.robot = robot
-        self.config = cfg = config or QpConfig()
+        self.config = cfg = config
         self.model = pin.Model(robot.model)
         nv = self.model.nv
         arm = np.broadcast_to(np.asarray(armature, dtype=float), (nv - 6,))

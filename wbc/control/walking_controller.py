@@ -50,8 +50,15 @@ class WalkingController:
     Args:
         robot: The robot.
         plan: Timed footstep plan, starting at rest in double support.
-        config: Controller settings.
+        config: Controller settings (e.g.
+            :meth:`ControllerConfig.for_robot`).
         dt: Control period, in [s].
+
+    Raises:
+        InvalidGains: Gains outside (19) for the robot's nominal CoM height
+            (:meth:`~wbc.model.robot_model.RobotModel.nominal_com_height`),
+            unless ``check_gain_condition`` is off: checked here, before
+            anything runs.
         terrain: The ground walked on (None: the floor). On terrain, or
             with footholds off the floor, the CoM height follows the
             footholds, swings clear the terrain and step adaptation keeps
@@ -59,12 +66,14 @@ class WalkingController:
     """
 
     def __init__(self, robot: RobotModel, plan: FootstepPlan,
-                 config: ControllerConfig | None = None, dt: float = 1e-3,
+                 config: ControllerConfig, dt: float,
                  terrain: Terrain | None = None):
         if not dt > 0:
             raise InvalidConfig(f"Expected a control period dt > 0, got {dt}")
         self._robot, self._dt, self._terrain = robot, float(dt), terrain
-        self._config = cfg = config or ControllerConfig.for_robot(robot)
+        self._config = cfg = config
+        # the gain condition (19), once, before anything runs
+        cfg.check_gains(robot.nominal_com_height())
         self._qp = TaskSpaceQp(robot, cfg.qp, dt=dt, armature=cfg.armature,
                                backend=cfg.qp_backend)
         self._tasks = BipedTasks(self._qp)

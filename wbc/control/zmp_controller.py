@@ -69,7 +69,7 @@ class ZmpControlOutput(NamedTuple):
     u_raw: np.ndarray
 
 
-def zeta_range(alpha: float = 1.0) -> tuple[float, float]:
+def zeta_range(alpha: float) -> tuple[float, float]:
     """Interval of zeta allowed by (19): ``(1/sqrt(4 - alpha^2), 1]``.
 
     Raises:
@@ -82,8 +82,7 @@ def zeta_range(alpha: float = 1.0) -> tuple[float, float]:
     return 1.0 / math.sqrt(4.0 - alpha ** 2), 1.0
 
 
-def gamma_min(omega2: float, zeta: float = 0.707,
-              alpha: float = 1.0) -> float:
+def gamma_min(omega2: float, zeta: float, alpha: float) -> float:
     r"""Lower bound on gamma of the gain condition (19).
 
     Args:
@@ -155,11 +154,10 @@ class IndirectZmpController:
             zeta range), or non-positive gamma, zeta, omega2 or dt.
     """
 
-    def __init__(self, omega2: float, gamma: float = 10.0,
-                 zeta: float = 0.707, alpha: float = 1.0,
-                 dt: float = 1e-3, *, check_gain_condition: bool = True,
-                 clamp_to_support: bool = False, anti_windup: bool = False,
-                 bound_generator: bool = False):
+    def __init__(self, omega2: float, gamma: float, zeta: float,
+                 alpha: float, dt: float, *, check_gain_condition: bool,
+                 clamp_to_support: bool, anti_windup: bool,
+                 bound_generator: bool):
         for name, v in (("omega2", omega2), ("gamma", gamma),
                         ("zeta", zeta), ("dt", dt)):
             if not (math.isfinite(v) and v > 0):

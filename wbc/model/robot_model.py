@@ -133,3 +133,16 @@ class RobotModel:
                    for i in self.sole_frame_ids.values())
         q[2] -= zmin
         return q, np.zeros(self.model.nv)
+
+    def nominal_com_height(self) -> float:
+        """The nominal CoM height above the soles, in [m].
+
+        The description's ``[walking] com_height``, else the CoM height
+        of :meth:`reference_state`.
+        """
+        height = self.description.walking_limits.com_height
+        if height is not None:
+            return float(height)
+        q, _ = self.reference_state()
+        return float(pin.centerOfMass(self.model, self.model.createData(),
+                                      q)[2])

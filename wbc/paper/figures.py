@@ -62,7 +62,8 @@ PAPER: PaperParams = {
 def paper_reference(n: int = PAPER["n"]) -> FourierComReference:
     """The paper's Fourier CoM reference (12)-(13) with ``n`` harmonics."""
     w2 = lipm_omega2(PAPER["com_height"], PAPER["g"])
-    return FourierComReference(PAPER["A"], PAPER["B"], PAPER["T0"], w2, n)
+    return FourierComReference(PAPER["A"], PAPER["B"], PAPER["T0"], w2, n,
+                               PAPER["dt"])
 
 
 def _plot_reference(path: Path, t, p_ref, c_ref, p_fourier, axis: int,

@@ -260,7 +260,9 @@ def simulate_paper_loop(
     w2 = float(reference.omega2)
     ctrl = IndirectZmpController(
         w2, prm.gamma, prm.zeta, prm.alpha, dt,
-        check_gain_condition=check_gain_condition)
+        check_gain_condition=check_gain_condition,
+        # the paper's loop: the law (18) unclamped, its generator free
+        clamp_to_support=False, anti_windup=False, bound_generator=False)
     n = int(round(t_end / dt)) + 1
     t = np.arange(n) * dt
     c_ref, dc_ref, ddc_ref = reference.evaluate(t)

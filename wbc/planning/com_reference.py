@@ -223,7 +223,7 @@ class FourierComReference(ComReference):
     """
 
     def __init__(self, A: float, B: float, T0: float, omega2: float,
-                 n: int = 12, dt: float = 1e-3):
+                 n: int, dt: float):
         self.zmp_ref = PeriodicZmpReference(A, B, T0)
         self.A, self.B, self.T0 = self.zmp_ref.A, self.zmp_ref.B, float(T0)
         self.omega2 = _check_omega2(omega2)
@@ -336,8 +336,8 @@ class BoundedComPlanner(ComReference):
         InvalidConfig: Non-positive durations or windows.
     """
 
-    def __init__(self, zmp_ref, omega2: float, duration: float | None = None,
-                 dt: float = 1e-3, *, start_window: float | None = None,
+    def __init__(self, zmp_ref, omega2: float, duration: float | None,
+                 dt: float, *, start_window: float | None = None,
                  end_window: float | None = None):
         self.zmp_ref = zmp_ref
         self.omega2 = _check_omega2(omega2)
@@ -479,9 +479,8 @@ class ComHeightReference:
             support level's height above the lower sole (>= 0).
     """
 
-    def __init__(self, plan, height: float, lowering: float = 0.0,
-                 crouch: tuple[float, float] = (0.0, 1.0),
-                 step_down_dip: float = 0.0):
+    def __init__(self, plan, height: float, lowering: float,
+                 crouch: tuple[float, float], step_down_dip: float):
         self.height = float(height)
         self.lowering = float(lowering)
         self.step_down_dip = float(step_down_dip)

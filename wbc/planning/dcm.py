@@ -136,7 +136,7 @@ class OnlineComPlanner(ComReference):
 
     def __init__(self, zmp_ref, omega2: float, t0: float,
                  c0: npt.ArrayLike, dc0: npt.ArrayLike,
-                 window: float = 0.4):
+                 window: float):
         self.zmp_ref = zmp_ref
         self.omega2 = _check_omega2(omega2)
         w = math.sqrt(self.omega2)

@@ -40,14 +40,13 @@ from wbc.app.walk import build_walk
 from wbc.geometry import tilt_of_quaternion
 from wbc.model.robot import RobotModel, load_robot
 from wbc.planning import gaits
+from wbc.simulation.survival import SurvivalRule
 
 ROBOT = "talos_reduced"
 FRAME = "torso_2_link"
 DURATION = 0.05
 #: Survival: judged this long after the push, in [s].
 HORIZON = 3.0
-MAX_TILT_DEG = 15.0
-MIN_HEIGHT_RATIO = 0.8
 
 #: Step 3 of walk (a): the right foot swings from 3.2 to 4.0 s, then
 #: double support to 4.3 s. Directions in world degrees (0 = forward).
@@ -160,15 +159,8 @@ def trial(case: Case, controller: dict[str, Any], plant: str
     out = {"max_tilt": float(tilt[after].max()), "wall": wall,
            "adaptations": walk.controller.statistics().step_adaptations,
            "impulse": case.dv * mass}
-    height = q[-1, 2] / q[0, 2]
-    if reason:
-        out.update(survived=False, reason=reason)
-    elif tilt[-1] >= MAX_TILT_DEG:
-        out.update(survived=False, reason=f"tilt {tilt[-1]:.1f} deg at end")
-    elif height < MIN_HEIGHT_RATIO:
-        out.update(survived=False, reason=f"height {height:.0%} at end")
-    else:
-        out.update(survived=True, reason="")
+    verdict = SurvivalRule().judge(log, reason)
+    out.update(survived=verdict.survived, reason=verdict.reason)
     return out
 
 

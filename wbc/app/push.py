@@ -44,6 +44,7 @@ from ..schema import check_fields, parse, setting
 from ..simulation.metrics import RESPONSE_KEYS
 from ..simulation.plants import ENGINES
 from ..simulation.run_file import json_text
+from ..simulation.survival import SurvivalRule
 from . import push_ihmc
 from .campaign.bisection import Grid
 from .campaign.report import (
@@ -85,10 +86,8 @@ STANDING_PUSH_TIME = 1.0
 TOUCHDOWN_DELAY = 0.05
 #: Shortest initial double support of the standing plan, in [s].
 STANDING_TIME = 6.0
-#: Survival: base tilt below this, in [deg], and height at least this
-#: fraction of its start, ``horizon`` after the push.
-MAX_TILT_DEG = 15.0
-MIN_HEIGHT_RATIO = 0.8
+#: Survival, judged ``horizon`` after the push: the rule's defaults.
+SURVIVAL = SurvivalRule()
 
 OUTPUT_FILES = ("push.json", "push.md", "push_polar.png")
 #: The options of one protocol only: field -> (protocol, option).
@@ -305,9 +304,9 @@ class PushSpec:
                 "standing_time": max(STANDING_TIME, STANDING_PUSH_TIME
                                      + self.duration + self.horizon
                                      + 1.0),
-                "horizon": self.horizon, "max_tilt_deg": MAX_TILT_DEG,
+                "horizon": self.horizon, "max_tilt_deg": SURVIVAL.max_tilt_deg,
                 "engine": self.engine,
-                "min_height_ratio": MIN_HEIGHT_RATIO},
+                "min_height_ratio": SURVIVAL.min_height_ratio},
             "push": {
                 "phases": [PHASES[self.phase]],
                 "directions_deg": list(self.directions_deg),
@@ -579,8 +578,8 @@ def _write_json(path: Path, spec: PushSpec, campaign: Campaign,
         "survival": (
             f"no fall detected to the end of the walk (at least "
             f"{spec.horizon:g} s after the push ends), then base tilt < "
-            f"{MAX_TILT_DEG:g} deg and base height >= "
-            f"{MIN_HEIGHT_RATIO:.0%} of its start"
+            f"{SURVIVAL.max_tilt_deg:g} deg and base height >= "
+            f"{SURVIVAL.min_height_ratio:.0%} of its start"
             + (f"; the largest base tilt after the push is recorded "
                f"(target < {push_ihmc.MAX_TILT_DEG:g} deg)" if spec.ihmc
                else "")),
@@ -622,8 +621,8 @@ def markdown(spec: PushSpec, limits: list[dict[str, Any]]) -> str:
         f"{'every' if spec.scan else 'by bisection at'} "
         f"{spec.resolution:g} N s; survived = no fall detected to the "
         f"end of the walk (at least {spec.horizon:g} s after the push), "
-        f"then tilt < {MAX_TILT_DEG:g} deg and base height >= "
-        f"{MIN_HEIGHT_RATIO:.0%}. Direction 0 deg = "
+        f"then tilt < {SURVIVAL.max_tilt_deg:g} deg and base height >= "
+        f"{SURVIVAL.min_height_ratio:.0%}. Direction 0 deg = "
         "forward (+x), 90 deg = left.", "",
         "| direction [deg] | survived up to [N s] | failed at [N s] | "
         "failure reason | what bounded it |", "|---|---|---|---|---|"]

@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ...simulation.metrics import PUSH_RESPONSE_TIME
+from ...simulation.survival import SurvivalRule
 from .bisection import Grid, limit
 from .response import cause_tally, recorded, response
 from .scale import project_push_map
@@ -339,8 +340,9 @@ def robustness_doc(entries: list[tuple[Campaign, pd.DataFrame]],
         "0.1 s. A trial **survives** when no fall is detected (base "
         "below 60 % of its height or tilted over 30 deg) to the end of "
         "the walk (its plan and 1 s of settling, at least `horizon` after "
-        "the push) and there the base tilt is below 15 deg and its height "
-        "at least 80 % of its start. Push limits come from a bisection "
+        "the push) and there the base tilt is below "
+        f"{SurvivalRule().max_tilt_deg:g} deg and its height at least "
+        f"{SurvivalRule().min_height_ratio * 100:g} % of its start. Push limits come from a bisection "
         "on the impulse on a grid (the resolution is in each campaign "
         "file); a bisection assumes survival is monotonic in the impulse, "
         "which it is not everywhere: `wbc push --scan` tries every "

@@ -25,8 +25,9 @@ from pathlib import Path
 from typing import Any
 
 from ...exceptions import InvalidConfig
-from ...schema import load_toml, parse, setting
+from ...schema import declared_default, load_toml, parse, setting
 from ...simulation.plants import ENGINES
+from ...simulation.survival import SurvivalRule
 
 PHASES = ("standing", "mid_single_support", "after_touchdown", "swing",
           "transfer")
@@ -77,7 +78,7 @@ class WalkTable:
             plan and 1 s of settling), and at least this long after the
             push ends, in [s].
         max_tilt_deg: Survival: base tilt below this at the end, in
-            [deg].
+            [deg] (:class:`~wbc.simulation.survival.SurvivalRule`).
         min_height_ratio: Survival: base height at least this fraction
             of its start at the end.
         engine: Plant engine, ``pinocchio`` or ``mujoco``.
@@ -91,8 +92,10 @@ class WalkTable:
     standing_time: float = setting(6.0, gt=0.0)
     mu: float = setting(0.8, gt=0.0)
     horizon: float = setting(2.0, gt=0.0)
-    max_tilt_deg: float = setting(15.0, gt=0.0, lt=90.0)
-    min_height_ratio: float = setting(0.8, gt=0.0, lt=1.0)
+    max_tilt_deg: float = setting(
+        declared_default(SurvivalRule, "max_tilt_deg"), gt=0.0, lt=90.0)
+    min_height_ratio: float = setting(
+        declared_default(SurvivalRule, "min_height_ratio"), gt=0.0, lt=1.0)
     engine: str = setting("pinocchio", choices=ENGINES)
 
 
@@ -254,8 +257,10 @@ SPEC_KEYS: dict[str, Any] = {
     "noise_v": 0.0, "torque_delay": 0, "seed": 0, "push_phase": "",
     "push_direction_deg": 0.0, "push_impulse": 0.0, "push_duration": 0.1,
     "push_frame": "", "push_step": 3, "push_time": 1.0,
-    "touchdown_delay": 0.05, "horizon": 2.0, "max_tilt_deg": 15.0,
-    "min_height_ratio": 0.8, "engine": "pinocchio",
+    "touchdown_delay": 0.05, "horizon": 2.0,
+    "max_tilt_deg": declared_default(SurvivalRule, "max_tilt_deg"),
+    "min_height_ratio": declared_default(SurvivalRule, "min_height_ratio"),
+    "engine": "pinocchio",
     "push_swing_fraction": 0.5, "push_direction": "",
     "push_stance_foot": "",
 }

@@ -31,6 +31,7 @@ from ...model.robot import RobotModel, load_robot
 from ...planning import gaits
 from ...planning.footstep_plan import FootstepPlan
 from ...simulation.metrics import RESPONSE_KEYS, push_response, summarize
+from ...simulation.survival import SurvivalRule
 from ..config import Push, WalkConfig
 from ..walk import build_walk
 
@@ -269,8 +270,9 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
         log = rec.trimmed()
         if len(log["t"]):
             out["simulated_time"] = float(log["t"][-1])
-    q = log["q"][-1]
-    out["final_tilt_deg"] = _tilt_deg(q)
+    rule = SurvivalRule(spec["max_tilt_deg"], spec["min_height_ratio"])
+    verdict = rule.judge(log, reason)
+    out["final_tilt_deg"] = verdict.final_tilt_deg
     out["robot_mass"] = nominal.mass
     if pushes:
         out["push_delta_v"] = spec["push_impulse"] / nominal.mass
@@ -281,23 +283,13 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
         out.update(push_response(log, plant_robot,
                                  walk.controller.statistics(),
                                  pushes[0].t, pushes[0].duration))
-    out["final_height_ratio"] = float(q[2] / log["q"][0][2])
+    out["final_height_ratio"] = verdict.final_height_ratio
     summary = summarize(log, plant_robot, plan, walk.plant,
                         walk.controller.statistics(), spec["mu"])
     for key in OUTCOME_KEYS:
         if key in summary:
             out[key] = summary[key]
-    if reason:
-        out.update(outcome="fell", survived=False, reason=reason,
-                   fall_time=float(log["t"][-1]))
-    elif out["final_tilt_deg"] >= spec["max_tilt_deg"]:
-        out.update(outcome="fell", survived=False,
-                   reason=f"base tilt {out['final_tilt_deg']:.1f} deg at "
-                   f"the end (>= {spec['max_tilt_deg']:g})")
-    elif out["final_height_ratio"] < spec["min_height_ratio"]:
-        out.update(outcome="fell", survived=False,
-                   reason=f"base height {out['final_height_ratio']:.0%} "
-                   f"of its start at the end (< "
-                   f"{spec['min_height_ratio']:.0%})")
-    else:
-        out.update(outcome="survived", survived=True, reason="")
+    out.update(outcome=verdict.outcome, survived=verdict.survived,
+               reason=verdict.reason)
+    if reason:  # a detected fall: when it stopped the walk
+        out["fall_time"] = float(log["t"][-1])

@@ -47,7 +47,7 @@ def ref():
     ("ideal", {}), ("sine", {"eps_amp": 0.005}), ("lag", {"tau": 0.015})])
 def test_simplified_model_holds_at_every_tick(ref, tracking, kw):
     log = simulate_paper_loop(ref, ControllerParams(GAMMA, ZETA, ALPHA),
-                              tracking, t_end=4.0, **kw)
+                              tracking, t_end=4.0, dt=1e-3, **kw)
     cert = certify_arrays(_arrays(log), omega2=W2, gamma=GAMMA,
                           zeta=ZETA, alpha=ALPHA)
     # the same quantities as the model's own log
@@ -68,7 +68,8 @@ def test_simplified_model_holds_at_every_tick(ref, tracking, kw):
 
 def test_the_printed_25_fails_where_the_corrected_holds(ref):
     log = simulate_paper_loop(ref, ControllerParams(GAMMA, ZETA, ALPHA),
-                              "sine", t_end=4.0, eps_amp=0.005)
+                              "sine", t_end=4.0, eps_amp=0.005,
+                              dt=1e-3)
     cert = certify_arrays(_arrays(log), omega2=W2, gamma=GAMMA,
                           zeta=ZETA, alpha=ALPHA)
     printed = dissipation_bound(cert.e_c, cert.e_p, cert.eta, cert.deta,
@@ -90,7 +91,7 @@ def test_coefficients_and_rate():
 
 def test_clamped_ticks_are_detected_and_counted(ref):
     log = simulate_paper_loop(ref, ControllerParams(GAMMA, ZETA, ALPHA),
-                              "ideal", t_end=1.0)
+                              "ideal", t_end=1.0, dt=1e-3)
     a = _arrays(log)
     a["zmp_raw"] = a["zmp_raw"].copy()
     a["zmp_raw"][100:110, 0] += 0.1

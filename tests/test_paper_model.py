@@ -22,10 +22,10 @@ def ref():
 @pytest.fixture(scope="module")
 def loops(ref):
     return {
-        "ideal": simulate_paper_loop(ref, tracking="ideal"),
-        "lag": simulate_paper_loop(ref, tracking="lag", tau=0.015),
+        "ideal": simulate_paper_loop(ref, tracking="ideal", dt=1e-3),
+        "lag": simulate_paper_loop(ref, tracking="lag", tau=0.015, dt=1e-3),
         "sine": simulate_paper_loop(ref, tracking="sine", eps_amp=0.005,
-                                    eps_freq=1.0),
+                                    eps_freq=1.0, dt=1e-3),
     }
 
 
@@ -114,7 +114,7 @@ def test_servo_lag_threshold(ref):
     tau_max = max_servo_lag(W2, GAMMA, ZETA)
     for factor in (0.8, 1.2):
         tau = factor * tau_max
-        log = simulate_paper_loop(ref, tracking="lag", tau=tau)
+        log = simulate_paper_loop(ref, tracking="lag", tau=tau, dt=1e-3)
         e = np.abs(log.e_c).max(axis=1)
         env = [e[(log.t >= a) & (log.t < a + 1)].max() for a in range(10)]
         roots = np.roots([tau, 1.0, 2 * ZETA * GAMMA - W2 * tau,
@@ -133,6 +133,7 @@ def test_servo_lag_threshold(ref):
 def test_higher_gamma_settles_faster(ref):
     times = []
     for g in (5.0, 10.0, 20.0):
-        log = simulate_paper_loop(ref, ControllerParams(gamma=g), t_end=3.0)
+        log = simulate_paper_loop(ref, ControllerParams(gamma=g), t_end=3.0,
+                                  dt=1e-3)
         times.append(settling_time(log.t, log.e_c, 1e-3))
     assert times[0] > times[1] > times[2]

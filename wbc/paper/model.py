@@ -49,15 +49,18 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 
+from ..control.settings import ControllerConfig
 from ..control.zmp_controller import IndirectZmpController
 from ..exceptions import InvalidConfig
+from ..schema import declared_default
 
 TRACKING_MODELS = ("ideal", "lag", "sine")
 
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Gains of the indirect ZMP controller.
+    """Gains of the indirect ZMP controller (default: the walking
+    controller's, which are the paper's).
 
     Attributes:
         gamma: Error-dynamics bandwidth, in [1/s].
@@ -65,9 +68,9 @@ class ControllerParams:
         alpha: Weight of the proof (19), (25).
     """
 
-    gamma: float = 10.0
-    zeta: float = 0.707
-    alpha: float = 1.0
+    gamma: float = declared_default(ControllerConfig, "gamma")
+    zeta: float = declared_default(ControllerConfig, "zeta")
+    alpha: float = declared_default(ControllerConfig, "alpha")
 
 
 @dataclass
@@ -216,7 +219,7 @@ def simulate_paper_loop(
     c_des0: npt.ArrayLike | None = None,
     dc_des0: npt.ArrayLike | None = None,
     t_end: float = 10.0,
-    dt: float = 1e-3,
+    dt: float,
     check_gain_condition: bool = True,
 ) -> PaperLoopLog:
     """Simulate the paper's closed loop (Fig. 6) on the simplified model.

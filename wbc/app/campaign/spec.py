@@ -26,6 +26,7 @@ from typing import Any
 
 from ...exceptions import InvalidConfig
 from ...schema import declared_default, load_toml, parse, setting
+from ...simulation.plant_base import PlantSettings
 from ...simulation.plants import ENGINES
 from ...simulation.survival import SurvivalRule
 
@@ -90,7 +91,7 @@ class WalkTable:
     single_support: float = setting(0.8, gt=0.0)
     double_support: float = setting(0.3, gt=0.0)
     standing_time: float = setting(6.0, gt=0.0)
-    mu: float = setting(0.8, gt=0.0)
+    mu: float = setting(declared_default(PlantSettings, "mu"), gt=0.0)
     horizon: float = setting(2.0, gt=0.0)
     max_tilt_deg: float = setting(
         declared_default(SurvivalRule, "max_tilt_deg"), gt=0.0, lt=90.0)
@@ -252,7 +253,8 @@ class CampaignFile:
 SPEC_KEYS: dict[str, Any] = {
     "robot": "talos_reduced", "scenario": "walk", "steps": 4,
     "step_length": 0.2, "single_support": 0.8, "double_support": 0.3,
-    "standing_time": 6.0, "mu": 0.8, "gamma": None, "zeta": None,
+    "standing_time": 6.0, "mu": declared_default(PlantSettings, "mu"),
+    "gamma": None, "zeta": None,
     "mass_scale": 1.0, "torso_com_offset": 0.0, "noise_q": 0.0,
     "noise_v": 0.0, "torque_delay": 0, "seed": 0, "push_phase": "",
     "push_direction_deg": 0.0, "push_impulse": 0.0, "push_duration": 0.1,

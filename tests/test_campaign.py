@@ -525,3 +525,24 @@ def test_a_push_judged_past_the_plan_end_is_an_outcome_not_an_error():
     assert out["outcome"] in ("survived", "fell"), out["reason"]
     assert out["simulated_time"] == pytest.approx(
         out["push_start"] + 0.1 + 2.0, abs=2e-3)
+
+
+def test_a_trial_spec_is_the_flat_record_of_its_typed_setup():
+    from wbc.app.campaign.spec import PushTable, TrialSpec, WalkTable
+
+    record = dict(SPEC_KEYS, gamma=12.0, push_phase="standing",
+                  push_impulse=40.0)
+    setup = TrialSpec.of(record)
+    assert (setup.gamma, setup.push_phase, setup.push_impulse) == (
+        12.0, "standing", 40.0)
+    assert setup.flat() == record and TrialSpec().flat() == SPEC_KEYS
+    assert trial_id(setup.flat()) == trial_id(record)
+    with pytest.raises(InvalidConfig, match=r"unknown keys \['gama'\]"):
+        TrialSpec.of({"gama": 12.0})
+    # the campaign file's tables default to the trial's setup
+    walk, push = WalkTable(), PushTable(phases=["standing"])
+    assert (walk.steps, walk.mu, walk.max_tilt_deg, walk.horizon) == (
+        setup.steps, setup.mu, setup.max_tilt_deg, setup.horizon)
+    assert (push.duration, push.step, push.standing_time,
+            push.touchdown_delay) == (setup.push_duration, setup.push_step,
+                                      setup.push_time, setup.touchdown_delay)

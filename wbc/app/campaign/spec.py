@@ -9,8 +9,9 @@ the seeds). Every table is parsed by :func:`wbc.schema.parse`: a wrong
 key, type or range is one :class:`~wbc.exceptions.InvalidConfig` line
 naming the file, the table and the key.
 
-A trial specification is a flat dict of JSON scalars (:data:`SPEC_KEYS`);
-its id is a hash of its canonical JSON, so the same trial has the same id
+A trial specification is the flat record of its typed setup
+(:class:`TrialSpec`, :data:`SPEC_KEYS` its defaults), a flat dict of JSON
+scalars; its id is a hash of its canonical JSON, so the same trial has the same id
 in every run of the campaign (what makes a campaign resumable).
 """
 
@@ -20,9 +21,9 @@ import hashlib
 import itertools
 import json
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
 
 from ...exceptions import InvalidConfig
 from ...schema import declared_default, load_toml, parse, setting
@@ -61,6 +62,124 @@ class CampaignTable:
 
 
 @dataclass(frozen=True)
+class TrialSpec:
+    """The setup of one campaign trial, typed; its flat record is its spec.
+
+    A trial's specification is :meth:`flat` (a flat dict of JSON
+    scalars, the record stored with its outcome), and its id a hash of
+    that record (:func:`trial_id`); :meth:`of` reads a record back. The
+    defaults here are the trial's (no push, nominal robot), and the
+    campaign file's ``[walk]`` and ``[push]`` tables take theirs from
+    them.
+
+    Attributes:
+        robot: Robot description name.
+        scenario: ``walk`` or ``standing`` (see :class:`WalkTable`).
+        steps: Steps of the straight walk.
+        step_length: Step length, in [m].
+        single_support: Swing duration, in [s].
+        double_support: Double support between steps, in [s].
+        standing_time: Initial double support of the standing plan, in
+            [s].
+        mu: Plant friction coefficient (default the plants').
+        gamma: Controller gain gamma of (18), in [1/s] (None: the
+            robot's).
+        zeta: Controller damping zeta of (18) (None: the robot's).
+        mass_scale: Factor on the plant robot's masses and inertias.
+        torso_com_offset: Shift of the plant's torso CoM, in [m].
+        noise_q: Std of the joint position noise, in [rad].
+        noise_v: Std of the joint velocity noise, in [rad/s].
+        torque_delay: Torque delay, in [ticks].
+        seed: Seed of the state noise.
+        push_phase: Phase of the push (empty: no push).
+        push_direction_deg: World direction of the push, in [deg].
+        push_impulse: Impulse, in [N.s].
+        push_duration: How long the push is held, in [s].
+        push_frame: Frame pushed (empty: the base).
+        push_step: Step (1-based) of the walking phases.
+        push_time: Start of a standing push, in [s].
+        touchdown_delay: Delay of an ``after_touchdown`` push after the
+            planned touchdown, in [s].
+        horizon: Survival is judged at least this long after the push
+            ends, in [s].
+        max_tilt_deg: Survival: base tilt below this at the end, in [deg]
+            (default :class:`~wbc.simulation.survival.SurvivalRule`'s).
+        min_height_ratio: Survival: base height at least this fraction of
+            its start at the end (default the rule's).
+        engine: Plant engine.
+        push_swing_fraction: Start of a ``swing`` push, as a fraction of
+            the swing.
+        push_direction: A direction named relative to the stance foot
+            (empty: ``push_direction_deg`` as given).
+        push_stance_foot: The stance foot that name refers to.
+    """
+
+    robot: str = "talos_reduced"
+    scenario: str = "walk"
+    steps: int = 4
+    step_length: float = 0.2
+    single_support: float = 0.8
+    double_support: float = 0.3
+    standing_time: float = 6.0
+    mu: float = declared_default(PlantSettings, "mu")
+    gamma: float | None = None
+    zeta: float | None = None
+    mass_scale: float = 1.0
+    torso_com_offset: float = 0.0
+    noise_q: float = 0.0
+    noise_v: float = 0.0
+    torque_delay: int = 0
+    seed: int = 0
+    push_phase: str = ""
+    push_direction_deg: float = 0.0
+    push_impulse: float = 0.0
+    push_duration: float = 0.1
+    push_frame: str = ""
+    push_step: int = 3
+    push_time: float = 1.0
+    touchdown_delay: float = 0.05
+    horizon: float = 2.0
+    max_tilt_deg: float = declared_default(SurvivalRule, "max_tilt_deg")
+    min_height_ratio: float = declared_default(SurvivalRule,
+                                               "min_height_ratio")
+    engine: str = "pinocchio"
+    push_swing_fraction: float = 0.5
+    push_direction: str = ""
+    push_stance_foot: str = ""
+
+    def flat(self) -> dict[str, Any]:
+        """The flat record: field -> value (what :func:`trial_id` hashes)."""
+        return asdict(self)
+
+    @classmethod
+    def of(cls, spec: Mapping[str, Any] | TrialSpec) -> TrialSpec:
+        """The typed setup of a flat record (its values as they are).
+
+        Raises:
+            InvalidConfig: A key that is no field of a trial's setup.
+        """
+        if isinstance(spec, TrialSpec):
+            return spec
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(spec) - names)
+        if unknown:
+            raise InvalidConfig(
+                f"trial spec: unknown keys {unknown}; expected keys among "
+                f"{sorted(names)}")
+        return cls(**spec)
+
+    @property
+    def survival(self) -> SurvivalRule:
+        """The rule the trial is judged by."""
+        return SurvivalRule(self.max_tilt_deg, self.min_height_ratio)
+
+
+def _trial(name: str) -> Any:
+    """The trial's default of ``name``, declared by :class:`TrialSpec`."""
+    return declared_default(TrialSpec, name)
+
+
+@dataclass(frozen=True)
 class WalkTable:
     """``[walk]``: the walk of every trial and what survival means.
 
@@ -85,19 +204,18 @@ class WalkTable:
         engine: Plant engine, ``pinocchio`` or ``mujoco``.
     """
 
-    scenario: str = setting("walk", choices=SCENARIOS)
-    steps: int = setting(4, ge=3)
-    step_length: float = setting(0.2, ge=0.0)
-    single_support: float = setting(0.8, gt=0.0)
-    double_support: float = setting(0.3, gt=0.0)
-    standing_time: float = setting(6.0, gt=0.0)
-    mu: float = setting(declared_default(PlantSettings, "mu"), gt=0.0)
-    horizon: float = setting(2.0, gt=0.0)
-    max_tilt_deg: float = setting(
-        declared_default(SurvivalRule, "max_tilt_deg"), gt=0.0, lt=90.0)
-    min_height_ratio: float = setting(
-        declared_default(SurvivalRule, "min_height_ratio"), gt=0.0, lt=1.0)
-    engine: str = setting("pinocchio", choices=ENGINES)
+    scenario: str = setting(_trial("scenario"), choices=SCENARIOS)
+    steps: int = setting(_trial("steps"), ge=3)
+    step_length: float = setting(_trial("step_length"), ge=0.0)
+    single_support: float = setting(_trial("single_support"), gt=0.0)
+    double_support: float = setting(_trial("double_support"), gt=0.0)
+    standing_time: float = setting(_trial("standing_time"), gt=0.0)
+    mu: float = setting(_trial("mu"), gt=0.0)
+    horizon: float = setting(_trial("horizon"), gt=0.0)
+    max_tilt_deg: float = setting(_trial("max_tilt_deg"), gt=0.0, lt=90.0)
+    min_height_ratio: float = setting(_trial("min_height_ratio"), gt=0.0,
+                                      lt=1.0)
+    engine: str = setting(_trial("engine"), choices=ENGINES)
 
 
 @dataclass(frozen=True)
@@ -176,11 +294,11 @@ class PushTable:
     delta_v: list[float] = setting(default_factory=list, ge=0.0)
     scan_beyond: int = setting(-1, ge=-1)
     bisection: BisectionTable | None = None
-    duration: float = setting(0.1, gt=0.0)
-    frame: str = ""
-    step: int = setting(3, ge=1)
-    standing_time: float = setting(1.0, ge=0.0)
-    touchdown_delay: float = setting(0.05, ge=0.0)
+    duration: float = setting(_trial("push_duration"), gt=0.0)
+    frame: str = _trial("push_frame")
+    step: int = setting(_trial("push_step"), ge=1)
+    standing_time: float = setting(_trial("push_time"), ge=0.0)
+    touchdown_delay: float = setting(_trial("touchdown_delay"), ge=0.0)
 
 
 def _list(name: str, lo: float | None = None, gt: float | None = None,
@@ -249,23 +367,9 @@ class CampaignFile:
     sweep: SweepTable = setting(default_factory=SweepTable)
 
 
-#: Keys of a trial specification and their defaults (no push, nominal).
-SPEC_KEYS: dict[str, Any] = {
-    "robot": "talos_reduced", "scenario": "walk", "steps": 4,
-    "step_length": 0.2, "single_support": 0.8, "double_support": 0.3,
-    "standing_time": 6.0, "mu": declared_default(PlantSettings, "mu"),
-    "gamma": None, "zeta": None,
-    "mass_scale": 1.0, "torso_com_offset": 0.0, "noise_q": 0.0,
-    "noise_v": 0.0, "torque_delay": 0, "seed": 0, "push_phase": "",
-    "push_direction_deg": 0.0, "push_impulse": 0.0, "push_duration": 0.1,
-    "push_frame": "", "push_step": 3, "push_time": 1.0,
-    "touchdown_delay": 0.05, "horizon": 2.0,
-    "max_tilt_deg": declared_default(SurvivalRule, "max_tilt_deg"),
-    "min_height_ratio": declared_default(SurvivalRule, "min_height_ratio"),
-    "engine": "pinocchio",
-    "push_swing_fraction": 0.5, "push_direction": "",
-    "push_stance_foot": "",
-}
+#: Keys of a trial specification and their defaults (no push, nominal):
+#: the flat record of the default :class:`TrialSpec`.
+SPEC_KEYS: dict[str, Any] = TrialSpec().flat()
 #: Keys left out of a trial's id at these values: added after campaigns
 #: had stored results, whose trials keep their ids.
 LATER_KEYS = {"engine": "pinocchio", "push_swing_fraction": 0.5,

@@ -31,9 +31,9 @@ from ...model.robot import RobotModel, load_robot
 from ...planning import gaits
 from ...planning.footstep_plan import FootstepPlan
 from ...simulation.metrics import RESPONSE_KEYS, push_response, summarize
-from ...simulation.survival import SurvivalRule
 from ..config import Push, WalkConfig
 from ..walk import build_walk
+from .spec import TrialSpec
 
 #: Outcome columns of a trial (besides its spec, id, wall time, worker).
 OUTCOME_KEYS = (
@@ -110,18 +110,22 @@ def perturbed_robot(robot: RobotModel, mass_scale: float = 1.0,
     return dataclasses.replace(robot, model=model)
 
 
-def _plan(robot: RobotModel, spec: dict[str, Any]) -> FootstepPlan:
-    ss, ds = spec["single_support"], spec["double_support"]
-    if spec["scenario"] == "standing":
+def _plan(robot: RobotModel, spec: TrialSpec | dict[str, Any]
+          ) -> FootstepPlan:
+    """The trial's footstep plan (a flat record or its typed setup)."""
+    spec = TrialSpec.of(spec)
+    ss, ds = spec.single_support, spec.double_support
+    if spec.scenario == "standing":
         return gaits.in_place_plan(
-            robot, duration=spec["standing_time"] + 2 * (ss + ds) + 1.0,
-            timing=gaits.Timing(ss, ds, spec["standing_time"]))
-    return gaits.straight_plan(robot, n_steps=spec["steps"],
-                               step_length=spec["step_length"],
+            robot, duration=spec.standing_time + 2 * (ss + ds) + 1.0,
+            timing=gaits.Timing(ss, ds, spec.standing_time))
+    return gaits.straight_plan(robot, n_steps=spec.steps,
+                               step_length=spec.step_length,
                                timing=gaits.Timing(ss, ds))
 
 
-def push_start(plan: FootstepPlan, spec: dict[str, Any]) -> float:
+def push_start(plan: FootstepPlan, spec: TrialSpec | dict[str, Any]
+               ) -> float:
     """Start time of the trial's push, in [s].
 
     ``standing``: ``push_time``; ``mid_single_support`` and ``transfer``:
@@ -133,20 +137,21 @@ def push_start(plan: FootstepPlan, spec: dict[str, Any]) -> float:
     Raises:
         ValueError: The plan has no step ``push_step``.
     """
-    phase = spec["push_phase"]
+    spec = TrialSpec.of(spec)
+    phase = spec.push_phase
     if phase == "standing":
-        return float(spec["push_time"])
+        return float(spec.push_time)
     swings = [ph for ph in plan.phases if ph.kind == "single"]
-    k = spec["push_step"]
+    k = spec.push_step
     if not 1 <= k <= len(swings):
         raise ValueError(f"push_step {k}: the plan has {len(swings)} "
                          "steps")
     swing = swings[k - 1]
     if phase == "mid_single_support":
         mid = 0.5 * (swing.t_start + swing.t_end)
-        return mid - 0.5 * spec["push_duration"]
+        return mid - 0.5 * spec.push_duration
     if phase == "swing":
-        return swing.t_start + spec["push_swing_fraction"] * (
+        return swing.t_start + spec.push_swing_fraction * (
             swing.t_end - swing.t_start)
     if phase == "transfer":
         i = plan.phases.index(swing)
@@ -155,8 +160,8 @@ def push_start(plan: FootstepPlan, spec: dict[str, Any]) -> float:
             raise ValueError(f"push_step {k}: no double support before "
                              "its swing")
         mid = 0.5 * (before.t_start + before.t_end)
-        return mid - 0.5 * spec["push_duration"]
-    return swing.t_end + spec["touchdown_delay"]
+        return mid - 0.5 * spec.push_duration
+    return swing.t_end + spec.touchdown_delay
 
 
 def _tilt_deg(q: np.ndarray) -> float:
@@ -216,37 +221,38 @@ def trial_walk(spec: dict[str, Any], out: dict[str, Any] | None = None
         ``(walk, pushes)``.
     """
     out = {} if out is None else out
-    nominal = _nominal_robot(spec["robot"])
-    plant_robot = perturbed_robot(nominal, spec["mass_scale"],
-                                  spec["torso_com_offset"])
-    plan = _plan(nominal, spec)
+    setup = TrialSpec.of(spec)
+    nominal = _nominal_robot(setup.robot)
+    plant_robot = perturbed_robot(nominal, setup.mass_scale,
+                                  setup.torso_com_offset)
+    plan = _plan(nominal, setup)
     controller: dict[str, Any] = {}
     for key in ("gamma", "zeta"):
-        if spec[key] is not None:
-            controller[key] = spec[key]
+        if getattr(setup, key) is not None:
+            controller[key] = getattr(setup, key)
     if controller:
         # judged, not refused: a trial may run gains outside (19)
         controller["check_gain_condition"] = False
     pushes: tuple[Push, ...] = ()
     settle = 1.0  # after the plan
-    if spec["push_phase"]:
-        t0 = push_start(plan, spec)
+    if setup.push_phase:
+        t0 = push_start(plan, setup)
         out["push_start"] = t0
-        pushes = (Push(t=t0, impulse=spec["push_impulse"],
-                       direction_deg=spec["push_direction_deg"],
-                       duration=spec["push_duration"],
-                       frame=spec["push_frame"]),)
+        pushes = (Push(t=t0, impulse=setup.push_impulse,
+                       direction_deg=setup.push_direction_deg,
+                       duration=setup.push_duration,
+                       frame=setup.push_frame),)
         # judged at the end of the walk, never sooner than the horizon
         # after the push: a walk can fall seconds after a push it seemed
         # to have absorbed
-        settle = max(settle, t0 + spec["push_duration"] + spec["horizon"]
+        settle = max(settle, t0 + setup.push_duration + setup.horizon
                      - plan.duration)
     config = WalkConfig(
-        robot=spec["robot"], plan=plan, mu=spec["mu"], settle_time=settle,
-        controller=controller, pushes=pushes, noise_q=spec["noise_q"],
-        noise_v=spec["noise_v"], noise_seed=spec["seed"],
-        torque_delay=spec["torque_delay"],
-        plant=spec.get("engine", "pinocchio"))
+        robot=setup.robot, plan=plan, mu=setup.mu, settle_time=settle,
+        controller=controller, pushes=pushes, noise_q=setup.noise_q,
+        noise_v=setup.noise_v, noise_seed=setup.seed,
+        torque_delay=setup.torque_delay,
+        plant=setup.engine)
     if controller:
         checked = dataclasses.replace(config.controller_config(),
                                       check_gain_condition=True)
@@ -261,7 +267,8 @@ def trial_walk(spec: dict[str, Any], out: dict[str, Any] | None = None
 
 def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
     walk, pushes = trial_walk(spec, out)
-    nominal = _nominal_robot(spec["robot"])
+    setup = TrialSpec.of(spec)
+    nominal = _nominal_robot(setup.robot)
     plant_robot, plan = walk.robot, walk.plan
     rec = walk.recorder()
     try:
@@ -270,12 +277,11 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
         log = rec.trimmed()
         if len(log["t"]):
             out["simulated_time"] = float(log["t"][-1])
-    rule = SurvivalRule(spec["max_tilt_deg"], spec["min_height_ratio"])
-    verdict = rule.judge(log, reason)
+    verdict = setup.survival.judge(log, reason)
     out["final_tilt_deg"] = verdict.final_tilt_deg
     out["robot_mass"] = nominal.mass
     if pushes:
-        out["push_delta_v"] = spec["push_impulse"] / nominal.mass
+        out["push_delta_v"] = setup.push_impulse / nominal.mass
         after = np.asarray(log["t"]) >= pushes[0].t
         if after.any():
             out["max_tilt_after_push_deg"] = max(
@@ -285,7 +291,7 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
                                  pushes[0].t, pushes[0].duration))
     out["final_height_ratio"] = verdict.final_height_ratio
     summary = summarize(log, plant_robot, plan, walk.plant,
-                        walk.controller.statistics(), spec["mu"])
+                        walk.controller.statistics(), setup.mu)
     for key in OUTCOME_KEYS:
         if key in summary:
             out[key] = summary[key]

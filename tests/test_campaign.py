@@ -528,7 +528,8 @@ def test_a_push_judged_past_the_plan_end_is_an_outcome_not_an_error():
 
 
 def test_a_trial_spec_is_the_flat_record_of_its_typed_setup():
-    from wbc.app.campaign.spec import PushTable, TrialSpec, WalkTable
+    from wbc.app.campaign.spec import PushTable, WalkTable
+    from wbc.app.campaign.trial_spec import TrialSpec
 
     record = dict(SPEC_KEYS, gamma=12.0, push_phase="standing",
                   push_impulse=40.0)

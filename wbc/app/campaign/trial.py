@@ -33,7 +33,7 @@ from ...planning.footstep_plan import FootstepPlan
 from ...simulation.metrics import RESPONSE_KEYS, push_response, summarize
 from ..config import Push, WalkConfig
 from ..walk import build_walk
-from .spec import TrialSpec
+from .trial_spec import TrialSpec
 
 #: Outcome columns of a trial (besides its spec, id, wall time, worker).
 OUTCOME_KEYS = (

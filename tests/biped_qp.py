@@ -6,12 +6,20 @@ a :class:`~wbc.control.task_space_qp.TaskSpaceQp` with the
 """
 
 from wbc.control.biped_tasks import BipedTasks
+from wbc.control.settings import QpConfig
 from wbc.control.task_space_qp import TaskSpaceQp
 
 
 class BipedQp(TaskSpaceQp):
-    """A :class:`TaskSpaceQp` with :class:`BipedTasks` (``biped``)."""
+    """A :class:`TaskSpaceQp` with :class:`BipedTasks` (``biped``).
 
-    def __init__(self, *args, **kwargs):
-        super().__init__(*args, **kwargs)
+    The QP takes every setting; the tests' are the declared QP weights,
+    a 1 ms period, no armature and ProxQP unless given.
+    """
+
+    def __init__(self, robot, config=None, *, dt=1e-3, armature=0.0,
+                 backend="proxqp"):
+        super().__init__(robot, config if config is not None
+                         else QpConfig(), dt=dt, armature=armature,
+                         backend=backend)
         self.biped = BipedTasks(self)

@@ -45,7 +45,7 @@ from ..simulation.metrics import RESPONSE_KEYS
 from ..simulation.plants import ENGINES
 from ..simulation.run_file import json_text
 from ..simulation.survival import SurvivalRule
-from . import push_ihmc
+from . import push_ihmc, push_summary
 from .campaign.bisection import Grid
 from .campaign.report import (
     GENERATED_MARKER,
@@ -286,7 +286,6 @@ class PushSpec:
             InvalidConfig: A robot description without that torso frame.
         """
         from ..model.robot import find_description
-        from ..planning import gaits
 
         desc = find_description(self.robot)
         table: dict[str, dict[str, Any]] = {
@@ -295,11 +294,9 @@ class PushSpec:
                 "description": f"{self.command()} (wbc {version()})"},
             "walk": {
                 "steps": WALK_STEPS,
-                "step_length": desc.default("step_length", gaits.STEP_LENGTH),
-                "single_support": desc.default("single_support",
-                                               gaits.SINGLE_SUPPORT),
-                "double_support": desc.default("double_support",
-                                               gaits.DOUBLE_SUPPORT),
+                "step_length": desc.walking_limits.step_length,
+                "single_support": desc.walking_limits.single_support,
+                "double_support": desc.walking_limits.double_support,
                 # the robot stands through the push and the horizon
                 "standing_time": max(STANDING_TIME, STANDING_PUSH_TIME
                                      + self.duration + self.horizon
@@ -395,7 +392,11 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
             0: the trials run in this process, one at a time).
         log: Where progress lines go; default stdout.
         doc: IHMC protocol: a Markdown file (e.g. docs/robustness.md)
-            whose section of this engine's map is (re)written.
+            whose section of this robot's map on this engine is
+            (re)written; the map (``push.json``) is stored beside it
+            (:func:`~wbc.app.push_summary.data_path`) and the summary
+            rewritten from every stored map
+            (:func:`~wbc.app.push_summary.write_summary`).
 
     Returns:
         The limits, the engine's run and the files written.
@@ -414,6 +415,8 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
     if doc is not None:
         claim_doc(doc, (KEPT_MARKER, "<!-- push-ihmc:", GENERATED_MARKER),
                   "wbc push")
+        push_summary.check_data_path(
+            push_summary.data_path(doc, spec.robot, spec.engine))
     say = log or (lambda text: print(text, flush=True))
     if spec.ihmc:
         _say_ihmc(spec, campaign, say)
@@ -478,7 +481,12 @@ def _ihmc_result(spec: PushSpec, campaign: Campaign, run: CampaignRun,
         paths.append(push_ihmc.write_doc_section(
             doc, push_ihmc.markdown(spec, lims, campaign.mass, "##",
                                     command),
-            spec.engine, KEPT_MARKER))
+            spec.robot, spec.engine, KEPT_MARKER))
+        data = push_summary.data_path(doc, spec.robot, spec.engine)
+        data.parent.mkdir(parents=True, exist_ok=True)
+        data.write_text(paths[0].read_text())
+        paths.append(data)
+        push_summary.write_summary(doc)
     return PushResult(spec, lims, run, paths)
 
 

@@ -11,7 +11,7 @@ import inspect
 import numpy as np
 import pytest
 
-from wbc.app.config import WalkConfig, load_config_state
+from wbc.app.config import WalkConfig, read_config_file
 from wbc.control.measurement import SensorReadings
 from wbc.control.outputs import ControlOutput
 from wbc.control.sensed_controller import SensedController
@@ -108,7 +108,7 @@ def test_the_state_source_is_a_setting(tmp_path):
         WalkConfig(state="guessed")
     path = tmp_path / "c.toml"
     path.write_text('[state]\nsource = "estimated"\n')
-    assert load_config_state(path) == "estimated"
+    assert read_config_file(path).state.source == "estimated"
     path.write_text('[state]\nsource = "guessed"\n')
     with pytest.raises(InvalidConfig, match=r"\[state\].*source"):
-        load_config_state(path)
+        read_config_file(path)

@@ -131,7 +131,7 @@ def test_the_follower_holds_at_rest_and_says_why(talos):
     block = Terrain((Surface((0.12, 1.5), (-1.0, 1.0), 0.25,
                              name="block"),), "boxes")
     ctl = WalkingController(talos, standing_plan(talos, duration=3.0),
-                            ControllerConfig.for_robot(talos),
+                            ControllerConfig.for_robot(talos), 1e-3,
                             terrain=block)
     q, v = talos.reference_state()
     forces = np.zeros((8, 3))

@@ -3,8 +3,10 @@
 :class:`WalkConfig` checks itself when built (types, ranges, gait, control
 period, controller overrides, and the gain condition (19) on the robot's
 nominal CoM height), so the Python API and ``wbc walk`` fail the same way
-before any model is built. :func:`load_config_file` reads the ``--config``
-file of ``wbc walk``.
+before any model is built; the ``[controller]`` overrides are resolved
+there, once, into the typed :class:`ControllerConfig` the walk carries
+(:meth:`WalkConfig.controller_config`). :func:`read_config_file` reads the
+``--config`` file of ``wbc walk``.
 """
 
 from __future__ import annotations
@@ -20,8 +22,9 @@ from ..model.robot import find_description
 from ..planning.footstep_plan import FootstepPlan
 from ..planning.gaits import MIN_STEPS
 from ..planning.velocity import VelocityCommand
-from ..schema import check_fields, load_toml, parse, setting
+from ..schema import check_fields, declared_default, load_toml, parse, setting
 from ..simulation.loop import STATE_SOURCES
+from ..simulation.plant_base import PlantSettings
 from ..simulation.plants import ENGINES
 from ..terrain import TerrainConfig
 
@@ -165,57 +168,26 @@ class Push:
             raise InvalidConfig(f"push {text!r}: {exc}") from None
 
 
-def load_config_file(path: str | Path) -> dict[str, Any]:
-    """Read the ``[controller]`` overrides of a ``--config`` file.
+def read_config_file(path: str | Path) -> ConfigFile:
+    """Read and parse a ``--config`` file, once.
+
+    Its ``[plant]`` and ``[terrain]`` tables are parsed into their types;
+    its ``[controller]`` table is kept as given: the overrides of the
+    robot's own settings, resolved (and checked) once by
+    :class:`WalkConfig` over the robot description's table.
 
     Args:
         path: The TOML file.
 
-    Returns:
-        The ``[controller]`` table, checked against
-        :class:`ControllerConfig` (keys, types, ranges).
-
     Raises:
-        InvalidConfig: Missing file, invalid TOML, a table other than
-            ``[controller]``, an unknown key or a wrong value (the message
-            names the file, table and key).
+        InvalidConfig: Missing file, invalid TOML, an unknown table, or a
+            wrong value in ``[plant]`` or ``[terrain]`` (the message names
+            the file, table and key).
     """
-    source = str(path)
-    table = parse(ConfigFile, load_toml(path), source=source).controller
-    ControllerConfig().updated(table, source=source)
-    return table
+    return parse(ConfigFile, load_toml(path), source=str(path))
 
 
-def load_config_terrain(path: str | Path) -> TerrainConfig | None:
-    """The ``[terrain]`` table of a ``--config`` file, None when absent.
-
-    Raises:
-        InvalidConfig: As :func:`load_config_file`.
-    """
-    return parse(ConfigFile, load_toml(path), source=str(path)).terrain
-
-
-def load_config_engine(path: str | Path) -> str | None:
-    """The ``[plant] engine`` of a ``--config`` file, None when unset.
-
-    Raises:
-        InvalidConfig: As :func:`load_config_file`.
-    """
-    parsed = parse(ConfigFile, load_toml(path), source=str(path))
-    return parsed.plant.engine if parsed.plant is not None else None
-
-
-def load_config_state(path: str | Path) -> str | None:
-    """The ``[state] source`` of a ``--config`` file, None when unset.
-
-    Raises:
-        InvalidConfig: As :func:`load_config_file`.
-    """
-    parsed = parse(ConfigFile, load_toml(path), source=str(path))
-    return parsed.state.source if parsed.state is not None else None
-
-
-@dataclass
+@dataclass(frozen=True)
 class WalkConfig:
     """What to walk and how to simulate it.
 
@@ -253,10 +225,12 @@ class WalkConfig:
         commands: ``(t, VelocityCommand)`` pairs of the velocity gait:
             the command from t in [s] on (before the first: standing).
         plan: A custom footstep plan (overrides gait).
-        dt: Plant time step, in [s].
+        dt: Plant time step, in [s] (default the plants' own,
+            :class:`~wbc.simulation.plant_base.PlantSettings`).
         control_dt: Control period, in [s]; a multiple of ``dt``
-            (plant substeps).
-        mu: Ground friction coefficient of the plant.
+            (plant substeps; default the plant's time step).
+        mu: Ground friction coefficient of the plant (default the
+            plants' own; a walk needs friction: > 0).
         settle_time: Time simulated at rest after the plan ends, in [s].
         controller: Controller setting overrides, a ``[controller]``
             table (see :class:`~wbc.control.settings.ControllerConfig`).
@@ -290,9 +264,10 @@ class WalkConfig:
     turn_angle: float | None = None
     duration: float | None = setting(None, gt=0.0)
     plan: FootstepPlan | None = None
-    dt: float = setting(1e-3, gt=0.0)
-    control_dt: float = setting(1e-3, gt=0.0)
-    mu: float = setting(0.8, gt=0.0)
+    dt: float = setting(declared_default(PlantSettings, "dt"), gt=0.0)
+    control_dt: float = setting(declared_default(PlantSettings, "dt"),
+                                gt=0.0)
+    mu: float = setting(declared_default(PlantSettings, "mu"), gt=0.0)
     settle_time: float = setting(1.0, ge=0.0)
     controller: dict[str, Any] = setting(default_factory=dict)
     config_file: str = ""
@@ -336,7 +311,8 @@ class WalkConfig:
                 f"WalkConfig control_dt: expected a multiple of dt = "
                 f"{self.dt:g} s, got {self.control_dt:g} s",
                 key="control_dt")
-        self.controller_config()
+        object.__setattr__(self, "_controller_config",
+                           self._resolve_controller())
 
     def _check_commands(self) -> None:
         """Velocity commands: only for the velocity gait, in time order.
@@ -486,6 +462,13 @@ class WalkConfig:
         return self.config_file or "WalkConfig.controller"
 
     def controller_config(self) -> ControllerConfig:
+        """The controller settings of this walk, resolved when it was built.
+
+        See :meth:`_resolve_controller`.
+        """
+        return self._controller_config  # type: ignore[attr-defined]
+
+    def _resolve_controller(self) -> ControllerConfig:
         """The controller settings of this walk, gains checked.
 
         The robot description's settings updated by :attr:`controller`

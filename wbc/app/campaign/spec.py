@@ -9,8 +9,9 @@ the seeds). Every table is parsed by :func:`wbc.schema.parse`: a wrong
 key, type or range is one :class:`~wbc.exceptions.InvalidConfig` line
 naming the file, the table and the key.
 
-A trial specification is a flat dict of JSON scalars (:data:`SPEC_KEYS`);
-its id is a hash of its canonical JSON, so the same trial has the same id
+A trial specification is the flat record of its typed setup
+(:class:`TrialSpec`, :data:`SPEC_KEYS` its defaults), a flat dict of JSON
+scalars; its id is a hash of its canonical JSON, so the same trial has the same id
 in every run of the campaign (what makes a campaign resumable).
 """
 
@@ -25,8 +26,9 @@ from pathlib import Path
 from typing import Any
 
 from ...exceptions import InvalidConfig
-from ...schema import load_toml, parse, setting
+from ...schema import declared_default, load_toml, parse, setting
 from ...simulation.plants import ENGINES
+from .trial_spec import TrialSpec
 
 PHASES = ("standing", "mid_single_support", "after_touchdown", "swing",
           "transfer")
@@ -58,6 +60,11 @@ class CampaignTable:
     description: str = ""
 
 
+def _trial(name: str) -> Any:
+    """The trial's default of ``name``, declared by :class:`TrialSpec`."""
+    return declared_default(TrialSpec, name)
+
+
 @dataclass(frozen=True)
 class WalkTable:
     """``[walk]``: the walk of every trial and what survival means.
@@ -77,23 +84,24 @@ class WalkTable:
             plan and 1 s of settling), and at least this long after the
             push ends, in [s].
         max_tilt_deg: Survival: base tilt below this at the end, in
-            [deg].
+            [deg] (:class:`~wbc.simulation.survival.SurvivalRule`).
         min_height_ratio: Survival: base height at least this fraction
             of its start at the end.
         engine: Plant engine, ``pinocchio`` or ``mujoco``.
     """
 
-    scenario: str = setting("walk", choices=SCENARIOS)
-    steps: int = setting(4, ge=3)
-    step_length: float = setting(0.2, ge=0.0)
-    single_support: float = setting(0.8, gt=0.0)
-    double_support: float = setting(0.3, gt=0.0)
-    standing_time: float = setting(6.0, gt=0.0)
-    mu: float = setting(0.8, gt=0.0)
-    horizon: float = setting(2.0, gt=0.0)
-    max_tilt_deg: float = setting(15.0, gt=0.0, lt=90.0)
-    min_height_ratio: float = setting(0.8, gt=0.0, lt=1.0)
-    engine: str = setting("pinocchio", choices=ENGINES)
+    scenario: str = setting(_trial("scenario"), choices=SCENARIOS)
+    steps: int = setting(_trial("steps"), ge=3)
+    step_length: float = setting(_trial("step_length"), ge=0.0)
+    single_support: float = setting(_trial("single_support"), gt=0.0)
+    double_support: float = setting(_trial("double_support"), gt=0.0)
+    standing_time: float = setting(_trial("standing_time"), gt=0.0)
+    mu: float = setting(_trial("mu"), gt=0.0)
+    horizon: float = setting(_trial("horizon"), gt=0.0)
+    max_tilt_deg: float = setting(_trial("max_tilt_deg"), gt=0.0, lt=90.0)
+    min_height_ratio: float = setting(_trial("min_height_ratio"), gt=0.0,
+                                      lt=1.0)
+    engine: str = setting(_trial("engine"), choices=ENGINES)
 
 
 @dataclass(frozen=True)
@@ -172,11 +180,11 @@ class PushTable:
     delta_v: list[float] = setting(default_factory=list, ge=0.0)
     scan_beyond: int = setting(-1, ge=-1)
     bisection: BisectionTable | None = None
-    duration: float = setting(0.1, gt=0.0)
-    frame: str = ""
-    step: int = setting(3, ge=1)
-    standing_time: float = setting(1.0, ge=0.0)
-    touchdown_delay: float = setting(0.05, ge=0.0)
+    duration: float = setting(_trial("push_duration"), gt=0.0)
+    frame: str = _trial("push_frame")
+    step: int = setting(_trial("push_step"), ge=1)
+    standing_time: float = setting(_trial("push_time"), ge=0.0)
+    touchdown_delay: float = setting(_trial("touchdown_delay"), ge=0.0)
 
 
 def _list(name: str, lo: float | None = None, gt: float | None = None,
@@ -245,20 +253,9 @@ class CampaignFile:
     sweep: SweepTable = setting(default_factory=SweepTable)
 
 
-#: Keys of a trial specification and their defaults (no push, nominal).
-SPEC_KEYS: dict[str, Any] = {
-    "robot": "talos_reduced", "scenario": "walk", "steps": 4,
-    "step_length": 0.2, "single_support": 0.8, "double_support": 0.3,
-    "standing_time": 6.0, "mu": 0.8, "gamma": None, "zeta": None,
-    "mass_scale": 1.0, "torso_com_offset": 0.0, "noise_q": 0.0,
-    "noise_v": 0.0, "torque_delay": 0, "seed": 0, "push_phase": "",
-    "push_direction_deg": 0.0, "push_impulse": 0.0, "push_duration": 0.1,
-    "push_frame": "", "push_step": 3, "push_time": 1.0,
-    "touchdown_delay": 0.05, "horizon": 2.0, "max_tilt_deg": 15.0,
-    "min_height_ratio": 0.8, "engine": "pinocchio",
-    "push_swing_fraction": 0.5, "push_direction": "",
-    "push_stance_foot": "",
-}
+#: Keys of a trial specification and their defaults (no push, nominal):
+#: the flat record of the default :class:`TrialSpec`.
+SPEC_KEYS: dict[str, Any] = TrialSpec().flat()
 #: Keys left out of a trial's id at these values: added after campaigns
 #: had stored results, whose trials keep their ids.
 LATER_KEYS = {"engine": "pinocchio", "push_swing_fraction": 0.5,

@@ -1,6 +1,7 @@
 """A setting's default lives in its declaration only.
 
-The settings of a walk (controller, plant, run and survival) declare
+The settings of a walk (controller, estimator, sensors, plant, run and
+survival) declare
 their defaults; no other signature or field in ``wbc/`` may declare the
 same default again: a second literal is a second definition that can go
 stale. Read from the source with :mod:`ast`.
@@ -15,6 +16,7 @@ from typing import Iterator
 
 from wbc.app.config import WalkConfig
 from wbc.control import settings
+from wbc.model import sensor_specs
 from wbc.simulation.plant_base import PlantSettings
 from wbc.simulation.survival import SurvivalRule
 
@@ -24,6 +26,8 @@ DECLARED = (settings.ControllerConfig, settings.QpConfig,
             settings.AngularMomentumConfig,
             settings.OrientationRecoveryConfig, settings.ServoLagConfig,
             settings.QpRecoveryConfig, settings.StepAdaptationConfig,
+            settings.EstimatorConfig, sensor_specs.ImuSpec,
+            sensor_specs.EncoderSpec, sensor_specs.ForceTorqueSpec,
             PlantSettings, WalkConfig, SurvivalRule)
 #: Defaults that mean "none" or "unit" and so are everywhere.
 COMMON = (0.0, 1.0)

@@ -191,11 +191,32 @@ class MujocoPlant(PlantState):
             homes.append(in_sole @ frame.placement.rotation.T
                          + frame.placement.translation)
         self._homes_in_body = np.array(homes)  # (2, n, 3)
-        self._ar3 = np.arange(3)
-        self._slots = np.arange(self.n_points)
+        # both feet's rows of MuJoCo's body arrays as one strided view
+        left, right = self._foot_bodies
+        stop = left + 2 * (right - left)
+        self._feet = slice(left, stop if stop >= 0 else None, right - left)
+        # per geometry: its foot (-1: floor or terrain); the sign of the
+        # normal as the force on the foot by the foot of a contact's
+        # geom[1] (+1: the foot is geom[1], -1: geom[0]); per foot, a
+        # penalty on the slots (0 on its own, inf on the other foot's)
         self._foot_of_geom = np.full(m.ngeom, -1)
         for k, geoms in enumerate(self._foot_geoms):
             self._foot_of_geom[geoms] = k
+        self._sign_of_foot = np.array([1.0, 1.0, -1.0])  # foot 0, 1, -1
+        # the floor plane alone: it is every contact's geom[0] (MuJoCo
+        # orders a pair by geometry type, a plane first)
+        others = [g for g in range(m.ngeom) if self._foot_of_geom[g] < 0
+                  and (m.geom_contype[g] or m.geom_conaffinity[g])]
+        self._floor_only = all(
+            m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE for g in others)
+        self._slot_of_foot = np.full((2, self.n_points), np.inf)
+        self._slot_of_foot[0, :points_per_foot] = 0.0
+        self._slot_of_foot[1, points_per_foot:] = 0.0
+        self._eye = np.eye(self.n_points)
+        self._tau_min = -self._tau_max
+        self._no_wrench = np.zeros(6)
+        self._badqacc = self.mj_data.warning[
+            mujoco.mjtWarning.mjWARN_BADQACC]
         self._pushes: list[ExternalWrench] = []
         self._wrench_applied = np.zeros(6)
         q, v = robot.reference_state()
@@ -316,10 +337,10 @@ class MujocoPlant(PlantState):
 
         Needs the kinematics of the state (``d.xpos``, ``d.xmat``).
         """
-        d, fb = self.mj_data, self._foot_bodies
-        rot = d.xmat[fb].reshape(2, 3, 3)
-        return (np.matmul(self._homes_in_body, rot.transpose(0, 2, 1))
-                + d.xpos[fb][:, None, :]).reshape(self._n_points, 3)
+        d, feet = self.mj_data, self._feet
+        return (np.matmul(self._homes_in_body,
+                          d.xmat[feet].reshape(2, 3, 3).transpose(0, 2, 1))
+                + d.xpos[feet][:, None, :]).reshape(self._n_points, 3)
 
     def _read_contacts(self) -> None:
         """Slot forces and points from MuJoCo's contacts of the step.
@@ -330,8 +351,17 @@ class MujocoPlant(PlantState):
         ``geom[0]`` against a box or mesh foot and ``geom[1]`` against a
         sphere: the force on the foot is along the normal, or against it
         when the foot is ``geom[0]``. Each contact goes to the nearest
-        home slot of its foot; a slot's force is the sum of its contacts'
-        world forces, its point their normal-force-weighted position.
+        home slot of its foot (horizontal distance); a slot's force is the
+        sum of its contacts' world forces, its point their
+        normal-force-weighted position.
+
+        One NumPy pass over all contacts, no Python per contact: every
+        colliding geometry has ``condim`` 3 and no margin, so each contact
+        has 3 constraint rows and the contacts' rows are the last
+        ``3 ncon`` of ``efc_force`` (MuJoCo orders the rows equality,
+        friction, limits, contacts), in contact order; with elliptic
+        cones they hold each contact's force in its contact frame
+        (normal, tangent 1, tangent 2), as ``mj_contactForce`` returns it.
         """
         d = self.mj_data
         points = self._homes()
@@ -342,34 +372,31 @@ class MujocoPlant(PlantState):
             self._points = points
             return
         con = d.contact
-        foot = self._foot_of_geom[con.geom[:ncon, 1]]
-        # elliptic cones: efc_force holds each contact's force in its
-        # contact frame (normal, tangent 1, tangent 2), as
-        # mj_contactForce returns it
-        f_local = d.efc_force[con.efc_address[:ncon, None] + self._ar3]
-        frame = con.frame[:ncon].reshape(ncon, 3, 3)
-        first = foot < 0  # the foot is geom[0]
-        if first.any():
-            foot = np.where(first, self._foot_of_geom[con.geom[:ncon, 0]],
-                            foot)
-            frame = np.where(first[:, None, None], -frame, frame)
-        f = np.einsum("kij,ki->kj", frame, f_local)
-        pos = con.pos[:ncon]
-        n = self._common.points_per_foot
-        home = points.reshape(2, n, 3)[foot, :, :2]
-        slot = foot * n + np.argmin(
-            np.sum((home - pos[:, None, :2]) ** 2, axis=2), axis=1)
-        onehot = (slot[:, None] == self._slots).astype(float)  # (k, P)
-        forces = onehot.T @ f
+        geom = con.geom
+        f_local = d.efc_force[d.nefc - 3 * ncon:].reshape(ncon, 3)
+        # world force on geom[1]: the frame's rows (normal, tangents)
+        # weighted by the local force
+        f = np.matmul(f_local[:, None, :],
+                      con.frame.reshape(ncon, 3, 3))[:, 0]
+        if self._floor_only:
+            foot = self._foot_of_geom[geom[:, 1]]
+        else:
+            feet = self._foot_of_geom[geom]
+            foot = feet.max(axis=1)
+            f *= self._sign_of_foot[feet[:, 1]][:, None]
+        pos = con.pos
+        dxy = pos[:, None, :2] - points[:, :2]
+        dxy *= dxy
+        dist = dxy[..., 0] + dxy[..., 1]
+        dist += self._slot_of_foot[foot]  # inf on the other foot's slots
+        sums = self._eye[dist.argmin(axis=1)].T  # (P, k): slot of contact
         # a slot's normal force: the vertical one on flat ground, else the
         # sum of its contacts' normal forces (a riser's is horizontal)
         normal = f[:, 2] if self._common.terrain.flat else f_local[:, 0]
-        fn = onehot.T @ normal
-        loaded = fn > 0.0
-        if loaded.any():
-            moments = onehot.T @ (normal[:, None] * pos)
-            points[loaded] = moments[loaded] / fn[loaded, None]
-        self._forces = forces
+        fn = sums.dot(normal)
+        np.divide(sums.dot(normal[:, None] * pos), fn[:, None], out=points,
+                  where=(fn > 0.0)[:, None])
+        self._forces = sums.dot(f)
         self._normal_forces = fn
         self._points = points
 
@@ -426,19 +453,24 @@ class MujocoPlant(PlantState):
                 plant keeps the state of the start of the step.
         """
         mujoco, m, d = self._mj, self.mj_model, self.mj_data
-        tau_arr = check_array("tau", tau, self._model.nv - 6)
-        tau_arr = np.minimum(np.maximum(tau_arr, -self._tau_max),
+        tau_arr = check_array("tau", tau, self._tau_max.shape[0])
+        tau_arr = np.minimum(np.maximum(tau_arr, self._tau_min),
                              self._tau_max)
         d.ctrl[:] = tau_arr
-        wrench = np.zeros(6)
-        for _ in range(self.substeps):
-            if self._pushes:
+        if self._pushes:
+            wrench = np.zeros(6)
+            for _ in range(self.substeps):
                 self._apply_pushes()
                 wrench += self._wrench_applied
-            mujoco.mj_step(m, d)
-        bad = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
-        if bad != self._bad_qacc or not (
-                math.isfinite(d.qpos.sum()) and math.isfinite(d.qvel.sum())):
+                mujoco.mj_step(m, d)
+            wrench /= self.substeps
+        else:
+            for _ in range(self.substeps):
+                mujoco.mj_step(m, d)
+            wrench = self._no_wrench
+        bad = self._badqacc.number
+        if bad != self._bad_qacc or not math.isfinite(
+                d.qpos.sum() + d.qvel.sum()):
             self._bad_qacc = bad
             vmax = float(np.max(np.abs(self._v)))
             # back to the start of the step (MuJoCo may have reset it)
@@ -451,7 +483,7 @@ class MujocoPlant(PlantState):
                 f"were rejected at t = {self.t + self.dt:.4f} s (max |qvel| "
                 f"before the step {vmax:.3g}); the state is kept at t = "
                 f"{self.t:.4f} s")
-        self._wrench_applied = wrench / self.substeps
+        self._wrench_applied = wrench
         # contacts of the last substep, at its start configuration
         self._read_contacts()
         self._zmp = self._centre_of_pressure()

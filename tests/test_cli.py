@@ -114,7 +114,7 @@ def test_missing_config_file(tmp_path, capsys, built):
     ("[actuators]", "[actuator]",
      "[actuator]: unknown table (did you mean [actuators]?); allowed: "
      "description, name, [actuators], [controller], [frames], "
-     "[posture], [sole_rectangle], [soles], [source], [walking]"),
+     "[posture], [sensors], [sole_rectangle], [soles], [source], [walking]"),
     ("[actuators]", "[controller]\ngama = 3.0\n\n[actuators]",
      "[controller] gama: unknown key (did you mean 'gamma'?); allowed: "),
 ])
@@ -273,7 +273,8 @@ def _declared_defaults():
         # defaults that exist only on the command line, or None: not
         # given, the callee's own default applies
         "walk": {"out": "out/walk", "control_dt": None, "config": None,
-                 "speed": None, "plant": None, "terrain": None},
+                 "speed": None, "plant": None, "terrain": None,
+                 "state": None},
         "paper": {"out": "out/paper"},
         "report": {"doc": None, "walks": None, "robot": None},
         "certify": {"run_dir": None, "out": None},

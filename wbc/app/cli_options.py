@@ -158,6 +158,7 @@ def _add_walk(sub: Any, only: str | None) -> None:
         return
 
     from ..planning import gaits
+    from ..simulation.loop import STATE_SOURCES
     from .config import DEFAULT_DURATION, DEFAULT_TURN_ANGLE, WalkConfig
 
     def config(flag: str, name: str, help: str, **kw: Any) -> None:
@@ -216,14 +217,20 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    help="plant engine: pinocchio (wbc's contact plant) or "
                    "mujoco (default: [plant] engine of --config, else "
                    f"{declared_default(WalkConfig, 'plant')})")
+    w.add_argument("--state", default=None, choices=STATE_SOURCES,
+                   help="what the controller measures: true (the plant's "
+                   "state) or estimated (the robot's sensors through the "
+                   "state estimator) (default: [state] source of --config, "
+                   f"else {declared_default(WalkConfig, 'state')})")
     w.add_argument("--terrain", default=None, metavar="SPEC",
                    help="ground: flat, stairs:RISE:TREAD:COUNT (e.g. "
                    "stairs:0.15:0.30:6; a tread holds a sole and 2 cm at "
                    "each edge: at least 0.254 m for Talos) or "
                    "slope:DEGREES[:LENGTH] (default: [terrain] of "
                    "--config, else flat); the straight gait follows it "
-                   "(with as many steps as it needs), the turn, in-place "
-                   "and paper gaits refuse it")
+                   "(with as many steps as it needs) and the velocity gait "
+                   "places its footholds on it (forward commands only), "
+                   "the turn, in-place and paper gaits refuse it")
     w.add_argument("--config", default=None,
                    help="TOML file with a [controller] table of overrides "
                    "and a [plant] table (engine)")
@@ -239,7 +246,8 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    help="velocity command of --gait velocity from T s on: "
                    "forward VX and lateral VY in m/s, yaw rate WZ in "
                    "rad/s, clipped to the robot's limits; repeatable "
-                   "(the walk lasts --duration s)")
+                   "(the walk lasts --duration s); on a --terrain forward "
+                   "only (T:VX,0,0)")
     config("--noise-q", "noise_q",
            help="std of Gaussian noise on the measured joint positions in "
            "rad (default %(default)g)")
@@ -531,8 +539,10 @@ def _add_push(sub: Any, only: str | None) -> None:
          help="IHMC protocol: grid points tried past the first fall "
          "(default %(default)s)")
     _option(pu, "--doc", run_push, "doc", metavar="MD",
-            help="IHMC protocol: (re)write this engine's map section in "
-            "this Markdown file (e.g. docs/robustness.md)")
+            help="IHMC protocol: (re)write this robot's and engine's map "
+            "section in this Markdown file (e.g. docs/robustness.md), store "
+            "the map in data/ beside it and rewrite the file's summary "
+            "from every stored map")
     spec("--scan", "scan", action="store_true",
          help="try every impulse of the grid instead of bisecting "
          "(survival is not monotonic in the impulse: the table lists the "

@@ -21,6 +21,7 @@ from ..planning.footstep_plan import FootstepPlan
 from ..planning.gaits import MIN_STEPS
 from ..planning.velocity import VelocityCommand
 from ..schema import check_fields, load_toml, parse, setting
+from ..simulation.loop import STATE_SOURCES
 from ..simulation.plants import ENGINES
 from ..terrain import TerrainConfig
 
@@ -51,6 +52,18 @@ class PlantTable:
 
 
 @dataclass(frozen=True)
+class StateTable:
+    """``[state]`` of a ``--config`` file: what the controller measures.
+
+    Attributes:
+        source: ``true`` (the plant's state) or ``estimated`` (the
+            robot's sensors through the state estimator).
+    """
+
+    source: str = setting("true", choices=STATE_SOURCES)
+
+
+@dataclass(frozen=True)
 class ConfigFile:
     """Schema of the ``wbc walk --config`` file.
 
@@ -62,6 +75,7 @@ class ConfigFile:
     controller: dict[str, Any] = setting(default_factory=dict)
     plant: PlantTable | None = None
     terrain: TerrainConfig | None = None
+    state: StateTable | None = None
 
 
 #: Push points named by their role, accepted by every command: the key of
@@ -191,6 +205,16 @@ def load_config_engine(path: str | Path) -> str | None:
     return parsed.plant.engine if parsed.plant is not None else None
 
 
+def load_config_state(path: str | Path) -> str | None:
+    """The ``[state] source`` of a ``--config`` file, None when unset.
+
+    Raises:
+        InvalidConfig: As :func:`load_config_file`.
+    """
+    parsed = parse(ConfigFile, load_toml(path), source=str(path))
+    return parsed.state.source if parsed.state is not None else None
+
+
 @dataclass
 class WalkConfig:
     """What to walk and how to simulate it.
@@ -251,6 +275,9 @@ class WalkConfig:
         terrain: The ground the robot walks on, a ``[terrain]`` table
             (default flat; both plants simulate it). The straight gait
             follows it; the turn, in-place and paper gaits refuse one.
+        state: What the controller measures: ``true`` (the plant's
+            state) or ``estimated`` (the robot's ``[sensors]`` through
+            :class:`~wbc.control.estimator.StateEstimator`).
     """
 
     robot: str = "talos_reduced"
@@ -277,6 +304,7 @@ class WalkConfig:
     torque_delay: int = setting(0, ge=0)
     plant: str = setting("pinocchio", choices=ENGINES)
     terrain: TerrainConfig = setting(default_factory=TerrainConfig)
+    state: str = setting("true", choices=STATE_SOURCES)
 
     def __post_init__(self) -> None:
         """Check every field, the robot's tables and the gains (19).
@@ -315,8 +343,9 @@ class WalkConfig:
 
         Raises:
             InvalidConfig: Commands with another gait (or a custom plan),
-                times not strictly increasing, or a time at or after the
-                walk's ``duration``.
+                times not strictly increasing, a time at or after the
+                walk's ``duration``, or on a terrain a lateral, turning or
+                backward command.
         """
         if not self.commands:
             return
@@ -339,6 +368,17 @@ class WalkConfig:
                 f"WalkConfig commands: expected every command before the "
                 f"walk's duration {self.stepping_duration:g} s, got one at "
                 f"{times[-1]:g} s (raise the duration)", key="commands")
+        if self.terrain.kind != "flat":
+            # the velocity gait's footholds are placed along the terrain
+            # (+x), as the straight gait's (planning.velocity)
+            for t, c in self.commands:
+                if c.vy != 0.0 or c.wz != 0.0 or c.vx < 0.0:
+                    raise InvalidConfig(
+                        f"WalkConfig commands: on a terrain the velocity "
+                        f"gait walks forward along it: expected "
+                        f"T:VX,0,0 with VX >= 0, got "
+                        f"'{t:g}:{c.vx:g},{c.vy:g},{c.wz:g}'",
+                        key="commands")
 
     def _check_gait_options(self) -> None:
         """Each option the gait uses, and none it would ignore.
@@ -384,14 +424,12 @@ class WalkConfig:
                 f"WalkConfig turn_angle: only the turn gait turns by an "
                 f"angle, got {math.degrees(self.turn_angle):g} deg with "
                 f"{what}", key="turn_angle")
-        # the velocity gait on a terrain is planned elsewhere (its
-        # footholds on the terrain): left as it is here
         if terrain and self.plan is None and self.gait in (
                 "turn", "in-place", "paper"):
             raise InvalidConfig(
                 f"WalkConfig terrain: the {self.gait} gait walks on flat "
-                f"ground only (the straight gait follows a terrain), got "
-                f"{self.terrain.kind}", key="terrain")
+                f"ground only (the straight and velocity gaits follow a "
+                f"terrain), got {self.terrain.kind}", key="terrain")
 
     def check_reach(self, robot: Any, controller: ControllerConfig) -> None:
         """The ranges that need the robot's model, before anything runs.

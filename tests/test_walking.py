@@ -414,7 +414,8 @@ def test_the_controller_and_its_parts_keep_their_state_private(talos):
         ctrl.step(k * ctrl.dt, q, v, forces)
     parts = [ctrl, ctrl.state, ctrl.tasks, ctrl.centroidal,
              ctrl._gait, ctrl._adapter, ctrl._angular, ctrl._orientation,
-             ctrl._servo_lag, ctrl._qp_recovery]
+             ctrl._servo_lag, ctrl._qp_recovery,
+             ctrl.centroidal.zmp_controller]
     for part in parts:
         names = getattr(part, "__dict__", {}) or {
             n: None for n in getattr(part, "__slots__", ())}
@@ -424,5 +425,9 @@ def test_the_controller_and_its_parts_keep_their_state_private(talos):
                  "omega2", "weight"):
         with pytest.raises(AttributeError):
             setattr(ctrl, name, None)
+    for name in ("gamma", "dt", "clamp_to_support", "windup_reset",
+                 "generator_bounded"):
+        with pytest.raises(AttributeError):
+            setattr(ctrl.centroidal.zmp_controller, name, None)
     with pytest.raises(AttributeError):
         ctrl.state.swing_side = "left"

@@ -162,32 +162,29 @@ class IndirectZmpController:
                         ("zeta", zeta), ("dt", dt)):
             if not (math.isfinite(v) and v > 0):
                 raise InvalidGains(f"Expected {name} > 0, got {v}")
-        self.omega2 = float(omega2)
-        self.omega = math.sqrt(self.omega2)
-        self.gamma, self.zeta, self.alpha = float(gamma), float(zeta), alpha
-        self.dt = float(dt)
-        self.clamp_to_support = bool(clamp_to_support)
-        self.anti_windup = bool(anti_windup)
-        #: Whether the last :meth:`step` restarted the generator.
-        self.windup_reset = False
-        self.bound_generator = bool(bound_generator)
-        #: Whether the last :meth:`step` moved the generator's state into
-        #: its bound (``bound_generator``).
-        self.generator_bounded = False
+        self._omega2 = float(omega2)
+        self._omega = math.sqrt(self._omega2)
+        self._gamma, self._zeta, self._alpha = float(gamma), float(zeta), alpha
+        self._dt = float(dt)
+        self._clamp_to_support = bool(clamp_to_support)
+        self._anti_windup = bool(anti_windup)
+        self._windup_reset = False
+        self._bound_generator = bool(bound_generator)
+        self._generator_bounded = False
         if check_gain_condition:
-            gmin = gamma_min(self.omega2, self.zeta, self.alpha)
-            if not self.gamma > gmin:
-                lo, hi = zeta_range(self.alpha)
+            gmin = gamma_min(self._omega2, self._zeta, self._alpha)
+            if not self._gamma > gmin:
+                lo, hi = zeta_range(self._alpha)
                 raise InvalidGains(
                     f"Gains outside (19): expected gamma > gamma_min = "
                     f"{gmin:.4f} 1/s and {lo:.4f} < zeta <= {hi} "
-                    f"(alpha = {self.alpha}), got gamma = {self.gamma}, "
-                    f"zeta = {self.zeta}; pass check_gain_condition=False "
+                    f"(alpha = {self._alpha}), got gamma = {self._gamma}, "
+                    f"zeta = {self._zeta}; pass check_gain_condition=False "
                     f"to opt out ((19) is only sufficient)")
-        self._kp = (self.gamma ** 2 + self.omega2) / self.omega2
-        self._kd = 2.0 * self.zeta * self.gamma / self.omega2
-        self._ch = math.cosh(self.omega * self.dt)
-        self._sh = math.sinh(self.omega * self.dt)
+        self._kp = (self._gamma ** 2 + self._omega2) / self._omega2
+        self._kd = 2.0 * self._zeta * self._gamma / self._omega2
+        self._ch = math.cosh(self._omega * self._dt)
+        self._sh = math.sinh(self._omega * self._dt)
         self._c = np.zeros(2)
         self._dc = np.zeros(2)
         # cached support polygon and its half-planes n_i . p >= d_i
@@ -197,14 +194,69 @@ class IndirectZmpController:
         self._poly_array = np.zeros((0, 2))
 
     @property
+    def omega2(self) -> float:
+        r""":math:`\omega_n^2 = g / c_z`, in [1/s^2]."""
+        return self._omega2
+
+    @property
+    def omega(self) -> float:
+        r""":math:`\omega_n`, in [1/s]."""
+        return self._omega
+
+    @property
+    def gamma(self) -> float:
+        """Bandwidth of the CoM error dynamics, in [1/s]."""
+        return self._gamma
+
+    @property
+    def zeta(self) -> float:
+        """Damping ratio of the CoM error dynamics."""
+        return self._zeta
+
+    @property
+    def alpha(self) -> float:
+        """The proof's weight in (19)."""
+        return self._alpha
+
+    @property
+    def dt(self) -> float:
+        """Control period, in [s]."""
+        return self._dt
+
+    @property
+    def clamp_to_support(self) -> bool:
+        """Whether ``u`` is projected into the support polygon."""
+        return self._clamp_to_support
+
+    @property
+    def anti_windup(self) -> bool:
+        """Whether a clamped tick restarts the generator (16)."""
+        return self._anti_windup
+
+    @property
+    def bound_generator(self) -> bool:
+        """Whether a clamped tick bounds the generator's state."""
+        return self._bound_generator
+
+    @property
+    def windup_reset(self) -> bool:
+        """Whether the last :meth:`step` restarted the generator."""
+        return self._windup_reset
+
+    @property
+    def generator_bounded(self) -> bool:
+        """Whether the last :meth:`step` bounded the generator's state."""
+        return self._generator_bounded
+
+    @property
     def gamma_min(self) -> float:
         """gamma_min of (19) for this omega2, zeta, alpha, in [1/s]."""
-        return gamma_min(self.omega2, self.zeta, self.alpha)
+        return gamma_min(self._omega2, self._zeta, self._alpha)
 
     @property
     def max_servo_lag(self) -> float:
         """Largest stable first-order servo lag, in [s] (ERRATA 8)."""
-        return max_servo_lag(self.omega2, self.gamma, self.zeta)
+        return max_servo_lag(self._omega2, self._gamma, self._zeta)
 
     @property
     def c_des(self) -> np.ndarray:
@@ -274,7 +326,7 @@ class IndirectZmpController:
         dc_ref = _vec2("dc_ref", dc_ref)
         u_raw = self.control_input(c, dc, p_ref, c_ref, dc_ref)
         u = u_raw
-        if self.clamp_to_support and support_polygon is not None:
+        if self._clamp_to_support and support_polygon is not None:
             if support_polygon is not self._polygon:
                 # a new polygon: check it once and keep its half-planes
                 # n_i . p >= d_i (inside test in two numpy operations)
@@ -296,12 +348,12 @@ class IndirectZmpController:
                 if not (self._halfplanes @ p >= self._offsets).all():
                     u = project_to_polygon(p, self._poly_array) - zmp_offset
         c_des, dc_des = self._c, self._dc
-        self.windup_reset = self.generator_bounded = False
-        if self.anti_windup and u is not u_raw:
+        self._windup_reset = self._generator_bounded = False
+        if self._anti_windup and u is not u_raw:
             # clamped: the generator restarts at the real CoM (anti-windup)
             c_des, dc_des = c.copy(), dc.copy()
-            self.windup_reset = True
-        elif self.bound_generator and u is not u_raw:
+            self._windup_reset = True
+        elif self._bound_generator and u is not u_raw:
             # clamped: the generator stays between the real CoM and the
             # reference (it neither runs past it nor away from the CoM)
             c_b = np.clip(c_des, np.minimum(c, c_ref), np.maximum(c, c_ref))
@@ -309,10 +361,10 @@ class IndirectZmpController:
                            np.maximum(dc, dc_ref))
             if (c_b != c_des).any() or (dc_b != dc_des).any():
                 c_des, dc_des = c_b, dc_b
-                self.generator_bounded = True
-        ddc_des = self.omega2 * (c_des - u)
+                self._generator_bounded = True
+        ddc_des = self._omega2 * (c_des - u)
         x = c_des - u
-        self._c = u + x * self._ch + dc_des * (self._sh / self.omega)
-        self._dc = x * (self.omega * self._sh) + dc_des * self._ch
+        self._c = u + x * self._ch + dc_des * (self._sh / self._omega)
+        self._dc = x * (self._omega * self._sh) + dc_des * self._ch
         return ZmpControlOutput(c_des, dc_des, ddc_des,
                                 u if u is not u_raw else u_raw.copy(), u_raw)

@@ -87,7 +87,8 @@ def test_lower_control_rate_with_plant_substeps(talos):
 
 def test_control_dt_must_be_a_multiple(talos):
     plan = straight_plan(talos, n_steps=2)
-    ctrl = WalkingController(talos, plan, ControllerConfig.for_robot(talos), 1e-3)
+    ctrl = WalkingController(talos, plan,
+                             ControllerConfig.for_robot(talos), 1e-3)
     plant = ContactPlant(talos)
     plant.reset(*talos.reference_state())
     with pytest.raises(InvalidConfig, match="multiple of the plant's dt"):
@@ -105,7 +106,8 @@ def test_control_dt_must_be_a_multiple(talos):
 
 def test_nan_state_is_rejected(talos):
     plan = straight_plan(talos, n_steps=2)
-    ctrl = WalkingController(talos, plan, ControllerConfig.for_robot(talos), 1e-3)
+    ctrl = WalkingController(talos, plan,
+                             ControllerConfig.for_robot(talos), 1e-3)
     q, v = talos.reference_state()
     ctrl.reset(q, v)
     v[3] = np.nan
@@ -217,7 +219,8 @@ def test_gains_outside_19_need_an_explicit_opt_out(talos):
 def _run_to_swing(talos):
     """A controller in the first swing of a 2-step plan, on the plant."""
     plan = straight_plan(talos, n_steps=2)
-    ctrl = WalkingController(talos, plan, ControllerConfig.for_robot(talos), 1e-3)
+    ctrl = WalkingController(talos, plan,
+                             ControllerConfig.for_robot(talos), 1e-3)
     plant = ContactPlant(talos, armature=ctrl.config.armature)
     plant.reset(*talos.reference_state())
     ph = plan.phases[1]
@@ -406,7 +409,8 @@ def test_the_controller_and_its_parts_keep_their_state_private(talos):
     """No public instance attribute on the controller or its parts: what
     others read of them is a read-only property (or a method)."""
     plan = straight_plan(talos, n_steps=2)
-    ctrl = WalkingController(talos, plan, ControllerConfig.for_robot(talos), 1e-3)
+    ctrl = WalkingController(talos, plan,
+                             ControllerConfig.for_robot(talos), 1e-3)
     q, v = talos.reference_state()
     forces = np.zeros((8, 3))
     forces[:, 2] = ctrl.weight / 8

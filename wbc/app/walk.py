@@ -40,7 +40,6 @@ from ..simulation.footholds import taken_footholds
 from ..simulation.loop import StateNoise, control_ticks, simulate
 from ..simulation.metrics import summarize
 from ..simulation.plants import Plant, make_plant
-from ..simulation.sensors import SensorModel
 from ..simulation.run_file import (
     RecordedRun,
     Recorder,
@@ -48,6 +47,7 @@ from ..simulation.run_file import (
     plan_footprints,
     write_run,
 )
+from ..simulation.sensors import SensorModel
 from ..simulation.stance import start_state
 from ..terrain import Terrain
 from .config import (
@@ -164,10 +164,12 @@ class Walk:
                         sensors=sensors)
 
     def _state_source(self) -> tuple[Any, SensorModel | None]:
-        """The controller the loop steps and the sensors it reads: the
-        walking controller on the true state, or (``state =
+        """The controller the loop steps and the sensors it reads.
+
+        The walking controller on the true state, or (``state =
         "estimated"``) on the robot's sensors through the estimator
-        (seeded by ``noise_seed``)."""
+        (seeded by ``noise_seed``).
+        """
         config = self.config
         if config.state != "estimated":
             return self.controller, None

@@ -24,9 +24,9 @@ force/torque sensors where the robot has them (normal force above
 kinematics (planned stance, or a swing sole within ``contact_height``
 of the surface it lands on, placed by the plan's rise above the stance
 sole's estimated contact point: in the estimate's own frame, so that a
-drift of the estimate does not move it). A stance sole is not trusted (no update,
-re-anchored when trusted again) when its kinematic velocity disagrees
-with the filter's by more than ``slip_speed`` or its innovation lies
+drift of the estimate does not move it). A stance sole is not trusted
+(no update, re-anchored when trusted again) when its kinematic velocity
+disagrees with the filter's by more than ``slip_speed`` or its innovation lies
 outside the ``slip_gate`` of its chi-square distribution: a slipping
 foot is not believed.
 
@@ -104,7 +104,7 @@ class FilterState:
 
 
 class InvariantEkf:
-    """The right-invariant contact-aided EKF with IMU biases.
+    r"""The right-invariant contact-aided EKF with IMU biases.
 
     Args:
         state: The start mean.
@@ -126,8 +126,7 @@ class InvariantEkf:
 
     def propagate(self, gyro: np.ndarray, accel: np.ndarray,
                   dt: float) -> None:
-        """Integrate one IMU sample (mean rate, mean specific force) over
-        ``dt`` [s]."""
+        """Integrate one IMU sample (rate, specific force) over dt [s]."""
         x = self.x
         w = gyro - x.gyro_bias
         a = accel - x.accel_bias
@@ -173,8 +172,10 @@ class InvariantEkf:
         x.rotation = rot @ pin.exp3(w * dt)
 
     def anchor(self, side: str, h: np.ndarray, cov: np.ndarray) -> None:
-        """A sole joins the state at its kinematic position ``h`` (IMU
-        frame, [m]) with covariance ``cov`` (3, 3) of ``h``."""
+        """A sole joins the state at its kinematic position ``h``.
+
+        ``h`` in the IMU frame, [m]; ``cov`` (3, 3) its covariance.
+        """
         x, P, sl = self.x, self.P, CONTACT[side]
         x.contacts[side] = x.position + x.rotation @ h
         # its error is the position's (right-invariant augmentation)
@@ -192,16 +193,17 @@ class InvariantEkf:
 
     def innovation(self, side: str, h: np.ndarray, cov: np.ndarray
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """A stance sole's innovation ``z``, its Jacobian ``H`` and its
-        covariance ``S``: ``z = R h - (d - p)``, ``z = H xi`` to first
-        order."""
+        """A stance sole's innovation, its Jacobian and its noise.
+
+        Returns ``z = R h - (d - p)``, ``H`` with ``z = H xi`` to first
+        order, and the measurement noise ``N = R cov R^T`` (world frame).
+        """
         x = self.x
         z = x.rotation @ h - (x.contacts[side] - x.position)
         H = np.zeros((3, N_ERR))
         H[:, POS] = np.eye(3)
         H[:, CONTACT[side]] = -np.eye(3)
         N = x.rotation @ cov @ x.rotation.T
-        S = H @ self.P @ H.T + N
         return z, H, N
 
     def correct(self, zs: list[np.ndarray], Hs: list[np.ndarray],
@@ -222,13 +224,17 @@ class InvariantEkf:
         self._apply(delta)
 
     def perturb(self, error: np.ndarray) -> None:
-        """Put the error ``(xi, b_est - b)`` (21,) into the mean (e.g. a
-        start drawn from the covariance)."""
+        """Put the error ``(xi, b_est - b)`` (21,) into the mean.
+
+        E.g. a start drawn from the covariance.
+        """
         self._apply(-np.asarray(error, dtype=float))
 
     def _apply(self, delta: np.ndarray) -> None:
-        """The true state is ``exp(-xi) X``: the mean moved by the
-        estimated error ``delta`` (21,)."""
+        """The mean moved by the estimated error ``delta`` (21,).
+
+        The true state is ``exp(-xi) X``.
+        """
         x = self.x
         phi = -delta[ROT]
         dR, J = pin.exp3(phi), _left_jacobian(phi)
@@ -355,8 +361,10 @@ class StateEstimator:
         return self.config.kinematic_noise ** 2 * np.eye(3)
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
-        """Start from the known state ``q``, ``v`` (the walk's start),
-        both soles in contact."""
+        """Start from the known state ``q``, ``v``, both soles in contact.
+
+        The walk's start.
+        """
         m = self.robot.model
         d = m.createData()
         pin.forwardKinematics(m, d, q, v)

@@ -43,8 +43,11 @@ class SensedController:
         self.estimate = None
 
     def _planned(self) -> dict[str, tuple[bool, float]]:
-        """Per side: in the plan's stance, and the height of the surface
-        it lands on above the other sole's, in [m] (0 in stance)."""
+        """Per side: in the plan's stance, and its landing height.
+
+        The height of the surface it lands on above the other sole's, in
+        [m] (0 in stance).
+        """
         state = self.controller.state
         out = {}
         swing = state.swing

@@ -5,9 +5,9 @@ A description names the URDF (and SRDF) inside an installed package
 ``[posture]`` table), the sole frames (the URDF's, or defined by a parent
 frame and a placement), the sole contact rectangles, walking defaults,
 actuator settings and the sensors (``[sensors]``,
-:mod:`wbc.model.sensor_specs`). :class:`DescriptionFile` is the schema of the file,
-checked table by table by :mod:`wbc.schema`; :func:`parse_description`
-reads one file into a :class:`RobotDescription`.
+:mod:`wbc.model.sensor_specs`). :class:`DescriptionFile` is the schema
+of the file, checked table by table by :mod:`wbc.schema`;
+:func:`parse_description` reads one file into a :class:`RobotDescription`.
 """
 
 from __future__ import annotations

@@ -647,8 +647,10 @@ def analyze_urdf(urdf: Path, share: Path, srdf: Path | None = None,
 
 
 def imu_frame(model: pin.Model, base_frame: str) -> str:
-    """The frame of the robot's IMU: the first frame named ``*imu*`` that
-    moves with the floating base (the base frame when there is none).
+    """The frame of the robot's IMU.
+
+    The first frame named ``*imu*`` that moves with the floating base (the
+    base frame when there is none).
 
     Args:
         model: Pinocchio model (free flyer).

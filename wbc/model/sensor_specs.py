@@ -5,8 +5,8 @@ noise density and a bias random walk), joint encoders (resolution, how
 the velocity is obtained) and, where the robot has them, ankle 6-axis
 force/torque sensors (frame per foot, noise, offset). Each sensor has a
 rate and a latency. The simulation's sensor models
-(:mod:`wbc.simulation.sensors`) read these figures; the state estimator (:mod:`wbc.control.estimator`) takes its noise
-model from them: one
+(:mod:`wbc.simulation.sensors`) read these figures; the state estimator
+(:mod:`wbc.control.estimator`) takes its noise model from them: one
 declaration.
 
 The IMU gives raw angular velocity and specific force (no on-board

@@ -59,8 +59,9 @@ TRACKING_MODELS = ("ideal", "lag", "sine")
 
 @dataclass(frozen=True)
 class ControllerParams:
-    """Gains of the indirect ZMP controller (default: the walking
-    controller's, which are the paper's).
+    """Gains of the indirect ZMP controller.
+
+    Default: the walking controller's, which are the paper's.
 
     Attributes:
         gamma: Error-dynamics bandwidth, in [1/s].

@@ -11,8 +11,8 @@ naming the file, the table and the key.
 
 A trial specification is the flat record of its typed setup
 (:class:`TrialSpec`, :data:`SPEC_KEYS` its defaults), a flat dict of JSON
-scalars; its id is a hash of its canonical JSON, so the same trial has the same id
-in every run of the campaign (what makes a campaign resumable).
+scalars; its id is a hash of its canonical JSON, so the same trial has
+the same id in every run of the campaign (what makes a campaign resumable).
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ different walk, gives the same arrays and summary exactly, on both plants;
 so does a campaign trial (its id is a hash of its spec). What broke this
 before: ProxQP's factor storage, whose address changed the rounding of its
 vectorised kernels (``src/proxqp.cpp``); the solver test below shows that
-directly, fresh solvers at different addresses solving one problem.
+directly, fresh solvers at different addresses solving one problem (a
+quick test; the whole walks run with the slow ones).
 """
 
 import numpy as np
@@ -62,10 +63,12 @@ def _check_walk(plant: str) -> None:
     _assert_identical(first, _walk(walk), f"{plant}: after another walk")
 
 
+@pytest.mark.slow
 def test_walk_is_identical_in_one_process_pinocchio():
     _check_walk("pinocchio")
 
 
+@pytest.mark.slow
 def test_walk_is_identical_in_one_process_mujoco():
     _check_walk("mujoco")
 

@@ -172,7 +172,7 @@ def qp_targets(tasks: BipedTasks, qp: TaskSpaceQp) -> dict[str, Any]:
     return {
         "com_acceleration": tasks.com.compute_reference(qp.state).copy(),
         "swing_side": swing[0] if swing else None,
-        "swing_transform": task.transform.copy() if task else None,
+        "swing_transform": task.transform if task else None,  # a copy
         "swing_velocity": task.velocity.copy() if task else None,
         "swing_acceleration": task.acceleration.copy() if task else None,
         "torso_rotation": tasks.torso.rotation.copy()}

@@ -23,6 +23,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -48,18 +49,24 @@ def run(run_npz: Path, every: int) -> None:
     def reset(i: int) -> None:
         plant.reset(q[i], v[i])
 
-    phases = {
+    def after_reset(part: Callable[[int], object]) -> Callable[[int], None]:
+        def phase(i: int) -> None:
+            reset(i)
+            part(i)
+        return phase
+
+    phases: dict[str, Callable[[int], object]] = {
         "empty": lambda i: None,
         "reset": reset,
-        "step": lambda i: (reset(i), plant.step(tau[i])),
-        "minverse": lambda i: (reset(i),
-                               pin.computeMinverse(model, data, q[i])),
-        "nle": lambda i: (reset(i),
-                          pin.nonLinearEffects(model, data, q[i], v[i])),
-        "jacobians": lambda i: (reset(i), pin.computeJointJacobians(
-            model, data, q[i])),
-        "update_kinematics": lambda i: (reset(i),
-                                        plant._update_kinematics(q[i])),
+        "step": after_reset(lambda i: plant.step(tau[i])),
+        "minverse": after_reset(
+            lambda i: pin.computeMinverse(model, data, q[i])),
+        "nle": after_reset(
+            lambda i: pin.nonLinearEffects(model, data, q[i], v[i])),
+        "jacobians": after_reset(
+            lambda i: pin.computeJointJacobians(model, data, q[i])),
+        "update_kinematics": after_reset(
+            lambda i: plant._update_kinematics(q[i])),
     }
     for phase in phases.values():  # warm: the active sets built
         for i in list(ticks)[:3]:

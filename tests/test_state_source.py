@@ -112,3 +112,22 @@ def test_the_state_source_is_a_setting(tmp_path):
     path.write_text('[state]\nsource = "guessed"\n')
     with pytest.raises(InvalidConfig, match=r"\[state\].*source"):
         read_config_file(path)
+
+
+class _OnState(_Recording):
+    """A controller on the true state (no ``estimate``)."""
+
+    def __init__(self, nj):
+        super().__init__(nj)
+        del self.estimate
+
+
+def test_a_controller_of_the_other_state_source_is_refused(talos):
+    plant = make_plant("pinocchio", talos)
+    sensors = SensorModel(talos, plant.dt)
+    on_state, on_readings = _OnState(talos.nv - 6), _Recording(talos.nv - 6)
+    with pytest.raises(InvalidConfig, match="Expected a SensedController"):
+        simulate(on_state, plant, 0.002, sensors=sensors)
+    with pytest.raises(InvalidConfig, match="Expected a Controller"):
+        simulate(on_readings, plant, 0.002)
+    assert on_state.given == on_readings.given == []

@@ -58,14 +58,16 @@ def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
     q, v = arrays["q"], arrays["v"]
     model.reset(q[0], v[0])
     est.reset(q[0], v[0])
+    ekf = est.ekf
+    assert ekf is not None  # built by the reset
     if start_error is not None:
-        est.ekf.perturb(np.asarray(start_error, dtype=float))
+        ekf.perturb(np.asarray(start_error, dtype=float))
     n = len(t)
     out = {"q": np.zeros_like(q), "v": np.zeros_like(v),
            "contact": np.zeros((n, 2)), "trusted": np.zeros((n, 2)),
            "imu_error": np.zeros((n, 9)), "imu_cov": np.zeros((n, 9, 9))}
     m, d = robot.model, robot.model.createData()
-    imu = m.getFrameId(spec.imu.frame)
+    imu = m.getFrameId(model.spec.imu.frame)
     block = np.r_[np.arange(9)]
     stance = arrays.get("stance")
     for i in range(n):
@@ -82,7 +84,7 @@ def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
         pin.forwardKinematics(m, d, q[i], v[i])
         pose = pin.updateFramePlacement(m, d, imu)
         vel = pin.getFrameVelocity(m, d, imu, pin.LOCAL_WORLD_ALIGNED).linear
-        x = est.ekf.x
+        x = ekf.x
         out["imu_error"][i] = invariant_error(
             x.rotation, x.velocity, x.position, pose.rotation, vel,
             pose.translation)

@@ -26,10 +26,11 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from typing import Callable, NamedTuple, Protocol
+from typing import Callable, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from ..control.estimator import Estimate
 from ..control.measurement import SensorReadings
 from ..control.outputs import ControlOutput
 from ..control.timing import TickTimer
@@ -62,10 +63,14 @@ class Controller(Protocol):
         """Time the parts of each tick with ``timer`` (None: untimed)."""
 
 
+@runtime_checkable
 class SensedController(Protocol):
-    """What the loop needs of a controller on sensor readings alone."""
+    """What the loop needs of a controller on sensor readings alone.
 
-    estimate: object  # the last estimate: q, v, contact, trusted
+    Told from a :class:`Controller` by its ``estimate``.
+    """
+
+    estimate: Estimate | None  # the last step's (None before one)
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Start from the walk's known start state."""
@@ -215,7 +220,8 @@ def simulate(controller: Controller | SensedController, plant: Plant,
 
     Raises:
         InvalidConfig: ``control_dt`` is not a multiple of ``plant.dt``,
-            the log would be too large, or ``recorder`` does not fit.
+            the log would be too large, ``recorder`` does not fit, or
+            ``controller`` is not of the state source's interface.
         WbcError: Raised by the controller (e.g. ``QpInfeasible``) or the
             plant (e.g. ``SimulationDiverged``); the ticks recorded until
             then stay in ``recorder``.
@@ -244,6 +250,11 @@ def simulate(controller: Controller | SensedController, plant: Plant,
     if not (isinstance(torque_delay, int) and torque_delay >= 0):
         raise InvalidConfig(
             f"Expected a torque delay in ticks >= 0, got {torque_delay!r}")
+    if isinstance(controller, SensedController) != (sensors is not None):
+        want = ("SensedController (the sensors given)" if sensors is not None
+                else "Controller (no sensors given)")
+        raise InvalidConfig(
+            f"Expected a {want}, got a {type(controller).__name__}")
     rec = recorder
     q, v = plant.q, plant.v
     if timer is not None:
@@ -255,6 +266,24 @@ def simulate(controller: Controller | SensedController, plant: Plant,
     if timer is not None:
         timer.record("reset", time.perf_counter() - t0)
     measure = _measurement(noise, robot.nq, robot.nv)
+    # the tick's control on the state source (narrowed once)
+    sensed: SensedController | None = None
+    if isinstance(controller, SensedController):
+        sensed = on_readings = controller
+        assert sensors is not None  # paired above
+        model = sensors
+
+        def control(t: float, q: np.ndarray, v: np.ndarray,
+                    forces: np.ndarray) -> ControlOutput:
+            readings = model.read(t, q, v, plant.contact_points, forces)
+            return on_readings.step(t, readings)
+    else:
+        on_state = controller
+
+        def control(t: float, q: np.ndarray, v: np.ndarray,
+                    forces: np.ndarray) -> ControlOutput:
+            m = measure(q, v, forces)
+            return on_state.step(t, m.q, m.v, m.contact_forces)
     delayed: deque[np.ndarray] = deque(maxlen=torque_delay + 1)
     falls = FallDetector(float(q[2]))
     forces = plant.contact_forces
@@ -267,19 +296,14 @@ def simulate(controller: Controller | SensedController, plant: Plant,
         for i in range(n):
             t = i * control_dt
             t0 = time.perf_counter()
-            if sensors is None:
-                m = measure(q, v, forces)
-                out = controller.step(t, m.q, m.v, m.contact_forces)
-            else:
-                readings = sensors.read(t, q, v, plant.contact_points,
-                                        forces)
-                out = controller.step(t, readings)
+            out = control(t, q, v, forces)
             tick = time.perf_counter() - t0
             points = plant.contact_points
             rec.add(t, q, v, out, points, forces, plant.measured_zmp(),
                     tick)
-            if sensors is not None:
-                est = controller.estimate
+            if sensed is not None:
+                est = sensed.estimate
+                assert est is not None  # set by the step
                 rec.add_estimate(est.q, est.v, est.contact, est.trusted)
             if on_tick is not None:
                 on_tick(i, rec.arrays)

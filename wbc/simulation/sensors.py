@@ -114,7 +114,8 @@ class SensorModel:
         rot, vel = self._imu_state(q, v)
         self._imu_start = (rot, vel)
         self._q_enc = self._encoder(q[7:])
-        self._last = {}
+        # per sensor its last delivered sample: (time [s], arrays...)
+        self._last: dict[str, tuple] = {}
         self._queues: dict[str, deque] = {
             k: deque(maxlen=d + 1) for k, d in self._delay.items()}
         self._t = 0.0
@@ -159,7 +160,7 @@ class SensorModel:
             The readings, each stamped with its sample time.
         """
         spec, i = self.spec, self._i
-        samples = {}
+        samples: dict[str, tuple] = {}
         if i % self._period["imu"] == 0:
             samples["imu"] = self._sample_imu(t, q, v)
         if i % self._period["joints"] == 0:

@@ -83,6 +83,7 @@ def test_encoders_round_to_their_resolution(loaded):
     q = robot.q_ref.copy()
     sensors.reset(q, np.zeros(robot.nv))
     rng = np.random.default_rng(3)
+    last = None
     for i in range(3):
         q2 = q.copy()
         q2[7:] += 1e-3 * rng.standard_normal(robot.nv - 6)
@@ -91,7 +92,7 @@ def test_encoders_round_to_their_resolution(loaded):
         counts = r.q_joints / res
         np.testing.assert_allclose(counts, np.round(counts), atol=1e-6)
         assert np.abs(r.q_joints - q2[7:]).max() <= res / 2 + 1e-12
-        if i:
+        if last is not None:
             np.testing.assert_allclose(r.v_joints,
                                        (r.q_joints - last) / DT)
         last = r.q_joints
@@ -143,8 +144,8 @@ def test_imu_noise_has_the_declared_density(loaded):
 
 
 def test_a_sensor_frame_the_model_lacks_is_refused(tmp_path, monkeypatch):
-    from wbc.model.robot import load_robot
     from wbc.model.registry import description_path
+    from wbc.model.robot import load_robot
 
     text = description_path("g1").read_text().replace(
         'frame = "imu_in_pelvis"', 'frame = "imu_nowhere"')

@@ -18,7 +18,7 @@ from typing import Mapping
 import numpy as np
 import pinocchio as pin
 
-from ..control.estimator import POS, ROT, VEL, StateEstimator
+from ..control.estimator import StateEstimator
 from ..control.settings import EstimatorConfig
 from ..geometry import yaw_of
 from ..model.robot import RobotModel
@@ -95,9 +95,10 @@ def replay(robot: RobotModel, arrays: Mapping[str, np.ndarray],
 def invariant_error(rot_est: np.ndarray, vel_est: np.ndarray,
                     pos_est: np.ndarray, rot: np.ndarray, vel: np.ndarray,
                     pos: np.ndarray) -> np.ndarray:
-    """The right-invariant error ``log(X_est X^-1)`` of rotation,
-    velocity and position, (9,) (rotation [rad], velocity [m/s],
-    position [m])."""
+    """The right-invariant error ``log(X_est X^-1)``, (9,).
+
+    Rotation [rad], velocity [m/s] and position [m].
+    """
     eta = rot_est @ rot.T
     phi = pin.log3(eta)
     theta = float(np.linalg.norm(phi))

@@ -387,6 +387,7 @@ def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
         load_campaign(path)
 
 
+@pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_a_trial_runs_on_mujoco(tiny):
     # the tiny campaign's 5 N s standing push, on a shorter standing plan
     spec = dict(tiny.grid_trials()[0], engine="mujoco", standing_time=0.5)

@@ -421,6 +421,7 @@ def test_an_internal_error_is_one_line_and_a_traceback_file(
     Path(path[:-1]).unlink()
 
 
+@pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_a_fall_has_no_certificate(capsys, tmp_path, recorded_walk):
     import shutil
 
@@ -437,6 +438,7 @@ def test_a_fall_has_no_certificate(capsys, tmp_path, recorded_walk):
     assert sorted(p.name for p in run.iterdir()) == before
 
 
+@pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_certify_joins_a_run_folder_and_keeps_the_users_file(
         capsys, tmp_path, recorded_walk):
     import shutil

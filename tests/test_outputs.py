@@ -83,6 +83,7 @@ def test_a_failed_writer_removes_nothing_it_did_not_write(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 
 
+@pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_ctrl_c_while_writing_views_keeps_the_run_whole(tmp_path,
                                                          monkeypatch):
     import wbc.views.replay as replay
@@ -221,6 +222,7 @@ def test_final_speed_is_the_true_states(talos):
     assert _final_com_speed(log, talos) == pytest.approx(0.4, rel=1e-9)
 
 
+@pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_pushes_in_run_json_and_on_the_plots(tmp_path, talos):
     out = tmp_path / "run"
     push = Push(t=1.5, impulse=20.0, direction_deg=90.0)
@@ -245,6 +247,7 @@ def test_fixed_never_prints_minus_zero():
     assert fixed(2.345, 2) == "2.35" or fixed(2.345, 2) == "2.34"
 
 
+@pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_cli_summary_of_a_walk(tmp_path):
     out = tmp_path / "run"
     proc = subprocess.run(

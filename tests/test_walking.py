@@ -78,6 +78,7 @@ def test_short_walk_two_steps(talos):
     assert result.summary["zmp_margin_median"] > 0.01
 
 
+@pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_lower_control_rate_with_plant_substeps(talos):
     result = run_walk(WalkConfig(gait="straight", steps=2, settle_time=0.2,
                                  control_dt=2e-3))

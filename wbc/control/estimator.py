@@ -48,7 +48,7 @@ import pinocchio as pin
 from ..geometry import GRAVITY_VECTOR
 from ..model.description import SIDES
 from ..model.robot import RobotModel
-from ..model.sensor_specs import SensorsTable
+from ..model.sensor_specs import SensorsTable, robot_sensors
 from .measurement import SensorReadings
 from .settings import EstimatorConfig
 
@@ -340,14 +340,8 @@ class StateEstimator:
                  gravity: np.ndarray | None = None):
         self.robot = robot
         self.config = config or EstimatorConfig()
-        spec = sensors if sensors is not None else robot.description.sensors
-        if spec is None:
-            from ..exceptions import InvalidConfig
-
-            raise InvalidConfig(
-                f"Robot '{robot.name}': expected a [sensors] table in "
-                f"{robot.description.path} to estimate the state, got none")
-        self.spec = spec
+        self.spec = spec = robot_sensors(robot, "to estimate the state",
+                                         sensors)
         self.g = np.asarray(GRAVITY_VECTOR if gravity is None else gravity,
                             dtype=float)
         self.kin = LegKinematics(robot, spec.imu.frame)

@@ -17,7 +17,9 @@ orientation error and the biases live in one covariance.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
+from ..exceptions import InvalidConfig
 from ..schema import setting
 
 #: How joint velocities are obtained: differenced encoder positions over
@@ -135,3 +137,24 @@ class SensorsTable:
 
 __all__ = ["EncoderSpec", "ForceTorqueSpec", "ImuSpec", "SensorsTable",
            "VELOCITY_SOURCES"]
+
+
+def robot_sensors(robot: Any, purpose: str,
+                  spec: SensorsTable | None = None) -> SensorsTable:
+    """``spec``, else the robot's ``[sensors]`` table.
+
+    Args:
+        robot: A :class:`~wbc.model.robot_model.RobotModel`.
+        purpose: What needs them, for the message (e.g. "to measure the
+            state").
+        spec: Sensors given explicitly (None: the description's).
+
+    Raises:
+        InvalidConfig: The robot's description has no ``[sensors]``.
+    """
+    spec = spec if spec is not None else robot.description.sensors
+    if spec is None:
+        raise InvalidConfig(
+            f"Robot '{robot.name}': expected a [sensors] table in "
+            f"{robot.description.path} {purpose}, got none")
+    return spec

@@ -40,7 +40,7 @@ from ..control.measurement import SensorReadings
 from ..exceptions import InvalidConfig
 from ..geometry import GRAVITY_VECTOR
 from ..model.robot import RobotModel
-from ..model.sensor_specs import SensorsTable
+from ..model.sensor_specs import SensorsTable, robot_sensors
 
 
 def _ticks(seconds: float, dt: float, what: str, multiple: bool) -> int:
@@ -72,12 +72,7 @@ class SensorModel:
     def __init__(self, robot: RobotModel, dt: float, seed: int = 0,
                  spec: SensorsTable | None = None,
                  gravity: np.ndarray | None = None):
-        spec = spec if spec is not None else robot.description.sensors
-        if spec is None:
-            raise InvalidConfig(
-                f"Robot '{robot.name}': expected a [sensors] table in "
-                f"{robot.description.path} to measure the state, got none")
-        self.spec = spec
+        self.spec = spec = robot_sensors(robot, "to measure the state", spec)
         self.robot = robot
         self.dt = float(dt)
         self.gravity = np.asarray(

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from wbc.app.cli import run_guarded
 from wbc.app.outputs import claim_output
 from wbc.simulation.run_file import json_text
 
@@ -209,8 +210,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default="out/compare",
                    help="folder for compare.json and compare.md, new or "
                    "empty (default: %(default)s)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an earlier output of this command in --out")
     a = p.parse_args(argv)
-    claimed = claim_output(a.out, "compare")  # before anything runs
+    return run_guarded("compare", lambda: _run(a))
+
+
+def _run(a: argparse.Namespace) -> int:
+    """Measure and write the comparison of :func:`main`'s arguments."""
+    # before anything runs
+    claimed = claim_output(a.out, "compare", force=a.force)
     res = compare(a.base, a.steps, a.rounds,
                   Path(a.this).resolve() if a.this else None,
                   Path(a.base_tree).resolve() if a.base_tree else None)

@@ -1,4 +1,6 @@
-"""Stand-ins shared by the CLI tests: a walk that was not simulated."""
+"""Stand-ins shared by the tests: an unsimulated walk, quiet sensors."""
+
+import dataclasses
 
 from wbc.app.walk import WalkResult
 
@@ -15,3 +17,16 @@ def unsimulated_walk(run_dir=None) -> WalkResult:
     summary.update(qp_failures=0, qp_fallbacks=0, qp_torque_holds=0)
     return WalkResult(fell=False, fall_reason="", summary=summary, log={},
                       run_dir=run_dir)
+
+
+def quiet_sensors(spec, *, exact_encoders: bool = False):
+    """The same sensors without noise, bias nor offset (``exact_encoders``:
+    and encoders of infinite resolution)."""
+    imu = dataclasses.replace(spec.imu, gyro_noise=0.0, gyro_bias_walk=0.0,
+                              accel_noise=0.0, accel_bias_walk=0.0)
+    ft = spec.force_torque and dataclasses.replace(
+        spec.force_torque, force_noise=0.0, torque_noise=0.0,
+        force_offset=(0.0, 0.0, 0.0), torque_offset=(0.0, 0.0, 0.0))
+    enc = dataclasses.replace(spec.encoders, resolution=0.0) \
+        if exact_encoders else spec.encoders
+    return dataclasses.replace(spec, imu=imu, force_torque=ft, encoders=enc)

@@ -11,6 +11,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from fakes import quiet_sensors
 
 from wbc.control.estimator import BA, BG, POS, VEL, StateEstimator
 from wbc.control.settings import EstimatorConfig
@@ -110,22 +111,11 @@ def test_a_constant_bias_is_learned(loaded, name):
         np.trace(e.covariance[VEL, VEL]))
 
 
-def _quiet(spec):
-    imu = dataclasses.replace(spec.imu, gyro_noise=0.0, gyro_bias_walk=0.0,
-                              accel_noise=0.0, accel_bias_walk=0.0)
-    ft = spec.force_torque and dataclasses.replace(
-        spec.force_torque, force_noise=0.0, torque_noise=0.0,
-        force_offset=(0.0, 0.0, 0.0), torque_offset=(0.0, 0.0, 0.0))
-    enc = dataclasses.replace(spec.encoders, resolution=0.0)
-    return dataclasses.replace(spec, imu=imu, force_torque=ft,
-                               encoders=enc)
-
-
 def test_a_known_base_motion_is_recovered(loaded):
     """The robot thrown (no contact, joints still): spinning at a
     constant rate and accelerating uniformly; the IMU alone recovers it."""
     robot = loaded("talos_reduced")
-    spec = _quiet(robot.description.sensors)
+    spec = quiet_sensors(robot.description.sensors, exact_encoders=True)
     w, a = np.array([0.3, -0.2, 0.5]), np.array([0.4, 0.1, -0.2])
     rot0 = pin.Quaternion(robot.q_ref[3:7]).matrix()
     g = np.array([0.0, 0.0, -9.81])

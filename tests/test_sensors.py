@@ -11,6 +11,7 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 import pytest
+from fakes import quiet_sensors
 
 from wbc.exceptions import InvalidConfig, InvalidRobotDescription
 from wbc.geometry import GRAVITY_VECTOR
@@ -18,16 +19,6 @@ from wbc.model.description import parse_description
 from wbc.simulation.sensors import SensorModel
 
 DT = 1e-3
-
-
-def _quiet(spec):
-    """The same sensors without noise, bias nor offset."""
-    imu = dataclasses.replace(spec.imu, gyro_noise=0.0, gyro_bias_walk=0.0,
-                              accel_noise=0.0, accel_bias_walk=0.0)
-    ft = spec.force_torque and dataclasses.replace(
-        spec.force_torque, force_noise=0.0, torque_noise=0.0,
-        force_offset=(0.0, 0.0, 0.0), torque_offset=(0.0, 0.0, 0.0))
-    return dataclasses.replace(spec, imu=imu, force_torque=ft)
 
 
 def _base_motion(robot, w, a, t):
@@ -47,7 +38,7 @@ def _base_motion(robot, w, a, t):
 @pytest.mark.parametrize("name", ["talos_reduced", "g1"])
 def test_imu_reads_the_closed_form_of_a_known_base_motion(loaded, name):
     robot = loaded(name)
-    spec = _quiet(robot.description.sensors)
+    spec = quiet_sensors(robot.description.sensors)
     sensors = SensorModel(robot, DT, spec=spec)
     w, a = np.array([0.3, -0.2, 0.5]), np.array([0.4, 0.1, -0.2])
     sensors.reset(*_base_motion(robot, w, a, 0.0))
@@ -78,7 +69,8 @@ def test_imu_reads_the_closed_form_of_a_known_base_motion(loaded, name):
 
 def test_encoders_round_to_their_resolution(loaded):
     robot = loaded("talos_reduced")
-    sensors = SensorModel(robot, DT, spec=_quiet(robot.description.sensors))
+    sensors = SensorModel(robot, DT,
+                          spec=quiet_sensors(robot.description.sensors))
     res = robot.description.sensors.encoders.resolution
     q = robot.q_ref.copy()
     sensors.reset(q, np.zeros(robot.nv))
@@ -100,7 +92,7 @@ def test_encoders_round_to_their_resolution(loaded):
 
 def test_force_torque_reads_the_moment_of_the_contact_forces(loaded):
     robot = loaded("talos_reduced")
-    spec = _quiet(robot.description.sensors)
+    spec = quiet_sensors(robot.description.sensors)
     sensors = SensorModel(robot, DT, spec=spec)
     q = robot.q_ref
     sensors.reset(q, np.zeros(robot.nv))

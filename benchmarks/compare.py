@@ -76,8 +76,10 @@ log, reason = simulate(walk.controller, walk.plant, walk.duration,
 wall = time.perf_counter() - t0
 ctl = walk.controller
 record = ctl.statistics() if hasattr(ctl, "statistics") else ctl
-summary = summarize(log, walk.robot, walk.plan, walk.plant, record,
-                    config.mu)
+args = [log, walk.robot, walk.plan, walk.plant, record, config.mu]
+if "control_dt" in inspect.signature(summarize).parameters:
+    args.append(config.control_dt)
+summary = summarize(*args)
 tick = np.asarray(log["tick_time"])[1:]
 down = np.asarray(log["stance"]).sum(axis=1)[1:]
 plant = float(np.median(times.steps)) if kw else float("nan")

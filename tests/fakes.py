@@ -14,7 +14,8 @@ _PRINTED = ("com_rms_error_x", "com_rms_error_y", "com_final_error",
 def unsimulated_walk(run_dir=None) -> WalkResult:
     """A finished walk whose printed figures are all zero, no log."""
     summary = dict.fromkeys(_PRINTED, 0.0)
-    summary.update(qp_failures=0, qp_fallbacks=0, qp_torque_holds=0)
+    summary.update(qp_failures=0, qp_fallbacks=0, qp_torque_holds=0,
+                   ticks_over_period=0)
     return WalkResult(fell=False, fall_reason="", summary=summary, log={},
                       run_dir=run_dir)
 

@@ -179,7 +179,9 @@ def walk(args: argparse.Namespace) -> int:
           f"torques); tick median / p99 / max "
           f"{_num(s['tick_time_median'] * 1e3, 2)} / "
           f"{_num(s['tick_time_p99'] * 1e3, 2)} / "
-          f"{_num(s['tick_time_max'] * 1e3, 2)} ms; real-time factor "
+          f"{_num(s['tick_time_max'] * 1e3, 2)} ms, "
+          f"{s['ticks_over_period']} ticks over the control period; "
+          f"real-time factor "
           f"{_num(s['real_time_factor'], 2)}")
     print(f"results in {result.run_dir}/ (run.npz, run.json"
           f"{', plots' if not args.no_plots else ''}"

@@ -515,7 +515,8 @@ def run_walk(config: WalkConfig | None = None,
     robot, plan, controller = walk.robot, walk.plan, walk.controller
     try:
         summary = summarize(log, robot, plan, walk.plant,
-                            controller.statistics(), walk.config.mu)
+                            controller.statistics(), walk.config.mu,
+                            controller.dt)
     except Exception as exc:
         if stop is None:
             raise

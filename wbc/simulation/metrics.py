@@ -137,9 +137,9 @@ def push_response(log: dict[str, np.ndarray], robot: RobotModel,
 
 def summarize(log: dict[str, np.ndarray], robot: RobotModel,
               plan: FootstepPlan, plant: Plant,
-              statistics: ControllerStatistics, mu: float
-              ) -> dict[str, Any]:
-    """Summary figures of a walk (tracking, contacts, QP, torques).
+              statistics: ControllerStatistics, mu: float,
+              control_dt: float) -> dict[str, Any]:
+    """Summary figures of a walk (tracking, contacts, QP, torques, ticks).
 
     Args:
         log: The walk's log.
@@ -148,6 +148,8 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         plant: The plant (its terrain).
         statistics: The controller's record of the run.
         mu: Friction coefficient of the plant, for the cones.
+        control_dt: The controller's period, in [s]: a tick longer than
+            it (``ticks_over_period``) has missed its deadline.
 
     Returns:
         A JSON-able dict: COM and ZMP tracking RMS, final COM error, sole
@@ -249,10 +251,22 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "tick_time_median": float(np.median(log["tick_time"])),
         "tick_time_p99": float(np.percentile(log["tick_time"], 99)),
         "tick_time_max": float(np.max(log["tick_time"])),
+        "ticks_over_period": ticks_over_period(log["tick_time"],
+                                               control_dt),
         "touchdown_delays": [float(x) for x in statistics.touchdown_delays],
         "early_touchdowns": statistics.early_touchdowns,
         **extra,
     }
+
+
+def ticks_over_period(tick_time: np.ndarray, control_dt: float) -> int:
+    """Ticks whose controller step took longer than ``control_dt`` [s].
+
+    Args:
+        tick_time: Controller step time of each tick, in [s]. Shape (N,).
+        control_dt: The controller's period, in [s].
+    """
+    return int(np.count_nonzero(np.asarray(tick_time) > control_dt))
 
 
 def terrain_figures(log: dict[str, np.ndarray], terrain: Terrain, mu: float,
@@ -319,7 +333,8 @@ def _empty_summary(statistics: ControllerStatistics) -> dict[str, Any]:
     out: dict[str, Any] = {"duration_simulated": 0.0}
     out.update(dict.fromkeys(_FIGURES, float("nan")))
     out.update(
-        qp_failures=0, qp_fallbacks=int(statistics.qp_fallbacks),
+        qp_failures=0, ticks_over_period=0,
+        qp_fallbacks=int(statistics.qp_fallbacks),
         qp_torque_holds=int(statistics.qp_holds),
         qp_cold_restarts=int(statistics.qp_cold_restarts),
         touchdown_delays=[float(x) for x in statistics.touchdown_delays],

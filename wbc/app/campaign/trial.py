@@ -44,7 +44,8 @@ OUTCOME_KEYS = (
     "zmp_margin_median", "max_sole_slip", "qp_failures",
     "qp_cold_restarts", "qp_iterations_median", "qp_iterations_p99",
     "qp_time_median", "qp_time_p99", "push_delta_v", "robot_mass",
-    "max_tilt_after_push_deg", "step_adaptations") + RESPONSE_KEYS
+    "max_tilt_after_push_deg", "step_adaptations", "tick_time_max",
+    "ticks_over_period") + RESPONSE_KEYS
 #: Outcome columns holding text (the others are numbers or flags).
 TEXT_KEYS = ("outcome", "reason", "step_cut_rule", "torque_limited_legs",
              "torque_limited_upper")
@@ -58,11 +59,13 @@ def empty_outcome(reason: str = "") -> dict[str, Any]:
     out: dict[str, Any] = dict.fromkeys(OUTCOME_KEYS, math.nan)
     out.update(dict.fromkeys(TEXT_KEYS, ""))
     out.update(outcome="error", survived=False, reason=reason,
-               gains_satisfy_19=True, qp_failures=-1, qp_cold_restarts=-1)
+               gains_satisfy_19=True, qp_failures=-1, qp_cold_restarts=-1,
+               ticks_over_period=-1)
     return out
 
 #: Figures that depend on the machine's timing, not on the spec.
-TIMING_KEYS = ("qp_time_median", "qp_time_p99", "wall_time", "worker")
+TIMING_KEYS = ("qp_time_median", "qp_time_p99", "tick_time_max",
+               "ticks_over_period", "wall_time", "worker")
 #: ProxQP's counters: whether a solve needs a cold restart, and its
 #: iterations, are decided by residuals against thresholds, so the round-off
 #: that differs between processes (memory alignment) can change them by one
@@ -291,7 +294,8 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
                                  pushes[0].t, pushes[0].duration))
     out["final_height_ratio"] = verdict.final_height_ratio
     summary = summarize(log, plant_robot, plan, walk.plant,
-                        walk.controller.statistics(), setup.mu)
+                        walk.controller.statistics(), setup.mu,
+                        walk.controller.dt)
     for key in OUTCOME_KEYS:
         if key in summary:
             out[key] = summary[key]

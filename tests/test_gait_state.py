@@ -201,3 +201,92 @@ def test_the_contact_state_caches_follow_the_switches(talos):
     assert gait.load_share(left[:2]) == 1.0
     assert gait.load_share(right[:2]) == 0.0
     assert gait.load_share(0.5 * (left + right)[:2]) == pytest.approx(0.5)
+
+
+def test_terrain_swing_search_runs_before_its_lift_off(talos, monkeypatch):
+    """Up and down two stairs: each terrain swing's clearance search runs
+    in bounded parts on the ticks with both feet down, none of it in the
+    lift-off tick (no sole pose of a search evaluated there, at most
+    SEARCH_CHUNK in any tick), and the swing flown from the measured
+    lift-off pose has the apex and lift fraction that ``terrain_swing``
+    finds from the foot's anchor."""
+    from wbc.control.gait_state import SEARCH_STEPS_PER_TICK
+    from wbc.planning import swing_foot
+    from wbc.planning.gaits import terrain_plan
+    from wbc.terrain import parse_terrain_spec
+
+    terrain = parse_terrain_spec("stairs:0.15:0.30:2").build()
+    plan = terrain_plan(talos, terrain)
+    config = ControllerConfig.for_robot(talos)
+    desc = talos.description
+    poses = {s: plan.phases[0].footholds[s].pose() for s in SIDES}
+    gait = GaitState(config, WEIGHT, desc.sole_corners_in_sole,
+                     SwingBuilder(desc, terrain, config.step_height,
+                                  config.swing_heel_off),
+                     lambda side: poses[side].copy())
+    switches = Switches()
+    gait.start(poses, True, switches)
+    evaluated = [0]
+    pose_at = swing_foot.TerrainSwing.pose_at
+
+    def counted(self, t):
+        evaluated[0] += 1
+        return pose_at(self, t)
+
+    monkeypatch.setattr(swing_foot.TerrainSwing, "pose_at", counted)
+    n = len(desc.sole_corners_in_sole)
+    points = swing_foot.sole_points(desc.sole_x, desc.sole_y)
+    terrain_lifts, most = 0, 0
+    for t in np.arange(0.0, plan.duration, 1e-3):
+        t = float(t)
+        forces = np.zeros((2 * n, 3))
+        swing, side = gait.swing, gait.swing_side
+        if side is not None and t >= swing.t_start + swing.duration:
+            k = SIDES.index(side)
+            forces[k * n:(k + 1) * n, 2] = WEIGHT
+            landing = plan.phase_at(swing.t_start).swing_to.pose()
+            poses[side] = pin.SE3(landing.rotation,
+                                  landing.translation + [1e-3, 0.0, 0.0])
+        anchors = dict(gait.anchor)
+        before = evaluated[0]
+        gait.update(t, plan, forces, switches)
+        most = max(most, evaluated[0] - before)
+        if side is None and gait.swing_side is not None:
+            lifted = gait.swing_side
+            assert evaluated[0] == before  # nothing searched in this tick
+            ph = plan.phase_at(t)
+            if not isinstance(gait.swing, swing_foot.TerrainSwing):
+                assert ph.swing_to.flat and ph.swing_from.flat
+                continue
+            terrain_lifts += 1
+            toe = float(desc.sole_x[1])
+            steps = swing_foot.terrain_swing_search(
+                terrain, anchors[lifted], ph.swing_to.pose(), 1.0,
+                config.step_height, 0.0, points, config.swing_heel_off, toe)
+            while True:  # the search run whole, from the anchor
+                try:
+                    next(steps)
+                except StopIteration as done:
+                    top, lift = done.value
+                    break
+            flown = swing_foot.TerrainSwing(
+                poses[lifted], ph.swing_to.pose(), ph.t_end - t,
+                config.step_height, t, top, lift, config.swing_heel_off,
+                toe)
+            assert gait.swing.lift == lift
+            assert gait.swing.apex == flown.apex
+            np.testing.assert_array_equal(gait.swing.p0,
+                                          poses[lifted].translation)
+        elif side is None:
+            # the lifting foot moves a little while it is down (measured)
+            nxt = plan.phases[min(plan.phase_index_at(t) + 1,
+                                  len(plan.phases) - 1)]
+            if nxt.kind == "single":
+                p = poses[nxt.swing_side]
+                poses[nxt.swing_side] = pin.SE3(
+                    p.rotation, p.translation + [0.0, 0.0, 1e-7])
+    assert terrain_lifts == sum(
+        1 for ph in plan.phases if ph.kind == "single"
+        and not (ph.swing_to.flat and ph.swing_from.flat)) > 0
+    assert gait.late_swing_searches == 0
+    assert 0 < most <= swing_foot.SEARCH_CHUNK * SEARCH_STEPS_PER_TICK

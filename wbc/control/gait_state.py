@@ -34,6 +34,7 @@ from ..planning.swing_foot import (
     TerrainSwing,
     sole_points,
     terrain_swing,
+    terrain_swing_search,
 )
 from ..terrain import Terrain
 from .settings import ControllerConfig
@@ -43,6 +44,11 @@ Swing = SwingFootTrajectory | RetargetedSwing | TerrainSwing
 #: A foot on the ground may be this far from where a new plan puts it, in
 #: [m] (:meth:`GaitState.check_plan`).
 REPLAN_FOOT_TOLERANCE = 0.05
+#: Units of the next terrain swing's search run per tick with both feet
+#: down (:func:`~wbc.planning.swing_foot.terrain_swing_search`: each at
+#: most :data:`~wbc.planning.swing_foot.SEARCH_CHUNK` sole poses or one
+#: terrain query).
+SEARCH_STEPS_PER_TICK = 1
 
 
 class ContactSwitch(Protocol):
@@ -73,8 +79,28 @@ class SwingBuilder:
         self._height = step_height
         self._heel_off = heel_off
 
+    def searches(self, to: Foothold, frm: Foothold | None,
+                 on_terrain: bool) -> bool:
+        """Whether the swing from ``frm`` to ``to`` searches the terrain."""
+        return (on_terrain and not (to.flat and (frm is None or frm.flat))
+                and self._terrain is not None and not self._terrain.flat)
+
+    def prepare(self, side: str, start: pin.SE3, to: Foothold,
+                frm: Foothold | None) -> SwingSearch:
+        """The terrain search of a swing from ``start`` to ``to``, unrun.
+
+        Its geometry only (unit duration); :meth:`__call__` builds the
+        swing of the lift-off from its result.
+        """
+        desc = self._desc
+        return SwingSearch((side, to, frm), start, terrain_swing_search(
+            self._terrain, start, to.pose(), 1.0, self._height, 0.0,
+            sole_points(desc.sole_x, desc.sole_y), self._heel_off,
+            float(desc.sole_x[1])))
+
     def __call__(self, start: pin.SE3, to: Foothold, frm: Foothold | None,
-                 duration: float, t: float, on_terrain: bool) -> Swing:
+                 duration: float, t: float, on_terrain: bool,
+                 search: SwingSearch | None = None) -> Swing:
         """The swing lifting at ``t`` [s] from ``start`` to ``to``.
 
         Args:
@@ -85,6 +111,10 @@ class SwingBuilder:
             t: Lift-off time, in [s].
             on_terrain: Whether the walk leaves the floor (then a swing
                 between 3-D poses, clearing the terrain).
+            search: This swing's terrain search, prepared before the
+                lift-off (:meth:`prepare`; finished here if it is not):
+                its apex and lift fraction are taken; None: searched here
+                from ``start``.
         """
         if not on_terrain or (to.flat and (frm is None or frm.flat)):
             return SwingFootTrajectory(
@@ -96,10 +126,52 @@ class SwingBuilder:
         if self._terrain is None or self._terrain.flat:
             return TerrainSwing(start, end, duration, self._height, t,
                                 heel_off=self._heel_off, toe=toe)
+        if search is not None:
+            top, lift = search.finish()
+            return TerrainSwing(start, end, duration, self._height, t, top,
+                                lift, self._heel_off, toe)
         return terrain_swing(self._terrain, start, end, duration,
                              self._height, t,
                              sole_points(desc.sole_x, desc.sole_y),
                              self._heel_off, toe)
+
+
+class SwingSearch:
+    """The terrain search of the next lift-off's swing, run in parts.
+
+    Args:
+        key: ``(side, landing, lift-off foothold)`` of the swing.
+        start: The sole pose searched from (the foot's anchor).
+        steps: The search (:func:`~wbc.planning.swing_foot.
+            terrain_swing_search`).
+    """
+
+    def __init__(self, key: tuple[str, Foothold, Foothold | None],
+                 start: pin.SE3, steps):
+        self.key, self.start = key, start
+        self._steps = steps
+        self._result: tuple[float, float] | None = None
+
+    @property
+    def done(self) -> bool:
+        """Whether the search has its result."""
+        return self._result is not None
+
+    def advance(self, units: int) -> None:
+        """Run at most ``units`` units of the search."""
+        for _ in range(units):
+            if self._result is not None:
+                return
+            try:
+                next(self._steps)
+            except StopIteration as end:
+                self._result = end.value
+
+    def finish(self) -> tuple[float, float]:
+        """The result ``(top, lift)``, running what is left of it."""
+        while self._result is None:
+            self.advance(1)
+        return self._result
 
 
 class GaitState:
@@ -137,6 +209,8 @@ class GaitState:
         self._early = 0
         self._polygon: np.ndarray | None = None
         self._torso_rotation: np.ndarray | None = None
+        self._search: SwingSearch | None = None
+        self._late_searches = 0
 
     # ------------------------------------------------------------------
     # what replanners and summaries read
@@ -184,6 +258,15 @@ class GaitState:
     def early_touchdowns(self) -> int:
         """Swings that landed before their planned time."""
         return self._early
+
+    @property
+    def late_swing_searches(self) -> int:
+        """Terrain swings whose search ran (in part) in the lift-off tick.
+
+        Each other terrain swing's search ran a bounded part per tick with
+        both feet down (:data:`SEARCH_STEPS_PER_TICK`).
+        """
+        return self._late_searches
 
     @property
     def touchdowns(self) -> int:
@@ -274,12 +357,23 @@ class GaitState:
             contacts.lift(side)
             self._swing_side = self._last_swing_side = side
             self._swing_phase_index = index
+            to = cast(Foothold, phase.swing_to)
+            search = self._search
+            if search is None or search.key != (side, to, phase.swing_from)\
+                    or search.start is not self._anchor[side]:
+                search = None
+            if self._build_swing.searches(to, phase.swing_from,
+                                          self._on_terrain) and (
+                    search is None or not search.done):
+                self._late_searches += 1
             self._swing = self._build_swing(
-                self._sole_pose(side), cast(Foothold, phase.swing_to),
-                phase.swing_from, phase.t_end - t, t, self._on_terrain)
+                self._sole_pose(side), to, phase.swing_from,
+                phase.t_end - t, t, self._on_terrain, search)
+            self._search = None
             self._landing_deadline = phase.t_end + self._max_delay
             self._changed()
         if self._swing_side is None:
+            self._prepare(plan, index)
             return
         side = self._swing_side
         swing = cast(Swing, self._swing)  # set with swing_side
@@ -298,6 +392,33 @@ class GaitState:
             # no contact found: stop waiting, the fall detector decides
             self._delays.append(t - planned)
             self._touchdown(side, contacts)
+
+    def _prepare(self, plan: FootstepPlan, index: int) -> None:
+        """Run a part of the next lift-off's terrain swing search.
+
+        The next single-support phase from ``index`` on (not the one just
+        landed), its swing searched from the foot's anchor; a new search
+        when the plan or the anchor changed.
+        """
+        phases = plan.phases
+        for j in range(index, len(phases)):
+            ph = phases[j]
+            if ph.kind == "single" and j != self._swing_phase_index:
+                break
+        else:
+            self._search = None
+            return
+        side, to = cast(str, ph.swing_side), cast(Foothold, ph.swing_to)
+        if not self._build_swing.searches(to, ph.swing_from,
+                                          self._on_terrain):
+            self._search = None
+            return
+        search, anchor = self._search, self._anchor[side]
+        if search is None or search.key != (side, to, ph.swing_from) or \
+                search.start is not anchor:
+            search = self._search = self._build_swing.prepare(
+                side, anchor, to, ph.swing_from)
+        search.advance(SEARCH_STEPS_PER_TICK)
 
     def _touchdown(self, side: str, contacts: ContactSwitch) -> None:
         """Contact where the sole is now."""
@@ -418,4 +539,4 @@ class GaitState:
 
 
 __all__ = ["ContactSwitch", "GaitState", "REPLAN_FOOT_TOLERANCE",
-           "Swing", "SwingBuilder"]
+           "SEARCH_STEPS_PER_TICK", "Swing", "SwingBuilder", "SwingSearch"]

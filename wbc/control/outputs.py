@@ -142,6 +142,8 @@ class ControllerStatistics:
         plan: The plan followed last.
         com_reference: The CoM reference of that plan (None before the
             controller started).
+        late_swing_searches: Terrain swings whose clearance search ran (in
+            part) in their lift-off tick, not before it.
     """
 
     qp_failures: int
@@ -158,6 +160,7 @@ class ControllerStatistics:
     adaptations: tuple[Adaptation, ...]
     plan: FootstepPlan
     com_reference: ComReference | None
+    late_swing_searches: int = 0
 
     @property
     def touchdowns(self) -> int:

@@ -258,7 +258,8 @@ class WalkingController:
             step_adaptations=adapter.adaptations,
             adaptations_refused=adapter.refused, adaptations=adapter.records,
             plan=self._centroidal.plan,
-            com_reference=self._centroidal.com_reference)
+            com_reference=self._centroidal.com_reference,
+            late_swing_searches=gait.late_swing_searches)
 
     # ------------------------------------------------------------------
     # read only: the parts and what the application reads

@@ -279,12 +279,7 @@ class TerrainSwing:
         acc = np.zeros(6)
         vel[:2] = dp / T * (self.p1 - self.p0)[:2]
         acc[:2] = ddp / T ** 2 * (self.p1 - self.p0)[:2]
-        if s < 0.5:
-            z0, z1 = self.p0[2], self.apex
-            q, dq, ddq = _min_jerk_between(s, 0.0, 0.5)
-        else:
-            z0, z1 = self.apex, self.p1[2]
-            q, dq, ddq = _min_jerk_between(s, 0.5, 1.0)
+        z0, z1, (q, dq, ddq) = self._rise(s)
         pos[2] = z0 + q * (z1 - z0)
         vel[2] = dq / T * (z1 - z0)
         acc[2] = ddq / T ** 2 * (z1 - z0)
@@ -294,6 +289,47 @@ class TerrainSwing:
         if self.heel_off > 0.0 and s < 1.0 - self.lift:
             R, pos = self._heel_off(s, R, pos, vel, acc)
         return SoleTarget(pin.SE3(R, pos), vel, acc)
+
+    def pose_at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Sole rotation (3, 3) and position (3,) [m] at ``t`` [s].
+
+        The pose of :meth:`at`, the same arithmetic, without the rates.
+        """
+        s = min(max((t - self.t_start) / self.duration, 0.0), 1.0)
+        a = self.lift
+        p = _min_jerk_between(s, a, 1.0 - a)[0]
+        pos = self.p0 + p * (self.p1 - self.p0)
+        z0, z1, (q, _, _) = self._rise(s)
+        pos[2] = z0 + q * (z1 - z0)
+        R = self.R0 @ pin.exp3(p * self.w)
+        if self.heel_off > 0.0 and s < 1.0 - self.lift:
+            th = self._heel_angle(s)[0]
+            c, sn, u = self._toe_offset(th)
+            return R @ _rot_y(c, sn), pos + R @ u
+        return R, pos
+
+    def _rise(self, s: float
+              ) -> tuple[float, float, tuple[float, float, float]]:
+        """Height segment (from, to) [m] at phase ``s`` and its profile."""
+        if s < 0.5:
+            return self.p0[2], self.apex, _min_jerk_between(s, 0.0, 0.5)
+        return self.apex, self.p1[2], _min_jerk_between(s, 0.5, 1.0)
+
+    def _heel_angle(self, s: float) -> tuple[float, float, float]:
+        """Heel-off angle [rad] and its rates [rad/s], [rad/s^2] at ``s``."""
+        T, a = self.duration, self.lift
+        if s <= a:
+            q, dq, ddq = _min_jerk_between(s, 0.0, a)
+        else:
+            q, dq, ddq = _min_jerk_between(s, a, 1.0 - a)
+            q, dq, ddq = 1.0 - q, -dq, -ddq
+        return (self.heel_off * q, self.heel_off * dq / T,
+                self.heel_off * ddq / T ** 2)
+
+    def _toe_offset(self, th: float) -> tuple[float, float, np.ndarray]:
+        """cos, sin of ``th`` and the sole origin's offset u, in [m]."""
+        c, sn, x = np.cos(th), np.sin(th), self.toe
+        return c, sn, np.array([x * (1.0 - c), 0.0, x * sn])
 
     def _heel_off(self, s: float, Rb: np.ndarray, pb: np.ndarray,
                   vel: np.ndarray, acc: np.ndarray
@@ -308,28 +344,38 @@ class TerrainSwing:
         the toe follows the straight swing. ``vel`` and ``acc`` (the
         straight swing's, world-aligned, classical) are updated in place.
         """
-        T, a = self.duration, self.lift
-        if s <= a:
-            q, dq, ddq = _min_jerk_between(s, 0.0, a)
-        else:
-            q, dq, ddq = _min_jerk_between(s, a, 1.0 - a)
-            q, dq, ddq = 1.0 - q, -dq, -ddq
-        th = self.heel_off * q
-        dth, ddth = self.heel_off * dq / T, self.heel_off * ddq / T ** 2
-        c, sn, x = np.cos(th), np.sin(th), self.toe
-        u = np.array([x * (1.0 - c), 0.0, x * sn])
+        th, dth, ddth = self._heel_angle(s)
+        c, sn, u = self._toe_offset(th)
+        x = self.toe
         du = np.array([x * sn, 0.0, x * c])  # du/dtheta
         ddu = np.array([x * c, 0.0, -x * sn])
         w, al = vel[3:].copy(), acc[3:].copy()
         ru, rdu, rddu, ey = Rb @ u, Rb @ du, Rb @ ddu, Rb[:, 1]
-        vel[:3] += np.cross(w, ru) + rdu * dth
-        acc[:3] += (np.cross(al, ru) + np.cross(w, np.cross(w, ru))
-                    + 2.0 * np.cross(w, rdu * dth) + rddu * dth ** 2
+        vel[:3] += _cross(w, ru) + rdu * dth
+        acc[:3] += (_cross(al, ru) + _cross(w, _cross(w, ru))
+                    + 2.0 * _cross(w, rdu * dth) + rddu * dth ** 2
                     + rdu * ddth)
         vel[3:] += ey * dth
-        acc[3:] += np.cross(w, ey * dth) + ey * ddth
-        Ry = np.array([[c, 0.0, sn], [0.0, 1.0, 0.0], [-sn, 0.0, c]])
-        return Rb @ Ry, pb + ru
+        acc[3:] += _cross(w, ey * dth) + ey * ddth
+        return Rb @ _rot_y(c, sn), pb + ru
+
+
+def _rot_y(c: float, sn: float) -> np.ndarray:
+    """Rotation about y of cosine ``c`` and sine ``sn``. Shape (3, 3)."""
+    return np.array([[c, 0.0, sn], [0.0, 1.0, 0.0], [-sn, 0.0, c]])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of two 3-vectors (the same products), shape (3,)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2,
+                     a0 * b1 - a1 * b0])
+
+
+#: Sole poses evaluated per unit of an incremental swing search
+#: (:func:`terrain_swing_search`).
+SEARCH_CHUNK = 8
 
 
 def swing_top(terrain, start: pin.SE3, end: pin.SE3,
@@ -349,16 +395,25 @@ def swing_top(terrain, start: pin.SE3, end: pin.SE3,
         corners_in_sole: Sole corners in the sole frame, (N, 3) in [m].
         samples: Points along the path.
     """
+    return _run(_swing_top(terrain, start, end, corners_in_sole, samples))
+
+
+def _swing_top(terrain, start: pin.SE3, end: pin.SE3,
+               corners_in_sole: np.ndarray, samples: int = 41):
+    """:func:`swing_top` in units of work (a generator, its value)."""
     w = pin.log3(start.rotation.T @ end.rotation)
     c = np.asarray(corners_in_sole, float)
-    top = -np.inf
-    for p in np.linspace(0.0, 1.0, samples):
+    pts, rel = [], []
+    for k, p in enumerate(np.linspace(0.0, 1.0, samples)):
         R = start.rotation @ pin.exp3(p * w)
         o = start.translation + p * (end.translation - start.translation)
-        pts = c @ R.T + o
-        rel = pts[:, 2] - o[2]
-        top = max(top, float(np.max(terrain.heights(pts[:, :2]) - rel)))
-    return top
+        pts.append(c @ R.T + o)
+        rel.append(pts[-1][:, 2] - o[2])
+        if (k + 1) % SEARCH_CHUNK == 0:
+            yield
+    yield
+    h = terrain.heights(np.concatenate(pts)[:, :2])
+    return float(np.max(h - np.concatenate(rel)))
 
 
 def swing_clearance(swing: TerrainSwing, terrain, points_in_sole: np.ndarray,
@@ -382,15 +437,28 @@ def swing_clearance(swing: TerrainSwing, terrain, points_in_sole: np.ndarray,
         lift-off and touchdown surfaces (inf when none is), and of those
         over them.
     """
+    return _run(_swing_clearance(swing, terrain, points_in_sole, samples))
+
+
+def _swing_clearance(swing: TerrainSwing, terrain,
+                     points_in_sole: np.ndarray, samples: int = 60):
+    """:func:`swing_clearance` in units of work (a generator, its value)."""
     a = swing.lift
     own = [terrain.surface_at(swing.p0[:2]), terrain.surface_at(swing.p1[:2])]
+    halves: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
+    for k, s in enumerate(np.linspace(a, 1.0 - a, samples)):
+        R, o = swing.pose_at(swing.t_start + s * swing.duration)
+        halves[0 if s < 0.5 else 1].append(points_in_sole @ R.T + o)
+        if (k + 1) % SEARCH_CHUNK == 0:
+            yield
+    yield
     away, near = np.inf, np.inf
-    for s in np.linspace(a, 1.0 - a, samples):
-        M = swing.at(swing.t_start + s * swing.duration).transform
-        pts = points_in_sole @ M.rotation.T + M.translation
+    for surface, sampled in zip(own, halves):
+        if not sampled:
+            continue
+        pts = np.concatenate(sampled)
         h = terrain.heights(pts[:, :2])
         gap = pts[:, 2] - h
-        surface = own[0 if s < 0.5 else 1]
         # over that surface: inside its rectangle and at its height
         mine = surface.contains(pts[:, :2]) & np.isclose(
             h, surface.z(pts[:, 0]), atol=1e-9)
@@ -414,16 +482,44 @@ def terrain_swing(terrain, start: pin.SE3, end: pin.SE3, duration: float,
     tried when none does (:func:`check_swing_clearance` refuses such
     plans).
     """
-    top = swing_top(terrain, start, end, points_in_sole)
-    swing = None
-    for a in LIFT_FRACTIONS:
-        swing = TerrainSwing(start, end, duration, height, t_start, top, a,
-                             heel_off, toe)
-        away, own = swing_clearance(swing, terrain, points_in_sole)
+    top, lift = _run(terrain_swing_search(
+        terrain, start, end, duration, height, t_start, points_in_sole,
+        heel_off, toe))
+    return TerrainSwing(start, end, duration, height, t_start, top, lift,
+                        heel_off, toe)
+
+
+def terrain_swing_search(terrain, start: pin.SE3, end: pin.SE3,
+                         duration: float, height: float, t_start: float,
+                         points_in_sole: np.ndarray, heel_off: float = 0.0,
+                         toe: float = 0.0):
+    """:func:`terrain_swing`'s search, one bounded unit per ``next``.
+
+    A generator: each step evaluates at most :data:`SEARCH_CHUNK` sole
+    poses or queries the terrain once (at most ``60 * N`` points); its
+    value (``StopIteration.value``) is ``(top, lift)``, the arguments
+    ``top`` [m] and ``lift`` of the :class:`TerrainSwing` chosen. At most
+    ``7 + 9 * len(LIFT_FRACTIONS)`` steps.
+    """
+    top = yield from _swing_top(terrain, start, end, points_in_sole)
+    lift = LIFT_FRACTIONS[0]
+    for lift in LIFT_FRACTIONS:
+        swing = TerrainSwing(start, end, duration, height, t_start, top,
+                             lift, heel_off, toe)
+        away, own = yield from _swing_clearance(swing, terrain,
+                                                points_in_sole)
         if away >= SWING_MARGIN and own >= 0.5 * SWING_MARGIN:
             break
-    assert swing is not None
-    return swing
+    return top, lift
+
+
+def _run(steps):
+    """Run a generator of units of work to its end; its value."""
+    while True:
+        try:
+            next(steps)
+        except StopIteration as done:
+            return done.value
 
 
 def sole_points(sole_x: tuple[float, float], sole_y: tuple[float, float]

@@ -311,6 +311,36 @@ class Terrain:
                 return None
         return s
 
+    def patches_fit(self, corners_xy: npt.ArrayLike,
+                    margin: float = 0.0) -> np.ndarray:
+        """:meth:`patch_fits` of many soles at once: whether each fits.
+
+        Args:
+            corners_xy: Each sole's corners, in [m]. Shape (K, N, 2).
+            margin: Distance kept from the patch edges, in [m].
+
+        Returns:
+            Booleans, shape (K,): ``patch_fits(corners_xy[k], margin) is
+            not None``, the same comparisons.
+        """
+        c = np.asarray(corners_xy, float)
+        k, n = c.shape[:2]
+        idx = self._index(c.reshape(-1, 2))[0].reshape(k, n)
+        one = np.all(idx == idx[:, :1], axis=1)
+        first = idx[:, 0]
+        ok = one.copy()
+        for j, surface in enumerate(self.surfaces, start=1):
+            on = one & (first == j)
+            if np.any(on):
+                ok[on] = np.all(surface.contains(c[on], margin), axis=1)
+        floor = one & (first == 0)
+        if np.any(floor):
+            near = np.zeros(int(floor.sum()), bool)
+            for surface in self.surfaces:
+                near |= np.any(surface.contains(c[floor], -margin), axis=1)
+            ok[floor] = ~near
+        return ok
+
     @classmethod
     def from_description(cls, description: dict[str, Any] | None
                          ) -> Terrain:

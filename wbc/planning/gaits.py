@@ -453,8 +453,12 @@ def _fit_windows(terrain: Terrain, x0: float, x1: float, y: float,
                  resolution: float = 0.005) -> list[tuple[float, float]]:
     """Intervals of sole-origin abscissae in [x0, x1] where a sole fits."""
     xs = np.arange(x0, x1 + 1e-9, resolution)
-    ok = [foothold_on(terrain, float(x), y, yaw, sole_x, sole_y, margin)
-          is not None for x in xs]
+    # foothold_on's corners (the same products) for every abscissa at once
+    turned = Foothold(0.0, y, yaw)
+    corners = rectangle_corners(sole_x, sole_y) @ turned.rotation2().T
+    at = np.stack([corners + np.array([float(x), y]) for x in xs]) \
+        if len(xs) else np.zeros((0, 4, 2))
+    ok = terrain.patches_fit(at, margin)
     out: list[tuple[float, float]] = []
     start = None
     for x, fits in zip(xs, ok):

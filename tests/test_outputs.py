@@ -214,6 +214,17 @@ def test_walk_records_the_footholds_it_took(recorded_walk):
     assert recorded_walk.summary["com_final_speed"] < 0.05
 
 
+def test_run_json_counts_the_ticks_over_the_control_period(recorded_walk):
+    """``ticks_over_period``: the ticks of ``run.npz`` whose controller
+    step took longer than the run's control period (``dt`` of run.json),
+    beside the worst tick."""
+    meta = json.loads((recorded_walk.run_dir / "run.json").read_text())
+    ticks = np.load(recorded_walk.run_dir / "run.npz")["tick_time"]
+    s = meta["summary"]
+    assert s["ticks_over_period"] == int(np.sum(ticks > meta["dt"]))
+    assert s["tick_time_max"] == float(ticks.max())
+
+
 def test_final_speed_is_the_true_states(talos):
     q0, v0 = talos.reference_state()
     v = np.zeros((2, talos.nv))

@@ -369,6 +369,8 @@ def test_talos_steps_up_a_stair_in_the_plant(talos):
     assert s["friction_cone_max_excess"] < 1e-6
     assert s["zmp_margin_single_min"] >= 0.010
     assert s["tau_over_limit_max"] <= 1.0 + 1e-6
+    # each terrain swing's clearance search ran before its lift-off tick
+    assert s["late_swing_searches"] == 0
     # the soles rest on the tread (its height, flat)
     q = result.log["q"][-1]
     data = talos.model.createData()

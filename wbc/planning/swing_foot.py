@@ -413,7 +413,9 @@ def _swing_top(terrain, start: pin.SE3, end: pin.SE3,
             yield
     yield
     h = terrain.heights(np.concatenate(pts)[:, :2])
-    return float(np.max(h - np.concatenate(rel)))
+    top = float(np.max(h - np.concatenate(rel)))
+    yield
+    return top
 
 
 def swing_clearance(swing: TerrainSwing, terrain, points_in_sole: np.ndarray,
@@ -466,6 +468,7 @@ def _swing_clearance(swing: TerrainSwing, terrain,
             near = min(near, float(np.min(gap[mine])))
         if np.any(~mine):
             away = min(away, float(np.min(gap[~mine])))
+    yield
     return away, near
 
 
@@ -496,10 +499,11 @@ def terrain_swing_search(terrain, start: pin.SE3, end: pin.SE3,
     """:func:`terrain_swing`'s search, one bounded unit per ``next``.
 
     A generator: each step evaluates at most :data:`SEARCH_CHUNK` sole
-    poses or queries the terrain once (at most ``60 * N`` points); its
-    value (``StopIteration.value``) is ``(top, lift)``, the arguments
-    ``top`` [m] and ``lift`` of the :class:`TerrainSwing` chosen. At most
-    ``7 + 9 * len(LIFT_FRACTIONS)`` steps.
+    poses, or the batched terrain queries of one sampled path (at most
+    ``60 * N`` points); its value (``StopIteration.value``) is ``(top,
+    lift)``, the arguments ``top`` [m] and ``lift`` of the
+    :class:`TerrainSwing` chosen. At most ``7 + 9 * len(LIFT_FRACTIONS)``
+    steps.
     """
     top = yield from _swing_top(terrain, start, end, points_in_sole)
     lift = LIFT_FRACTIONS[0]

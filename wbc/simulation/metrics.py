@@ -253,6 +253,7 @@ def summarize(log: dict[str, np.ndarray], robot: RobotModel,
         "tick_time_max": float(np.max(log["tick_time"])),
         "ticks_over_period": ticks_over_period(log["tick_time"],
                                                control_dt),
+        "late_swing_searches": statistics.late_swing_searches,
         "touchdown_delays": [float(x) for x in statistics.touchdown_delays],
         "early_touchdowns": statistics.early_touchdowns,
         **extra,
@@ -334,6 +335,7 @@ def _empty_summary(statistics: ControllerStatistics) -> dict[str, Any]:
     out.update(dict.fromkeys(_FIGURES, float("nan")))
     out.update(
         qp_failures=0, ticks_over_period=0,
+        late_swing_searches=statistics.late_swing_searches,
         qp_fallbacks=int(statistics.qp_fallbacks),
         qp_torque_holds=int(statistics.qp_holds),
         qp_cold_restarts=int(statistics.qp_cold_restarts),

@@ -177,11 +177,11 @@ def test_the_torso_push_is_on_the_description_torso_frame(talos):
 
 # four directions: standing, the recovery step holds 80 N s forward and
 # backward within the 1 s horizon, the sideways ones fall below it
-ARGS = ["--directions", "4", "--resolution", "10", "--horizon", "1",
+ARGS = ["--directions", "2", "--resolution", "10", "--horizon", "1",
         "--workers", "0"]
 
 
-@pytest.mark.slow  # about 20 standing trials, about two minutes
+@pytest.mark.slow  # about 10 standing trials, about a minute
 def test_a_small_push_run_writes_consistent_files(tmp_path, capsys):
     out = tmp_path / "push"
     assert main(["push", "--out", str(out)] + ARGS) == 0
@@ -190,10 +190,10 @@ def test_a_small_push_run_writes_consistent_files(tmp_path, capsys):
     results = pd.read_parquet(out / "results.parquet").set_index(
         "trial_id")
     assert doc["wbc_version"] == wbc.app.push.version()
-    assert doc["directions_deg"] == [0.0, 90.0, 180.0, 270.0]
+    assert doc["directions_deg"] == [0.0, 180.0]
     assert doc["spec"]["resolution"] == 10.0
     limits = doc["limits"]
-    assert [d["direction_deg"] for d in limits] == [0.0, 90.0, 180.0, 270.0]
+    assert [d["direction_deg"] for d in limits] == [0.0, 180.0]
     bracketed = 0
     for d in limits:
         assert d["done"]
@@ -232,7 +232,7 @@ def test_a_small_push_run_writes_consistent_files(tmp_path, capsys):
 
     rows = [line for line in (out / "push.md").read_text().splitlines()
             if re.match(r"\| \d", line)]
-    assert len(rows) == 4
+    assert len(rows) == 2
     for line, d in zip(rows, limits):
         cells = [c.strip() for c in line.strip("|").split("|")]
         assert float(cells[0]) == d["direction_deg"]

@@ -539,7 +539,7 @@ def compare_with_wbc(robot: RobotModel, q: np.ndarray, v: np.ndarray,
     return {"tau_max_abs_diff": float(np.max(np.abs(out.tau - sol.tau))),
             "dv_max_abs_diff": float(np.max(np.abs(out.dv - sol.dv))),
             "fz_sum_tsid": float(out.forces[:, 2].sum()),
-            "fz_sum_wbc": float(sol.wrenches[:, 2].sum())}
+            "fz_sum_wbc": float(sol.w.reshape(-1, 6)[:, 2].sum())}
 
 
 def main() -> None:

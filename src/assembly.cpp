@@ -188,7 +188,7 @@ class Tick {
     s_acc_.assign(nf, 0);
     q_ = pin::neutral(model_);
     v_ = Vec::Zero(model_.nv);
-    wrenches_ = RowMat::Zero(2, 6);
+    wrenches_ = Vec::Zero(0);
     ready_ = true;
   }
 
@@ -274,7 +274,7 @@ class Tick {
   pin::Model model_;
   pin::Data data_;
   Vec q_, v_;
-  RowMat wrenches_;  // (2, 6): where wrench tasks evaluate their error
+  Vec wrenches_;  // the wrench variables where wrench tasks evaluate their error
   unsigned long stamp_ = 1, passes_ = 0, s_centroidal_ = 0;
   bool ready_ = false;
 
@@ -525,6 +525,9 @@ class PostureTask : public MotionTask {
 // ---------------------------------------------------------------------------
 // Contacts and constraints. A constraint owns n_eq equality and n_in
 // inequality rows and writes all of them (and, if it wants, the boxes).
+class Contact;
+using Contacts = std::vector<std::shared_ptr<Contact>>;
+
 class Constraint {
  public:
   explicit Constraint(std::string name) : name_(std::move(name)) {}
@@ -533,20 +536,51 @@ class Constraint {
   virtual int n_in() const { return 0; }
   virtual void fill(Tick& t, RRef A, VRef b, RRef C, VRef l, VRef u,
                     VRef lb, VRef ub) = 0;
+  // The contacts of the formulation it is registered on (nullptr: none),
+  // for the constraints written over every contact.
+  virtual void attach(const Contacts*) {}
   std::string name_;
+};
+
+// A rigid contact of a frame: `dim` wrench variables (6: force and moment
+// about the frame origin; 3: a force at the frame origin), world-aligned,
+// in columns [column, column + dim) of x. Added: dim rows J dv + drift =
+// -kd nu - kp e (e the error to the anchor) and its cone rows; removed:
+// the same rows pin its variables to zero, the cone rows are freed.
+class Contact : public Constraint {
+ public:
+  Contact(const std::string& name, int frame_id, int dim, double kp,
+          double kd)
+      : Constraint(name), frame_id_(frame_id), dim_(dim),
+        kp_(gain(kp, "kp")), kd_(gain(kd, "kd")) {}
+  int n_eq() const override { return dim_; }
+  // -J^T of its variables in rows `first`..`first + count` of the
+  // equation of motion (`rows`: those rows, every column of x).
+  virtual void dynamics_columns(Tick& t, RRef rows, int first,
+                                int count) const = 0;
+  // tau -= J_j^T x_c (the joint rows of the equation of motion).
+  virtual void subtract_torques(Tick& t, Vec& tau, const Vec& x) const = 0;
+  // The rotation of the frame its cone and metric are written in.
+  virtual Mat3 cone_rotation(Tick& t) const = 0;
+
+  int frame_id_, dim_;
+  double kp_, kd_;
+  bool active_ = false;
+  Mat3 anchor_R_ = Mat3::Identity();
+  Vec3 anchor_p_ = Vec3::Zero();
+  int column_ = -1;  // first column of its variables in x (set by Assembly)
+  int wcol_ = -1;    // the same, counted from the first wrench column
 };
 
 // A rigid sole contact with its wrench cone (16 rows U [f; tau] <= 0 in the
 // sole frame). Added: J dv + drift = -kd nu - kp e (e the pose error to the
 // anchor) and the cone; removed: its wrench pinned to zero by the same 6
 // rows, the cone rows freed.
-class SoleContact : public Constraint {
+class SoleContact : public Contact {
  public:
   SoleContact(const std::string& name, int frame_id, const Cone& cone,
               double kp, double kd)
-      : Constraint(name), frame_id_(frame_id), cone_(cone),
-        kp_(gain(kp, "kp")), kd_(gain(kd, "kd")) {}
-  int n_eq() const override { return 6; }
+      : Contact(name, frame_id, 6, kp, kd), cone_(cone) {}
   int n_in() const override { return 16; }
   void fill(Tick& t, RRef A, VRef b, RRef C, VRef l, VRef u, VRef,
             VRef) override {
@@ -576,32 +610,91 @@ class SoleContact : public Constraint {
       u.setConstant(BIG);
     }
   }
-  int frame_id_;
+  void dynamics_columns(Tick& t, RRef rows, int first,
+                        int count) const override {
+    rows.block(0, column_, count, 6) =
+        -t.jacobian(frame_id_).middleCols(first, count).transpose();
+  }
+  void subtract_torques(Tick& t, Vec& tau, const Vec& x) const override {
+    const int nj = static_cast<int>(tau.size());
+    tau.noalias() -=
+        t.jacobian(frame_id_).rightCols(nj).transpose() * x.segment<6>(column_);
+  }
+  Mat3 cone_rotation(Tick& t) const override {
+    return t.placement(frame_id_).rotation();
+  }
   Cone cone_;
-  double kp_, kd_;
-  bool active_ = false;
-  Mat3 anchor_R_ = Mat3::Identity();
-  Vec3 anchor_p_ = Vec3::Zero();
-  int column_ = -1;  // first column of its wrench in x (set by Assembly)
 };
 
-using Contacts = std::vector<std::shared_ptr<SoleContact>>;
+// A point contact: a 3-D force at the frame origin, inside a friction cone
+// written in a fixed surface frame (rows U f_s <= 0, f_s = R_s^T f, R_s the
+// surface's rotation to the world: its z the normal). Added: the point's
+// acceleration J_p dv + drift = -kd v_p - kp (p - p_anchor) and the cone;
+// removed: its force pinned to zero by the same 3 rows.
+class PointContact : public Contact {
+ public:
+  PointContact(const std::string& name, int frame_id, const RowMat& cone,
+               const Mat3& surface_rotation, double kp, double kd)
+      : Contact(name, frame_id, 3, kp, kd), cone_(cone),
+        surface_R_(surface_rotation) {
+    if (cone.cols() != 3 || cone.rows() < 1)
+      throw ConfigError("Expected a friction cone of shape (m, 3), got (" +
+                        std::to_string(cone.rows()) + ", " +
+                        std::to_string(cone.cols()) + ")");
+  }
+  int n_in() const override { return static_cast<int>(cone_.rows()); }
+  void fill(Tick& t, RRef A, VRef b, RRef C, VRef l, VRef u, VRef,
+            VRef) override {
+    const int nv = t.model_.nv, col = column_;
+    A.setZero();
+    C.setZero();
+    if (active_) {
+      const pin::SE3& M = t.placement(frame_id_);
+      Vec3 a = -kd_ * t.velocity(frame_id_).head<3>() -
+               t.acceleration(frame_id_).head<3>();
+      if (kp_ > 0.0) a -= kp_ * (M.translation() - anchor_p_);
+      A.leftCols(nv) = t.jacobian(frame_id_).topRows<3>();
+      b = a;
+      C.block(0, col, cone_.rows(), 3).noalias() =
+          cone_ * surface_R_.transpose();
+      l.setConstant(-BIG);
+      u.setZero();
+    } else {
+      A.block(0, col, 3, 3).setIdentity();
+      b.setZero();
+      l.setConstant(-BIG);
+      u.setConstant(BIG);
+    }
+  }
+  void dynamics_columns(Tick& t, RRef rows, int first,
+                        int count) const override {
+    rows.block(0, column_, count, 3) =
+        -t.jacobian(frame_id_).topRows<3>().middleCols(first, count).transpose();
+  }
+  void subtract_torques(Tick& t, Vec& tau, const Vec& x) const override {
+    const int nj = static_cast<int>(tau.size());
+    tau.noalias() -= t.jacobian(frame_id_).topRows<3>().rightCols(nj).transpose() *
+                     x.segment<3>(column_);
+  }
+  Mat3 cone_rotation(Tick&) const override { return surface_R_; }
+  RowMat cone_;
+  Mat3 surface_R_;
+};
 
 // -J^T blocks of the active contacts in rows of the dynamics (`dofs`:
 // first velocity index, count).
-void contact_columns(Tick& t, const Contacts& cs, RRef rows, int first,
+void contact_columns(Tick& t, const Contacts* cs, RRef rows, int first,
                      int count) {
-  for (const auto& c : cs)
-    if (c->active_)
-      rows.block(0, c->column_, count, 6) =
-          -t.jacobian(c->frame_id_).middleCols(first, count).transpose();
+  if (!cs) return;
+  for (const auto& c : *cs)
+    if (c->active_) c->dynamics_columns(t, rows, first, count);
 }
 
-// M_b dv - sum J_b^T w = -h_b (6 equalities).
+// M_b dv - sum J_b^T w = -h_b (6 equalities), over the contacts of the
+// formulation it is registered on.
 class FloatingBaseDynamics : public Constraint {
  public:
-  explicit FloatingBaseDynamics(Contacts contacts)
-      : Constraint("floating_base_dynamics"), contacts_(std::move(contacts)) {}
+  FloatingBaseDynamics() : Constraint("floating_base_dynamics") {}
   int n_eq() const override { return 6; }
   void fill(Tick& t, RRef A, VRef b, RRef, VRef, VRef, VRef, VRef) override {
     A.setZero();
@@ -609,15 +702,16 @@ class FloatingBaseDynamics : public Constraint {
     contact_columns(t, contacts_, A, 0, 6);
     b = -t.data_.nle.head<6>();
   }
-  Contacts contacts_;
+  void attach(const Contacts* cs) override { contacts_ = cs; }
+  const Contacts* contacts_ = nullptr;
 };
 
-// |M_j dv + h_j - sum J_j^T w| <= tau_max (nv - 6 inequalities).
+// |M_j dv + h_j - sum J_j^T w| <= tau_max (nv - 6 inequalities), over the
+// contacts of the formulation it is registered on.
 class TorqueLimits : public Constraint {
  public:
-  TorqueLimits(Contacts contacts, const Vec& tau_max)
-      : Constraint("torque_limits"), contacts_(std::move(contacts)),
-        tau_max_(tau_max) {}
+  explicit TorqueLimits(const Vec& tau_max)
+      : Constraint("torque_limits"), tau_max_(tau_max) {}
   int n_in() const override { return static_cast<int>(tau_max_.size()); }
   void fill(Tick& t, RRef, VRef, RRef C, VRef l, VRef u, VRef, VRef) override {
     const int nv = t.model_.nv, nj = nv - 6;
@@ -628,7 +722,8 @@ class TorqueLimits : public Constraint {
     l = -tau_max_ - t.data_.nle.tail(nj);
     u = tau_max_ - t.data_.nle.tail(nj);
   }
-  Contacts contacts_;
+  void attach(const Contacts* cs) override { contacts_ = cs; }
+  const Contacts* contacts_ = nullptr;
   Vec tau_max_;
 };
 
@@ -666,81 +761,179 @@ class JointLimits : public Constraint {
   double Tp_, Tv_;
 };
 
+// A contact's wrench columns, counted from the first wrench column; the
+// contact must be registered on a formulation.
+int wrench_column(const Contact& c, const std::string& task) {
+  if (c.wcol_ < 0)
+    throw ConfigError("Task '" + task + "' acts on contact '" + c.name_ +
+                      "', which is in no QP: add the contact first");
+  return c.wcol_;
+}
+
 // ---------------------------------------------------------------------------
-// Tasks on the contact wrenches: w |J x_w|^2, J (dim x 6 per contact).
+// Tasks on the contact wrenches: w |J x_w|^2, J (dim x the wrench columns).
 class WrenchTask : public Task {
  public:
   WrenchTask(int dim, double weight, std::string name)
       : Task(dim, WRENCHES, weight, std::move(name)) {}
   virtual void wrench_jacobian(Tick& t, RRef J) = 0;
+  // The wrench columns its Jacobian reaches (the end of its last contact's).
+  virtual int columns_needed() const = 0;
   void add_objective(Tick& t, RRef H, VRef) override {
+    check_columns(static_cast<int>(H.cols()));
     if (J_.rows() != dim_ || J_.cols() != H.cols()) J_.resize(dim_, H.cols());
     wrench_jacobian(t, J_);
     H.noalias() += weight_ * (J_.transpose() * J_);
   }
   RowMat jacobian(Tick& t, int cols) {
+    check_columns(cols);
     RowMat J(dim_, cols);
     wrench_jacobian(t, J);
     return J;
+  }
+  void check_columns(int cols) const {
+    const int need = columns_needed();
+    if (cols < need)
+      throw ConfigError("Task '" + name_ + "' needs " + std::to_string(need) +
+                        " wrench columns, got " + std::to_string(cols) +
+                        " (its contacts belong to another QP?)");
   }
 
  private:
   RowMat J_;
 };
 
-// Least sum of squared corner forces: J = blockdiag(L^T B_k^T), with
-// K = L L^T the corner-force metric in the sole frame and B_k =
-// blockdiag(R_k, R_k) the rotation of contact k's sole.
+int total_dim(const Contacts& cs) {
+  int d = 0;
+  for (const auto& c : cs) d += c->dim_;
+  return d;
+}
+
+// Least sum of squared corner forces: J = blockdiag(L_k^T B_k^T), with
+// K_k = L_k L_k^T contact k's metric in its cone's frame and B_k the
+// rotation of that frame (a sole: blockdiag(R_k, R_k); a point: R_s).
 class WrenchRegularizationTask : public WrenchTask {
  public:
-  WrenchRegularizationTask(Contacts contacts, const Mat6& metric,
+  WrenchRegularizationTask(Contacts contacts, std::vector<RowMat> metrics,
                            double weight)
-      : WrenchTask(6 * static_cast<int>(contacts.size()), weight,
-                   "wrench_regularization"),
-        contacts_(std::move(contacts)), metric_(metric) {
-    Eigen::LLT<Mat6> llt(metric);
-    if (llt.info() != Eigen::Success)
-      throw ConfigError("Expected a positive definite corner-force metric");
-    Lt_ = llt.matrixL().transpose();
+      : WrenchTask(total_dim(contacts), weight, "wrench_regularization"),
+        contacts_(std::move(contacts)), metrics_(std::move(metrics)) {
+    if (metrics_.size() != contacts_.size())
+      throw ConfigError("Expected one metric per contact, got " +
+                        std::to_string(metrics_.size()) + " for " +
+                        std::to_string(contacts_.size()) + " contacts");
+    for (size_t k = 0; k < contacts_.size(); ++k) {
+      const int d = contacts_[k]->dim_;
+      if (metrics_[k].rows() != d || metrics_[k].cols() != d)
+        throw ConfigError("Expected the metric of contact '" +
+                          contacts_[k]->name_ + "' of shape (" +
+                          std::to_string(d) + ", " + std::to_string(d) + ")");
+      Eigen::LLT<Eigen::MatrixXd> llt(Eigen::MatrixXd(metrics_[k]));
+      if (llt.info() != Eigen::Success)
+        throw ConfigError("Expected a positive definite metric for contact '" +
+                          contacts_[k]->name_ + "'");
+      if (d == 6) {
+        Mat6 m6 = metrics_[k];
+        Eigen::LLT<Mat6> l6(m6);  // the sole's fixed-size factor
+        Lt6_.push_back(l6.matrixL().transpose());
+        Lt3_.push_back(Mat3::Zero());
+      } else {
+        Mat3 m3 = metrics_[k];
+        Eigen::LLT<Mat3> l3(m3);
+        Lt3_.push_back(l3.matrixL().transpose());
+        Lt6_.push_back(Mat6::Zero());
+      }
+    }
+  }
+  int columns_needed() const override {
+    int need = 0;
+    for (const auto& c : contacts_)
+      need = std::max(need, wrench_column(*c, name_) + c->dim_);
+    return need;
   }
   void wrench_jacobian(Tick& t, RRef J) override {
     J.setZero();
+    int o = 0;
     for (size_t k = 0; k < contacts_.size(); ++k) {
-      const Mat3& R = t.placement(contacts_[k]->frame_id_).rotation();
-      const int o = 6 * static_cast<int>(k);
-      J.block<6, 3>(o, o).noalias() = Lt_.leftCols<3>() * R.transpose();
-      J.block<6, 3>(o, o + 3).noalias() = Lt_.rightCols<3>() * R.transpose();
+      const Contact& c = *contacts_[k];
+      const int cw = wrench_column(c, name_);
+      const Mat3 R = c.cone_rotation(t);
+      if (c.dim_ == 6) {
+        const Mat6& Lt = Lt6_[k];
+        J.block<6, 3>(o, cw).noalias() = Lt.leftCols<3>() * R.transpose();
+        J.block<6, 3>(o, cw + 3).noalias() = Lt.rightCols<3>() * R.transpose();
+      } else {
+        J.block<3, 3>(o, cw).noalias() = Lt3_[k] * R.transpose();
+      }
+      o += c.dim_;
     }
   }
   Contacts contacts_;
-  Mat6 metric_, Lt_;
+  std::vector<RowMat> metrics_;
+
+ private:
+  std::vector<Mat6, Eigen::aligned_allocator<Mat6>> Lt6_;
+  std::vector<Mat3, Eigen::aligned_allocator<Mat3>> Lt3_;
 };
 
-// Share s of the vertical force on the first contact while both are added:
-// J = [(1 - s) e_fz,0, -s e_fz,1] (one row).
+// Share s of the normal (world z) force on the first of two contacts while
+// both are added: J = [(1 - s) e_fz,first, -s e_fz,second] (one row).
 class LoadShareTask : public WrenchTask {
  public:
-  LoadShareTask(Contacts contacts, double weight)
-      : WrenchTask(1, weight, "load_share"), contacts_(std::move(contacts)) {
-    if (contacts_.size() != 2)
-      throw ConfigError("Expected two contacts for the load share, got " +
-                        std::to_string(contacts_.size()));
+  LoadShareTask(std::shared_ptr<Contact> first,
+                std::shared_ptr<Contact> second, double weight)
+      : WrenchTask(1, weight, "load_share"), first_(std::move(first)),
+        second_(std::move(second)) {
+    if (!first_ || !second_ || first_ == second_)
+      throw ConfigError("Expected two different contacts for the load share");
   }
   bool engaged() const override {
-    return active_ && has_share_ && contacts_[0]->active_ &&
-           contacts_[1]->active_;
+    return active_ && has_share_ && first_->active_ && second_->active_;
+  }
+  int columns_needed() const override {
+    return std::max(wrench_column(*first_, name_) + first_->dim_,
+                    wrench_column(*second_, name_) + second_->dim_);
   }
   void wrench_jacobian(Tick&, RRef J) override {
     if (!has_share_)
       throw ConfigError(
           "Load share task needs a target: call set_target(share), got None");
     J.setZero();
-    J(0, 2) = 1.0 - share_;
-    J(0, 8) = -share_;
+    J(0, wrench_column(*first_, name_) + 2) = 1.0 - share_;
+    J(0, wrench_column(*second_, name_) + 2) = -share_;
   }
-  Contacts contacts_;
+  std::shared_ptr<Contact> first_, second_;
   double share_ = 0.0;
   bool has_share_ = false;
+};
+
+// A contact's force (or wrench) held near a target, world-aligned:
+// w |x_c - x_t|^2 on its variables, while the contact is added.
+class ContactForceTask : public WrenchTask {
+ public:
+  ContactForceTask(std::shared_ptr<Contact> contact, double weight)
+      : WrenchTask(contact ? contact->dim_ : 0, weight, "contact_force"),
+        contact_(std::move(contact)), target_(Vec::Zero(dim_)) {
+    if (!contact_) throw ConfigError("Expected a contact for the force task");
+    name_ = "contact_force_" + contact_->name_;
+  }
+  bool engaged() const override { return active_ && contact_->active_; }
+  void wrench_jacobian(Tick&, RRef J) override {
+    J.setZero();
+    const int cw = wrench_column(*contact_, name_);
+    for (int i = 0; i < dim_; ++i) J(i, cw + i) = 1.0;
+  }
+  int columns_needed() const override {
+    return wrench_column(*contact_, name_) + dim_;
+  }
+  void add_objective(Tick&, RRef H, VRef g) override {
+    check_columns(static_cast<int>(H.cols()));
+    const int cw = wrench_column(*contact_, name_);
+    H.diagonal().segment(cw, dim_).array() += weight_;
+    g.segment(cw, dim_) -= weight_ * target_;
+  }
+  std::shared_ptr<Contact> contact_;
+  Vec target_;
 };
 
 // ---------------------------------------------------------------------------
@@ -748,19 +941,49 @@ class LoadShareTask : public WrenchTask {
 // (bound from Python), the loop that writes them.
 class Assembly {
  public:
-  Assembly(std::shared_ptr<Tick> tick, Contacts contacts)
-      : tick_(std::move(tick)), contacts_(std::move(contacts)) {
+  explicit Assembly(std::shared_ptr<Tick> tick) : tick_(std::move(tick)) {
     tick_->require_ready();
     nv_ = tick_->model_.nv;
-    n_ = nv_ + 6 * static_cast<int>(contacts_.size());
-    for (size_t k = 0; k < contacts_.size(); ++k) {
-      if (contacts_[k]->column_ >= 0)
-        throw ConfigError("Contact '" + contacts_[k]->name_ +
-                          "' already belongs to a QP");
-      contacts_[k]->column_ = nv_ + 6 * static_cast<int>(k);
-    }
-    x_ = Vec::Zero(n_);
+    columns();
     tau_ = Vec::Zero(nv_ - 6);
+  }
+  ~Assembly() {
+    for (auto& c : contacts_) c->column_ = c->wcol_ = -1;
+  }
+
+  // A contact: its variables after the others' (x grows by its dim), its
+  // rows after the other constraints'.
+  void add_contact(py::object obj) {
+    auto c = obj.cast<std::shared_ptr<Contact>>();
+    if (c->column_ >= 0)
+      throw ConfigError("Contact '" + c->name_ + "' already belongs to a QP");
+    for (const auto& e : contacts_)
+      if (e->name_ == c->name_)
+        throw ConfigError("A contact named '" + c->name_ +
+                          "' is already in the QP");
+    if (c->dim_ != 3 && c->dim_ != 6)
+      throw ConfigError("Expected a contact of 3 or 6 variables, got " +
+                        std::to_string(c->dim_));
+    contacts_.push_back(c);
+    columns();
+    try {
+      insert_constraint(obj, c);
+    } catch (...) {
+      contacts_.pop_back();
+      c->column_ = c->wcol_ = -1;
+      columns();
+      throw;
+    }
+  }
+  void remove_contact(py::object obj) {
+    auto c = obj.cast<std::shared_ptr<Contact>>();
+    auto it = std::find(contacts_.begin(), contacts_.end(), c);
+    if (it == contacts_.end())
+      throw ConfigError("Contact '" + c->name_ + "' is not in the QP");
+    contacts_.erase(it);
+    c->column_ = c->wcol_ = -1;
+    columns();
+    erase_constraint(c);
   }
 
   void add_task(py::object obj) {
@@ -784,26 +1007,24 @@ class Assembly {
   }
   void add_constraint(py::object obj) {
     auto c = obj.cast<std::shared_ptr<Constraint>>();
-    for (const auto& e : constraints_)
-      if (e.ptr == c)
-        throw ConfigError("Constraint '" + c->name_ + "' is already in the QP");
-    const int m_eq = c->n_eq(), m_in = c->n_in();
-    if (m_eq < 0 || m_in < 0)
-      throw ConfigError("Constraint '" + c->name_ + "' has negative row counts");
-    constraints_.push_back({c, obj, m_eq, m_in, 0, 0});
-    offsets();
+    if (std::dynamic_pointer_cast<Contact>(c))
+      throw ConfigError("Constraint '" + c->name_ +
+                        "' is a contact: add it with add_contact");
+    insert_constraint(obj, c);
   }
   void remove_constraint(py::object obj) {
     auto c = obj.cast<std::shared_ptr<Constraint>>();
-    for (auto it = constraints_.begin(); it != constraints_.end(); ++it)
-      if (it->ptr == c) {
-        constraints_.erase(it);
-        offsets();
-        return;
-      }
-    throw ConfigError("Constraint '" + c->name_ +
-                      "' is not in the QP: expected one of " +
-                      names(constraints_));
+    if (std::dynamic_pointer_cast<Contact>(c))
+      throw ConfigError("Constraint '" + c->name_ +
+                        "' is a contact: remove it with remove_contact");
+    erase_constraint(c);
+  }
+  py::list contacts() const {
+    py::list out;
+    for (const auto& c : contacts_)
+      for (const auto& e : constraints_)
+        if (e.ptr == c) out.append(e.obj);
+    return out;
   }
   py::list tasks() const {
     py::list out;
@@ -908,9 +1129,7 @@ class Assembly {
     tau_.noalias() = t.data_.M.bottomRows(nj) * x_.head(nv_);
     tau_ += t.data_.nle.tail(nj);
     for (const auto& c : contacts_)
-      if (c->active_)
-        tau_.noalias() -= tick_->jacobian(c->frame_id_).rightCols(nj).transpose() *
-                          x_.segment<6>(c->column_);
+      if (c->active_) c->subtract_torques(*tick_, tau_, x_);
     double worst = 0.0;
     if (n_eq_) worst = (A_ * x_ - b_).cwiseAbs().maxCoeff();
     if (n_in_) {
@@ -940,6 +1159,7 @@ class Assembly {
   }
   void clear() {
     tasks_.clear();
+    for (auto& e : constraints_) e.ptr->attach(nullptr);
     constraints_.clear();
     resize_rows();
     offsets();
@@ -962,6 +1182,41 @@ class Assembly {
     for (size_t i = 0; i < v.size(); ++i)
       s += (i ? ", '" : "'") + v[i].ptr->name_ + "'";
     return s + "]";
+  }
+  void insert_constraint(py::object obj, std::shared_ptr<Constraint> c) {
+    for (const auto& e : constraints_)
+      if (e.ptr == c)
+        throw ConfigError("Constraint '" + c->name_ + "' is already in the QP");
+    const int m_eq = c->n_eq(), m_in = c->n_in();
+    if (m_eq < 0 || m_in < 0)
+      throw ConfigError("Constraint '" + c->name_ + "' has negative row counts");
+    constraints_.push_back({c, obj, m_eq, m_in, 0, 0});
+    c->attach(&contacts_);
+    offsets();
+  }
+  void erase_constraint(const std::shared_ptr<Constraint>& c) {
+    for (auto it = constraints_.begin(); it != constraints_.end(); ++it)
+      if (it->ptr == c) {
+        c->attach(nullptr);
+        constraints_.erase(it);
+        offsets();
+        return;
+      }
+    throw ConfigError("Constraint '" + c->name_ +
+                      "' is not in the QP: expected one of " +
+                      names(constraints_));
+  }
+  // The contacts' columns in registration order, and the size of x.
+  void columns() {
+    int col = nv_;
+    for (auto& c : contacts_) {
+      c->column_ = col;
+      c->wcol_ = col - nv_;
+      col += c->dim_;
+    }
+    n_ = col;
+    x_ = Vec::Zero(n_);
+    bound_ = false;
   }
   void resize_rows() {
     int m = 0;
@@ -1110,12 +1365,12 @@ PYBIND11_MODULE(_assembly, m) {
         return ref(static_cast<const Vec6&>(t.data_.dhg.toVector()), s); })
       .def_property(
           "wrenches",
-          [](const Tick& t) { return RowMat(t.wrenches_); },
-          [](Tick& t, const RowMat& w) {
-            if (w.rows() != 2 || w.cols() != 6)
-              throw ConfigError("Expected wrenches of shape (2, 6)");
-            t.wrenches_ = w;
-          })
+          [](const Tick& t) { return t.wrenches_; },
+          [](Tick& t, py::array_t<double, py::array::c_style | py::array::forcecast> w) {
+            t.wrenches_ = Eigen::Map<const Vec>(w.data(), w.size());
+          },
+          "The wrench variables (flat, in the contacts' column order) where "
+          "the wrench tasks' compute_error evaluates")
       .def("frame_rotation", [](py::object s, int fid) {
         return ref(static_cast<const Mat3&>(s.cast<Tick&>().placement(fid).rotation()), s); })
       .def("frame_translation", [](py::object s, int fid) {
@@ -1210,30 +1465,46 @@ PYBIND11_MODULE(_assembly, m) {
         t.set_target(q, static_cast<int>(t.q_target_.size())); });
 
   py::class_<WrenchTask, Task, std::shared_ptr<WrenchTask>>(m, "WrenchTask")
-      .def("compute_jacobian", [](WrenchTask& t, Tick& tick) {
-        return t.jacobian(tick, 12); })
+      .def("compute_jacobian", [](WrenchTask& t, Tick& tick, int columns) {
+        if (columns < 0) throw ConfigError("Expected columns >= 0");
+        return t.jacobian(tick, columns); },
+        py::arg("tick"), py::arg("columns"))
       .def("compute_error", [](WrenchTask& t, Tick& tick) {
-        RowMat J = t.jacobian(tick, 12);
-        Eigen::Map<const Eigen::Matrix<double, 12, 1>> w(tick.wrenches_.data());
-        return Vec(J * w); });
+        RowMat J = t.jacobian(tick, static_cast<int>(tick.wrenches_.size()));
+        return Vec(J * tick.wrenches_); });
 
   py::class_<WrenchRegularizationTask, WrenchTask,
              std::shared_ptr<WrenchRegularizationTask>>(m, "WrenchRegularizationTask")
-      .def(py::init<Contacts, const Mat6&, double>(), py::arg("contacts"),
-           py::arg("metric"), py::arg("weight"))
-      .def_property_readonly("metric", [](const WrenchRegularizationTask& t) {
-        return t.metric_; });
+      .def(py::init<Contacts, std::vector<RowMat>, double>(), py::arg("contacts"),
+           py::arg("metrics"), py::arg("weight"))
+      .def_property_readonly("contacts", [](const WrenchRegularizationTask& t) {
+        return t.contacts_; })
+      .def_property_readonly("metrics", [](const WrenchRegularizationTask& t) {
+        return t.metrics_; });
 
   py::class_<LoadShareTask, WrenchTask, std::shared_ptr<LoadShareTask>>(m, "LoadShareTask")
-      .def(py::init<Contacts, double>(), py::arg("contacts"), py::arg("weight"))
+      .def(py::init<std::shared_ptr<Contact>, std::shared_ptr<Contact>, double>(),
+           py::arg("first"), py::arg("second"), py::arg("weight"))
+      .def_property_readonly("first", [](const LoadShareTask& t) { return t.first_; })
+      .def_property_readonly("second", [](const LoadShareTask& t) { return t.second_; })
       .def_property_readonly("share", [](const LoadShareTask& t) -> py::object {
         if (!t.has_share_) return py::none();
         return py::float_(t.share_); })
       .def("_set_target", [](LoadShareTask& t, double s) {
         if (!(s >= 0.0 && s <= 1.0))
-          throw ConfigError("Expected a left load share in [0, 1], got " + str(s));
+          throw ConfigError("Expected a load share in [0, 1], got " + str(s));
         t.share_ = s; t.has_share_ = true; })
       .def("clear_target", [](LoadShareTask& t) { t.has_share_ = false; });
+
+  py::class_<ContactForceTask, WrenchTask, std::shared_ptr<ContactForceTask>>(
+      m, "ContactForceTask")
+      .def(py::init<std::shared_ptr<Contact>, double>(), py::arg("contact"),
+           py::arg("weight"))
+      .def_property_readonly("contact", [](const ContactForceTask& t) { return t.contact_; })
+      .def_property_readonly("target", [](const ContactForceTask& t) { return t.target_; })
+      .def("_set_target", [](ContactForceTask& t, const Vec& f) {
+        check_size(f.size(), t.dim_, "contact force target");
+        t.target_ = f; });
 
   py::class_<Constraint, PyConstraint, std::shared_ptr<Constraint>>(m, "Constraint")
       .def(py::init<std::string>(), py::arg("name"))
@@ -1241,29 +1512,41 @@ PYBIND11_MODULE(_assembly, m) {
       .def("n_eq", &Constraint::n_eq)
       .def("n_in", &Constraint::n_in);
 
-  py::class_<SoleContact, Constraint, std::shared_ptr<SoleContact>>(m, "SoleContact")
+  py::class_<Contact, Constraint, std::shared_ptr<Contact>>(m, "Contact")
+      .def_property_readonly("frame_id", [](const Contact& c) { return c.frame_id_; })
+      .def_property_readonly("dim", [](const Contact& c) { return c.dim_; })
+      .def_property_readonly("column", [](const Contact& c) { return c.column_; })
+      .def_property("kp", [](const Contact& c) { return c.kp_; },
+                    [](Contact& c, double k) { c.kp_ = gain(k, "kp"); })
+      .def_property("kd", [](const Contact& c) { return c.kd_; },
+                    [](Contact& c, double k) { c.kd_ = gain(k, "kd"); })
+      .def_property_readonly("active", [](const Contact& c) { return c.active_; })
+      .def_property_readonly("anchor_rotation", [](const Contact& c) { return c.anchor_R_; })
+      .def_property_readonly("anchor_translation", [](const Contact& c) { return c.anchor_p_; })
+      .def("_add", [](Contact& c, const Mat3& R, const Vec3& p) {
+        c.anchor_R_ = R; c.anchor_p_ = p; c.active_ = true; })
+      .def("remove", [](Contact& c) { c.active_ = false; });
+
+  py::class_<SoleContact, Contact, std::shared_ptr<SoleContact>>(m, "SoleContact")
       .def(py::init<const std::string&, int, const Cone&, double, double>(),
            py::arg("name"), py::arg("frame_id"), py::arg("wrench_cone"),
            py::arg("kp"), py::arg("kd"))
-      .def_property_readonly("frame_id", [](const SoleContact& c) { return c.frame_id_; })
-      .def_property_readonly("wrench_cone", [](const SoleContact& c) { return c.cone_; })
-      .def_property_readonly("column", [](const SoleContact& c) { return c.column_; })
-      .def_property("kp", [](const SoleContact& c) { return c.kp_; },
-                    [](SoleContact& c, double k) { c.kp_ = gain(k, "kp"); })
-      .def_property("kd", [](const SoleContact& c) { return c.kd_; },
-                    [](SoleContact& c, double k) { c.kd_ = gain(k, "kd"); })
-      .def_property_readonly("active", [](const SoleContact& c) { return c.active_; })
-      .def_property_readonly("anchor_rotation", [](const SoleContact& c) { return c.anchor_R_; })
-      .def_property_readonly("anchor_translation", [](const SoleContact& c) { return c.anchor_p_; })
-      .def("_add", [](SoleContact& c, const Mat3& R, const Vec3& p) {
-        c.anchor_R_ = R; c.anchor_p_ = p; c.active_ = true; })
-      .def("remove", [](SoleContact& c) { c.active_ = false; });
+      .def_property_readonly("wrench_cone", [](const SoleContact& c) { return c.cone_; });
+
+  py::class_<PointContact, Contact, std::shared_ptr<PointContact>>(m, "PointContact")
+      .def(py::init<const std::string&, int, const RowMat&, const Mat3&, double,
+                    double>(),
+           py::arg("name"), py::arg("frame_id"), py::arg("friction_cone"),
+           py::arg("surface_rotation"), py::arg("kp"), py::arg("kd"))
+      .def_property_readonly("friction_cone", [](const PointContact& c) { return c.cone_; })
+      .def_property_readonly("surface_rotation", [](const PointContact& c) {
+        return c.surface_R_; });
 
   py::class_<FloatingBaseDynamics, Constraint, std::shared_ptr<FloatingBaseDynamics>>(
       m, "FloatingBaseDynamics")
-      .def(py::init<Contacts>(), py::arg("contacts"));
+      .def(py::init<>());
   py::class_<TorqueLimits, Constraint, std::shared_ptr<TorqueLimits>>(m, "TorqueLimits")
-      .def(py::init<Contacts, const Vec&>(), py::arg("contacts"), py::arg("tau_max"))
+      .def(py::init<const Vec&>(), py::arg("tau_max"))
       .def_property_readonly("tau_max", [](const TorqueLimits& c) { return c.tau_max_; });
   py::class_<JointLimits, Constraint, std::shared_ptr<JointLimits>>(m, "JointLimits")
       .def(py::init<const Vec&, const Vec&, const Vec&, double, double>(),
@@ -1290,8 +1573,10 @@ PYBIND11_MODULE(_assembly, m) {
       return 0;
     };
   }))
-      .def(py::init<std::shared_ptr<Tick>, Contacts>(), py::arg("tick"),
-           py::arg("contacts"))
+      .def(py::init<std::shared_ptr<Tick>>(), py::arg("tick"))
+      .def("add_contact", &Assembly::add_contact)
+      .def("remove_contact", &Assembly::remove_contact)
+      .def("contacts", &Assembly::contacts)
       .def("add_task", &Assembly::add_task)
       .def("remove_task", &Assembly::remove_task)
       .def("add_constraint", &Assembly::add_constraint)

@@ -74,28 +74,39 @@ def _motion(task, P):
     raise TypeError(type(task))
 
 
-def _wrench_jacobian(task, P, contacts):
+def _cone_rotation(c, P):
+    """The rotation of the frame a contact's cone and metric are in."""
+    if isinstance(c, core.PointContact):
+        return c.surface_rotation
+    return P.data.oMf[c.frame_id].rotation
+
+
+def _wrench_jacobian(task, P, nv, nw):
     if isinstance(task, core.LoadShareTask):
-        J = np.zeros((1, 12))
-        J[0, 2] = 1.0 - task.share
-        J[0, 8] = -task.share
+        J = np.zeros((1, nw))
+        J[0, task.first.column - nv + 2] = 1.0 - task.share
+        J[0, task.second.column - nv + 2] = -task.share
         return J
     if isinstance(task, core.WrenchRegularizationTask):
-        Lt = np.linalg.cholesky(task.metric).T
-        J = np.zeros((12, 12))
-        for k, c in enumerate(contacts):
-            R = P.data.oMf[c.frame_id].rotation
-            B = np.zeros((6, 6))
-            B[:3, :3] = B[3:, 3:] = R
-            J[6 * k:6 * k + 6, 6 * k:6 * k + 6] = Lt @ B.T
+        J = np.zeros((task.dim, nw))
+        o = 0
+        for c, K in zip(task.contacts, task.metrics):
+            Lt = np.linalg.cholesky(K).T
+            R = _cone_rotation(c, P)
+            B = np.kron(np.eye(c.dim // 3), R)
+            k = c.column - nv
+            J[o:o + c.dim, k:k + c.dim] = Lt @ B.T
+            o += c.dim
         return J
     raise TypeError(type(task))
 
 
-def _engaged(task, contacts):
+def _engaged(task):
     if isinstance(task, core.LoadShareTask):
         return (task.active and task.share is not None
-                and all(c.active for c in contacts))
+                and task.first.active and task.second.active)
+    if isinstance(task, core.ContactForceTask):
+        return task.active and task.contact.active
     return task.active
 
 
@@ -106,16 +117,21 @@ def reference_problem(qp):
     q, v = np.array(qp.tick.q), np.array(qp.tick.v)
     P = _Pass(model, q, v)
     nv, nj = model.nv, model.nv - 6
-    contacts = [qp.contacts[s] for s in ("left", "right")]
-    n = nv + 12
+    contacts = list(qp.contacts.values())
+    n = nv + sum(c.dim for c in contacts)
     H, g = np.zeros((n, n)), np.zeros(n)
     g_scale = np.zeros(n)
     for task in qp.tasks:
-        if not _engaged(task, contacts):
+        if not _engaged(task):
             continue
         w = task.weight
+        if isinstance(task, core.ContactForceTask):
+            k = task.contact.column
+            H[k:k + task.dim, k:k + task.dim] += w * np.eye(task.dim)
+            g[k:k + task.dim] -= w * task.target
+            continue
         if task.kind == core.WRENCHES:
-            J = _wrench_jacobian(task, P, contacts)
+            J = _wrench_jacobian(task, P, nv, n - nv)
             H[nv:, nv:] += w * J.T @ J
             continue
         if isinstance(task, (core.ComTask, core.FrameTask,
@@ -145,14 +161,16 @@ def reference_problem(qp):
             A[:, :nv] = M[:6]
             for s in contacts:
                 if s.active:
-                    A[:, s.column:s.column + 6] = -P.J(s.frame_id)[:, :6].T
+                    A[:, s.column:s.column + s.dim] = -P.J(
+                        s.frame_id)[:s.dim, :6].T
             rows_eq.append((A, -h[:6]))
         elif isinstance(c, core.TorqueLimits):
             C = np.zeros((nj, n))
             C[:, :nv] = M[6:]
             for s in contacts:
                 if s.active:
-                    C[:, s.column:s.column + 6] = -P.J(s.frame_id)[:, 6:].T
+                    C[:, s.column:s.column + s.dim] = -P.J(
+                        s.frame_id)[:s.dim, 6:].T
             rows_in.append((C, -c.tau_max - h[6:], c.tau_max - h[6:]))
         elif isinstance(c, core.SoleContact):
             A, C = np.zeros((6, n)), np.zeros((16, n))
@@ -175,6 +193,24 @@ def reference_problem(qp):
                 A[:, col:col + 6] = np.eye(6)
                 rows_eq.append((A, np.zeros(6)))
                 rows_in.append((C, np.full(16, -BIG), np.full(16, BIG)))
+        elif isinstance(c, core.PointContact):
+            m = len(c.friction_cone)
+            A, C = np.zeros((3, n)), np.zeros((m, n))
+            col = c.column
+            if c.active:
+                fid = c.frame_id
+                a = -c.kd * P.nu(fid)[:3] - P.acc(fid)[:3]
+                if c.kp > 0.0:
+                    a -= c.kp * (P.data.oMf[fid].translation
+                                 - c.anchor_translation)
+                A[:, :nv] = P.J(fid)[:3]
+                C[:, col:col + 3] = c.friction_cone @ c.surface_rotation.T
+                rows_eq.append((A, a))
+                rows_in.append((C, np.full(m, -BIG), np.zeros(m)))
+            else:
+                A[:, col:col + 3] = np.eye(3)
+                rows_eq.append((A, np.zeros(3)))
+                rows_in.append((C, np.full(m, -BIG), np.full(m, BIG)))
         elif isinstance(c, core.JointLimits):
             Tp, Tv = c.position_horizon, c.velocity_horizon
             qj, vj = q[7:], v[6:]

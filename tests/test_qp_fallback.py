@@ -35,7 +35,7 @@ def _standing_qp(robot, config=None):
 def test_solutions_are_checked_against_their_rows(talos):
     qp = _standing_qp(talos)
     sol = qp.solve()
-    p, x = qp.qp_problem, np.r_[sol.dv, sol.wrenches.ravel()]
+    p, x = qp.qp_problem, np.r_[sol.dv, sol.w]
     qp.check_solution(p, x)  # the solver's own solution passes
     assert p.violation(x) < 1e-5
     # a wrench pulling on the ground (and breaking the dynamics)
@@ -108,11 +108,11 @@ def test_fallback_solves_what_the_full_qp_cannot(talos):
     Jc = np.vstack([pin.getFrameJacobian(qp.model, data, fid,
                                          pin.LOCAL_WORLD_ALIGNED)
                     for fid in (talos.sole_frame_ids[s] for s in SIDES)])
-    lhs = data.M @ sol.dv + data.nle - Jc.T @ sol.wrenches.ravel()
+    lhs = data.M @ sol.dv + data.nle - Jc.T @ sol.w
     np.testing.assert_allclose(lhs[:6], 0.0, atol=1e-2)
     np.testing.assert_allclose(lhs[6:], sol.tau, atol=1e-2)
     # unilateral: the soles only push
-    assert np.all(sol.wrenches[:, 2] >= -1e-6)
+    assert np.all(sol.w.reshape(2, 6)[:, 2] >= -1e-6)
 
 
 @pytest.mark.parametrize("stance", [(True, True), (True, False),

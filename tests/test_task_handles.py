@@ -219,7 +219,7 @@ def test_divergences_of_issue_19_are_impossible(talos):
     _check(qp, "joint limits removed")
     with pytest.raises(AttributeError):
         qp.constraints.remove(qp.dynamics)  # a tuple: no second copy
-    with pytest.raises(InvalidConfig, match="owns wrench variables"):
+    with pytest.raises(InvalidConfig, match="owns variables"):
         qp.remove_constraint(qp.contacts["left"])
     with pytest.raises(InvalidConfig, match="is not in the QP"):
         qp.remove_constraint(qp.joint_limits)

@@ -119,9 +119,9 @@ def test_standing_solution_satisfies_dynamics_and_contacts(talos, qp):
                     for s in SIDES])
     tau_full = np.r_[np.zeros(6), sol.tau]
     np.testing.assert_allclose(
-        M @ sol.dv + h, tau_full + JT @ sol.wrenches.ravel(), atol=1e-4)
+        M @ sol.dv + h, tau_full + JT @ sol.w, atol=1e-4)
     # weight carried, wrenches in their cones, torques within limits
-    w = sol.wrenches
+    w = sol.w.reshape(2, 6)
     assert w[:, 2].sum() == pytest.approx(talos.mass * 9.81, rel=1e-3)
     assert np.all(np.abs(sol.tau) <= qp.tau_max + 1e-6)
     for k, side in enumerate(SIDES):
@@ -148,7 +148,7 @@ def test_com_acceleration_task_is_achieved(talos, qp):
     np.testing.assert_allclose(achieved, target, atol=5e-3)
     # Newton: total contact force = m (a_com - g)
     np.testing.assert_allclose(
-        sol.wrenches[:, :3].sum(axis=0),
+        sol.w.reshape(2, 6)[:, :3].sum(axis=0),
         qp.mass * (target + np.array([0, 0, 9.81])), rtol=1e-2, atol=1.0)
 
 
@@ -161,8 +161,8 @@ def test_swing_foot_carries_no_force(talos, qp):
                  anchors=anchors, swing_side="right",
                  swing_transform=anchors["right"])
     sol = qp.solve()
-    assert np.all(sol.wrenches[1] == 0.0)
-    assert sol.wrenches[0, 2] == pytest.approx(talos.mass * 9.81, rel=2e-2)
+    assert np.all(sol.forces["right"] == 0.0)
+    assert sol.forces["left"][2] == pytest.approx(talos.mass * 9.81, rel=2e-2)
 
 
 def test_bad_inputs(talos, qp):
@@ -245,7 +245,7 @@ def test_daqp_backend_solves_the_same_problem(talos):
                      anchors=anchors, left_load_share=0.4)
         sols.append(qp.solve())
     np.testing.assert_allclose(sols[0].tau, sols[1].tau, atol=1e-3)
-    np.testing.assert_allclose(sols[0].wrenches, sols[1].wrenches,
+    np.testing.assert_allclose(sols[0].w, sols[1].w,
                                atol=1e-2)
     with pytest.raises(InvalidConfig, match="Unknown QP backend 'gurobi'"):
         BipedQp(talos, backend="gurobi")

@@ -17,11 +17,13 @@ from biped_qp import BipedQp
 
 from wbc.control import _assembly as core
 from wbc.control import tasks as tasks_module
+from wbc.control.contacts import PointContact
 from wbc.control.settings import QpConfig
 from wbc.control.tasks import (
     POSITION,
     AngularMomentumTask,
     ComTask,
+    ContactForceTask,
     FrameTask,
     InertialTorqueTask,
     LoadShareTask,
@@ -109,8 +111,9 @@ def _load_share(qp, st):
         qp.biped.land(s, pin.SE3.Identity())
     t = qp.biped.load_share
     t.set_target(0.3)
-    st.wrenches = np.zeros((2, 6))
-    st.wrenches[:, 2] = (0.3 * 800.0, 0.7 * 800.0)  # 30 % on the left
+    w = np.zeros((2, 6))
+    w[:, 2] = (0.3 * 800.0, 0.7 * 800.0)  # 30 % on the left
+    st.wrenches = w
     return t
 
 
@@ -123,16 +126,32 @@ def _inertial(qp, st):
     return qp.biped.inertial_torque
 
 
+def _contact_force(qp, st):
+    """A force task on a third contact: a hand's point on a wall."""
+    fid = qp.model.getFrameId("arm_right_7_link")
+    hand = qp.contacts.get("hand")  # the qp is the module's
+    if hand is None:
+        hand = PointContact("hand", fid, (0.0, 1.0, 0.0), 0.5, 0.0, 10.0)
+        qp.add_contact(hand)
+    qp.activate_contact("hand", frame_placement(st, fid))
+    t = ContactForceTask(hand, 0.5)
+    t.set_target((3.0, 25.0, -2.0))
+    w = np.zeros(15)  # the two soles' wrenches, the hand's force
+    w[12:] = t.target
+    st.wrenches = w
+    return t
+
+
 CASES = {"com": _com, "sole": _sole, "torso": _torso, "base": _base,
          "hand": _hand, "angular_momentum": _momentum, "posture": _posture,
          "load_share": _load_share, "wrench_regularization": _wrench,
-         "inertial_torque": _inertial}
+         "inertial_torque": _inertial, "contact_force": _contact_force}
 # error of what: configuration (J = de/dq), velocity (J = de/dv) or the
 # wrenches (J = de/dw)
 ERROR_OF = {ComTask: "q", SoleTask: "q", OrientationTask: "q",
             FrameTask: "q", PostureTask: "q", AngularMomentumTask: "v",
             LoadShareTask: "wrenches", WrenchRegularizationTask: "wrenches",
-            InertialTorqueTask: "dv"}
+            ContactForceTask: "wrenches", InertialTorqueTask: "dv"}
 
 
 def test_every_task_class_is_covered(talos, qp):
@@ -176,13 +195,12 @@ def test_jacobian_against_finite_differences(talos, qp, name):
         e_plus = task.compute_error(_at(model, q, v + d * EPS))
         e_minus = task.compute_error(_at(model, q, v - d * EPS))
     else:
-        d = rng.normal(size=12) * 100.0
-        w = st.wrenches.reshape(12)
-        e_plus = task.compute_error(_at(model, q, v, (w + d * EPS
-                                                      ).reshape(2, 6)))
-        e_minus = task.compute_error(_at(model, q, v, (w - d * EPS
-                                                       ).reshape(2, 6)))
-    assert J.shape == (task.dim, 12 if kind == "wrenches" else model.nv)
+        w = np.array(st.wrenches)
+        d = rng.normal(size=len(w)) * 100.0
+        e_plus = task.compute_error(_at(model, q, v, w + d * EPS))
+        e_minus = task.compute_error(_at(model, q, v, w - d * EPS))
+    assert J.shape == (task.dim, len(st.wrenches) if kind == "wrenches"
+                       else model.nv)
     fd = (e_plus - e_minus) / (2 * EPS)
     np.testing.assert_allclose(J @ d, fd, atol=1e-5 * max(1.0, np.abs(
         fd).max()))
@@ -263,9 +281,11 @@ def test_objective_matches_what_the_qp_adds(talos, qp, name):
     w = np.full(len(J), task.weight)
     if isinstance(task, FrameTask):  # its rotation rows: their own weight
         w[np.asarray(task.mask) >= 3] = task.orientation_weight
-    k = qp.nv if task.kind != core.WRENCHES else 12
+    k = qp.nv if task.kind != core.WRENCHES else len(st.wrenches)
     if task.kind == core.WRENCHES:
         H_ref, g_ref = J.T @ (w[:, None] * J), np.zeros(k)
+        if isinstance(task, ContactForceTask):  # w |x_c - x_t|^2
+            g_ref = -(J.T @ (w * task.target))
     else:
         r = task.compute_reference(st) - task.compute_drift(st)
         H_ref, g_ref = J.T @ (w[:, None] * J), -(J.T @ (w * r))
@@ -325,7 +345,7 @@ def test_target_shapes_and_gains_are_checked(qp):
                              r"got \(4, 4\)"):
         qp.biped.torso.set_target(np.eye(4))
     with pytest.raises(InvalidConfig,
-                       match=r"Expected a left load share in \[0, 1\], got "
+                       match=r"Expected a load share in \[0, 1\], got "
                              r"1.5"):
         qp.biped.load_share.set_target(1.5)
     with pytest.raises(InvalidConfig,

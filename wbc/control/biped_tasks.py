@@ -1,9 +1,11 @@
-"""The biped's named tasks, registered on a task-space QP.
+"""The biped's contacts and named tasks, registered on a task-space QP.
 
-:class:`BipedTasks` builds the tasks a walking biped needs (TSID's and
-mink's way: the caller's objects, which the formulation only stacks) and
-adds them to a :class:`~wbc.control.task_space_qp.TaskSpaceQp`, in this
-order (the order of the objective's sum):
+:class:`BipedTasks` builds the two sole contacts (``left``, ``right``: a
+:class:`~wbc.control.contacts.SoleContact` each, in this order, so that
+x = [dv, w_left, w_right]) and the tasks a walking biped needs (TSID's
+and mink's way: the caller's objects, which the formulation only stacks)
+and adds them to a :class:`~wbc.control.task_space_qp.TaskSpaceQp`, in
+this order (the order of the objective's sum):
 
 * ``com``: the CoM (``w_com``, ``kp_com``, ``kd_com``);
 * ``soles``: each sole's pose, active while its contact is removed
@@ -13,12 +15,15 @@ order (the order of the objective's sum):
 * ``angular_momentum``: centroidal angular momentum damping;
 * ``posture``: the reference posture;
 * ``wrench``: the corner-force regularisation of the contact wrenches;
-* ``load_share``: the share of the load between the feet in double
-  support;
+* ``load_share``: the share of the load between the two sole contacts
+  in double support;
 * ``inertial_torque``: the torque of the unloaded joints' own
   accelerations (when the robot has such joints and a weight is set).
 
-Weights and gains come from ``[controller.qp]``
+Other contacts and tasks (a hand on a wall:
+:class:`~wbc.control.contacts.PointContact`,
+:class:`~wbc.control.tasks.ContactForceTask`) are added to the same QP
+beside them. Weights and gains come from ``[controller.qp]``
 (:class:`~wbc.control.settings.QpConfig`). The controller sets targets
 and weights through the methods below and switches contacts with
 :meth:`BipedTasks.land` and :meth:`BipedTasks.lift` (a sole on the ground
@@ -34,7 +39,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.robot import SIDES
-from .contact_wrench import min_norm_force_metric
+from .contact_wrench import min_norm_force_metric, wrench_cone
+from .contacts import SoleContact
 from .task_space_qp import TaskSpaceQp, unloaded_joint_columns
 from .tasks import (
     AngularMomentumTask,
@@ -49,12 +55,13 @@ from .tasks import (
 
 
 class BipedTasks:
-    """The named tasks of a biped on ``qp``, added to it at construction.
+    """The sole contacts and named tasks of a biped, added to ``qp``.
 
-    A sole task is active exactly while its contact is removed.
+    A sole task is active exactly while its contact is off.
 
     Args:
-        qp: The QP (its robot, model, tick, contacts and ``config``).
+        qp: The QP (its robot, model, tick and ``config``), with no
+            contact named ``left`` or ``right``.
     """
 
     def __init__(self, qp: TaskSpaceQp):
@@ -62,7 +69,14 @@ class BipedTasks:
         robot, cfg = qp.robot, qp.config
         desc = robot.description
         fids = [robot.sole_frame_ids[s] for s in SIDES]
-        contacts = [qp.contacts[s] for s in SIDES]
+        # friction pyramid of slope mu / sqrt(2) at the corners
+        cone = wrench_cone(desc.sole_x, desc.sole_y, cfg.mu / np.sqrt(2.0))
+        contacts = [SoleContact(s, fid, cone, cfg.kp_contact,
+                                cfg.kd_contact)
+                    for s, fid in zip(SIDES, fids)]
+        for contact in contacts:  # off: the soles are free
+            qp.add_contact(contact)
+        self._contacts = dict(zip(SIDES, contacts))
         self._com = ComTask(cfg.kp_com, cfg.kd_com, cfg.w_com)
         self._soles = {
             s: SoleTask(fid, cfg.kp_swing, cfg.kd_swing, cfg.w_swing, s,
@@ -81,7 +95,8 @@ class BipedTasks:
         self._wrench = WrenchRegularizationTask(
             contacts, min_norm_force_metric(desc.sole_corners_in_sole),
             cfg.w_force)
-        self._load_share = LoadShareTask(contacts, cfg.w_load)
+        self._load_share = LoadShareTask(contacts[0], contacts[1],
+                                         cfg.w_load)
         cols = unloaded_joint_columns(qp.model, fids)
         self._inertial_torque = InertialTorqueTask(
             cols, qp.tau_max[cols - 6], cfg.w_inertial_torque)
@@ -92,12 +107,17 @@ class BipedTasks:
         if len(cols) and cfg.w_inertial_torque > 0.0:
             qp.add_task(self._inertial_torque)
         for s in SIDES:
-            self._soles[s].active = not qp.contacts[s].active
+            self._soles[s].active = not self._contacts[s].active
         self._rotation: np.ndarray | None = None
         self._weights = (self._torso.weight, self._base.weight)
 
     # ------------------------------------------------------------------
     # the handles (for inspection; set targets with the methods below)
+    @property
+    def contacts(self) -> Mapping[str, SoleContact]:
+        """The sole contacts, by side."""
+        return self._contacts
+
     @property
     def com(self) -> ComTask:
         """The CoM task."""
@@ -151,7 +171,7 @@ class BipedTasks:
         Raises:
             InvalidConfig: Unknown side, or the pose is not a ``pin.SE3``.
         """
-        self._qp.add_contact(side, transform_sole_to_world)
+        self._qp.activate_contact(side, transform_sole_to_world)
         task = self._soles[side]
         task.active = False
         task.clear_target()
@@ -162,7 +182,7 @@ class BipedTasks:
         Raises:
             InvalidConfig: Unknown side.
         """
-        self._qp.remove_contact(side)
+        self._qp.deactivate_contact(side)
         self._soles[side].active = True
 
     # ------------------------------------------------------------------
@@ -208,7 +228,7 @@ class BipedTasks:
             self._base.weight = base
 
     def share_load(self, left_share: float | None) -> None:
-        """Share of the load on the left sole, in [0, 1] (None: free)."""
+        """Share of the two soles' load on the left, [0, 1] (None: free)."""
         if left_share is None:
             self._load_share.clear_target()
         else:

@@ -3,17 +3,21 @@ r"""Constraints of the task-space QP: handles on the compiled core's objects.
 Each built-in constraint is defined once, in C++ (``src/assembly.cpp``),
 and owns a block of rows of the QP (in the order the constraints are
 registered on it) or writes the boxes. Decision variables :math:`x =
-[\dot v, w_l, w_r]` (nv + 12).
+[\dot v, w_1, \dots, w_k]` (nv and each contact's 6 or 3).
 
 * :class:`FloatingBaseDynamics`: the 6 unactuated rows of the equation of
-  motion, :math:`M_{:6} \dot v - J_{c,:6}^T w = -h_{:6}` (6 equalities);
-* :class:`TorqueLimits`: :math:`|M_{6:} \dot v + h_{6:} - J_{c,6:}^T w|
-  \le \tau_{max}` (nv - 6 inequalities; the torques are not variables);
+  motion, :math:`M_{:6} \dot v - \sum_i J_{i,:6}^T w_i = -h_{:6}` (6
+  equalities), over the contacts of the QP it is registered on;
+* :class:`TorqueLimits`: :math:`|M_{6:} \dot v + h_{6:} - \sum_i
+  J_{i,6:}^T w_i| \le \tau_{max}` (nv - 6 inequalities; the torques are
+  not variables), over the same contacts;
 * :class:`JointLimits`: joint position and velocity limits as boxes on
   the joint accelerations, with horizons :math:`T_p, T_v`:
   :math:`\ddot q \le \min(2 (q_{max} - q - \dot q T_p) / T_p^2,
   (\dot q_{max} - \dot q) / T_v)` and the symmetric lower bound;
-* the contacts, :class:`~wbc.control.contacts.SoleContact`.
+* the contacts, :class:`~wbc.control.contacts.SoleContact` and
+  :class:`~wbc.control.contacts.PointContact` (registered with the QP's
+  ``add_contact``).
 
 A removed contact's wrench has zero columns in the dynamics and torque
 rows: it is out of the dynamics.

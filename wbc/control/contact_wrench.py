@@ -18,12 +18,18 @@ its centre, in the sole frame, the cone is
 16 linear inequalities :math:`U w \le 0`. The QP optimises one 6D wrench
 per foot under these rows instead of four 3D corner forces: the same set
 of feasible contact forces with 12 variables instead of 24.
+
+A point contact's force has the friction pyramid of :func:`friction_pyramid`
+about a surface normal (:func:`surface_rotation`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
+from ..exceptions import InvalidConfig
+from ..geometry import rotation_taking
 
 
 def wrench_cone_at_center(half_x: float, half_y: float,
@@ -111,3 +117,47 @@ def min_norm_force_metric(points: np.ndarray) -> np.ndarray:
     """
     G = corner_map(points)
     return np.linalg.inv(G @ G.T)
+
+
+def friction_pyramid(mu: float) -> np.ndarray:
+    r"""Friction pyramid rows of a point force, in the surface frame.
+
+    :math:`|f_x| \le \mu f_z`, :math:`|f_y| \le \mu f_z` (z the normal):
+    ``U @ f <= 0``; their sum gives :math:`f_z \ge 0`.
+
+    Args:
+        mu: Pyramid slope (> 0).
+
+    Returns:
+        U. Shape (4, 3).
+
+    Raises:
+        InvalidConfig: ``mu`` not finite and > 0.
+    """
+    m = float(mu)
+    if not (np.isfinite(m) and m > 0.0):
+        raise InvalidConfig(
+            f"Expected a friction coefficient mu > 0, got {mu!r}")
+    return np.array([[1.0, 0.0, -m], [-1.0, 0.0, -m],
+                     [0.0, 1.0, -m], [0.0, -1.0, -m]])
+
+
+def surface_rotation(normal: np.ndarray) -> np.ndarray:
+    """Rotation of a surface frame whose z is ``normal``, to the world.
+
+    Args:
+        normal: The surface normal (any length > 0). Shape (3,).
+
+    Returns:
+        R, R[:, 2] the unit normal. Shape (3, 3).
+
+    Raises:
+        InvalidConfig: Not a finite non-zero 3-vector.
+    """
+    n = np.array(normal, dtype=float)
+    if (n.shape != (3,) or not np.all(np.isfinite(n))
+            or not np.linalg.norm(n) > 0):
+        raise InvalidConfig(
+            f"Expected a surface normal of shape (3,), finite and non-zero, "
+            f"got {np.asarray(normal).tolist()}")
+    return rotation_taking([0.0, 0.0, 1.0], n / np.linalg.norm(n))

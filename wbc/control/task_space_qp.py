@@ -1,25 +1,33 @@
 r"""Task-space inverse dynamics as one QP kept alive.
 
-Decision variables :math:`x = [\dot v, w_l, w_r]`: generalized
-accelerations (nv) and one contact wrench per foot (6 each: force and
-moment about the sole frame's origin, world-aligned). Joint torques are
-not variables: they are recovered from the equation of motion,
+Decision variables :math:`x = [\dot v, w_1, \dots, w_k]`: generalized
+accelerations (nv) and the variables of each contact of the list, in the
+order they were added (:mod:`wbc.control.contacts`: a 6-D wrench, force
+and moment about the frame's origin, or a 3-D force at it, both
+world-aligned). Joint torques are not variables: they are recovered from
+the equation of motion,
 
-.. math:: \tau = (M \dot v + h - J_l^T w_l - J_r^T w_r)_{6:},
+.. math:: \tau = (M \dot v + h - \textstyle\sum_i J_i^T w_i)_{6:},
 
-so that torque limits become linear inequalities on x. On
-``talos_reduced`` the problem has nv + 12 = 50 variables.
+so that torque limits become linear inequalities on x. A biped's two
+soles on ``talos_reduced``: nv + 12 = 50 variables.
 
 Every task and constraint is an object of the compiled core
 (``src/assembly.cpp``, through the handles of :mod:`wbc.control.tasks`,
 :mod:`wbc.control.constraints` and :mod:`wbc.control.contacts`),
 registered on the core's formulation, which loops over them and writes
 the preallocated :class:`~wbc.control.qp_backends.QpProblem` in place.
-The QP builds the constraints: floating-base dynamics, torque limits, the
-two contacts (added and removed like TSID's rigid contacts: zero sole
-acceleration and the contact wrench cone, or a wrench pinned to zero; the
-problem keeps its size across switches), joint limits as acceleration
-boxes. The tasks (weighted least squares) are the caller's: the biped's
+The QP builds the constraints written over the list of contacts
+(floating-base dynamics, torque limits) and the joint limits as
+acceleration boxes. Contacts of any number, on any frame, are the
+caller's: :meth:`TaskSpaceQp.add_contact` registers one (its variables
+and rows after the others'; the problem is reallocated) and
+:meth:`TaskSpaceQp.remove_contact` takes it out, by name;
+:meth:`TaskSpaceQp.activate_contact` and
+:meth:`TaskSpaceQp.deactivate_contact` switch a registered one like
+TSID's rigid contacts (zero frame acceleration and its cone, or its
+variables pinned to zero) while the problem keeps its size. The tasks
+(weighted least squares) are the caller's too: the biped's contacts and
 named tasks are :class:`~wbc.control.biped_tasks.BipedTasks`, which adds
 them here; any other task is added with :meth:`TaskSpaceQp.add_task`.
 
@@ -44,7 +52,7 @@ Example::
                      backend=cfg.qp_backend)
     tasks = BipedTasks(qp)
     qp.update_state(q, v)
-    tasks.land("left", transform_left_sole_to_world)
+    tasks.land("left", transform_left_sole_to_world)  # a sole contact
     tasks.lift("right")
     tasks.track_swing("right", swing_pose, velocity, acceleration)
     tasks.track_com(com_target)
@@ -55,17 +63,16 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from types import MappingProxyType
+from typing import Any, Mapping
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidConfig, QpInfeasible, QpSolutionRejected
-from ..model.robot import SIDES, RobotModel
+from ..model.robot import RobotModel
 from . import _assembly as core
 from .constraints import FloatingBaseDynamics, JointLimits, TorqueLimits
-from .contact_wrench import wrench_cone
-from .contacts import SoleContact
 from .qp_backends import (
     BACKENDS,
     BIG,
@@ -96,9 +103,11 @@ class QpSolution:
     Attributes:
         tau: Joint torques, in [N.m]. Shape (nv - 6,).
         dv: Generalized accelerations. Shape (nv,).
-        wrenches: Contact wrench per foot (left, right): force in [N] and
-            moment about the sole frame origin in [N.m], world-aligned.
-            Shape (2, 6).
+        w: Every contact's variables, in the QP's contact order (zero
+            for a removed contact): forces in [N], moments about the frame
+            origin in [N.m], world-aligned. Shape (n - nv,).
+        forces: The same by contact name: a wrench (6,) or a force (3,)
+            (views of ``w``).
         status: Solver status code (0: solved).
         iterations: Solver iterations.
         solve_time: Wall time of the backend's solve, in [s].
@@ -106,7 +115,8 @@ class QpSolution:
 
     tau: np.ndarray
     dv: np.ndarray
-    wrenches: np.ndarray
+    w: np.ndarray
+    forces: dict[str, np.ndarray]
     status: int
     iterations: int
     solve_time: float
@@ -145,8 +155,8 @@ class TaskSpaceQp:
     and hands them to the backend.
 
     The QP starts with no task and no contact: add tasks with
-    :meth:`add_task` (the biped's: :class:`~wbc.control.biped_tasks.
-    BipedTasks`) and contacts with :meth:`add_contact`.
+    :meth:`add_task` and contacts with :meth:`add_contact` (the biped's:
+    :class:`~wbc.control.biped_tasks.BipedTasks`).
 
     Args:
         robot: Robot whose model to control (the model is copied).
@@ -182,36 +192,23 @@ class TaskSpaceQp:
         self.dt = dt
         self.nv = nv
         self.nj = nv - 6
-        self.n = nv + 12
         self._backend_name = backend
-        desc = robot.description
         self.mass = float(sum(i.mass for i in self.model.inertias))
         self.tau_max = np.asarray(self.model.effortLimit[6:], float).copy()
-        sole_fids = [robot.sole_frame_ids[s] for s in SIDES]
-
-        # contacts: friction pyramid of slope mu / sqrt(2) at the corners
-        cone = wrench_cone(desc.sole_x, desc.sole_y,
-                           cfg.mu / np.sqrt(2.0))
-        self.contacts = {
-            s: SoleContact(s, fid, cone, cfg.kp_contact, cfg.kd_contact)
-            for s, fid in zip(SIDES, sole_fids)}
-        contacts = [self.contacts[s] for s in SIDES]
-        #: The core's formulation: the registered tasks and constraints.
-        self.core = core.Assembly(self.tick, contacts)
-
-        self.dynamics = FloatingBaseDynamics(contacts)
-        self.torque_limits = TorqueLimits(contacts, self.tau_max)
+        #: The core's formulation: the registered tasks, constraints and
+        #: contacts.
+        self.core = core.Assembly(self.tick)
+        self._contacts: dict[str, core.Contact] = {}
+        self.dynamics = FloatingBaseDynamics()
+        self.torque_limits = TorqueLimits(self.tau_max)
         self.joint_limits = JointLimits(
             np.array(self.model.lowerPositionLimit),
             np.array(self.model.upperPositionLimit),
             np.array(self.model.velocityLimit[6:]),
             cfg.position_limit_horizon, cfg.velocity_limit_horizon)
-        for c in (self.dynamics, self.torque_limits, *contacts,
-                  self.joint_limits):
+        for c in (self.dynamics, self.torque_limits, self.joint_limits):
             self.core.add_constraint(c)
-        for s in SIDES:  # no contact yet: the soles are free
-            self.remove_contact(s)
-        self.qp_problem = QpProblem.zeros(self.n, 0, 0)
+        self.qp_problem = QpProblem.zeros(nv, 0, 0)
         self.backend: QpBackend
         self._allocate()
         self.assemble_time = 0.0
@@ -231,6 +228,11 @@ class TaskSpaceQp:
                                     eps_abs=cfg.eps_abs,
                                     max_iter=cfg.max_iter)
         self.core.bind(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.l_box, p.u_box)
+
+    @property
+    def n(self) -> int:
+        """Variables of the QP: nv and every contact's."""
+        return int(self.core.sizes()[0])
 
     # ------------------------------------------------------------------
     # tasks, constraints and contacts
@@ -275,52 +277,101 @@ class TaskSpaceQp:
         """Remove a constraint: the problem and the solver are reallocated.
 
         Raises:
-            InvalidConfig: Not in the QP, or a contact (switched with
-                :meth:`add_contact` / :meth:`remove_contact`: it owns the
-                wrench variables).
+            InvalidConfig: Not in the QP, or a contact (registered with
+                :meth:`add_contact` / :meth:`remove_contact`: it owns
+                variables).
         """
-        if isinstance(constraint, core.SoleContact):
+        if isinstance(constraint, core.Contact):
             raise InvalidConfig(
-                f"Contact '{constraint.name}' owns wrench variables: "
-                f"switch it with add_contact / remove_contact, expected a "
-                f"constraint other than {list(self.contacts)}")
+                f"Contact '{constraint.name}' owns variables: remove it "
+                f"with remove_contact, expected a constraint other than "
+                f"{list(self._contacts)}")
         self.core.remove_constraint(constraint)
         self._allocate()
 
-    def _contact(self, side: str) -> SoleContact:
-        contact = self.contacts.get(side)
-        if contact is None:
-            raise InvalidConfig(
-                f"Unknown contact '{side}': expected one of "
-                f"{list(self.contacts)}")
-        return contact
+    # ------------------------------------------------------------------
+    # contacts
+    @property
+    def contacts(self) -> Mapping[str, core.Contact]:
+        """The registered contacts by name, in column order (read only)."""
+        return MappingProxyType(self._contacts)
 
-    def add_contact(self, side: str,
-                    transform_sole_to_world: pin.SE3) -> None:
-        """Put a sole in contact, held at a pose (copied).
+    def add_contact(self, contact: core.Contact) -> None:
+        """Register a contact: its variables after the others' in x.
+
+        The contact starts as it is (a new one: removed, its variables
+        pinned to zero); the problem and the solver are reallocated.
 
         Args:
-            side: ``left`` or ``right``.
-            transform_sole_to_world: Pose the sole is held at (used with
-                ``kp_contact > 0``).
+            contact: A :class:`~wbc.control.contacts.SoleContact`,
+                :class:`~wbc.control.contacts.PointContact` or another
+                contact of the core.
 
         Raises:
-            InvalidConfig: Unknown side, or the pose is not a ``pin.SE3``.
+            InvalidConfig: Not a contact, its name already taken, or it
+                belongs to another QP.
         """
-        self._contact(side).add(transform_sole_to_world)
+        if not isinstance(contact, core.Contact):
+            raise InvalidConfig(
+                f"Expected a contact (SoleContact, PointContact), got "
+                f"{type(contact).__name__}")
+        if contact.name in self._contacts:
+            raise InvalidConfig(
+                f"A contact named '{contact.name}' is already in the QP: "
+                f"expected a name other than {list(self._contacts)}")
+        self.core.add_contact(contact)
+        self._contacts[contact.name] = contact
+        self._allocate()
 
-    def remove_contact(self, side: str) -> None:
-        """Lift a sole: its wrench is pinned to zero.
+    def remove_contact(self, name: str) -> None:
+        """Take a contact out of the QP: its variables and rows go.
+
+        The wrench tasks on it must be removed too (their assembly
+        refuses a contact in no QP). The problem and the solver are
+        reallocated.
 
         Raises:
-            InvalidConfig: Unknown side.
+            InvalidConfig: Unknown name.
         """
-        self._contact(side).remove()
+        self.core.remove_contact(self._contact(name))
+        del self._contacts[name]
+        self._allocate()
+
+    def _contact(self, name: str) -> core.Contact:
+        contact = self._contacts.get(name)
+        if contact is None:
+            raise InvalidConfig(
+                f"Unknown contact '{name}': expected one of "
+                f"{list(self._contacts)}")
+        return contact
+
+    def activate_contact(self, name: str,
+                         transform_frame_to_world: pin.SE3) -> None:
+        """Put a registered contact on, held at a pose (copied).
+
+        Args:
+            name: The contact's name (a biped's soles: ``left``,
+                ``right``).
+            transform_frame_to_world: Pose its frame is held at (used with
+                ``kp > 0``; a point contact uses its translation).
+
+        Raises:
+            InvalidConfig: Unknown name, or the pose is not a ``pin.SE3``.
+        """
+        self._contact(name).add(transform_frame_to_world)
+
+    def deactivate_contact(self, name: str) -> None:
+        """Put a registered contact off: its variables pinned to zero.
+
+        Raises:
+            InvalidConfig: Unknown name.
+        """
+        self._contact(name).remove()
 
     @property
     def stance(self) -> dict[str, bool]:
-        """Whether each sole is in contact, keys ``left``/``right``."""
-        return {s: c.active for s, c in self.contacts.items()}
+        """Whether each registered contact is on, by name."""
+        return {s: c.active for s, c in self._contacts.items()}
 
     def time_with(self, timer: TickTimer | None) -> None:
         """Time :meth:`solve`'s parts with ``timer`` (None: untimed).
@@ -456,7 +507,7 @@ class TaskSpaceQp:
         """
         p, nv = self.qp_problem, self.nv
         relaxed = []
-        for c in self.contacts.values():
+        for c in self._contacts.values():
             if c.active:
                 eq0, m, _, _ = self.core.rows_of(c)
                 relaxed.append(slice(eq0, eq0 + m))
@@ -531,18 +582,21 @@ class TaskSpaceQp:
         """Torques and wrenches of a solution x checked on ``problem``."""
         nv = self.nv
         dv = x[:nv].copy()
-        # a lifted foot carries no wrench (its decoupled variables sit at
-        # the solver's 1e-10 residue around 0: set them to 0)
+        # a removed contact carries nothing (its decoupled variables sit
+        # at the solver's 1e-10 residue around 0: set them to 0)
         w = x[nv:].copy()
-        for k, contact in enumerate(self.contacts.values()):
+        forces = {}
+        for name, contact in self._contacts.items():
+            k = contact.column - nv
             if not contact.active:
-                w[6 * k:6 * k + 6] = 0.0
+                w[k:k + contact.dim] = 0.0
+            forces[name] = w[k:k + contact.dim]
         # tau = (M dv + h - J^T w)[6:], from the core (computed with the
         # check of the main problem; for another problem, checked here)
         if problem is not self.qp_problem:
             self.core.violation(x)
         tau = np.empty(self.nj)
         self.core.torques(tau)
-        return QpSolution(tau=tau, dv=dv, wrenches=w.reshape(2, 6),
+        return QpSolution(tau=tau, dv=dv, w=w, forces=forces,
                           status=status, iterations=iterations,
                           solve_time=solve_time)

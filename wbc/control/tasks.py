@@ -13,7 +13,8 @@ squares
 .. math:: w \, \| J \dot v + \dot J v - a^* \|^2
 
 on the accelerations :math:`\dot v`, or :math:`w \| J x_w \|^2` on the
-contact wrenches :math:`x_w` (left, right). Jacobians are
+contact wrenches :math:`x_w` (every contact's variables, in the QP's
+contact order). Jacobians are
 ``pin.LOCAL_WORLD_ALIGNED``. Gains: ``kp`` in [1/s^2], ``kd`` in [1/s];
 weights are dimensionless (per [N^2] on wrenches).
 
@@ -37,7 +38,7 @@ from ..exceptions import InvalidConfig
 from . import _assembly as core
 from .tick import Tick
 
-__all__ = ["AngularMomentumTask", "ComTask", "FrameTask",
+__all__ = ["AngularMomentumTask", "ComTask", "ContactForceTask", "FrameTask",
            "InertialTorqueTask", "LoadShareTask", "OrientationTask",
            "PostureTask", "SoleTask", "Task", "WrenchRegularizationTask"]
 
@@ -331,50 +332,102 @@ class PostureTask(core.PostureTask):
                                  "target configuration"))
 
 
-class LoadShareTask(core.LoadShareTask):
-    r"""Share of the vertical force on the left foot in double support.
+class _WrenchColumns:
+    """``compute_jacobian`` over the wrench columns of ``tick.wrenches``."""
 
-    Error :math:`e = (1 - s) f_{z,l} - s f_{z,r}` (zero when the left foot
-    carries the fraction s of the total); in the objective while both
-    contacts are added, a share is set and the task is active.
+    def compute_jacobian(self, tick: Tick,
+                         columns: int | None = None) -> np.ndarray:
+        """J of the task on the wrench variables. Shape (dim, columns).
+
+        Args:
+            tick: The tick.
+            columns: Wrench columns (None: the size of ``tick.wrenches``).
+        """
+        n = len(tick.wrenches) if columns is None else int(columns)
+        return super().compute_jacobian(tick, n)  # type: ignore[misc]
+
+
+class LoadShareTask(_WrenchColumns, core.LoadShareTask):
+    r"""Share of the normal (world z) force between two contacts.
+
+    Error :math:`e = (1 - s) f_{z,1} - s f_{z,2}` (zero when the first
+    contact carries the fraction s of their total); in the objective while
+    both contacts are added, a share is set and the task is active.
 
     Args:
-        contacts: The two contacts (left, right).
+        first: The contact whose share is set (a biped's left sole).
+        second: The other contact (the right sole).
         weight: Task weight, per [N^2].
     """
 
-    def __init__(self, contacts: Sequence[core.SoleContact], weight: float):
-        super().__init__(list(contacts), _gain(weight, "task weight"))
+    def __init__(self, first: core.Contact, second: core.Contact,
+                 weight: float):
+        super().__init__(first, second, _gain(weight, "task weight"))
 
-    def set_target(self, left_share: float) -> None:
-        """Set the left foot's fraction of the vertical force, in [0, 1]."""
-        s = float(left_share)
+    def set_target(self, share: float) -> None:
+        """Set the first contact's fraction of the normal force, [0, 1]."""
+        s = float(share)
         if not 0.0 <= s <= 1.0:
             raise InvalidConfig(
-                f"Expected a left load share in [0, 1], got {s!r}")
+                f"Expected a load share in [0, 1], got {s!r}")
         self._set_target(s)
 
 
-class WrenchRegularizationTask(core.WrenchRegularizationTask):
-    r"""Least sum of squared corner forces of each sole's wrench.
+class WrenchRegularizationTask(_WrenchColumns,
+                               core.WrenchRegularizationTask):
+    r"""Least sum of squared corner forces of each contact's wrench.
 
-    With :math:`K = L L^T` the corner-force metric in the sole frame
-    (:func:`~wbc.control.contact_wrench.min_norm_force_metric`) and
-    :math:`B_k = \mathrm{blockdiag}(R_k, R_k)` the sole rotation, the
-    error is :math:`e_k = L^T B_k^T w_k`: :math:`w \|e\|^2 = w \sum_k
-    w_k^T B_k K B_k^T w_k`.
+    With :math:`K_k = L_k L_k^T` contact k's metric in its cone's frame
+    (a sole's: :func:`~wbc.control.contact_wrench.min_norm_force_metric`,
+    6 x 6; a point's: 3 x 3) and :math:`B_k` that frame's rotation
+    (a sole: :math:`\mathrm{blockdiag}(R_k, R_k)`; a point: its surface's),
+    the error is :math:`e_k = L_k^T B_k^T w_k`: :math:`w \|e\|^2 = w
+    \sum_k w_k^T B_k K_k B_k^T w_k`.
 
     Args:
-        contacts: The contacts (left, right).
-        metric: K in the sole frame. Shape (6, 6).
+        contacts: The contacts.
+        metric: One K for every contact, or a sequence of one per contact
+            (each dim x dim of its contact).
         weight: Task weight, per [N^2].
     """
 
-    def __init__(self, contacts: Sequence[core.SoleContact],
-                 metric: npt.ArrayLike, weight: float):
-        super().__init__(list(contacts),
-                         _vector(metric, (6, 6), "corner-force metric"),
-                         _gain(weight, "task weight"))
+    def __init__(self, contacts: Sequence[core.Contact],
+                 metric: npt.ArrayLike | Sequence[npt.ArrayLike],
+                 weight: float):
+        cs = list(contacts)
+        given = (list(metric) if isinstance(metric, (list, tuple))
+                 else [metric] * len(cs))
+        if len(given) != len(cs):
+            raise InvalidConfig(
+                f"Expected one metric per contact ({len(cs)}), got "
+                f"{len(given)}")
+        metrics = [_vector(k, (c.dim, c.dim), "contact metric")
+                   for c, k in zip(cs, given)]
+        super().__init__(cs, metrics, _gain(weight, "task weight"))
+
+
+class ContactForceTask(_WrenchColumns, core.ContactForceTask):
+    r"""A contact's force (or wrench) held near a target, world-aligned.
+
+    :math:`w \|x_c - x_t\|^2` on the contact's variables, while the
+    contact is added and the task active (TSID's contact force
+    regularisation): e.g. the push of a hand on a wall.
+
+    Args:
+        contact: The contact.
+        weight: Task weight, per [N^2].
+    """
+
+    def __init__(self, contact: core.Contact, weight: float):
+        super().__init__(contact, _gain(weight, "task weight"))
+
+    def set_target(self, force: npt.ArrayLike) -> None:
+        """Target force [N] (and moment [N.m]), world-aligned. (dim,)."""
+        self._set_target(_vector(force, (self.dim,), "contact force target"))
+
+    def compute_error(self, tick: Tick) -> np.ndarray:
+        """:math:`x_c - x_t` at ``tick.wrenches``. Shape (dim,)."""
+        return super().compute_error(tick) - self.target
 
 
 class InertialTorqueTask(Task):

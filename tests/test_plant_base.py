@@ -13,7 +13,7 @@ import pytest
 
 from wbc.exceptions import InvalidConfig
 from wbc.model.robot import load_robot
-from wbc.simulation.plant_base import PlantSettings, checked_state
+from wbc.simulation.plant_base import PlantSettings, TouchPoint, checked_state
 from wbc.simulation.plants import ENGINES, make_plant
 from wbc.terrain import parse_terrain_spec
 
@@ -98,3 +98,22 @@ def test_checked_state_normalises_the_quaternion(talos):
     q[3:7] = 0.0
     with pytest.raises(Exception, match="unit base quaternion"):
         checked_state(talos.model, q, v)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_touch_points_are_checked_by_both(talos, engine):
+    """A touch point on no frame of the model, a bad offset or radius:
+    one line naming it, before any plant is built; off every wall a
+    touch point carries nothing."""
+    with pytest.raises(InvalidConfig, match="has no frame 'no_such_hand'"):
+        make_plant(engine, talos, touch_points=(TouchPoint("no_such_hand"),))
+    with pytest.raises(InvalidConfig, match="expected an offset of 3"):
+        TouchPoint("gripper_right_base_link", offset=(0.0, 1.0))
+    with pytest.raises(InvalidConfig, match="expected a radius > 0"):
+        TouchPoint("gripper_right_base_link", radius=0.0)
+    plant = make_plant(engine, talos,
+                       touch_points=(TouchPoint("gripper_right_base_link"),))
+    plant.step(np.zeros(talos.nv - 6))
+    assert plant.touch_forces.shape == (1, 3)
+    assert np.all(plant.touch_forces == 0.0)
+    assert plant.contact_forces.shape == (plant.n_points, 3)

@@ -7,7 +7,13 @@ import pytest
 
 from wbc.exceptions import InvalidConfig
 from wbc.schema import parse
-from wbc.terrain import TerrainConfig, contact_frames, parse_terrain_spec
+from wbc.terrain import (
+    Terrain,
+    TerrainConfig,
+    Wall,
+    contact_frames,
+    parse_terrain_spec,
+)
 
 
 def test_stairs_go_up_and_down_by_their_rise():
@@ -122,3 +128,30 @@ def test_each_solid_has_its_surface_as_top_face():
             along = b.rotation[:, 0] * b.half_extents[0]
             assert top[0] - along[0] == pytest.approx(s.x_range[0])
             assert top[0] + along[0] == pytest.approx(s.x_range[1])
+
+
+def test_wall_gap_is_the_distance_along_its_normal():
+    """A wall's face: the signed distance along its normal in front of it
+    and behind it (inside its slab), infinite off its extent; the nearest
+    of two walls wins; walls are not under the feet."""
+    wall = Wall(x=0.0, y=-0.5, yaw=math.pi / 2, width=1.0, height=1.5,
+                thickness=0.2)
+    np.testing.assert_allclose(wall.normal, [0.0, 1.0, 0.0], atol=1e-15)
+    pts = np.array([[0.1, -0.4, 1.0],    # 10 cm in front
+                    [0.1, -0.55, 1.0],   # 5 cm into the slab
+                    [0.6, -0.45, 1.0],   # beside the face's width
+                    [0.1, -0.45, 1.6],   # above its top
+                    [0.1, -0.75, 1.0]])  # behind the slab
+    gap, normal = wall.contact(pts)
+    np.testing.assert_allclose(gap[:2], [0.1, -0.05], atol=1e-12)
+    assert np.all(np.isinf(gap[2:]))
+    other = Wall(x=0.0, y=-0.3, yaw=math.pi / 2, width=1.0, height=1.5)
+    terrain = Terrain(walls=(wall, other))
+    gap, normal = terrain.wall_contact(pts[:1])
+    np.testing.assert_allclose(gap, [-0.1])  # the nearer face, 10 cm in
+    assert terrain.flat and np.all(terrain.heights(pts[:, :2]) == 0.0)
+    back = Terrain.from_description(terrain.describe())
+    assert back.walls == terrain.walls
+    assert "walls" not in Terrain().describe()
+    with pytest.raises(InvalidConfig, match="expected a finite width > 0"):
+        Wall(x=0.0, y=0.0, yaw=0.0, width=-1.0)

@@ -10,6 +10,10 @@ edge is where two patches meet. That is what the plants' contacts, the
 gaits' footholds and the views read (:meth:`Terrain.surface_at`,
 :meth:`Terrain.heights`, :meth:`Terrain.normals`).
 
+A :class:`Wall` is a vertical plane beside the ground (a solid slab
+behind it): what a hand leans on. Only the plants' touch points meet walls
+(:meth:`Terrain.wall_contact`); the feet meet the patches and the floor.
+
 For contacts, each patch is also a solid: the box from the floor up to its
 surface (:meth:`Surface.solid`, what the MuJoCo plant and the views draw),
 so a riser or a box side is a vertical wall. :meth:`Terrain.contact` gives
@@ -38,7 +42,7 @@ from .exceptions import InvalidConfig
 from .schema import check_fields, parse, setting
 
 __all__ = ["FLOOR", "KINDS", "BoxConfig", "Solid", "Surface", "Terrain",
-           "TerrainConfig", "contact_frames", "parse_terrain_spec"]
+           "TerrainConfig", "Wall", "contact_frames", "parse_terrain_spec"]
 
 #: Terrain kinds of the ``[terrain]`` table.
 KINDS = ("flat", "stairs", "slope", "boxes")
@@ -158,6 +162,86 @@ FLOOR = Surface((-math.inf, math.inf), (-math.inf, math.inf), 0.0,
 
 
 @dataclass(frozen=True)
+class Wall:
+    """A vertical plane standing on the floor, solid behind it.
+
+    The face passes through ``(x, y)`` with the horizontal outward normal
+    at ``yaw`` (``(cos yaw, sin yaw, 0)``); it spans ``width`` along the
+    face (centred on ``(x, y)``) and ``height`` from the floor up, and the
+    solid behind it is ``thickness`` deep. Feet do not meet walls (they
+    are beside the ground, not under it): the plants' touch points (a
+    hand) do.
+
+    Attributes:
+        x: A point of the face, in [m].
+        y: A point of the face, in [m].
+        yaw: Direction of the outward normal about z, in [rad].
+        width: Extent along the face, in [m].
+        height: Top of the face above the floor, in [m].
+        thickness: Depth of the solid behind the face, in [m].
+        name: What the wall is.
+    """
+
+    x: float
+    y: float
+    yaw: float
+    width: float = 2.0
+    height: float = 2.0
+    thickness: float = 0.2
+    name: str = "wall"
+
+    def __post_init__(self) -> None:
+        """Check the extents (finite, > 0) and the position (finite)."""
+        extents = ("width", "height", "thickness")
+        for key in ("x", "y", "yaw", *extents):
+            value = getattr(self, key)
+            if not math.isfinite(value) or (key in extents and value <= 0):
+                raise InvalidConfig(
+                    f"Wall '{self.name}': expected a finite {key}"
+                    f"{' > 0' if key in extents else ''}, got {value}",
+                    table="terrain.walls", key=key)
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Unit outward normal of the face, horizontal. Shape (3,)."""
+        return np.array([math.cos(self.yaw), math.sin(self.yaw), 0.0])
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """World rotation of the wall's box (its x the normal). (3, 3)."""
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def solid(self) -> Solid:
+        """The box behind the face (pitch 0; turn it by :attr:`rotation`)."""
+        centre = (np.array([self.x, self.y, self.height / 2])
+                  - self.normal * self.thickness / 2)
+        return Solid(centre, np.array([self.thickness / 2, self.width / 2,
+                                       self.height / 2]), 0.0)
+
+    def contact(self, points: npt.ArrayLike
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Gap of points to the face along its normal, and the normal.
+
+        Args:
+            points: World positions, in [m]. Shape (N, 3).
+
+        Returns:
+            ``(gap, normal)``: signed distances in [m] (negative behind
+            the face; ``inf`` for a point off the face's extent or past
+            the solid's back), shape (N,); the normal, shape (N, 3).
+        """
+        p = np.atleast_2d(np.asarray(points, float))
+        n = self.normal
+        d = p[:, :2] - (self.x, self.y)
+        gap = d @ n[:2]
+        along = d @ (-n[1], n[0])
+        on = ((np.abs(along) <= self.width / 2) & (p[:, 2] >= 0.0)
+              & (p[:, 2] <= self.height) & (gap >= -self.thickness))
+        return np.where(on, gap, np.inf), np.tile(n, (len(p), 1))
+
+
+@dataclass(frozen=True)
 class Terrain:
     """The floor ``z = 0`` and patches over it.
 
@@ -169,11 +253,36 @@ class Terrain:
 
     surfaces: tuple[Surface, ...] = ()
     kind: str = "flat"
+    walls: tuple[Wall, ...] = ()
 
     @property
     def flat(self) -> bool:
-        """Whether the terrain is the bare floor."""
+        """Whether the ground under the feet is the bare floor.
+
+        Walls stand beside it.
+        """
         return not self.surfaces
+
+    def wall_contact(self, points: npt.ArrayLike
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """Gap and normal of points against the nearest wall face.
+
+        Args:
+            points: World positions, in [m]. Shape (N, 3).
+
+        Returns:
+            ``(gap, normal)`` of :meth:`Wall.contact` for the wall of the
+            smallest gap (``inf`` and a zero normal with no wall there).
+        """
+        p = np.atleast_2d(np.asarray(points, float))
+        gap = np.full(len(p), np.inf)
+        normal = np.zeros((len(p), 3))
+        for wall in self.walls:
+            g, n = wall.contact(p)
+            nearer = g < gap
+            gap = np.where(nearer, g, gap)
+            normal[nearer] = n[nearer]
+        return gap, normal
 
     @functools.cached_property
     def _table(self) -> tuple[np.ndarray, np.ndarray]:
@@ -322,14 +431,24 @@ class Terrain:
             (float(s["y_range"][0]), float(s["y_range"][1])),
             float(s["height"]), float(s.get("slope_x", 0.0)),
             str(s.get("name", ""))) for s in description["surfaces"]),
-            str(description.get("kind", "flat")))
+            str(description.get("kind", "flat")),
+            tuple(Wall(**w) for w in description.get("walls", ())))
 
     def describe(self) -> dict[str, Any]:
-        """JSON-ready description (``run.json``): kind and patches."""
-        return {"kind": self.kind, "surfaces": [
+        """JSON-ready description (``run.json``): kind, patches, walls.
+
+        The walls' key only when there are walls.
+        """
+        out: dict[str, Any] = {"kind": self.kind, "surfaces": [
             {"name": s.name, "x_range": list(s.x_range),
              "y_range": list(s.y_range), "height": s.height,
              "slope_x": s.slope_x} for s in self.surfaces]}
+        if self.walls:
+            out["walls"] = [
+                {"x": w.x, "y": w.y, "yaw": w.yaw, "width": w.width,
+                 "height": w.height, "thickness": w.thickness,
+                 "name": w.name} for w in self.walls]
+        return out
 
 
 @dataclass(frozen=True)

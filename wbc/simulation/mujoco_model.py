@@ -297,12 +297,14 @@ class MujocoModel(NamedTuple):
         state_map: The state conversions between the engines.
         foot_geoms: Per foot (left, right), the ids of its colliding
             geometries.
+        touch_geoms: Per touch point of the settings, its sphere's id.
     """
 
     model: Any
     data: Any
     state_map: StateMap
     foot_geoms: list[np.ndarray]
+    touch_geoms: np.ndarray
 
 
 def build_model(robot: RobotModel, model: pin.Model, common: PlantSettings,
@@ -331,8 +333,9 @@ def build_model(robot: RobotModel, model: pin.Model, common: PlantSettings,
         InvalidConfig: A robot MuJoCo cannot load (the message says why).
     """
     mujoco = load_mujoco()
-    m, foot_geoms = _compile(mujoco, robot, common, feet, substeps,
-                             iterations, tolerance, solref, impratio)
+    m, foot_geoms, touch_geoms = _compile(
+        mujoco, robot, common, feet, substeps, iterations, tolerance,
+        solref, impratio)
     data = mujoco.MjData(m)
     state_map = StateMap(model, m)
     m.dof_armature[state_map.dof_of_joint] = \
@@ -345,17 +348,21 @@ def build_model(robot: RobotModel, model: pin.Model, common: PlantSettings,
     if not joint_limits:
         m.jnt_limited[:] = 0
     mujoco.mj_setConst(m, data)
-    return MujocoModel(m, data, state_map, foot_geoms)
+    return MujocoModel(m, data, state_map, foot_geoms, touch_geoms)
 
 
 def _compile(mujoco: Any, robot: RobotModel, common: PlantSettings,
              feet: str, substeps: int, iterations: int, tolerance: float,
              solref: tuple[float, float], impratio: float
-             ) -> tuple[Any, list[np.ndarray]]:
-    """Compile the MuJoCo model: URDF, free joint, feet, motors.
+             ) -> tuple[Any, list[np.ndarray], np.ndarray]:
+    """Compile the MuJoCo model: URDF, free joint, feet, terrain, motors.
+
+    The terrain's patches and walls are static boxes, each touch point a
+    sphere on its body.
 
     Returns:
-        The ``mujoco.MjModel`` and each foot's geometry ids.
+        The ``mujoco.MjModel``, each foot's geometry ids and each touch
+        point's sphere id.
     """
     try:
         spec = mujoco.MjSpec.from_string(mujoco_urdf(robot, feet))
@@ -389,12 +396,23 @@ def _compile(mujoco: Any, robot: RobotModel, common: PlantSettings,
             quat=[quat.w, quat.x, quat.y, quat.z],
             contype=_FLOOR_GROUP, conaffinity=_FOOT_GROUP, condim=3,
             friction=friction, solref=list(solref))
+    for k, wall in enumerate(common.terrain.walls):
+        solid = wall.solid()
+        quat = pin.Quaternion(wall.rotation)
+        spec.worldbody.add_geom(
+            name=f"wall_{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
+            size=solid.half_extents,
+            pos=solid.centre + [0.0, 0.0, common.ground_height],
+            quat=[quat.w, quat.x, quat.y, quat.z],
+            contype=_FLOOR_GROUP, conaffinity=_FOOT_GROUP, condim=3,
+            friction=friction, solref=list(solref))
     # geoms without collision are visual for MuJoCo and discarded
     # (discardvisual): only the feet's and the floor remain
     foot_geom_names: list[list[str]] = [[], []]
     links = _foot_links(robot) if feet == "urdf" else {}
     for geom in spec.geoms:
-        if geom.name == "floor" or geom.name.startswith("terrain_"):
+        if (geom.name == "floor" or geom.name.startswith("terrain_")
+                or geom.name.startswith("wall_")):
             continue
         geom.contype, geom.conaffinity = 0, 0
         for k, side in enumerate(SIDES):
@@ -430,6 +448,20 @@ def _compile(mujoco: Any, robot: RobotModel, common: PlantSettings,
                 mass=0.0, density=0.0,
                 group=3)
             foot_geom_names[k].append(name)
+    touch_names = []
+    for k, touch in enumerate(common.touch_points):
+        frame = pin_model.frames[touch.frame_id(pin_model)]
+        body = spec.body(_joint_body_name(spec, pin_model,
+                                          frame.parentJoint))
+        name = f"touch_{k}"
+        body.add_geom(
+            name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE,
+            size=[touch.radius, 0.0, 0.0],
+            pos=frame.placement.act(np.array(touch.offset)),
+            contype=_FOOT_GROUP, conaffinity=_FLOOR_GROUP, condim=3,
+            friction=friction, solref=list(solref), mass=0.0, density=0.0,
+            group=3)
+        touch_names.append(name)
     for i in range(len(spec.actuators) - 1, -1, -1):
         spec.delete(spec.actuators[i])
     for j in range(2, pin_model.njoints):
@@ -458,7 +490,9 @@ def _compile(mujoco: Any, robot: RobotModel, common: PlantSettings,
     for names in foot_geom_names:
         foot_geoms.append(np.array([mujoco.mj_name2id(
             m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in names], dtype=int))
-    return m, foot_geoms
+    touch_geoms = np.array([mujoco.mj_name2id(
+        m, mujoco.mjtObj.mjOBJ_GEOM, n) for n in touch_names], dtype=int)
+    return m, foot_geoms, touch_geoms
 
 
 def _joint_body_name(spec: Any, pin_model: pin.Model,

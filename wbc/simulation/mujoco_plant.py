@@ -177,6 +177,10 @@ class MujocoPlant(PlantState):
         self.mj_data = built.data
         self.state_map = built.state_map
         self._foot_geoms = built.foot_geoms
+        # per geometry: its touch point (-1: none)
+        self._n_touch = len(built.touch_geoms)
+        self._touch_of_geom = np.full(m.ngeom, -1)
+        self._touch_of_geom[built.touch_geoms] = np.arange(self._n_touch)
 
         # contact slots: left foot then right foot, homes in the body
         corners = robot.description.sole_corners_in_sole
@@ -366,6 +370,8 @@ class MujocoPlant(PlantState):
         d = self.mj_data
         points = self._homes()
         ncon = d.ncon
+        if self._n_touch:
+            self._touch_forces = np.zeros((self._n_touch, 3))
         if not ncon:
             self._forces = np.zeros((self._n_points, 3))
             self._normal_forces = np.zeros(self._n_points)
@@ -378,13 +384,30 @@ class MujocoPlant(PlantState):
         # weighted by the local force
         f = np.matmul(f_local[:, None, :],
                       con.frame.reshape(ncon, 3, 3))[:, 0]
+        pos = con.pos
+        if self._n_touch:
+            touch = self._touch_of_geom[geom]
+            on_touch = (touch >= 0).any(axis=1)
+            if on_touch.any():
+                # the force on the touch sphere: against the normal when
+                # the sphere is geom[0]
+                sign = np.where(touch[on_touch, 1] >= 0, 1.0, -1.0)
+                np.add.at(self._touch_forces, touch[on_touch].max(axis=1),
+                          f[on_touch] * sign[:, None])
+                keep = ~on_touch
+                geom, f, f_local, pos = (geom[keep], f[keep], f_local[keep],
+                                         pos[keep])
+                if not len(geom):
+                    self._forces = np.zeros((self._n_points, 3))
+                    self._normal_forces = np.zeros(self._n_points)
+                    self._points = points
+                    return
         if self._floor_only:
             foot = self._foot_of_geom[geom[:, 1]]
         else:
             feet = self._foot_of_geom[geom]
             foot = feet.max(axis=1)
             f *= self._sign_of_foot[feet[:, 1]][:, None]
-        pos = con.pos
         dxy = pos[:, None, :2] - points[:, :2]
         dxy *= dxy
         dist = dxy[..., 0] + dxy[..., 1]
@@ -431,6 +454,7 @@ class MujocoPlant(PlantState):
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
         self._normal_forces = np.zeros(self.n_points)
+        self._touch_forces = np.zeros((self._n_touch, 3))
         self._points = self._homes()
         self._zmp = np.full(2, np.nan)
         self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number

@@ -26,8 +26,12 @@ contacts obey maximal dissipation). One step of length ``dt`` is:
 4. :math:`v^+ = v_f + M^{-1} J^T \lambda`, :math:`q^+ = q \oplus v^+ dt`
    (semi-implicit Euler).
 
-Only the soles collide: other bodies go through the ground (and the
-terrain). Contact forces, points and the measured ZMP are world-frame.
+Only the soles collide with the ground: other bodies go through it (and
+the terrain's patches). The touch points of the settings (a hand) are
+point contacts of the same kind against the terrain's walls
+(:meth:`~wbc.terrain.Terrain.wall_contact`), solved with the soles'
+points in one problem; their forces are :attr:`touch_forces`. Contact
+forces, points and the measured ZMP are world-frame.
 Joint position and velocity limits are not enforced (a robot that
 collapses folds through its joint stops); torques are saturated at the
 URDF's ``effortLimit``.
@@ -168,13 +172,16 @@ class ContactPlant(PlantState):
         self._constraint_models = []
         ground = pin.SE3(np.eye(3),
                          np.array([0.0, 0.0, self.ground_height]))
-        for side in SIDES:
-            frame = model.frames[robot.sole_frame_ids[side]]
+        touch = self._common.touch_points
+        blocks = [(robot.sole_frame_ids[side], in_sole) for side in SIDES]
+        blocks += [(t.frame_id(model), np.array([t.offset])) for t in touch]
+        for fid, local in blocks:
+            frame = model.frames[fid]
             self._joint_ids.append(frame.parentJoint)
-            pts = in_sole @ frame.placement.rotation.T + \
+            pts = local @ frame.placement.rotation.T + \
                 frame.placement.translation
             self._points_in_joint.append(pts)
-            maps = np.zeros((points_per_foot, 3, 6))
+            maps = np.zeros((len(pts), 3, 6))
             for i, p in enumerate(pts):
                 maps[i, :, :3] = np.eye(3)
                 maps[i, :, 3:] = -pin.skew(p)
@@ -185,6 +192,12 @@ class ContactPlant(PlantState):
                     pin.SE3(np.eye(3), p))
                 cm.setFriction(self.mu)
                 self._constraint_models.append(pin.ConstraintModel(cm))
+        # the points' rows: the soles' (P), then the touch points' (K)
+        self._n_touch = len(touch)
+        self._n_all = self._n_points + self._n_touch
+        starts = np.cumsum([0] + [len(b[1]) for b in blocks])
+        self._blocks = [(int(a), int(b)) for a, b in zip(starts[:-1],
+                                                         starts[1:])]
 
         s = pin.ADMMSolverSettings()
         s.max_iterations = int(max_admm_iterations)
@@ -309,18 +322,18 @@ class ContactPlant(PlantState):
         """
         model, data = self._model, self._data
         pin.computeJointJacobians(model, data, q)
-        n = self._common.points_per_foot
         for k, jid in enumerate(self._joint_ids):
+            a, b = self._blocks[k]
             oMi = data.oMi[jid]
             rot = oMi.rotation
-            self._points[k * n:(k + 1) * n] = \
+            self._points[a:b] = \
                 self._points_in_joint[k] @ rot.T + oMi.translation
             # point velocity in the joint frame: v + w x p = [I, -[p]x] V,
             # then rotated to the world frame
             jac_local = pin.getJointJacobian(model, data, jid, pin.LOCAL)
-            self._jac3[k * n:(k + 1) * n] = np.matmul(
+            self._jac3[a:b] = np.matmul(
                 rot, (self._point_maps[k] @ jac_local).reshape(
-                    n, 3, model.nv))
+                    b - a, 3, model.nv))
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Set the state, zero the time, forget contact forces and stats.
@@ -346,15 +359,45 @@ class ContactPlant(PlantState):
         self._tau_applied = np.zeros(self._model.nv - 6)
         self._forces = np.zeros((self.n_points, 3))
         self._normal_forces = np.zeros(self.n_points)
+        self._touch_forces = np.zeros((self._n_touch, 3))
+        n_all = self._n_all
         # contact frames of the last normals (reused while they hold)
-        self._frame_normals = np.zeros((self.n_points, 3))
-        self._frames = np.zeros((self.n_points, 3, 3))
-        self._impulses = np.zeros((self.n_points, 3))
-        self._points = np.zeros((self.n_points, 3))
-        self._jac = np.zeros((3 * self.n_points, self._model.nv))
-        self._jac3 = self._jac.reshape(self.n_points, 3, self._model.nv)
+        self._frame_normals = np.zeros((n_all, 3))
+        self._frames = np.zeros((n_all, 3, 3))
+        self._impulses = np.zeros((n_all, 3))
+        self._points = np.zeros((n_all, 3))
+        self._jac = np.zeros((3 * n_all, self._model.nv))
+        self._jac3 = self._jac.reshape(n_all, 3, self._model.nv)
         self._update_kinematics(q)
-        self._points_applied = self._points.copy()
+        self._points_applied = self._points[:self.n_points].copy()
+        self._touch_points_applied = self._points[self.n_points:].copy()
+
+    def _gaps_with_touch(self, points: np.ndarray
+                         ) -> tuple[np.ndarray, np.ndarray]:
+        """Gaps and normals of the soles' and the touch points.
+
+        The soles' points against the ground, the touch points against
+        the walls (off every wall: an infinite gap and the vertical, whose
+        frame is the identity). Shapes (N,), (N, 3).
+        """
+        terrain, p = self._common.terrain, self._n_points
+        local = points - [0.0, 0.0, self._common.ground_height]
+        if terrain.flat:
+            gap_f = local[:p, 2].copy()
+            normals_f = np.tile([0.0, 0.0, 1.0], (p, 1))
+        else:
+            gap_f, normals_f = terrain.contact(local[:p])
+        gap_t, normals_t = terrain.wall_contact(local[p:])
+        normals_t[~np.isfinite(gap_t)] = (0.0, 0.0, 1.0)
+        return np.r_[gap_f, gap_t], np.vstack([normals_f, normals_t])
+
+    @property
+    def touch_points(self) -> np.ndarray:
+        """World positions of the touch points at the last step's start.
+
+        In [m]. Shape (K, 3).
+        """
+        return self._touch_points_applied.copy()
 
     def _active_set(self, mask: np.ndarray) -> _ActiveSet:
         key = mask.tobytes()
@@ -398,7 +441,16 @@ class ContactPlant(PlantState):
         v_free = v + dt * (minv @ force)
 
         frames = None
-        if self._common.terrain.flat:
+        n_all, n_feet = self._n_all, self._n_points
+        if self._n_touch:
+            gap, normals = self._gaps_with_touch(points)
+            if not np.array_equal(normals, self._frame_normals):
+                self._frame_normals = normals
+                self._frames = contact_frames(normals)
+            frames = self._frames
+            jac = np.matmul(frames.transpose(0, 2, 1),
+                            self._jac3).reshape(3 * n_all, model.nv)
+        elif self._common.terrain.flat:
             gap = points[:, 2] - self._common.ground_height
         else:
             gap, normals = self._common.terrain.contact(
@@ -415,8 +467,8 @@ class ContactPlant(PlantState):
                                                     model.nv)
         vz = jac[2::3] @ v
         mask = gap + dt * np.minimum(vz, 0.0) < self.contact_margin
-        forces = np.zeros((self._n_points, 3))
-        impulses = np.zeros((self._n_points, 3))
+        forces = np.zeros((n_all, 3))
+        impulses = np.zeros((n_all, 3))
         v_next = v_free
         if mask.any():
             act = self._active_set(mask)
@@ -449,21 +501,23 @@ class ContactPlant(PlantState):
                 f"Plant state became non-finite at t = {self.t + dt:.4f} s "
                 f"(max |v| before the step {np.max(np.abs(v)):.3g}); the "
                 f"state is kept at t = {self.t:.4f} s")
-        self._points_applied = points.copy()
+        self._points_applied = points[:n_feet].copy()
+        self._touch_points_applied = points[n_feet:].copy()
         self._v = v_next
         self._q = q_next
         self._update_kinematics(self._q)
         # impulses stay in the contact frames (the next step's guess)
         self._impulses = impulses
-        self._normal_forces = forces[:, 2].copy()
+        self._normal_forces = forces[:n_feet, 2].copy()
         if frames is not None:
             forces = np.matmul(frames, forces[:, :, None])[:, :, 0]
-        self._forces = forces
+        self._forces = forces[:n_feet]
+        self._touch_forces = forces[n_feet:].copy()
         self._tau_applied = tau_arr
         self._step_count += 1
         return PlantOutput(
             t=self.t, q=self._q.copy(), v=self._v.copy(),
             contact_points=self._points_applied.copy(),
-            contact_forces=forces.copy(),
+            contact_forces=self._forces.copy(),
             zmp=self.measured_zmp(), in_contact=self.in_contact)
 

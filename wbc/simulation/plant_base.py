@@ -39,6 +39,52 @@ POINTS_PER_FOOT = (4, 8)
 
 
 @dataclass(frozen=True)
+class TouchPoint:
+    """A point of the robot besides the soles that meets the terrain's walls.
+
+    The plants make it a point contact against the walls of their terrain
+    (:meth:`~wbc.terrain.Terrain.wall_contact`; not the floor, not the
+    patches): a hand leaning on a wall. Its force is
+    ``touch_forces`` of the plant.
+
+    Attributes:
+        frame: Name of a frame of the robot's model (e.g. a gripper's).
+        offset: The point in that frame, in [m]. Shape (3,).
+        radius: Radius of the sphere the MuJoCo plant puts at the point,
+            in [m] (the Pinocchio plant's point has none).
+    """
+
+    frame: str
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    radius: float = 0.005
+
+    def __post_init__(self) -> None:
+        """Check the offset (3 finite values) and the radius (> 0)."""
+        off = np.asarray(self.offset, dtype=float)
+        if off.shape != (3,) or not np.all(np.isfinite(off)):
+            raise InvalidConfig(
+                f"Touch point '{self.frame}': expected an offset of 3 "
+                f"finite values in [m], got {self.offset!r}", key="offset")
+        if not (math.isfinite(self.radius) and self.radius > 0):
+            raise InvalidConfig(
+                f"Touch point '{self.frame}': expected a radius > 0 in "
+                f"[m], got {self.radius!r}", key="radius")
+        object.__setattr__(self, "offset", tuple(off.tolist()))
+
+    def frame_id(self, model: pin.Model) -> int:
+        """The frame's id in ``model``.
+
+        Raises:
+            InvalidConfig: No frame of that name.
+        """
+        if not model.existFrame(self.frame):
+            raise InvalidConfig(
+                f"Touch point: the model has no frame '{self.frame}'",
+                key="touch_points")
+        return int(model.getFrameId(self.frame))
+
+
+@dataclass(frozen=True)
 class PlantSettings:
     """The settings both plants take: one definition, one check.
 
@@ -56,7 +102,10 @@ class PlantSettings:
             description. The controller's model must use the same value.
         gravity: Gravity vector in the world frame, in [m/s^2]. Shape (3,);
             tilting it models a uniform ground slope.
-        terrain: The ground's patches (``None`` given: the flat floor).
+        terrain: The ground's patches and walls (``None`` given: the flat
+            floor).
+        touch_points: Points of the robot that meet the terrain's walls
+            (none: only the soles touch anything).
 
     Raises:
         InvalidConfig: A value out of range (the message says which, what
@@ -70,6 +119,7 @@ class PlantSettings:
     armature: float | tuple[float, ...] | None = None
     gravity: tuple[float, float, float] = GRAVITY_VECTOR
     terrain: Terrain = field(default_factory=Terrain)
+    touch_points: tuple[TouchPoint, ...] = ()
 
     def __post_init__(self) -> None:
         """Check every field and normalise it (floats, tuples)."""
@@ -116,6 +166,12 @@ class PlantSettings:
             raise InvalidConfig(
                 f"Expected terrain a Terrain, got "
                 f"{type(self.terrain).__name__}", key="terrain")
+        touch = tuple(self.touch_points)
+        if not all(isinstance(t, TouchPoint) for t in touch):
+            raise InvalidConfig(
+                "Expected touch_points a sequence of TouchPoint, got "
+                f"{[type(t).__name__ for t in touch]}", key="touch_points")
+        put("touch_points", touch)
         put("dt", dt)
         put("mu", mu)
         put("points_per_foot", int(ppf))
@@ -383,7 +439,8 @@ class PlantState:
 
     A plant sets ``_common`` (its :class:`PlantSettings`), ``_n_points``,
     ``_model``, ``_armature``, ``_q``, ``_v``, ``_step_count``, ``_tau_max``,
-    ``_tau_applied``, ``_forces`` and ``_wrench_applied``; these read
+    ``_tau_applied``, ``_forces``, ``_touch_forces`` and
+    ``_wrench_applied``; these read
     them (arrays as copies, so a caller cannot change the plant).
     """
 
@@ -397,6 +454,7 @@ class PlantState:
     _tau_max: np.ndarray
     _tau_applied: np.ndarray
     _forces: np.ndarray
+    _touch_forces: np.ndarray
     _wrench_applied: np.ndarray
 
     @property
@@ -476,6 +534,14 @@ class PlantState:
         Zero where nothing touched.
         """
         return self._forces.copy()
+
+    @property
+    def touch_forces(self) -> np.ndarray:
+        """World-frame forces of the walls on the touch points, in [N].
+
+        Of the last step, in the order of ``touch_points``. Shape (K, 3).
+        """
+        return self._touch_forces.copy()
 
     @property
     def external_wrench(self) -> np.ndarray:

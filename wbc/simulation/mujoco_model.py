@@ -76,6 +76,9 @@ DEFAULT_SOLREF = (0.02, 1.0)
 SOLE_BOX_HEIGHT = 0.01
 
 _FOOT_GROUP, _FLOOR_GROUP = 2, 1
+#: Walls and touch spheres collide only with each other (as in the
+#: Pinocchio plant: feet meet the ground, touch points the walls).
+_WALL_GROUP = 4
 
 
 def load_mujoco() -> Any:
@@ -404,7 +407,7 @@ def _compile(mujoco: Any, robot: RobotModel, common: PlantSettings,
             size=solid.half_extents,
             pos=solid.centre + [0.0, 0.0, common.ground_height],
             quat=[quat.w, quat.x, quat.y, quat.z],
-            contype=_FLOOR_GROUP, conaffinity=_FOOT_GROUP, condim=3,
+            contype=_WALL_GROUP, conaffinity=_WALL_GROUP, condim=3,
             friction=friction, solref=list(solref))
     # geoms without collision are visual for MuJoCo and discarded
     # (discardvisual): only the feet's and the floor remain
@@ -458,7 +461,7 @@ def _compile(mujoco: Any, robot: RobotModel, common: PlantSettings,
             name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE,
             size=[touch.radius, 0.0, 0.0],
             pos=frame.placement.act(np.array(touch.offset)),
-            contype=_FOOT_GROUP, conaffinity=_FLOOR_GROUP, condim=3,
+            contype=_WALL_GROUP, conaffinity=_WALL_GROUP, condim=3,
             friction=friction, solref=list(solref), mass=0.0, density=0.0,
             group=3)
         touch_names.append(name)

@@ -349,7 +349,9 @@ class MujocoPlant(PlantState):
     def _read_contacts(self) -> None:
         """Slot forces and points from MuJoCo's contacts of the step.
 
-        Only foot geometries collide, with the floor or a terrain box.
+        Only foot geometries collide, with the floor or a terrain box,
+        and the touch spheres, with the walls (their forces go to
+        ``touch_forces``, the others to the sole slots).
         MuJoCo's contact normal points from ``geom[0]`` to ``geom[1]``;
         the floor (a plane) is always ``geom[0]``, a terrain box is
         ``geom[0]`` against a box or mesh foot and ``geom[1]`` against a

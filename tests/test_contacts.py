@@ -201,3 +201,21 @@ def test_wrench_task_on_a_contact_of_no_qp_is_refused(talos):
     with pytest.raises(InvalidConfig, match="'right_hand', which is in no QP"):
         qp.assemble()
     assert isinstance(hand, core.Contact)
+
+
+def test_three_contacts_fallback_keeps_dynamics_and_cones(talos):
+    """The reduced QP relaxes every added contact's rows, the hand's
+    included: its solution still satisfies the floating-base dynamics
+    and keeps the three forces in their cones."""
+    qp = BipedQp(talos)
+    hand = _hand_contact(talos)
+    qp.add_contact(hand)
+    _standing(talos, qp, np.random.default_rng(5))
+    qp.activate_contact("right_hand", qp.frame_placement(hand.frame_id))
+    qp.assemble()
+    prob, _ = qp.fallback_problem()
+    assert prob.A.shape[0] == qp.n_eq - 6 - 6 - 3  # the contacts' rows
+    sol = qp.solve_fallback()
+    x = np.r_[sol.dv, sol.w]
+    assert prob.violation(x) < 1e-3
+    assert np.all(hand.force_in_cone(sol.forces["right_hand"]) <= 1e-6)

@@ -1,14 +1,18 @@
 """Build of wbc's compiled QP assembly, ``wbc.control._assembly``.
 
-``src/assembly.cpp`` and ``src/proxqp.cpp`` are compiled against the
+``src/assembly.cpp``, ``src/proxqp.cpp``, ``src/daqp_solver.cpp`` and
+``src/qp_check.cpp`` are compiled against the
 headers of Pinocchio, ProxQP, Eigen and Boost shipped by the cmeel wheels of
 the build environment (see ``[build-system]`` in pyproject.toml). Pinocchio
 and ProxQP are used header-only: the module links to none of their
 libraries, so it does not depend on the binaries of the installed ``pin``
-and ``proxsuite``. Everything else is in pyproject.toml.
+and ``proxsuite``. DAQP's C sources (``src/third_party/daqp``) are built by
+the C compiler into a static library linked into the module. Everything
+else is in pyproject.toml.
 """
 
 from importlib.metadata import PackageNotFoundError, distribution
+from pathlib import Path
 
 from pybind11.setup_helpers import Pybind11Extension, build_ext
 from setuptools import setup
@@ -29,10 +33,22 @@ include = sorted({_prefix_include("libpinocchio"),
                   _prefix_include("proxsuite")})
 include.append(_prefix_include("cmeel-eigen") + "/eigen3")
 
+DAQP = "src/third_party/daqp"
+# DAQP 0.11.0 (src/third_party/daqp/README.md) as a static library, in C:
+# -O2 without -ffast-math or -fassociative-math (which DAQP's own Python
+# build uses), so that its sums are taken in the order of the source and
+# a solve does not depend on the addresses of its buffers
+daqp = ("daqp", {
+    "sources": sorted(str(p) for p in Path(DAQP, "src").glob("*.c")),
+    "include_dirs": [f"{DAQP}/include"],
+    "cflags": ["-O2", "-g0", "-std=c99"],
+})
+
 assembly = Pybind11Extension(
     "wbc.control._assembly",
-    ["src/assembly.cpp", "src/proxqp.cpp"],
-    include_dirs=include,
+    ["src/assembly.cpp", "src/proxqp.cpp", "src/daqp_solver.cpp",
+     "src/qp_check.cpp"],
+    include_dirs=include + [f"{DAQP}/include"],
     # Pinocchio's header-only definitions (its pinocchio_headers target)
     define_macros=[("BOOST_MPL_LIMIT_LIST_SIZE", "30"),
                    ("BOOST_MPL_LIMIT_VECTOR_SIZE", "30"),
@@ -45,4 +61,18 @@ assembly = Pybind11Extension(
     extra_compile_args=["-O2", "-g0"],
 )
 
-setup(ext_modules=[assembly], cmdclass={"build_ext": build_ext})
+
+class BuildExt(build_ext):
+    """``build_ext``, DAQP's library built first.
+
+    Also when run alone, as in ``python setup.py build_ext --inplace``.
+    """
+
+    def run(self):
+        """Build ``libdaqp.a``, then the extension."""
+        self.run_command("build_clib")
+        super().run()
+
+
+setup(ext_modules=[assembly], libraries=[daqp],
+      cmdclass={"build_ext": BuildExt})

@@ -41,6 +41,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include "qp_check.hpp"
+
 namespace pin = pinocchio;
 namespace py = pybind11;
 
@@ -848,7 +850,6 @@ class Assembly {
     new (&lb_) VecMap(mlb);
     new (&ub_) VecMap(mub);
     keep_ = py::make_tuple(H, g, A, b, C, l, u, l_box, u_box);
-    Cx_ = Vec::Zero(n_in_);
     bound_ = true;
   }
 
@@ -887,8 +888,7 @@ class Assembly {
       e.ptr->fill(t, A_.middleRows(e.eq0, e.n_eq), b_.segment(e.eq0, e.n_eq),
                   C_.middleRows(e.in0, e.n_in), l_.segment(e.in0, e.n_in),
                   u_.segment(e.in0, e.n_in), lb_, ub_);
-    return std::isfinite(g_.sum() + b_.sum() + l_.sum() + u_.sum() +
-                         lb_.sum() + ub_.sum());
+    return wbc_qp::finite(g_, b_, l_, u_, lb_, ub_);
   }
 
   // Largest violation of the bound problem's rows by x, in the rows' own
@@ -911,16 +911,7 @@ class Assembly {
       if (c->active_)
         tau_.noalias() -= tick_->jacobian(c->frame_id_).rightCols(nj).transpose() *
                           x_.segment<6>(c->column_);
-    double worst = 0.0;
-    if (n_eq_) worst = (A_ * x_ - b_).cwiseAbs().maxCoeff();
-    if (n_in_) {
-      Cx_.noalias() = C_ * x_;
-      worst = std::max(worst, (Cx_ - u_).maxCoeff());
-      worst = std::max(worst, (l_ - Cx_).maxCoeff());
-    }
-    worst = std::max(worst, (x_ - ub_).maxCoeff());
-    worst = std::max(worst, (lb_ - x_).maxCoeff());
-    return std::max(worst, 0.0);
+    return wbc_qp::violation(A_, b_, C_, l_, u_, lb_, ub_, x_).worst;
   }
   void torques(py::array_t<double> out) const {
     VecMap o = vec_map(out);
@@ -986,7 +977,7 @@ class Assembly {
   int nv_ = 0, n_ = 0, n_eq_ = 0, n_in_ = 0;
   bool bound_ = false;
   RowMat Jt_;
-  Vec rt_, x_, tau_, Cx_;
+  Vec rt_, x_, tau_;
   RowMap H_{nullptr, 0, 0, Eigen::OuterStride<>(1)};
   RowMap A_{nullptr, 0, 0, Eigen::OuterStride<>(1)};
   RowMap C_{nullptr, 0, 0, Eigen::OuterStride<>(1)};
@@ -1051,6 +1042,8 @@ py::object ref(T& x, py::handle owner) {
 }  // namespace
 
 void bind_proxqp(py::module_& m);  // src/proxqp.cpp
+void bind_daqp(py::module_& m);    // src/daqp_solver.cpp
+void bind_qp_check(py::module_& m);  // src/qp_check.cpp
 
 PYBIND11_MODULE(_assembly, m) {
   m.doc() = "The compiled core of wbc's task-space QP (see src/assembly.cpp)";
@@ -1059,6 +1052,8 @@ PYBIND11_MODULE(_assembly, m) {
   m.attr("JOINTS") = static_cast<int>(JOINTS);
   m.attr("WRENCHES") = static_cast<int>(WRENCHES);
   bind_proxqp(m);
+  bind_daqp(m);
+  bind_qp_check(m);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

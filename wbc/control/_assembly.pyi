@@ -1,6 +1,8 @@
 """Type stub of the compiled core ``wbc.control._assembly``.
 
-The C++ is ``src/assembly.cpp`` (``ProxQp``: ``src/proxqp.cpp``); arrays
+The C++ is ``src/assembly.cpp`` (``ProxQp``: ``src/proxqp.cpp``; ``Daqp``:
+``src/daqp_solver.cpp``; ``qp_finite``, ``qp_violation``:
+``src/qp_check.hpp``); arrays
 are float64 NumPy arrays (views of the core's memory where the docstrings of
 ``wbc.control.tick`` say so).
 """
@@ -12,6 +14,7 @@ import numpy.typing as npt
 
 PINOCCHIO_VERSION: str
 PROXSUITE_VERSION: str
+DAQP_VERSION: str
 ROWS: int
 JOINTS: int
 WRENCHES: int
@@ -252,3 +255,33 @@ class ProxQp:
     def primal_residual(self) -> float: ...
     @property
     def dual_residual(self) -> float: ...
+
+class Daqp:
+    def __init__(self, n: int, n_eq: int, n_in: int, primal_tol: float,
+                 iter_limit: int) -> None: ...
+    def bind(self, H: np.ndarray, g: np.ndarray, A: np.ndarray,
+             b: np.ndarray, C: np.ndarray, l: np.ndarray,  # noqa: E741
+             u: np.ndarray, l_box: np.ndarray, u_box: np.ndarray) -> None: ...
+    def solve(self) -> int: ...
+    def reset(self) -> None: ...
+    @property
+    def x(self) -> np.ndarray: ...
+    @property
+    def lam(self) -> np.ndarray: ...
+    @property
+    def exitflag(self) -> int: ...
+    @property
+    def status_name(self) -> str: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def cold_restarts(self) -> int: ...
+    @property
+    def primal_tol(self) -> float: ...
+
+def qp_finite(g: np.ndarray, b: np.ndarray, l: np.ndarray,  # noqa: E741
+              u: np.ndarray, l_box: np.ndarray, u_box: np.ndarray) -> bool: ...
+def qp_violation(A: np.ndarray, b: np.ndarray, C: np.ndarray,
+                 l: np.ndarray, u: np.ndarray,  # noqa: E741
+                 l_box: np.ndarray, u_box: np.ndarray,
+                 x: np.ndarray) -> tuple[float, str]: ...

@@ -12,6 +12,14 @@ infinity). The task-space QP fills the problem in place each tick and calls
 ``backend.solve(problem)`` (or ``solve_finite`` once the problem is known
 finite); a backend keeps its solver alive across ticks
 and warm-starts it.
+
+Backends (:data:`BACKENDS`): ``"proxqp"``, ProxQP's dense solver in the
+compiled core; ``"daqp_core"``, DAQP in the compiled core
+(``src/daqp_solver.cpp``), reading the bound problem without a copy
+through Python; ``"daqp"``, the same solver through the ``daqp`` Python
+package (kept for comparison). The finiteness check and the solution check
+of a problem are the core's (``src/qp_check.hpp``), the ones the core's
+assembly uses.
 """
 
 from __future__ import annotations
@@ -24,6 +32,7 @@ import numpy as np
 
 from ..exceptions import InvalidConfig, QpInfeasible
 from . import _assembly as core
+from .settings import QP_BACKENDS
 
 BIG = 1e20
 #: Status of a problem refused before solving (non-finite data).
@@ -31,6 +40,9 @@ STATUS_NON_FINITE = -3
 #: ProxQP inner iterations per outer iteration at most (its default,
 #: 1500, lets a degenerate problem run 300,000 iterations in one tick).
 MAX_ITER_IN = 100
+#: DAQP's iteration limit (one iteration adds or removes one constraint of
+#: the working set; a cold start of the walking QP takes 20-60).
+DAQP_ITER_LIMIT = 1000
 
 
 @dataclass
@@ -63,16 +75,14 @@ class QpProblem:
     _rows: np.ndarray = field(init=False, repr=False, compare=False)
     _lo: np.ndarray = field(init=False, repr=False, compare=False)
     _hi: np.ndarray = field(init=False, repr=False, compare=False)
-    #: ``[A; C; I] x`` of the last :meth:`violation` check.
-    product: np.ndarray = field(init=False, repr=False, compare=False)
 
     @classmethod
     def zeros(cls, n: int, n_eq: int, n_in: int) -> "QpProblem":
         """All-zero matrices and unbounded boxes of the given sizes.
 
-        The rows of ``A``, ``C`` and an identity (the boxes) are views of
-        one stacked matrix, and the bounds views of two stacked vectors,
-        so that :meth:`violation` checks a solution in one product.
+        The rows of ``A`` and ``C`` are views of one stacked matrix
+        (followed by an identity), and the bounds views of two stacked
+        vectors.
 
         Args:
             n: Number of variables.
@@ -100,17 +110,17 @@ class QpProblem:
         """Refuse a problem with a NaN or infinite target, at once.
 
         The matrices come from the (checked) state; the targets enter the
-        gradient and the equality right-hand side, and the bounds: one
-        reduction each (``BIG`` bounds are finite).
+        gradient and the equality right-hand side, and the bounds: the
+        core's check (``BIG`` bounds are finite).
 
         Raises:
             QpInfeasible: Non-finite ``g``, ``b``, ``l`` or ``u`` (status
                 :data:`STATUS_NON_FINITE`), before any solver runs.
         """
-        # b, l and l_box are views of _lo; u and u_box of _hi
-        if math.isfinite(self.g.sum() + self._lo.sum() + self._hi.sum()):
+        if core.qp_finite(self.g, self.b, self.l, self.u, self.l_box,
+                          self.u_box):
             return
-        bad = [k for k in ("g", "b", "l", "u")
+        bad = [k for k in ("g", "b", "l", "u", "l_box", "u_box")
                if not np.all(np.isfinite(getattr(self, k)))]
         raise QpInfeasible(
             f"Expected a finite QP, got NaN or inf in {bad} (a non-finite "
@@ -121,25 +131,22 @@ class QpProblem:
 
         The equality residual ``|A x - b|`` and the excesses of ``C x``
         over ``[l, u]`` and of ``x`` over ``[l_box, u_box]``, in the rows'
-        own units, from one product with the stacked rows (see
-        :meth:`zeros`); :meth:`worst_block` names the block.
+        own units (the core's check; +inf for a non-finite ``x``);
+        :meth:`worst_block` names the block.
         """
-        n_eq = self.A.shape[0]
-        self._hi[:n_eq] = self.b
-        y = self._rows @ x
-        self.product = y
-        return float(max((y - self._hi).max(), (self._lo - y).max(), 0.0))
+        return self._check(x)[0]
 
     def worst_block(self, x: np.ndarray) -> str:
-        """Name of the most violated block: equality, inequality, bounds."""
-        eq = np.max(np.abs(self.A @ x - self.b), initial=0.0)
-        Cx = self.C @ x
-        ineq = max(np.max(Cx - self.u, initial=0.0),
-                   np.max(self.l - Cx, initial=0.0))
-        box = max(np.max(x - self.u_box, initial=0.0),
-                  np.max(self.l_box - x, initial=0.0))
-        return max((eq, "equality rows"), (ineq, "inequality rows"),
-                   (box, "bounds"), key=lambda item: item[0])[1]
+        """Name of the most violated block.
+
+        ``"equality rows"``, ``"inequality rows"``, ``"bounds"`` or
+        ``"none"``.
+        """
+        return self._check(x)[1]
+
+    def _check(self, x: np.ndarray) -> tuple[float, str]:
+        return core.qp_violation(self.A, self.b, self.C, self.l, self.u,
+                                 self.l_box, self.u_box, x)
 
     def as_dict(self) -> dict[str, np.ndarray]:
         """Copies of the arrays: ``H, g, A, b, C, l, u, l_box, u_box``."""
@@ -336,7 +343,57 @@ class DaqpBackend:
                         iterations=int(info.get("iterations", -1)))
 
 
-BACKENDS = ("proxqp", "daqp")
+class DaqpCoreBackend:
+    """DAQP compiled into the core (``src/daqp_solver.cpp``).
+
+    The solver reads the arrays of the problem it is bound to (bound on
+    the first solve of a problem): a solve is one call, which copies the
+    problem into DAQP's layout, forms its LDP and starts from the working
+    set the previous solve ended with (the first solve, and one retried
+    after a failure, counted in :attr:`cold_restarts`, start from the
+    equalities alone).
+
+    Args:
+        n: Number of variables.
+        n_eq: Number of equality rows.
+        n_in: Number of inequality rows.
+        eps_abs: DAQP's primal tolerance, in the rows' units.
+    """
+
+    name = "daqp_core"
+
+    def __init__(self, n: int, n_eq: int, n_in: int, *, eps_abs: float):
+        self.qp = core.Daqp(n, n_eq, n_in, eps_abs, DAQP_ITER_LIMIT)
+        self._bound: QpProblem | None = None
+
+    @property
+    def cold_restarts(self) -> int:
+        """Solves retried from scratch after a failure."""
+        return self.qp.cold_restarts
+
+    def solve(self, problem: QpProblem) -> QpResult:
+        """See :class:`QpBackend`."""
+        problem.check_finite()
+        return self.solve_finite(problem)
+
+    def solve_finite(self, problem: QpProblem) -> QpResult:
+        """:meth:`solve` of a problem already checked finite."""
+        qp = self.qp
+        if problem is not self._bound:
+            p = problem
+            qp.bind(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.l_box, p.u_box)
+            self._bound = problem
+        if qp.solve() != 1:
+            raise QpInfeasible(
+                f"DAQP failed with exit flag {qp.exitflag} "
+                f"({qp.status_name}) after {qp.iterations} iterations",
+                status=qp.exitflag)
+        return QpResult(x=qp.x, status=0, iterations=qp.iterations)
+
+
+#: The backends' names (the choices of ``qp_backend``).
+BACKENDS = QP_BACKENDS
+
 
 
 def make_backend(name: str, n: int, n_eq: int, n_in: int, *,
@@ -348,7 +405,7 @@ def make_backend(name: str, n: int, n_eq: int, n_in: int, *,
         n: Number of variables.
         n_eq: Number of equality rows.
         n_in: Number of inequality rows.
-        eps_abs: Absolute tolerance (ProxQP).
+        eps_abs: Absolute tolerance (ProxQP's; DAQP core's primal one).
         max_iter: Iteration limit (ProxQP).
 
     Raises:
@@ -357,6 +414,8 @@ def make_backend(name: str, n: int, n_eq: int, n_in: int, *,
     if name == "proxqp":
         return ProxQpBackend(n, n_eq, n_in, eps_abs=eps_abs,
                              max_iter=max_iter)
+    if name == "daqp_core":
+        return DaqpCoreBackend(n, n_eq, n_in, eps_abs=eps_abs)
     if name == "daqp":
         return DaqpBackend(n, n_eq, n_in)
     raise InvalidConfig(

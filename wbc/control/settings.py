@@ -23,7 +23,7 @@ from ..schema import check_fields, parse, setting
 from .zmp_controller import gamma_min as _gamma_min
 from .zmp_controller import zeta_range
 
-QP_BACKENDS = ("proxqp", "daqp")
+QP_BACKENDS = ("proxqp", "daqp_core", "daqp")
 GAIN_KEYS = ("gamma", "zeta", "alpha", "check_gain_condition")
 
 
@@ -35,7 +35,8 @@ class QpConfig:
     Gains are PD gains on task errors (``kp`` in [1/s^2], ``kd`` in
     [1/s]); weights are dimensionless relative weights; all finite and
     >= 0. ``mu`` is the friction coefficient used by the controller,
-    horizons are in [s], ``eps_abs`` is ProxQP's absolute tolerance and
+    horizons are in [s], ``eps_abs`` is the QP solver's absolute tolerance
+    (ProxQP's, and DAQP's primal tolerance in the core) and
     ``max_iter`` its iteration limit. ``w_swing_orientation`` weighs the
     swing sole task's rotation rows (None: ``w_swing``, like its position
     rows).
@@ -365,8 +366,9 @@ class ControllerConfig:
             in [m/s].
         armature: Joint armature of the controller's model, in [kg m^2]
             (must match the plant's).
-        qp_backend: ``"proxqp"`` (default) or ``"daqp"``, see
-            :class:`~wbc.control.task_space_qp.TaskSpaceQp`.
+        qp_backend: ``"proxqp"`` (default), ``"daqp_core"`` (DAQP in the
+            compiled core) or ``"daqp"`` (DAQP's Python package), see
+            :mod:`wbc.control.qp_backends`.
         qp: Weights and gains of the task-space QP.
         replan_window: Length of the ZMP correction that starts a
             replanned CoM reference at the current state, in [s] (see

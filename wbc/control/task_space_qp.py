@@ -154,7 +154,7 @@ class TaskSpaceQp:
         dt: Control period, in [s] (kept for the callers' use).
         armature: Joint armature (reflected rotor inertia) in [kg m^2],
             shape (nv - 6,) or scalar, added to the controller's model.
-        backend: ``"proxqp"`` or ``"daqp"``.
+        backend: One of :data:`~wbc.control.qp_backends.BACKENDS`.
 
     Raises:
         InvalidConfig: Unknown backend, daqp missing for ``"daqp"``, or a

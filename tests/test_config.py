@@ -282,7 +282,7 @@ def test_controller_config_from_robot_tables():
     ({"step_height": "x"}, "[controller] step_height: expected a finite "
      "number > 0, got 'x' (str)"),
     ({"qp_backend": "osqp"}, "[controller] qp_backend: expected one of "
-     "'proxqp', 'daqp', got 'osqp' (str)"),
+     "'proxqp', 'daqp_core', 'daqp', got 'osqp' (str)"),
     ({"qp": {"max_iter": 2.5}}, "[controller.qp] max_iter: expected an "
      "integer >= 1, got 2.5 (float)"),
 ])

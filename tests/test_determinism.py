@@ -53,11 +53,13 @@ def _assert_identical(a, b, what: str) -> None:
     assert not differ, f"{what}: summary differs: {differ}"
 
 
-def _check_walk(plant: str) -> None:
+def _check_walk(plant: str, backend: str = "proxqp") -> None:
     """Walk (a) of 2 steps, another walk, then (a) again: the same."""
-    walk = WalkConfig(steps=2, settle_time=0.2, plant=plant)
+    controller = {"qp_backend": backend}
+    walk = WalkConfig(steps=2, settle_time=0.2, plant=plant,
+                      controller=controller)
     other = WalkConfig(steps=2, step_length=0.15, settle_time=0.2,
-                       plant=plant)
+                       plant=plant, controller=controller)
     first = _walk(walk)
     _walk(other)
     _assert_identical(first, _walk(walk), f"{plant}: after another walk")
@@ -71,6 +73,11 @@ def test_walk_is_identical_in_one_process_pinocchio():
 @pytest.mark.slow
 def test_walk_is_identical_in_one_process_mujoco():
     _check_walk("mujoco")
+
+
+@pytest.mark.slow
+def test_walk_with_daqp_in_the_core_is_identical_in_one_process():
+    _check_walk("pinocchio", "daqp_core")
 
 
 def test_fresh_solvers_give_the_same_solution():

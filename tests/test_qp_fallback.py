@@ -65,7 +65,7 @@ def test_violation_names_the_worst_block():
         assert p.violation(x) == pytest.approx(value)
         assert p.worst_block(x) == block
 
-    check([0.5, 0.5], 0.0, "equality rows")
+    check([0.5, 0.5], 0.0, "none")  # nothing violated
     check([1.0, 0.5], 0.5, "equality rows")
     check([1.0, 0.0], 0.5, "inequality rows")
     check([4.0, -3.0], 6.5, "inequality rows")

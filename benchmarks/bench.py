@@ -393,47 +393,56 @@ def _loop_stats(robot: RobotModel, config: WalkConfig,
     return out
 
 
+#: The backends walked in the loop by :func:`backends_in_the_loop`.
+LOOP_BACKENDS = ("proxqp", "daqp_core", "daqp")
+
+
 def backends_in_the_loop(robot: RobotModel, config: WalkConfig,
                          duration: float | None = None,
                          say: Callable[[str], None] = print
                          ) -> dict[str, Any]:
     """Walk (a) with each QP backend in the loop, back to back.
 
-    Same walk, same tolerances; proxqp, daqp, proxqp, daqp so that a drift
-    of the machine's speed shows. Keys ``loop_<backend>_<k>_...``: tick and
-    QP-solve medians per phase, real-time factor, fell.
+    Same walk, same tolerances; :data:`LOOP_BACKENDS` in turn, twice, so
+    that a drift of the machine's speed shows. Keys
+    ``loop_<backend>_<k>_...``: tick and QP-solve medians per phase,
+    real-time factor, fell; ``loop_ratio_<backend>_proxqp_tick_<phase>``.
     """
     try:
         import daqp  # noqa: F401
+        names = LOOP_BACKENDS
     except ImportError:
-        say("daqp is not installed: no backend comparison in the loop "
-            "(pip install daqp)")
-        return {"loop_backends_skipped": "daqp not installed"}
-    out: dict[str, Any] = {}
-    for k, backend in enumerate(("proxqp", "daqp", "proxqp", "daqp")):
-        say(f"walk (a) with {backend} in the loop ({k // 2 + 1}/2) ...")
-        cfg = replace(config, controller={**config.controller,
-                                          "qp_backend": backend})
-        out.update(_loop_stats(robot, cfg, duration,
-                               f"loop_{backend}_{k // 2 + 1}"))
+        say("daqp is not installed: its Python backend is not compared "
+            "in the loop (pip install daqp)")
+        names = tuple(b for b in LOOP_BACKENDS if b != "daqp")
+    out: dict[str, Any] = {"loop_backends": list(names)}
+    for k in (1, 2):
+        for backend in names:
+            say(f"walk (a) with {backend} in the loop ({k}/2) ...")
+            cfg = replace(config, controller={**config.controller,
+                                              "qp_backend": backend})
+            out.update(_loop_stats(robot, cfg, duration,
+                                   f"loop_{backend}_{k}"))
     for ph in PHASES:
         p = np.mean([out[f"loop_proxqp_{i}_tick_{ph}_median"]
                      for i in (1, 2)])
-        d = np.mean([out[f"loop_daqp_{i}_tick_{ph}_median"]
-                     for i in (1, 2)])
-        out[f"loop_ratio_daqp_proxqp_tick_{ph}"] = float(d / p)
+        for b in names[1:]:
+            d = np.mean([out[f"loop_{b}_{i}_tick_{ph}_median"]
+                         for i in (1, 2)])
+            out[f"loop_ratio_{b}_proxqp_tick_{ph}"] = float(d / p)
     return out
 
 
 def _backend_table(res: dict[str, Any]) -> str:
     if "loop_proxqp_1_fell" not in res:
         return ""
+    names = res.get("loop_backends", ["proxqp", "daqp"])
     rows = ["| QP backend in the loop (walk (a), run) | tick double "
             "[ms] | tick single [ms] | QP solve double / single [ms] | "
             "RTF | QP failures | COM RMS [mm] | fell |",
             "|---|---|---|---|---|---|---|---|"]
     for i in (1, 2):
-        for b in ("proxqp", "daqp"):
+        for b in names:
             t = f"loop_{b}_{i}"
             rows.append(
                 f"| {b} ({i}) | {res[t + '_tick_double_median'] * 1e3:.3f} "
@@ -443,10 +452,10 @@ def _backend_table(res: dict[str, Any]) -> str:
                 f"{res[t + '_real_time_factor']:.2f} | "
                 f"{res[t + '_qp_failures']} | "
                 f"{res[t + '_com_rms_xy'] * 1e3:.3f} | {res[t + '_fell']} |")
-    rows.append(
-        f"\nratio daqp / proxqp of the tick median: double "
-        f"{res['loop_ratio_daqp_proxqp_tick_double']:.2f}, single "
-        f"{res['loop_ratio_daqp_proxqp_tick_single']:.2f}")
+    rows.append("\nratio of the tick median to proxqp's: " + ", ".join(
+        f"{b} {res[f'loop_ratio_{b}_proxqp_tick_double']:.2f} / "
+        f"{res[f'loop_ratio_{b}_proxqp_tick_single']:.2f}"
+        for b in names[1:]) + " (double / single)")
     return "\n".join(rows)
 
 
@@ -937,6 +946,11 @@ def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
     backend_table = _backend_table(res)
     if backend_table:
         lines += ["", backend_table]
+    from .backends import same_problems_table
+
+    same_table = same_problems_table(res)
+    if same_table:
+        lines += ["", same_table]
     from .engines import engines_table
 
     engine_lines = engines_table(res)
@@ -1149,6 +1163,9 @@ def _run_bench(out: Path, steps: int, duration: float | None, tsid: bool,
         res.update(sres)
     if solvers:
         res.update(backends_in_the_loop(robot, cfg, duration, say=say))
+        from .backends import same_problems
+
+        res.update(same_problems(say=say))
     if engines:
         from .engines import engines_side_by_side
 

@@ -227,5 +227,7 @@ def test_walk_with_daqp_core_in_the_contact_plant():
     s_p, log_p = _outcome("proxqp")
     assert not s_d["fell"]
     assert np.count_nonzero(log_d["qp_status"]) == 0
-    assert np.abs(log_d["com"] - log_p["com"]).max() < 1e-4  # [m]
-    assert np.abs(log_d["tau"] - log_p["tau"]).max() < 1.0  # [N.m]
+    # measured: 8e-12 m and 1.2e-3 N.m, the loop's ProxQP being the less
+    # accurate (its eps_abs; see the module docstring)
+    assert np.abs(log_d["com"] - log_p["com"]).max() < 1e-8  # [m]
+    assert np.abs(log_d["tau"] - log_p["tau"]).max() < 1e-2  # [N.m]

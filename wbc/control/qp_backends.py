@@ -41,7 +41,8 @@ STATUS_NON_FINITE = -3
 #: 1500, lets a degenerate problem run 300,000 iterations in one tick).
 MAX_ITER_IN = 100
 #: DAQP's iteration limit (one iteration adds or removes one constraint of
-#: the working set; a cold start of the walking QP takes 20-60).
+#: the working set; the walking QP takes 1-7 from the equalities alone,
+#: 1-2 warm-started).
 DAQP_ITER_LIMIT = 1000
 
 
@@ -114,8 +115,8 @@ class QpProblem:
         core's check (``BIG`` bounds are finite).
 
         Raises:
-            QpInfeasible: Non-finite ``g``, ``b``, ``l`` or ``u`` (status
-                :data:`STATUS_NON_FINITE`), before any solver runs.
+            QpInfeasible: Non-finite ``g``, ``b``, ``l``, ``u`` or a bound
+                (status :data:`STATUS_NON_FINITE`), before any solver runs.
         """
         if core.qp_finite(self.g, self.b, self.l, self.u, self.l_box,
                           self.u_box):

@@ -213,21 +213,20 @@ def test_solution_check_is_the_cores(walk_problems):
     assert p.violation(y) == np.inf
 
 
-def _outcome(backend):
-    result = run_walk(WalkConfig(steps=2, controller={"qp_backend": backend}),
-                      plots=False, replay=False)
-    return result.summary, result.log
+def _walk(backend):
+    return run_walk(WalkConfig(steps=2, controller={"qp_backend": backend}),
+                    plots=False, replay=False)
 
 
 @pytest.mark.slow  # two 2-step walks, about 30 s
 def test_walk_with_daqp_core_in_the_contact_plant():
     """The walk with DAQP in the core: no fall, no failed QP, the same
     motion as with ProxQP within the solvers' accuracy."""
-    s_d, log_d = _outcome("daqp_core")
-    s_p, log_p = _outcome("proxqp")
-    assert not s_d["fell"]
-    assert np.count_nonzero(log_d["qp_status"]) == 0
+    daqp, prox = _walk("daqp_core"), _walk("proxqp")
+    assert not daqp.fell, daqp.fall_reason
+    assert daqp.summary["qp_failures"] == 0
+    assert daqp.summary["qp_fallbacks"] == 0
     # measured: 8e-12 m and 1.2e-3 N.m, the loop's ProxQP being the less
     # accurate (its eps_abs; see the module docstring)
-    assert np.abs(log_d["com"] - log_p["com"]).max() < 1e-8  # [m]
-    assert np.abs(log_d["tau"] - log_p["tau"]).max() < 1e-2  # [N.m]
+    assert np.abs(daqp.log["com"] - prox.log["com"]).max() < 1e-8  # [m]
+    assert np.abs(daqp.log["tau"] - prox.log["tau"]).max() < 1e-2  # [N.m]

@@ -107,6 +107,11 @@ def _sub_command(sub: Any, only: str | None, name: str, **kwargs: Any
     return p if only in (None, name) else None
 
 
+#: ``--state`` of ``wbc walk`` and ``wbc push``: what it means.
+STATE_HELP = ("what the controller measures: true (the plant's state) or "
+              "estimated (the robot's sensors through the state estimator)")
+
+
 def _option(p: argparse.ArgumentParser, flag: str, source: Any, name: str,
             help: str, **kwargs: Any) -> None:
     """An option whose default is what ``source`` declares for ``name``.
@@ -218,10 +223,8 @@ def _add_walk(sub: Any, only: str | None) -> None:
                    "mujoco (default: [plant] engine of --config, else "
                    f"{declared_default(WalkConfig, 'plant')})")
     w.add_argument("--state", default=None, choices=STATE_SOURCES,
-                   help="what the controller measures: true (the plant's "
-                   "state) or estimated (the robot's sensors through the "
-                   "state estimator) (default: [state] source of --config, "
-                   f"else {declared_default(WalkConfig, 'state')})")
+                   help=STATE_HELP + " (default: [state] source of "
+                   f"--config, else {declared_default(WalkConfig, 'state')})")
     w.add_argument("--terrain", default=None, metavar="SPEC",
                    help="ground: flat, stairs:RISE:TREAD:COUNT (e.g. "
                    "stairs:0.15:0.30:6; a tread holds a sole and 2 cm at "
@@ -424,7 +427,8 @@ def _add_campaign(sub: Any, only: str | None) -> None:
         "cluster (one single-threaded worker per core, dashboard on "
         "127.0.0.1) or on --scheduler; results in OUT/<name>/"
         "results.parquet, re-running skips the trials done; summary "
-        "plots; with --doc, the robustness report.")
+        "plots; with --doc, the robustness report; with --section, each "
+        "campaign's table in a Markdown file.")
     if c is None:
         return
 
@@ -448,6 +452,11 @@ def _add_campaign(sub: Any, only: str | None) -> None:
     c.add_argument("--doc", default=None, metavar="MD",
                    help="write the robustness report (e.g. "
                    "docs/robustness.md) with figures in its img/ folder")
+    c.add_argument("--section", default=None, metavar="MD",
+                   help="(re)write each campaign's trial table (with the "
+                   "estimate's errors where a trial ran on it) as its own "
+                   "section of this Markdown file, between <!-- campaign:"
+                   "NAME:start/end --> lines; the rest is kept")
     c.set_defaults(func=commands.campaign)
 
 
@@ -508,6 +517,10 @@ def _add_push(sub: Any, only: str | None) -> None:
          "long after the push, in s (default %(default)g)")
     spec("--plant", "engine", choices=ENGINES,
          help="plant engine (default: %(default)s)")
+    from ..simulation.loop import STATE_SOURCES
+    spec("--state", "state", choices=STATE_SOURCES,
+         help=STATE_HELP + "; survival is judged on the plant's state "
+         "(default: %(default)s)")
     spec("--protocol", "protocol", choices=PROTOCOLS,
          help="wbc: the options above, in N s; ihmc: IHMC's quick push "
          f"recovery protocol: {push_ihmc.DURATION:g} s pushes on the origin "

@@ -424,6 +424,7 @@ def campaign(args: argparse.Namespace) -> int:
     """``wbc campaign``: campaigns of trials, their plots and report."""
     import json
 
+    from .campaign import section
     from .campaign.report import (
         GENERATED_MARKER,
         no_plots_reason,
@@ -444,6 +445,9 @@ def campaign(args: argparse.Namespace) -> int:
     claimed = claim_output(args.out, "campaign")
     if args.doc:
         claim_doc(args.doc, (GENERATED_MARKER,), "wbc campaign")
+    if args.section:
+        claim_doc(args.section, (section.MARKER,), "wbc campaign",
+                  option="--section")
     entries = []
     with claimed.open() as out, \
             dask_client(args.scheduler, args.workers) as client:
@@ -491,6 +495,12 @@ def campaign(args: argparse.Namespace) -> int:
         doc = robustness_doc(entries, args.doc, scale, command, note)
         print(f"report {doc} (figures in {Path(doc).parent / 'img'}/)",
               flush=True)
+    if args.section:
+        command = ("wbc campaign " + " ".join(args.files)
+                   + f" --section {args.section}")
+        for c, frame in entries:
+            section.write_section(args.section, c, frame, command)
+        print(f"tables of {', '.join(names)} in {args.section}", flush=True)
     return 0
 
 
@@ -509,7 +519,7 @@ def push_limits(args: argparse.Namespace) -> int:
         else PushSpec.ihmc_phases,
         world_directions=args.world_directions,
         delta_v_step=args.delta_v_step, max_delta_v=args.max_delta_v,
-        scan_beyond=args.scan_beyond)
+        scan_beyond=args.scan_beyond, state=args.state)
     result = run_push(spec, args.out, scheduler=args.scheduler,
                       workers=args.workers, doc=args.doc)
     if spec.ihmc:

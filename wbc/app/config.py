@@ -43,6 +43,12 @@ DEFAULT_TURN_ANGLE = math.pi / 2
 MAX_STEP_HEIGHT_SHARE = 0.5
 
 
+#: The :class:`WalkConfig` fields that scale the sensor models
+#: (:meth:`~wbc.model.sensor_specs.SensorsTable.scaled`).
+SENSOR_SCALES = ("sensor_noise_scale", "sensor_bias_scale",
+                 "sensor_latency")
+
+
 @dataclass(frozen=True)
 class PlantTable:
     """``[plant]`` of a ``--config`` file: which plant steps the robot.
@@ -252,6 +258,15 @@ class WalkConfig:
         state: What the controller measures: ``true`` (the plant's
             state) or ``estimated`` (the robot's ``[sensors]`` through
             :class:`~wbc.control.estimator.StateEstimator`).
+        sensor_noise_scale: Factor on the sensors' white noises and bias
+            random walks (``estimated`` only; the estimator keeps the
+            description's noise model), see
+            :meth:`~wbc.model.sensor_specs.SensorsTable.scaled`.
+        sensor_bias_scale: Factor on the sensors' constant biases (the
+            IMU's start biases, the force/torque offsets; ``estimated``
+            only).
+        sensor_latency: Latency added to every sensor's, in [s]
+            (``estimated`` only; rounded to each sensor's samples).
     """
 
     robot: str = "talos_reduced"
@@ -280,6 +295,9 @@ class WalkConfig:
     plant: str = setting("pinocchio", choices=ENGINES)
     terrain: TerrainConfig = setting(default_factory=TerrainConfig)
     state: str = setting("true", choices=STATE_SOURCES)
+    sensor_noise_scale: float = setting(1.0, ge=0.0)
+    sensor_bias_scale: float = setting(1.0, ge=0.0)
+    sensor_latency: float = setting(0.0, ge=0.0)
 
     def __post_init__(self) -> None:
         """Check every field, the robot's tables and the gains (19).
@@ -291,6 +309,7 @@ class WalkConfig:
         """
         check_fields(self)
         self._check_gait_options()
+        self._check_sensor_scales()
         for item in self.commands:
             if not (isinstance(item, tuple) and len(item) == 2
                     and isinstance(item[1], VelocityCommand)
@@ -313,6 +332,23 @@ class WalkConfig:
                 key="control_dt")
         object.__setattr__(self, "_controller_config",
                            self._resolve_controller())
+
+    def _check_sensor_scales(self) -> None:
+        """The sensor scales only where sensors are read.
+
+        Raises:
+            InvalidConfig: A sensor scale or latency away from its
+                default with ``state = "true"`` (no sensor is read).
+        """
+        if self.state == "estimated":
+            return
+        for name in SENSOR_SCALES:
+            value = getattr(self, name)
+            if value != declared_default(WalkConfig, name):
+                raise InvalidConfig(
+                    f"WalkConfig {name}: the sensors are read on the "
+                    f"estimated state only, got {value:g} with state "
+                    f"'{self.state}'", key=name)
 
     def _check_commands(self) -> None:
         """Velocity commands: only for the velocity gait, in time order.

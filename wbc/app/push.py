@@ -40,7 +40,8 @@ from typing import Any, Callable
 import pandas as pd
 
 from ..exceptions import InvalidConfig
-from ..schema import check_fields, parse, setting
+from ..schema import check_fields, declared_default, parse, setting
+from ..simulation.loop import STATE_SOURCES
 from ..simulation.metrics import RESPONSE_KEYS
 from ..simulation.plants import ENGINES
 from ..simulation.run_file import json_text
@@ -61,7 +62,7 @@ from .campaign.runner import (
     run_campaign,
 )
 from .campaign.spec import Campaign, CampaignFile, expand, group_id, is_number
-from .config import push_frame
+from .config import WalkConfig, push_frame
 from .outputs import claim_doc, claim_output
 from .push_ihmc import json_value
 from .walk import DEFAULT_STEPS
@@ -154,6 +155,9 @@ class PushSpec:
         max_delta_v: IHMC protocol: last grid point, in [m/s].
         scan_beyond: IHMC protocol: grid points tried past the first
             fall (survival is not monotonic).
+        state: What the controller measures, as ``wbc walk --state``:
+            ``true`` or ``estimated`` (every judgement stays on the
+            plant's truth).
     """
 
     robot: str = "talos_reduced"
@@ -177,6 +181,8 @@ class PushSpec:
     delta_v_step: float = setting(0.1, gt=0.0)
     max_delta_v: float = setting(0.9, gt=0.0)
     scan_beyond: int = setting(1, ge=0)
+    state: str = setting(declared_default(WalkConfig, "state"),
+                         choices=STATE_SOURCES)
 
     def __post_init__(self) -> None:
         """Check phase, point, directions and the impulse range.
@@ -259,7 +265,12 @@ class PushSpec:
                 f"--max-impulse {self.max_impulse:g} --horizon "
                 f"{self.horizon:g}" + (" --scan" if self.scan else "")
                 + (f" --plant {self.engine}" if self.engine != ENGINES[0]
-                   else ""))
+                   else "") + self._state_option())
+
+    def _state_option(self) -> str:
+        """`` --state S`` away from the default, else empty."""
+        default = declared_default(WalkConfig, "state")
+        return f" --state {self.state}" if self.state != default else ""
 
     def _ihmc_command(self) -> str:
         default = PushSpec()
@@ -273,7 +284,7 @@ class PushSpec:
                      f"{self.scan_beyond} --horizon {self.horizon:g}")
         if self.engine != ENGINES[0]:
             parts.append(f"--plant {self.engine}")
-        return " ".join(parts)
+        return " ".join(parts) + self._state_option()
 
     def campaign(self) -> Campaign:
         """The bisection campaign: one bisection per direction.
@@ -302,7 +313,7 @@ class PushSpec:
                                      + self.duration + self.horizon
                                      + 1.0),
                 "horizon": self.horizon, "max_tilt_deg": SURVIVAL.max_tilt_deg,
-                "engine": self.engine,
+                "engine": self.engine, "state": self.state,
                 "min_height_ratio": SURVIVAL.min_height_ratio},
             "push": {
                 "phases": [PHASES[self.phase]],
@@ -403,13 +414,20 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
 
     Raises:
         InvalidConfig: ``workers`` given with ``scheduler``, ``doc`` with
-            the wbc protocol, an output that may not be written.
+            the wbc protocol or off the true state, an output that may
+            not be written.
         WbcError: Unknown robot, unreachable scheduler, unreadable table.
     """
     check_cluster(scheduler, workers)
     if doc is not None and not spec.ihmc:
         raise InvalidConfig("wbc push --doc: expected --protocol ihmc "
                             "(the map of the wbc protocol is in push.md)")
+    if doc is not None and spec.state != declared_default(WalkConfig,
+                                                          "state"):
+        raise InvalidConfig(
+            f"wbc push --doc: the stored maps are on the "
+            f"{declared_default(WalkConfig, 'state')} state, got --state "
+            f"{spec.state} (its map is in push.md)")
     campaign = spec.campaign()  # checked before any cluster starts
     claimed = claim_output(out_dir, "push")
     if doc is not None:
@@ -579,6 +597,7 @@ def _write_json(path: Path, spec: PushSpec, campaign: Campaign,
         base.pop(key, None)
     doc = {
         "wbc_version": version(), "command": spec.command(),
+        "plant": spec.engine, "state_source": spec.state,
         "spec": asdict(spec), "directions_deg": list(spec.directions_deg),
         "trial_spec": base, "robot_mass": campaign.mass,
         "delta_v_grid": list(spec.delta_v) if spec.ihmc else [],

@@ -32,6 +32,7 @@ from ..control.velocity_follower import VelocityFollower
 from ..control.walking_controller import WalkingController
 from ..exceptions import InvalidConfig, Terminated, WbcError
 from ..model.robot import RobotModel, load_robot
+from ..model.sensor_specs import robot_sensors
 from ..planning.footstep_plan import FootstepPlan
 from ..planning.gaits import Timing
 from ..planning.velocity import Cadence, VelocityLimits
@@ -174,8 +175,14 @@ class Walk:
         if config.state != "estimated":
             return self.controller, None
         gravity = np.asarray(self.plant.common.gravity)
+        # the sensors as scaled; the estimator keeps the description's
+        # noise model
+        spec = robot_sensors(self.robot, "to measure the state").scaled(
+            config.sensor_noise_scale, config.sensor_bias_scale,
+            config.sensor_latency)
         sensors = SensorModel(self.robot, config.control_dt,
-                              seed=config.noise_seed, gravity=gravity)
+                              seed=config.noise_seed, spec=spec,
+                              gravity=gravity)
         estimator = StateEstimator(self.robot,
                                    self.controller_config.estimator,
                                    self.robot.description.sensors, gravity)

@@ -16,7 +16,7 @@ orientation error and the biases live in one covariance.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 from ..exceptions import InvalidConfig
@@ -125,6 +125,48 @@ class SensorsTable:
     imu: ImuSpec
     encoders: EncoderSpec = setting(default_factory=EncoderSpec)
     force_torque: ForceTorqueSpec | None = None
+
+    def scaled(self, noise: float = 1.0, bias: float = 1.0,
+               latency: float = 0.0) -> SensorsTable:
+        """These sensors made worse (or better) by factors.
+
+        Args:
+            noise: Factor on every white noise (gyroscope, accelerometer,
+                reported joint velocity, force, torque) and on the IMU's
+                bias random walks.
+            bias: Factor on the constant biases: the IMU's start biases
+                and the force/torque offsets.
+            latency: Latency added to every sensor's, in [s].
+
+        Returns:
+            The scaled table (this one when nothing changes).
+        """
+        if noise == 1.0 and bias == 1.0 and latency == 0.0:
+            return self
+
+        def times(v: tuple[float, float, float], k: float
+                  ) -> tuple[float, float, float]:
+            return (k * v[0], k * v[1], k * v[2])
+
+        imu = replace(
+            self.imu, latency=self.imu.latency + latency,
+            gyro_noise=noise * self.imu.gyro_noise,
+            gyro_bias_walk=noise * self.imu.gyro_bias_walk,
+            gyro_bias=times(self.imu.gyro_bias, bias),
+            accel_noise=noise * self.imu.accel_noise,
+            accel_bias_walk=noise * self.imu.accel_bias_walk,
+            accel_bias=times(self.imu.accel_bias, bias))
+        enc = replace(self.encoders,
+                      latency=self.encoders.latency + latency,
+                      velocity_noise=noise * self.encoders.velocity_noise)
+        ft = self.force_torque
+        if ft is not None:
+            ft = replace(ft, latency=ft.latency + latency,
+                         force_noise=noise * ft.force_noise,
+                         torque_noise=noise * ft.torque_noise,
+                         force_offset=times(ft.force_offset, bias),
+                         torque_offset=times(ft.torque_offset, bias))
+        return replace(self, imu=imu, encoders=enc, force_torque=ft)
 
     def frames(self) -> dict[str, str]:
         """Every frame the sensors name: ``table.key`` -> frame name."""

@@ -123,6 +123,11 @@ def nees(error: np.ndarray, cov: np.ndarray) -> np.ndarray:
         cov, error[..., None])[..., 0])
 
 
+#: The figures of :func:`estimate_errors` but the distance walked.
+ESTIMATE_KEYS = ("drift_x", "drift_y", "drift_z", "yaw_drift",
+                 "velocity_rms", "tilt_error")
+
+
 def estimate_errors(q_true: np.ndarray, v_true: np.ndarray,
                     q_est: np.ndarray, v_est: np.ndarray
                     ) -> dict[str, float]:
@@ -163,4 +168,5 @@ def estimate_errors(q_true: np.ndarray, v_true: np.ndarray,
             "tilt_error": math.degrees(max(tilt))}
 
 
-__all__ = ["estimate_errors", "invariant_error", "nees", "replay"]
+__all__ = ["ESTIMATE_KEYS", "estimate_errors", "invariant_error", "nees",
+           "replay"]

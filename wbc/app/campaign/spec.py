@@ -27,7 +27,9 @@ from typing import Any
 
 from ...exceptions import InvalidConfig
 from ...schema import declared_default, load_toml, parse, setting
+from ...simulation.loop import STATE_SOURCES
 from ...simulation.plants import ENGINES
+from ..config import SENSOR_SCALES
 from .trial_spec import TrialSpec
 
 PHASES = ("standing", "mid_single_support", "after_touchdown", "swing",
@@ -88,6 +90,14 @@ class WalkTable:
         min_height_ratio: Survival: base height at least this fraction
             of its start at the end.
         engine: Plant engine, ``pinocchio`` or ``mujoco``.
+        state: What the controller measures: ``true`` (the plant's
+            state) or ``estimated`` (the robot's sensors through the
+            state estimator).
+        sensor_noise_scale: Factor on the sensors' white noises and bias
+            random walks (estimated state only).
+        sensor_bias_scale: Factor on the sensors' constant biases (the
+            IMU's start biases, the force/torque offsets).
+        sensor_latency: Latency added to every sensor's, in [s].
     """
 
     scenario: str = setting(_trial("scenario"), choices=SCENARIOS)
@@ -102,6 +112,11 @@ class WalkTable:
     min_height_ratio: float = setting(_trial("min_height_ratio"), gt=0.0,
                                       lt=1.0)
     engine: str = setting(_trial("engine"), choices=ENGINES)
+    state: str = setting(_trial("state"), choices=STATE_SOURCES)
+    sensor_noise_scale: float = setting(_trial("sensor_noise_scale"),
+                                        ge=0.0)
+    sensor_bias_scale: float = setting(_trial("sensor_bias_scale"), ge=0.0)
+    sensor_latency: float = setting(_trial("sensor_latency"), ge=0.0)
 
 
 @dataclass(frozen=True)
@@ -218,6 +233,12 @@ class SweepTable:
         single_support: Swing duration, in [s].
         engine: Plant engines (``pinocchio``, ``mujoco``): the same
             trials on each.
+        state: State sources (``true``, ``estimated``); a true-state
+            trial keeps the sensor keys at their defaults (it reads no
+            sensor), so it is one trial whatever they sweep.
+        sensor_noise_scale: Factors on the sensors' noises.
+        sensor_bias_scale: Factors on the sensors' constant biases.
+        sensor_latency: Latencies added to every sensor's, in [s].
         seeds: Seeds of the state noise.
     """
 
@@ -234,13 +255,23 @@ class SweepTable:
     engine: list[str] = setting(default_factory=list, check=(
         lambda v: set(v) <= set(ENGINES) and len(set(v)) == len(v),
         f"a list of distinct engines among {list(ENGINES)}"))
+    state: list[str] = setting(default_factory=list, check=(
+        lambda v: set(v) <= set(STATE_SOURCES) and len(set(v)) == len(v),
+        f"a list of distinct state sources among {list(STATE_SOURCES)}"))
+    sensor_noise_scale: list[float] = _list("sensor_noise_scale", lo=0.0)
+    sensor_bias_scale: list[float] = _list("sensor_bias_scale", lo=0.0)
+    sensor_latency: list[float] = _list("sensor_latency", lo=0.0)
     seeds: list[int] = setting(default_factory=lambda: [0], ge=0)
 
 
 #: Parameters of :class:`SweepTable` (``seeds`` aside), in table order.
 SWEEP_KEYS = ("gamma", "zeta", "mu", "mass_scale", "torso_com_offset",
               "noise_q", "noise_v", "torque_delay", "step_length",
-              "single_support", "engine")
+              "single_support", "engine", "state", "sensor_noise_scale",
+              "sensor_bias_scale", "sensor_latency")
+#: The trial keys that scale the sensor models: read on the estimated
+#: state only.
+SENSOR_KEYS = SENSOR_SCALES
 
 
 @dataclass(frozen=True)
@@ -259,7 +290,8 @@ SPEC_KEYS: dict[str, Any] = TrialSpec().flat()
 #: Keys left out of a trial's id at these values: added after campaigns
 #: had stored results, whose trials keep their ids.
 LATER_KEYS = {"engine": "pinocchio", "push_swing_fraction": 0.5,
-              "push_direction": "", "push_stance_foot": ""}
+              "push_direction": "", "push_stance_foot": "",
+              **{k: _trial(k) for k in ("state",) + SENSOR_KEYS}}
 
 
 @dataclass(frozen=True)
@@ -370,7 +402,10 @@ def expand(parsed: CampaignFile, source: str = "") -> Campaign:
                 double_support=walk.double_support,
                 standing_time=walk.standing_time, mu=walk.mu,
                 horizon=walk.horizon, max_tilt_deg=walk.max_tilt_deg,
-                min_height_ratio=walk.min_height_ratio, engine=walk.engine)
+                min_height_ratio=walk.min_height_ratio, engine=walk.engine,
+                state=walk.state,
+                **{k: getattr(walk, k) for k in SENSOR_KEYS})
+    _check_sensor_axes(walk, sweep, source)
     impulses: tuple[float, ...] = ()
     pushes: list[dict[str, Any]] = [{}]
     robot: Any = None
@@ -405,6 +440,7 @@ def expand(parsed: CampaignFile, source: str = "") -> Campaign:
             if getattr(sweep, k)]
     names = [k for k, _ in axes]
     groups = []
+    collapsed: set[str] = set()  # true-state trials of several sweeps
     for values in itertools.product(*(v for _, v in axes)):
         for seed in sweep.seeds:
             for p in pushes:
@@ -412,12 +448,41 @@ def expand(parsed: CampaignFile, source: str = "") -> Campaign:
                 spec.update(p)
                 if spec["push_direction"]:
                     _resolve_direction(robot, spec, source)
+                if spec["state"] == "true":
+                    # no sensor is read: one trial whatever they sweep
+                    spec.update({k: SPEC_KEYS[k] for k in SENSOR_KEYS})
+                    if trial_id(spec) in collapsed:
+                        continue
+                    collapsed.add(trial_id(spec))
                 groups.append(spec)
     if len({trial_id(g) for g in groups}) != len(groups):
         raise InvalidConfig(f"{source} [sweep]: a value is repeated "
                             "(two trials would be the same)",
                             file=source, table="sweep")
     return Campaign(parsed, source, tuple(groups), impulses, mass)
+
+
+def _check_sensor_axes(walk: WalkTable, sweep: SweepTable,
+                       source: str) -> None:
+    """Sensor scales only in a campaign with estimated-state trials.
+
+    Raises:
+        InvalidConfig: A sensor key away from its default in ``[walk]``
+            or swept while no trial runs on the estimated state.
+    """
+    states = sweep.state or [walk.state]
+    if "estimated" in states:
+        return
+    for table, given in (("walk", lambda k: getattr(walk, k)
+                          != SPEC_KEYS[k]),
+                         ("sweep", lambda k: bool(getattr(sweep, k)))):
+        for key in SENSOR_KEYS:
+            if given(key):
+                raise InvalidConfig(
+                    f"{source} [{table}] {key}: the sensors are read on "
+                    f"the estimated state only, got no trial with state "
+                    f"'estimated' ([walk] state or [sweep] state)",
+                    file=source, table=table, key=key)
 
 
 def relative_direction_deg(name: str, stance_foot: str,

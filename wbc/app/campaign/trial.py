@@ -30,6 +30,7 @@ from ...geometry import tilt_of_quaternion
 from ...model.robot import RobotModel, load_robot
 from ...planning import gaits
 from ...planning.footstep_plan import FootstepPlan
+from ...simulation.estimation import ESTIMATE_KEYS, estimate_errors
 from ...simulation.metrics import RESPONSE_KEYS, push_response, summarize
 from ..config import Push, WalkConfig
 from ..walk import build_walk
@@ -44,7 +45,8 @@ OUTCOME_KEYS = (
     "zmp_margin_median", "max_sole_slip", "qp_failures",
     "qp_cold_restarts", "qp_iterations_median", "qp_iterations_p99",
     "qp_time_median", "qp_time_p99", "push_delta_v", "robot_mass",
-    "max_tilt_after_push_deg", "step_adaptations") + RESPONSE_KEYS
+    "max_tilt_after_push_deg", "step_adaptations") + RESPONSE_KEYS + tuple(
+        f"estimate_{k}" for k in ESTIMATE_KEYS)
 #: Outcome columns holding text (the others are numbers or flags).
 TEXT_KEYS = ("outcome", "reason", "step_cut_rule", "torque_limited_legs",
              "torque_limited_upper")
@@ -252,7 +254,10 @@ def trial_walk(spec: dict[str, Any], out: dict[str, Any] | None = None
         controller=controller, pushes=pushes, noise_q=setup.noise_q,
         noise_v=setup.noise_v, noise_seed=setup.seed,
         torque_delay=setup.torque_delay,
-        plant=setup.engine)
+        plant=setup.engine, state=setup.state,
+        sensor_noise_scale=setup.sensor_noise_scale,
+        sensor_bias_scale=setup.sensor_bias_scale,
+        sensor_latency=setup.sensor_latency)
     if controller:
         checked = dataclasses.replace(config.controller_config(),
                                       check_gain_condition=True)
@@ -295,6 +300,11 @@ def _run(spec: dict[str, Any], out: dict[str, Any]) -> None:
     for key in OUTCOME_KEYS:
         if key in summary:
             out[key] = summary[key]
+    if "q_est" in log and len(log["t"]):
+        # the estimate against the truth (NaN on the true state)
+        errors = estimate_errors(log["q"], log["v"], log["q_est"],
+                                 log["v_est"])
+        out.update({f"estimate_{k}": errors[k] for k in ESTIMATE_KEYS})
     out.update(outcome=verdict.outcome, survived=verdict.survived,
                reason=verdict.reason)
     if reason:  # a detected fall: when it stopped the walk

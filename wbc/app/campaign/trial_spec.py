@@ -15,6 +15,7 @@ from ...exceptions import InvalidConfig
 from ...schema import declared_default
 from ...simulation.plant_base import PlantSettings
 from ...simulation.survival import SurvivalRule
+from ..config import WalkConfig
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,14 @@ class TrialSpec:
         push_direction: A direction named relative to the stance foot
             (empty: ``push_direction_deg`` as given).
         push_stance_foot: The stance foot that name refers to.
+        state: What the controller measures: ``true`` or ``estimated``
+            (see :class:`~wbc.app.config.WalkConfig`).
+        sensor_noise_scale: Factor on the sensors' white noises and bias
+            random walks (``estimated`` only).
+        sensor_bias_scale: Factor on the sensors' constant biases
+            (``estimated`` only).
+        sensor_latency: Latency added to every sensor's, in [s]
+            (``estimated`` only).
     """
 
     robot: str = "talos_reduced"
@@ -102,6 +111,12 @@ class TrialSpec:
     push_swing_fraction: float = 0.5
     push_direction: str = ""
     push_stance_foot: str = ""
+    state: str = declared_default(WalkConfig, "state")
+    sensor_noise_scale: float = declared_default(WalkConfig,
+                                                 "sensor_noise_scale")
+    sensor_bias_scale: float = declared_default(WalkConfig,
+                                                "sensor_bias_scale")
+    sensor_latency: float = declared_default(WalkConfig, "sensor_latency")
 
     def flat(self) -> dict[str, Any]:
         """The flat record: field -> value (what :func:`trial_id` hashes)."""

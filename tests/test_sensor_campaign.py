@@ -1,0 +1,270 @@
+"""The state source and the sensor scales as a campaign axis.
+
+``SensorsTable.scaled`` against what it states (the noise's standard
+deviation, the constant biases, the readings' delay), the trial's state
+and scales reaching the walk's controller and sensors, the ids of the
+trials written before these keys, and bad values refused before
+anything runs.
+"""
+
+import dataclasses
+import json
+import re
+
+import numpy as np
+import pytest
+
+import wbc.app.push
+from wbc.app.campaign.spec import (
+    SENSOR_KEYS,
+    SPEC_KEYS,
+    load_campaign,
+    trial_id,
+)
+from wbc.app.campaign.trial import trial_walk
+from wbc.app.campaign.trial_spec import TrialSpec
+from wbc.app.cli import main
+from wbc.app.config import WalkConfig
+from wbc.app.push import PushSpec
+from wbc.exceptions import InvalidConfig
+from wbc.simulation.sensors import SensorModel
+
+DT = 1e-3
+ZERO = np.zeros((8, 3))
+
+
+def _standing(robot, spec, seed, n):
+    """``n`` readings of ``robot`` standing still at its reference."""
+    sensors = SensorModel(robot, DT, seed=seed, spec=spec)
+    q, v = robot.q_ref, np.zeros(robot.nv)
+    sensors.reset(q, v)
+    return [sensors.read(i * DT, q, v, ZERO, ZERO) for i in range(n)]
+
+
+def test_noise_scale_2_doubles_the_std_of_readings_standing_still(loaded):
+    robot = loaded("g1")  # its joint velocities are reported, with noise
+    base = robot.description.sensors
+    imu = dataclasses.replace(base.imu, gyro_bias_walk=0.0,
+                              accel_bias_walk=0.0)
+    base = dataclasses.replace(base, imu=imu)
+    n = 4000
+    scaled = base.scaled(noise=2.0)
+    assert scaled.imu.gyro_noise == 2.0 * imu.gyro_noise
+    reads = _standing(robot, scaled, seed=11, n=n)[1:]
+    # the standard deviation of a sample is 2 x density / sqrt(period);
+    # the sample standard deviation of n - 1 draws is within 5 of its own
+    # standard errors, sigma / sqrt(2 (n - 1)), of it
+    for name, sigma in (("gyro", imu.gyro_noise / np.sqrt(DT)),
+                        ("accel", imu.accel_noise / np.sqrt(DT))):
+        x = np.array([getattr(r, name) for r in reads])
+        want = 2.0 * sigma
+        assert np.all(np.abs(x.std(axis=0) - want)
+                      < 5 * want / np.sqrt(2 * len(x))), name
+    v_j = np.array([r.v_joints for r in reads])
+    want = 2.0 * base.encoders.velocity_noise
+    assert want > 0.0
+    err = np.abs(v_j.std(axis=0) - want) / (want / np.sqrt(2 * len(v_j)))
+    assert np.all(err < 5.0)
+
+
+def test_bias_scale_multiplies_the_offsets_and_the_start_biases(loaded):
+    robot = loaded("talos_reduced")
+    quiet = dataclasses.replace(
+        robot.description.sensors.scaled(noise=0.0),
+        imu=dataclasses.replace(
+            robot.description.sensors.scaled(noise=0.0).imu,
+            gyro_bias=(0.01, -0.02, 0.0), accel_bias=(0.0, 0.05, 0.1)))
+    ft = quiet.force_torque
+    assert any(ft.force_offset) and any(ft.torque_offset)
+    (r,) = _standing(robot, quiet.scaled(bias=4.0), seed=0, n=2)[1:]
+    # no force on the feet: the sensors read their offsets alone
+    for k in range(2):
+        np.testing.assert_allclose(r.wrenches[k][:3],
+                                   4.0 * np.array(ft.force_offset),
+                                   atol=1e-12)
+        np.testing.assert_allclose(r.wrenches[k][3:],
+                                   4.0 * np.array(ft.torque_offset),
+                                   atol=1e-12)
+    # standing still: the gyroscope reads its bias alone
+    np.testing.assert_allclose(r.gyro, [0.04, -0.08, 0.0], atol=1e-12)
+    (r0,) = _standing(robot, quiet.scaled(bias=0.0), seed=0, n=2)[1:]
+    np.testing.assert_allclose(r0.gyro, 0.0, atol=1e-12)
+    np.testing.assert_allclose(r0.wrenches, 0.0, atol=1e-12)
+
+
+def test_added_latency_delays_every_reading_by_that_time(loaded):
+    robot = loaded("talos_reduced")
+    spec = robot.description.sensors.scaled(noise=0.0, bias=0.0)
+    spec = dataclasses.replace(spec, encoders=dataclasses.replace(
+        spec.encoders, resolution=0.0))
+    late = spec.scaled(latency=0.005)
+    assert late.imu.latency == spec.imu.latency + 0.005
+
+    def run(table):
+        sensors = SensorModel(robot, DT, spec=table)
+        q0 = robot.q_ref.copy()
+        sensors.reset(q0, np.zeros(robot.nv))
+        out = []
+        for i in range(40):  # the first joint moves at 0.5 rad/s
+            q, v = q0.copy(), np.zeros(robot.nv)
+            q[7] += 0.5 * i * DT
+            v[6] = 0.5
+            forces = ZERO + [0.0, 0.0, 10.0 * i]
+            out.append(sensors.read(i * DT, q, v, ZERO, forces))
+        return out
+
+    now, later = run(spec), run(late)
+    shift = 5  # 5 ms of 1 ms samples
+    for a, b in zip(now, later[shift:]):
+        assert b.t_joints == pytest.approx(a.t_joints)
+        assert b.t_imu == pytest.approx(a.t_imu)
+        assert b.t_wrench == pytest.approx(a.t_wrench)
+        np.testing.assert_array_equal(b.q_joints, a.q_joints)
+        np.testing.assert_array_equal(b.wrenches, a.wrenches)
+    # each reading is stamped 5 ms before its delivery
+    assert later[20].t_joints == pytest.approx(20 * DT - 0.005)
+
+
+def _sensors_of(spec):
+    walk, _ = trial_walk(TrialSpec(**spec).flat())
+    controller, sensors = walk._state_source()
+    return walk, controller, sensors
+
+
+def test_the_trials_state_and_scales_reach_the_controller_and_sensors():
+    walk, ctrl, sensors = _sensors_of(dict(
+        state="estimated", sensor_noise_scale=2.0, sensor_bias_scale=0.0,
+        sensor_latency=0.002))
+    described = walk.robot.description.sensors
+    assert ctrl is not walk.controller and hasattr(ctrl, "estimate")
+    assert sensors.spec.imu.gyro_noise == 2.0 * described.imu.gyro_noise
+    assert sensors.spec.force_torque.force_offset == (0.0, 0.0, 0.0)
+    assert sensors.spec.encoders.latency == \
+        described.encoders.latency + 0.002
+    rec = walk.recorder()
+    walk.simulate(recorder=rec, until=0.01)
+    log = rec.trimmed()
+    assert "q_est" in log and len(log["q_est"]) == len(log["t"]) > 0
+    walk, ctrl, sensors = _sensors_of({})
+    assert sensors is None and ctrl is walk.controller
+    rec = walk.recorder()
+    walk.simulate(recorder=rec, until=0.01)
+    assert "q_est" not in rec.trimmed()
+
+
+def test_the_new_keys_at_their_defaults_leave_every_id_unchanged():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "campaigns"
+    specs = []
+    for f in sorted(root.glob("*.toml")):
+        specs += list(load_campaign(f).groups)
+    for engine in ("pinocchio", "mujoco"):
+        specs += list(PushSpec(protocol="ihmc", engine=engine)
+                      .campaign().groups)
+    new = ("state",) + SENSOR_KEYS
+    old_ones = [s for s in specs if s["state"] == "true"]
+    assert len(old_ones) > 100
+    for s in old_ones:
+        assert all(s[k] == SPEC_KEYS[k] for k in new)
+        assert trial_id(s) == trial_id({k: v for k, v in s.items()
+                                        if k not in new})
+    # off its default a key enters the id
+    one = dict(old_ones[0], state="estimated")
+    assert trial_id(one) != trial_id(old_ones[0])
+
+
+def test_a_state_axis_sweeps_the_sensors_on_the_estimate_only(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('[campaign]\nname = "s"\n[sweep]\n'
+                    'state = ["true", "estimated"]\n'
+                    'sensor_noise_scale = [1.0, 2.0]\n'
+                    'sensor_latency = [0.0, 0.005]\n')
+    trials = load_campaign(path).grid_trials()
+    # one true-state trial (it reads no sensor), four on the estimate
+    states = sorted((t["state"], t["sensor_noise_scale"],
+                     t["sensor_latency"]) for t in trials)
+    assert states == [("estimated", n, lat) for n in (1.0, 2.0)
+                      for lat in (0.0, 0.005)] + [("true", 1.0, 0.0)]
+
+
+@pytest.mark.parametrize("text, message", [
+    ('[sweep]\nsensor_noise_scale = [-1.0]\nstate = ["estimated"]\n',
+     r"\[sweep\].*sensor_noise_scale.*>= 0"),
+    ('[walk]\nstate = "guessed"\n', r"\[walk\].*state.*guessed"),
+    ('[sweep]\nstate = ["true", "true"]\n', r"\[sweep\].*state"),
+    ('[walk]\nsensor_latency = -0.001\nstate = "estimated"\n',
+     r"\[walk\].*sensor_latency"),
+    ('[sweep]\nsensor_bias_scale = [2.0]\n',
+     r"\[sweep\] sensor_bias_scale: the sensors are read on the estimated "
+     r"state only"),
+])
+def test_bad_sensor_axes_are_one_line(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text('[campaign]\nname = "bad"\n' + text)
+    with pytest.raises(InvalidConfig, match=message) as info:
+        load_campaign(path)
+    assert "\n" not in str(info.value)
+    out = tmp_path / "out"
+    assert main(["campaign", str(path), "--out", str(out), "--workers",
+                 "0"]) == 2
+    assert not out.exists()
+
+
+def test_sensor_scales_are_refused_on_the_true_state():
+    with pytest.raises(InvalidConfig, match=r"WalkConfig sensor_latency: "
+                       r"the sensors are read on the estimated state only"):
+        WalkConfig(sensor_latency=0.002)
+    WalkConfig(state="estimated", sensor_latency=0.002)
+
+
+@pytest.fixture
+def nothing_runs(monkeypatch):
+    """The campaign engine, faked: a bad argument must stop before it."""
+    def fake(*args, **kwargs):
+        raise AssertionError("run_campaign called")
+
+    monkeypatch.setattr(wbc.app.push, "run_campaign", fake)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--state", "guessed"], r"argument --state: invalid choice: "
+     r"'guessed' \(choose from 'true', 'estimated'\).*"),
+    (["--protocol", "ihmc", "--state", "estimated", "--doc", "x.md"],
+     r"wbc push --doc: the stored maps are on the true state, got --state "
+     r"estimated \(its map is in push.md\)"),
+])
+def test_bad_push_states_are_one_line_and_exit_2(capsys, nothing_runs,
+                                                 tmp_path, argv, message):
+    out = tmp_path / "push"
+    assert main(["push", "--out", str(out)] + argv) == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(r"wbc: error: " + message + r"\n", err), err
+    assert not out.exists()
+
+
+def test_the_push_campaign_runs_on_the_state_asked():
+    spec = PushSpec(protocol="ihmc", state="estimated")
+    assert spec.command().endswith(" --state estimated")
+    assert {g["state"] for g in spec.campaign().groups} == {"estimated"}
+    assert {g["state"] for g in PushSpec().campaign().groups} == {"true"}
+
+
+@pytest.mark.slow  # two standing trials on the estimate, about 2 min
+def test_a_small_push_on_the_estimate_runs_and_names_its_state(tmp_path):
+    import pandas as pd
+
+    out = tmp_path / "push"
+    argv = ["push", "--state", "estimated", "--directions", "1",
+            "--min-impulse", "0", "--max-impulse", "10", "--resolution",
+            "10", "--horizon", "0.5", "--workers", "0", "--out", str(out)]
+    assert main(argv) == 0
+    doc = json.loads((out / "push.json").read_text())
+    assert doc["state_source"] == "estimated" and doc["plant"] == "pinocchio"
+    assert "--state estimated" in doc["command"]
+    rows = pd.read_parquet(out / "results.parquet")
+    assert set(rows["state"]) == {"estimated"} and len(rows) == 2
+    # recorded on the estimate: its errors against the truth are there
+    assert rows["estimate_velocity_rms"].notna().all()
+    # no push: standing on the estimate survives (judged on the truth)
+    assert bool(rows.set_index("push_impulse").loc[0.0, "survived"])

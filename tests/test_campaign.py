@@ -375,7 +375,8 @@ def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
     # the default engine (and the keys added later, at their defaults)
     # leave the ids of older campaigns unchanged
     later = ("engine", "push_swing_fraction", "push_direction",
-             "push_stance_foot")
+             "push_stance_foot", "state", "sensor_noise_scale",
+             "sensor_bias_scale", "sensor_latency")
     old = {k: v for k, v in trials[0].items() if k not in later}
     assert trials[0]["engine"] == "pinocchio"
     text = json.dumps(old, sort_keys=True, separators=(",", ":"))

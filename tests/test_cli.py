@@ -253,7 +253,8 @@ def _declared_defaults():
     push = {name: (PushSpec, name) for name in (
         "robot", "phase", "point", "directions", "duration", "resolution",
         "min_impulse", "max_impulse", "horizon", "protocol",
-        "world_directions", "delta_v_step", "max_delta_v", "scan_beyond")}
+        "world_directions", "delta_v_step", "max_delta_v", "scan_beyond",
+        "state")}
     push.update(out=(run_push, "out_dir"), scheduler=(run_push, "scheduler"),
                 doc=(run_push, "doc"),
                 workers=(run_push, "workers"), plant=(PushSpec, "engine"))
@@ -279,7 +280,7 @@ def _declared_defaults():
         "report": {"doc": None, "walks": None, "robot": None},
         "certify": {"run_dir": None, "out": None},
         "campaign": {"files": None, "out": "out/campaigns", "scale": None,
-                     "doc": None},
+                     "doc": None, "section": None},
         "bench": {"args": None},
         "replay": {"run_dir": None},
         "robots": {"robots_command": None},

@@ -12,6 +12,7 @@ import pytest
 
 import wbc.app.push
 import wbc.app.push_ihmc
+import wbc.simulation.loop
 import wbc.simulation.plants
 from wbc.app.campaign.spec import group_id
 from wbc.app.campaign.trial import _plan, push_start, run_trial
@@ -89,7 +90,8 @@ def test_the_cli_offers_the_phases_and_points_of_the_spec():
                        "point": wbc.app.push.POINTS,
                        "plant": wbc.simulation.plants.ENGINES,
                        "protocol": wbc.app.push.PROTOCOLS,
-                       "ihmc_phase": tuple(wbc.app.push_ihmc.PHASES)}
+                       "ihmc_phase": tuple(wbc.app.push_ihmc.PHASES),
+                       "state": wbc.simulation.loop.STATE_SOURCES}
 
 
 def test_the_python_api_checks_the_same_way():

@@ -268,3 +268,40 @@ def test_a_small_push_on_the_estimate_runs_and_names_its_state(tmp_path):
     assert rows["estimate_velocity_rms"].notna().all()
     # no push: standing on the estimate survives (judged on the truth)
     assert bool(rows.set_index("push_impulse").loc[0.0, "survived"])
+
+
+def test_a_campaign_section_is_rewritten_in_place(tmp_path):
+    import pandas as pd
+
+    from wbc.app.campaign.section import markers, write_section
+    from wbc.app.campaign.trial import empty_outcome
+
+    path = tmp_path / "s.toml"
+    path.write_text('[campaign]\nname = "s"\n[sweep]\n'
+                    'state = ["true", "estimated"]\n'
+                    'sensor_noise_scale = [1.0, 2.0]\n')
+    c = load_campaign(path)
+    rows = []
+    for spec in c.grid_trials():
+        out = dict(spec, **empty_outcome(), trial_id=trial_id(spec))
+        out.update(outcome="survived", survived=True, zmp_margin_min=0.05,
+                   com_rms_error_x=1e-4, com_rms_error_y=1e-3)
+        if spec["state"] == "estimated":
+            out["estimate_velocity_rms"] = 0.002 * spec["sensor_noise_scale"]
+        rows.append(out)
+    frame = pd.DataFrame(rows)
+    doc = tmp_path / "d.md"
+    start, end = markers("s")
+    doc.write_text(f"# Title\n\nbefore\n\n{start}\nold\n{end}\n\nafter\n")
+    write_section(doc, c, frame, "wbc campaign s.toml --section d.md")
+    text = doc.read_text()
+    assert text.startswith("# Title\n\nbefore\n\n" + start)
+    assert text.endswith(end + "\n\nafter\n") and "old" not in text
+    lines = [x for x in text.splitlines() if x.startswith("| ")]
+    assert len(lines) == 1 + 3  # the header, one line per trial
+    true_row = next(x for x in lines if "| true |" in x)
+    assert true_row.startswith("| true | - | survived | 50.0 |")
+    assert any(x.startswith("| estimated | 2.0 | survived |")
+               and "| 4.0 |" in x for x in lines)
+    write_section(doc, c, frame, "wbc campaign s.toml --section d.md")
+    assert doc.read_text() == text

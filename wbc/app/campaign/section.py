@@ -16,7 +16,7 @@ from typing import Any
 import pandas as pd
 
 from .report import reason_kind
-from .spec import Campaign
+from .spec import SENSOR_KEYS, Campaign
 
 #: What marks a section this module wrote.
 MARKER = "<!-- campaign:"
@@ -43,7 +43,8 @@ _SWEPT = {"sensor_noise_scale": ("noise", 1.0, 1),
 def trial_table(campaign: Campaign, frame: pd.DataFrame) -> list[str]:
     """The campaign's trials, one Markdown line each.
 
-    The swept keys (the seed aside), the push (its direction and
+    The swept keys (the seed aside; the sensor scales ``-`` on the true
+    state, which reads no sensor), the push (its direction and
     velocity change) if any, the outcome, the smallest ZMP margin and the
     CoM tracking (the controller's), the largest base tilt after the
     push, and on the estimate its errors against the truth
@@ -69,7 +70,9 @@ def trial_table(campaign: Campaign, frame: pd.DataFrame) -> list[str]:
     for _, r in frame.sort_values(order).iterrows():
         cells = []
         for k in swept:
-            if k in _SWEPT:
+            if k in SENSOR_KEYS and r.get("state") == "true":
+                cells.append("-")  # no sensor is read
+            elif k in _SWEPT:
                 _, scale, digits = _SWEPT[k]
                 cells.append(_num(r[k], scale, digits))
             else:

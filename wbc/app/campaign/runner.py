@@ -341,8 +341,11 @@ def _drive(client: Any, campaign: Campaign, plan: _Plan,
 
 
 def _write_meta(out: Path, campaign: Campaign, run: CampaignRun) -> None:
-    """``campaign.json``: the last run's scale figures."""
+    """``campaign.json``: the trials' plants and state sources, the last
+    run's scale figures."""
     meta = {"campaign": campaign.name, "source": campaign.source,
+            "plants": sorted({g["engine"] for g in campaign.groups}),
+            "state_sources": sorted({g["state"] for g in campaign.groups}),
             "rows": len(run.frame), "ran": run.ran,
             "skipped": run.skipped, "wall_time": run.wall_time,
             "n_workers": run.n_workers,

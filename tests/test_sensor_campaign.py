@@ -250,7 +250,7 @@ def test_the_push_campaign_runs_on_the_state_asked():
     assert {g["state"] for g in PushSpec().campaign().groups} == {"true"}
 
 
-@pytest.mark.slow  # two standing trials on the estimate, about 2 min
+@pytest.mark.slow  # two 9 s standing walks on the estimate
 def test_a_small_push_on_the_estimate_runs_and_names_its_state(tmp_path):
     import pandas as pd
 

@@ -194,8 +194,11 @@ def write_sweep_plots(campaign: Campaign, frame: pd.DataFrame,
     from matplotlib.figure import Figure
 
     swept = [k for k in campaign.swept() if k != "seed"]
-    # the plant engine is a name, not an axis: one line per engine
-    numeric = [k for k in swept if k != "engine"]
+    # the plant engine and the state source are names, not axes: one
+    # line per engine, the swept numbers of the estimated trials alone
+    numeric = [k for k in swept if k not in ("engine", "state")]
+    if "state" in swept:
+        frame = frame[frame["state"] == "estimated"]
     if not numeric or frame.empty:
         return []
     figs = (("zmp_margin_min", 1e3, "min ZMP margin [mm]"),

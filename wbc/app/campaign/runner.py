@@ -341,8 +341,7 @@ def _drive(client: Any, campaign: Campaign, plan: _Plan,
 
 
 def _write_meta(out: Path, campaign: Campaign, run: CampaignRun) -> None:
-    """``campaign.json``: the trials' plants and state sources, the last
-    run's scale figures."""
+    """``campaign.json``: plants, state sources, the last run's figures."""
     meta = {"campaign": campaign.name, "source": campaign.source,
             "plants": sorted({g["engine"] for g in campaign.groups}),
             "state_sources": sorted({g["state"] for g in campaign.groups}),

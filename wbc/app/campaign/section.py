@@ -31,7 +31,8 @@ def _num(x: Any, scale: float = 1.0, digits: int = 1) -> str:
     """A number as table text (NaN, None: ``-``)."""
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "-"
-    return f"{float(x) * scale:.{digits}f}"
+    text = f"{float(x) * scale:.{digits}f}"
+    return text.lstrip("-") if float(text) == 0.0 else text  # no "-0.0"
 
 
 #: Columns of a swept key: header, scale of its value, digits.

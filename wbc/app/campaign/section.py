@@ -1,0 +1,137 @@
+"""A campaign's trial table as a section of a Markdown file.
+
+``wbc campaign FILES --section MD`` (re)writes, for each campaign, the
+block between ``<!-- campaign:NAME:start -->`` and ``<!-- campaign:NAME:
+end -->`` of ``MD`` (or appends it) and leaves the rest of the file as
+it is: the table of :func:`trial_table`, one line per trial, with the
+estimate's errors against the truth where a trial ran on the estimate.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from .report import reason_kind
+from .spec import SENSOR_KEYS, Campaign
+
+#: What marks a section this module wrote.
+MARKER = "<!-- campaign:"
+
+
+def markers(name: str) -> tuple[str, str]:
+    """The start and end lines of campaign ``name``'s section."""
+    return f"{MARKER}{name}:start -->", f"{MARKER}{name}:end -->"
+
+
+def _num(x: Any, scale: float = 1.0, digits: int = 1) -> str:
+    """A number as table text (NaN, None: ``-``)."""
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "-"
+    text = f"{float(x) * scale:.{digits}f}"
+    return text.lstrip("-") if float(text) == 0.0 else text  # no "-0.0"
+
+
+#: Columns of a swept key: header, scale of its value, digits.
+_SWEPT = {"sensor_noise_scale": ("noise", 1.0, 1),
+          "sensor_bias_scale": ("bias", 1.0, 1),
+          "sensor_latency": ("latency [ms]", 1e3, 0)}
+
+
+def trial_table(campaign: Campaign, frame: pd.DataFrame) -> list[str]:
+    """The campaign's trials, one Markdown line each.
+
+    The swept keys (the seed aside; the sensor scales ``-`` on the true
+    state, which reads no sensor), the push (its direction and
+    velocity change) if any, the outcome, the smallest ZMP margin and the
+    CoM tracking (the controller's), the largest base tilt after the
+    push, and on the estimate its errors against the truth
+    (:func:`~wbc.simulation.estimation.estimate_errors`): final base
+    position drift per metre walked in x and y, in z, the yaw drift, the
+    base velocity RMS error and the largest tilt error.
+    """
+    swept = [k for k in campaign.swept() if k != "seed"]
+    pushed = campaign.file.push is not None
+    estimated = "state" in frame and bool(
+        (frame["state"] == "estimated").any())
+    head = [_SWEPT.get(k, (k,))[0] for k in swept]
+    head += ["push"] if pushed else []
+    head += ["outcome", "min ZMP margin [mm]", "CoM RMS x/y [mm]"]
+    head += ["max tilt after push [deg]"] if pushed else []
+    if estimated:
+        head += ["drift x/y [%]", "drift z [mm]", "yaw drift [deg]",
+                 "velocity RMS error [mm/s]", "tilt error max [deg]"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    order = (["engine"] if "engine" in swept else []) + (
+        ["push_direction", "push_direction_deg"] if pushed else []) + [
+        k for k in swept if k != "engine"]
+    for _, r in frame.sort_values(order).iterrows():
+        cells = []
+        for k in swept:
+            if k in SENSOR_KEYS and r.get("state") == "true":
+                cells.append("-")  # no sensor is read
+            elif k in _SWEPT:
+                _, scale, digits = _SWEPT[k]
+                cells.append(_num(r[k], scale, digits))
+            else:
+                cells.append(str(r[k]))
+        if pushed:
+            name = r["push_direction"] or f"{r['push_direction_deg']:g} deg"
+            cells.append(f"{name}, {r['push_delta_v']:.2f} m/s")
+        outcome = str(r["outcome"])
+        if outcome != "survived" and r["reason"]:
+            outcome += f" ({reason_kind(str(r['reason']))})"
+        cells += [outcome, _num(r["zmp_margin_min"], 1e3),
+                  f"{_num(r['com_rms_error_x'], 1e3)} / "
+                  f"{_num(r['com_rms_error_y'], 1e3)}"]
+        if pushed:
+            cells.append(_num(r["max_tilt_after_push_deg"]))
+        if estimated:
+            cells += [f"{_num(r['estimate_drift_x'], 1.0, 2)} / "
+                      f"{_num(r['estimate_drift_y'], 1.0, 2)}",
+                      _num(r["estimate_drift_z"], 1e3),
+                      _num(r["estimate_yaw_drift"], 1.0, 2),
+                      _num(r["estimate_velocity_rms"], 1e3),
+                      _num(r["estimate_tilt_error"], 1.0, 3)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def write_section(doc: str | Path, campaign: Campaign, frame: pd.DataFrame,
+                  command: str) -> Path:
+    """(Re)write campaign's section of ``doc``, the rest kept.
+
+    Args:
+        doc: The Markdown file (created if absent).
+        campaign: The campaign.
+        frame: Its results.
+        command: The command that regenerates the section.
+
+    Returns:
+        The path written.
+    """
+    doc = Path(doc)
+    start, end = markers(campaign.name)
+    n_err = int((frame["outcome"] == "error").sum()) if len(frame) else 0
+    body = [start, "",
+            f"*Generated by `{command}` from the campaign's result table "
+            f"(`{campaign.source}`, {len(frame)} trials, {n_err} errors); "
+            "do not edit by hand.*", ""] + trial_table(campaign, frame) + [
+            "", end]
+    block = "\n".join(body)
+    old = doc.read_text() if doc.is_file() else ""
+    if start in old and end in old:
+        a, b = old.index(start), old.index(end) + len(end)
+        new = old[:a] + block + old[b:]
+    else:
+        new = old + ("\n" if old and not old.endswith("\n") else "") + (
+            "\n" if old else "") + block + "\n"
+    doc.parent.mkdir(parents=True, exist_ok=True)
+    doc.write_text(new)
+    return doc
+
+
+__all__ = ["MARKER", "markers", "trial_table", "write_section"]

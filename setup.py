@@ -1,8 +1,8 @@
 """Build of wbc's compiled QP assembly, ``wbc.control._assembly``.
 
-``src/assembly.cpp`` and ``src/proxqp.cpp`` are compiled against the
-headers of Pinocchio, ProxQP, Eigen and Boost shipped by the cmeel wheels of
-the build environment (see ``[build-system]`` in pyproject.toml). Pinocchio
+``src/assembly.cpp``, ``src/proxqp.cpp`` and ``src/estimator.cpp`` are
+compiled against the headers of Pinocchio, ProxQP, Eigen and Boost shipped
+by the cmeel wheels of the build environment (see ``[build-system]`` in pyproject.toml). Pinocchio
 and ProxQP are used header-only: the module links to none of their
 libraries, so it does not depend on the binaries of the installed ``pin``
 and ``proxsuite``. Everything else is in pyproject.toml.
@@ -31,7 +31,7 @@ include.append(_prefix_include("cmeel-eigen") + "/eigen3")
 
 assembly = Pybind11Extension(
     "wbc.control._assembly",
-    ["src/assembly.cpp", "src/proxqp.cpp"],
+    ["src/assembly.cpp", "src/proxqp.cpp", "src/estimator.cpp"],
     include_dirs=include,
     # Pinocchio's header-only definitions (its pinocchio_headers target)
     define_macros=[("BOOST_MPL_LIMIT_LIST_SIZE", "30"),

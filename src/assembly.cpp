@@ -1051,6 +1051,7 @@ py::object ref(T& x, py::handle owner) {
 }  // namespace
 
 void bind_proxqp(py::module_& m);  // src/proxqp.cpp
+void bind_estimator(py::module_& m);  // src/estimator.cpp
 
 PYBIND11_MODULE(_assembly, m) {
   m.doc() = "The compiled core of wbc's task-space QP (see src/assembly.cpp)";
@@ -1059,6 +1060,7 @@ PYBIND11_MODULE(_assembly, m) {
   m.attr("JOINTS") = static_cast<int>(JOINTS);
   m.attr("WRENCHES") = static_cast<int>(WRENCHES);
   bind_proxqp(m);
+  bind_estimator(m);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

@@ -23,14 +23,16 @@ built-in or written in Python, reads that one data:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import InvalidConfig
 from ._assembly import PINOCCHIO_VERSION, Tick
 
-__all__ = ["JOINT_KINDS", "PINOCCHIO_VERSION", "Tick", "make_tick",
-           "frame_placement"]
+__all__ = ["JOINT_KINDS", "PINOCCHIO_VERSION", "Tick", "copy_model",
+           "make_tick", "frame_placement"]
 
 #: Joint kinds the core rebuilds (Pinocchio shortname -> kind).
 JOINT_KINDS = {"JointModelFreeFlyer": 0, "JointModelRX": 1,
@@ -51,11 +53,27 @@ def make_tick(model: pin.Model) -> Tick:
         InvalidConfig: The first joint is not a free flyer, or a joint is
             of a kind the core does not rebuild.
     """
+    tick = Tick(np.array(model.gravity.linear))
+    copy_model(tick, model)
+    tick.finalize(np.array(model.armature))
+    return tick
+
+
+def copy_model(target: Any, model: pin.Model) -> None:
+    """A model's joints, inertias and frames into a core object.
+
+    ``target`` is a core object with ``add_joint`` and ``add_frame``
+    (:class:`Tick`, the estimator's ``EstimatorCore``); frames are added
+    in the model's order, so that frame ids agree.
+
+    Raises:
+        InvalidConfig: The first joint is not a free flyer, or a joint is
+            of a kind the core does not rebuild.
+    """
     if model.njoints < 2 or \
             model.joints[1].shortname() != "JointModelFreeFlyer":
         raise InvalidConfig(
             "Expected a model whose first joint is a free flyer")
-    tick = Tick(np.array(model.gravity.linear))
     for j in range(1, model.njoints):
         jm = model.joints[j]
         name = jm.shortname()
@@ -66,17 +84,15 @@ def make_tick(model: pin.Model) -> Tick:
                 f"{sorted(JOINT_KINDS)[1:]}")
         axis = np.array(jm.extract().axis) if kind == 4 else np.zeros(3)
         Y = model.inertias[j]
-        tick.add_joint(kind, int(model.parents[j]),
-                       model.jointPlacements[j].homogeneous, axis,
-                       float(Y.mass), np.array(Y.lever),
-                       np.array(Y.inertia), str(model.names[j]))
+        target.add_joint(kind, int(model.parents[j]),
+                         model.jointPlacements[j].homogeneous, axis,
+                         float(Y.mass), np.array(Y.lever),
+                         np.array(Y.inertia), str(model.names[j]))
     for f in range(1, model.nframes):
         fr = model.frames[f]
-        tick.add_frame(str(fr.name), int(fr.parentJoint),
-                       int(fr.parentFrame), fr.placement.homogeneous,
-                       int(fr.type))
-    tick.finalize(np.array(model.armature))
-    return tick
+        target.add_frame(str(fr.name), int(fr.parentJoint),
+                         int(fr.parentFrame), fr.placement.homogeneous,
+                         int(fr.type))
 
 
 def frame_placement(tick: Tick, frame_id: int) -> pin.SE3:

@@ -1,7 +1,7 @@
 r"""The state estimator's cost per tick, over a recorded walk.
 
     wbc walk --state estimated --out out/walk_est --no-plots --no-replay
-    python -m benchmarks.estimator out/walk_est/run.npz [--ticks 600]
+    python -m benchmarks.estimator out/walk_est/run.npz [--ticks 600] [--numpy]
 
 The sensor models read the run's true states (as
 :func:`wbc.simulation.estimation.replay` does) for ``--ticks`` ticks from
@@ -10,7 +10,9 @@ made first, then :meth:`~wbc.control.estimator.StateEstimator.update`
 alone is timed tick by tick, twice (the second pass is reported), as
 the controller calls it (for a robot without ankle sensors with the
 run's planned stance). Prints the median and the 90th percentile in
-microseconds, and the compiled core's call alone.
+microseconds, and the compiled core's call alone; ``--numpy``: also the
+filter written in NumPy (``tests/estimator_reference.py``, the former
+estimator), timed the same way in the same run.
 """
 
 from __future__ import annotations
@@ -36,6 +38,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--ticks", type=int, default=600)
     p.add_argument("--start", type=float, default=1.0,
                    help="first timed tick, in [s] of the run")
+    p.add_argument("--numpy", action="store_true",
+                   help="also time tests/estimator_reference.py")
     args = p.parse_args(argv)
     if not args.run.is_file():
         print(f"run: expected a walk's run.npz, got {args.run} "
@@ -64,8 +68,8 @@ def main(argv: list[str] | None = None) -> int:
                 "left": (bool(stance[i, 0]), 0.0),
                 "right": (bool(stance[i, 1]), 0.0)})
 
-    def timed(call) -> np.ndarray:
-        est = StateEstimator(robot, sensors=spec)
+    def timed(call, kind=StateEstimator) -> np.ndarray:
+        est = kind(robot, sensors=spec)
         est.reset(q[first], v[first])
         out = []
         for r, plan in zip(reads, plans):
@@ -80,11 +84,16 @@ def main(argv: list[str] | None = None) -> int:
         est._core.update(r.t_imu, r.gyro, r.accel, r.q_joints, r.v_joints,
                          r.wrenches, plan is not None, stance_, rise)
 
-    for label, call in (("StateEstimator.update",
-                         lambda est, r, plan: est.update(r, plan)),
-                        ("the compiled core's call", core)):
-        timed(call)
-        us = timed(call)
+    update = lambda est, r, plan: est.update(r, plan)  # noqa: E731
+    runs = [("StateEstimator.update", update, StateEstimator),
+            ("the compiled core's call", core, StateEstimator)]
+    if args.numpy:
+        sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+        from estimator_reference import NumpyEstimator
+        runs.append(("the NumPy filter's update", update, NumpyEstimator))
+    for label, call, kind in runs:
+        timed(call, kind)
+        us = timed(call, kind)
         print(f"{label}: median {np.median(us):.1f} us, p90 "
               f"{np.percentile(us, 90):.1f} us ({len(us)} ticks of "
               f"{robot_name})")

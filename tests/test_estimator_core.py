@@ -107,6 +107,10 @@ def _compare(robot, seconds, seed=0):
             / np.abs(b.covariance).max())
         trusted.append(a.trusted)
         contact.append(a.contact)
+    # the soles in the IMU frame from the last encoders' reading
+    for k, side in enumerate(("left", "right")):
+        np.testing.assert_allclose(new._core.sole_in_imu(k),
+                                   ref.kin.h[side], rtol=0, atol=1e-12)
     x, y = new.ekf.x, ref.ekf.x
     for k in ("rotation", "velocity", "position", "gyro_bias",
               "accel_bias"):

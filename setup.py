@@ -1,7 +1,7 @@
 """Build of wbc's compiled QP assembly, ``wbc.control._assembly``.
 
-``src/assembly.cpp``, ``src/proxqp.cpp``, ``src/daqp_solver.cpp`` and
-``src/qp_check.cpp`` are compiled against the
+``src/assembly.cpp``, ``src/proxqp.cpp``, ``src/daqp_solver.cpp``,
+``src/qp_check.cpp`` and ``src/estimator.cpp`` are compiled against the
 headers of Pinocchio, ProxQP, Eigen and Boost shipped by the cmeel wheels of
 the build environment (see ``[build-system]`` in pyproject.toml). Pinocchio
 and ProxQP are used header-only: the module links to none of their
@@ -47,7 +47,7 @@ daqp = ("daqp", {
 assembly = Pybind11Extension(
     "wbc.control._assembly",
     ["src/assembly.cpp", "src/proxqp.cpp", "src/daqp_solver.cpp",
-     "src/qp_check.cpp"],
+     "src/qp_check.cpp", "src/estimator.cpp"],
     include_dirs=include + [f"{DAQP}/include"],
     # Pinocchio's header-only definitions (its pinocchio_headers target)
     define_macros=[("BOOST_MPL_LIMIT_LIST_SIZE", "30"),

@@ -1299,6 +1299,7 @@ py::object ref(T& x, py::handle owner) {
 void bind_proxqp(py::module_& m);  // src/proxqp.cpp
 void bind_daqp(py::module_& m);    // src/daqp_solver.cpp
 void bind_qp_check(py::module_& m);  // src/qp_check.cpp
+void bind_estimator(py::module_& m);  // src/estimator.cpp
 
 PYBIND11_MODULE(_assembly, m) {
   m.doc() = "The compiled core of wbc's task-space QP (see src/assembly.cpp)";
@@ -1309,6 +1310,7 @@ PYBIND11_MODULE(_assembly, m) {
   bind_proxqp(m);
   bind_daqp(m);
   bind_qp_check(m);
+  bind_estimator(m);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);

@@ -82,7 +82,8 @@ def main(argv: list[str] | None = None) -> int:
         stance_, rise = ((True, True), (0.0, 0.0)) if plan is None else (
             (plan["left"][0], plan["right"][0]), (0.0, 0.0))
         est._core.update(r.t_imu, r.gyro, r.accel, r.q_joints, r.v_joints,
-                         r.wrenches, plan is not None, stance_, rise)
+                         r.wrenches, plan is not None, stance_, rise,
+                         (True, True))
 
     update = lambda est, r, plan: est.update(r, plan)  # noqa: E731
     runs = [("StateEstimator.update", update, StateEstimator),

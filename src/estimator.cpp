@@ -168,14 +168,16 @@ class EstimatorCore {
   // One tick (StateEstimator.update): propagate with the IMU sample of time
   // t_imu [s] (rate [rad/s], specific force [m/s^2]), the kinematics at the
   // encoders, the contacts (the ankle wrenches (2, 6) in their frames when
-  // given, else the plan's stance and landing rise [m] when has_plan,
-  // else both), the soles' updates. Returns q, v, the feet's world forces
-  // (2, 3), contact and trusted (2,).
+  // given, else the plan's stance and landing rise [m] when has_plan, a
+  // landing sole in contact within contact_height of its surface and
+  // loaded by the dynamics (loaded), else both), the soles' updates.
+  // Returns q, v, the feet's world forces (2, 3), contact and trusted (2,).
   py::tuple update(double t_imu, const Vec3& gyro, const Vec3& accel,
                    const CRef& qj, const CRef& vj,
                    const std::optional<Mat26>& wrenches, bool has_plan,
                    const std::array<bool, 2>& stance,
-                   const std::array<double, 2>& rise) {
+                   const std::array<double, 2>& rise,
+                   const std::array<bool, 2>& loaded) {
     require_ready();
     if (has_t_ && t_imu > t_imu_) propagate(gyro, accel, t_imu - t_imu_);
     t_imu_ = t_imu;
@@ -193,7 +195,7 @@ class EstimatorCore {
         if (stance[s]) continue;
         const double ground = (in_contact_[o] ? d_[o][2] : 0.0) + rise[s];
         const double z = (p_ + R_ * h_[s])[2];
-        contact[s] = std::abs(z - ground) <= contact_height_;
+        contact[s] = std::abs(z - ground) <= contact_height_ && loaded[s];
       }
     }
     const Vec3 w_world = R_ * (gyro - bg_);
@@ -461,7 +463,7 @@ void bind_estimator(py::module_& m) {
       .def("update", &EstimatorCore::update, py::arg("t_imu"),
            py::arg("gyro"), py::arg("accel"), py::arg("q_joints"),
            py::arg("v_joints"), py::arg("wrenches"), py::arg("has_plan"),
-           py::arg("stance"), py::arg("rise"))
+           py::arg("stance"), py::arg("rise"), py::arg("loaded"))
       .def("perturb", &EstimatorCore::perturb, py::arg("error"))
       .def("sole_in_imu", &EstimatorCore::sole_in_imu)
       .def_readonly("rotation", &EstimatorCore::R_)

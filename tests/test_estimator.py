@@ -260,3 +260,23 @@ def test_without_foot_sensors_contact_is_the_plan_and_the_sole_height(
         step = est.update(r, {"left": (True, 0.0),
                               "right": (False, 5 * height)})
         assert step.contact.tolist() == [1.0, 0.0]
+
+
+def test_without_foot_sensors_a_landing_needs_the_observed_load(loaded):
+    """G1 standing, its right sole planned in swing and on the floor: in
+    contact only once the contact observer's force on it is above
+    ``observer_force`` of the weight (on a slow landing the height alone
+    cannot tell 1 mm above the floor from the floor)."""
+    robot = loaded("g1")
+    spec = robot.description.sensors
+    q, v, points, forces = _standing(robot)
+    sensors = SensorModel(robot, DT, spec=spec)
+    est = StateEstimator(robot, sensors=spec)
+    sensors.reset(q, v)
+    est.reset(q, v)
+    r = sensors.read(0.0, q, v, points, forces)
+    limit = est.config.observer_force * est.weight
+    planned = {"left": (True, 0.0), "right": (False, 0.0)}
+    for load, contact in ((0.5 * limit, 0.0), (2.0 * limit, 1.0)):
+        e = est.update(r, planned, {"left": 300.0, "right": load})
+        assert e.contact.tolist() == [1.0, contact]

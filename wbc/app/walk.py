@@ -25,6 +25,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from ..control.contact_observer import ContactObserver
 from ..control.estimator import StateEstimator
 from ..control.sensed_controller import SensedController
 from ..control.settings import ControllerConfig
@@ -183,10 +184,14 @@ class Walk:
         sensors = SensorModel(self.robot, config.control_dt,
                               seed=config.noise_seed, spec=spec,
                               gravity=gravity)
-        estimator = StateEstimator(self.robot,
-                                   self.controller_config.estimator,
+        est_config = self.controller_config.estimator
+        estimator = StateEstimator(self.robot, est_config,
                                    self.robot.description.sensors, gravity)
-        return SensedController(self.controller, estimator), sensors
+        observer = (None if estimator.has_force_sensors else
+                    ContactObserver(self.robot, est_config.observer_gain,
+                                    config.control_dt))
+        return SensedController(self.controller, estimator,
+                                observer), sensors
 
 
 def _steps(config: WalkConfig) -> int:

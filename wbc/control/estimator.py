@@ -24,7 +24,9 @@ force/torque sensors where the robot has them (normal force above
 kinematics (planned stance, or a swing sole within ``contact_height``
 of the surface it lands on, placed by the plan's rise above the stance
 sole's estimated contact point: in the estimate's own frame, so that a
-drift of the estimate does not move it). A stance sole is not trusted
+drift of the estimate does not move it, and loaded above
+``observer_force`` by the dynamics, :mod:`~wbc.control.contact_observer`:
+on a slow landing the kinematics alone cannot tell 1 mm from contact). A stance sole is not trusted
 (no update, re-anchored when trusted again) when its kinematic velocity
 disagrees with the filter's by more than ``slip_speed`` or its innovation lies
 outside the ``slip_gate`` of its chi-square distribution: a slipping
@@ -196,6 +198,11 @@ class StateEstimator:
             contact_height=c.contact_height, weight=self.weight)
         self.ekf: InvariantEkf | None = None
 
+    @property
+    def has_force_sensors(self) -> bool:
+        """Whether contacts come from ankle force/torque sensors."""
+        return bool(self._ft)
+
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Start from the known state ``q``, ``v``, both soles in contact.
 
@@ -229,8 +236,8 @@ class StateEstimator:
         return dict(zip(SIDES, self._core.trusted))
 
     def update(self, readings: SensorReadings,
-               planned: dict[str, tuple[bool, float]] | None = None
-               ) -> Estimate:
+               planned: dict[str, tuple[bool, float]] | None = None,
+               observed: dict[str, float] | None = None) -> Estimate:
         """One tick: propagate with the IMU, correct with the soles.
 
         Args:
@@ -239,6 +246,11 @@ class StateEstimator:
                 has it in stance and, if not, the height of the surface
                 it lands on above the other (stance) sole's, in [m]
                 (None: both in stance).
+            observed: Without ankle sensors: per side the vertical force
+                the dynamics show on the sole, in [N]
+                (:class:`~wbc.control.contact_observer.ContactObserver`):
+                a landing sole is in contact once it is above
+                ``observer_force`` of the weight (None: the height alone).
 
         Returns:
             The state the controller uses.
@@ -251,10 +263,13 @@ class StateEstimator:
             left, right = planned["left"], planned["right"]
             plan, stance, rise = True, (left[0], right[0]), (left[1],
                                                              right[1])
+        limit = self.config.observer_force * self.weight
+        loaded = ((True, True) if observed is None else
+                  tuple(observed[s] > limit for s in SIDES))
         q, v, forces, contact, trusted = self._core.update(
             readings.t_imu, readings.gyro, readings.accel,
             readings.q_joints, readings.v_joints, readings.wrenches, plan,
-            stance, rise)
+            stance, rise, loaded)
         return Estimate(q, v, forces, contact, trusted,
                         np.array(self._core.covariance))
 

@@ -7,7 +7,9 @@ force/torque sensors, with their time stamps) and nothing else: the
 and the per-foot contact forces the
 :class:`~wbc.control.walking_controller.WalkingController` controls with.
 Without ankle sensors the estimator's contacts come from the controller's
-own gait state (the plan's stance, and the swing sole's landing height).
+own gait state (the plan's stance, and the swing sole's landing height)
+and from a :class:`~wbc.control.contact_observer.ContactObserver` on the
+dynamics of the controller's previous tick and the torques it sent.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.description import SIDES
+from .contact_observer import ContactObserver
 from .estimator import Estimate, StateEstimator
 from .measurement import SensorReadings
 from .outputs import ControlOutput
@@ -28,19 +31,27 @@ class SensedController:
     Args:
         controller: The walking controller.
         estimator: The state estimator of the same robot.
+        observer: The soles' loads from the dynamics, for a robot
+            without ankle sensors (None: the kinematics alone).
     """
 
     def __init__(self, controller: WalkingController,
-                 estimator: StateEstimator):
+                 estimator: StateEstimator,
+                 observer: ContactObserver | None = None):
         self.controller = controller
         self.estimator = estimator
+        self.observer = observer
         self.estimate: Estimate | None = None
+        self._last: tuple[np.ndarray, np.ndarray] | None = None
 
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Start from the walk's known start state ``q``, ``v``."""
         self.estimator.reset(q, v)
         self.controller.reset(q, v)
+        if self.observer is not None:
+            self.observer.reset()
         self.estimate = None
+        self._last = None
 
     def _planned(self) -> dict[str, tuple[bool, float]]:
         """Per side: in the plan's stance, and its landing height.
@@ -68,9 +79,21 @@ class SensedController:
         """
         planned = (None if readings.wrenches is not None
                    else self._planned())
-        est = self.estimator.update(readings, planned)
+        observer = self.observer
+        observed = (observer.normal_forces()
+                    if observer is not None and self._last is not None
+                    else None)
+        est = self.estimator.update(readings, planned, observed)
         self.estimate = est
-        return self.controller.step(t, est.q, est.v, est.foot_forces)
+        if observer is not None and self._last is not None:
+            # the previous tick's dynamics, before the controller's pass
+            # moves its tick to the new estimate: read at the next tick
+            v_prev, tau_prev = self._last
+            observer.update(self.controller.tick, v_prev, est.v, tau_prev)
+        out = self.controller.step(t, est.q, est.v, est.foot_forces)
+        if observer is not None:
+            self._last = (est.v, np.array(out.tau))
+        return out
 
     def time_with(self, timer: TickTimer | None) -> None:
         """Time the controller's ticks with ``timer`` (None: untimed)."""

@@ -299,7 +299,14 @@ class EstimatorConfig:
         contact_force: Normal force on an ankle sensor above which its
             foot is in contact, as a fraction of the robot's weight.
         contact_height: Without foot force sensors: a swing sole within
-            this height above its landing surface is in contact, in [m].
+            this height above its landing surface is in contact, in [m],
+            once the dynamics also show its load (``observer_force``).
+        observer_gain: Without foot force sensors: bandwidth of the
+            contact observer's filter on the dynamics' residual
+            (:mod:`~wbc.control.contact_observer`), in [1/s].
+        observer_force: Without foot force sensors: the observed
+            vertical force on a landing sole above which it is in
+            contact, as a fraction of the robot's weight.
         slip_speed: A stance sole whose kinematic velocity (the IMU's
             velocity predicted were the sole still, against the filter's)
             disagrees by more than this is not trusted, in [m/s].
@@ -318,6 +325,8 @@ class EstimatorConfig:
     initial_accel_bias: float = setting(0.1, gt=0.0)
     contact_force: float = setting(0.1, gt=0.0, le=1.0)
     contact_height: float = setting(0.005, gt=0.0)
+    observer_gain: float = setting(100.0, gt=0.0)
+    observer_force: float = setting(0.03, gt=0.0, le=1.0)
     slip_speed: float = setting(0.15, gt=0.0)
     slip_gate: float = setting(16.27, gt=0.0)
 

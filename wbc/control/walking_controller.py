@@ -39,7 +39,7 @@ from .replanning import Replan, WalkingView
 from .settings import ControllerConfig
 from .step_adaptation import StepAdapter
 from .task_space_qp import TaskSpaceQp
-from .tick import frame_placement
+from .tick import Tick, frame_placement
 from .timing import TickTimer
 from .velocity_follower import VelocityFollower
 
@@ -238,6 +238,12 @@ class WalkingController:
     def follow(self, follower: VelocityFollower | None) -> None:
         """Walk from velocity commands (None: stop following)."""
         self._follower = follower
+
+    @property
+    def tick(self) -> Tick:
+        """The tick's one Pinocchio data, at the last step's state
+        (read-only views; moved by the next :meth:`step`)."""
+        return self._tick
 
     def time_with(self, timer: TickTimer | None) -> None:
         """Time the parts of each tick (:mod:`wbc.control.timing`)."""

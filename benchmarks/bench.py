@@ -83,6 +83,7 @@ from wbc.app.cli_options import Parser, at_least
 from wbc.app.config import WalkConfig
 from wbc.app.outputs import claim_doc, claim_output
 from wbc.control.biped_tasks import BipedTasks
+from wbc.control.settings import ControllerConfig
 from wbc.control.task_space_qp import TaskSpaceQp
 from wbc.control.timing import TickTimes
 from wbc.control.walking_controller import WalkingController
@@ -1111,7 +1112,10 @@ def _run_bench(out: Path, steps: int, duration: float | None, tsid: bool,
     robot = load_robot("talos_reduced")
     cfg = walk_a(steps)
     res.update(walk_a_steps=steps, walk_a_control_dt=cfg.control_dt,
-               walk_a_plant_dt=cfg.dt)
+               walk_a_plant_dt=cfg.dt,
+               # the backend of the unwrapped and probed walks
+               default_qp_backend=declared_default(ControllerConfig,
+                                                   "qp_backend"))
     say(f"walk (a), {steps} steps, unwrapped ...")
     un = unwrapped_walk(robot, cfg, duration)
     say("walk (a), probed ...")

@@ -14,14 +14,23 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from wbc.control.estimator import (BA, BG, CONTACT, N_ERR, POS, ROT, VEL,
-                                   Estimate, FilterState)
+from wbc.control.estimator import (
+    BA,
+    BG,
+    CONTACT,
+    N_ERR,
+    POS,
+    ROT,
+    VEL,
+    Estimate,
+    FilterState,
+)
+from wbc.control.measurement import SensorReadings
 from wbc.control.settings import EstimatorConfig
 from wbc.geometry import GRAVITY_VECTOR
 from wbc.model.description import SIDES
 from wbc.model.robot import RobotModel
 from wbc.model.sensor_specs import SensorsTable, robot_sensors
-from wbc.control.measurement import SensorReadings
 
 
 def _skew(x: np.ndarray) -> np.ndarray:

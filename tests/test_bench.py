@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from benchmarks.bench import PHASES, run_bench
+from wbc.control.settings import ControllerConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -56,6 +57,8 @@ def test_bench_json_has_finite_positive_times(bench):
     assert data["walk_a_sim_time"] == pytest.approx(1.301, abs=2e-3)
     for k in ("cpu_model", "python", "version_pin", "version_proxsuite"):
         assert isinstance(data[k], str) and data[k]
+    # the walks ran on the controller's default backend, and say which
+    assert data["default_qp_backend"] == ControllerConfig().qp_backend
 
 
 @pytest.mark.slow

@@ -1,4 +1,4 @@
-r"""The soles' contact forces from the dynamics, for robots without foot sensors.
+r"""The soles' contact forces from the dynamics, without foot sensors.
 
 A robot without ankle force/torque sensors (G1) still knows the torques
 it applies and how it moves. The floating-base dynamics
@@ -6,7 +6,9 @@ it applies and how it moves. The floating-base dynamics
 ground's wrenches :math:`f_s` on the soles must have been: over one
 control period the residual
 
-.. math:: r_k = M_{k-1} \frac{v_k - v_{k-1}}{\Delta t} + h_{k-1} - S^T\tau_{k-1}
+.. math::
+    r_k = M_{k-1} \frac{v_k - v_{k-1}}{\Delta t} + h_{k-1}
+          - S^T\tau_{k-1}
 
 is :math:`\sum_s J_{s,k-1}^T f_s`, first-order filtered with the gain
 ``observer_gain`` (the discrete momentum observer of De Luca and
@@ -69,9 +71,11 @@ class ContactObserver:
 
     @property
     def wrenches(self) -> np.ndarray:
-        """Per sole (left, right) the ground's wrench on it, world axes,
-        ``[fx, fy, fz, tx, ty, tz]`` about the sole frame, in [N], [N.m].
-        Shape (2, 6)."""
+        """Per sole (left, right) the ground's wrench on it.
+
+        World axes, ``[fx, fy, fz, tx, ty, tz]`` about the sole frame, in
+        [N], [N.m]. Shape (2, 6).
+        """
         return self._wrenches
 
     def normal_forces(self) -> dict[str, float]:

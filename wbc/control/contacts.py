@@ -28,6 +28,8 @@ Two kinds:
 
 from __future__ import annotations
 
+from typing import Callable
+
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
@@ -42,7 +44,12 @@ __all__ = ["PointContact", "SoleContact"]
 class _Anchored:
     """The pose a contact is held at, and its switch on (``add``)."""
 
+    # given by the core's contact class it is mixed into
     name: str
+    anchor_rotation: np.ndarray
+    anchor_translation: np.ndarray
+
+    _add: Callable[[np.ndarray, np.ndarray], None]
 
     @property
     def anchor(self) -> pin.SE3:
@@ -110,7 +117,7 @@ class PointContact(_Anchored, core.PointContact):
 
     def __init__(self, name: str, frame_id: int, normal: npt.ArrayLike,
                  mu: float, kp: float, kd: float):
-        rotation = surface_rotation(normal)
+        rotation = surface_rotation(np.asarray(normal, dtype=float))
         super().__init__(name, int(frame_id), friction_pyramid(mu), rotation,
                          float(kp), float(kd))
 

@@ -25,8 +25,9 @@ kinematics (planned stance, or a swing sole within ``contact_height``
 of the surface it lands on, placed by the plan's rise above the stance
 sole's estimated contact point: in the estimate's own frame, so that a
 drift of the estimate does not move it, and loaded above
-``observer_force`` by the dynamics, :mod:`~wbc.control.contact_observer`:
-on a slow landing the kinematics alone cannot tell 1 mm from contact). A stance sole is not trusted
+``observer_force`` by the dynamics,
+:mod:`~wbc.control.contact_observer`: on a slow landing the kinematics
+alone cannot tell 1 mm from contact). A stance sole is not trusted
 (no update, re-anchored when trusted again) when its kinematic velocity
 disagrees with the filter's by more than ``slip_speed`` or its innovation lies
 outside the ``slip_gate`` of its chi-square distribution: a slipping

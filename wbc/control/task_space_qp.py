@@ -73,6 +73,7 @@ from ..exceptions import InvalidConfig, QpInfeasible, QpSolutionRejected
 from ..model.robot import RobotModel
 from . import _assembly as core
 from .constraints import FloatingBaseDynamics, JointLimits, TorqueLimits
+from .contacts import PointContact, SoleContact
 from .qp_backends import (
     BACKENDS,
     BIG,
@@ -358,7 +359,12 @@ class TaskSpaceQp:
         Raises:
             InvalidConfig: Unknown name, or the pose is not a ``pin.SE3``.
         """
-        self._contact(name).add(transform_frame_to_world)
+        contact = self._contact(name)
+        if not isinstance(contact, (SoleContact, PointContact)):
+            raise InvalidConfig(
+                f"Contact '{name}' is a {type(contact).__name__}: expected "
+                f"a SoleContact or PointContact (wbc.control.contacts)")
+        contact.add(transform_frame_to_world)
 
     def deactivate_contact(self, name: str) -> None:
         """Put a registered contact off: its variables pinned to zero.

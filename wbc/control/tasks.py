@@ -395,8 +395,9 @@ class WrenchRegularizationTask(_WrenchColumns,
                  metric: npt.ArrayLike | Sequence[npt.ArrayLike],
                  weight: float):
         cs = list(contacts)
-        given = (list(metric) if isinstance(metric, (list, tuple))
-                 else [metric] * len(cs))
+        given: list[Any] = (list(metric)
+                            if isinstance(metric, (list, tuple))
+                            else [metric] * len(cs))
         if len(given) != len(cs):
             raise InvalidConfig(
                 f"Expected one metric per contact ({len(cs)}), got "

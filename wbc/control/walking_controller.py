@@ -241,8 +241,10 @@ class WalkingController:
 
     @property
     def tick(self) -> Tick:
-        """The tick's one Pinocchio data, at the last step's state
-        (read-only views; moved by the next :meth:`step`)."""
+        """The tick's one Pinocchio data, at the last step's state.
+
+        Read-only views, moved by the next :meth:`step`.
+        """
         return self._tick
 
     def time_with(self, timer: TickTimer | None) -> None:

@@ -20,7 +20,8 @@ from wbc.control.qp_backends import ProxQpBackend, QpProblem
 from wbc.control.settings import QpConfig
 
 #: Arrays and summary figures that measure the machine's time, not the walk.
-TIMED = ("qp_time", "tick_time", "wall_time", "real_time_factor")
+TIMED = ("qp_time", "tick_time", "ticks_over_period", "wall_time",
+         "real_time_factor")
 
 
 def _walk(config: WalkConfig):

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -83,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             (plan["left"][0], plan["right"][0]), (0.0, 0.0))
         est._core.update(r.t_imu, r.gyro, r.accel, r.q_joints, r.v_joints,
                          r.wrenches, plan is not None, stance_, rise,
-                         (True, True))
+                         (math.inf, math.inf))
 
     update = lambda est, r, plan: est.update(r, plan)  # noqa: E731
     runs = [("StateEstimator.update", update, StateEstimator),

@@ -120,11 +120,14 @@ class EstimatorCore {
   // force/torque sensors' frames (left, right) or empty; noise: the
   // continuous densities squared (gyro, accel, gyro_walk, accel_walk,
   // contact); kinematic_noise [m], slip_speed [m/s], slip_gate (chi-square
-  // of 3), contact_force (of the weight), contact_height [m]; weight [N].
+  // of 3), contact_force (of the weight), contact_height [m],
+  // observer_force (a landing sole's observed load, of the weight);
+  // weight [N].
   void finalize(int imu, const std::array<int, 2>& soles,
                 const std::vector<int>& ft, const std::array<double, 5>& noise,
                 double kinematic_noise, double slip_speed, double slip_gate,
-                double contact_force, double contact_height, double weight) {
+                double contact_force, double contact_height,
+                double observer_force, double weight) {
     for (int f : {imu, soles[0], soles[1]}) check_frame(f);
     if (!(ft.empty() || ft.size() == 2))
       throw std::invalid_argument("Expected 0 or 2 force/torque frames");
@@ -140,6 +143,7 @@ class EstimatorCore {
     slip_speed_ = slip_speed;
     slip_gate_ = slip_gate;
     contact_limit_ = contact_force * weight;
+    observer_limit_ = observer_force * weight;
     contact_height_ = contact_height;
     weight_ = weight;
     ready_ = true;
@@ -170,14 +174,15 @@ class EstimatorCore {
   // encoders, the contacts (the ankle wrenches (2, 6) in their frames when
   // given, else the plan's stance and landing rise [m] when has_plan, a
   // landing sole in contact within contact_height of its surface and
-  // loaded by the dynamics (loaded), else both), the soles' updates.
+  // loaded above observer_force by the dynamics (load [N], per side),
+  // else both), the soles' updates.
   // Returns q, v, the feet's world forces (2, 3), contact and trusted (2,).
   py::tuple update(double t_imu, const Vec3& gyro, const Vec3& accel,
                    const CRef& qj, const CRef& vj,
                    const std::optional<Mat26>& wrenches, bool has_plan,
                    const std::array<bool, 2>& stance,
                    const std::array<double, 2>& rise,
-                   const std::array<bool, 2>& loaded) {
+                   const std::array<double, 2>& load) {
     require_ready();
     if (has_t_ && t_imu > t_imu_) propagate(gyro, accel, t_imu - t_imu_);
     t_imu_ = t_imu;
@@ -195,7 +200,8 @@ class EstimatorCore {
         if (stance[s]) continue;
         const double ground = (in_contact_[o] ? d_[o][2] : 0.0) + rise[s];
         const double z = (p_ + R_ * h_[s])[2];
-        contact[s] = std::abs(z - ground) <= contact_height_ && loaded[s];
+        contact[s] = std::abs(z - ground) <= contact_height_ &&
+                     load[s] > observer_limit_;
       }
     }
     const Vec3 w_world = R_ * (gyro - bg_);
@@ -438,7 +444,7 @@ class EstimatorCore {
   std::array<double, 5> noise_{};
   Mat3 kin_cov_ = Mat3::Zero();
   double slip_speed_ = 0, slip_gate_ = 0, contact_limit_ = 0,
-         contact_height_ = 0, weight_ = 0;
+         contact_height_ = 0, observer_limit_ = 0, weight_ = 0;
   bool ready_ = false, has_t_ = false;
   double t_imu_ = 0;
   pin::SE3 root_in_imu_ = pin::SE3::Identity();
@@ -456,14 +462,15 @@ void bind_estimator(py::module_& m) {
            py::arg("soles"), py::arg("force_torque"), py::arg("noise"),
            py::arg("kinematic_noise"), py::arg("slip_speed"),
            py::arg("slip_gate"), py::arg("contact_force"),
-           py::arg("contact_height"), py::arg("weight"))
+           py::arg("contact_height"), py::arg("observer_force"),
+           py::arg("weight"))
       .def("reset", &EstimatorCore::reset, py::arg("rotation"),
            py::arg("velocity"), py::arg("position"), py::arg("covariance"),
            py::arg("q_joints"), py::arg("v_joints"))
       .def("update", &EstimatorCore::update, py::arg("t_imu"),
            py::arg("gyro"), py::arg("accel"), py::arg("q_joints"),
            py::arg("v_joints"), py::arg("wrenches"), py::arg("has_plan"),
-           py::arg("stance"), py::arg("rise"), py::arg("loaded"))
+           py::arg("stance"), py::arg("rise"), py::arg("load"))
       .def("perturb", &EstimatorCore::perturb, py::arg("error"))
       .def("sole_in_imu", &EstimatorCore::sole_in_imu)
       .def_readonly("rotation", &EstimatorCore::R_)

@@ -48,6 +48,7 @@ in one call per tick; this module sets it up and gives its results.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -196,7 +197,8 @@ class StateEstimator:
                    c.contact_noise ** 2],
             kinematic_noise=c.kinematic_noise, slip_speed=c.slip_speed,
             slip_gate=c.slip_gate, contact_force=c.contact_force,
-            contact_height=c.contact_height, weight=self.weight)
+            contact_height=c.contact_height,
+            observer_force=c.observer_force, weight=self.weight)
         self.ekf: InvariantEkf | None = None
 
     @property
@@ -264,13 +266,12 @@ class StateEstimator:
             left, right = planned["left"], planned["right"]
             plan, stance, rise = True, (left[0], right[0]), (left[1],
                                                              right[1])
-        limit = self.config.observer_force * self.weight
-        loaded = ((True, True) if observed is None else
-                  tuple(observed[s] > limit for s in SIDES))
+        load = ((math.inf, math.inf) if observed is None else
+                tuple(observed[s] for s in SIDES))
         q, v, forces, contact, trusted = self._core.update(
             readings.t_imu, readings.gyro, readings.accel,
             readings.q_joints, readings.v_joints, readings.wrenches, plan,
-            stance, rise, loaded)
+            stance, rise, load)
         return Estimate(q, v, forces, contact, trusted,
                         np.array(self._core.covariance))
 

@@ -1,6 +1,10 @@
-"""Build of wbc's compiled QP assembly, ``wbc.control._assembly``.
+"""Build of wbc's compiled modules.
 
-``src/assembly.cpp``, ``src/proxqp.cpp``, ``src/daqp_solver.cpp``,
+``wbc.control._assembly``, the QP assembly, and ``wbc.simulation._readout``,
+the plants' per-step readout (``src/plant_readout.cpp``: NumPy arrays only,
+no header beyond pybind11's).
+
+For the first, ``src/assembly.cpp``, ``src/proxqp.cpp``, ``src/daqp_solver.cpp``,
 ``src/qp_check.cpp`` and ``src/estimator.cpp`` are compiled against the
 headers of Pinocchio, ProxQP, Eigen and Boost shipped by the cmeel wheels of
 the build environment (see ``[build-system]`` in pyproject.toml). Pinocchio
@@ -61,6 +65,10 @@ assembly = Pybind11Extension(
     extra_compile_args=["-O2", "-g0"],
 )
 
+readout = Pybind11Extension(
+    "wbc.simulation._readout", ["src/plant_readout.cpp"],
+    cxx_std=17, extra_compile_args=["-O2", "-g0"])
+
 
 class BuildExt(build_ext):
     """``build_ext``, DAQP's library built first.
@@ -74,5 +82,5 @@ class BuildExt(build_ext):
         super().run()
 
 
-setup(ext_modules=[assembly], libraries=[daqp],
+setup(ext_modules=[assembly, readout], libraries=[daqp],
       cmdclass={"build_ext": BuildExt})

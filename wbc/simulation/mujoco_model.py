@@ -60,6 +60,7 @@ import pinocchio as pin
 from ..exceptions import InvalidConfig
 from ..model.loading import urdf_location
 from ..model.robot import SIDES, RobotModel
+from . import _readout
 from .plant_base import PlantSettings
 
 #: Foot collision geometries offered.
@@ -164,7 +165,6 @@ class StateMap:
                                                       dtype=int)]
         self.v_from_mj[self.v_pin] = self.v_mj
         self.mj_from_v = np.argsort(self.v_from_mj)
-        self._quat = np.empty(4)
         self._lin = np.empty(3)
         self._mujoco = mujoco
 
@@ -197,15 +197,11 @@ class StateMap:
         Returns:
             ``q`` shape (nq,), ``v`` shape (nv,).
         """
-        q = np.asarray(qpos, dtype=float)[self.q_from_mj]
-        v = np.asarray(qvel, dtype=float)[self.v_from_mj]
-        # base linear velocity: world (MuJoCo) -> local (Pinocchio), by
-        # the conjugate of the base quaternion (w, x, y, z)
-        self._mujoco.mju_negQuat(self._quat, np.asarray(qpos[3:7],
-                                                        dtype=float))
-        self._mujoco.mju_rotVecQuat(self._lin, v[:3], self._quat)
-        v[:3] = self._lin
-        return q, v
+        # the index maps, and the base's linear velocity from the world
+        # frame to the base frame (by the conjugate of the base quaternion,
+        # w x y z): compiled, the plant's readout of every step
+        return _readout.to_pinocchio(qpos, qvel, self.q_from_mj,
+                                     self.v_from_mj)
 
 
 def _foot_links(robot: RobotModel) -> dict[str, set[tuple[str, int]]]:

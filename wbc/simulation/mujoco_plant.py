@@ -15,7 +15,9 @@ MuJoCo's contacts are soft: a loaded foot sinks by a fraction of a
 millimetre, so a contact counts only above
 :data:`CONTACT_FORCE_THRESHOLD`. Each MuJoCo contact of a foot goes to
 the nearest of the foot's slots (the sole rectangle's corners, and edge
-midpoints with 8 points per foot).
+midpoints with 8 points per foot). After each ``mj_step`` one compiled call
+(:class:`~wbc.simulation._readout.MujocoReadout`, ``src/plant_readout.cpp``)
+reads the contacts, the measured ZMP and the state from MuJoCo's arrays.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ import numpy.typing as npt
 
 from ..exceptions import InvalidConfig, SimulationDiverged
 from ..model.robot import SIDES, RobotModel
+from ._readout import MujocoReadout
 from .mujoco_model import (
     DEFAULT_SOLREF,
     FEET,
@@ -37,11 +40,11 @@ from .mujoco_model import (
     load_mujoco,
 )
 from .plant_base import (
+    MIN_ZMP_NORMAL_FORCE,
     ExternalWrench,
     PlantOutput,
     PlantSettings,
     PlantState,
-    centre_of_pressure,
     check_array,
     checked_state,
     external_wrench,
@@ -195,28 +198,28 @@ class MujocoPlant(PlantState):
             homes.append(in_sole @ frame.placement.rotation.T
                          + frame.placement.translation)
         self._homes_in_body = np.array(homes)  # (2, n, 3)
-        # both feet's rows of MuJoCo's body arrays as one strided view
-        left, right = self._foot_bodies
-        stop = left + 2 * (right - left)
-        self._feet = slice(left, stop if stop >= 0 else None, right - left)
-        # per geometry: its foot (-1: floor or terrain); the sign of the
-        # normal as the force on the foot by the foot of a contact's
-        # geom[1] (+1: the foot is geom[1], -1: geom[0]); per foot, a
-        # penalty on the slots (0 on its own, inf on the other foot's)
-        self._foot_of_geom = np.full(m.ngeom, -1)
+        # per geometry: its foot (-1: floor or terrain)
+        foot_of_geom = np.full(m.ngeom, -1)
         for k, geoms in enumerate(self._foot_geoms):
-            self._foot_of_geom[geoms] = k
-        self._sign_of_foot = np.array([1.0, 1.0, -1.0])  # foot 0, 1, -1
+            foot_of_geom[geoms] = k
         # the floor plane alone: it is every contact's geom[0] (MuJoCo
         # orders a pair by geometry type, a plane first)
-        others = [g for g in range(m.ngeom) if self._foot_of_geom[g] < 0
+        others = [g for g in range(m.ngeom) if foot_of_geom[g] < 0
                   and (m.geom_contype[g] or m.geom_conaffinity[g])]
-        self._floor_only = all(
+        floor_only = all(
             m.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE for g in others)
-        self._slot_of_foot = np.full((2, self.n_points), np.inf)
-        self._slot_of_foot[0, :points_per_foot] = 0.0
-        self._slot_of_foot[1, points_per_foot:] = 0.0
-        self._eye = np.eye(self.n_points)
+        # the step's readout (contacts, ZMP, state) in one compiled call;
+        # its arrays are the plant's measurements, rewritten each step
+        self._readout = MujocoReadout(
+            np.array(self._foot_bodies), self._homes_in_body, foot_of_geom,
+            self._touch_of_geom, floor_only, self._common.terrain.flat,
+            self.state_map.q_from_mj, self.state_map.v_from_mj,
+            MIN_ZMP_NORMAL_FORCE)
+        r = self._readout
+        self._forces, self._normal_forces = r.forces, r.normal_forces
+        self._points, self._touch_forces, self._zmp = (
+            r.points, r.touch_forces, r.zmp)
+        self._q, self._v = r.q, r.v
         self._tau_min = -self._tau_max
         self._no_wrench = np.zeros(6)
         self._badqacc = self.mj_data.warning[
@@ -331,103 +334,44 @@ class MujocoPlant(PlantState):
         """
         return self._zmp.copy()
 
-    def _centre_of_pressure(self) -> np.ndarray:
-        return centre_of_pressure(self._points, self._forces,
-                                  self._common.terrain.flat)
-
     # ------------------------------------------------------------------
-    def _homes(self) -> np.ndarray:
-        """World positions of the slots' home points, (P, 3).
+    def _read_contacts(self) -> bool:
+        """Read the step: slot forces and points, the ZMP and the state.
 
-        Needs the kinematics of the state (``d.xpos``, ``d.xmat``).
-        """
-        d, feet = self.mj_data, self._feet
-        return (np.matmul(self._homes_in_body,
-                          d.xmat[feet].reshape(2, 3, 3).transpose(0, 2, 1))
-                + d.xpos[feet][:, None, :]).reshape(self._n_points, 3)
-
-    def _read_contacts(self) -> None:
-        """Slot forces and points from MuJoCo's contacts of the step.
-
-        Only foot geometries collide, with the floor or a terrain box,
-        and the touch spheres, with the walls (their forces go to
-        ``touch_forces``, the others to the sole slots).
-        MuJoCo's contact normal points from ``geom[0]`` to ``geom[1]``;
-        the floor (a plane) is always ``geom[0]``, a terrain box is
-        ``geom[0]`` against a box or mesh foot and ``geom[1]`` against a
-        sphere: the force on the foot is along the normal, or against it
-        when the foot is ``geom[0]``. Each contact goes to the nearest
-        home slot of its foot (horizontal distance); a slot's force is the
-        sum of its contacts' world forces, its point their
-        normal-force-weighted position.
-
-        One NumPy pass over all contacts, no Python per contact: every
-        colliding geometry has ``condim`` 3 and no margin, so each contact
-        has 3 constraint rows and the contacts' rows are the last
-        ``3 ncon`` of ``efc_force`` (MuJoCo orders the rows equality,
-        friction, limits, contacts), in contact order; with elliptic
-        cones they hold each contact's force in its contact frame
+        One compiled call on MuJoCo's arrays
+        (:class:`~wbc.simulation._readout.MujocoReadout`), which writes the
+        plant's measurement arrays in place. Only foot geometries collide,
+        with the floor or a terrain box, and the touch spheres, with the
+        walls (their forces go to ``touch_forces``, the others to the sole
+        slots). MuJoCo's contact normal points from ``geom[0]`` to
+        ``geom[1]``; the floor (a plane) is always ``geom[0]``, a terrain
+        box is ``geom[0]`` against a box or mesh foot and ``geom[1]``
+        against a sphere: the force on the foot is along the normal, or
+        against it when the foot is ``geom[0]``. Each contact goes to the
+        nearest home slot of its foot (horizontal distance; the home
+        points from the feet's poses); a slot's force is the sum of its
+        contacts' world forces, its point their normal-force-weighted
+        position (the normal force: the vertical one on flat ground, else
+        the contact's own). Every colliding geometry has ``condim`` 3 and
+        no margin, so each contact has 3 constraint rows and the contacts'
+        rows are the last ``3 ncon`` of ``efc_force`` (MuJoCo orders the
+        rows equality, friction, limits, contacts), in contact order; with
+        elliptic cones they hold each contact's force in its contact frame
         (normal, tangent 1, tangent 2), as ``mj_contactForce`` returns it.
+        The ZMP is :func:`~wbc.simulation.plant_base.centre_of_pressure` of
+        the slots, the state :meth:`StateMap.to_pinocchio
+        <wbc.simulation.mujoco_model.StateMap.to_pinocchio>` of
+        ``(qpos, qvel)``.
+
+        Returns:
+            False, with nothing written, when ``qpos`` or ``qvel`` holds a
+            non-finite value.
         """
         d = self.mj_data
-        points = self._homes()
-        ncon = d.ncon
-        if self._n_touch:
-            self._touch_forces = np.zeros((self._n_touch, 3))
-        if not ncon:
-            self._forces = np.zeros((self._n_points, 3))
-            self._normal_forces = np.zeros(self._n_points)
-            self._points = points
-            return
         con = d.contact
-        geom = con.geom
-        f_local = d.efc_force[d.nefc - 3 * ncon:].reshape(ncon, 3)
-        # world force on geom[1]: the frame's rows (normal, tangents)
-        # weighted by the local force
-        f = np.matmul(f_local[:, None, :],
-                      con.frame.reshape(ncon, 3, 3))[:, 0]
-        pos = con.pos
-        if self._n_touch:
-            touch = self._touch_of_geom[geom]
-            on_touch = (touch >= 0).any(axis=1)
-            if on_touch.any():
-                # the force on the touch sphere: against the normal when
-                # the sphere is geom[0]
-                sign = np.where(touch[on_touch, 1] >= 0, 1.0, -1.0)
-                np.add.at(self._touch_forces, touch[on_touch].max(axis=1),
-                          f[on_touch] * sign[:, None])
-                keep = ~on_touch
-                geom, f, f_local, pos = (geom[keep], f[keep], f_local[keep],
-                                         pos[keep])
-                if not len(geom):
-                    self._forces = np.zeros((self._n_points, 3))
-                    self._normal_forces = np.zeros(self._n_points)
-                    self._points = points
-                    return
-        if self._floor_only:
-            foot = self._foot_of_geom[geom[:, 1]]
-        else:
-            feet = self._foot_of_geom[geom]
-            foot = feet.max(axis=1)
-            f *= self._sign_of_foot[feet[:, 1]][:, None]
-        dxy = pos[:, None, :2] - points[:, :2]
-        dxy *= dxy
-        dist = dxy[..., 0] + dxy[..., 1]
-        dist += self._slot_of_foot[foot]  # inf on the other foot's slots
-        sums = self._eye[dist.argmin(axis=1)].T  # (P, k): slot of contact
-        # a slot's normal force: the vertical one on flat ground, else the
-        # sum of its contacts' normal forces (a riser's is horizontal)
-        normal = f[:, 2] if self._common.terrain.flat else f_local[:, 0]
-        fn = sums.dot(normal)
-        np.divide(sums.dot(normal[:, None] * pos), fn[:, None], out=points,
-                  where=(fn > 0.0)[:, None])
-        self._forces = sums.dot(f)
-        self._normal_forces = fn
-        self._points = points
-
-    def _read_state(self) -> None:
-        d = self.mj_data
-        self._q, self._v = self.state_map.to_pinocchio(d.qpos, d.qvel)
+        return self._readout.read(d.ncon, d.nefc, d.efc_force, con.geom,
+                                  con.frame, con.pos, d.xmat, d.xpos,
+                                  d.qpos, d.qvel)
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Set the state, zero the time, forget contact forces.
@@ -450,15 +394,11 @@ class MujocoPlant(PlantState):
         d.qpos[:] = qpos
         d.qvel[:] = qvel
         mujoco.mj_forward(m, d)
-        self._q, self._v = q, v
+        self._q[:], self._v[:] = q, v
         self._step_count = 0
         self._wrench_applied = np.zeros(6)
         self._tau_applied = np.zeros(self._model.nv - 6)
-        self._forces = np.zeros((self.n_points, 3))
-        self._normal_forces = np.zeros(self.n_points)
-        self._touch_forces = np.zeros((self._n_touch, 3))
-        self._points = self._homes()
-        self._zmp = np.full(2, np.nan)
+        self._readout.clear(d.xmat, d.xpos)
         self._bad_qacc = d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number
 
     def step(self, tau: npt.ArrayLike) -> PlantOutput:
@@ -495,8 +435,8 @@ class MujocoPlant(PlantState):
                 mujoco.mj_step(m, d)
             wrench = self._no_wrench
         bad = self._badqacc.number
-        if bad != self._bad_qacc or not math.isfinite(
-                d.qpos.sum() + d.qvel.sum()):
+        # contacts of the last substep, at its start configuration
+        if bad != self._bad_qacc or not self._read_contacts():
             self._bad_qacc = bad
             vmax = float(np.max(np.abs(self._v)))
             # back to the start of the step (MuJoCo may have reset it)
@@ -510,10 +450,6 @@ class MujocoPlant(PlantState):
                 f"before the step {vmax:.3g}); the state is kept at t = "
                 f"{self.t:.4f} s")
         self._wrench_applied = wrench
-        # contacts of the last substep, at its start configuration
-        self._read_contacts()
-        self._zmp = self._centre_of_pressure()
-        self._read_state()
         self._tau_applied = tau_arr
         self._step_count += 1
         return PlantOutput(

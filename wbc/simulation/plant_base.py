@@ -29,6 +29,7 @@ from ..exceptions import InvalidConfig, InvalidState
 from ..geometry import GRAVITY_VECTOR
 from ..model.robot import RobotModel
 from ..terrain import Terrain
+from . import _readout
 
 #: Total normal force below which the measured ZMP is NaN, in [N].
 MIN_ZMP_NORMAL_FORCE = 1.0
@@ -232,19 +233,15 @@ def centre_of_pressure(points: np.ndarray, forces: np.ndarray,
         forces: World forces, in [N]. Shape (P, 3).
         flat: Whether the points lie on one horizontal plane.
 
+    Computed by the compiled readout (``src/plant_readout.cpp``), which
+    the MuJoCo plant also calls after each step.
+
     Returns:
         Shape (2,); NaN when the total vertical force is below
         :data:`MIN_ZMP_NORMAL_FORCE` (1 N).
     """
-    fz = forces[:, 2]
-    total = fz.sum()
-    if not total >= MIN_ZMP_NORMAL_FORCE:
-        return np.full(2, np.nan)
-    if flat:
-        return fz @ points[:, :2] / total
-    z_bar = fz @ points[:, 2] / total
-    return (fz @ points[:, :2] - (points[:, 2] - z_bar) @ forces[:, :2]
-            ) / total
+    return _readout.centre_of_pressure(points, forces, flat,
+                                       MIN_ZMP_NORMAL_FORCE)
 
 
 class PlantOutput(NamedTuple):

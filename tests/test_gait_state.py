@@ -19,6 +19,7 @@ import pytest
 from wbc.control.gait_state import GaitState, SwingBuilder
 from wbc.control.settings import ControllerConfig
 from wbc.model.robot import SIDES
+from wbc.planning.footstep_plan import FootstepPlan
 from wbc.planning.gaits import straight_plan
 
 WEIGHT = 900.0  # [N]
@@ -290,3 +291,41 @@ def test_terrain_swing_search_runs_before_its_lift_off(talos, monkeypatch):
         and not (ph.swing_to.flat and ph.swing_from.flat)) > 0
     assert gait.late_swing_searches == 0
     assert 0 < most <= swing_foot.SEARCH_CHUNK * SEARCH_STEPS_PER_TICK
+
+
+@pytest.mark.parametrize("relative", [False, True])
+def test_a_swing_lands_at_the_plans_height_above_the_stance_anchor(
+        talos, relative):
+    """With the landing relative to the stance (an estimated state, whose
+    height drifts), the swing's landing pose is raised by the stance
+    anchor's height above its planned foothold, also when the landing is
+    retargeted in flight; without it, the plan's world height (0 here)."""
+    config = ControllerConfig.for_robot(talos)
+    plan = straight_plan(talos, n_steps=2)
+    q, _ = talos.reference_state()
+    poses = _poses(talos, q)
+    drift = -0.0023  # [m]: the estimate's floor below the plan's
+    for s in SIDES:
+        poses[s].translation[2] += drift
+    gait = _gait(talos, config, poses)
+    gait.land_relative_to_stance(relative)
+    switches = Switches()
+    gait.start(poses, False, switches)
+    ph = plan.phases[1]
+    gait.update(ph.t_start, plan, np.zeros((8, 3)), switches)
+    other = SIDES[1 - SIDES.index(ph.swing_side)]
+    assert ph.footholds[other].z == 0.0 == ph.swing_to.z
+    rise = drift if relative else 0.0
+    assert gait.swing.end[2] == pytest.approx(rise, abs=1e-15)
+    end = gait.swing_target(ph.t_end).transform.translation
+    assert end[2] == pytest.approx(rise, abs=1e-12)
+    assert end[:2] == pytest.approx([ph.swing_to.x, ph.swing_to.y],
+                                    abs=1e-12)
+    # retargeted 3 cm forward at mid swing: the same height
+    t = 0.5 * (ph.t_start + ph.t_end)
+    d = plan.to_dict()
+    d["steps"][0]["target"]["x"] += 0.03
+    moved = FootstepPlan.from_dict(d)
+    gait.follow(moved, t, gait.check_plan(moved, t))
+    assert gait.swing.end[0] == pytest.approx(ph.swing_to.x + 0.03)
+    assert gait.swing.end[2] == pytest.approx(rise, abs=1e-15)

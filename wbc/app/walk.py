@@ -190,8 +190,8 @@ class Walk:
         observer = (None if estimator.has_force_sensors else
                     ContactObserver(self.robot, est_config.observer_gain,
                                     config.control_dt))
-        return SensedController(self.controller, estimator,
-                                observer), sensors
+        return SensedController(self.controller, estimator, observer,
+                                est_config.land_from_stance), sensors
 
 
 def _steps(config: WalkConfig) -> int:

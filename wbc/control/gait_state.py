@@ -26,7 +26,7 @@ import pinocchio as pin
 from ..exceptions import InvalidFootstepPlan
 from ..geometry import mean_heading, rotation_z, support_polygon, yaw_of
 from ..model.robot import SIDES, RobotDescription
-from ..planning.footstep_plan import Foothold, FootstepPlan
+from ..planning.footstep_plan import ContactPhase, Foothold, FootstepPlan
 from ..planning.swing_foot import (
     RetargetedSwing,
     SoleTarget,
@@ -100,7 +100,8 @@ class SwingBuilder:
 
     def __call__(self, start: pin.SE3, to: Foothold, frm: Foothold | None,
                  duration: float, t: float, on_terrain: bool,
-                 search: SwingSearch | None = None) -> Swing:
+                 search: SwingSearch | None = None,
+                 rise: float = 0.0) -> Swing:
         """The swing lifting at ``t`` [s] from ``start`` to ``to``.
 
         Args:
@@ -115,12 +116,16 @@ class SwingBuilder:
                 lift-off (:meth:`prepare`; finished here if it is not):
                 its apex and lift fraction are taken; None: searched here
                 from ``start``.
+            rise: Height added to the landing pose, in [m] (the ground's
+                height in the state's frame, :meth:`GaitState.
+                land_relative_to_stance`; the terrain search ignores it).
         """
         if not on_terrain or (to.flat and (frm is None or frm.flat)):
             return SwingFootTrajectory(
                 [*start.translation, yaw_of(start.rotation)],
-                [to.x, to.y, 0.0, to.yaw], duration, self._height, t)
+                [to.x, to.y, rise, to.yaw], duration, self._height, t)
         end = to.pose()
+        end.translation[2] += rise
         desc = self._desc
         toe = float(desc.sole_x[1])  # the heel-off's hinge
         if self._terrain is None or self._terrain.flat:
@@ -211,6 +216,8 @@ class GaitState:
         self._torso_rotation: np.ndarray | None = None
         self._search: SwingSearch | None = None
         self._late_searches = 0
+        self._relative_landing = False
+        self._rise = 0.0
 
     # ------------------------------------------------------------------
     # what replanners and summaries read
@@ -333,6 +340,7 @@ class GaitState:
         self._swing_side = self._last_swing_side = None
         self._swing_phase_index = -1
         self._landing_deadline = 0.0
+        self._rise = 0.0
         self._changed()
 
     def update(self, t: float, plan: FootstepPlan, forces: np.ndarray,
@@ -366,9 +374,10 @@ class GaitState:
                                           self._on_terrain) and (
                     search is None or not search.done):
                 self._late_searches += 1
+            self._rise = self._stance_rise(phase, side)
             self._swing = self._build_swing(
                 self._sole_pose(side), to, phase.swing_from,
-                phase.t_end - t, t, self._on_terrain, search)
+                phase.t_end - t, t, self._on_terrain, search, self._rise)
             self._search = None
             self._landing_deadline = phase.t_end + self._max_delay
             self._changed()
@@ -528,7 +537,8 @@ class GaitState:
                      > 1e-9)
             if moved:
                 self._swing = RetargetedSwing(
-                    swing, t, [to.x, to.y, to.z, to.yaw], phase.t_end)
+                    swing, t, [to.x, to.y, to.z + self._rise, to.yaw],
+                    phase.t_end)
                 self._landing_deadline = phase.t_end + self._max_delay
             self._swing_phase_index = index
         elif phase.kind == "single":
@@ -536,6 +546,31 @@ class GaitState:
         else:
             self._swing_phase_index = -1
         self._changed()
+
+    def land_relative_to_stance(self, on: bool) -> None:
+        """Swings land at the plan's height above the stance sole.
+
+        On an estimated state, whose height drifts (a contact-aided
+        filter does not observe it), the floor sits in the estimate's
+        frame where the stance sole's anchor is, not at the plan's height:
+        a swing aimed at the plan's height lands late (the estimate too
+        low) or early. On: each lift-off's landing pose (and a retargeted
+        one) is raised by the stance anchor's height above its foothold in
+        the plan, so the plan's height difference between the two
+        footholds is kept. Off (the default): the plan's world heights.
+        """
+        self._relative_landing = bool(on)
+
+    def _stance_rise(self, phase: ContactPhase, side: str) -> float:
+        """The stance anchor's height above its planned foothold, [m].
+
+        0 unless :meth:`land_relative_to_stance` is on.
+        """
+        if not self._relative_landing:
+            return 0.0
+        other = SIDES[1 - SIDES.index(side)]
+        return float(self._anchor[other].translation[2]
+                     - phase.footholds[other].z)
 
 
 __all__ = ["ContactSwitch", "GaitState", "REPLAN_FOOT_TOLERANCE",

@@ -33,11 +33,19 @@ class SensedController:
         estimator: The state estimator of the same robot.
         observer: The soles' loads from the dynamics, for a robot
             without ankle sensors (None: the kinematics alone).
+        land_from_stance: Swings land at the plan's height above the
+            stance sole's estimated pose (the estimate's floor), not at
+            the plan's world height
+            (:meth:`~wbc.control.walking_controller.WalkingController.
+            land_relative_to_stance`; ``[controller.estimator]
+            land_from_stance``).
     """
 
     def __init__(self, controller: WalkingController,
                  estimator: StateEstimator,
-                 observer: ContactObserver | None = None):
+                 observer: ContactObserver | None = None,
+                 land_from_stance: bool = False):
+        controller.land_relative_to_stance(land_from_stance)
         self.controller = controller
         self.estimator = estimator
         self.observer = observer

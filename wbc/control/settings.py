@@ -313,6 +313,11 @@ class EstimatorConfig:
         slip_gate: A stance sole's innovation beyond this Mahalanobis
             distance squared (chi-square, 3 degrees of freedom) is not
             trusted.
+        land_from_stance: Swings land at the plan's height above the
+            stance sole's estimated pose, not at the plan's world height
+            (:meth:`~wbc.control.gait_state.GaitState.
+            land_relative_to_stance`): the estimate's height drift then
+            neither delays nor hastens a touchdown.
     """
 
     contact_noise: float = setting(0.01, gt=0.0)
@@ -329,6 +334,7 @@ class EstimatorConfig:
     observer_force: float = setting(0.03, gt=0.0, le=1.0)
     slip_speed: float = setting(0.15, gt=0.0)
     slip_gate: float = setting(16.27, gt=0.0)
+    land_from_stance: bool = setting(False)
 
     def __post_init__(self) -> None:
         """Check types and ranges (see :func:`wbc.schema.check_fields`)."""

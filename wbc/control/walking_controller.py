@@ -239,6 +239,14 @@ class WalkingController:
         """Walk from velocity commands (None: stop following)."""
         self._follower = follower
 
+    def land_relative_to_stance(self, on: bool) -> None:
+        """Swings land at the plan's height above the stance sole.
+
+        For a state whose height drifts (an estimate):
+        :meth:`~wbc.control.gait_state.GaitState.land_relative_to_stance`.
+        """
+        self._gait.land_relative_to_stance(on)
+
     @property
     def tick(self) -> Tick:
         """The tick's one Pinocchio data, at the last step's state.

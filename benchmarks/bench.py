@@ -409,6 +409,7 @@ def backends_in_the_loop(robot: RobotModel, config: WalkConfig,
     ``loop_<backend>_<k>_...``: tick and QP-solve medians per phase,
     real-time factor, fell; ``loop_ratio_<backend>_proxqp_tick_<phase>``.
     """
+    names: tuple[str, ...]
     try:
         import daqp  # noqa: F401
         names = LOOP_BACKENDS

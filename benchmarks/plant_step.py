@@ -14,8 +14,9 @@ RUN``; MuJoCo's from ``RUN_MUJOCO`` when given, e.g. of ``wbc walk
 ``--every``-th tick's ``(q, v, tau)`` is loaded into each plant and stepped,
 each state ``--reps`` times (its fastest time kept, so that another job
 preempting one step does not count), medians over the states. Parts: for
-MuJoCo ``mj_step`` alone and the contact extraction after it (the rest of
-the step is the state conversion, the ZMP and the output); for Pinocchio
+MuJoCo ``mj_step`` alone and the readout after it (``_read_contacts``: the
+contacts, and in a tree with the compiled readout the ZMP and the state;
+the rest of the step is the torques' check and the output); for Pinocchio
 its dynamics calls (``computeMinverse``, ``nonLinearEffects``,
 ``computeJointJacobians``) on the same state (the rest is the ADMM contact
 solve and NumPy). ``--base-tree DIR`` measures a checkout ``DIR`` (e.g.
@@ -155,7 +156,7 @@ def measure_parts(tree: Path, runs: list[Path], every: int, reps: int
 _ROWS = [
     ("MuJoCo plant step", "mujoco_step"),
     ("`mj_step` alone", "mujoco_mj_step"),
-    ("contact extraction after `mj_step`", "mujoco_extraction"),
+    ("readout after `mj_step` (`_read_contacts`)", "mujoco_extraction"),
     ("MuJoCo step - `mj_step`", ("mujoco_step", "mujoco_mj_step")),
     ("Pinocchio plant step", "pinocchio_step"),
     ("`computeMinverse`", "pinocchio_minverse"),

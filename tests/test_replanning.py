@@ -317,3 +317,47 @@ def test_a_replanner_asks_and_the_tick_follows(talos):
     ctl.step(0.001, q, v, forces)
     assert [r[1] for r in ctl.statistics().replans] == ["velocity command"]
     assert ctl.state.plan.steps == request.plan.steps
+
+
+def test_a_stop_after_an_early_touchdown_keeps_the_final_double_support(
+        talos):
+    """The last step of a stop lands early: the follower's plan waits to
+    the end of the step's single support and then for the double support
+    the stop had after it (its final one, 1 s), not a step's 0.3 s, so
+    the reference ZMP comes to the feet's middle as slowly as planned."""
+    import types
+
+    import pinocchio as pin
+
+    from wbc.control.velocity_follower import (
+        FINAL_DOUBLE_SUPPORT,
+        VelocityFollower,
+    )
+    from wbc.planning.velocity import VelocityLimits
+
+    limits = VelocityLimits.for_robot(talos, 0.8, 0.3)
+    start = gaits.standing_plan(talos, duration=1.0)
+    feet = dict(start.phases[0].footholds)
+    last = Footstep("right", feet["right"])  # to rest beside the left
+    stop = start.continued(feet, [last], start_time=0.0,
+                           initial_double_support=0.3, single_support=0.8,
+                           double_support=0.3,
+                           final_double_support=FINAL_DOUBLE_SUPPORT)
+    k, single = next((i, ph) for i, ph in enumerate(stop.phases)
+                     if ph.kind == "single")
+    t = single.t_end - 0.02  # landed 20 ms early
+    anchors = {}
+    for side in ("left", "right"):
+        f = last.target if side == "right" else feet[side]
+        anchors[side] = pin.SE3(pin.utils.rpyToMatrix(0, 0, f.yaw),
+                                np.array([f.x, f.y, 0.0]))
+    ctl = types.SimpleNamespace(
+        plan=stop, swing_side=None, swing=None, touchdowns=1,
+        swing_phase_index=k, last_swing_side="right", anchor=anchors)
+    follower = VelocityFollower(limits, 0.8, 0.3)
+    request = follower.check(ctl, t)
+    assert request is not None and not request.plan.steps
+    first = request.plan.phases[0]
+    assert first.kind == "double"
+    assert first.t_start == pytest.approx(t)
+    assert first.t_end - t == pytest.approx(0.02 + FINAL_DOUBLE_SUPPORT)

@@ -260,7 +260,14 @@ class VelocityFollower:
         if at_rest:
             wait = START_DOUBLE_SUPPORT
         elif phase.kind == "single":  # landed early: wait to its end
-            wait = max(phase.t_end - t + self.double_support, 1e-3)
+            after = self.double_support
+            k = plan.phase_index_at(t)
+            if not steps and k + 1 < len(plan.phases):
+                # stopping: then the double support the plan had after
+                # this step (a stop's final one), not a step's
+                nxt = plan.phases[k + 1]
+                after = nxt.t_end - nxt.t_start
+            wait = max(phase.t_end - t + after, 1e-3)
         else:  # the double support under way, as it was planned
             start, wait = phase.t_start, max(phase.t_end - phase.t_start,
                                              1e-3)

@@ -1,9 +1,10 @@
 """Build of wbc's compiled QP assembly, ``wbc.control._assembly``.
 
-``src/assembly.cpp``, ``src/proxqp.cpp``, ``src/daqp_solver.cpp``,
-``src/qp_check.cpp`` and ``src/estimator.cpp`` are compiled against the
-headers of Pinocchio, ProxQP, Eigen and Boost shipped by the cmeel wheels of
-the build environment (see ``[build-system]`` in pyproject.toml). Pinocchio
+``src/bindings.cpp`` (the Python bindings of the core's headers,
+``src/core/*.hpp``), ``src/proxqp.cpp``, ``src/daqp_solver.cpp`` and
+``src/estimator.cpp`` are compiled against the headers of Pinocchio,
+ProxQP, Eigen and Boost shipped by the cmeel wheels of the build
+environment (see ``[build-system]`` in pyproject.toml). Pinocchio
 and ProxQP are used header-only: the module links to none of their
 libraries, so it does not depend on the binaries of the installed ``pin``
 and ``proxsuite``. DAQP's C sources (``src/third_party/daqp``) are built by
@@ -46,8 +47,11 @@ daqp = ("daqp", {
 
 assembly = Pybind11Extension(
     "wbc.control._assembly",
-    ["src/assembly.cpp", "src/proxqp.cpp", "src/daqp_solver.cpp",
-     "src/qp_check.cpp", "src/estimator.cpp"],
+    ["src/bindings.cpp", "src/proxqp.cpp", "src/daqp_solver.cpp",
+     "src/estimator.cpp"],
+    # a change of a header rebuilds the module
+    depends=sorted(str(p) for p in Path("src/core").glob("*.hpp"))
+    + ["src/qp_check.hpp"],
     include_dirs=include + [f"{DAQP}/include"],
     # Pinocchio's header-only definitions (its pinocchio_headers target)
     define_macros=[("BOOST_MPL_LIMIT_LIST_SIZE", "30"),

@@ -78,8 +78,7 @@ class ShadowBackend:
         return self.solve_finite(problem)
 
     def _torques(self, x: np.ndarray) -> np.ndarray:
-        self.qp.core.violation(x)
-        self.qp.core.torques(self._tau)
+        self.qp.core.torques(x, self._tau)
         return self._tau.copy()
 
     def solve_finite(self, problem: QpProblem):
@@ -116,7 +115,6 @@ class ShadowBackend:
                 ref = self._reference(problem)
                 self.worst[b] = (dtau, float(np.max(np.abs(tau - ref))),
                                  float(np.max(np.abs(tau0 - ref))))
-        self.qp.core.violation(x0)  # the main solution's torques again
         return res
 
     def _reference(self, problem: QpProblem) -> np.ndarray:

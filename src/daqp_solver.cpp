@@ -1,5 +1,7 @@
 // DAQP (a dual active-set QP solver, src/third_party/daqp) compiled into
-// wbc's core (wbc.control._assembly), solving the task-space QP
+// wbc's core (wbc.control._assembly): the definitions of
+// src/core/solver.hpp's Daqp (bound in src/bindings.cpp), solving the
+// task-space QP
 //
 //   min 1/2 x' H x + g' x  s.t.  A x = b,  l <= C x <= u,  lb <= x <= ub
 //
@@ -27,22 +29,15 @@
 #include <vector>
 
 #include <Eigen/Dense>
-#include <pybind11/eigen.h>
-#include <pybind11/numpy.h>
-#include <pybind11/pybind11.h>
 
 #include "api.h"    // DAQP's C API (extern "C")
 #include "utils.h"  // daqp_update_ldp
 
-namespace py = pybind11;
+#include "core/solver.hpp"
+
+namespace wbc {
 
 namespace {
-
-using RowMat =
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using Vec = Eigen::VectorXd;
-using RowMap = Eigen::Map<const RowMat, 0, Eigen::OuterStride<>>;
-using VecMap = Eigen::Map<const Vec, 0, Eigen::InnerStride<>>;
 
 // ACTIVE | IMMUTABLE: an equality row
 constexpr int kEquality = DAQP_ACTIVE | DAQP_IMMUTABLE;
@@ -69,26 +64,10 @@ const char* exit_name(int flag) {
   return "unknown";
 }
 
-RowMap row_map(const py::array_t<double>& a, const char* name) {
-  if (a.ndim() != 2 || a.strides(1) != static_cast<py::ssize_t>(sizeof(double)))
-    throw std::invalid_argument(std::string("Expected ") + name +
-                                " as a 2-D array with contiguous rows");
-  return RowMap(a.data(), a.shape(0), a.shape(1),
-                Eigen::OuterStride<>(a.strides(0) / sizeof(double)));
-}
+}  // namespace
 
-VecMap vec_map(const py::array_t<double>& a, const char* name) {
-  if (a.ndim() != 1)
-    throw std::invalid_argument(std::string("Expected ") + name +
-                                " as a 1-D array");
-  return VecMap(a.data(), a.shape(0),
-                Eigen::InnerStride<>(a.strides(0) / sizeof(double)));
-}
-
-// One DAQP workspace kept alive across ticks for problems of one size.
-class Daqp {
- public:
-  Daqp(int n, int n_eq, int n_in, double primal_tol, int iter_limit)
+struct Daqp::Impl {
+  Impl(int n, int n_eq, int n_in, double primal_tol, int iter_limit)
       : n_(n), n_eq_(n_eq), n_in_(n_in), m_(n + n_eq + n_in),
         H_(RowMat::Zero(n, n)), A_(RowMat::Zero(n_eq + n_in, n)),
         f_(Vec::Zero(n)), bu_(Vec::Zero(m_)), bl_(Vec::Zero(m_)),
@@ -109,34 +88,24 @@ class Daqp {
                       A_.rows() ? A_.data() : nullptr, bu_.data(), bl_.data(),
                       sense0_.data(), nullptr, 0, 0};
   }
-  ~Daqp() {
+  ~Impl() {
     free_daqp_workspace(work_);  // and the settings
     free_daqp_ldp(work_);
     std::free(work_);
   }
-  Daqp(const Daqp&) = delete;
-  Daqp& operator=(const Daqp&) = delete;
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
 
-  // The arrays a solve reads (a QpProblem's, kept referenced).
-  void bind(py::array_t<double> H, py::array_t<double> g,
-            py::array_t<double> A, py::array_t<double> b,
-            py::array_t<double> C, py::array_t<double> l,
-            py::array_t<double> u, py::array_t<double> l_box,
-            py::array_t<double> u_box) {
-    RowMap mH = row_map(H, "H"), mA = row_map(A, "A"), mC = row_map(C, "C");
-    VecMap mg = vec_map(g, "g"), mb = vec_map(b, "b"), ml = vec_map(l, "l"),
-           mu = vec_map(u, "u"), mlb = vec_map(l_box, "l_box"),
-           mub = vec_map(u_box, "u_box");
-    if (mH.rows() != n_ || mH.cols() != n_ || mg.size() != n_ ||
-        mA.rows() != n_eq_ || mA.cols() != n_ || mb.size() != n_eq_ ||
-        mC.rows() != n_in_ || mC.cols() != n_ || ml.size() != n_in_ ||
-        mu.size() != n_in_ || mlb.size() != n_ || mub.size() != n_)
+  void bind(const QpInput& p) {
+    if (p.H.rows() != n_ || p.H.cols() != n_ || p.g.size() != n_ ||
+        p.A.rows() != n_eq_ || p.A.cols() != n_ || p.b.size() != n_eq_ ||
+        p.C.rows() != n_in_ || p.C.cols() != n_ || p.l.size() != n_in_ ||
+        p.u.size() != n_in_ || p.lb.size() != n_ || p.ub.size() != n_)
       throw std::invalid_argument(
           "Expected a QpProblem of sizes (n, n_eq, n_in) = (" +
           std::to_string(n_) + ", " + std::to_string(n_eq_) + ", " +
           std::to_string(n_in_) + ")");
-    keep_ = py::make_tuple(H, g, A, b, C, l, u, l_box, u_box);
-    src_ = std::make_unique<Source>(mH, mg, mA, mb, mC, ml, mu, mlb, mub);
+    src_ = std::make_unique<QpInput>(p);
     bound_ = true;
   }
 
@@ -163,18 +132,9 @@ class Daqp {
   const Vec& lam() const { return lam_; }
   double primal_tol() const { return settings_.primal_tol; }
 
- private:
-  struct Source {
-    RowMap H, A, C;
-    VecMap g, b, l, u, lb, ub;
-    Source(RowMap H_, VecMap g_, RowMap A_, VecMap b_, RowMap C_, VecMap l_,
-           VecMap u_, VecMap lb_, VecMap ub_)
-        : H(H_), A(A_), C(C_), g(g_), b(b_), l(l_), u(u_), lb(lb_), ub(ub_) {}
-  };
-
   // Copy the bound problem into DAQP's layout (plain copies: no sums).
   void load() {
-    const Source& s = *src_;
+    const QpInput& s = *src_;
     H_ = s.H;
     f_ = s.g;
     A_.topRows(n_eq_) = s.A;
@@ -231,36 +191,21 @@ class Daqp {
   bool bound_ = false, set_up_ = false, warm_ = false;
   int exitflag_ = 0, iterations_ = 0;
   long cold_restarts_ = 0;
-  std::unique_ptr<Source> src_;  // the bound arrays (held by keep_)
-  py::object keep_;
+  std::unique_ptr<QpInput> src_;  // the bound arrays (the caller's)
 };
 
-}  // namespace
+Daqp::Daqp(int n, int n_eq, int n_in, double primal_tol, int iter_limit)
+    : impl_(std::make_unique<Impl>(n, n_eq, n_in, primal_tol, iter_limit)) {}
+Daqp::~Daqp() = default;
+void Daqp::bind(const QpInput& problem) { impl_->bind(problem); }
+int Daqp::solve() { return impl_->solve(); }
+void Daqp::reset() { impl_->reset(); }
+int Daqp::exitflag() const { return impl_->exitflag(); }
+const char* Daqp::status_name() const { return exit_name(impl_->exitflag()); }
+int Daqp::iterations() const { return impl_->iterations(); }
+long Daqp::cold_restarts() const { return impl_->cold_restarts(); }
+const Vec& Daqp::x() const { return impl_->x(); }
+const Vec& Daqp::lam() const { return impl_->lam(); }
+double Daqp::primal_tol() const { return impl_->primal_tol(); }
 
-void bind_daqp(py::module_& m) {
-  m.attr("DAQP_VERSION") = "0.11.0";  // src/third_party/daqp/README.md
-  py::class_<Daqp>(m, "Daqp")
-      .def(py::init<int, int, int, double, int>(), py::arg("n"),
-           py::arg("n_eq"), py::arg("n_in"), py::arg("primal_tol"),
-           py::arg("iter_limit"))
-      .def("bind", &Daqp::bind)
-      .def("solve", &Daqp::solve)
-      .def("reset", &Daqp::reset)
-      .def_property_readonly("x", [](py::object self) {
-        // a read-only view, valid until the next solve
-        const Vec& x = self.cast<Daqp&>().x();
-        return py::cast(x, py::return_value_policy::reference_internal,
-                        self);
-      })
-      .def_property_readonly("lam", [](py::object self) {
-        const Vec& lam = self.cast<Daqp&>().lam();
-        return py::cast(lam, py::return_value_policy::reference_internal,
-                        self);
-      })
-      .def_property_readonly("exitflag", &Daqp::exitflag)
-      .def_property_readonly("status_name", [](const Daqp& d) {
-        return std::string(exit_name(d.exitflag())); })
-      .def_property_readonly("iterations", &Daqp::iterations)
-      .def_property_readonly("cold_restarts", &Daqp::cold_restarts)
-      .def_property_readonly("primal_tol", &Daqp::primal_tol);
-}
+}  // namespace wbc

@@ -11,8 +11,9 @@
 // accelerometer bias 18:21.
 //
 // The kinematics run on a kinematics-only copy of the Python model, rebuilt
-// joint by joint and frame by frame as the Tick's (wbc/control/tick.py
-// copy_model), with the root joint held at the identity.
+// joint by joint and frame by frame by the Tick's builder
+// (src/core/model_copy.hpp; wbc/control/tick.py copy_model), with the root
+// joint held at the identity.
 
 #include <array>
 #include <cmath>
@@ -26,6 +27,8 @@
 #include <pinocchio/algorithm/joint-configuration.hpp>
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/spatial.hpp>
+
+#include "core/model_copy.hpp"
 
 #include <pybind11/eigen.h>
 #include <pybind11/pybind11.h>
@@ -81,39 +84,20 @@ class EstimatorCore {
  public:
   explicit EstimatorCore(const Vec3& gravity) : g_(gravity) {}
 
-  // --- the model (as Tick::add_joint / add_frame: kinds 0 free flyer,
-  // 1/2/3 revolute about x/y/z, 4 revolute about `axis`) ----------------
+  // --- the model: src/core/model_copy.hpp's copy, as the Tick's ------
   int add_joint(int kind, int parent, const Mat4& placement, const Vec3& axis,
                 double mass, const Vec3& lever, const Mat3& inertia,
                 const std::string& name) {
     if (ready_) throw std::invalid_argument("Expected joints before finalize()");
-    if (parent < 0 || parent >= model_.njoints)
-      throw std::invalid_argument("Expected a parent joint already added");
-    pin::SE3 M(placement.topLeftCorner<3, 3>(),
-               placement.topRightCorner<3, 1>());
-    pin::JointIndex j;
-    switch (kind) {
-      case 0: j = model_.addJoint(parent, pin::JointModelFreeFlyer(), M, name); break;
-      case 1: j = model_.addJoint(parent, pin::JointModelRX(), M, name); break;
-      case 2: j = model_.addJoint(parent, pin::JointModelRY(), M, name); break;
-      case 3: j = model_.addJoint(parent, pin::JointModelRZ(), M, name); break;
-      case 4: j = model_.addJoint(parent, pin::JointModelRevoluteUnaligned(axis), M, name); break;
-      default: throw std::invalid_argument("Unknown joint kind " + std::to_string(kind));
-    }
-    model_.appendBodyToJoint(j, pin::Inertia(mass, lever, inertia),
-                             pin::SE3::Identity());
-    return static_cast<int>(j);
+    return wbc::add_joint(model_, kind, parent, placement, axis, mass, lever,
+                          inertia, name);
   }
 
   int add_frame(const std::string& name, int parent_joint, int parent_frame,
                 const Mat4& placement, int type) {
     if (ready_) throw std::invalid_argument("Expected frames before finalize()");
-    pin::SE3 M(placement.topLeftCorner<3, 3>(),
-               placement.topRightCorner<3, 1>());
-    return static_cast<int>(model_.addFrame(
-        pin::Frame(name, parent_joint, parent_frame, M,
-                   static_cast<pin::FrameType>(type)),
-        false));
+    return wbc::add_frame(model_, name, parent_joint, parent_frame,
+                          placement, type);
   }
 
   // imu: the IMU's frame; soles: left, right sole frames; ft: the ankle

@@ -1,5 +1,6 @@
 // ProxQP's dense solver compiled into wbc's core (wbc.control._assembly),
-// from the headers of the installed proxsuite wheel.
+// from the headers of the installed proxsuite wheel: the definitions of
+// src/core/solver.hpp's ProxQp (bound in src/bindings.cpp).
 //
 // Why not proxsuite's own Python module: the wheel loads a build with AVX2
 // or AVX-512 kernels, whose rounding depends on where the LDLT factor's
@@ -21,8 +22,7 @@
 
 #include <proxsuite/proxqp/dense/dense.hpp>
 
-#include <pybind11/eigen.h>
-#include <pybind11/pybind11.h>
+#include "core/solver.hpp"
 
 #if defined(__AVX__) || defined(PROXSUITE_VECTORIZE)
 // packets wider than malloc's 16-byte alignment make the rounding depend
@@ -30,17 +30,13 @@
 #error "build wbc's core without -mavx or PROXSUITE_VECTORIZE"
 #endif
 
-namespace py = pybind11;
+namespace wbc {
 
 namespace {
 
 namespace dense = proxsuite::proxqp::dense;
 using proxsuite::proxqp::InitialGuessStatus;
 using proxsuite::proxqp::QPSolverOutput;
-using RowMat =
-    Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-using MatIn = Eigen::Ref<const RowMat>;
-using VecIn = Eigen::Ref<const Eigen::VectorXd>;
 
 const char* status_name(QPSolverOutput s) {
   switch (s) {
@@ -69,76 +65,66 @@ InitialGuessStatus initial_guess(const std::string& name) {
       "': expected none, equality_constrained or previous_result");
 }
 
-// One dense QP with box constraints; the matrices are copied into
-// column-major buffers kept for its life (no allocation per update).
-class ProxQp {
- public:
-  ProxQp(int n, int n_eq, int n_in, double eps_abs, int max_iter,
-         int max_iter_in)
-      : qp_(n, n_eq, n_in, true, proxsuite::proxqp::HessianType::Dense),
-        H_(n, n), A_(n_eq, n), C_(n_in, n) {
-    qp_.settings.eps_abs = eps_abs;
-    qp_.settings.eps_rel = 0.0;
-    qp_.settings.max_iter = max_iter;
-    qp_.settings.max_iter_in = max_iter_in;
-    qp_.settings.verbose = false;
-  }
-
-  // ProxQP's init: a new preconditioner, then the solve starts from
-  // `guess` (set the warm start only once a result exists)
-  void init(MatIn H, VecIn g, MatIn A, VecIn b, MatIn C, VecIn l, VecIn u,
-            VecIn l_box, VecIn u_box) {
-    H_ = H;
-    A_ = A;
-    C_ = C;
-    qp_.init(H_, g, A_, b, C_, l, u, l_box, u_box);
-  }
-
-  void update(MatIn H, VecIn g, MatIn A, VecIn b, MatIn C, VecIn l, VecIn u,
-              VecIn l_box, VecIn u_box) {
-    H_ = H;
-    A_ = A;
-    C_ = C;
-    qp_.update(H_, g, A_, b, C_, l, u, l_box, u_box, false);
-  }
-
-  void solve() { qp_.solve(); }
-  void set_initial_guess(const std::string& name) {
-    qp_.settings.initial_guess = initial_guess(name);
-  }
-
-  dense::QP<double> qp_;
-
- private:
-  Eigen::MatrixXd H_, A_, C_;
-};
-
 }  // namespace
 
-void bind_proxqp(py::module_& m) {
-  m.attr("PROXSUITE_VERSION") = PROXSUITE_VERSION;
-  py::class_<ProxQp>(m, "ProxQp")
-      .def(py::init<int, int, int, double, int, int>(), py::arg("n"),
-           py::arg("n_eq"), py::arg("n_in"), py::arg("eps_abs"),
-           py::arg("max_iter"), py::arg("max_iter_in"))
-      .def("init", &ProxQp::init)
-      .def("update", &ProxQp::update)
-      .def("solve", &ProxQp::solve)
-      .def("set_initial_guess", &ProxQp::set_initial_guess)
-      .def_property_readonly("x", [](py::object self) {
-        // a read-only view, valid until the next solve
-        const Eigen::VectorXd& x = self.cast<ProxQp&>().qp_.results.x;
-        return py::cast(x, py::return_value_policy::reference_internal,
-                        self);
-      })
-      .def_property_readonly("status", [](const ProxQp& q) {
-        return static_cast<int>(q.qp_.results.info.status); })
-      .def_property_readonly("status_name", [](const ProxQp& q) {
-        return std::string(status_name(q.qp_.results.info.status)); })
-      .def_property_readonly("iterations", [](const ProxQp& q) {
-        return static_cast<long>(q.qp_.results.info.iter); })
-      .def_property_readonly("primal_residual", [](const ProxQp& q) {
-        return q.qp_.results.info.pri_res; })
-      .def_property_readonly("dual_residual", [](const ProxQp& q) {
-        return q.qp_.results.info.dua_res; });
+struct ProxQp::Impl {
+  Impl(int n, int n_eq, int n_in)
+      : qp(n, n_eq, n_in, true, proxsuite::proxqp::HessianType::Dense),
+        H(n, n), A(n_eq, n), C(n_in, n) {}
+  dense::QP<double> qp;
+  Eigen::MatrixXd H, A, C;  // column-major copies
+};
+
+ProxQp::ProxQp(int n, int n_eq, int n_in, double eps_abs, int max_iter,
+               int max_iter_in)
+    : impl_(std::make_unique<Impl>(n, n_eq, n_in)) {
+  auto& s = impl_->qp.settings;
+  s.eps_abs = eps_abs;
+  s.eps_rel = 0.0;
+  s.max_iter = max_iter;
+  s.max_iter_in = max_iter_in;
+  s.verbose = false;
 }
+
+ProxQp::~ProxQp() = default;
+
+void ProxQp::init(MatIn H, VecIn g, MatIn A, VecIn b, MatIn C, VecIn l,
+                  VecIn u, VecIn l_box, VecIn u_box) {
+  Impl& p = *impl_;
+  p.H = H;
+  p.A = A;
+  p.C = C;
+  p.qp.init(p.H, g, p.A, b, p.C, l, u, l_box, u_box);
+}
+
+void ProxQp::update(MatIn H, VecIn g, MatIn A, VecIn b, MatIn C, VecIn l,
+                    VecIn u, VecIn l_box, VecIn u_box) {
+  Impl& p = *impl_;
+  p.H = H;
+  p.A = A;
+  p.C = C;
+  p.qp.update(p.H, g, p.A, b, p.C, l, u, l_box, u_box, false);
+}
+
+void ProxQp::solve() { impl_->qp.solve(); }
+
+void ProxQp::set_initial_guess(const std::string& name) {
+  impl_->qp.settings.initial_guess = initial_guess(name);
+}
+
+const Vec& ProxQp::x() const { return impl_->qp.results.x; }
+int ProxQp::status() const {
+  return static_cast<int>(impl_->qp.results.info.status);
+}
+const char* ProxQp::status_name() const {
+  return wbc::status_name(impl_->qp.results.info.status);
+}
+long ProxQp::iterations() const {
+  return static_cast<long>(impl_->qp.results.info.iter);
+}
+double ProxQp::primal_residual() const { return impl_->qp.results.info.pri_res; }
+double ProxQp::dual_residual() const { return impl_->qp.results.info.dua_res; }
+
+const char* proxsuite_version() { return PROXSUITE_VERSION; }
+
+}  // namespace wbc

@@ -1,6 +1,6 @@
 // The checks of a dense QP and of its solution, defined once for the core
 // (Assembly) and for Python (wbc.control.qp_backends, through
-// src/qp_check.cpp):
+// src/bindings.cpp):
 //
 //   min 1/2 x' H x + g' x  s.t.  A x = b,  l <= C x <= u,  lb <= x <= ub
 #pragma once

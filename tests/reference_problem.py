@@ -2,7 +2,7 @@
 evaluated independently in NumPy from Pinocchio's Python data.
 
 Not part of the package: the QP is written by the compiled core only
-(``src/assembly.cpp``); this module re-derives each task's and
+(``src/core``); this module re-derives each task's and
 constraint's rows from the formulas of their docstrings, at the tick's
 state, reading nothing but the handles' fields (targets, gains, weights,
 flags) and Pinocchio's Python bindings. A task or constraint written in
@@ -137,6 +137,13 @@ def reference_problem(qp):
         if isinstance(task, (core.ComTask, core.FrameTask,
                              core.AngularMomentumTask, core.PostureTask)):
             J, drift, ref = _motion(task, P)
+        elif isinstance(task, core.InertialTorqueTask):
+            # M_jJ / tau_max_j in the joints' columns, target zero
+            cols = np.asarray(task.columns)
+            J = np.zeros((task.dim, nv))
+            J[:, cols] = P.M()[np.ix_(cols, cols)] / np.asarray(
+                task.tau_max)[:, None]
+            drift = ref = np.zeros(task.dim)
         else:  # written in Python: its own definition, on the tick
             J = task.compute_jacobian(qp.tick)
             drift = task.compute_drift(qp.tick)

@@ -50,8 +50,7 @@ def walk_problems():
         torques = {}
         for name, eps in (("proxqp", REF_EPS), ("daqp_core", EPS)):
             _, x = _solve(name, _problem(d), eps)
-            qp.core.violation(x)  # bound to qp.qp_problem: the same rows
-            qp.core.torques(tau)
+            qp.core.torques(x, tau)  # at the tick of qp.qp_problem
             torques[name] = tau.copy()
         kept.append((d, torques))
 

@@ -1,9 +1,10 @@
 r"""Constraints of the task-space QP: handles on the compiled core's objects.
 
-Each built-in constraint is defined once, in C++ (``src/assembly.cpp``),
-and owns a block of rows of the QP (in the order the constraints are
-registered on it) or writes the boxes. Decision variables :math:`x =
-[\dot v, w_1, \dots, w_k]` (nv and each contact's 6 or 3).
+Each built-in constraint is defined once, in C++
+(``src/core/constraints.hpp``), and owns a block of rows of the QP (in the
+order the constraints are registered on it) or writes the boxes. Decision
+variables :math:`x = [\dot v, w_1, \dots, w_k]` (nv and each contact's 6
+or 3).
 
 * :class:`FloatingBaseDynamics`: the 6 unactuated rows of the equation of
   motion, :math:`M_{:6} \dot v - \sum_i J_{i,:6}^T w_i = -h_{:6}` (6

@@ -1,11 +1,12 @@
 r"""Contacts of the task-space QP: any number, on any frame, like TSID's.
 
-A contact is a handle on the compiled core's contact (``src/assembly.cpp``,
-its one definition) on one frame of the model. Registered on a
-:class:`~wbc.control.task_space_qp.TaskSpaceQp` (``add_contact``), it owns
-its variables in x (``dim``: 6 for a wrench, 3 for a force, world-aligned,
-after the other contacts'), ``dim`` equality rows and its cone's
-inequality rows; the QP keeps its size while the contact is switched:
+A contact is a handle on the compiled core's contact
+(``src/core/contacts.hpp``, its one definition) on one frame of the
+model. Registered on a :class:`~wbc.control.task_space_qp.TaskSpaceQp`
+(``add_contact``), it owns its variables in x (``dim``: 6 for a wrench,
+3 for a force, world-aligned, after the other contacts'), ``dim``
+equality rows and its cone's inequality rows; the QP keeps its size
+while the contact is switched:
 
 * **added** (``add``: the frame is in contact): zero frame acceleration
   with drift correction, :math:`J \dot v + \dot J v = -K_d \nu - K_p e`

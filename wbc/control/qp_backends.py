@@ -135,7 +135,7 @@ class QpProblem:
         own units (the core's check; +inf for a non-finite ``x``);
         :meth:`worst_block` names the block.
         """
-        return self._check(x)[0]
+        return self.check(x)[0]
 
     def worst_block(self, x: np.ndarray) -> str:
         """Name of the most violated block.
@@ -143,9 +143,10 @@ class QpProblem:
         ``"equality rows"``, ``"inequality rows"``, ``"bounds"`` or
         ``"none"``.
         """
-        return self._check(x)[1]
+        return self.check(x)[1]
 
-    def _check(self, x: np.ndarray) -> tuple[float, str]:
+    def check(self, x: np.ndarray) -> tuple[float, str]:
+        """:meth:`violation` and :meth:`worst_block` in one core call."""
         return core.qp_violation(self.A, self.b, self.C, self.l, self.u,
                                  self.l_box, self.u_box, x)
 

@@ -13,7 +13,7 @@ so that torque limits become linear inequalities on x. A biped's two
 soles on ``talos_reduced``: nv + 12 = 50 variables.
 
 Every task and constraint is an object of the compiled core
-(``src/assembly.cpp``, through the handles of :mod:`wbc.control.tasks`,
+(``src/core``, through the handles of :mod:`wbc.control.tasks`,
 :mod:`wbc.control.constraints` and :mod:`wbc.control.contacts`),
 registered on the core's formulation, which loops over them and writes
 the preallocated :class:`~wbc.control.qp_backends.QpProblem` in place.
@@ -93,8 +93,9 @@ __all__ = ["BIG", "QpSolution", "TaskSpaceQp"]
 #: physical violation.
 SOLUTION_TOLERANCE = 1e-3
 #: Weight of the contact accelerations in the fallback objective
-#: (relaxed from equalities; the CoM task weighs 1e4).
-FALLBACK_CONTACT_WEIGHT = 1e6
+#: (relaxed from equalities; the CoM task weighs 1e4): the core's
+#: (``src/core/formulation.hpp``).
+FALLBACK_CONTACT_WEIGHT: float = core.FALLBACK_CONTACT_WEIGHT
 
 
 @dataclass
@@ -495,53 +496,32 @@ class TaskSpaceQp:
             raise QpSolutionRejected(
                 "QP solution rejected: non-finite values", status=-4)
         if problem is self.qp_problem:
-            worst = self.core.violation(x)  # and the torques of x
+            worst, block = self.core.check(x)
         else:
-            worst = problem.violation(x)
+            worst, block = problem.check(x)
         if worst > SOLUTION_TOLERANCE:
             raise QpSolutionRejected(
-                f"QP solution rejected: {problem.worst_block(x)} violated "
+                f"QP solution rejected: {block} violated "
                 f"by {worst:.3g} (tolerance {SOLUTION_TOLERANCE:g})",
                 status=-5)
 
     def fallback_problem(self) -> tuple[QpProblem, ProxQpBackend]:
         """The reduced problem of :meth:`solve_fallback` and its solver.
 
-        Built from the last :meth:`assemble`: the equality rows of the
-        added contacts move into the objective; one problem and one solver
-        are kept per size.
+        Written by the core (``Assembly.fallback``) from the last
+        :meth:`assemble`: the equality rows of the added contacts move into
+        the objective; one problem and one solver are kept per size.
         """
-        p, nv = self.qp_problem, self.nv
-        relaxed = []
-        for c in self._contacts.values():
-            if c.active:
-                eq0, m, _, _ = self.core.rows_of(c)
-                relaxed.append(slice(eq0, eq0 + m))
-        keep = np.ones(self.n_eq, dtype=bool)
-        for r in relaxed:
-            keep[r] = False
-        n_eq = int(keep.sum())
-        key = (n_eq, self.n_in)
+        key = (self.core.fallback_n_eq(), self.n_in)
         fb = self._fallback.get(key)
         if fb is None:
-            fb = (QpProblem.zeros(self.n, n_eq, self.n_in),
-                  ProxQpBackend(self.n, n_eq, self.n_in,
-                                eps_abs=self.config.eps_abs,
+            fb = (QpProblem.zeros(self.n, *key),
+                  ProxQpBackend(self.n, *key, eps_abs=self.config.eps_abs,
                                 max_iter=self.config.max_iter))
             self._fallback[key] = fb
         prob, backend = fb
-        prob.H[:] = p.H
-        prob.g[:] = p.g
-        w = FALLBACK_CONTACT_WEIGHT
-        for r in relaxed:
-            Ac = p.A[r, :nv]
-            prob.H[:nv, :nv] += w * (Ac.T @ Ac)
-            prob.g[:nv] -= w * (Ac.T @ p.b[r])
-        prob.A[:] = p.A[keep]
-        prob.b[:] = p.b[keep]
-        prob.C[:] = p.C
-        prob.l[:] = p.l
-        prob.u[:] = p.u
+        self.core.fallback(prob.H, prob.g, prob.A, prob.b, prob.C, prob.l,
+                           prob.u, prob.l_box, prob.u_box)
         return prob, backend
 
     def solve_fallback(self) -> QpSolution:
@@ -597,12 +577,9 @@ class TaskSpaceQp:
             if not contact.active:
                 w[k:k + contact.dim] = 0.0
             forces[name] = w[k:k + contact.dim]
-        # tau = (M dv + h - J^T w)[6:], from the core (computed with the
-        # check of the main problem; for another problem, checked here)
-        if problem is not self.qp_problem:
-            self.core.violation(x)
+        # tau = (M dv + h - J^T w)[6:], from the core
         tau = np.empty(self.nj)
-        self.core.torques(tau)
+        self.core.torques(x, tau)
         return QpSolution(tau=tau, dv=dv, w=w, forces=forces,
                           status=status, iterations=iterations,
                           solve_time=solve_time)

@@ -1,6 +1,6 @@
 r"""Tasks of the task-space QP: handles on the compiled core's objects.
 
-Each built-in task is defined once, in C++ (``src/assembly.cpp``): its
+Each built-in task is defined once, in C++ (``src/core/tasks.hpp``): its
 error :math:`e`, Jacobian :math:`J`, drift :math:`\dot J v` and desired
 task acceleration :math:`a^*` (a PD on the error plus feed-forward). The
 classes below derive from the core's classes: their targets, ``kp``,
@@ -431,7 +431,7 @@ class ContactForceTask(_WrenchColumns, core.ContactForceTask):
         return super().compute_error(tick) - self.target
 
 
-class InertialTorqueTask(Task):
+class InertialTorqueTask(core.InertialTorqueTask):
     r"""Inertial torque of the joints no contact wrench acts on.
 
     For the joints J outside every path from the base to a sole (Talos:
@@ -446,7 +446,8 @@ class InertialTorqueTask(Task):
     (docs/walking.md, "The arms' torques"). The base and leg columns are
     left out (the arms follow the torso rigidly, not as pendulums), and
     so are gravity and velocity terms (the static arm torque is the
-    posture's).
+    posture's). Its rows, :math:`\sqrt w M_{jJ} / \tau_{max,j}` in the
+    joints' columns with a zero right-hand side, are the core's.
 
     Args:
         columns: Velocity indices of the joints (>= 6). Shape (k,).
@@ -463,24 +464,5 @@ class InertialTorqueTask(Task):
             raise InvalidConfig(
                 f"Expected joint velocity indices >= 6 and torque limits "
                 f"> 0, got {cols.tolist()} and {limits.tolist()}")
-        super().__init__(len(cols), weight, "inertial_torque")
-        self.columns = cols
-        self._scale = (1.0 / limits)[:, None]
-        self._block = np.ix_(cols, cols)
-
-    def compute_jacobian(self, tick: Tick) -> np.ndarray:
-        r""":math:`M_{jJ} / \tau_{max,j}` in the joints' columns. (k, nv)."""
-        J = np.zeros((self.dim, tick.nv))
-        J[:, self.columns] = np.asarray(tick.M)[self._block] * self._scale
-        return J
-
-    def write(self, tick: Tick, J: np.ndarray, r: np.ndarray) -> None:
-        """:meth:`Task.write` of this Jacobian, in place (each tick)."""
-        J.fill(0.0)
-        J[:, self.columns] = np.asarray(tick.M)[self._block] * (
-            self._scale * math.sqrt(self.weight))
-        r.fill(0.0)
-
-    def compute_error(self, tick: Tick) -> np.ndarray:
-        """Zero: the task is a regularisation. Shape (k,)."""
-        return np.zeros(self.dim)
+        super().__init__([int(c) for c in cols], limits,
+                         _gain(weight, "task weight"))

@@ -2,7 +2,7 @@ r"""The tick's one Pinocchio pass, in the compiled core.
 
 :func:`make_tick` rebuilds a Pinocchio model, joint by joint and frame by
 frame (so that frame ids agree with the Python model's), inside the
-compiled core ``wbc.control._assembly`` (C++ in ``src/assembly.cpp``,
+compiled core ``wbc.control._assembly`` (C++ in ``src/core/tick.hpp``,
 built by ``pip install``) and returns its :class:`Tick`: the model, its
 one data and the measured state. Every task and constraint of the QP,
 built-in or written in Python, reads that one data:

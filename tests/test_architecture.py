@@ -403,3 +403,33 @@ def test_the_private_write_checker_sees_one():
         "        self._y = 1\n"
         "        ctl._polygon = None\n")
     assert _foreign_private_writes(tree) == ["line 9: ctl._polygon"]
+
+
+# -- the compiled core ----------------------------------------------------
+
+
+def test_the_core_headers_hold_no_python_and_the_table_names_every_file():
+    """``src/core/*.hpp`` include neither pybind11 nor Python (the core is
+    a C++ library; ``src/bindings.cpp`` is its one bindings file), and
+    docs/architecture.md's "The compiled core" table names every source
+    file of ``src/`` (the vendored ``src/third_party`` aside) and only
+    those."""
+    src = REPO / "src"
+    headers = sorted((src / "core").glob("*.hpp"))
+    assert headers
+    for h in headers:
+        includes = re.findall(r"^\s*#\s*include\s*[<\"]([^>\"]+)[>\"]",
+                              h.read_text(), flags=re.M)
+        assert not [i for i in includes if "pybind11" in i
+                    or i.startswith("Python")], (h.name, includes)
+        assert "py::" not in h.read_text(), h.name
+    files = {p.relative_to(REPO).as_posix() for p in src.rglob("*")
+             if p.suffix in (".cpp", ".hpp")
+             and "third_party" not in p.parts}
+    text = (REPO / "docs" / "architecture.md").read_text()
+    section = text.split("## The compiled core", 1)[1].split("\n## ")[0]
+    named = set()
+    for row in section.splitlines():
+        if row.startswith("| `"):
+            named.update(re.findall(r"`(src/[^`]+)`", row.split("|")[1]))
+    assert named == files, (sorted(files - named), sorted(named - files))

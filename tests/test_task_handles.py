@@ -348,3 +348,70 @@ def test_core_errors_are_wbc_errors(talos):
     with pytest.raises(InvalidConfig, match="CoM task needs a target"):
         qp.update_state(*talos.reference_state())
         qp.solve()
+
+
+def test_a_python_task_the_qp_holds_lives_without_its_name(talos):
+    """The core's shared pointer keeps a Python task (its class, its
+    attributes, its overrides) alive once Python drops it; removing it
+    through the object the QP hands back takes its rows out and frees it."""
+    class Lifted(Task):
+        def __init__(self, lift):
+            super().__init__(dim=3, weight=4.0, name="lifted")
+            self.lift = lift
+
+        def compute_error(self, tick):
+            return np.asarray(tick.com) - self.lift
+
+        def compute_jacobian(self, tick):
+            return np.asarray(tick.Jcom)
+
+        def compute_reference(self, tick):
+            return -10.0 * self.compute_error(tick)
+
+    qp, _ = _ready_qp(talos)
+    qp.assemble()
+    without = qp.problem()
+    task = Lifted(np.array([0.0, 0.0, 1.2]))
+    qp.add_task(task)
+    qp.assemble()
+    with_task = qp.problem()
+    assert np.abs(with_task["g"] - without["g"]).max() > 1.0
+    ref = weakref.ref(task)
+    del task
+    gc.collect()
+    assert ref() is not None
+    qp.assemble()
+    for k, x in qp.problem().items():
+        np.testing.assert_array_equal(x, with_task[k], err_msg=k)
+    _check(qp, "python task without its name")
+    held = [t for t in qp.tasks if t.name == "lifted"]
+    assert len(held) == 1 and held[0] is ref()
+    assert type(held[0]) is Lifted and held[0].lift[2] == 1.2
+    qp.remove_task(held[0])
+    del held
+    gc.collect()
+    assert ref() is None
+    qp.assemble()
+    for k, x in qp.problem().items():
+        np.testing.assert_array_equal(x, without[k], err_msg=k)
+
+
+def test_a_built_in_handle_the_qp_holds_keeps_its_python_class(talos):
+    """A handle of wbc.control.tasks dropped by Python stays the handle
+    (its class and methods) the QP hands back, and is freed once removed."""
+    qp, _ = _ready_qp(talos)
+    hand = FrameTask(talos.frame_id("arm_left_7_link"), kp=40.0, kd=12.0,
+                     weight=10.0, mask=POSITION, name="hand")
+    qp.add_task(hand)
+    ref = weakref.ref(hand)
+    del hand
+    gc.collect()
+    held = [t for t in qp.tasks if t.name == "hand"]
+    assert len(held) == 1 and held[0] is ref()
+    assert type(held[0]) is FrameTask
+    held[0].set_target(qp.frame_placement(held[0].frame_id))
+    _check(qp, "a handle without its name")
+    qp.remove_task(held[0])
+    del held
+    gc.collect()
+    assert ref() is None

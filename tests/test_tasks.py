@@ -9,6 +9,7 @@ gains from ``QpConfig``); a new task class must be added to ``CASES``
 """
 
 import inspect
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -370,3 +371,85 @@ def test_inertial_torque_acts_on_the_joints_off_the_legs(talos, qp):
     assert names == {n for n in by_column.values()
                      if not n.startswith("leg")}
     assert np.array_equal(qp.biped.inertial_torque.columns, cols)
+
+
+def _python_inertial_rows(tick, columns, tau_max, weight):
+    """The rows the Python InertialTorqueTask wrote before the task was
+    compiled: sqrt(w) M[cols, cols] / tau_max in the joints' columns, a
+    zero right-hand side (the reference formula)."""
+    cols = np.asarray(columns, dtype=int)
+    scale = (1.0 / np.asarray(tau_max, float))[:, None]
+    J = np.zeros((len(cols), tick.nv))
+    J[:, cols] = np.asarray(tick.M)[np.ix_(cols, cols)] * (
+        scale * math.sqrt(weight))
+    return J, np.zeros(len(cols))
+
+
+def test_inertial_torque_rows_are_the_python_formula(talos, qp):
+    """The compiled task writes, on a Talos tick, the rows of the Python
+    formula it replaced, to the last bit; its Jacobian is M_jJ/tau_max."""
+    q, v = _state(talos)
+    qp.update_state(q, v)
+    task = qp.biped.inertial_torque
+    assert task.weight > 0.0 and task.dim == len(task.columns) > 0
+    J = np.full((task.dim, qp.nv), np.nan)
+    r = np.full(task.dim, np.nan)
+    core.Task.write(task, qp.tick, J, r)
+    J_ref, r_ref = _python_inertial_rows(qp.tick, task.columns,
+                                         task.tau_max, task.weight)
+    np.testing.assert_array_equal(J, J_ref)
+    np.testing.assert_array_equal(r, r_ref)
+    J_ref, _ = _python_inertial_rows(qp.tick, task.columns, task.tau_max,
+                                     1.0)
+    np.testing.assert_array_equal(task.compute_jacobian(qp.tick), J_ref)
+    assert not np.any(task.compute_error(qp.tick))
+
+
+def test_inertial_torque_refuses_bad_columns_and_limits():
+    with pytest.raises(InvalidConfig, match=r"Expected joint velocity "
+                       r"indices >= 6 and torque limits > 0, got \[3, 7\]"):
+        InertialTorqueTask([3, 7], [1.0, 2.0], 1.0)
+    with pytest.raises(InvalidConfig, match=r"torque limits > 0, got "
+                       r"\[6\] and \[0.0\]"):
+        InertialTorqueTask([6], [0.0], 1.0)
+    with pytest.raises(InvalidConfig, match=r"Expected torque limits of "
+                       r"shape \(2,\), got \(1,\)"):
+        InertialTorqueTask([6, 7], [1.0], 1.0)
+    with pytest.raises(InvalidConfig, match="Expected a finite task weight"):
+        InertialTorqueTask([6], [1.0], -1.0)
+
+
+def test_a_default_walks_tick_calls_no_python_task():
+    """Every task of the default walk's QP is compiled (no Python write or
+    add_objective anywhere in its class), and the core's assembly of a
+    tick runs no Python function."""
+    import sys
+
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import build_walk
+    from wbc.simulation.loop import simulate
+
+    walk = build_walk(WalkConfig())
+    qp = walk.controller.qp
+    assert any(isinstance(t, InertialTorqueTask) for t in qp.tasks)
+    for task in qp.tasks:
+        assert not isinstance(task, Task), task.name
+        python_classes = [c for c in type(task).__mro__
+                          if c.__module__ != core.__name__]
+        for c in python_classes:
+            assert "write" not in vars(c) and "add_objective" not in vars(
+                c), (task.name, c)
+    simulate(walk.controller, walk.plant, 0.01)  # targets set, a tick's
+    # state in the core
+    calls = []
+
+    def profile(frame, event, arg):
+        if event == "call":
+            calls.append(frame.f_code.co_name)
+
+    sys.setprofile(profile)
+    try:
+        qp.core.assemble()
+    finally:
+        sys.setprofile(None)
+    assert calls == []

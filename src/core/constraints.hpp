@@ -11,6 +11,8 @@
 
 namespace wbc {
 
+// M_b dv - sum J_b^T w = -h_b (6 equalities), over the contacts of the
+// formulation it is registered on.
 class FloatingBaseDynamics : public Constraint {
  public:
   FloatingBaseDynamics() : Constraint("floating_base_dynamics") {}
@@ -79,7 +81,5 @@ class JointLimits : public Constraint {
   Vec q_lo_, q_hi_, v_max_;
   double Tp_, Tv_;
 };
-
-// A contact's wrench columns, counted from the first wrench column; the
 
 }  // namespace wbc

@@ -174,13 +174,11 @@ class PointContact : public Contact {
 
 // -J^T blocks of the active contacts in rows of the dynamics (`dofs`:
 // first velocity index, count).
-inline void contact_columns(Tick& t, const Contacts* cs, RRef rows, int first,
-                     int count) {
+inline void contact_columns(Tick& t, const Contacts* cs, RRef rows,
+                            int first, int count) {
   if (!cs) return;
   for (const auto& c : *cs)
     if (c->active_) c->dynamics_columns(t, rows, first, count);
 }
-
-// M_b dv - sum J_b^T w = -h_b (6 equalities), over the contacts of the
 
 }  // namespace wbc

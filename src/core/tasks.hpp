@@ -18,6 +18,7 @@
 
 namespace wbc {
 
+// The kinds of task (above).
 enum Kind { ROWS = 0, JOINTS = 1, WRENCHES = 2 };
 
 class Task {

@@ -230,9 +230,9 @@ def nothing_runs(monkeypatch):
 @pytest.mark.parametrize("argv, message", [
     (["--state", "guessed"], r"argument --state: invalid choice: "
      r"'guessed' \(choose from 'true', 'estimated'\).*"),
-    (["--protocol", "ihmc", "--state", "estimated", "--doc", "x.md"],
-     r"wbc push --doc: the stored maps are on the true state, got --state "
-     r"estimated \(its map is in push.md\)"),
+    (["--state", "estimated", "--doc", "x.md"],
+     r"wbc push --doc: expected --protocol ihmc \(the map of the wbc "
+     r"protocol is in push.md\)"),
 ])
 def test_bad_push_states_are_one_line_and_exit_2(capsys, nothing_runs,
                                                  tmp_path, argv, message):
@@ -241,6 +241,37 @@ def test_bad_push_states_are_one_line_and_exit_2(capsys, nothing_runs,
     err = capsys.readouterr().err
     assert re.fullmatch(r"wbc: error: " + message + r"\n", err), err
     assert not out.exists()
+
+
+def test_a_map_on_the_estimate_has_its_own_file_beside_the_true_map(
+        capsys, nothing_runs, tmp_path):
+    """--doc on the estimate claims ``..._estimated.json``, not the
+    true-state map: a file there that is no map stops it, one line."""
+    from wbc.app import push_summary
+
+    doc = tmp_path / "docs" / "r.md"
+    true = push_summary.data_path(doc, "talos_reduced", "pinocchio")
+    estimated = push_summary.data_path(doc, "talos_reduced", "pinocchio",
+                                       "estimated")
+    assert true.name == "push_ihmc_talos_reduced_pinocchio.json"
+    assert estimated.name == "push_ihmc_talos_reduced_pinocchio_" \
+        "estimated.json"
+    estimated.parent.mkdir(parents=True)
+    estimated.write_text("{}")
+    out = tmp_path / "push"
+    argv = ["push", "--protocol", "ihmc", "--state", "estimated",
+            "--workers", "0", "--out", str(out), "--doc", str(doc)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(
+        r"wbc: error: wbc push --doc: .*push_ihmc_talos_reduced_pinocchio_"
+        r"estimated.json: expected a map wbc push --protocol ihmc stored "
+        r"there \(its push.json\), got another file; move it away\n", err)
+    estimated.unlink()
+    true.write_text("{}")  # the true-state file is not this map's
+    spec = PushSpec(protocol="ihmc", state="estimated")
+    with pytest.raises(AssertionError, match="run_campaign called"):
+        wbc.app.push.run_push(spec, out, workers=0, doc=doc)
 
 
 def test_the_push_campaign_runs_on_the_state_asked():

@@ -403,38 +403,33 @@ def run_push(spec: PushSpec, out_dir: str | Path = "out/push", *,
             0: the trials run in this process, one at a time).
         log: Where progress lines go; default stdout.
         doc: IHMC protocol: a Markdown file (e.g. docs/robustness.md)
-            whose section of this robot's map on this engine is
-            (re)written; the map (``push.json``) is stored beside it
-            (:func:`~wbc.app.push_summary.data_path`) and the summary
-            rewritten from every stored map
-            (:func:`~wbc.app.push_summary.write_summary`).
+            whose section of this robot's map on this engine and state
+            source is (re)written; the map (``push.json``) is stored
+            beside it (:func:`~wbc.app.push_summary.data_path`), and the
+            summary and the comparisons of the maps on the estimate with
+            the true-state maps are rewritten from every stored map
+            (:func:`~wbc.app.push_summary.write_summary`,
+            :func:`~wbc.app.push_summary.write_comparisons`).
 
     Returns:
         The limits, the engine's run and the files written.
 
     Raises:
         InvalidConfig: ``workers`` given with ``scheduler``, ``doc`` with
-            the wbc protocol or off the true state, an output that may
-            not be written.
+            the wbc protocol, an output that may not be written.
         WbcError: Unknown robot, unreachable scheduler, unreadable table.
     """
     check_cluster(scheduler, workers)
     if doc is not None and not spec.ihmc:
         raise InvalidConfig("wbc push --doc: expected --protocol ihmc "
                             "(the map of the wbc protocol is in push.md)")
-    if doc is not None and spec.state != declared_default(WalkConfig,
-                                                          "state"):
-        raise InvalidConfig(
-            f"wbc push --doc: the stored maps are on the "
-            f"{declared_default(WalkConfig, 'state')} state, got --state "
-            f"{spec.state} (its map is in push.md)")
     campaign = spec.campaign()  # checked before any cluster starts
     claimed = claim_output(out_dir, "push")
     if doc is not None:
         claim_doc(doc, (KEPT_MARKER, "<!-- push-ihmc:", GENERATED_MARKER),
                   "wbc push")
         push_summary.check_data_path(
-            push_summary.data_path(doc, spec.robot, spec.engine))
+            push_summary.data_path(doc, spec.robot, spec.engine, spec.state))
     say = log or (lambda text: print(text, flush=True))
     if spec.ihmc:
         _say_ihmc(spec, campaign, say)
@@ -491,20 +486,23 @@ def _ihmc_result(spec: PushSpec, campaign: Campaign, run: CampaignRun,
     lims = push_ihmc.limits(campaign, run.frame)
     paths = [out / "push.json", out / "push.md"]
     _write_json(paths[0], spec, campaign, lims, run)
-    text = push_ihmc.markdown(spec, lims, campaign.mass)
+    title = push_summary.section_title(spec.robot, spec.engine, spec.state)
+    text = push_ihmc.markdown(spec, lims, campaign.mass, title)
     paths[1].write_text(text)
     if doc is not None:
         command = f"{spec.command()} --out {out.as_posix()} --doc " \
             f"{Path(doc).as_posix()}"
-        paths.append(push_ihmc.write_doc_section(
-            doc, push_ihmc.markdown(spec, lims, campaign.mass, "##",
+        paths.append(push_summary.write_section(
+            doc, push_ihmc.markdown(spec, lims, campaign.mass, title, "##",
                                     command),
-            spec.robot, spec.engine, KEPT_MARKER))
-        data = push_summary.data_path(doc, spec.robot, spec.engine)
+            spec.robot, spec.engine, spec.state, KEPT_MARKER))
+        data = push_summary.data_path(doc, spec.robot, spec.engine,
+                                      spec.state)
         data.parent.mkdir(parents=True, exist_ok=True)
         data.write_text(paths[0].read_text())
         paths.append(data)
         push_summary.write_summary(doc)
+        push_summary.write_comparisons(doc, KEPT_MARKER)
     return PushResult(spec, lims, run, paths)
 
 

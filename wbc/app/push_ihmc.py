@@ -30,8 +30,6 @@ push is recorded per trial, against IHMC's 10 deg target.
 from __future__ import annotations
 
 import math
-import re
-from pathlib import Path
 from typing import Any
 
 import pandas as pd
@@ -317,19 +315,19 @@ def limit_causes(lims: list[dict[str, Any]]) -> list[str]:
 
 
 def markdown(spec: Any, lims: list[dict[str, Any]], mass: float,
-             level: str = "#", command: str = "") -> str:
+             title: str, level: str = "#", command: str = "") -> str:
     """The IHMC-protocol map of one engine as Markdown.
 
     Args:
         spec: The :class:`~wbc.app.push.PushSpec`.
         lims: Its :func:`limits`.
         mass: The robot's model mass, in [kg].
+        title: Its heading (:func:`~wbc.app.push_summary.section_title`).
         level: Heading level.
         command: The command that wrote it (default: the spec's).
     """
     lines = [
-        f"{level} IHMC-protocol push map of {spec.robot}, {spec.engine} "
-        "plant", "",
+        f"{level} {title}", "",
         f"`{command or spec.command()}`: a horizontal world-frame push of "
         f"{DURATION:g} s on the origin of the torso frame "
         f"(`{spec.frame()}`), delta_v = impulse / {mass:.2f} kg (the "
@@ -368,34 +366,3 @@ def text_table(lims: list[dict[str, Any]]) -> str:
         lines.append(f"{d['phase']:<9} {d['direction']:<9} "
                      f"{d['direction_deg']:>3g} deg {foot:<6} {cell(d)}")
     return "\n".join(lines)
-
-
-def write_doc_section(doc: str | Path, text: str, robot: str, engine: str,
-                      keep_after: str) -> Path:
-    """Put one robot's map on one engine in ``doc`` between its markers.
-
-    The section replaces an earlier one of the same robot and engine, or
-    follows the other maps' sections, or goes right after the line
-    ``keep_after`` (the marker after which other commands' sections are
-    kept), or at the end.
-    """
-    doc = Path(doc)
-    start = f"<!-- push-ihmc:{robot}:{engine}:start -->"
-    end = f"<!-- push-ihmc:{robot}:{engine}:end -->"
-    block = f"{start}\n{text.rstrip()}\n{end}\n"
-    old = doc.read_text() if doc.is_file() else ""
-    others = list(re.finditer(r"<!-- push-ihmc:[\w:]+:end -->", old))
-    if start in old and end in old:
-        a, b = old.index(start), old.index(end) + len(end)
-        new = old[:a] + block.rstrip("\n") + old[b:]
-    elif others:  # after the other engines' sections
-        i = others[-1].end()
-        new = old[:i] + "\n\n" + block.rstrip("\n") + old[i:]
-    elif keep_after in old:
-        i = old.index(keep_after) + len(keep_after)
-        new = old[:i] + "\n\n" + block + old[i:]
-    else:
-        new = old + ("\n" if old else "") + block
-    doc.parent.mkdir(parents=True, exist_ok=True)
-    doc.write_text(new)
-    return doc

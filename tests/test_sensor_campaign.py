@@ -10,6 +10,7 @@ anything runs.
 import dataclasses
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -336,3 +337,52 @@ def test_a_campaign_section_is_rewritten_in_place(tmp_path):
                and "| 4.0 |" in x for x in lines)
     write_section(doc, c, frame, "wbc campaign s.toml --section d.md")
     assert doc.read_text() == text
+
+
+def test_the_map_on_the_estimate_is_stored_beside_and_compared(
+        monkeypatch, tmp_path):
+    """--doc with --state estimated (the trials faked: every cell holds
+    up to 0.3 m/s): its own section, file and summary row, and its
+    comparison with the stored true-state map."""
+    import pandas as pd
+
+    from wbc.app import push_summary
+    from wbc.app.campaign.runner import CampaignRun
+    from wbc.app.campaign.spec import group_id
+
+    spec = PushSpec(protocol="ihmc", state="estimated")
+
+    def fake(campaign, out, **kwargs):
+        rows = [{"group_id": group_id(g), "push_impulse": imp,
+                 "survived": imp / campaign.mass <= 0.3 + 1e-9,
+                 "reason": "" if imp / campaign.mass <= 0.3 + 1e-9
+                 else "fall detected", "max_tilt_after_push_deg": 1.0}
+                for g in campaign.groups for imp in campaign.impulses[:5]]
+        return CampaignRun(pd.DataFrame(rows), len(rows), 0, 1.0, 1, "")
+
+    monkeypatch.setattr(wbc.app.push, "run_campaign", fake)
+    doc = tmp_path / "docs" / "r.md"
+    true = push_summary.data_path(doc, spec.robot, spec.engine)
+    true.parent.mkdir(parents=True)
+    stored = push_summary.data_path(
+        Path(__file__).resolve().parents[1] / "docs" / "robustness.md",
+        spec.robot, spec.engine)
+    true.write_text(stored.read_text())
+    wbc.app.push.run_push(spec, tmp_path / "push", workers=0, doc=doc)
+    text = doc.read_text()
+    saved = json.loads(push_summary.data_path(
+        doc, spec.robot, spec.engine, "estimated").read_text())
+    assert saved["state_source"] == "estimated"
+    assert true.read_text() == stored.read_text()
+    name = push_summary.section_name(spec.robot, spec.engine, "estimated")
+    assert f"<!-- {name}:start -->\n## " + push_summary.section_title(
+        spec.robot, spec.engine, "estimated") in text
+    assert f"| {spec.robot} | {spec.engine} | estimated | 0.3 standing, " \
+        "0.3 walking |" in text
+    truth = json.loads(stored.read_text())
+    within = sum(1 for d in truth["limits"]
+                 if abs((d["survived_up_to"] or 0.0) - 0.3) <= 0.1 + 1e-9)
+    assert f"Within 0.1 m/s of the true-state map: {within} of 20 cells." \
+        in text
+    assert text.index(f"<!-- {name}:end -->") < text.index(
+        f"<!-- {name}:compared:start -->")

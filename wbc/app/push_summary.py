@@ -237,7 +237,7 @@ def write_summary(doc: str | Path) -> Path:
     """Rewrite the summary section of ``doc`` from the maps beside it.
 
     The section replaces an earlier one, or goes right after the doc's
-    first line (its title), or starts a new file.
+    title (a first line ``# ...``), or starts the file.
     """
     doc = Path(doc)
     block = f"{START}\n{summary_markdown(load_maps(doc), doc).rstrip()}" \
@@ -246,11 +246,11 @@ def write_summary(doc: str | Path) -> Path:
     if START in old and END in old:
         new = old[:old.index(START)] + block + old[old.index(END)
                                                    + len(END):]
-    elif old:
+    elif old.startswith("# "):
         title, _, rest = old.partition("\n")
         new = f"{title}\n\n{block}\n\n{rest.lstrip()}"
     else:
-        new = block + "\n"
+        new = block + "\n" + (f"\n{old}" if old else "")
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text(new)
     return doc

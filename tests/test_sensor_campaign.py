@@ -10,6 +10,7 @@ anything runs.
 import dataclasses
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -230,9 +231,9 @@ def nothing_runs(monkeypatch):
 @pytest.mark.parametrize("argv, message", [
     (["--state", "guessed"], r"argument --state: invalid choice: "
      r"'guessed' \(choose from 'true', 'estimated'\).*"),
-    (["--protocol", "ihmc", "--state", "estimated", "--doc", "x.md"],
-     r"wbc push --doc: the stored maps are on the true state, got --state "
-     r"estimated \(its map is in push.md\)"),
+    (["--state", "estimated", "--doc", "x.md"],
+     r"wbc push --doc: expected --protocol ihmc \(the map of the wbc "
+     r"protocol is in push.md\)"),
 ])
 def test_bad_push_states_are_one_line_and_exit_2(capsys, nothing_runs,
                                                  tmp_path, argv, message):
@@ -241,6 +242,37 @@ def test_bad_push_states_are_one_line_and_exit_2(capsys, nothing_runs,
     err = capsys.readouterr().err
     assert re.fullmatch(r"wbc: error: " + message + r"\n", err), err
     assert not out.exists()
+
+
+def test_a_map_on_the_estimate_has_its_own_file_beside_the_true_map(
+        capsys, nothing_runs, tmp_path):
+    """--doc on the estimate claims ``..._estimated.json``, not the
+    true-state map: a file there that is no map stops it, one line."""
+    from wbc.app import push_summary
+
+    doc = tmp_path / "docs" / "r.md"
+    true = push_summary.data_path(doc, "talos_reduced", "pinocchio")
+    estimated = push_summary.data_path(doc, "talos_reduced", "pinocchio",
+                                       "estimated")
+    assert true.name == "push_ihmc_talos_reduced_pinocchio.json"
+    assert estimated.name == "push_ihmc_talos_reduced_pinocchio_" \
+        "estimated.json"
+    estimated.parent.mkdir(parents=True)
+    estimated.write_text("{}")
+    out = tmp_path / "push"
+    argv = ["push", "--protocol", "ihmc", "--state", "estimated",
+            "--workers", "0", "--out", str(out), "--doc", str(doc)]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert re.fullmatch(
+        r"wbc: error: wbc push --doc: .*push_ihmc_talos_reduced_pinocchio_"
+        r"estimated.json: expected a map wbc push --protocol ihmc stored "
+        r"there \(its push.json\), got another file; move it away\n", err)
+    estimated.unlink()
+    true.write_text("{}")  # the true-state file is not this map's
+    spec = PushSpec(protocol="ihmc", state="estimated")
+    with pytest.raises(AssertionError, match="run_campaign called"):
+        wbc.app.push.run_push(spec, out, workers=0, doc=doc)
 
 
 def test_the_push_campaign_runs_on_the_state_asked():
@@ -305,3 +337,52 @@ def test_a_campaign_section_is_rewritten_in_place(tmp_path):
                and "| 4.0 |" in x for x in lines)
     write_section(doc, c, frame, "wbc campaign s.toml --section d.md")
     assert doc.read_text() == text
+
+
+def test_the_map_on_the_estimate_is_stored_beside_and_compared(
+        monkeypatch, tmp_path):
+    """--doc with --state estimated (the trials faked: every cell holds
+    up to 0.3 m/s): its own section, file and summary row, and its
+    comparison with the stored true-state map."""
+    import pandas as pd
+
+    from wbc.app import push_summary
+    from wbc.app.campaign.runner import CampaignRun
+    from wbc.app.campaign.spec import group_id
+
+    spec = PushSpec(protocol="ihmc", state="estimated")
+
+    def fake(campaign, out, **kwargs):
+        rows = [{"group_id": group_id(g), "push_impulse": imp,
+                 "survived": imp / campaign.mass <= 0.3 + 1e-9,
+                 "reason": "" if imp / campaign.mass <= 0.3 + 1e-9
+                 else "fall detected", "max_tilt_after_push_deg": 1.0}
+                for g in campaign.groups for imp in campaign.impulses[:5]]
+        return CampaignRun(pd.DataFrame(rows), len(rows), 0, 1.0, 1, "")
+
+    monkeypatch.setattr(wbc.app.push, "run_campaign", fake)
+    doc = tmp_path / "docs" / "r.md"
+    true = push_summary.data_path(doc, spec.robot, spec.engine)
+    true.parent.mkdir(parents=True)
+    stored = push_summary.data_path(
+        Path(__file__).resolve().parents[1] / "docs" / "robustness.md",
+        spec.robot, spec.engine)
+    true.write_text(stored.read_text())
+    wbc.app.push.run_push(spec, tmp_path / "push", workers=0, doc=doc)
+    text = doc.read_text()
+    saved = json.loads(push_summary.data_path(
+        doc, spec.robot, spec.engine, "estimated").read_text())
+    assert saved["state_source"] == "estimated"
+    assert true.read_text() == stored.read_text()
+    name = push_summary.section_name(spec.robot, spec.engine, "estimated")
+    assert f"<!-- {name}:start -->\n## " + push_summary.section_title(
+        spec.robot, spec.engine, "estimated") in text
+    assert f"| {spec.robot} | {spec.engine} | estimated | 0.3 standing, " \
+        "0.3 walking |" in text
+    truth = json.loads(stored.read_text())
+    within = sum(1 for d in truth["limits"]
+                 if abs((d["survived_up_to"] or 0.0) - 0.3) <= 0.1 + 1e-9)
+    assert f"Within 0.1 m/s of the true-state map: {within} of 20 cells." \
+        in text
+    assert text.index(f"<!-- {name}:end -->") < text.index(
+        f"<!-- {name}:compared:start -->")

@@ -1024,20 +1024,25 @@ def run_bench(out_dir: str | Path, steps: int = 10,
 #: The markers of the section of ``--doc`` the benchmark owns.
 DOC_START, DOC_END = "<!-- bench:start -->", "<!-- bench:end -->"
 
-#: The speed targets: (label, bench.json key, bound, "<=" or ">=").
+#: The speed targets (issue figures): (label, bench.json key, bound, "<="
+#: for a time in [s], "<=x" for a ratio or ">=" for a real-time factor).
 TARGETS = (
-    ("tick median, double support <= 0.3 ms",
-     "tick_total_unwrapped_double_median", 3e-4, "<="),
-    ("tick median, single support <= 0.3 ms",
-     "tick_total_unwrapped_single_median", 3e-4, "<="),
-    ("tick p99, double support <= 0.6 ms",
-     "tick_total_unwrapped_double_p99", 6e-4, "<="),
-    ("tick p99, single support <= 0.6 ms",
-     "tick_total_unwrapped_single_p99", 6e-4, "<="),
+    ("tick median, double support <= 0.2 ms",
+     "tick_total_unwrapped_double_median", 2e-4, "<="),
+    ("tick median, single support <= 0.2 ms",
+     "tick_total_unwrapped_single_median", 2e-4, "<="),
+    ("tick p99, double support <= 0.4 ms",
+     "tick_total_unwrapped_double_p99", 4e-4, "<="),
+    ("tick p99, single support <= 0.4 ms",
+     "tick_total_unwrapped_single_p99", 4e-4, "<="),
+    ("tick median <= 0.7x TSID eiquadprog's, double support "
+     "(interleaved)", "ratio_wbc_tsid_double", 0.7, "<=x"),
+    ("tick median <= 0.7x TSID eiquadprog's, single support "
+     "(interleaved)", "ratio_wbc_tsid_single", 0.7, "<=x"),
     ("walk (a) >= 2x real time (Pinocchio plant)",
      "walk_a_real_time_factor", 2.0, ">="),
-    ("walk (a) >= 2.5x real time (MuJoCo plant)",
-     "engines_mujoco_real_time_factor", 2.5, ">="),
+    ("walk (a) >= 3x real time (MuJoCo plant)",
+     "engines_mujoco_real_time_factor", 3.0, ">="),
     ("replan median <= 0.5 ms", "replan_total_median", 5e-4, "<="),
     ("replan max <= 2 ms", "replan_total_max", 2e-3, "<="),
 )
@@ -1050,8 +1055,8 @@ def targets_table(res: dict[str, Any]) -> list[str]:
         value = res.get(key)
         if value is None or not math.isfinite(value):
             continue
-        met = value <= bound if op == "<=" else value >= bound
-        shown = f"{value:.2f}x" if op == ">=" else f"{_ms(value)} ms"
+        met = value >= bound if op == ">=" else value <= bound
+        shown = (f"{_ms(value)} ms" if op == "<=" else f"{value:.2f}x")
         lines.append(f"| {label} | {shown} | {'yes' if met else '**no**'} |")
     return lines if len(lines) > 2 else []
 

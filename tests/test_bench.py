@@ -110,7 +110,7 @@ def test_the_doc_section_is_the_run_s_tables_under_its_command(bench):
     assert (out / "tables.md").read_text().strip() in section
     for label, key, bound, op in TARGETS:
         if key in res:
-            met = res[key] <= bound if op == "<=" else res[key] >= bound
+            met = res[key] >= bound if op == ">=" else res[key] <= bound
             assert f"| {label} |" in section
             assert (f"| {'yes' if met else '**no**'} |" in
                     next(r for r in section.splitlines()

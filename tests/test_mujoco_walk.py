@@ -10,17 +10,14 @@ own force per contact.
 
 import json
 
-import mujoco
 import numpy as np
-import pinocchio as pin
 import pytest
+from mujoco_contacts import slots_per_contact
 
 from wbc.app.config import WalkConfig
 from wbc.app.walk import run_walk
-from wbc.model.robot import SIDES
 from wbc.paper.certificate import certify_run
 from wbc.simulation.mujoco_plant import MujocoPlant
-from wbc.simulation.plant_base import sole_points
 from wbc.simulation.run_file import load_run
 
 MU = 0.8
@@ -77,52 +74,6 @@ def test_a_mujoco_run_is_the_one_run_format(mujoco_walk):
     assert cert.summary["ticks"] == len(mujoco_walk.log["t"])
 
 
-def _contact_forces_per_contact(plant, q):
-    """The plant's slot forces and points rebuilt contact by contact.
-
-    MuJoCo's own ``mj_contactForce`` for each contact of the last step,
-    rotated to the world by the contact frame (the force on the foot:
-    negated when the foot is the contact's ``geom[0]``), each contact
-    given to the nearest (horizontally) of its foot's slots, whose home
-    points come from Pinocchio's sole frames at ``q``.
-    """
-    m, d, robot = plant.mj_model, plant.mj_data, plant.robot
-    data = plant.model.createData()
-    pin.framesForwardKinematics(plant.model, data, q)
-    in_sole = sole_points(robot.description.sole_corners_in_sole,
-                          plant.points_per_foot)
-    oMf = [data.oMf[robot.sole_frame_ids[side]] for side in SIDES]
-    homes = np.vstack([in_sole @ f.rotation.T + f.translation for f in oMf])
-    n = plant.points_per_foot
-    forces = np.zeros((plant.n_points, 3))
-    fn = np.zeros(plant.n_points)
-    moments = np.zeros((plant.n_points, 3))
-    foot_of = {}
-    for k, geoms in enumerate(plant._foot_geoms):
-        for g in np.atleast_1d(geoms):
-            foot_of[int(g)] = k
-    for i in range(d.ncon):
-        c = d.contact[i]
-        local = np.zeros(6)
-        mujoco.mj_contactForce(m, d, i, local)
-        world = c.frame.reshape(3, 3).T @ local[:3]
-        g0, g1 = int(c.geom[0]), int(c.geom[1])
-        if g1 in foot_of:
-            foot = foot_of[g1]
-        else:
-            foot, world = foot_of[g0], -world
-        own = homes[foot * n:(foot + 1) * n]
-        slot = foot * n + int(np.argmin(
-            np.sum((own[:, :2] - c.pos[:2]) ** 2, axis=1)))
-        forces[slot] += world
-        fn[slot] += world[2]
-        moments[slot] += world[2] * c.pos
-    points = homes.copy()
-    loaded = fn > 0.0
-    points[loaded] = moments[loaded] / fn[loaded, None]
-    return forces, points
-
-
 def test_contact_extraction_is_mujocos_per_contact_force(talos, mujoco_walk):
     # the plant's one-pass extraction of the slot forces equals MuJoCo's
     # mj_contactForce contact by contact, in a standing state (the walk's
@@ -140,7 +91,7 @@ def test_contact_extraction_is_mujocos_per_contact_force(talos, mujoco_walk):
         q, v = log["q"][i], log["v"][i]
         plant.reset(q, v)
         out = plant.step(log["tau"][i])
-        forces, points = _contact_forces_per_contact(plant, q)
+        forces, points = slots_per_contact(plant, q)
         np.testing.assert_allclose(out.contact_forces, forces, rtol=0,
                                    atol=1e-9)
         np.testing.assert_allclose(out.contact_points, points, rtol=0,

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from mujoco_contacts import slots_per_contact
 
 from benchmarks.standing_pd import StandingPd
 from wbc.exceptions import InvalidConfig
@@ -222,9 +223,9 @@ def test_pinocchio_toe_into_a_riser_is_pushed_back_not_up(talos):
     assert np.max(np.abs(out.v[:3])) < 0.05  # [m/s]
 
 
-def test_mujoco_toe_into_a_riser_meets_the_riser_face(talos):
-    import mujoco
-
+def _toe_on_a_riser(talos, ticks=20):
+    """MuJoCo, the toes 2 mm into a 0.15 m riser, standing ``ticks``
+    steps under the PD; (plant, riser's x, last output, q before it)."""
     q, v = talos.reference_state()
     (x0, x1) = talos.description.sole_x
     start = _soles(talos, q)[0].translation[0] + x1 - 0.002
@@ -233,8 +234,16 @@ def test_mujoco_toe_into_a_riser_meets_the_riser_face(talos):
     plant = make_plant("mujoco", talos, terrain=t)
     plant.reset(q, v)
     ctrl = StandingPd(talos, plant.model, q)
-    for _ in range(20):
+    for _ in range(ticks):
+        q_before = plant.q
         out = plant.step(ctrl(plant.q, plant.v))
+    return plant, start, out, q_before
+
+
+def test_mujoco_toe_into_a_riser_meets_the_riser_face(talos):
+    import mujoco
+
+    plant, start, out, _ = _toe_on_a_riser(talos)
     m, d = plant.mj_model, plant.mj_data
     names = [mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g)
              for g in d.contact.geom[:d.ncon, 0]]
@@ -252,57 +261,15 @@ def test_mujoco_readout_on_terrain_is_mujocos_per_contact_force(talos):
     # the plant's compiled readout against MuJoCo's mj_contactForce
     # contact by contact, on a riser and the floor: the force on the foot
     # (against the normal when the foot is the contact's geom[0]), each
-    # contact to the nearest slot of its
-    # foot, the slot's point weighted by the contacts' own normal forces
+    # contact to the nearest slot of its foot, the slot's point weighted
+    # by the contacts' own normal forces
     # (not the vertical ones: a riser's normal is horizontal), and the ZMP
     # of the slots on non-flat ground
-    import mujoco
-
-    from wbc.simulation.plant_base import sole_points
-
-    q, v = talos.reference_state()
-    (x0, x1) = talos.description.sole_x
-    start = _soles(talos, q)[0].translation[0] + x1 - 0.002
-    t = TerrainConfig(kind="stairs", start=start, rise=0.15, count=2
-                      ).build()
-    plant = make_plant("mujoco", talos, terrain=t)
-    plant.reset(q, v)
-    ctrl = StandingPd(talos, plant.model, q)
-    for _ in range(20):
-        q_before = plant.q
-        out = plant.step(ctrl(plant.q, plant.v))
-    m, d = plant.mj_model, plant.mj_data
-    n = plant.points_per_foot
-    in_sole = sole_points(talos.description.sole_corners_in_sole, n)
-    homes = np.vstack([in_sole @ f.rotation.T + f.translation
-                       for f in _soles(talos, q_before)])
-    foot_of = {int(g): k for k, geoms in enumerate(plant._foot_geoms)
-               for g in np.atleast_1d(geoms)}
-    forces = np.zeros((plant.n_points, 3))
-    fn = np.zeros(plant.n_points)
-    moments = np.zeros((plant.n_points, 3))
-    on_riser = 0
-    for i in range(d.ncon):
-        c = d.contact[i]
-        local = np.zeros(6)
-        mujoco.mj_contactForce(m, d, i, local)
-        world = c.frame.reshape(3, 3).T @ local[:3]
-        g0, g1 = int(c.geom[0]), int(c.geom[1])
-        if g1 in foot_of:
-            foot = foot_of[g1]
-        else:
-            foot, world = foot_of[g0], -world
-        on_riser += abs(c.frame[0]) > 0.99
-        own = homes[foot * n:(foot + 1) * n]
-        slot = foot * n + int(np.argmin(
-            np.sum((own[:, :2] - c.pos[:2]) ** 2, axis=1)))
-        forces[slot] += world
-        fn[slot] += local[0]
-        moments[slot] += local[0] * c.pos
+    plant, _, out, q_before = _toe_on_a_riser(talos)
+    d = plant.mj_data
+    on_riser = sum(abs(d.contact[i].frame[0]) > 0.99 for i in range(d.ncon))
     assert on_riser >= 2
-    points = homes.copy()
-    loaded = fn > 0.0
-    points[loaded] = moments[loaded] / fn[loaded, None]
+    forces, points = slots_per_contact(plant, q_before, flat=False)
     np.testing.assert_allclose(out.contact_forces, forces, rtol=0,
                                atol=1e-9)
     np.testing.assert_allclose(out.contact_points, points, rtol=0,

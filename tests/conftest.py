@@ -11,6 +11,14 @@ import pytest  # noqa: E402
 from wbc.model.robot import load_robot  # noqa: E402
 
 
+@pytest.fixture(autouse=True)
+def _in_an_empty_folder(tmp_path_factory, monkeypatch):
+    """Every test runs in a folder of its own: a command's default output
+    (``out/walk`` of ``wbc walk``) never meets the user's, e.g. the one
+    the README's main command leaves in the checkout."""
+    monkeypatch.chdir(tmp_path_factory.mktemp("cwd"))
+
+
 @pytest.fixture(scope="session")
 def talos():
     """talos_reduced, loaded once."""

@@ -2,6 +2,7 @@
 and directions against the walk's plan, and a small scanned map."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -247,7 +248,8 @@ def test_the_campaign_file_holds_the_trials_of_the_command():
     # ihmc --plant ENGINE` run the same trials (same ids, same results)
     from wbc.app.campaign.spec import trial_id
 
-    campaign = load_campaign("campaigns/push_ihmc.toml")
+    campaign = load_campaign(
+        Path(__file__).parent.parent / "campaigns" / "push_ihmc.toml")
     ids = {trial_id(dict(g, push_impulse=i)) for g in campaign.groups
            for i in campaign.impulses}
     command = set()

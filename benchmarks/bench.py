@@ -95,6 +95,8 @@ from wbc.simulation.plant_base import sole_points
 from wbc.simulation.plants import Plant
 from wbc.simulation.run_file import json_text
 
+from .compare import BASELINE
+
 perf = time.perf_counter
 PHASES = ("double", "single")
 #: Parts of the tick, as keys ``tick_<part>_<phase>_<median|p99>``.
@@ -969,7 +971,9 @@ def run_bench(out_dir: str | Path, steps: int = 10,
               solver_repeats: int = 20,
               say: Callable[[str], None] = print,
               force: bool = False,
-              doc: str | Path | None = None) -> dict[str, Any]:
+              doc: str | Path | None = None,
+              base: str | None = BASELINE,
+              base_rounds: int = 3) -> dict[str, Any]:
     """Run the benchmark and write ``bench.json`` and friends.
 
     ``out_dir`` (and ``doc``) are claimed before anything runs
@@ -995,6 +999,9 @@ def run_bench(out_dir: str | Path, steps: int = 10,
         doc: A Markdown file (``docs/performance.md``) whose section
             between :data:`DOC_START` and :data:`DOC_END` is rewritten
             with the tables, the targets and the machine.
+        base: A commit whose walk (a) is measured beside this tree's,
+            on both plants (:func:`base_side_by_side`); None: not.
+        base_rounds: Interleaved rounds of that comparison.
 
     Returns:
         The flat dict written to ``bench.json`` (times in [s]).
@@ -1002,11 +1009,17 @@ def run_bench(out_dir: str | Path, steps: int = 10,
     if doc is not None:
         claim_doc(doc, (DOC_START,), "wbc bench",
                   figures=("scaling.png",) if scaling else ())
+    if base is not None:
+        from .compare import resolve_commit
+
+        resolve_commit(base)
     claimed = claim_output(out_dir, "bench", force=force)
+    start = time.perf_counter()
     with claimed.open() as out:
         res = _run_bench(out, steps, duration, tsid, scaling, solvers,
                          profile, scaling_steps, replan, engines,
-                         solver_repeats, say)
+                         solver_repeats, say, base, base_rounds)
+        wall = time.perf_counter() - start
         if doc is not None:
             tables = (out / "tables.md").read_text()
             figure = ""
@@ -1016,8 +1029,11 @@ def run_bench(out_dir: str | Path, steps: int = 10,
                 shutil.copyfile(out / "scaling.png", img / "scaling.png")
                 figure = "img/scaling.png"
             command = f"wbc bench --out {Path(out_dir).as_posix()} " \
-                f"--doc {Path(doc).as_posix()}"
-            write_doc(doc, doc_section(res, tables, command, figure))
+                f"--doc {Path(doc).as_posix()}" + (
+                    "" if base == BASELINE else
+                    " --no-base" if base is None else f" --base {base}")
+            write_doc(doc, doc_section(res, tables, command, figure,
+                                       wall))
         return res
 
 
@@ -1062,10 +1078,11 @@ def targets_table(res: dict[str, Any]) -> list[str]:
 
 
 def doc_section(res: dict[str, Any], tables: str, command: str,
-                figure: str = "") -> str:
+                figure: str = "", wall: float = float("nan")) -> str:
     """The benchmark's section of ``--doc``, markers included.
 
-    ``figure``: the scaling plot's path relative to the doc, or empty.
+    ``figure``: the scaling plot's path relative to the doc, or empty;
+    ``wall``: the benchmark's wall time, in [s].
     """
     versions = ", ".join(
         f"{k[len('version_'):]} {v}" for k, v in sorted(res.items())
@@ -1073,8 +1090,8 @@ def doc_section(res: dict[str, Any], tables: str, command: str,
     modified = " (wbc/ modified)" if res.get("git_wbc_modified") else ""
     lines = [
         DOC_START, "## Measured", "",
-        f"*Written by `{command}` (about a minute and a half on 2 idle "
-        "cores); do not edit by hand.*", "",
+        f"*Written by `{command}` ({wall / 60:.0f} min on this machine); "
+        "do not edit by hand.*", "",
         f"Commit `{res.get('git_commit', 'unknown')}`{modified}; "
         f"{res.get('cpu_model', '')}, {res.get('cpu_cores', 0)} cores, "
         f"load average {res.get('load_average_1min', float('nan')):.1f} "
@@ -1109,10 +1126,43 @@ def write_doc(doc: str | Path, block: str) -> Path:
     return doc
 
 
+#: Steps of walk (a) in the comparison with the base commit.
+BASE_STEPS = 4
+
+
+def base_side_by_side(base: str, steps: int, rounds: int,
+                      say: Callable[[str], None]) -> tuple[dict[str, Any],
+                                                         str]:
+    """Walk (a) of the commit ``base`` (installed once,
+    :func:`benchmarks.compare.installed_tree`) and of this tree, in
+    interleaved fresh processes, on both plants.
+
+    Returns:
+        ``base_*`` keys for ``bench.json`` (per plant and tree the medians
+        over the rounds, in [s], the ratios this / base) and the markdown
+        table.
+    """
+    from .compare import compare, markdown
+
+    say(f"walk (a) of {base} and of this tree, {rounds} rounds ...")
+    cmp = compare(base, steps=steps, rounds=rounds,
+                  plants=("pinocchio", "mujoco"), say=say)
+    res: dict[str, Any] = {"base_commit": cmp["base"],
+                           "base_rounds": rounds, "base_steps": steps}
+    for plant, r in cmp["plants"].items():
+        for tree, med in r["medians"].items():
+            for k, v in med.items():
+                res[f"base_{plant}_{tree}_{k}"] = v
+        for k, v in r["paired_ratio_this_over_base"].items():
+            res[f"base_{plant}_ratio_{k}"] = v
+    return res, markdown(cmp)
+
+
 def _run_bench(out: Path, steps: int, duration: float | None, tsid: bool,
                scaling: bool, solvers: bool, profile: bool,
                scaling_steps: int, replan: bool, engines: bool,
-               solver_repeats: int, say: Callable[[str], None]
+               solver_repeats: int, say: Callable[[str], None],
+               base: str | None = None, base_rounds: int = 3
                ) -> dict[str, Any]:
     res: dict[str, Any] = machine_info()
     robot = load_robot("talos_reduced")
@@ -1199,11 +1249,21 @@ def _run_bench(out: Path, steps: int, duration: float | None, tsid: bool,
     if profile:
         say("cProfile of a 2-step walk ...")
         res.update(profile_walk(robot, 2, out / "profile.txt"))
+    base_table = ""
+    if base is not None:
+        base_res, base_table = base_side_by_side(base, BASE_STEPS,
+                                                 base_rounds, say)
+        res.update(base_res)
     (out / "bench.json").write_text(json_text(res, indent=1,
                                               sort_keys=True))
     replan_lines = _replan_table(res)
     tables = ("\n".join(replan_lines) + "\n\n" if replan_lines else "") \
         + format_tables(res, solver_table)
+    if base_table:
+        tables += "\n\nThis tree against `" + res["base_commit"][:7] + \
+            "` (the speed targets' baseline), walk (a) in fresh processes" \
+            " alternating between the two trees (`python -m " \
+            "benchmarks.compare`):\n\n" + base_table.split("\n", 2)[2]
     (out / "tables.md").write_text(tables + "\n")
     say("")
     say(tables)
@@ -1261,6 +1321,16 @@ def build_parser(parser: argparse.ArgumentParser | None = None
     p.add_argument("--no-engines", action="store_true",
                    help="skip walk (a) and the plant step on both plant "
                         "engines")
+    p.add_argument("--base", default=default("base"), metavar="COMMIT",
+                   help="commit whose walk (a) runs beside this tree's, "
+                   "both plants, alternating fresh processes; installed "
+                   "once into $WBC_TREES, a few minutes (default "
+                   "%(default)s, the speed targets' baseline)")
+    p.add_argument("--no-base", action="store_true",
+                   help="skip the comparison with --base")
+    p.add_argument("--base-rounds", type=at_least(1),
+                   default=default("base_rounds"),
+                   help="rounds of that comparison (default %(default)s)")
     return p
 
 
@@ -1274,7 +1344,8 @@ def run_from_args(args: argparse.Namespace) -> int:
                     engines=not args.no_engines,
                     scaling_steps=args.scaling_steps,
                     solver_repeats=args.solver_repeats, force=args.force,
-                    doc=args.doc)
+                    doc=args.doc, base=None if args.no_base else args.base,
+                    base_rounds=args.base_rounds)
     return 1 if res["walk_a_fell"] else 0
 
 

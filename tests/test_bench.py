@@ -31,7 +31,7 @@ def bench(tmp_path_factory):
                    "\n<!-- bench:end -->\n\nAfter.\n")
     res = run_bench(out, steps=2, duration=1.3, tsid=False, scaling=False,
                     solvers=False, profile=False, replan=False,
-                    say=lambda s: None, doc=doc)
+                    say=lambda s: None, doc=doc, base=None)
     return out, res
 
 
@@ -129,6 +129,39 @@ def test_a_doc_the_bench_did_not_write_is_refused_before_it_runs(
     assert doc.read_text() == "# Notes\n"
 
 
+def test_a_base_that_is_no_commit_is_refused_before_it_runs(tmp_path):
+    from wbc.exceptions import InvalidConfig
+
+    with pytest.raises(InvalidConfig,
+                       match=r"^--base no-such-ref: not a commit of the "
+                       r"checkout .* \(expected a hash, branch or tag\)$"):
+        run_bench(tmp_path / "out", steps=2, base="no-such-ref",
+                  say=lambda s: None)
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_the_tree_against_itself_walks_the_same_on_both_plants():
+    """The comparison with a base commit measures both trees on the same
+    walk: this checkout as its own base gives the same walk (every walk
+    figure equal, the walks being deterministic across processes) on
+    both plants, and tick ratios near one."""
+    from benchmarks.compare import compare
+
+    res = compare("HEAD", steps=2, rounds=1, base_tree=ROOT,
+                  plants=("pinocchio", "mujoco"), say=lambda s: None)
+    assert set(res["plants"]) == {"pinocchio", "mujoco"}
+    for plant, r in res["plants"].items():
+        base, this = r["medians"]["base"], r["medians"]["this"]
+        for k in ("com_rms_error_x", "com_rms_error_y",
+                  "zmp_rms_distance", "zmp_margin_min", "falls"):
+            assert base[k] == this[k], (plant, k)
+        assert base["falls"] == 0
+        assert base["zmp_margin_min"] > 0.02
+        # timings: only that both were measured (no timed assertion)
+        assert math.isfinite(r["ratio_this_over_base"]["double"])
+
+
 def test_missing_tsid_is_skipped_with_the_build_command(monkeypatch,
                                                         tmp_path):
     from benchmarks.bench import tsid_side_by_side, walk_a
@@ -210,5 +243,6 @@ def test_bench_defaults_are_run_bench_s():
     from wbc.schema import declared_default
 
     args = build_parser().parse_args([])
-    for name in ("steps", "scaling_steps", "solver_repeats"):
+    for name in ("steps", "scaling_steps", "solver_repeats", "base",
+                 "base_rounds"):
         assert getattr(args, name) == declared_default(run_bench, name)

@@ -1,8 +1,10 @@
 // The plants' per-step readout in one compiled call: wbc.simulation._readout.
 //
-// After `mj_step`, the MuJoCo plant turns MuJoCo's contacts into the sole
+// Before `mj_step`, the torques' check and saturation into MuJoCo's ctrl.
+// After it, the MuJoCo plant turns MuJoCo's contacts into the sole
 // slots' forces, normal forces and points and the touch points' forces,
-// the slots' centre of pressure (the measured ZMP) and MuJoCo's
+// the slots in contact, the slots' centre of pressure (the measured ZMP)
+// and MuJoCo's
 // (qpos, qvel) into Pinocchio's (q, v). Doing it in NumPy took about 70
 // small calls (1-2 us each right after `mj_step`, whose work leaves the
 // caches cold); here it is one call on MuJoCo's own arrays, read in
@@ -84,6 +86,24 @@ void to_pinocchio(const double* qp, const double* qv,
   v[2] = a[2] + w * t2 + (x * t1 - y * t0);
 }
 
+// The torques of a step, saturated: out = clip(tau, -tau_max, tau_max),
+// written into MuJoCo's ctrl and into `applied`. False (nothing written)
+// unless tau has the limits' shape (n,) and finite entries.
+bool saturate(const py::array_t<double, 0>& tau, const double* tau_max,
+              double* ctrl, double* applied, py::ssize_t n) {
+  if (tau.ndim() != 1 || tau.shape(0) != n) return false;
+  auto t = tau.unchecked<1>();
+  double sum = 0.0;
+  for (py::ssize_t i = 0; i < n; ++i) sum += t(i);
+  if (!std::isfinite(sum)) return false;
+  for (py::ssize_t i = 0; i < n; ++i) {
+    const double x = t(i) < -tau_max[i] ? -tau_max[i]
+                     : t(i) > tau_max[i] ? tau_max[i] : t(i);
+    ctrl[i] = applied[i] = x;
+  }
+  return true;
+}
+
 void check(bool ok, const std::string& what) {
   if (!ok) throw std::invalid_argument(what);
 }
@@ -98,8 +118,10 @@ class MujocoReadout {
  public:
   MujocoReadout(LArr foot_bodies, Arr homes_in_body, LArr foot_of_geom,
                 LArr touch_of_geom, bool floor_only, bool flat,
-                LArr q_from_mj, LArr v_from_mj, double min_normal)
-      : floor_only_(floor_only), flat_(flat), min_normal_(min_normal) {
+                LArr q_from_mj, LArr v_from_mj, double min_normal,
+                double contact_threshold)
+      : floor_only_(floor_only), flat_(flat), min_normal_(min_normal),
+        threshold_(contact_threshold) {
     bodies_ = indices(foot_bodies, "foot_bodies");
     check(bodies_.size() == 2, "expected 2 foot bodies");
     check(homes_in_body.ndim() == 3 && homes_in_body.shape(0) == 2 &&
@@ -126,6 +148,7 @@ class MujocoReadout {
           "expected a free-flyer state");
     forces_ = Arr({n_, 3});
     normal_ = Arr(n_);
+    in_contact_ = py::array_t<bool>(n_);
     points_ = Arr({n_, 3});
     touch_ = Arr({n_touch_, 3});
     zmp_ = Arr(2);
@@ -139,6 +162,7 @@ class MujocoReadout {
     homes(xmat, xpos);
     std::fill_n(forces_.mutable_data(), 3 * n_, 0.0);
     std::fill_n(normal_.mutable_data(), n_, 0.0);
+    std::fill_n(in_contact_.mutable_data(), n_, false);
     std::fill_n(touch_.mutable_data(), 3 * n_touch_, 0.0);
     zmp_.mutable_data()[0] = zmp_.mutable_data()[1] = kNaN;
   }
@@ -159,6 +183,9 @@ class MujocoReadout {
     for (py::ssize_t i = 0; i < qvel.shape(0); ++i) sum += qv[i];
     if (!std::isfinite(sum)) return false;
     contacts(ncon, nefc, efc_force, geom, frame, pos, xmat, xpos);
+    const double* N = normal_.data();
+    bool* C = in_contact_.mutable_data();
+    for (int s = 0; s < n_; ++s) C[s] = N[s] > threshold_;
     centre_of_pressure(n_, points_.data(), forces_.data(), flat_,
                        min_normal_, zmp_.mutable_data());
     state(qp, qv);
@@ -167,6 +194,7 @@ class MujocoReadout {
 
   py::array forces() const { return forces_; }
   py::array normal_forces() const { return normal_; }
+  py::array in_contact() const { return in_contact_; }
   py::array points() const { return points_; }
   py::array touch_forces() const { return touch_; }
   py::array zmp() const { return zmp_; }
@@ -273,8 +301,9 @@ class MujocoReadout {
   std::vector<double> homes_, wsum_;
   int per_foot_ = 0, n_ = 0, n_touch_ = 0;
   bool floor_only_, flat_;
-  double min_normal_;
+  double min_normal_, threshold_;
   Arr forces_, normal_, points_, touch_, zmp_, q_, v_;
+  py::array_t<bool> in_contact_;
 };
 
 }  // namespace
@@ -317,12 +346,27 @@ PYBIND11_MODULE(_readout, m) {
       },
       py::arg("qpos"), py::arg("qvel"), py::arg("q_from_mj"),
       py::arg("v_from_mj"));
+  m.def(
+      "saturate",
+      [](const py::array_t<double, 0>& tau, CArr tau_max, Arr ctrl,
+         Arr applied) {
+        const py::ssize_t n = tau_max.size();
+        check(ctrl.ndim() == 1 && ctrl.shape(0) == n && applied.ndim() == 1 &&
+                  applied.shape(0) == n && ctrl.strides(0) == sizeof(double) &&
+                  applied.strides(0) == sizeof(double),
+              "expected contiguous ctrl and applied of the limits' size");
+        return saturate(tau, tau_max.data(), ctrl.mutable_data(),
+                        applied.mutable_data(), n);
+      },
+      py::arg("tau"), py::arg("tau_max"), py::arg("ctrl"), py::arg("applied"));
   py::class_<MujocoReadout>(m, "MujocoReadout")
-      .def(py::init<LArr, Arr, LArr, LArr, bool, bool, LArr, LArr, double>(),
+      .def(py::init<LArr, Arr, LArr, LArr, bool, bool, LArr, LArr, double,
+                    double>(),
            py::arg("foot_bodies"), py::arg("homes_in_body"),
            py::arg("foot_of_geom"), py::arg("touch_of_geom"),
            py::arg("floor_only"), py::arg("flat"), py::arg("q_from_mj"),
-           py::arg("v_from_mj"), py::arg("min_normal"))
+           py::arg("v_from_mj"), py::arg("min_normal"),
+           py::arg("contact_threshold"))
       .def("clear", &MujocoReadout::clear, py::arg("xmat"), py::arg("xpos"))
       .def("read", &MujocoReadout::read, py::arg("ncon"), py::arg("nefc"),
            py::arg("efc_force"), py::arg("geom"), py::arg("frame"),
@@ -330,6 +374,7 @@ PYBIND11_MODULE(_readout, m) {
            py::arg("qvel"))
       .def_property_readonly("forces", &MujocoReadout::forces)
       .def_property_readonly("normal_forces", &MujocoReadout::normal_forces)
+      .def_property_readonly("in_contact", &MujocoReadout::in_contact)
       .def_property_readonly("points", &MujocoReadout::points)
       .def_property_readonly("touch_forces", &MujocoReadout::touch_forces)
       .def_property_readonly("zmp", &MujocoReadout::zmp)

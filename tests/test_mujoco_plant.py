@@ -308,6 +308,30 @@ def test_torques_saturate_at_the_limits(robot, plant):
     np.testing.assert_allclose(plant.mj_data.actuator_force, expected)
     np.testing.assert_allclose(
         plant.mj_data.qfrc_actuator[plant.state_map.dof_of_joint], expected)
+    # a strided view and a list are the same torques
+    wide = np.zeros((robot.nv - 6, 2))
+    wide[:, 0] = tau
+    plant.step(wide[:, 0])
+    np.testing.assert_array_equal(plant.tau_applied, expected)
+    plant.step(list(-tau))
+    np.testing.assert_array_equal(plant.tau_applied, -expected)
+    np.testing.assert_allclose(plant.mj_data.actuator_force, -expected)
+    plant.reset(*robot.reference_state())
+
+
+def test_non_finite_torques_are_refused_before_the_step(robot, plant):
+    plant.reset(*robot.reference_state())
+    tau = 0.1 * robot.tau_max
+    plant.step(tau)
+    ctrl, t = plant.mj_data.ctrl.copy(), plant.t
+    bad = tau.copy()
+    bad[4] = np.nan
+    with pytest.raises(InvalidState, match=r"non-finite entries at \[4\]"):
+        plant.step(bad)
+    # nothing of the refused step reached MuJoCo or the plant
+    np.testing.assert_array_equal(plant.mj_data.ctrl, ctrl)
+    np.testing.assert_array_equal(plant.tau_applied, tau)
+    assert plant.t == t
     plant.reset(*robot.reference_state())
 
 

@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from ..exceptions import InvalidConfig, SimulationDiverged
 from ..model.robot import SIDES, RobotModel
-from ._readout import MujocoReadout
+from ._readout import MujocoReadout, saturate
 from .mujoco_model import (
     DEFAULT_SOLREF,
     FEET,
@@ -214,13 +214,21 @@ class MujocoPlant(PlantState):
             np.array(self._foot_bodies), self._homes_in_body, foot_of_geom,
             self._touch_of_geom, floor_only, self._common.terrain.flat,
             self.state_map.q_from_mj, self.state_map.v_from_mj,
-            MIN_ZMP_NORMAL_FORCE)
+            MIN_ZMP_NORMAL_FORCE, CONTACT_FORCE_THRESHOLD)
         r = self._readout
         self._forces, self._normal_forces = r.forces, r.normal_forces
+        self._in_contact = r.in_contact
         self._points, self._touch_forces, self._zmp = (
             r.points, r.touch_forces, r.zmp)
         self._q, self._v = r.q, r.v
-        self._tau_min = -self._tau_max
+        # MuJoCo's fixed-size arrays, views kept (the per-contact ones
+        # change size with the contacts: read each step)
+        d = self.mj_data
+        self._mj_arrays = (d.xmat, d.xpos, d.qpos, d.qvel)
+        self._ctrl = d.ctrl
+        # the torques of the step being taken; swapped with _tau_applied
+        # once it succeeded
+        self._tau_next = np.zeros(self._tau_max.shape[0])
         self._no_wrench = np.zeros(6)
         self._badqacc = self.mj_data.warning[
             mujoco.mjtWarning.mjWARN_BADQACC]
@@ -242,8 +250,9 @@ class MujocoPlant(PlantState):
 
     @property
     def in_contact(self) -> np.ndarray:
-        """Slots whose normal force exceeds the threshold. Shape (P,)."""
-        return self._normal_forces > CONTACT_FORCE_THRESHOLD
+        """Slots whose normal force exceeds
+        :data:`CONTACT_FORCE_THRESHOLD`. Shape (P,)."""
+        return self._in_contact.copy()
 
     def settings(self) -> dict[str, Any]:
         """The engine, its version and its settings (for ``run.json``)."""
@@ -370,8 +379,7 @@ class MujocoPlant(PlantState):
         d = self.mj_data
         con = d.contact
         return self._readout.read(d.ncon, d.nefc, d.efc_force, con.geom,
-                                  con.frame, con.pos, d.xmat, d.xpos,
-                                  d.qpos, d.qvel)
+                                  con.frame, con.pos, *self._mj_arrays)
 
     def reset(self, q: npt.ArrayLike, v: npt.ArrayLike) -> None:
         """Set the state, zero the time, forget contact forces.
@@ -419,10 +427,16 @@ class MujocoPlant(PlantState):
                 plant keeps the state of the start of the step.
         """
         mujoco, m, d = self._mj, self.mj_model, self.mj_data
-        tau_arr = check_array("tau", tau, self._tau_max.shape[0])
-        tau_arr = np.minimum(np.maximum(tau_arr, self._tau_min),
-                             self._tau_max)
-        d.ctrl[:] = tau_arr
+        # checked, saturated at the limits and written into ctrl in one
+        # compiled call; anything but a finite float64 array of the
+        # torques' shape is checked (and refused) by check_array
+        try:
+            ok = saturate(tau, self._tau_max, self._ctrl, self._tau_next)
+        except TypeError:
+            ok = False
+        if not ok:
+            tau = check_array("tau", tau, self._tau_max.shape[0])
+            saturate(tau, self._tau_max, self._ctrl, self._tau_next)
         if self._pushes:
             wrench = np.zeros(6)
             for _ in range(self.substeps):
@@ -450,10 +464,10 @@ class MujocoPlant(PlantState):
                 f"before the step {vmax:.3g}); the state is kept at t = "
                 f"{self.t:.4f} s")
         self._wrench_applied = wrench
-        self._tau_applied = tau_arr
+        self._tau_applied, self._tau_next = self._tau_next, self._tau_applied
         self._step_count += 1
         return PlantOutput(
             t=self.t, q=self._q.copy(), v=self._v.copy(),
             contact_points=self._points.copy(),
             contact_forces=self._forces.copy(),
-            zmp=self._zmp.copy(), in_contact=self.in_contact)
+            zmp=self._zmp.copy(), in_contact=self._in_contact.copy())

@@ -36,7 +36,6 @@ into them (also their combinations, e.g. forward and turning).
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, replace
 from typing import Callable, NamedTuple
@@ -475,12 +474,8 @@ class VelocityLimits:
                                self.max_step_rise, self.max_step_drop)
 
 
-@functools.lru_cache(maxsize=4096)
 def _plan_error(limits: VelocityLimits, command: VelocityCommand) -> str:
     """Why a plan refuses the steps of ``command``, or ``""``.
-
-    A function of its two frozen arguments alone: kept per pair (a
-    follower clamps the same command at each of its replans).
 
     The stance-to-target geometry depends only on the side and the
     command (the walking frame comes from the stance foot), and a swing is

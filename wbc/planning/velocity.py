@@ -338,7 +338,11 @@ class VelocityLimits:
     def __post_init__(self) -> None:
         """Check the fields and the standing feet."""
         check_fields(self, source="VelocityLimits")
-        error = _plan_error(self, VelocityCommand())
+        # why a plan refuses a command's steps, per command: a function of
+        # these limits and the command alone, kept by this object (a
+        # follower clamps the same command at every replan)
+        object.__setattr__(self, "_plan_errors", {})
+        error = self._plan_error(VelocityCommand())
         if error:
             raise InvalidConfig(
                 f"VelocityLimits nominal_width: feet side by side "
@@ -464,7 +468,20 @@ class VelocityLimits:
 
     def _feasible(self, command: VelocityCommand) -> bool:
         """Whether a plan accepts the steps of ``command``."""
-        return not _plan_error(self, command)
+        return not self._plan_error(command)
+
+    #: Most commands whose refusal one limits object keeps.
+    _KEPT = 512
+
+    def _plan_error(self, command: VelocityCommand) -> str:
+        """:func:`_plan_error` of these limits, kept per command."""
+        kept: dict[VelocityCommand, str] = self.__dict__["_plan_errors"]
+        error = kept.get(command)
+        if error is None:
+            if len(kept) >= self._KEPT:
+                del kept[next(iter(kept))]
+            error = kept[command] = _plan_error(self, command)
+        return error
 
     @property
     def placement(self) -> PlacementLimits:

@@ -5,8 +5,8 @@ the plants' per-step readout (``src/plant_readout.cpp``: NumPy arrays only,
 no header beyond pybind11's).
 
 For the first, ``src/bindings.cpp`` (the Python bindings of the core's
-headers, ``src/core/*.hpp``), ``src/proxqp.cpp``, ``src/daqp_solver.cpp``
-and ``src/estimator.cpp`` are compiled against the headers of Pinocchio,
+headers, ``src/core/*.hpp``, the estimator's included), ``src/proxqp.cpp``
+and ``src/daqp_solver.cpp`` are compiled against the headers of Pinocchio,
 ProxQP, Eigen and Boost shipped by the cmeel wheels of the build
 environment (see ``[build-system]`` in pyproject.toml). Pinocchio
 and ProxQP are used header-only: the module links to none of their
@@ -51,8 +51,7 @@ daqp = ("daqp", {
 
 assembly = Pybind11Extension(
     "wbc.control._assembly",
-    ["src/bindings.cpp", "src/proxqp.cpp", "src/daqp_solver.cpp",
-     "src/estimator.cpp"],
+    ["src/bindings.cpp", "src/proxqp.cpp", "src/daqp_solver.cpp"],
     # a change of a header rebuilds the module
     depends=sorted(str(p) for p in Path("src/core").glob("*.hpp"))
     + ["src/qp_check.hpp"],

@@ -1,8 +1,7 @@
 // The Python bindings of wbc's compiled core (wbc.control._assembly): the
 // one place Python meets the C++ of src/core (tick, tasks, contacts,
-// constraints, the formulation), src/qp_check.hpp, the QP drivers
-// (src/proxqp.cpp, src/daqp_solver.cpp) and the estimator
-// (src/estimator.cpp).
+// constraints, the formulation, the estimator), src/qp_check.hpp and the QP
+// drivers (src/proxqp.cpp, src/daqp_solver.cpp).
 //
 // The core holds its tasks and constraints as std::shared_ptr. Every class
 // of the hierarchy uses pybind11's smart holder, and a Python subclass of
@@ -27,6 +26,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include "core/estimator.hpp"
 #include "core/formulation.hpp"
 #include "core/solver.hpp"
 #include "qp_check.hpp"
@@ -192,7 +192,55 @@ class PyAssembly : public Assembly {
   py::object arrays_;
 };
 
-void bind_estimator(py::module_& m);  // src/estimator.cpp
+// The estimator (src/core/estimator.hpp); its tick's estimate as the tuple
+// (q, v, forces, contact, trusted).
+void bind_estimator(py::module_& m) {
+  using est::Mat26;
+  using est::Vec3;
+  py::class_<EstimatorCore>(m, "EstimatorCore")
+      .def(py::init<const Vec3&>(), py::arg("gravity"))
+      .def("add_joint", &EstimatorCore::add_joint)
+      .def("add_frame", &EstimatorCore::add_frame)
+      .def("finalize", &EstimatorCore::finalize, py::arg("imu"),
+           py::arg("soles"), py::arg("force_torque"), py::arg("noise"),
+           py::arg("kinematic_noise"), py::arg("slip_speed"),
+           py::arg("slip_gate"), py::arg("contact_force"),
+           py::arg("contact_height"), py::arg("observer_force"),
+           py::arg("weight"))
+      .def("reset", &EstimatorCore::reset, py::arg("rotation"),
+           py::arg("velocity"), py::arg("position"), py::arg("covariance"),
+           py::arg("q_joints"), py::arg("v_joints"))
+      .def("update",
+           [](EstimatorCore& e, double t_imu, const Vec3& gyro,
+              const Vec3& accel, const est::CRef& qj, const est::CRef& vj,
+              const std::optional<Mat26>& wrenches, bool has_plan,
+              const std::array<bool, 2>& stance,
+              const std::array<double, 2>& rise,
+              const std::array<double, 2>& load) {
+             const Estimate r = e.update(t_imu, gyro, accel, qj, vj,
+                                         wrenches, has_plan, stance, rise,
+                                         load);
+             return py::make_tuple(r.q, r.v, r.forces, r.contact,
+                                   r.trusted);
+           },
+           py::arg("t_imu"),
+           py::arg("gyro"), py::arg("accel"), py::arg("q_joints"),
+           py::arg("v_joints"), py::arg("wrenches"), py::arg("has_plan"),
+           py::arg("stance"), py::arg("rise"), py::arg("load"))
+      .def("perturb", &EstimatorCore::perturb, py::arg("error"))
+      .def("sole_in_imu", &EstimatorCore::sole_in_imu)
+      .def_readonly("rotation", &EstimatorCore::R_)
+      .def_readonly("velocity", &EstimatorCore::v_)
+      .def_readonly("position", &EstimatorCore::p_)
+      .def_readonly("gyro_bias", &EstimatorCore::bg_)
+      .def_readonly("accel_bias", &EstimatorCore::ba_)
+      .def_property_readonly("contacts", [](const EstimatorCore& e) {
+        return py::make_tuple(e.d_[0], e.d_[1]);
+      })
+      .def_readonly("covariance", &EstimatorCore::P_)
+      .def_readonly("in_contact", &EstimatorCore::in_contact_)
+      .def_readonly("trusted", &EstimatorCore::trusted_);
+}
 
 namespace {
 

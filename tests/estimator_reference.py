@@ -4,7 +4,7 @@ compiled core's (tests/test_estimator_core.py).
 The right-invariant EKF, the legs' kinematics and a tick of the estimator
 written out in NumPy and Pinocchio's Python bindings, as
 ``wbc.control.estimator`` computed them before its numerics moved into
-``src/estimator.cpp``.
+``src/core/estimator.hpp``.
 """
 
 from __future__ import annotations

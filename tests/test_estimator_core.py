@@ -1,6 +1,6 @@
 """The estimator's compiled numerics against a straightforward reference.
 
-``src/estimator.cpp`` (propagation with the SE_{2+2}(3) strapdown and
+``src/core/estimator.hpp`` (propagation with the SE_{2+2}(3) strapdown and
 its third-order transition, the adjoint noise, the soles' kinematics,
 touchdown augmentation, the slip rules, the Joseph-form update) against
 the same filter written out in NumPy and Pinocchio's Python bindings

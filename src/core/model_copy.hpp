@@ -1,6 +1,6 @@
 // A Pinocchio model rebuilt joint by joint and frame by frame from the
 // Python model (wbc/control/tick.py copy_model), for the tick (tick.hpp)
-// and the estimator (src/estimator.cpp): one definition of the copy.
+// and the estimator (src/core/estimator.hpp): one definition of the copy.
 #pragma once
 
 #include <string>

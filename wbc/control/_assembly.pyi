@@ -3,7 +3,7 @@
 The C++ is the core's headers ``src/core/*.hpp`` bound in
 ``src/bindings.cpp`` (``ProxQp``: ``src/proxqp.cpp``; ``Daqp``:
 ``src/daqp_solver.cpp``; ``qp_finite``, ``qp_violation``:
-``src/qp_check.hpp``; ``EstimatorCore``: ``src/estimator.cpp``); arrays
+``src/qp_check.hpp``; ``EstimatorCore``: ``src/core/estimator.hpp``); arrays
 are float64 NumPy arrays (views of the core's memory where the docstrings of
 ``wbc.control.tick`` say so).
 """

@@ -42,7 +42,7 @@ and the filter's settings :class:`~wbc.control.settings.EstimatorConfig`.
 The numerics of a tick (the propagation, the legs' kinematics to the
 soles on a kinematics-only copy of the model, the contact rules above,
 the updates and the conversion to ``(q, v)``) run in the compiled core,
-``EstimatorCore`` of ``wbc.control._assembly`` (``src/estimator.cpp``),
+``EstimatorCore`` of ``wbc.control._assembly`` (``src/core/estimator.hpp``),
 in one call per tick; this module sets it up and gives its results.
 """
 

@@ -1,6 +1,9 @@
-// The state estimator's numerics compiled into wbc's core
-// (wbc.control._assembly): the contact-aided right-invariant EKF with IMU
-// biases and the legs' kinematics to the soles, one call per tick.
+#pragma once
+
+// The state estimator's numerics in wbc's core (bound in src/bindings.cpp
+// as wbc.control._assembly.EstimatorCore): the contact-aided
+// right-invariant EKF with IMU biases and the legs' kinematics to the
+// soles, one call per tick. No pybind11 here.
 //
 // The filter, its error state, the contact detection and the trust rules
 // are documented once, in wbc/control/estimator.py (StateEstimator is the
@@ -28,16 +31,15 @@
 #include <pinocchio/algorithm/kinematics.hpp>
 #include <pinocchio/spatial.hpp>
 
-#include "core/model_copy.hpp"
+#include "model_copy.hpp"
 
-#include <pybind11/eigen.h>
-#include <pybind11/pybind11.h>
-#include <pybind11/stl.h>
+namespace wbc {
+
+// The estimator's names (its error state's layout, its helpers) kept apart
+// from the QP core's.
+namespace est {
 
 namespace pin = pinocchio;
-namespace py = pybind11;
-
-namespace {
 
 constexpr int N_ERR = 21;
 constexpr int ROT = 0, VEL = 3, POS = 6, BG = 15, BA = 18;
@@ -55,14 +57,14 @@ using Mat26 = Eigen::Matrix<double, 2, 6, Eigen::RowMajor>;
 using Mat23 = Eigen::Matrix<double, 2, 3, Eigen::RowMajor>;
 using CRef = Eigen::Ref<const Vec>;
 
-Mat3 skew(const Vec3& x) {
+inline Mat3 skew(const Vec3& x) {
   Mat3 k;
   k << 0.0, -x[2], x[1], x[2], 0.0, -x[0], -x[1], x[0], 0.0;
   return k;
 }
 
 // The left Jacobian of SO(3) at phi.
-Mat3 left_jacobian(const Vec3& phi) {
+inline Mat3 left_jacobian(const Vec3& phi) {
   const double theta = phi.norm();
   const Mat3 k = skew(phi);
   if (theta < 1e-8) return Mat3::Identity() + 0.5 * k;
@@ -71,16 +73,26 @@ Mat3 left_jacobian(const Vec3& phi) {
          ((theta - std::sin(theta)) / std::pow(theta, 3.0)) * (k * k);
 }
 
-void check(Eigen::Index got, Eigen::Index expected, const char* what) {
+inline void check(Eigen::Index got, Eigen::Index expected,
+                  const char* what) {
   if (got != expected)
     throw std::invalid_argument(std::string("Expected ") + what +
                                 " of size " + std::to_string(expected) +
                                 ", got " + std::to_string(got));
 }
 
-}  // namespace
+// One tick's estimate (EstimatorCore::update): the controller's q, v (the
+// root joint from the IMU's pose and place on the robot), the feet's world
+// forces (2, 3), contact and trusted (2,: 1 or 0).
+struct Estimate {
+  Eigen::VectorXd q, v;
+  Mat23 forces;
+  Eigen::Vector2d contact, trusted;
+};
 
 class EstimatorCore {
+ public:
+
  public:
   explicit EstimatorCore(const Vec3& gravity) : g_(gravity) {}
 
@@ -161,7 +173,7 @@ class EstimatorCore {
   // loaded above observer_force by the dynamics (load [N], per side),
   // else both), the soles' updates.
   // Returns q, v, the feet's world forces (2, 3), contact and trusted (2,).
-  py::tuple update(double t_imu, const Vec3& gyro, const Vec3& accel,
+  Estimate update(double t_imu, const Vec3& gyro, const Vec3& accel,
                    const CRef& qj, const CRef& vj,
                    const std::optional<Mat26>& wrenches, bool has_plan,
                    const std::array<bool, 2>& stance,
@@ -390,7 +402,7 @@ class EstimatorCore {
 
   // The controller's q, v (the root joint from the IMU's pose and place on
   // the robot), the feet's world forces, contact and trusted.
-  py::tuple estimate(const Vec3& gyro, const CRef& qj, const CRef& vj,
+  Estimate estimate(const Vec3& gyro, const CRef& qj, const CRef& vj,
                      const std::optional<Mat26>& wrenches, bool sensed,
                      const std::array<bool, 2>& contact) const {
     const int nq = model_.nq, nv = model_.nv;
@@ -415,7 +427,7 @@ class EstimatorCore {
         if (contact[k]) forces(k, 2) = weight_ / n;
     }
     Eigen::Vector2d c(contact[0], contact[1]), t(trusted_[0], trusted_[1]);
-    return py::make_tuple(q, v, forces, c, t);
+    return Estimate{q, v, forces, c, t};
   }
 
   pin::Model model_;
@@ -437,35 +449,9 @@ class EstimatorCore {
       hdot_{Vec3::Zero(), Vec3::Zero()};
 };
 
-void bind_estimator(py::module_& m) {
-  py::class_<EstimatorCore>(m, "EstimatorCore")
-      .def(py::init<const Vec3&>(), py::arg("gravity"))
-      .def("add_joint", &EstimatorCore::add_joint)
-      .def("add_frame", &EstimatorCore::add_frame)
-      .def("finalize", &EstimatorCore::finalize, py::arg("imu"),
-           py::arg("soles"), py::arg("force_torque"), py::arg("noise"),
-           py::arg("kinematic_noise"), py::arg("slip_speed"),
-           py::arg("slip_gate"), py::arg("contact_force"),
-           py::arg("contact_height"), py::arg("observer_force"),
-           py::arg("weight"))
-      .def("reset", &EstimatorCore::reset, py::arg("rotation"),
-           py::arg("velocity"), py::arg("position"), py::arg("covariance"),
-           py::arg("q_joints"), py::arg("v_joints"))
-      .def("update", &EstimatorCore::update, py::arg("t_imu"),
-           py::arg("gyro"), py::arg("accel"), py::arg("q_joints"),
-           py::arg("v_joints"), py::arg("wrenches"), py::arg("has_plan"),
-           py::arg("stance"), py::arg("rise"), py::arg("load"))
-      .def("perturb", &EstimatorCore::perturb, py::arg("error"))
-      .def("sole_in_imu", &EstimatorCore::sole_in_imu)
-      .def_readonly("rotation", &EstimatorCore::R_)
-      .def_readonly("velocity", &EstimatorCore::v_)
-      .def_readonly("position", &EstimatorCore::p_)
-      .def_readonly("gyro_bias", &EstimatorCore::bg_)
-      .def_readonly("accel_bias", &EstimatorCore::ba_)
-      .def_property_readonly("contacts", [](const EstimatorCore& e) {
-        return py::make_tuple(e.d_[0], e.d_[1]);
-      })
-      .def_readonly("covariance", &EstimatorCore::P_)
-      .def_readonly("in_contact", &EstimatorCore::in_contact_)
-      .def_readonly("trusted", &EstimatorCore::trusted_);
-}
+}  // namespace est
+
+using est::Estimate;
+using est::EstimatorCore;
+
+}  // namespace wbc

@@ -105,8 +105,9 @@ def test_the_doc_section_is_the_run_s_tables_under_its_command(bench):
     assert text.rstrip().endswith(DOC_END + "\n\nAfter.")
     section = text[text.index(DOC_START):text.index(DOC_END)]
     assert "old" not in section
-    assert f"`wbc bench --out {out.as_posix()} --doc {doc.as_posix()}`" \
-        in section
+    # the fixture's run skipped the baseline: the command says so
+    assert f"`wbc bench --out {out.as_posix()} --doc {doc.as_posix()} " \
+        "--no-base`" in section
     assert (out / "tables.md").read_text().strip() in section
     for label, key, bound, op in TARGETS:
         if key in res:

@@ -160,8 +160,10 @@ def signed_margin(p: npt.ArrayLike, polygon: np.ndarray,
     poly = np.asarray(polygon, dtype=float)
     if normals is None:
         normals = edge_normals(poly)
-    d = (poly - np.asarray(p, dtype=float)) * normals
-    return float(np.min(d.sum(axis=1)))
+    # a few vertices: Python floats (each NumPy call costs more than this)
+    x, y = float(p[0]), float(p[1])
+    return min((vx - x) * nx + (vy - y) * ny for (vx, vy), (nx, ny)
+               in zip(poly.tolist(), np.asarray(normals).tolist()))
 
 
 def distance_to_edge(p: npt.ArrayLike, direction: npt.ArrayLike,

@@ -185,8 +185,9 @@ class CentroidalPlan:
         """
         zmp = self._zmp_controller
         assert zmp is not None  # started
-        out = zmp.step(com[:2], dcom[:2], ref.p_ref, ref.c, ref.dc, polygon,
-                       offset)
+        # the tick's measured CoM and reference: already checked
+        out = zmp.advance(com[:2], dcom[:2], ref.p_ref, ref.c, ref.dc,
+                          polygon, offset)
         self._clamped = bool(out.u[0] != out.u_raw[0]
                              or out.u[1] != out.u_raw[1])
         return out, 2 * zmp.windup_reset + 4 * zmp.generator_bounded

@@ -52,11 +52,12 @@ POSE, POSITION, ROTATION = (0, 1, 2, 3, 4, 5), (0, 1, 2), (3, 4, 5)
 
 def _vector(value: npt.ArrayLike, shape: tuple[int, ...],
             what: str) -> np.ndarray:
-    """Float copy of ``value`` of the given shape.
+    """``value`` as a float array of the given shape.
 
-    No finiteness check: a NaN target fails the solve.
+    Not a copy when it is one already: the core copies what it keeps. No
+    finiteness check: a NaN target fails the solve.
     """
-    arr = np.array(value, dtype=float)
+    arr = np.asarray(value, dtype=float)
     if arr.shape != shape:
         raise InvalidConfig(
             f"Expected {what} of shape {shape}, got {arr.shape}")

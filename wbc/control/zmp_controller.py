@@ -319,11 +319,23 @@ class IndirectZmpController:
         Raises:
             InvalidState: An argument of the wrong shape or non-finite.
         """
-        c = _vec2("c", c)
-        dc = _vec2("dc", dc)
-        p_ref = _vec2("p_ref", p_ref)
-        c_ref = _vec2("c_ref", c_ref)
-        dc_ref = _vec2("dc_ref", dc_ref)
+        return self.advance(_vec2("c", c), _vec2("dc", dc),
+                            _vec2("p_ref", p_ref), _vec2("c_ref", c_ref),
+                            _vec2("dc_ref", dc_ref), support_polygon,
+                            zmp_offset)
+
+    def advance(self, c: np.ndarray, dc: np.ndarray, p_ref: np.ndarray,
+                c_ref: np.ndarray, dc_ref: np.ndarray,
+                support_polygon: np.ndarray | None = None,
+                zmp_offset: np.ndarray | None = None) -> ZmpControlOutput:
+        """:meth:`step` of arguments already checked (the control tick's).
+
+        Args:
+            c, dc, p_ref, c_ref, dc_ref: Float arrays of shape (2,),
+                finite (the tick's measured CoM and reference sample);
+                not checked here, and not written.
+            support_polygon, zmp_offset: As :meth:`step`'s.
+        """
         u_raw = self.control_input(c, dc, p_ref, c_ref, dc_ref)
         u = u_raw
         if self._clamp_to_support and support_polygon is not None:

@@ -90,7 +90,11 @@ class ComReference:
         raise NotImplementedError
 
     def sample(self, t: float) -> ComSample:
-        """Reference state at one time ``t``, in [s] (fast)."""
+        """Reference state at one time ``t``, in [s] (fast).
+
+        Its arrays are new ones, never written again (the control tick
+        hands them on without copies).
+        """
         raise NotImplementedError
 
     def residual(self, t: npt.ArrayLike) -> np.ndarray:

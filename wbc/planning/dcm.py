@@ -249,7 +249,7 @@ class OnlineComPlanner(ComReference):
         if t >= self._t_end:
             p = self.end
             s = p + (self._s_end - p) * math.exp(-w * (t - self._t_end))
-            return p.copy(), s, p, p
+            return p.copy(), s, p, p.copy()  # a sample's arrays are new
         t = max(t, self.t0)
         k = bisect.bisect_right(self._starts, t) - 1
         t_a = self._starts[k]

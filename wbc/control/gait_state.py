@@ -313,12 +313,14 @@ class GaitState:
         Its position between the two anchors along the line joining
         them, in [0, 1].
         """
-        cl = self._anchor["left"].translation
-        cr = self._anchor["right"].translation
+        # Python floats: a few operations, cheaper than NumPy's scalars
+        cl = self._anchor["left"].translation.tolist()
+        cr = self._anchor["right"].translation.tolist()
+        px, py = p_ref.tolist()
         dx, dy = cl[0] - cr[0], cl[1] - cr[1]
-        s = ((p_ref[0] - cr[0]) * dx + (p_ref[1] - cr[1]) * dy) / max(
+        s = ((px - cr[0]) * dx + (py - cr[1]) * dy) / max(
             dx * dx + dy * dy, 1e-9)
-        return min(max(float(s), 0.0), 1.0)
+        return min(max(s, 0.0), 1.0)
 
     # ------------------------------------------------------------------
     # the state machine

@@ -116,6 +116,12 @@ def max_servo_lag(omega2: float, gamma: float, zeta: float) -> float:
     return 2.0 * zeta * gamma / (gamma ** 2 + omega2)
 
 
+def _zmp_input(kp, kd, c, dc, p_ref, c_ref, dc_ref):
+    r"""The law (18), :math:`u = p^{ref} - k_d (\dot c^{ref} - \dot c) -
+    k_p (c^{ref} - c)`, in [m], on floats or arrays alike."""
+    return p_ref - kd * (dc_ref - dc) - kp * (c_ref - c)
+
+
 def _vec2(name: str, value: npt.ArrayLike) -> np.ndarray:
     a = value if type(value) is np.ndarray and value.dtype == float \
         else np.asarray(value, dtype=float)
@@ -189,8 +195,7 @@ class IndirectZmpController:
         self._dc = np.zeros(2)
         # cached support polygon and its half-planes n_i . p >= d_i
         self._polygon: object = None
-        self._halfplanes = np.zeros((0, 2))
-        self._offsets = np.zeros(0)
+        self._halfplanes: list[tuple[float, float, float]] = []
         self._poly_array = np.zeros((0, 2))
 
     @property
@@ -285,7 +290,12 @@ class IndirectZmpController:
                       p_ref: np.ndarray, c_ref: np.ndarray,
                       dc_ref: np.ndarray) -> np.ndarray:
         """ZMP input (18) from the real CoM, unclamped, in [m]. (2,)."""
-        return p_ref - self._kd * (dc_ref - dc) - self._kp * (c_ref - c)
+        return _zmp_input(self._kp, self._kd, c, dc, p_ref, c_ref, dc_ref)
+
+    def _inside(self, p: np.ndarray) -> bool:
+        """Whether ``p`` (2,) is in the support polygon's half-planes."""
+        x, y = p.tolist()
+        return all(nx * x + ny * y >= d for nx, ny, d in self._halfplanes)
 
     def step(self, c: npt.ArrayLike, dc: npt.ArrayLike,
              p_ref: npt.ArrayLike, c_ref: npt.ArrayLike,
@@ -336,28 +346,34 @@ class IndirectZmpController:
                 not checked here, and not written.
             support_polygon, zmp_offset: As :meth:`step`'s.
         """
-        u_raw = self.control_input(c, dc, p_ref, c_ref, dc_ref)
+        # two axes: Python floats, each axis by the same expressions as
+        # the arrays' (a NumPy call costs more than the arithmetic)
+        kp, kd = self._kp, self._kd
+        u_raw = np.array([_zmp_input(kp, kd, *axis) for axis in zip(
+            c.tolist(), dc.tolist(), p_ref.tolist(), c_ref.tolist(),
+            dc_ref.tolist())])
         u = u_raw
         if self._clamp_to_support and support_polygon is not None:
             if support_polygon is not self._polygon:
                 # a new polygon: check it once and keep its half-planes
-                # n_i . p >= d_i (inside test in two numpy operations)
+                # n_i . p >= d_i
                 poly = np.asarray(support_polygon, dtype=float)
                 if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
                     raise InvalidState(
                         f"Expected support_polygon of shape (M, 2) with "
                         f"M >= 3, got {poly.shape}")
                 e = np.roll(poly, -1, axis=0) - poly
-                self._halfplanes = np.stack([-e[:, 1], e[:, 0]], axis=1)
-                self._offsets = e[:, 0] * poly[:, 1] - e[:, 1] * poly[:, 0]
+                self._halfplanes = list(zip(
+                    (-e[:, 1]).tolist(), e[:, 0].tolist(),
+                    (e[:, 0] * poly[:, 1] - e[:, 1] * poly[:, 0]).tolist()))
                 self._polygon = support_polygon
                 self._poly_array = poly
             if zmp_offset is None:
-                if not (self._halfplanes @ u_raw >= self._offsets).all():
+                if not self._inside(u_raw):
                     u = project_to_polygon(u_raw, self._poly_array)
             else:
                 p = u_raw + zmp_offset
-                if not (self._halfplanes @ p >= self._offsets).all():
+                if not self._inside(p):
                     u = project_to_polygon(p, self._poly_array) - zmp_offset
         c_des, dc_des = self._c, self._dc
         self._windup_reset = self._generator_bounded = False
@@ -374,9 +390,14 @@ class IndirectZmpController:
             if (c_b != c_des).any() or (dc_b != dc_des).any():
                 c_des, dc_des = c_b, dc_b
                 self._generator_bounded = True
-        ddc_des = self._omega2 * (c_des - u)
-        x = c_des - u
-        self._c = u + x * self._ch + dc_des * (self._sh / self._omega)
-        self._dc = x * (self._omega * self._sh) + dc_des * self._ch
+        # the generator (16) advanced by dt, u constant over the tick
+        w, ch, sh = self._omega, self._ch, self._sh
+        x = [cd - ui for cd, ui in zip(c_des.tolist(), u.tolist())]
+        dcd = dc_des.tolist()
+        ddc_des = np.array([self._omega2 * xi for xi in x])
+        self._c = np.array([ui + xi * ch + di * (sh / w) for ui, xi, di
+                            in zip(u.tolist(), x, dcd)])
+        self._dc = np.array([xi * (w * sh) + di * ch
+                             for xi, di in zip(x, dcd)])
         return ZmpControlOutput(c_des, dc_des, ddc_des,
                                 u if u is not u_raw else u_raw.copy(), u_raw)

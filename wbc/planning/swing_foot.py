@@ -74,6 +74,7 @@ class SwingFootTrajectory:
         self.duration = float(duration)
         self.height = float(height)
         self.t_start = float(t_start)
+        self._start, self._delta = self.start.tolist(), self.delta.tolist()
 
     def at(self, t: float) -> SoleTarget:
         """Target at time ``t`` in [s] (held at the ends outside)."""
@@ -81,20 +82,23 @@ class SwingFootTrajectory:
         s = (t - self.t_start) / T
         p, dp, ddp = _min_jerk(s)
         h, dh, ddh = _bump(s)
-        inside = 0.0 < s < 1.0
-        pos = self.start[:3] + p * self.delta[:3]
+        # four coordinates: Python floats (NumPy's per-call cost exceeds
+        # the arithmetic); x, y, z then yaw
+        x0, dx = self._start, self._delta
+        pos = [x0[i] + p * dx[i] for i in range(3)]
         pos[2] += self.height * h
-        yaw = self.start[3] + p * self.delta[3]
-        vel = np.zeros(6)
-        acc = np.zeros(6)
-        if inside:
-            vel[:3] = dp / T * self.delta[:3]
+        yaw = x0[3] + p * dx[3]
+        vel = [0.0] * 6
+        acc = [0.0] * 6
+        if 0.0 < s < 1.0:
+            vel[:3] = [dp / T * d for d in dx[:3]]
             vel[2] += self.height * dh / T
-            vel[5] = dp / T * self.delta[3]
-            acc[:3] = ddp / T**2 * self.delta[:3]
+            vel[5] = dp / T * dx[3]
+            acc[:3] = [ddp / T**2 * d for d in dx[:3]]
             acc[2] += self.height * ddh / T**2
-            acc[5] = ddp / T**2 * self.delta[3]
-        return SoleTarget(pin.SE3(rotation_z(yaw), pos), vel, acc)
+            acc[5] = ddp / T**2 * dx[3]
+        return SoleTarget(pin.SE3(rotation_z(yaw), np.array(pos)),
+                          np.array(vel), np.array(acc))
 
 
 def _quintic(x0: np.ndarray, v0: np.ndarray, a0: np.ndarray,

@@ -215,8 +215,13 @@ class FrameTask(core.FrameTask):
             acceleration: Feed-forward acceleration, in [m/s^2] and
                 [rad/s^2]. Shape (6,).
         """
-        M = _transform(transform_frame_to_world,
-                       f"the target of frame task '{self.name}'")
+        self._set_pose(_transform(transform_frame_to_world,
+                                  f"the target of frame task '{self.name}'"),
+                       velocity, acceleration)
+
+    def _set_pose(self, M: pin.SE3, velocity: npt.ArrayLike,
+                  acceleration: npt.ArrayLike) -> None:
+        """:meth:`set_target` of a pose already checked."""
         self._set_target(M.rotation, M.translation,
                          _vector(velocity, (6,), "target velocity"),
                          _vector(acceleration, (6,), "target acceleration"))
@@ -255,8 +260,9 @@ class SoleTask(FrameTask):
             velocity: Target sole velocity. Shape (6,).
             acceleration: Feed-forward sole acceleration. Shape (6,).
         """
-        M = _transform(transform_sole_to_world, "the swing_transform target")
-        super().set_target(M, velocity, acceleration)
+        self._set_pose(_transform(transform_sole_to_world,
+                                  "the swing_transform target"),
+                       velocity, acceleration)
 
 
 class OrientationTask(FrameTask):

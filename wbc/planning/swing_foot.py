@@ -7,7 +7,7 @@ and acceleration vanish at lift-off and touchdown.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -35,8 +35,7 @@ def _bump(s: float) -> tuple[float, float, float]:
     return h, dh, ddh
 
 
-@dataclass(frozen=True)
-class SoleTarget:
+class SoleTarget(NamedTuple):
     """Desired sole pose, velocity and acceleration in the world frame.
 
     Attributes:

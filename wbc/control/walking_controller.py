@@ -127,10 +127,9 @@ class WalkingController:
             timer.begin()
         if not self._ready:
             self.reset(q, v)
-        # the tick's one Pinocchio pass (it checks q's and v's sizes and
-        # finiteness, InvalidState)
-        self._qp.update_state(q, v)
+        check_state(self._robot.model, q, v)
         check_forces(contact_forces)
+        self._qp.update_state(q, v)  # the tick's one Pinocchio pass
         com, dcom = self._tick.com, self._tick.vcom
         if timer is not None:
             timer.lap("model_update")

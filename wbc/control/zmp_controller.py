@@ -122,6 +122,23 @@ def _zmp_input(kp, kd, c, dc, p_ref, c_ref, dc_ref):
     return p_ref - kd * (dc_ref - dc) - kp * (c_ref - c)
 
 
+def _generator_step(omega2, omega, ch, sh, c_des, dc_des, u):
+    r"""The generator (16) over one period for a constant input ``u``.
+
+    :math:`\ddot c^d = \omega_n^2 (c^d - u)` now, and the state after
+    ``dt``: :math:`u + x \cosh \omega_n dt + \dot c^d \sinh(\omega_n
+    dt) / \omega_n`, :math:`x \omega_n \sinh \omega_n dt + \dot c^d
+    \cosh \omega_n dt` with :math:`x = c^d - u` (``ch``, ``sh``: the cosh
+    and sinh); on floats or arrays alike.
+
+    Returns:
+        ``(ddc_des, c_next, dc_next)``.
+    """
+    x = c_des - u
+    return (omega2 * x, u + x * ch + dc_des * (sh / omega),
+            x * (omega * sh) + dc_des * ch)
+
+
 def _vec2(name: str, value: npt.ArrayLike) -> np.ndarray:
     a = value if type(value) is np.ndarray and value.dtype == float \
         else np.asarray(value, dtype=float)
@@ -390,14 +407,10 @@ class IndirectZmpController:
             if (c_b != c_des).any() or (dc_b != dc_des).any():
                 c_des, dc_des = c_b, dc_b
                 self._generator_bounded = True
-        # the generator (16) advanced by dt, u constant over the tick
-        w, ch, sh = self._omega, self._ch, self._sh
-        x = [cd - ui for cd, ui in zip(c_des.tolist(), u.tolist())]
-        dcd = dc_des.tolist()
-        ddc_des = np.array([self._omega2 * xi for xi in x])
-        self._c = np.array([ui + xi * ch + di * (sh / w) for ui, xi, di
-                            in zip(u.tolist(), x, dcd)])
-        self._dc = np.array([xi * (w * sh) + di * ch
-                             for xi, di in zip(x, dcd)])
+        # the generator (16) advanced by dt, per axis on floats
+        w2, w, ch, sh = self._omega2, self._omega, self._ch, self._sh
+        axes = [_generator_step(w2, w, ch, sh, *axis) for axis in zip(
+            c_des.tolist(), dc_des.tolist(), u.tolist())]
+        ddc_des, self._c, self._dc = (np.array(col) for col in zip(*axes))
         return ZmpControlOutput(c_des, dc_des, ddc_des,
                                 u if u is not u_raw else u_raw.copy(), u_raw)

@@ -52,11 +52,12 @@ POSE, POSITION, ROTATION = (0, 1, 2, 3, 4, 5), (0, 1, 2), (3, 4, 5)
 
 def _vector(value: npt.ArrayLike, shape: tuple[int, ...],
             what: str) -> np.ndarray:
-    """Float copy of ``value`` of the given shape.
+    """``value`` as a float array of the given shape.
 
-    No finiteness check: a NaN target fails the solve.
+    Not a copy when it is one already: the core copies what it keeps. No
+    finiteness check: a NaN target fails the solve.
     """
-    arr = np.array(value, dtype=float)
+    arr = np.asarray(value, dtype=float)
     if arr.shape != shape:
         raise InvalidConfig(
             f"Expected {what} of shape {shape}, got {arr.shape}")
@@ -214,8 +215,13 @@ class FrameTask(core.FrameTask):
             acceleration: Feed-forward acceleration, in [m/s^2] and
                 [rad/s^2]. Shape (6,).
         """
-        M = _transform(transform_frame_to_world,
-                       f"the target of frame task '{self.name}'")
+        self._set_pose(_transform(transform_frame_to_world,
+                                  f"the target of frame task '{self.name}'"),
+                       velocity, acceleration)
+
+    def _set_pose(self, M: pin.SE3, velocity: npt.ArrayLike,
+                  acceleration: npt.ArrayLike) -> None:
+        """:meth:`set_target` of a pose already checked."""
         self._set_target(M.rotation, M.translation,
                          _vector(velocity, (6,), "target velocity"),
                          _vector(acceleration, (6,), "target acceleration"))
@@ -254,8 +260,9 @@ class SoleTask(FrameTask):
             velocity: Target sole velocity. Shape (6,).
             acceleration: Feed-forward sole acceleration. Shape (6,).
         """
-        M = _transform(transform_sole_to_world, "the swing_transform target")
-        super().set_target(M, velocity, acceleration)
+        self._set_pose(_transform(transform_sole_to_world,
+                                  "the swing_transform target"),
+                       velocity, acceleration)
 
 
 class OrientationTask(FrameTask):

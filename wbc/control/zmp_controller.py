@@ -116,6 +116,29 @@ def max_servo_lag(omega2: float, gamma: float, zeta: float) -> float:
     return 2.0 * zeta * gamma / (gamma ** 2 + omega2)
 
 
+def _zmp_input(kp, kd, c, dc, p_ref, c_ref, dc_ref):
+    r"""The law (18), :math:`u = p^{ref} - k_d (\dot c^{ref} - \dot c) -
+    k_p (c^{ref} - c)`, in [m], on floats or arrays alike."""
+    return p_ref - kd * (dc_ref - dc) - kp * (c_ref - c)
+
+
+def _generator_step(omega2, omega, ch, sh, c_des, dc_des, u):
+    r"""The generator (16) over one period for a constant input ``u``.
+
+    :math:`\ddot c^d = \omega_n^2 (c^d - u)` now, and the state after
+    ``dt``: :math:`u + x \cosh \omega_n dt + \dot c^d \sinh(\omega_n
+    dt) / \omega_n`, :math:`x \omega_n \sinh \omega_n dt + \dot c^d
+    \cosh \omega_n dt` with :math:`x = c^d - u` (``ch``, ``sh``: the cosh
+    and sinh); on floats or arrays alike.
+
+    Returns:
+        ``(ddc_des, c_next, dc_next)``.
+    """
+    x = c_des - u
+    return (omega2 * x, u + x * ch + dc_des * (sh / omega),
+            x * (omega * sh) + dc_des * ch)
+
+
 def _vec2(name: str, value: npt.ArrayLike) -> np.ndarray:
     a = value if type(value) is np.ndarray and value.dtype == float \
         else np.asarray(value, dtype=float)
@@ -189,8 +212,7 @@ class IndirectZmpController:
         self._dc = np.zeros(2)
         # cached support polygon and its half-planes n_i . p >= d_i
         self._polygon: object = None
-        self._halfplanes = np.zeros((0, 2))
-        self._offsets = np.zeros(0)
+        self._halfplanes: list[tuple[float, float, float]] = []
         self._poly_array = np.zeros((0, 2))
 
     @property
@@ -285,7 +307,12 @@ class IndirectZmpController:
                       p_ref: np.ndarray, c_ref: np.ndarray,
                       dc_ref: np.ndarray) -> np.ndarray:
         """ZMP input (18) from the real CoM, unclamped, in [m]. (2,)."""
-        return p_ref - self._kd * (dc_ref - dc) - self._kp * (c_ref - c)
+        return _zmp_input(self._kp, self._kd, c, dc, p_ref, c_ref, dc_ref)
+
+    def _inside(self, p: np.ndarray) -> bool:
+        """Whether ``p`` (2,) is in the support polygon's half-planes."""
+        x, y = p.tolist()
+        return all(nx * x + ny * y >= d for nx, ny, d in self._halfplanes)
 
     def step(self, c: npt.ArrayLike, dc: npt.ArrayLike,
              p_ref: npt.ArrayLike, c_ref: npt.ArrayLike,
@@ -319,33 +346,51 @@ class IndirectZmpController:
         Raises:
             InvalidState: An argument of the wrong shape or non-finite.
         """
-        c = _vec2("c", c)
-        dc = _vec2("dc", dc)
-        p_ref = _vec2("p_ref", p_ref)
-        c_ref = _vec2("c_ref", c_ref)
-        dc_ref = _vec2("dc_ref", dc_ref)
-        u_raw = self.control_input(c, dc, p_ref, c_ref, dc_ref)
+        return self.advance(_vec2("c", c), _vec2("dc", dc),
+                            _vec2("p_ref", p_ref), _vec2("c_ref", c_ref),
+                            _vec2("dc_ref", dc_ref), support_polygon,
+                            zmp_offset)
+
+    def advance(self, c: np.ndarray, dc: np.ndarray, p_ref: np.ndarray,
+                c_ref: np.ndarray, dc_ref: np.ndarray,
+                support_polygon: np.ndarray | None = None,
+                zmp_offset: np.ndarray | None = None) -> ZmpControlOutput:
+        """:meth:`step` of arguments already checked (the control tick's).
+
+        Args:
+            c, dc, p_ref, c_ref, dc_ref: Float arrays of shape (2,),
+                finite (the tick's measured CoM and reference sample);
+                not checked here, and not written.
+            support_polygon, zmp_offset: As :meth:`step`'s.
+        """
+        # two axes: Python floats, each axis by the same expressions as
+        # the arrays' (a NumPy call costs more than the arithmetic)
+        kp, kd = self._kp, self._kd
+        u_raw = np.array([_zmp_input(kp, kd, *axis) for axis in zip(
+            c.tolist(), dc.tolist(), p_ref.tolist(), c_ref.tolist(),
+            dc_ref.tolist())])
         u = u_raw
         if self._clamp_to_support and support_polygon is not None:
             if support_polygon is not self._polygon:
                 # a new polygon: check it once and keep its half-planes
-                # n_i . p >= d_i (inside test in two numpy operations)
+                # n_i . p >= d_i
                 poly = np.asarray(support_polygon, dtype=float)
                 if poly.ndim != 2 or poly.shape[1] != 2 or len(poly) < 3:
                     raise InvalidState(
                         f"Expected support_polygon of shape (M, 2) with "
                         f"M >= 3, got {poly.shape}")
                 e = np.roll(poly, -1, axis=0) - poly
-                self._halfplanes = np.stack([-e[:, 1], e[:, 0]], axis=1)
-                self._offsets = e[:, 0] * poly[:, 1] - e[:, 1] * poly[:, 0]
+                self._halfplanes = list(zip(
+                    (-e[:, 1]).tolist(), e[:, 0].tolist(),
+                    (e[:, 0] * poly[:, 1] - e[:, 1] * poly[:, 0]).tolist()))
                 self._polygon = support_polygon
                 self._poly_array = poly
             if zmp_offset is None:
-                if not (self._halfplanes @ u_raw >= self._offsets).all():
+                if not self._inside(u_raw):
                     u = project_to_polygon(u_raw, self._poly_array)
             else:
                 p = u_raw + zmp_offset
-                if not (self._halfplanes @ p >= self._offsets).all():
+                if not self._inside(p):
                     u = project_to_polygon(p, self._poly_array) - zmp_offset
         c_des, dc_des = self._c, self._dc
         self._windup_reset = self._generator_bounded = False
@@ -362,9 +407,10 @@ class IndirectZmpController:
             if (c_b != c_des).any() or (dc_b != dc_des).any():
                 c_des, dc_des = c_b, dc_b
                 self._generator_bounded = True
-        ddc_des = self._omega2 * (c_des - u)
-        x = c_des - u
-        self._c = u + x * self._ch + dc_des * (self._sh / self._omega)
-        self._dc = x * (self._omega * self._sh) + dc_des * self._ch
+        # the generator (16) advanced by dt, per axis on floats
+        w2, w, ch, sh = self._omega2, self._omega, self._ch, self._sh
+        axes = [_generator_step(w2, w, ch, sh, *axis) for axis in zip(
+            c_des.tolist(), dc_des.tolist(), u.tolist())]
+        ddc_des, self._c, self._dc = (np.array(col) for col in zip(*axes))
         return ZmpControlOutput(c_des, dc_des, ddc_des,
                                 u if u is not u_raw else u_raw.copy(), u_raw)

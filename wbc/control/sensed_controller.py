@@ -21,6 +21,7 @@ from .contact_observer import ContactObserver
 from .estimator import Estimate, StateEstimator
 from .measurement import SensorReadings
 from .outputs import ControlOutput
+from .settings import EstimatorConfig
 from .timing import TickTimer
 from .walking_controller import WalkingController
 
@@ -38,13 +39,15 @@ class SensedController:
             the plan's world height
             (:meth:`~wbc.control.walking_controller.WalkingController.
             land_relative_to_stance`; ``[controller.estimator]
-            land_from_stance``).
+            land_from_stance``; None: its default).
     """
 
     def __init__(self, controller: WalkingController,
                  estimator: StateEstimator,
                  observer: ContactObserver | None = None,
-                 land_from_stance: bool = False):
+                 land_from_stance: bool | None = None):
+        if land_from_stance is None:
+            land_from_stance = EstimatorConfig().land_from_stance
         controller.land_relative_to_stance(land_from_stance)
         self.controller = controller
         self.estimator = estimator

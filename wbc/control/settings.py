@@ -334,7 +334,7 @@ class EstimatorConfig:
     observer_force: float = setting(0.03, gt=0.0, le=1.0)
     slip_speed: float = setting(0.15, gt=0.0)
     slip_gate: float = setting(16.27, gt=0.0)
-    land_from_stance: bool = setting(False)
+    land_from_stance: bool = setting(True)
 
     def __post_init__(self) -> None:
         """Check types and ranges (see :func:`wbc.schema.check_fields`)."""

@@ -24,6 +24,7 @@ from wbc.control.estimator import (
     VEL,
     Estimate,
     FilterState,
+    start_covariance,
 )
 from wbc.control.measurement import SensorReadings
 from wbc.control.settings import EstimatorConfig
@@ -300,13 +301,7 @@ class NumpyEstimator:
         state = FilterState(imu.rotation.copy(), vel.copy(),
                             imu.translation.copy(),
                             {s: np.zeros(3) for s in SIDES})
-        P = np.zeros((N_ERR, N_ERR))
-        P[ROT, ROT] = np.diag([c.initial_tilt ** 2, c.initial_tilt ** 2,
-                               c.initial_yaw ** 2])
-        P[VEL, VEL] = c.initial_velocity ** 2 * np.eye(3)
-        P[POS, POS] = c.initial_position ** 2 * np.eye(3)
-        P[BG, BG] = c.initial_gyro_bias ** 2 * np.eye(3)
-        P[BA, BA] = c.initial_accel_bias ** 2 * np.eye(3)
+        P = start_covariance(c, imu.rotation, self.g)
         noise = {"gyro": imu_spec.gyro_noise ** 2,
                  "accel": imu_spec.accel_noise ** 2,
                  "gyro_walk": imu_spec.gyro_bias_walk ** 2,

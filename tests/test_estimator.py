@@ -182,9 +182,10 @@ def test_a_slipping_stance_foot_is_not_believed(loaded):
     assert np.linalg.norm(est2.ekf.x.velocity) > 0.05
 
 
-def _start_error(cfg, rng):
-    """A start error drawn from the filter's start covariance, and the
-    sensors' turn-on biases it implies (the estimate starts at zero)."""
+def _start_error(cfg, rng, gyro_cov):
+    """A start error drawn from the filter's start covariance (its
+    gyroscope bias block ``gyro_cov``, (3, 3)), and the sensors' turn-on
+    biases it implies (the estimate starts at zero)."""
     from wbc.control.estimator import CONTACT, N_ERR, ROT
 
     xi = np.zeros(N_ERR)
@@ -194,10 +195,38 @@ def _start_error(cfg, rng):
     xi[POS] = rng.normal(0.0, cfg.initial_position, 3)
     for sl in CONTACT.values():
         xi[sl] = xi[POS]  # the soles anchored where the base is believed
-    gyro = rng.normal(0.0, cfg.initial_gyro_bias, 3)
+    gyro = rng.multivariate_normal(np.zeros(3), gyro_cov)
     accel = rng.normal(0.0, cfg.initial_accel_bias, 3)
     xi[BG], xi[BA] = -gyro, -accel
     return xi, gyro, accel
+
+
+@pytest.mark.slow
+def test_the_contacts_do_not_make_the_yaw_worse_than_the_gyroscope(
+        loaded, tmp_path):
+    """Yaw is not observable from point contacts but through both soles'
+    places in double support: over walk (a) on the Pinocchio plant,
+    replayed through the sensors (no gyroscope bias) from the true start,
+    the filter's yaw error stays within three standard deviations of the
+    gyroscope's own integrated noise (angle random walk and bias random
+    walk): fusing the soles must not steer the yaw, nor learn a yaw-rate
+    bias the gyroscope does not have."""
+    from wbc.app.config import WalkConfig
+    from wbc.app.walk import run_walk
+    from wbc.simulation.estimation import replay
+
+    robot = loaded("talos_reduced")
+    walk = run_walk(WalkConfig(gait="straight"), out_dir=tmp_path,
+                    plots=False, replay=False)
+    log = walk.log
+    out = replay(robot, log)
+    imu = robot.description.sensors.imu
+    t = np.asarray(log["t"])
+    sigma = np.sqrt(imu.gyro_noise ** 2 * t
+                    + imu.gyro_bias_walk ** 2 * t ** 3 / 3)
+    yaw = out["imu_error"][:, 2]
+    assert t[-1] > 10.0  # the ten steps
+    assert np.all(np.abs(yaw) <= 3 * sigma[-1])
 
 
 @pytest.mark.slow
@@ -219,8 +248,12 @@ def test_the_filter_is_consistent_over_a_recorded_walk(recorded_walk,
     spec = robot.description.sensors
     runs = 2
     total = 0.0
+    start = StateEstimator(robot, cfg, spec)
+    start.reset(log["q"][0], log["v"][0])
+    gyro_cov = start.ekf.P[BG, BG]
     for seed in range(runs):
-        xi, gyro, accel = _start_error(cfg, np.random.default_rng(seed))
+        xi, gyro, accel = _start_error(cfg, np.random.default_rng(seed),
+                                       gyro_cov)
         biased = dataclasses.replace(spec, imu=dataclasses.replace(
             spec.imu, gyro_bias=tuple(gyro), accel_bias=tuple(accel)))
         out = replay(robot, log, seed=seed, sensors=biased, config=cfg,

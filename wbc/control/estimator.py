@@ -158,6 +158,34 @@ class Estimate:
     covariance: np.ndarray
 
 
+def start_covariance(config: EstimatorConfig, rotation: np.ndarray,
+                     gravity: np.ndarray) -> np.ndarray:
+    """The error covariance at the walk's start, (21, 21).
+
+    The biases start unknown (zero): the sensors' own turn-on biases are
+    what the filter learns. The gyroscope's bias about the vertical (the
+    yaw rate's, which gravity does not show) has its own, narrower, prior
+    (``initial_yaw_rate_bias``).
+
+    Args:
+        config: The filter's settings (its ``initial_*``).
+        rotation: The IMU frame's world rotation at the start. (3, 3).
+        gravity: World gravity, in [m/s^2]. Shape (3,).
+    """
+    c = config
+    P = np.zeros((N_ERR, N_ERR))
+    P[ROT, ROT] = np.diag([c.initial_tilt ** 2, c.initial_tilt ** 2,
+                           c.initial_yaw ** 2])
+    P[VEL, VEL] = c.initial_velocity ** 2 * np.eye(3)
+    P[POS, POS] = c.initial_position ** 2 * np.eye(3)
+    up = np.asarray(rotation).T @ (-gravity / np.linalg.norm(gravity))
+    P[BG, BG] = (c.initial_gyro_bias ** 2 * np.eye(3)
+                 + (c.initial_yaw_rate_bias ** 2 - c.initial_gyro_bias ** 2)
+                 * np.outer(up, up))
+    P[BA, BA] = c.initial_accel_bias ** 2 * np.eye(3)
+    return P
+
+
 class StateEstimator:
     """Sensor readings into the controller's state (see the module).
 
@@ -218,16 +246,7 @@ class StateEstimator:
         imu = d.oMf[self._imu]
         vel = pin.getFrameVelocity(m, d, self._imu,
                                    pin.LOCAL_WORLD_ALIGNED).linear
-        c = self.config
-        # the biases start unknown (zero): the sensors' own turn-on biases
-        # are what the filter learns
-        P = np.zeros((N_ERR, N_ERR))
-        P[ROT, ROT] = np.diag([c.initial_tilt ** 2, c.initial_tilt ** 2,
-                               c.initial_yaw ** 2])
-        P[VEL, VEL] = c.initial_velocity ** 2 * np.eye(3)
-        P[POS, POS] = c.initial_position ** 2 * np.eye(3)
-        P[BG, BG] = c.initial_gyro_bias ** 2 * np.eye(3)
-        P[BA, BA] = c.initial_accel_bias ** 2 * np.eye(3)
+        P = start_covariance(self.config, imu.rotation, self.g)
         self._core.reset(imu.rotation, vel, imu.translation, P,
                          np.ascontiguousarray(q[7:], dtype=float),
                          np.ascontiguousarray(v[6:], dtype=float))
@@ -277,4 +296,4 @@ class StateEstimator:
 
 
 __all__ = ["CONTACT", "Estimate", "FilterState", "InvariantEkf",
-           "StateEstimator"]
+           "StateEstimator", "start_covariance"]

@@ -294,7 +294,14 @@ class EstimatorConfig:
         initial_velocity: Of the start velocity, in [m/s].
         initial_tilt: Of the start roll and pitch, in [rad].
         initial_yaw: Of the start yaw, in [rad].
-        initial_gyro_bias: Of the gyroscope's start bias, in [rad/s].
+        initial_gyro_bias: Of the gyroscope's start bias about the
+            horizontal axes, in [rad/s].
+        initial_yaw_rate_bias: Of its start bias about the vertical (the
+            yaw rate's), in [rad/s]: gravity does not show it, so the
+            filter learns it from the soles' contact points alone, and a
+            prior wider than the gyroscope's own bias lets their
+            sub-millimetre disagreements steer the yaw (and, through it,
+            the position far from the start).
         initial_accel_bias: Of the accelerometer's start bias, [m/s^2].
         contact_force: Normal force on an ankle sensor above which its
             foot is in contact, as a fraction of the robot's weight.
@@ -327,6 +334,7 @@ class EstimatorConfig:
     initial_tilt: float = setting(1e-2, gt=0.0)
     initial_yaw: float = setting(1e-3, gt=0.0)
     initial_gyro_bias: float = setting(1e-2, gt=0.0)
+    initial_yaw_rate_bias: float = setting(1e-3, gt=0.0)
     initial_accel_bias: float = setting(0.1, gt=0.0)
     contact_force: float = setting(0.1, gt=0.0, le=1.0)
     contact_height: float = setting(0.005, gt=0.0)

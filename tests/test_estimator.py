@@ -221,12 +221,12 @@ def test_the_contacts_do_not_make_the_yaw_worse_than_the_gyroscope(
     log = walk.log
     out = replay(robot, log)
     imu = robot.description.sensors.imu
-    t = np.asarray(log["t"])
-    sigma = np.sqrt(imu.gyro_noise ** 2 * t
-                    + imu.gyro_bias_walk ** 2 * t ** 3 / 3)
+    T = float(log["t"][-1])  # [s]
+    sigma = math.sqrt(imu.gyro_noise ** 2 * T
+                      + imu.gyro_bias_walk ** 2 * T ** 3 / 3)  # [rad]
     yaw = out["imu_error"][:, 2]
-    assert t[-1] > 10.0  # the ten steps
-    assert np.all(np.abs(yaw) <= 3 * sigma[-1])
+    assert T > 10.0  # the ten steps
+    assert np.all(np.abs(yaw) <= 3 * sigma)
 
 
 @pytest.mark.slow

@@ -298,6 +298,21 @@ def phase_masks(stance: np.ndarray, excluded: set[int] | None = None
     return {"double": keep & (n_down == 2), "single": keep & (n_down == 1)}
 
 
+#: The ticks where the contact state switches: the first of single support
+#: (a lift-off) and the first of double support after it (a touchdown).
+SWITCHES = ("liftoff", "touchdown")
+
+
+def switch_masks(stance: np.ndarray, excluded: set[int] | None = None
+                 ) -> dict[str, np.ndarray]:
+    """Masks of the :data:`SWITCHES` ticks (as :func:`phase_masks`)."""
+    phases = phase_masks(stance, excluded)
+    n_down = stance.sum(axis=1)
+    change = np.r_[False, n_down[1:] != n_down[:-1]]
+    return {"liftoff": change & phases["single"],
+            "touchdown": change & phases["double"]}
+
+
 def _stats(x: np.ndarray) -> tuple[float, float]:
     if len(x) == 0:
         return float("nan"), float("nan")
@@ -336,6 +351,10 @@ def probed_walk(robot: RobotModel, config: WalkConfig,
         st[f"tick_count_{ph}"] = int(masks[ph].sum())
         for part in arr:
             _put(st, f"tick_{part}_{ph}", arr[part][masks[ph]])
+    for sw, mask in switch_masks(log["stance"], probe.excluded).items():
+        st[f"tick_count_{sw}"] = int(mask.sum())
+        for part in arr:
+            _put(st, f"tick_{part}_{sw}", arr[part][mask])
     _put(st, "plant_step", probe.plant_step)
     sim = len(log["t"]) * config.control_dt
     st.update(sim_time=sim, wall_time=wall,
@@ -435,6 +454,33 @@ def backends_in_the_loop(robot: RobotModel, config: WalkConfig,
                          for i in (1, 2)])
             out[f"loop_ratio_{b}_proxqp_tick_{ph}"] = float(d / p)
     return out
+
+
+#: The parts shown at the contact switches: (bench.json part, label).
+_SWITCH_PARTS = (("total", "total (probed)"),
+                 ("ctl_contacts", "contacts"),
+                 ("ctl_regulation", "regulation (ZMP controller)"),
+                 ("ctl_targets", "task targets (swing)"),
+                 ("ctl_qp_solve", "QP solve"))
+
+
+def _switch_table(res: dict[str, Any]) -> list[str]:
+    """The tick at the contact switches against the phases' medians."""
+    if "tick_total_liftoff_median" not in res:
+        return []
+    lines = ["", f"At the contact switches of the probed walk (lift-offs: "
+             f"{res.get('tick_count_liftoff')}, touchdowns: "
+             f"{res.get('tick_count_touchdown')} ticks), medians:", "",
+             "| tick part [ms] | lift-off | touchdown | double support |"
+             " single support |", "|---|---|---|---|---|"]
+    for part, label in _SWITCH_PARTS:
+        k = f"tick_{part}"
+        lines.append(
+            f"| {label} | {_ms(res.get(f'{k}_liftoff_median'))} | "
+            f"{_ms(res.get(f'{k}_touchdown_median'))} | "
+            f"{_ms(res.get(f'{k}_double_median'))} | "
+            f"{_ms(res.get(f'{k}_single_median'))} |")
+    return lines
 
 
 def _backend_table(res: dict[str, Any]) -> str:
@@ -899,6 +945,7 @@ def format_tables(res: dict[str, Any], solver_table: str = "") -> str:
                 f"{res[f'ratio_wbc_tsid{s}_single']:.2f} | |")
     lines.append(f"| ticks | {res.get('tick_count_double')} | | "
                  f"{res.get('tick_count_single')} | |")
+    lines += _switch_table(res)
     lines += ["", "| walk (a) and plant | value |", "|---|---|",
               f"| plant step median / p99 [ms] | "
               f"{_ms(res.get('plant_step_median'))} / "

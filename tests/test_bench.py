@@ -53,6 +53,10 @@ def test_bench_json_has_finite_positive_times(bench):
                    and data[k] > 0)}
     assert not bad
     assert data["tick_count_double"] > 0 and data["tick_count_single"] > 0
+    # the walk cut at 1.3 s lifts one foot once (at 1.0 s), lands none
+    assert data["tick_count_liftoff"] == 1
+    assert data["tick_count_touchdown"] == 0
+    assert math.isfinite(data["tick_total_liftoff_median"])
     assert data["walk_a_fell"] is False
     assert data["walk_a_sim_time"] == pytest.approx(1.301, abs=2e-3)
     for k in ("cpu_model", "python", "version_pin", "version_proxsuite"):

@@ -139,11 +139,13 @@ def trial(case: Case, controller: dict[str, Any], plant: str
         plan = gaits.in_place_plan(robot, duration=6.0 + 2 * 1.1 + 1.0,
                                    timing=gaits.Timing(0.8, 0.3, 6.0))
         config = WalkConfig(robot=ROBOT, plan=plan, pushes=(push,),
-                            controller=controller, plant=plant)
+                            controller=controller, plant=plant,
+                            state="true")
     else:
         config = WalkConfig(robot=ROBOT, gait="straight", steps=10,
                             step_length=0.25, pushes=(push,),
-                            controller=controller, plant=plant)
+                            controller=controller, plant=plant,
+                            state="true")
     walk = build_walk(config)
     rec = walk.recorder()
     wall = time.perf_counter()

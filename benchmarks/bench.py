@@ -105,8 +105,13 @@ PARTS = ("model_update", "assembly", "assembly_qp", "assembly_controller",
 
 
 def walk_a(steps: int = 10) -> WalkConfig:
-    """Walk (a) of docs/walking.md (``steps`` steps of 0.25 m, 1 kHz)."""
-    return WalkConfig(gait="straight", steps=steps, step_length=0.25)
+    """Walk (a) (``steps`` steps of 0.25 m, 1 kHz), on the true state.
+
+    The state TSID's replay and the baseline commit tick on: the
+    estimator's cost per tick is measured apart (docs/estimation.md).
+    """
+    return WalkConfig(gait="straight", steps=steps, step_length=0.25,
+                      state="true")
 
 
 # ----------------------------------------------------------------------

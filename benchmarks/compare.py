@@ -65,7 +65,10 @@ from wbc.app.walk import build_walk
 from wbc.simulation.loop import simulate
 from wbc.simulation.metrics import summarize
 steps = int(sys.argv[1])
-config = WalkConfig(steps=steps, plant=sys.argv[2])
+# on the plant's true state, the only state of a tree before the estimator
+true_state = {"state": "true"} if "state" in {
+    f.name for f in __import__("dataclasses").fields(WalkConfig)} else {}
+config = WalkConfig(steps=steps, plant=sys.argv[2], **true_state)
 walk = build_walk(config)
 class PlantSteps:  # keeps the plant steps the loop records, nothing else
     def __init__(self):

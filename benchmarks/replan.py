@@ -46,7 +46,8 @@ def replan_timings(duration: float = 8.0, every: int = 20) -> dict:
     """
     config = WalkConfig(gait="velocity", single_support=0.7,
                         double_support=0.2, duration=duration,
-                        commands=((0.5, VelocityCommand(0.25, 0.0, 0.0)),))
+                        commands=((0.5, VelocityCommand(0.25, 0.0, 0.0)),),
+                        state="true")
     walk = build_walk(config)
     ctl = walk.controller
     follower = ctl.follower

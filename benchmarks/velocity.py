@@ -52,7 +52,7 @@ def measure(name: str, timing: tuple[float, float]) -> dict:
     duration = commands[-1][0] + 3.0
     config = WalkConfig(gait="velocity", single_support=timing[0],
                         double_support=timing[1], duration=duration,
-                        commands=tuple(commands))
+                        commands=tuple(commands), state="true")
     res = run_walk(config, None, plots=False, replay=False)
     t, com, q = res.log["t"], res.log["com"], res.log["q"]
     yaw = _yaw(q)

@@ -43,14 +43,18 @@ def loaded():
 def recorded_walk(tmp_path_factory):
     """A 2-step walk with 0.5 s of settling, recorded once with its plots.
 
-    The :class:`~wbc.app.walk.WalkResult`; its run folder (``run_dir``)
-    holds ``run.npz``, ``run.json`` and the PNG plots (no replay).
+    On the plant's true state (the certificate, the gait state replayed
+    on its contact forces judge the controller apart from its
+    estimator). The :class:`~wbc.app.walk.WalkResult`; its run folder
+    (``run_dir``) holds ``run.npz``, ``run.json`` and the PNG plots (no
+    replay).
     """
     from wbc.app.config import WalkConfig
     from wbc.app.walk import run_walk
 
     out = tmp_path_factory.mktemp("recorded_walk")
-    return run_walk(WalkConfig(gait="straight", steps=2, settle_time=0.5),
+    return run_walk(WalkConfig(gait="straight", steps=2, settle_time=0.5,
+                               state="true"),
                     out_dir=out, plots=True, replay=False)
 
 

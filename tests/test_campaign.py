@@ -366,8 +366,9 @@ def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
     path.write_text('[campaign]\nname = "e"\n[walk]\nengine = "mujoco"\n')
     assert [t["engine"] for t in load_campaign(path).grid_trials()] == [
         "mujoco"]
-    path.write_text('[campaign]\nname = "e"\n[sweep]\n'
-                    'engine = ["pinocchio", "mujoco"]\nmu = [0.3, 0.8]\n')
+    path.write_text('[campaign]\nname = "e"\n[walk]\nstate = "true"\n'
+                    '[sweep]\nengine = ["pinocchio", "mujoco"]\n'
+                    'mu = [0.3, 0.8]\n')
     c = load_campaign(path)
     trials = c.grid_trials()
     assert c.swept() == ["mu", "engine"] and len(trials) == 4
@@ -382,6 +383,9 @@ def test_engine_is_a_walk_key_and_a_sweep_axis(tmp_path):
     text = json.dumps(old, sort_keys=True, separators=(",", ":"))
     assert trial_id(trials[0]) == hashlib.sha256(
         text.encode()).hexdigest()[:16]
+    # the estimate, today's default state, is not what those trials ran
+    assert trial_id(dict(trials[0], state="estimated")) != \
+        trial_id(trials[0])
     path.write_text('[campaign]\nname = "e"\n[sweep]\n'
                     'engine = ["bullet"]\n')
     with pytest.raises(InvalidConfig, match=r"\[sweep\] engine"):

@@ -286,7 +286,7 @@ def test_a_scan_tries_every_impulse_and_reports_above_the_failure():
     c = spec.campaign()
     assert c.bisection is None
     assert c.impulses == (0.0, 10.0, 20.0, 30.0, 40.0)
-    assert spec.command().endswith(" --scan")
+    assert spec.command().endswith(" --scan --state estimated")
     # a direction survived at 0-10, fell at 20, survived at 30, fell at 40
     g = c.groups[0]
     rows = [dict(g, group_id=group_id(g), push_impulse=i, survived=ok,

@@ -17,8 +17,8 @@ import pytest
 
 import wbc.app.push
 from wbc.app.campaign.spec import (
+    LATER_KEYS,
     SENSOR_KEYS,
-    SPEC_KEYS,
     load_campaign,
     trial_id,
 )
@@ -146,7 +146,9 @@ def test_the_trials_state_and_scales_reach_the_controller_and_sensors():
     walk.simulate(recorder=rec, until=0.01)
     log = rec.trimmed()
     assert "q_est" in log and len(log["q_est"]) == len(log["t"]) > 0
-    walk, ctrl, sensors = _sensors_of({})
+    # the default is the estimate; the true state reads no sensor
+    assert _sensors_of({})[2] is not None
+    walk, ctrl, sensors = _sensors_of(dict(state="true"))
     assert sensors is None and ctrl is walk.controller
     rec = walk.recorder()
     walk.simulate(recorder=rec, until=0.01)
@@ -161,13 +163,13 @@ def test_the_new_keys_at_their_defaults_leave_every_id_unchanged():
     for f in sorted(root.glob("*.toml")):
         specs += list(load_campaign(f).groups)
     for engine in ("pinocchio", "mujoco"):
-        specs += list(PushSpec(protocol="ihmc", engine=engine)
-                      .campaign().groups)
+        specs += list(PushSpec(protocol="ihmc", engine=engine,
+                               state="true").campaign().groups)
     new = ("state",) + SENSOR_KEYS
     old_ones = [s for s in specs if s["state"] == "true"]
     assert len(old_ones) > 100
     for s in old_ones:
-        assert all(s[k] == SPEC_KEYS[k] for k in new)
+        assert all(s[k] == LATER_KEYS[k] for k in new)
         assert trial_id(s) == trial_id({k: v for k, v in s.items()
                                         if k not in new})
     # off its default a key enters the id
@@ -196,7 +198,7 @@ def test_a_state_axis_sweeps_the_sensors_on_the_estimate_only(tmp_path):
     ('[sweep]\nstate = ["true", "true"]\n', r"\[sweep\].*state"),
     ('[walk]\nsensor_latency = -0.001\nstate = "estimated"\n',
      r"\[walk\].*sensor_latency"),
-    ('[sweep]\nsensor_bias_scale = [2.0]\n',
+    ('[walk]\nstate = "true"\n[sweep]\nsensor_bias_scale = [2.0]\n',
      r"\[sweep\] sensor_bias_scale: the sensors are read on the estimated "
      r"state only"),
 ])
@@ -215,8 +217,8 @@ def test_bad_sensor_axes_are_one_line(tmp_path, text, message):
 def test_sensor_scales_are_refused_on_the_true_state():
     with pytest.raises(InvalidConfig, match=r"WalkConfig sensor_latency: "
                        r"the sensors are read on the estimated state only"):
-        WalkConfig(sensor_latency=0.002)
-    WalkConfig(state="estimated", sensor_latency=0.002)
+        WalkConfig(state="true", sensor_latency=0.002)
+    WalkConfig(sensor_latency=0.002)  # the default state reads them
 
 
 @pytest.fixture
@@ -279,7 +281,9 @@ def test_the_push_campaign_runs_on_the_state_asked():
     spec = PushSpec(protocol="ihmc", state="estimated")
     assert spec.command().endswith(" --state estimated")
     assert {g["state"] for g in spec.campaign().groups} == {"estimated"}
-    assert {g["state"] for g in PushSpec().campaign().groups} == {"true"}
+    assert {g["state"] for g in PushSpec().campaign().groups} == \
+        {"estimated"}  # the default
+    assert PushSpec(state="true").command().endswith(" --state true")
 
 
 @pytest.mark.slow  # two 9 s standing walks on the estimate

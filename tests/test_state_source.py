@@ -11,6 +11,7 @@ import inspect
 import numpy as np
 import pytest
 
+from wbc.app.cli import main
 from wbc.app.config import WalkConfig, read_config_file
 from wbc.control.measurement import SensorReadings
 from wbc.control.outputs import ControlOutput
@@ -101,13 +102,14 @@ def test_state_noise_and_sensors_are_refused_together(talos):
 
 
 def test_the_state_source_is_a_setting(tmp_path):
-    assert WalkConfig().state == "true"
-    assert dataclasses.replace(WalkConfig(), state="estimated").state \
-        == "estimated"
+    assert WalkConfig().state == "estimated"  # the robot's sensors
+    assert dataclasses.replace(WalkConfig(), state="true").state == "true"
     with pytest.raises(InvalidConfig, match="state"):
         WalkConfig(state="guessed")
     path = tmp_path / "c.toml"
-    path.write_text('[state]\nsource = "estimated"\n')
+    path.write_text('[state]\nsource = "true"\n')
+    assert read_config_file(path).state.source == "true"
+    path.write_text('[state]\n')
     assert read_config_file(path).state.source == "estimated"
     path.write_text('[state]\nsource = "guessed"\n')
     with pytest.raises(InvalidConfig, match=r"\[state\].*source"):
@@ -131,3 +133,25 @@ def test_a_controller_of_the_other_state_source_is_refused(talos):
     with pytest.raises(InvalidConfig, match="Expected a Controller"):
         simulate(on_readings, plant, 0.002)
     assert on_state.given == on_readings.given == []
+
+
+def test_a_robot_without_sensors_is_refused_on_the_default_state(
+        tmp_path, monkeypatch):
+    """The estimate is the default: a description with no ``[sensors]``
+    is refused before anything runs, one line naming its file; the true
+    state runs it."""
+    from pathlib import Path
+
+    talos = (Path(__file__).resolve().parents[1] / "robots"
+             / "talos_reduced.toml").read_text()
+    cut = talos.index("[sensors.imu]")
+    text = talos[:cut].replace('name = "talos_reduced"', 'name = "blind"')
+    (tmp_path / "blind.toml").write_text(text)
+    monkeypatch.setenv("WBC_ROBOTS_PATH", str(tmp_path))
+    with pytest.raises(InvalidConfig, match=r"robot 'blind' has no "
+                       r"\[sensors\] table in .*blind.toml"):
+        WalkConfig(robot="blind")
+    assert WalkConfig(robot="blind", state="true").state == "true"
+    out = tmp_path / "out"
+    assert main(["walk", "--robot", "blind", "--out", str(out)]) == 2
+    assert not out.exists()

@@ -293,6 +293,7 @@ def report(args: argparse.Namespace) -> int:
              if v is not None}
     if args.force:
         given["force"] = True
+    given["state"] = args.state
     if args.engines:
         given.pop("walks", None)
         both = engines_report(args.out + "/engines", **given)

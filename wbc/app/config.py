@@ -23,7 +23,7 @@ from ..planning.footstep_plan import FootstepPlan
 from ..planning.gaits import MIN_STEPS
 from ..planning.velocity import VelocityCommand
 from ..schema import check_fields, declared_default, load_toml, parse, setting
-from ..simulation.loop import STATE_SOURCES
+from ..simulation.loop import DEFAULT_STATE, STATE_SOURCES
 from ..simulation.plant_base import PlantSettings
 from ..simulation.plants import ENGINES
 from ..terrain import TerrainConfig
@@ -47,6 +47,9 @@ MAX_STEP_HEIGHT_SHARE = 0.5
 #: (:meth:`~wbc.model.sensor_specs.SensorsTable.scaled`).
 SENSOR_SCALES = ("sensor_noise_scale", "sensor_bias_scale",
                  "sensor_latency")
+#: Keys of the Gaussian noise on the true state (:class:`~wbc.simulation.
+#: loop.StateNoise`): meaningless on the estimate, whose sensors are noisy.
+TRUE_STATE_NOISE = ("noise_q", "noise_v")
 
 
 @dataclass(frozen=True)
@@ -69,7 +72,7 @@ class StateTable:
             robot's sensors through the state estimator).
     """
 
-    source: str = setting("true", choices=STATE_SOURCES)
+    source: str = setting(DEFAULT_STATE, choices=STATE_SOURCES)
 
 
 @dataclass(frozen=True)
@@ -294,7 +297,7 @@ class WalkConfig:
     torque_delay: int = setting(0, ge=0)
     plant: str = setting("pinocchio", choices=ENGINES)
     terrain: TerrainConfig = setting(default_factory=TerrainConfig)
-    state: str = setting("true", choices=STATE_SOURCES)
+    state: str = setting(DEFAULT_STATE, choices=STATE_SOURCES)
     sensor_noise_scale: float = setting(1.0, ge=0.0)
     sensor_bias_scale: float = setting(1.0, ge=0.0)
     sensor_latency: float = setting(0.0, ge=0.0)
@@ -334,13 +337,23 @@ class WalkConfig:
                            self._resolve_controller())
 
     def _check_sensor_scales(self) -> None:
-        """The sensor scales only where sensors are read.
+        """The sensor scales only where sensors are read, the state noise
+        only where they are not.
 
         Raises:
             InvalidConfig: A sensor scale or latency away from its
-                default with ``state = "true"`` (no sensor is read).
+                default with ``state = "true"`` (no sensor is read), or
+                ``noise_q`` / ``noise_v`` with ``state = "estimated"``.
         """
         if self.state == "estimated":
+            for name in TRUE_STATE_NOISE:
+                value = getattr(self, name)
+                if value != declared_default(WalkConfig, name):
+                    raise InvalidConfig(
+                        f"WalkConfig {name}: the joint-state noise is of "
+                        f"the true state only (the sensors have their own:"
+                        f" sensor_noise_scale), got {value:g} with state "
+                        f"'{self.state}'", key=name)
             return
         for name in SENSOR_SCALES:
             value = getattr(self, name)
@@ -513,11 +526,18 @@ class WalkConfig:
         (``[walking] com_height``); no model is built.
 
         Raises:
-            InvalidConfig: Unknown key or wrong value.
+            InvalidConfig: Unknown key or wrong value, or the estimated
+                state for a robot without a ``[sensors]`` table.
             InvalidGains: Gains outside (19), unless
                 ``check_gain_condition = false``.
         """
         desc = find_description(self.robot)
+        if self.state == "estimated" and desc.sensors is None:
+            raise InvalidConfig(
+                f"WalkConfig state: robot '{self.robot}' has no [sensors] "
+                f"table in {desc.path} (the estimate reads them; state "
+                f"'true', --state true, runs on the plant's state)",
+                key="state")
         cfg = ControllerConfig.for_description(
             desc, self.controller_overrides(), source=self._source)
         if any(k in self.controller for k in GAIN_KEYS):

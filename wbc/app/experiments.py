@@ -27,6 +27,10 @@ from .outputs import claim_doc, claim_output
 from .walk import run_walk
 
 SECTION = "## On the whole body"
+#: What the experiments' controller measures: the plant's true state (the
+#: certificate bounds the controller's error; on the estimate the sensor
+#: noise in the commanded ZMP loosens it, docs/estimation.md).
+EXPERIMENT_STATE = "true"
 #: The figures the section shows, written to ``img/`` beside the doc.
 FIGURES = ("wholebody_certificate.png", "wholebody_initial_errors.png")
 OFFSETS = (0.01, 0.02, 0.05)  # initial CoM errors, in [m]
@@ -90,7 +94,7 @@ def _walk(out: Path, controller: dict[str, Any], stand: float = 1.0,
                              step_length=0.25,
                              timing=Timing(initial_double_support=stand))
         return WalkConfig(settle_time=0.5, controller=controller,
-                          plan=plan)
+                          plan=plan, state=EXPERIMENT_STATE)
 
     return _certified(out, config, reuse)
 
@@ -109,7 +113,8 @@ def _stand(out: Path, controller: dict[str, Any], duration: float = 8.0,
             double_support=0.3, initial_double_support=duration / 2,
             final_double_support=duration / 2, sole_x=d.sole_x,
             sole_y=d.sole_y)
-        return WalkConfig(plan=plan, settle_time=0.0, controller=controller)
+        return WalkConfig(plan=plan, settle_time=0.0, controller=controller,
+                          state=EXPERIMENT_STATE)
 
     return _certified(out, config, reuse)
 

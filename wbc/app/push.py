@@ -268,9 +268,8 @@ class PushSpec:
                    else "") + self._state_option())
 
     def _state_option(self) -> str:
-        """`` --state S`` away from the default, else empty."""
-        default = declared_default(WalkConfig, "state")
-        return f" --state {self.state}" if self.state != default else ""
+        """`` --state S``, always: a map's command names its state."""
+        return f" --state {self.state}"
 
     def _ihmc_command(self) -> str:
         default = PushSpec()

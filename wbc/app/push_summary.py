@@ -39,7 +39,7 @@ DATA = "data"
 COMMAND = "wbc push --protocol ihmc"
 #: The state source the maps on the estimate are compared with: the
 #: plant's truth (its maps' names carry no state).
-TRUE_STATE = STATE_SOURCES[0]
+TRUE_STATE = "true"
 #: Largest difference of a cell of a map on the estimate from the
 #: true-state map's for it to count as matched (issue 35), in [m/s].
 MATCH_TOLERANCE = 0.1
@@ -161,8 +161,9 @@ def _met(lims: list[dict[str, Any]]) -> str:
     return f"{len(met)} of {len(with_target)}"
 
 
-def _command(maps: list[dict[str, Any]], robot: str, engine: str) -> str:
-    """The command that measures ``robot`` on ``engine``.
+def _command(maps: list[dict[str, Any]], robot: str, engine: str,
+             state: str) -> str:
+    """The command that measures ``robot`` on ``engine`` on ``state``.
 
     On the grid of the first stored map (the protocol's defaults when
     none is).
@@ -179,7 +180,7 @@ def _command(maps: list[dict[str, Any]], robot: str, engine: str) -> str:
     out[len(COMMAND.split()):len(COMMAND.split())] = ["--robot", robot]
     if engine != ENGINES[0]:
         out += ["--plant", engine]
-    return " ".join(out)
+    return " ".join(out + ["--state", state])
 
 
 def summary_markdown(maps: list[dict[str, Any]], doc: str | Path) -> str:
@@ -228,7 +229,8 @@ def summary_markdown(maps: list[dict[str, Any]], doc: str | Path) -> str:
             if (robot, engine, TRUE_STATE) not in seen:
                 lines.append(
                     f"| {robot} | {engine} | {TRUE_STATE} | not measured: `"
-                    f"{_command(maps, robot, engine)} --out DIR --doc "
+                    f"{_command(maps, robot, engine, TRUE_STATE)} --out DIR "
+                    f"--doc "
                     f"{doc}` | | | | | |")
     return "\n".join(lines) + "\n"
 

@@ -8,6 +8,7 @@ why a finished walk was at its limits.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import platform
 import re
@@ -20,6 +21,7 @@ from ..exceptions import InvalidConfig
 from ..model.robot import find_description, known_robots, load_robot
 from ..planning import gaits
 from ..planning.velocity import VelocityCommand
+from ..simulation.loop import DEFAULT_STATE, STATE_SOURCES
 from ..simulation.metrics import AT_LIMIT_RATIO, joints_at_limit
 from .outputs import Output, claim_doc, claim_output
 from .walk import WalkConfig, WalkResult, run_walk
@@ -98,6 +100,26 @@ def _cell(result: WalkResult, row: tuple) -> str:
 WALKING_MARKER = "Regenerate with `wbc report`"
 
 
+def state_sentence(state: str) -> str:
+    """What the controller of a report's walks measured."""
+    if state == "true":
+        return ("The controller reads the plant's true state "
+                "(`--state true`: its q and v, the floating base's "
+                "included, and the forces at the sole corners).")
+    return ("The controller reads the robot's sensors (the description's "
+            "`[sensors]`: IMU, joint encoders, and ankle force/torque "
+            "sensors where the robot has them) through the state "
+            "estimator (`--state estimated`, the default; "
+            "docs/estimation.md); every figure is judged on the plant's "
+            "truth.")
+
+
+def _check_state(state: str) -> None:
+    if state not in STATE_SOURCES:
+        raise InvalidConfig(f"wbc report --state: expected one of "
+                            f"{list(STATE_SOURCES)}, got '{state}'")
+
+
 def _claim_runs(out_dir: str | Path, keys: list[str], force: bool
                 ) -> tuple[Output, dict[str, Output]]:
     """The report's folder and each run's (``out_dir/<key>``), claimed."""
@@ -115,8 +137,8 @@ def _wrote(out_dir: str | Path, runs: list[str],
 
 def walking_report(out_dir: str | Path = "out/report",
                    doc: str | Path | None = "docs/walking.md",
-                   walks: str = "abcd", *,
-                   force: bool = False) -> dict[str, Any]:
+                   walks: str = "abcd", *, force: bool = False,
+                   state: str = DEFAULT_STATE) -> dict[str, Any]:
     """Run the walks, write each run to ``out_dir/<walk>`` and the table.
 
     The runs' folders and ``doc`` are claimed before the first walk
@@ -127,6 +149,7 @@ def walking_report(out_dir: str | Path = "out/report",
         doc: Markdown file to write, or None.
         walks: Which walks, letters among ``abcd``.
         force: Replace earlier runs of the walks.
+        state: What the controller measures (``wbc walk --state``).
 
     Returns:
         The results per walk letter.
@@ -135,6 +158,7 @@ def walking_report(out_dir: str | Path = "out/report",
         InvalidConfig: A letter of ``walks`` names no walk, or an output
             that may not be written.
     """
+    _check_state(state)
     unknown = sorted(set(walks) - set(WALKS))
     if unknown or not walks:
         raise InvalidConfig(
@@ -149,8 +173,9 @@ def walking_report(out_dir: str | Path = "out/report",
         for key in walks:
             title, config = WALKS[key]
             print(f"walk ({key}): {title}", flush=True)
-            results[key] = run_walk(config, out_dir=runs[key],
-                                    progress=True, replay=False)
+            results[key] = run_walk(
+                dataclasses.replace(config, state=state),
+                out_dir=runs[key], progress=True, replay=False)
     if doc is not None:
         img = Path(doc).parent / "img"
         img.mkdir(parents=True, exist_ok=True)
@@ -166,8 +191,8 @@ def walking_report(out_dir: str | Path = "out/report",
             "zeta 0.707, commanded ZMP clamped to the support polygon) -> "
             "task-space QP (ProxQP) -> torques -> Pinocchio 4 contact "
             "plant (ADMM, 4 corner contacts per sole, mu 0.8, dt 1 ms). "
-            "The controller reads only q, v and the measured contact "
-            "forces. " + WALKING_MARKER + " "
+            + state_sentence(state) + " " + WALKING_MARKER
+            + f" --state {state}` "
             "(writes this file and the runs in out/report/).",
             "",
             WALK_D_NOTE,
@@ -316,7 +341,7 @@ _END = "<!-- end of wbc report --robot {} -->"
 
 def robot_section(name: str, results: dict[str, WalkResult],
                   walks: dict[str, tuple[str, WalkConfig]],
-                  img: str) -> str:
+                  img: str, state: str = DEFAULT_STATE) -> str:
     """The markdown table of a robot's walks, between its markers."""
     desc = find_description(name)
     keys = list(results)
@@ -324,8 +349,9 @@ def robot_section(name: str, results: dict[str, WalkResult],
         _BEGIN.format(name),
         f"### {desc.title or name}: measured walks",
         "",
-        f"`wbc report --robot {name}` (description "
-        f"`{desc.path.parent.name}/{desc.path.name}`).",
+        f"`wbc report --robot {name} --state {state}` (description "
+        f"`{desc.path.parent.name}/{desc.path.name}`). "
+        + state_sentence(state),
         "",
         "| | " + " | ".join(f"({k}) {walks[k][0]}" for k in keys) + " |",
         "|---|" + "---|" * len(keys),
@@ -346,8 +372,9 @@ def robot_section(name: str, results: dict[str, WalkResult],
 
 def robot_report(robot: str, out_dir: str | Path = "out/report",
                  doc: str | Path | None = "docs/robots.md",
-                 walks: str = "abc", *,
-                 force: bool = False) -> dict[str, dict[str, WalkResult]]:
+                 walks: str = "abc", *, force: bool = False,
+                 state: str = DEFAULT_STATE
+                 ) -> dict[str, dict[str, WalkResult]]:
     """Run a robot's walks (a)-(c) and update its section of ``doc``.
 
     The runs' folders and ``doc`` are claimed before the first walk
@@ -362,6 +389,7 @@ def robot_report(robot: str, out_dir: str | Path = "out/report",
             appended when missing; None: no file written.
         walks: Which walks, letters among ``abc``.
         force: Replace earlier runs of the walks.
+        state: What the controller measures (``wbc walk --state``).
 
     Returns:
         Robot -> walk letter -> result.
@@ -370,6 +398,7 @@ def robot_report(robot: str, out_dir: str | Path = "out/report",
         InvalidConfig: Unknown walk letter, ``all`` without a doc, or an
             output that may not be written.
     """
+    _check_state(state)
     unknown = sorted(set(walks) - set("abc"))
     if unknown or not walks:
         raise InvalidConfig(
@@ -399,8 +428,10 @@ def robot_report(robot: str, out_dir: str | Path = "out/report",
             for key in walks:
                 title, config = plan[key]
                 print(f"{name} walk ({key}): {title}", flush=True)
-                results[key] = run_walk(config, out_dir=runs[f"{name}/{key}"],
-                                        progress=True, replay=False)
+                results[key] = run_walk(
+                    dataclasses.replace(config, state=state),
+                    out_dir=runs[f"{name}/{key}"], progress=True,
+                    replay=False)
         out[name] = results
         if doc is None:
             continue
@@ -410,7 +441,7 @@ def robot_report(robot: str, out_dir: str | Path = "out/report",
             src = Path(out_dir) / name / key / "zmp_com.png"
             if src.is_file():
                 shutil.copyfile(src, img / f"{name}_walk_{key}_zmp_com.png")
-        section = robot_section(name, results, plan, "img")
+        section = robot_section(name, results, plan, "img", state)
         pattern = re.compile(re.escape(_BEGIN.format(name)) + ".*?"
                              + re.escape(_END.format(name)), re.S)
         if pattern.search(text):
@@ -529,7 +560,7 @@ def engine_walks() -> dict[str, tuple[str, WalkConfig]]:
 def engines_report(out_dir: str | Path = "out/report/engines",
                    doc: str | Path | None = "docs/walking.md",
                    engines: tuple[str, ...] = ("pinocchio", "mujoco"), *,
-                   force: bool = False,
+                   force: bool = False, state: str = DEFAULT_STATE,
                    ) -> dict[tuple[str, str], WalkResult]:
     """Run every walk of :func:`engine_walks` on each engine, side by side.
 
@@ -544,13 +575,14 @@ def engines_report(out_dir: str | Path = "out/report/engines",
         doc: Markdown file to update, or None.
         engines: The plant engines.
         force: Replace earlier runs of the walks.
+        state: What the controller measures (``wbc walk --state``).
 
     Returns:
         (walk, engine) -> result.
     """
-    import dataclasses
     import os
 
+    _check_state(state)
     results: dict[tuple[str, str], WalkResult] = {}
     walks = engine_walks()
     folders = {(k, e): e + "/" + re.sub(r"\W+", "_", k) for k in walks
@@ -564,7 +596,7 @@ def engines_report(out_dir: str | Path = "out/report/engines",
             for engine in engines:
                 print(f"{key} on {engine}: {title}", flush=True)
                 results[key, engine] = run_walk(
-                    dataclasses.replace(config, plant=engine),
+                    dataclasses.replace(config, plant=engine, state=state),
                     out_dir=runs[folders[key, engine]], progress=True,
                     replay=False)
     if doc is None:
@@ -577,8 +609,9 @@ def engines_report(out_dir: str | Path = "out/report/engines",
         "contact plant and on MuJoCo (`--plant mujoco`: MuJoCo "
         f"{_version_of('mujoco')}, box soles, elliptic cones, Newton "
         "solver, dt 1 ms, default soft contacts; see \"The MuJoCo "
-        "plant\" below). `wbc report --engines`; walks run one after "
-        "the other in one process, so real-time factors compare.",
+        "plant\" below). " + state_sentence(state) + " `wbc report "
+        f"--engines --state {state}`; walks run one after the other in "
+        "one process, so real-time factors compare.",
         "",
         "| walk | engine | fell | " + " | ".join(
             str(c[0]) for c in ENGINE_COLUMNS) + " | criteria missed |",

@@ -1,7 +1,8 @@
 """``wbc robots check NAME``: stand, walk a few steps, say what to change.
 
 :func:`check_robot` runs any description on the Pinocchio contact plant
-through :func:`~wbc.app.walk.run_walk`: standing for
+through :func:`~wbc.app.walk.run_walk` on the true state
+(:data:`CHECK_STATE`): standing for
 :data:`STAND_TIME` s, then :data:`CHECK_STEPS` straight steps at the
 description's walking defaults. :func:`advice` turns the figures that
 miss the acceptance criteria of docs/robots.md
@@ -32,6 +33,11 @@ from .walk import WalkResult, run_walk
 STAND_TIME = 2.0
 #: Straight steps walked by the check.
 CHECK_STEPS = 4
+#: What the check's controller measures: the plant's true state, so that
+#: the check judges the description (its limits, timing, posture) apart
+#: from the state estimator; ``wbc walk --robot NAME`` walks it on its
+#: sensors.
+CHECK_STATE = "true"
 
 
 @dataclass
@@ -166,12 +172,12 @@ def check_robot(name: str, *, steps: int = CHECK_STEPS,
     robot = load_robot(name)
     stand = run_walk(WalkConfig(robot=name,
                                 plan=standing_plan(robot, stand_time),
-                                settle_time=0.0),
+                                settle_time=0.0, state=CHECK_STATE),
                      plots=False, replay=False)
     config = WalkConfig(robot=name, gait="straight", steps=steps,
                         step_length=step_length,
                         single_support=single_support,
-                        double_support=double_support)
+                        double_support=double_support, state=CHECK_STATE)
     walk = run_walk(config, out_dir, plots=out_dir is not None,
                     replay=False)
     desc = find_description(name)
@@ -300,7 +306,7 @@ def walk_ladder(name: str, steps: int = CHECK_STEPS,
         try:
             result = run_walk(WalkConfig(
                 robot=name, gait="straight", steps=steps, step_length=lg,
-                single_support=s1, double_support=d1),
+                single_support=s1, double_support=d1, state=CHECK_STATE),
                 plots=False, replay=False)
         except WbcError as exc:
             return Rung(lg, s1, d1, False, [f"refused ({exc})"])

@@ -40,9 +40,12 @@ from .plants import Plant
 from .run_file import Recorder
 from .sensors import SensorModel
 
-#: Where the controller's state comes from, the first the default:
-#: the plant's (``true``) or the sensors' through the estimator.
+#: Where the controller's state comes from: the plant's (``true``, for
+#: judging the controller apart from its estimator) or the robot's
+#: sensors' through the state estimator (``estimated``).
 STATE_SOURCES = ("true", "estimated")
+#: The state source of a walk, a push and a campaign trial unless told.
+DEFAULT_STATE = "estimated"
 
 
 class Controller(Protocol):

@@ -29,7 +29,7 @@ from ...exceptions import InvalidConfig
 from ...schema import declared_default, load_toml, parse, setting
 from ...simulation.loop import STATE_SOURCES
 from ...simulation.plants import ENGINES
-from ..config import SENSOR_SCALES
+from ..config import SENSOR_SCALES, TRUE_STATE_NOISE
 from .trial_spec import TrialSpec
 
 PHASES = ("standing", "mid_single_support", "after_touchdown", "swing",
@@ -288,10 +288,12 @@ class CampaignFile:
 #: the flat record of the default :class:`TrialSpec`.
 SPEC_KEYS: dict[str, Any] = TrialSpec().flat()
 #: Keys left out of a trial's id at these values: added after campaigns
-#: had stored results, whose trials keep their ids.
+#: had stored results, whose trials keep their ids. The values those
+#: trials had, not today's defaults: ``state`` was ``true`` before the
+#: estimator existed (its default is now ``estimated``).
 LATER_KEYS = {"engine": "pinocchio", "push_swing_fraction": 0.5,
-              "push_direction": "", "push_stance_foot": "",
-              **{k: _trial(k) for k in ("state",) + SENSOR_KEYS}}
+              "push_direction": "", "push_stance_foot": "", "state": "true",
+              **{k: _trial(k) for k in SENSOR_KEYS}}
 
 
 @dataclass(frozen=True)
@@ -468,10 +470,18 @@ def _check_sensor_axes(walk: WalkTable, sweep: SweepTable,
 
     Raises:
         InvalidConfig: A sensor key away from its default in ``[walk]``
-            or swept while no trial runs on the estimated state.
+            or swept while no trial runs on the estimated state, or the
+            joint-state noise swept while one does.
     """
     states = sweep.state or [walk.state]
     if "estimated" in states:
+        for key in TRUE_STATE_NOISE:
+            if getattr(sweep, key):
+                raise InvalidConfig(
+                    f"{source} [sweep] {key}: the joint-state noise is of "
+                    f"the true state only, got trials with state "
+                    f"'estimated' ([walk] state = \"true\" for a noise "
+                    f"sweep)", file=source, table="sweep", key=key)
         return
     for table, given in (("walk", lambda k: getattr(walk, k)
                           != SPEC_KEYS[k]),

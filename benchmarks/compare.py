@@ -224,7 +224,8 @@ def compare(base: str, steps: int = 4, rounds: int = 3,
         sha = subprocess.run(
             ["git", "-C", str(base_tree), "rev-parse", "HEAD"],
             check=True, capture_output=True, text=True).stdout.strip()
-    runs = {p: {"base": [], "this": []} for p in plants}
+    runs: dict[str, dict[str, list]] = {
+        p: {"base": [], "this": []} for p in plants}
     for i in range(rounds):
         for plant in plants:
             say(f"  round {i + 1}/{rounds}, {plant}: base, this ...")

@@ -161,7 +161,7 @@ def signed_margin(p: npt.ArrayLike, polygon: np.ndarray,
     if normals is None:
         normals = edge_normals(poly)
     # a few vertices: Python floats (each NumPy call costs more than this)
-    x, y = float(p[0]), float(p[1])
+    x, y = float(p[0]), float(p[1])  # type: ignore[index, arg-type]
     return min((vx - x) * nx + (vy - y) * ny for (vx, vy), (nx, ny)
                in zip(poly.tolist(), np.asarray(normals).tolist()))
 

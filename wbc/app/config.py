@@ -337,8 +337,7 @@ class WalkConfig:
                            self._resolve_controller())
 
     def _check_sensor_scales(self) -> None:
-        """The sensor scales only where sensors are read, the state noise
-        only where they are not.
+        """Sensor scales on the estimate only, state noise on the truth.
 
         Raises:
             InvalidConfig: A sensor scale or latency away from its

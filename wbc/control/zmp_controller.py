@@ -117,8 +117,10 @@ def max_servo_lag(omega2: float, gamma: float, zeta: float) -> float:
 
 
 def _zmp_input(kp, kd, c, dc, p_ref, c_ref, dc_ref):
-    r"""The law (18), :math:`u = p^{ref} - k_d (\dot c^{ref} - \dot c) -
-    k_p (c^{ref} - c)`, in [m], on floats or arrays alike."""
+    r"""The law (18) on floats or arrays alike, in [m].
+
+    :math:`u = p^{ref} - k_d (\dot c^{ref} - \dot c) - k_p (c^{ref} - c)`.
+    """
     return p_ref - kd * (dc_ref - dc) - kp * (c_ref - c)
 
 
@@ -357,11 +359,17 @@ class IndirectZmpController:
                 zmp_offset: np.ndarray | None = None) -> ZmpControlOutput:
         """:meth:`step` of arguments already checked (the control tick's).
 
+        Float arrays of shape (2,), finite, not checked here and not
+        written: the tick's measured CoM and reference sample.
+
         Args:
-            c, dc, p_ref, c_ref, dc_ref: Float arrays of shape (2,),
-                finite (the tick's measured CoM and reference sample);
-                not checked here, and not written.
-            support_polygon, zmp_offset: As :meth:`step`'s.
+            c: Measured CoM, in [m].
+            dc: Its velocity, in [m/s].
+            p_ref: Reference ZMP, in [m].
+            c_ref: Reference CoM, in [m].
+            dc_ref: Its velocity, in [m/s].
+            support_polygon: As :meth:`step`'s.
+            zmp_offset: As :meth:`step`'s.
         """
         # two axes: Python floats, each axis by the same expressions as
         # the arrays' (a NumPy call costs more than the arithmetic)

@@ -250,8 +250,10 @@ class MujocoPlant(PlantState):
 
     @property
     def in_contact(self) -> np.ndarray:
-        """Slots whose normal force exceeds
-        :data:`CONTACT_FORCE_THRESHOLD`. Shape (P,)."""
+        """Slots whose normal force exceeds the threshold, shape (P,).
+
+        :data:`CONTACT_FORCE_THRESHOLD`.
+        """
         return self._in_contact.copy()
 
     def settings(self) -> dict[str, Any]:
@@ -431,7 +433,8 @@ class MujocoPlant(PlantState):
         # compiled call; anything but a finite float64 array of the
         # torques' shape is checked (and refused) by check_array
         try:
-            ok = saturate(tau, self._tau_max, self._ctrl, self._tau_next)
+            ok = saturate(tau, self._tau_max, self._ctrl,  # type: ignore
+                          self._tau_next)
         except TypeError:
             ok = False
         if not ok:

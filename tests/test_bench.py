@@ -251,3 +251,14 @@ def test_bench_defaults_are_run_bench_s():
     for name in ("steps", "scaling_steps", "solver_repeats", "base",
                  "base_rounds"):
         assert getattr(args, name) == declared_default(run_bench, name)
+
+
+def test_the_campaign_rate_refuses_a_base_that_is_no_commit(tmp_path,
+                                                            capsys):
+    from benchmarks.campaign_rate import main as rate_main
+
+    out = tmp_path / "out"
+    assert rate_main(["--base", "no-such-ref", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--base no-such-ref: not a commit" in err
+    assert not out.exists()

@@ -277,7 +277,7 @@ def _declared_defaults():
                  "speed": None, "plant": None, "terrain": None,
                  "state": None},
         "paper": {"out": "out/paper"},
-        "report": {"doc": None, "walks": None, "robot": None},
+        "report": {"doc": None, "walks": None, "robot": None, "state": None},
         "certify": {"run_dir": None, "out": None},
         "campaign": {"files": None, "out": "out/campaigns", "scale": None,
                      "doc": None, "section": None},

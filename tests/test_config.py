@@ -344,7 +344,13 @@ def test_walk_config_checks_itself():
             "WalkConfig.controller [controller] gamma: gains outside (19)")):
         WalkConfig(controller={"gamma": 3.0})
     ok = WalkConfig(controller={"gamma": 3.0, "check_gain_condition": False},
-                    control_dt=0.002)
+                    control_dt=0.002, state="true")
+    # the estimate reads every sample: a tick longer than the sensors'
+    # period is refused, naming the description's table
+    with pytest.raises(InvalidConfig, match=r"control_dt: .*talos_reduced"
+                       r".toml \[sensors\] imu rate: expected a period "
+                       r"that is a multiple of the control tick 0.002 s"):
+        WalkConfig(control_dt=0.002)
     assert ok.controller_config().gamma == 3.0
     with pytest.raises(InvalidConfig, match="mu: expected a finite number"):
         dataclasses.replace(ok, mu=0.0)

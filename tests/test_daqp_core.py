@@ -213,7 +213,8 @@ def test_solution_check_is_the_cores(walk_problems):
 
 
 def _walk(backend):
-    return run_walk(WalkConfig(steps=2, controller={"qp_backend": backend}),
+    return run_walk(WalkConfig(steps=2, controller={"qp_backend": backend},
+                               state="true"),
                     plots=False, replay=False)
 
 

@@ -28,9 +28,12 @@ SPEED_TOLERANCE = 0.05
 @pytest.mark.slow
 @pytest.mark.parametrize("plant", ["pinocchio", "mujoco"])
 def test_talos_walks_at_half_a_metre_per_second(plant):
+    # on the true state, as the figures of docs/walking.md (the estimate's
+    # are in docs/estimation.md: a swing of 0.575 s there on MuJoCo)
     config = WalkConfig(gait="velocity", duration=14.0, plant=plant,
                         commands=((START, VelocityCommand(SPEED, 0.0, 0.0)),
-                                  (STOP, VelocityCommand())))
+                                  (STOP, VelocityCommand())),
+                        state="true")
     res = run_walk(config)
     assert not res.fell, res.fall_reason
     assert missed_criteria(res) == []

@@ -254,7 +254,9 @@ def test_the_campaign_file_holds_the_trials_of_the_command():
            for i in campaign.impulses}
     command = set()
     for engine in ENGINES:
-        c = PushSpec(protocol="ihmc", engine=engine).campaign()
+        # the file's trials are on the true state, as its doc's map
+        c = PushSpec(protocol="ihmc", engine=engine,
+                     state="true").campaign()
         assert c.impulses == campaign.impulses
         command |= {trial_id(dict(g, push_impulse=i)) for g in c.groups
                     for i in c.impulses}

@@ -14,6 +14,8 @@ the later ones on, they alone hold the pushes below.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -42,8 +44,13 @@ def _tilt_deg(q: np.ndarray) -> np.ndarray:
 
 def _push(config: WalkConfig, t0: float):
     """Run until 3 s after the push at ``t0``: (fell, tilt at the end,
-    the walk)."""
-    walk = build_walk(config)
+    the walk).
+
+    On the true state: each strategy's twin (off: falls, on: holds) is
+    measured on the controller apart from the estimator, as the maps of
+    docs/robustness.md (the estimate's maps are beside them there).
+    """
+    walk = build_walk(dataclasses.replace(config, state="true"))
     rec = walk.recorder()
     _, reason = walk.simulate(recorder=rec, until=t0 + 3.05)
     tilt = _tilt_deg(rec.trimmed()["q"])

@@ -243,11 +243,16 @@ def test_reference_posture_stands_on_both_feet(name):
 @pytest.mark.parametrize("name", known_robots())
 def test_walks_four_steps(name):
     """4 steps straight at the robot's defaults: no fall, Talos's
-    acceptance criteria, a ZMP margin of 10 mm and torques under 95 %."""
+    acceptance criteria, a ZMP margin of 10 mm and torques under 95 %.
+
+    On the true state, as ``wbc robots check``: the description judged
+    apart from the estimator (G1 and Romeo miss the margin and the
+    torque criterion on the estimate, docs/robots.md)."""
     from wbc.app.config import WalkConfig
     from wbc.app.walk import run_walk
 
-    r = run_walk(WalkConfig(robot=name, gait="straight", steps=4),
+    r = run_walk(WalkConfig(robot=name, gait="straight", steps=4,
+                            state="true"),
                  out_dir=None, plots=False, replay=False)
     s = r.summary
     assert not r.fell, r.fall_reason

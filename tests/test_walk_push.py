@@ -76,7 +76,7 @@ def test_noise_and_delay_change_the_walk_but_not_its_outcome():
                         ("noise again", {"noise_q": 1e-3, "noise_v": 1e-2}),
                         ("delay", {"torque_delay": 2})]:
         walk = build_walk(WalkConfig(gait="in-place", duration=1.0,
-                                     **extra))
+                                     state="true", **extra))
         logs[name], reason = walk.simulate(until=0.3)
         assert not reason
     tau = {k: v["tau"] for k, v in logs.items()}

@@ -80,8 +80,9 @@ def test_short_walk_two_steps(talos):
 
 @pytest.mark.slow  # a whole walk: with the walks of the full run
 def test_lower_control_rate_with_plant_substeps(talos):
+    # the true state: the sensors sample at 1 kHz, faster than this tick
     result = run_walk(WalkConfig(gait="straight", steps=2, settle_time=0.2,
-                                 control_dt=2e-3))
+                                 control_dt=2e-3, state="true"))
     check_walk(result, talos)
     assert np.allclose(np.diff(result.log["t"]), 2e-3)
 

@@ -302,8 +302,9 @@ def _add_report(sub: Any, only: str | None) -> None:
                      "defaults, or 'all': every robot with a section in "
                      "the doc")
     from ..simulation.loop import STATE_SOURCES
-    _option(rep, "--state", walking_report, "state", choices=STATE_SOURCES,
-            help=STATE_HELP + " (default: %(default)s)")
+    rep.add_argument("--state", default=None, choices=STATE_SOURCES,
+                     help=STATE_HELP + " (default: "
+                     f"{declared_default(walking_report, 'state')})")
     rep.add_argument("--engines", action="store_true",
                      help="the walks of Talos and G1 on both plant "
                      "engines, side by side: a section of the doc "

@@ -289,11 +289,10 @@ def report(args: argparse.Namespace) -> int:
     from .report import engines_report, robot_report, walking_report
 
     # --doc and --walks not given: each report's own defaults
-    given = {k: v for k, v in (("doc", args.doc), ("walks", args.walks))
-             if v is not None}
+    given = {k: v for k, v in (("doc", args.doc), ("walks", args.walks),
+                               ("state", args.state)) if v is not None}
     if args.force:
         given["force"] = True
-    given["state"] = args.state
     if args.engines:
         given.pop("walks", None)
         both = engines_report(args.out + "/engines", **given)

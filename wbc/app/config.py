@@ -26,6 +26,7 @@ from ..schema import check_fields, declared_default, load_toml, parse, setting
 from ..simulation.loop import DEFAULT_STATE, STATE_SOURCES
 from ..simulation.plant_base import PlantSettings
 from ..simulation.plants import ENGINES
+from ..simulation.sensors import sensor_periods
 from ..terrain import TerrainConfig
 
 GAITS = ("straight", "turn", "in-place", "paper", "velocity")
@@ -537,6 +538,15 @@ class WalkConfig:
                 f"table in {desc.path} (the estimate reads them; state "
                 f"'true', --state true, runs on the plant's state)",
                 key="state")
+        if self.state == "estimated" and desc.sensors is not None:
+            try:
+                sensor_periods(desc.sensors, self.control_dt)
+            except InvalidConfig as exc:
+                raise InvalidConfig(
+                    f"WalkConfig control_dt: {desc.path} {exc} (the "
+                    f"estimate reads every sample of its sensors; state "
+                    f"'true' runs at any control tick)",
+                    key="control_dt") from None
         cfg = ControllerConfig.for_description(
             desc, self.controller_overrides(), source=self._source)
         if any(k in self.controller for k in GAIN_KEYS):

@@ -53,6 +53,23 @@ def _ticks(seconds: float, dt: float, what: str, multiple: bool) -> int:
     return n
 
 
+def sensor_periods(spec: SensorsTable, dt: float) -> dict[str, int]:
+    """Each sensor's sample period in control ticks of ``dt`` [s].
+
+    Raises:
+        InvalidConfig: A period that is no multiple of ``dt`` (a sensor
+            faster than the control tick, or out of step with it).
+    """
+    periods = {
+        "imu": _ticks(1.0 / spec.imu.rate, dt, "imu rate", True),
+        "joints": _ticks(1.0 / spec.encoders.rate, dt, "encoders rate",
+                         True)}
+    if spec.force_torque is not None:
+        periods["wrench"] = _ticks(1.0 / spec.force_torque.rate, dt,
+                                   "force_torque rate", True)
+    return periods
+
+
 class SensorModel:
     """The robot's sensors on a plant, one reading per control tick.
 
@@ -84,15 +101,10 @@ class SensorModel:
         self._ft = (None if ft is None else
                     [self._model.getFrameId(ft.left),
                      self._model.getFrameId(ft.right)])
-        self._period = {
-            "imu": _ticks(1.0 / spec.imu.rate, dt, "imu rate", True),
-            "joints": _ticks(1.0 / spec.encoders.rate, dt,
-                             "encoders rate", True)}
+        self._period = sensor_periods(spec, dt)
         latency = {"imu": spec.imu.latency,
                    "joints": spec.encoders.latency}
         if ft is not None:
-            self._period["wrench"] = _ticks(
-                1.0 / ft.rate, dt, "force_torque rate", True)
             latency["wrench"] = ft.latency
         # latency in samples of each sensor
         self._delay = {k: _ticks(latency[k], self._period[k] * dt,

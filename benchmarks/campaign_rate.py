@@ -62,7 +62,8 @@ from wbc.app.campaign.spec import WalkTable
 from wbc.app.cli import main
 campaign, workers = sys.argv[1], sys.argv[2]
 has_state = "state" in {f.name for f in dataclasses.fields(WalkTable)}
-tmp = Path(tempfile.mkdtemp(prefix="wbc_rate_"))
+scratch = tempfile.TemporaryDirectory(prefix="wbc_rate_")
+tmp = Path(scratch.name)
 path = tmp / "rate.toml"
 path.write_text(campaign.format(state='state = "true"' if has_state
                                 else ""))
@@ -72,11 +73,14 @@ rc = main(["campaign", str(path), "--out", str(out), "--workers", workers])
 wall = time.perf_counter() - wall
 import pandas as pd
 table = next(out.rglob("results.parquet"))
-df = pd.read_parquet(table).sort_values("id")
+df = pd.read_parquet(table).sort_values(["torque_delay", "seed"])
+df["id"] = [f"{d}/{s}" for d, s in zip(df["torque_delay"], df["seed"])]
 keep = ["id", "survived", "wall_time"] + [c for c in sys.argv[3:]
                                           if c in df.columns]
+rows = df[keep].to_dict("list")
+scratch.cleanup()
 print(json.dumps({"module": wbc.__file__, "rc": rc, "wall": wall,
-                  "rows": df[keep].to_dict("list")}))
+                  "rows": rows}))
 """
 
 
@@ -85,8 +89,11 @@ def run_once(tree: Path, workers: int) -> dict[str, Any]:
     env = dict(os.environ, PYTHONPATH=str(tree), OMP_NUM_THREADS="1")
     out = subprocess.run(
         [sys.executable, "-c", _RUN, CAMPAIGN, str(workers),
-         *OUTCOME_FIGURES], check=True, capture_output=True, text=True,
+         *OUTCOME_FIGURES], capture_output=True, text=True,
         env=env, cwd=tempfile.gettempdir())
+    if out.returncode != 0:
+        tail = out.stderr.strip().splitlines()[-1:] or ["no output"]
+        raise RuntimeError(f"the campaign of {tree} failed: {tail[0]}")
     res = json.loads(out.stdout.strip().splitlines()[-1])
     if not res["module"].startswith(str(tree)):
         raise RuntimeError(f"imported {res['module']}, not from {tree}")
@@ -100,7 +107,8 @@ def run_once(tree: Path, workers: int) -> dict[str, Any]:
 
 def _largest_difference(a: dict[str, list], b: dict[str, list]
                         ) -> dict[str, Any]:
-    """Outcomes of the same trials (by id) in two runs, compared."""
+    """Outcomes of the same trials (by torque delay and seed) in two
+    runs, compared."""
     ia = {t: i for i, t in enumerate(a["id"])}
     common = [t for t in b["id"] if t in ia]
     ib = {t: i for i, t in enumerate(b["id"])}

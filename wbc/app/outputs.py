@@ -85,6 +85,8 @@ KINDS: dict[str, Kind] = {
                                   "*/*/*/run.json"), resumes=True),
     "bench": Kind("wbc bench", ("bench.json",)),
     "compare": Kind("python -m benchmarks.compare", ("compare.json",)),
+    "campaign_rate": Kind("python -m benchmarks.campaign_rate",
+                          ("campaign_rate.json",)),
     "velocity": Kind("python -m benchmarks.velocity", ("velocity.md",)),
 }
 

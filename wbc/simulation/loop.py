@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
-from typing import Callable, NamedTuple, Protocol, runtime_checkable
+from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -269,23 +269,31 @@ def simulate(controller: Controller | SensedController, plant: Plant,
     if timer is not None:
         timer.record("reset", time.perf_counter() - t0)
     measure = _measurement(noise, robot.nq, robot.nv)
-    # the tick's control on the state source (narrowed once)
+    # the tick's measurement (the robot's side: sensors or the plant's
+    # state, not timed as the controller's) and its control on it, on the
+    # state source (narrowed once)
     sensed: SensedController | None = None
+    sense: Callable[[float, np.ndarray, np.ndarray, np.ndarray], Any]
+    control: Callable[[float, Any], ControlOutput]
     if isinstance(controller, SensedController):
         sensed = on_readings = controller
         assert sensors is not None  # paired above
         model = sensors
 
-        def control(t: float, q: np.ndarray, v: np.ndarray,
-                    forces: np.ndarray) -> ControlOutput:
-            readings = model.read(t, q, v, plant.contact_points, forces)
+        def sense(t: float, q: np.ndarray, v: np.ndarray,
+                  forces: np.ndarray) -> SensorReadings:
+            return model.read(t, q, v, plant.contact_points, forces)
+
+        def control(t: float, readings: Any) -> ControlOutput:
             return on_readings.step(t, readings)
     else:
         on_state = controller
 
-        def control(t: float, q: np.ndarray, v: np.ndarray,
-                    forces: np.ndarray) -> ControlOutput:
-            m = measure(q, v, forces)
+        def sense(t: float, q: np.ndarray, v: np.ndarray,
+                  forces: np.ndarray) -> Measurement:
+            return measure(q, v, forces)
+
+        def control(t: float, m: Any) -> ControlOutput:
             return on_state.step(t, m.q, m.v, m.contact_forces)
     delayed: deque[np.ndarray] = deque(maxlen=torque_delay + 1)
     falls = FallDetector(float(q[2]))
@@ -298,8 +306,9 @@ def simulate(controller: Controller | SensedController, plant: Plant,
     try:
         for i in range(n):
             t = i * control_dt
+            measured = sense(t, q, v, forces)
             t0 = time.perf_counter()
-            out = control(t, q, v, forces)
+            out = control(t, measured)
             tick = time.perf_counter() - t0
             points = plant.contact_points
             rec.add(t, q, v, out, points, forces, plant.measured_zmp(),

@@ -233,11 +233,13 @@ class SensorModel:
         ft = self.spec.force_torque
         assert ft is not None and self._ft is not None
         m, d = self._model, self._data
-        pin.framesForwardKinematics(m, d, q)
+        # the joints' placements, then the two sensors' frames alone (the
+        # same products as every frame's, framesForwardKinematics)
+        pin.forwardKinematics(m, d, q)
         n = points.shape[0] // 2
         out = np.zeros((2, 6))
         for k, frame in enumerate(self._ft):
-            pose = d.oMf[frame]
+            pose = pin.updateFramePlacement(m, d, frame)
             f = forces[k * n:(k + 1) * n]
             arm = points[k * n:(k + 1) * n] - pose.translation
             force = f.sum(axis=0)

@@ -101,6 +101,10 @@ class SensorModel:
         self._ft = (None if ft is None else
                     [self._model.getFrameId(ft.left),
                      self._model.getFrameId(ft.right)])
+        # the F/T offsets as arrays, once: [N], [N.m]
+        self._ft_offset = (None if ft is None else
+                           (np.array(ft.force_offset, dtype=float),
+                            np.array(ft.torque_offset, dtype=float)))
         self._period = sensor_periods(spec, dt)
         latency = {"imu": spec.imu.latency,
                    "joints": spec.encoders.latency}
@@ -237,16 +241,21 @@ class SensorModel:
         # same products as every frame's, framesForwardKinematics)
         pin.forwardKinematics(m, d, q)
         n = points.shape[0] // 2
-        out = np.zeros((2, 6))
-        for k, frame in enumerate(self._ft):
-            pose = pin.updateFramePlacement(m, d, frame)
-            f = forces[k * n:(k + 1) * n]
-            arm = points[k * n:(k + 1) * n] - pose.translation
-            force = f.sum(axis=0)
-            torque = (arm[:, [1, 2, 0]] * f[:, [2, 0, 1]]
-                      - arm[:, [2, 0, 1]] * f[:, [1, 2, 0]]).sum(axis=0)
-            out[k, :3] = pose.rotation.T @ force + ft.force_offset
-            out[k, 3:] = pose.rotation.T @ torque + ft.torque_offset
+        poses = [pin.updateFramePlacement(m, d, frame) for frame in self._ft]
+        # both feet at once: (2, n, 3), each foot's sum over its points
+        f = forces.reshape(2, n, 3)
+        arm = points.reshape(2, n, 3) - np.array(
+            [pose.translation for pose in poses])[:, None, :]
+        force = f.sum(axis=1)
+        torque = (arm[..., [1, 2, 0]] * f[..., [2, 0, 1]]
+                  - arm[..., [2, 0, 1]] * f[..., [1, 2, 0]]).sum(axis=1)
+        assert self._ft_offset is not None
+        force_offset, torque_offset = self._ft_offset
+        out = np.empty((2, 6))
+        for k, pose in enumerate(poses):
+            rot_t = pose.rotation.T
+            out[k, :3] = rot_t @ force[k] + force_offset
+            out[k, 3:] = rot_t @ torque[k] + torque_offset
         out[:, :3] += ft.force_noise * self._rng.standard_normal((2, 3))
         out[:, 3:] += ft.torque_noise * self._rng.standard_normal((2, 3))
         return t, out

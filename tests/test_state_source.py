@@ -155,3 +155,15 @@ def test_a_robot_without_sensors_is_refused_on_the_default_state(
     out = tmp_path / "out"
     assert main(["walk", "--robot", "blind", "--out", str(out)]) == 2
     assert not out.exists()
+
+
+def test_the_joint_state_noise_is_refused_on_the_estimate(tmp_path):
+    """The state noise perturbs the true state the controller reads; on
+    the estimate the sensors carry their own: refused before any run."""
+    with pytest.raises(InvalidConfig, match=r"WalkConfig noise_q: the "
+                       r"joint-state noise is of the true state only"):
+        WalkConfig(noise_q=1e-3)
+    assert WalkConfig(noise_q=1e-3, state="true").noise_q == 1e-3
+    out = tmp_path / "out"
+    assert main(["walk", "--noise-v", "0.01", "--out", str(out)]) == 2
+    assert not out.exists()

@@ -346,21 +346,17 @@ class WalkConfig:
                 ``noise_q`` / ``noise_v`` with ``state = "estimated"``.
         """
         if self.state == "estimated":
-            for name in TRUE_STATE_NOISE:
-                value = getattr(self, name)
-                if value != declared_default(WalkConfig, name):
-                    raise InvalidConfig(
-                        f"WalkConfig {name}: the joint-state noise is of "
-                        f"the true state only (the sensors have their own:"
-                        f" sensor_noise_scale), got {value:g} with state "
-                        f"'{self.state}'", key=name)
-            return
-        for name in SENSOR_SCALES:
+            keys, why = TRUE_STATE_NOISE, (
+                "the joint-state noise is of the true state only (the "
+                "sensors have their own: sensor_noise_scale)")
+        else:
+            keys, why = SENSOR_SCALES, (
+                "the sensors are read on the estimated state only")
+        for name in keys:
             value = getattr(self, name)
             if value != declared_default(WalkConfig, name):
                 raise InvalidConfig(
-                    f"WalkConfig {name}: the sensors are read on the "
-                    f"estimated state only, got {value:g} with state "
+                    f"WalkConfig {name}: {why}, got {value:g} with state "
                     f"'{self.state}'", key=name)
 
     def _check_commands(self) -> None:

@@ -192,8 +192,8 @@ def walking_report(out_dir: str | Path = "out/report",
             "task-space QP (ProxQP) -> torques -> Pinocchio 4 contact "
             "plant (ADMM, 4 corner contacts per sole, mu 0.8, dt 1 ms). "
             + state_sentence(state) + " " + WALKING_MARKER
-            + f" --state {state}` "
-            "(writes this file and the runs in out/report/).",
+            + f" (`--state {state}`; writes this file and the runs in "
+            "out/report/).",
             "",
             WALK_D_NOTE,
             "",

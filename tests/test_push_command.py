@@ -185,8 +185,11 @@ ARGS = ["--directions", "2", "--resolution", "10", "--horizon", "1",
 
 @pytest.mark.slow  # about 10 standing trials, about a minute
 def test_a_small_push_run_writes_consistent_files(tmp_path, capsys):
+    # the files of a run, on the true state (the estimate's push run:
+    # tests/test_sensor_campaign.py; its trials take 1.5-5x as long)
     out = tmp_path / "push"
-    assert main(["push", "--out", str(out)] + ARGS) == 0
+    argv = ["push", "--out", str(out), "--state", "true"] + ARGS
+    assert main(argv) == 0
     stdout = capsys.readouterr().out
     doc = json.loads((out / "push.json").read_text())
     results = pd.read_parquet(out / "results.parquet").set_index(
@@ -255,7 +258,7 @@ def test_a_small_push_run_writes_consistent_files(tmp_path, capsys):
     assert np.std(img[..., :3]) > 0.05  # not blank
 
     # re-running reuses every trial and gives the same limits
-    assert main(["push", "--out", str(out)] + ARGS) == 0
+    assert main(argv) == 0
     n = sum(len(d["trials"]) for d in limits)
     assert f"{n} trials, 0 run now" in capsys.readouterr().out
     again = json.loads((out / "push.json").read_text())

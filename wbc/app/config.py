@@ -345,6 +345,7 @@ class WalkConfig:
                 default with ``state = "true"`` (no sensor is read), or
                 ``noise_q`` / ``noise_v`` with ``state = "estimated"``.
         """
+        keys: tuple[str, ...]
         if self.state == "estimated":
             keys, why = TRUE_STATE_NOISE, (
                 "the joint-state noise is of the true state only (the "

@@ -22,6 +22,7 @@ from ..exceptions import WbcError
 from ..model.robot import load_robot
 from ..paper.certificate import Certificate, certify_run, write_certificate
 from ..planning.gaits import Timing, straight_plan
+from ..simulation.loop import TRUE_STATE
 from .config import WalkConfig
 from .outputs import claim_doc, claim_output
 from .walk import run_walk
@@ -30,7 +31,7 @@ SECTION = "## On the whole body"
 #: What the experiments' controller measures: the plant's true state (the
 #: certificate bounds the controller's error; on the estimate the sensor
 #: noise in the commanded ZMP loosens it, docs/estimation.md).
-EXPERIMENT_STATE = "true"
+EXPERIMENT_STATE = TRUE_STATE
 #: The figures the section shows, written to ``img/`` beside the doc.
 FIGURES = ("wholebody_certificate.png", "wholebody_initial_errors.png")
 OFFSETS = (0.01, 0.02, 0.05)  # initial CoM errors, in [m]

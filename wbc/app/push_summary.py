@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..exceptions import InvalidConfig
-from ..simulation.loop import STATE_SOURCES
+from ..simulation.loop import STATE_SOURCES, TRUE_STATE
 from ..simulation.plants import ENGINES
 from .push_ihmc import MAX_TILT_DEG, PHASE_TITLES, PHASES, TARGETS
 
@@ -37,9 +37,8 @@ END = "<!-- push-summary:end -->"
 DATA = "data"
 #: The first words of the ``command`` of a stored map.
 COMMAND = "wbc push --protocol ihmc"
-#: The state source the maps on the estimate are compared with: the
-#: plant's truth (its maps' names carry no state).
-TRUE_STATE = "true"
+# The maps on the estimate are compared with the true state's
+# (TRUE_STATE, whose maps' names carry no state).
 #: Largest difference of a cell of a map on the estimate from the
 #: true-state map's for it to count as matched (issue 35), in [m/s].
 MATCH_TOLERANCE = 0.1

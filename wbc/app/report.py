@@ -21,7 +21,7 @@ from ..exceptions import InvalidConfig
 from ..model.robot import find_description, known_robots, load_robot
 from ..planning import gaits
 from ..planning.velocity import VelocityCommand
-from ..simulation.loop import DEFAULT_STATE, STATE_SOURCES
+from ..simulation.loop import DEFAULT_STATE, STATE_SOURCES, TRUE_STATE
 from ..simulation.metrics import AT_LIMIT_RATIO, joints_at_limit
 from .outputs import Output, claim_doc, claim_output
 from .walk import WalkConfig, WalkResult, run_walk
@@ -102,7 +102,7 @@ WALKING_MARKER = "Regenerate with `wbc report`"
 
 def state_sentence(state: str) -> str:
     """What the controller of a report's walks measured."""
-    if state == "true":
+    if state == TRUE_STATE:
         return ("The controller reads the plant's true state "
                 "(`--state true`: its q and v, the floating base's "
                 "included, and the forces at the sole corners).")

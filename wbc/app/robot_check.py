@@ -25,6 +25,7 @@ import numpy as np
 from ..exceptions import WbcError
 from ..model.robot import find_description, load_robot
 from ..planning.gaits import initial_footholds, standing_plan
+from ..simulation.loop import TRUE_STATE
 from .config import WalkConfig
 from .report import missed_criteria
 from .walk import WalkResult, run_walk
@@ -37,7 +38,7 @@ CHECK_STEPS = 4
 #: the check judges the description (its limits, timing, posture) apart
 #: from the state estimator; ``wbc walk --robot NAME`` walks it on its
 #: sensors.
-CHECK_STATE = "true"
+CHECK_STATE = TRUE_STATE
 
 
 @dataclass

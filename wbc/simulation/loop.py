@@ -43,7 +43,8 @@ from .sensors import SensorModel
 #: Where the controller's state comes from: the plant's (``true``, for
 #: judging the controller apart from its estimator) or the robot's
 #: sensors' through the state estimator (``estimated``).
-STATE_SOURCES = ("true", "estimated")
+TRUE_STATE = "true"
+STATE_SOURCES = (TRUE_STATE, "estimated")
 #: The state source of a walk, a push and a campaign trial unless told.
 DEFAULT_STATE = "estimated"
 

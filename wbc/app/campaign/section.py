@@ -15,6 +15,7 @@ from typing import Any
 
 import pandas as pd
 
+from ...simulation.loop import TRUE_STATE
 from .report import reason_kind
 from .spec import SENSOR_KEYS, Campaign
 
@@ -71,7 +72,7 @@ def trial_table(campaign: Campaign, frame: pd.DataFrame) -> list[str]:
     for _, r in frame.sort_values(order).iterrows():
         cells = []
         for k in swept:
-            if k in SENSOR_KEYS and r.get("state") == "true":
+            if k in SENSOR_KEYS and r.get("state") == TRUE_STATE:
                 cells.append("-")  # no sensor is read
             elif k in _SWEPT:
                 _, scale, digits = _SWEPT[k]

@@ -27,7 +27,7 @@ from typing import Any
 
 from ...exceptions import InvalidConfig
 from ...schema import declared_default, load_toml, parse, setting
-from ...simulation.loop import STATE_SOURCES
+from ...simulation.loop import STATE_SOURCES, TRUE_STATE
 from ...simulation.plants import ENGINES
 from ..config import SENSOR_SCALES, TRUE_STATE_NOISE
 from .trial_spec import TrialSpec
@@ -292,7 +292,8 @@ SPEC_KEYS: dict[str, Any] = TrialSpec().flat()
 #: trials had, not today's defaults: ``state`` was ``true`` before the
 #: estimator existed (its default is now ``estimated``).
 LATER_KEYS = {"engine": "pinocchio", "push_swing_fraction": 0.5,
-              "push_direction": "", "push_stance_foot": "", "state": "true",
+              "push_direction": "", "push_stance_foot": "",
+              "state": TRUE_STATE,
               **{k: _trial(k) for k in SENSOR_KEYS}}
 
 
@@ -450,7 +451,7 @@ def expand(parsed: CampaignFile, source: str = "") -> Campaign:
                 spec.update(p)
                 if spec["push_direction"]:
                     _resolve_direction(robot, spec, source)
-                if spec["state"] == "true":
+                if spec["state"] == TRUE_STATE:
                     # no sensor is read: one trial whatever they sweep
                     spec.update({k: SPEC_KEYS[k] for k in SENSOR_KEYS})
                     if trial_id(spec) in collapsed:

@@ -66,6 +66,13 @@ class SolePose(NamedTuple):
         axes: Rows: the sole's x and y axes on the ground (unit). Shape
             (2, 2).
         z: Height of the rectangle's centre, in [m] (0 on the floor).
+        xy: ``centre`` as Python floats.
+        points: ``corners`` as Python floats, one pair per corner.
+        frame: ``axes`` as Python floats, one pair per axis.
+
+    The rules compute on the floats: a rule on 2-vectors costs NumPy's
+    per-call overhead many times over its arithmetic, and the step
+    adapter's search judges some hundred soles in one tick.
     """
 
     foothold: Foothold
@@ -73,6 +80,9 @@ class SolePose(NamedTuple):
     corners: np.ndarray
     axes: np.ndarray
     z: float
+    xy: tuple[float, float]
+    points: tuple[tuple[float, float], ...]
+    frame: tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True)
@@ -121,8 +131,8 @@ class Soles:
             corners = foothold.corners_3d(self._corners_local)[:, :2]
             axes = R3[:2, :2].T.copy()
             axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-            cached = SolePose(foothold, c3[:2], corners, axes,
-                              float(c3[2]))
+            cached = _sole_pose(foothold, c3[:2], corners, axes,
+                                float(c3[2]))
         else:
             c, s = math.cos(foothold.yaw), math.sin(foothold.yaw)
             R = np.array([[c, -s], [s, c]])
@@ -130,9 +140,18 @@ class Soles:
             centre = R @ self._centre_local + origin
             corners = self._corners_local @ R.T + origin
             # rows of R.T: the sole's x, y axes
-            cached = SolePose(foothold, centre, corners, R.T, 0.0)
+            cached = _sole_pose(foothold, centre, corners, R.T, 0.0)
         self._poses[foothold] = cached
         return cached
+
+
+def _sole_pose(foothold: Foothold, centre: np.ndarray, corners: np.ndarray,
+               axes: np.ndarray, z: float) -> SolePose:
+    """A :class:`SolePose` of these arrays, with their floats."""
+    cx, cy = centre.tolist()
+    return SolePose(foothold, centre, corners, axes, z, (cx, cy),
+                    tuple(map(tuple, corners.tolist())),
+                    tuple(map(tuple, axes.tolist())))
 
 
 def rise(stance: SolePose, target: SolePose, max_step_rise: float
@@ -158,8 +177,8 @@ def drop(stance: SolePose, target: SolePose, max_step_drop: float
 def reach(stance: SolePose, target: SolePose, max_step_length: float
           ) -> Broken | None:
     """A target sole centre beyond ``max_step_length`` [m] (3-D)."""
-    d = target.centre - stance.centre
-    distance = math.hypot(d[0], d[1], target.z - stance.z)
+    (tx, ty), (sx, sy) = target.xy, stance.xy
+    distance = math.hypot(tx - sx, ty - sy, target.z - stance.z)
     if distance > max_step_length:
         return Broken("reach", f"stance-to-target distance "
                       f"{distance:.3f} m beyond reach: expected <= "
@@ -170,8 +189,8 @@ def reach(stance: SolePose, target: SolePose, max_step_length: float
 def swing_length(lift_off: SolePose, target: SolePose,
                  max_step_length: float) -> Broken | None:
     """A swing longer than twice ``max_step_length`` [m] (3-D)."""
-    d = target.centre - lift_off.centre
-    swing = math.hypot(d[0], d[1], target.z - lift_off.z)
+    (tx, ty), (lx, ly) = target.xy, lift_off.xy
+    swing = math.hypot(tx - lx, ty - ly, target.z - lift_off.z)
     if swing > 2.0 * max_step_length:
         return Broken("swing_length", f"swing displacement {swing:.3f} m "
                       f"too long: expected <= {2.0 * max_step_length} m "
@@ -184,11 +203,12 @@ def _penetration(a: SolePose, b: SolePose) -> float:
 
     Two rectangles: the axes are their own x and y axes.
     """
-    axes = np.vstack([a.axes, b.axes])  # (4, 2)
-    pa, pb = a.corners @ axes.T, b.corners @ axes.T
-    overlap = np.minimum(pa.max(0), pb.max(0)) - np.maximum(
-        pa.min(0), pb.min(0))
-    return float(overlap.min())
+    depth = math.inf
+    for ux, uy in a.frame + b.frame:
+        pa = [x * ux + y * uy for x, y in a.points]
+        pb = [x * ux + y * uy for x, y in b.points]
+        depth = min(depth, min(max(pa), max(pb)) - max(min(pa), min(pb)))
+    return depth
 
 
 def overlap(left: SolePose, right: SolePose) -> Broken | None:
@@ -208,8 +228,10 @@ def _lateral(left: SolePose, right: SolePose) -> tuple[float, float]:
     ``(y of the left centre in the right sole, y of the right centre in
     the left sole)``.
     """
-    return (float(right.axes[1] @ (left.centre - right.centre)),
-            float(left.axes[1] @ (right.centre - left.centre)))
+    (lx, ly), (rx, ry) = left.xy, right.xy
+    (rux, ruy), (lux, luy) = right.frame[1], left.frame[1]
+    return ((lx - rx) * rux + (ly - ry) * ruy,
+            (rx - lx) * lux + (ry - ly) * luy)
 
 
 def crossing(left: SolePose, right: SolePose) -> Broken | None:

@@ -19,14 +19,28 @@ controller (a :class:`SensedController`, e.g.
 :class:`~wbc.control.sensed_controller.SensedController`, which
 estimates its state from them). Either way the recorder keeps the
 plant's true state, and the estimate beside it.
+
+While the loop runs, Python's garbage collector collects its young
+generations only (:func:`young_collections_only`): a full collection
+walks every object the process holds, some 10-30 ms once the walk's
+plans and records have piled up, far longer than a tick.
 """
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from collections import deque
-from typing import Any, Callable, NamedTuple, Protocol, runtime_checkable
+from contextlib import contextmanager
+from typing import (
+    Any,
+    Callable,
+    Iterator,
+    NamedTuple,
+    Protocol,
+    runtime_checkable,
+)
 
 import numpy as np
 
@@ -175,6 +189,32 @@ def control_ticks(duration: float, control_dt: float,
     return int(round(duration / control_dt)) + 1, sub
 
 
+#: Collections of the middle generation between two automatic full ones
+#: while :func:`young_collections_only` holds: never, in practice.
+NO_FULL_COLLECTION = 2**30
+
+
+@contextmanager
+def young_collections_only() -> Iterator[None]:
+    """Python's collector without its automatic full collections.
+
+    The young generations are still collected as usual (0.1-0.3 ms each,
+    rare: a tick allocates few container objects); the oldest one, whose
+    collection walks everything the process holds, only when the block
+    ends (one full collection then, outside the loop), the thresholds
+    restored. Reference cycles that reach the oldest generation during
+    the block wait until then.
+    """
+    threshold = gc.get_threshold()
+    gc.set_threshold(threshold[0], threshold[1], NO_FULL_COLLECTION)
+    try:
+        yield
+    finally:
+        gc.set_threshold(*threshold)
+        if gc.isenabled():
+            gc.collect()
+
+
 def simulate(controller: Controller | SensedController, plant: Plant,
              duration: float, *, control_dt: float | None = None,
              progress: bool = False,
@@ -304,46 +344,47 @@ def simulate(controller: Controller | SensedController, plant: Plant,
         from tqdm import tqdm
         bar = tqdm(total=n, unit="tick", desc="walk", mininterval=0.5)
     reason = ""
-    try:
-        for i in range(n):
-            t = i * control_dt
-            measured = sense(t, q, v, forces)
-            t0 = time.perf_counter()
-            out = control(t, measured)
-            tick = time.perf_counter() - t0
-            points = plant.contact_points
-            rec.add(t, q, v, out, points, forces, plant.measured_zmp(),
-                    tick)
-            if sensed is not None:
-                est = sensed.estimate
-                assert est is not None  # set by the step
-                rec.add_estimate(est.q, est.v, est.contact, est.trusted)
-            if on_tick is not None:
-                on_tick(i, rec.arrays)
-            if not delayed:  # before the first delayed torques arrive
-                delayed.extend([out.tau] * torque_delay)
-            delayed.append(out.tau)
-            tau = delayed[0]
-            wrench = np.zeros(6)
-            t0 = time.perf_counter()
-            for _ in range(sub):
-                res = plant.step(tau)
-                wrench += plant.external_wrench
-            if timer is not None:
-                timer.record("plant_step", time.perf_counter() - t0)
-            rec.arrays["external_wrench"][rec.i - 1] = wrench / sub
-            q, v, forces = res.q, res.v, res.contact_forces
+    with young_collections_only():
+        try:
+            for i in range(n):
+                t = i * control_dt
+                measured = sense(t, q, v, forces)
+                t0 = time.perf_counter()
+                out = control(t, measured)
+                tick = time.perf_counter() - t0
+                points = plant.contact_points
+                rec.add(t, q, v, out, points, forces, plant.measured_zmp(),
+                        tick)
+                if sensed is not None:
+                    est = sensed.estimate
+                    assert est is not None  # set by the step
+                    rec.add_estimate(est.q, est.v, est.contact, est.trusted)
+                if on_tick is not None:
+                    on_tick(i, rec.arrays)
+                if not delayed:  # before the first delayed torques arrive
+                    delayed.extend([out.tau] * torque_delay)
+                delayed.append(out.tau)
+                tau = delayed[0]
+                wrench = np.zeros(6)
+                t0 = time.perf_counter()
+                for _ in range(sub):
+                    res = plant.step(tau)
+                    wrench += plant.external_wrench
+                if timer is not None:
+                    timer.record("plant_step", time.perf_counter() - t0)
+                rec.arrays["external_wrench"][rec.i - 1] = wrench / sub
+                q, v, forces = res.q, res.v, res.contact_forces
+                if bar is not None:
+                    bar.update(1)
+                reason = falls.check(q)
+                if reason:
+                    reason = f"fell at t = {t:.3f} s: {reason}"
+                    break
+        finally:
             if bar is not None:
-                bar.update(1)
-            reason = falls.check(q)
-            if reason:
-                reason = f"fell at t = {t:.3f} s: {reason}"
-                break
-    finally:
-        if bar is not None:
-            bar.close()
-        if timer is not None:
-            controller.time_with(None)
+                bar.close()
+            if timer is not None:
+                controller.time_with(None)
     return rec.trimmed(), reason
 
 

@@ -55,6 +55,7 @@ class ShadowBackend:
         n, n_eq, n_in = qp.qp_problem.sizes
         cfg = qp.config
         self.others = {b: make_backend(b, n, n_eq, n_in, eps_abs=cfg.eps_abs,
+                                       eps_primal_inf=cfg.eps_primal_inf,
                                        max_iter=cfg.max_iter)
                        for b in names}
         self.rows: dict[str, list[tuple]] = {

@@ -265,9 +265,10 @@ class PyDaqp : public Daqp {
 void bind_solvers(py::module_& m) {
   m.attr("PROXSUITE_VERSION") = proxsuite_version();
   py::class_<ProxQp>(m, "ProxQp")
-      .def(py::init<int, int, int, double, int, int>(), py::arg("n"),
-           py::arg("n_eq"), py::arg("n_in"), py::arg("eps_abs"),
-           py::arg("max_iter"), py::arg("max_iter_in"))
+      .def(py::init<int, int, int, double, int, int, double>(),
+           py::arg("n"), py::arg("n_eq"), py::arg("n_in"),
+           py::arg("eps_abs"), py::arg("max_iter"), py::arg("max_iter_in"),
+           py::arg("eps_primal_inf"))
       .def("init", &ProxQp::init)
       .def("update", &ProxQp::update)
       .def("solve", &ProxQp::solve)

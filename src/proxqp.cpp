@@ -76,13 +76,14 @@ struct ProxQp::Impl {
 };
 
 ProxQp::ProxQp(int n, int n_eq, int n_in, double eps_abs, int max_iter,
-               int max_iter_in)
+               int max_iter_in, double eps_primal_inf)
     : impl_(std::make_unique<Impl>(n, n_eq, n_in)) {
   auto& s = impl_->qp.settings;
   s.eps_abs = eps_abs;
   s.eps_rel = 0.0;
   s.max_iter = max_iter;
   s.max_iter_in = max_iter_in;
+  s.eps_primal_inf = eps_primal_inf;
   s.verbose = false;
 }
 

@@ -7,6 +7,9 @@ and the loop's plant step and changes none of the arithmetic.
 
 from __future__ import annotations
 
+import gc
+import weakref
+
 import numpy as np
 import pytest
 
@@ -14,7 +17,7 @@ from wbc.app.config import WalkConfig
 from wbc.app.walk import build_walk
 from wbc.control.outputs import ControlOutput
 from wbc.control.timing import TickTimes
-from wbc.simulation.loop import simulate
+from wbc.simulation.loop import NO_FULL_COLLECTION, simulate
 
 PARTS = ("model_update", "contacts", "replanning", "regulation",
          "targets", "qp_assembly", "qp_solve", "qp_recovery", "output")
@@ -78,3 +81,40 @@ def test_timed_parts_add_up_and_change_nothing(talos):
     assert np.all(times.array("plant_step") > 0.0)
     assert np.all(times.array("qp_solve") > 0.0)
     assert times.before["reset"] > 0.0
+
+
+class Collecting(Holding):
+    """A :class:`Holding` that reads the collector's thresholds per tick
+    and leaves a reference cycle behind at each."""
+
+    def __init__(self, tau):
+        super().__init__(tau)
+        self.thresholds = []
+        self.cycles = []
+
+    def step(self, t, q, v, contact_forces):
+        self.thresholds.append(gc.get_threshold())
+        cycle: list = []
+        cycle.append(cycle)
+        self.cycles.append(weakref.ref(Cycle(cycle)))
+        return super().step(t, q, v, contact_forces)
+
+
+class Cycle:
+    """A weak-referenceable object in a reference cycle."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        inner.append(self)
+
+
+def test_no_full_collection_inside_the_loop_one_after_it(talos):
+    walk = build_walk(WalkConfig(steps=2))
+    before = gc.get_threshold()
+    ctl = Collecting(np.zeros(talos.n_actuated))
+    simulate(ctl, walk.plant, 0.01)
+    young = (before[0], before[1], NO_FULL_COLLECTION)
+    assert ctl.thresholds == [young] * len(ctl.thresholds)
+    assert gc.get_threshold() == before  # restored
+    # the cycles left by the ticks were collected when the loop ended
+    assert ctl.cycles and all(ref() is None for ref in ctl.cycles)

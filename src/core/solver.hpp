@@ -21,8 +21,10 @@ using VecIn = Eigen::Ref<const Vec>;
 // column-major buffers kept for its life (no allocation per update).
 class ProxQp {
  public:
+  // eps_primal_inf: how closely a certificate of primal infeasibility
+  // must hold before ProxQP reports one (its settings' eps_primal_inf)
   ProxQp(int n, int n_eq, int n_in, double eps_abs, int max_iter,
-         int max_iter_in);
+         int max_iter_in, double eps_primal_inf);
   ~ProxQp();
   ProxQp(const ProxQp&) = delete;
   ProxQp& operator=(const ProxQp&) = delete;

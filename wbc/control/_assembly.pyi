@@ -322,7 +322,8 @@ class Assembly:
 
 class ProxQp:
     def __init__(self, n: int, n_eq: int, n_in: int, eps_abs: float,
-                 max_iter: int, max_iter_in: int) -> None: ...
+                 max_iter: int, max_iter_in: int,
+                 eps_primal_inf: float) -> None: ...
     def init(self, H: np.ndarray, g: np.ndarray, A: np.ndarray,
              b: np.ndarray, C: np.ndarray, l: np.ndarray,  # noqa: E741
              u: np.ndarray, l_box: np.ndarray, u_box: np.ndarray) -> None: ...

@@ -32,7 +32,7 @@ import numpy as np
 
 from ..exceptions import InvalidConfig, QpInfeasible
 from . import _assembly as core
-from .settings import QP_BACKENDS
+from .settings import PROXQP_EPS_PRIMAL_INF, QP_BACKENDS
 
 BIG = 1e20
 #: Status of a problem refused before solving (non-finite data).
@@ -222,13 +222,16 @@ class ProxQpBackend:
         n_in: Number of inequality rows.
         eps_abs: Absolute tolerance of ProxQP.
         max_iter: Iteration limit of ProxQP.
+        eps_primal_inf: ProxQP's primal infeasibility tolerance.
     """
 
     name = "proxqp"
 
     def __init__(self, n: int, n_eq: int, n_in: int, *, eps_abs: float,
-                 max_iter: int):
-        self.qp = core.ProxQp(n, n_eq, n_in, eps_abs, max_iter, MAX_ITER_IN)
+                 max_iter: int,
+                 eps_primal_inf: float = PROXQP_EPS_PRIMAL_INF):
+        self.qp = core.ProxQp(n, n_eq, n_in, eps_abs, max_iter, MAX_ITER_IN,
+                              eps_primal_inf)
         self._initialized = False
         self.cold_restarts = 0
 
@@ -399,7 +402,8 @@ BACKENDS = QP_BACKENDS
 
 
 def make_backend(name: str, n: int, n_eq: int, n_in: int, *,
-                 eps_abs: float, max_iter: int) -> QpBackend:
+                 eps_abs: float, max_iter: int,
+                 eps_primal_inf: float = PROXQP_EPS_PRIMAL_INF) -> QpBackend:
     """The backend called ``name`` for a problem of the given sizes.
 
     Args:
@@ -409,13 +413,14 @@ def make_backend(name: str, n: int, n_eq: int, n_in: int, *,
         n_in: Number of inequality rows.
         eps_abs: Absolute tolerance (ProxQP's; DAQP core's primal one).
         max_iter: Iteration limit (ProxQP).
+        eps_primal_inf: Primal infeasibility tolerance (ProxQP).
 
     Raises:
         InvalidConfig: Unknown name, or its package is missing.
     """
     if name == "proxqp":
         return ProxQpBackend(n, n_eq, n_in, eps_abs=eps_abs,
-                             max_iter=max_iter)
+                             max_iter=max_iter, eps_primal_inf=eps_primal_inf)
     if name == "daqp_core":
         return DaqpCoreBackend(n, n_eq, n_in, eps_abs=eps_abs)
     if name == "daqp":

@@ -24,6 +24,13 @@ from .zmp_controller import gamma_min as _gamma_min
 from .zmp_controller import zeta_range
 
 QP_BACKENDS = ("proxqp", "daqp_core", "daqp")
+#: ProxQP's primal infeasibility tolerance (``[controller.qp]
+#: eps_primal_inf``): how closely a certificate of infeasibility must hold
+#: before ProxQP reports one. At ProxQP's own default, 1e-4, it reported
+#: feasible problems of the walks infeasible (17 of walk (a)'s 7101 ticks
+#: on the estimate, 144 of a pushed walk's 5451), each then solved again
+#: from scratch: the longest ticks.
+PROXQP_EPS_PRIMAL_INF = 1e-8
 GAIN_KEYS = ("gamma", "zeta", "alpha", "check_gain_condition")
 
 
@@ -36,8 +43,9 @@ class QpConfig:
     [1/s]); weights are dimensionless relative weights; all finite and
     >= 0. ``mu`` is the friction coefficient used by the controller,
     horizons are in [s], ``eps_abs`` is the QP solver's absolute tolerance
-    (ProxQP's, and DAQP's primal tolerance in the core) and
-    ``max_iter`` its iteration limit. ``w_swing_orientation`` weighs the
+    (ProxQP's, and DAQP's primal tolerance in the core),
+    ``max_iter`` its iteration limit and ``eps_primal_inf`` ProxQP's
+    primal infeasibility tolerance (:data:`PROXQP_EPS_PRIMAL_INF`). ``w_swing_orientation`` weighs the
     swing sole task's rotation rows (None: ``w_swing``, like its position
     rows).
     """
@@ -68,6 +76,7 @@ class QpConfig:
     velocity_limit_horizon: float = setting(0.02, ge=0.0)
     eps_abs: float = setting(1e-6, gt=0.0)
     max_iter: int = setting(200, ge=1)
+    eps_primal_inf: float = setting(PROXQP_EPS_PRIMAL_INF, gt=0.0)
 
     def __post_init__(self) -> None:
         """Check types and ranges (see :func:`wbc.schema.check_fields`)."""

@@ -228,7 +228,8 @@ class TaskSpaceQp:
         self.qp_problem = p = QpProblem.zeros(n, n_eq, n_in)
         self.backend = make_backend(self._backend_name, n, n_eq, n_in,
                                     eps_abs=cfg.eps_abs,
-                                    max_iter=cfg.max_iter)
+                                    max_iter=cfg.max_iter,
+                                    eps_primal_inf=cfg.eps_primal_inf)
         self.core.bind(p.H, p.g, p.A, p.b, p.C, p.l, p.u, p.l_box, p.u_box)
 
     @property
@@ -517,7 +518,8 @@ class TaskSpaceQp:
         if fb is None:
             fb = (QpProblem.zeros(self.n, *key),
                   ProxQpBackend(self.n, *key, eps_abs=self.config.eps_abs,
-                                max_iter=self.config.max_iter))
+                                max_iter=self.config.max_iter,
+                                eps_primal_inf=self.config.eps_primal_inf))
             self._fallback[key] = fb
         prob, backend = fb
         self.core.fallback(prob.H, prob.g, prob.A, prob.b, prob.C, prob.l,

@@ -223,3 +223,20 @@ def test_measured_forces_are_checked(talos):
     forces[0, 2] = np.nan
     with pytest.raises(InvalidState, match="finite measured contact"):
         ctrl.step(0.0, q, v, forces)
+
+
+@pytest.mark.parametrize("eps_primal_inf, restarted", [(1e-4, True),
+                                                       (None, False)])
+def test_no_false_infeasibility_on_the_estimate(eps_primal_inf, restarted):
+    """At ProxQP's own primal infeasibility tolerance (1e-4) feasible
+    problems of walk (a) on the estimate (the weight shift before the first
+    lift-off, a foot unloading at the apex of its wrench cone) are reported
+    infeasible and solved again from scratch; at the controller's
+    (PROXQP_EPS_PRIMAL_INF) none is, and every solve is accepted."""
+    qp = {} if eps_primal_inf is None else {"eps_primal_inf": eps_primal_inf}
+    walk = build_walk(WalkConfig(steps=2, state="estimated",
+                                 controller={"qp": qp}))
+    _, reason = walk.simulate(until=1.2)
+    stats = walk.controller.statistics()
+    assert not reason and stats.qp_failures == 0
+    assert (stats.qp_cold_restarts > 0) == restarted

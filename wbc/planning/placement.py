@@ -201,13 +201,17 @@ def swing_length(lift_off: SolePose, target: SolePose,
 def _penetration(a: SolePose, b: SolePose) -> float:
     """Separating-axis overlap of two soles, in [m] (> 0: overlap).
 
-    Two rectangles: the axes are their own x and y axes.
+    Two rectangles: the axes are their own x and y axes. The smallest
+    overlap along them when every one overlaps; else the gap (<= 0) along
+    the first axis that separates them.
     """
     depth = math.inf
     for ux, uy in a.frame + b.frame:
         pa = [x * ux + y * uy for x, y in a.points]
         pb = [x * ux + y * uy for x, y in b.points]
         depth = min(depth, min(max(pa), max(pb)) - max(min(pa), min(pb)))
+        if depth <= 0.0:
+            return depth
     return depth
 
 

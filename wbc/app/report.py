@@ -78,6 +78,8 @@ ROWS = [
     ("control tick median / p99 [ms]", ("tick_time_median",
                                         "tick_time_p99"),
      "{:.3f} / {:.3f}", 1e3),
+    ("control tick max [ms] / ticks over the control period",
+     ("tick_time_max", "ticks_over_period"), "{:.2f} / {:.0f}", (1e3, 1)),
     ("real-time factor (sim time / wall time)", "real_time_factor",
      "{:.2f}"),
 ]
@@ -88,7 +90,8 @@ def _cell(result: WalkResult, row: tuple) -> str:
     scale = row[3] if len(row) > 3 else 1.0
     s = dict(result.summary, fell=result.fell)
     if isinstance(keys, tuple):
-        return fmt.format(*(s[k] * scale for k in keys))
+        scales = scale if isinstance(scale, tuple) else (scale,) * len(keys)
+        return fmt.format(*(s[k] * f for k, f in zip(keys, scales)))
     value = s[keys]
     if isinstance(value, bool) or scale == 1.0:
         return fmt.format(value)

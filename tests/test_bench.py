@@ -262,3 +262,27 @@ def test_the_campaign_rate_refuses_a_base_that_is_no_commit(tmp_path,
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--base no-such-ref: not a commit" in err
     assert not out.exists()
+
+
+def test_the_worst_tick_walks_are_walks_the_cli_accepts():
+    """Every walk of benchmarks.worst_tick is a WalkConfig `wbc walk`
+    builds (checked, nothing run)."""
+    from benchmarks.worst_tick import WALKS
+
+    from wbc.app.cli import build_parser
+    from wbc.app.commands import walk_config
+
+    parser = build_parser()
+    for name, argv in WALKS.items():
+        config = walk_config(parser.parse_args(["walk", *argv]))
+        assert config.state == "estimated", name
+
+
+def test_the_worst_tick_refuses_a_folder_of_the_users(tmp_path, capsys):
+    from benchmarks.worst_tick import main as worst_main
+
+    mine = tmp_path / "notes.txt"
+    mine.write_text("mine")
+    assert worst_main(["--out", str(tmp_path), "--walk", "a"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+    assert mine.read_text() == "mine" and len(list(tmp_path.iterdir())) == 1

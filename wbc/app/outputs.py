@@ -88,6 +88,8 @@ KINDS: dict[str, Kind] = {
     "campaign_rate": Kind("python -m benchmarks.campaign_rate",
                           ("campaign_rate.json",)),
     "velocity": Kind("python -m benchmarks.velocity", ("velocity.md",)),
+    "worst_tick": Kind("python -m benchmarks.worst_tick",
+                       ("worst_tick.json",)),
 }
 
 

@@ -268,7 +268,6 @@ def test_the_worst_tick_walks_are_walks_the_cli_accepts():
     """Every walk of benchmarks.worst_tick is a WalkConfig `wbc walk`
     builds (checked, nothing run)."""
     from benchmarks.worst_tick import WALKS
-
     from wbc.app.cli import build_parser
     from wbc.app.commands import walk_config
 

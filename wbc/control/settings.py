@@ -45,9 +45,9 @@ class QpConfig:
     horizons are in [s], ``eps_abs`` is the QP solver's absolute tolerance
     (ProxQP's, and DAQP's primal tolerance in the core),
     ``max_iter`` its iteration limit and ``eps_primal_inf`` ProxQP's
-    primal infeasibility tolerance (:data:`PROXQP_EPS_PRIMAL_INF`). ``w_swing_orientation`` weighs the
-    swing sole task's rotation rows (None: ``w_swing``, like its position
-    rows).
+    primal infeasibility tolerance (:data:`PROXQP_EPS_PRIMAL_INF`).
+    ``w_swing_orientation`` weighs the swing sole task's rotation rows
+    (None: ``w_swing``, like its position rows).
     """
 
     w_com: float = setting(1e4, ge=0.0)

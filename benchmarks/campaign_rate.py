@@ -31,9 +31,9 @@ import numpy as np
 
 from wbc.app.cli import run_guarded
 from wbc.app.outputs import claim_output
-from wbc.simulation.run_file import json_text
 
 from .compare import BASELINE, ROOT, installed_tree, resolve_commit
+from .results import add_output_options, write_results
 
 #: The campaign both trees run (the ``[walk]`` table gets ``state =
 #: "true"`` in a tree that has the key).
@@ -200,11 +200,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="commit to compare with (default: %(default)s)")
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", default="out/campaign_rate",
-                   help="folder for campaign_rate.json and .md, new or "
-                   "empty (default: %(default)s)")
-    p.add_argument("--force", action="store_true",
-                   help="replace an earlier output of this command in --out")
+    add_output_options(p, "campaign_rate")
     a = p.parse_args(argv)
     return run_guarded("campaign_rate", lambda: _run(a))
 
@@ -214,11 +210,7 @@ def _run(a: argparse.Namespace) -> int:
     resolve_commit(a.base)  # before anything runs
     claimed = claim_output(a.out, "campaign_rate", force=a.force)
     res = campaign_rate(a.base, a.rounds, a.workers)
-    md = markdown(res)
-    with claimed.open() as out:
-        (out / "campaign_rate.json").write_text(json_text(res, indent=2))
-        (out / "campaign_rate.md").write_text(md)
-    print(md)
+    write_results(claimed, "campaign_rate", res, markdown(res))
     return 0
 
 

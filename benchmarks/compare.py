@@ -41,7 +41,8 @@ from wbc.app.cli import run_guarded
 from wbc.app.outputs import claim_output
 from wbc.exceptions import InvalidConfig
 from wbc.simulation.plants import ENGINES
-from wbc.simulation.run_file import json_text
+
+from .results import add_output_options, write_results
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -298,11 +299,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--base-tree", default=None,
                    help="a checkout (compiled core built) measured as the "
                    "base instead of the installed --base")
-    p.add_argument("--out", default="out/compare",
-                   help="folder for compare.json and compare.md, new or "
-                   "empty (default: %(default)s)")
-    p.add_argument("--force", action="store_true",
-                   help="replace an earlier output of this command in --out")
+    add_output_options(p, "compare")
     a = p.parse_args(argv)
     return run_guarded("compare", lambda: _run(a))
 
@@ -317,11 +314,7 @@ def _run(a: argparse.Namespace) -> int:
                   Path(a.this).resolve() if a.this else None,
                   Path(a.base_tree).resolve() if a.base_tree else None,
                   tuple(a.plant or ("pinocchio",)))
-    md = markdown(res)
-    with claimed.open() as out:
-        (out / "compare.json").write_text(json_text(res, indent=2))
-        (out / "compare.md").write_text(md)
-    print(md)
+    write_results(claimed, "compare", res, markdown(res))
     return 0
 
 

@@ -33,7 +33,8 @@ from wbc.app.cli import run_guarded
 from wbc.app.outputs import claim_output
 from wbc.simulation.loop import DEFAULT_STATE, STATE_SOURCES
 from wbc.simulation.plants import ENGINES
-from wbc.simulation.run_file import json_text
+
+from .results import add_output_options, write_results
 
 #: The walks measured: name -> ``wbc walk`` arguments (the README's).
 WALKS: dict[str, list[str]] = {
@@ -124,11 +125,7 @@ def main(argv: list[str] | None = None) -> int:
                    help="state source (default: %(default)s)")
     p.add_argument("--walk", action="append", choices=list(WALKS),
                    help="walk (repeat; default: all)")
-    p.add_argument("--out", default="out/worst_tick",
-                   help="folder for worst_tick.json and .md, new or empty "
-                   "(default: %(default)s)")
-    p.add_argument("--force", action="store_true",
-                   help="replace an earlier output of this command in --out")
+    add_output_options(p, "worst_tick")
     a = p.parse_args(argv)
     return run_guarded("worst_tick", lambda: _run(a))
 
@@ -146,11 +143,8 @@ def _run(a: argparse.Namespace) -> int:
             r = rows[-1]
             print(f"  {name} on {plant}: worst {r['tick_max_ms']:.2f} ms, "
                   f"{r['ticks_over_period']} ticks over 1 ms", flush=True)
-    md = markdown(rows, (start, os.getloadavg()[0]))
-    with claimed.open() as out:
-        (out / "worst_tick.json").write_text(json_text(rows, indent=2))
-        (out / "worst_tick.md").write_text(md)
-    print(md)
+    write_results(claimed, "worst_tick", rows,
+                  markdown(rows, (start, os.getloadavg()[0])))
     return 0
 
 
